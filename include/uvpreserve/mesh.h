@@ -1,0 +1,43 @@
+// Plain, glTF-free geometry structs shared by every stage.
+#pragma once
+#include <glm/glm.hpp>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace uvp {
+
+// One glTF primitive instance, flattened into world space: a triangle list.
+// The loader fills it; nothing downstream knows about glTF types.
+struct MeshPrimitive {
+  std::string nodeName;   // name of the node that instances the mesh ("" if unnamed)
+  std::string meshName;   // name of the glTF mesh ("" if unnamed)
+  int node = -1;          // node index in the source document
+  int mesh = -1;          // mesh index in the source document
+  int primitive = -1;     // primitive index inside that mesh
+  std::vector<glm::vec3> positions;  // world space
+  std::vector<glm::vec3> normals;    // world space, unit length; empty when absent
+  std::vector<glm::vec2> uvs;        // TEXCOORD_0 as stored (raw); empty when absent
+  std::vector<uint32_t> indices;     // 3 per triangle, counter-clockwise in world space
+  int material = -1;                 // material index in the source document, -1 for none
+  glm::dmat4 worldFromLocal{1.0};    // the node's world transform
+  bool windingFlipped = false;       // true when det(worldFromLocal) < 0 and the loader swapped winding
+
+  size_t triangleCount() const { return indices.size() / 3; }
+  // "node 'Foo' mesh 'Bar' primitive 0" for messages.
+  std::string label() const;
+};
+
+// What a renderer needs to know about a material to measure texel error.
+struct MaterialInfo {
+  std::string name;
+  int baseColorWidth = 0;   // 0 when the material has no decodable base-colour texture
+  int baseColorHeight = 0;
+  bool repeatU = true;      // sampler wrapS == REPEAT (also true for MIRRORED_REPEAT? no: only REPEAT)
+  bool repeatV = true;
+  // KHR_texture_transform on the base-colour texture, as a 3x3 matrix applied to UVs.
+  bool hasTextureTransform = false;
+  glm::dmat3 textureTransform{1.0};
+};
+
+}  // namespace uvp

@@ -1,0 +1,58 @@
+// Spatial index over a triangle soup: exact closest point queries (bounding-volume hierarchy).
+#pragma once
+#include <glm/glm.hpp>
+#include <cstdint>
+#include <functional>
+#include <vector>
+
+namespace uvp {
+
+struct SurfaceHit {
+  uint32_t triangle = UINT32_MAX;  // UINT32_MAX when the index is empty / nothing within range
+  glm::dvec3 barycentric{0.0};      // of the closest point, in the triangle's corner order
+  glm::dvec3 point{0.0};
+  double distanceSquared = 0.0;
+  bool valid() const { return triangle != UINT32_MAX; }
+};
+
+class SurfaceIndex {
+ public:
+  SurfaceIndex() = default;
+  // positions: vertices; indices: 3 per triangle. The index keeps copies.
+  SurfaceIndex(const std::vector<glm::vec3>& positions, const std::vector<uint32_t>& indices);
+
+  size_t triangleCount() const { return triangles_.size(); }
+  bool empty() const { return triangles_.empty(); }
+
+  // The true closest point over all triangles. Ties are broken by the lowest triangle index,
+  // so the answer does not depend on the tree's shape.
+  SurfaceHit closest(const glm::dvec3& p) const;
+
+  // Same, restricted to triangles for which accept(triangle) returns true.
+  SurfaceHit closestIf(const glm::dvec3& p, const std::function<bool(uint32_t)>& accept) const;
+
+  // Calls visit(hit) for every triangle whose closest point to p is within `radius`.
+  void forEachWithin(const glm::dvec3& p, double radius,
+                     const std::function<void(const SurfaceHit&)>& visit) const;
+
+  // Triangle corners (world space).
+  const glm::dvec3& corner(uint32_t triangle, int k) const { return triangles_[triangle].v[k]; }
+  // Axis-aligned bounds of all triangles.
+  glm::dvec3 boundsMin() const { return boundsMin_; }
+  glm::dvec3 boundsMax() const { return boundsMax_; }
+
+ private:
+  struct Tri { glm::dvec3 v[3]; };
+  struct Node {
+    glm::dvec3 lo, hi;
+    uint32_t first = 0, count = 0;  // leaf: range in order_; inner: count == 0
+    uint32_t left = 0, right = 0;   // inner: children
+  };
+  std::vector<Tri> triangles_;
+  std::vector<uint32_t> order_;
+  std::vector<Node> nodes_;
+  glm::dvec3 boundsMin_{0.0}, boundsMax_{0.0};
+  uint32_t build(uint32_t first, uint32_t count, std::vector<glm::dvec3>& centroids);
+};
+
+}  // namespace uvp

@@ -1,0 +1,69 @@
+// The core, glTF-free: transfer UVs from an original surface onto a target (remeshed) mesh.
+// Engines that hold their own meshes call this directly with plain arrays.
+#pragma once
+#include <glm/glm.hpp>
+#include <cstdint>
+#include <vector>
+
+#include "uvpreserve/status.h"
+
+namespace uvp {
+
+enum class Method {
+  Exact,            // true closest point on the original surface + barycentric interpolation
+  Paper,            // Algorithm 1 of the paper: nearest vertex (kd-tree), its 1-ring, percentages
+  PaperLinearScan,  // Algorithm 1 with the paper's O(n*m) linear nearest-vertex scan (benchmarks)
+};
+enum class Seams { Cut, Split, Off };
+enum class Fit { L2, Point };
+
+// The original surface. Several glTF primitives may be merged into one surface: `group` says,
+// per triangle, which one each came from (the caller maps groups back to materials).
+struct SourceSurface {
+  std::vector<glm::vec3> positions;
+  std::vector<glm::vec2> uvs;        // one per position
+  std::vector<uint32_t> indices;     // 3 per triangle
+  std::vector<int> group;            // one per triangle; empty means all 0
+};
+
+// The remeshed mesh that receives UVs.
+struct TargetMesh {
+  std::vector<glm::vec3> positions;
+  std::vector<uint32_t> indices;     // 3 per triangle
+  std::vector<glm::vec3> normals;    // per vertex, optional (empty)
+};
+
+struct TransferOptions {
+  Method method = Method::Exact;
+  Seams seams = Seams::Cut;
+  Fit fit = Fit::L2;
+  double maxDistance = -1.0;  // bound on a match; < 0: 5% of the original's bounding-box diagonal
+  int threads = 0;            // 0: all hardware threads
+};
+
+struct TransferStats {
+  size_t targetVertices = 0, targetTriangles = 0;
+  size_t outputVertices = 0, outputTriangles = 0;
+  size_t verticesAddedBySeams = 0;     // new vertices from seam cutting and vertex splitting
+  size_t trianglesAddedBySeams = 0;
+  size_t straddlingTriangles = 0;      // target triangles whose corners lie in different regions
+  size_t unmatchedCorners = 0;         // corners without an acceptable match (filled from neighbours)
+  double meanDistance = 0.0, maxDistance = 0.0;  // target vertex -> original surface
+};
+
+struct TransferResult {
+  std::vector<glm::vec3> positions;     // output vertices: the target's, plus any seam handling adds
+  std::vector<glm::vec3> normals;       // when the target had normals
+  std::vector<glm::vec2> uvs;           // one per output vertex
+  std::vector<uint32_t> indices;        // 3 per output triangle
+  std::vector<int> group;               // per output triangle: the source group it lies on
+  std::vector<uint32_t> sourceVertex;   // per output vertex: target vertex it copies, or UINT32_MAX if new
+  std::vector<float> matchDistance;     // per output vertex: distance to the original surface
+  TransferStats stats;
+};
+
+// Transfers UVs. Deterministic: the same inputs give the same result for any thread count.
+Status transferUVs(const SourceSurface& source, const TargetMesh& target,
+                   const TransferOptions& options, TransferResult& result);
+
+}  // namespace uvp
