@@ -1,0 +1,36 @@
+// Pairing: which original primitive(s) each remeshed primitive came from.
+#pragma once
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "uvpreserve/mesh.h"
+
+namespace uvp {
+
+enum class PairingRule { Explicit, ByName, ByOrder, ByGeometry, None };
+
+struct Pairing {
+  size_t remesh = 0;                 // index into the remesh's primitives
+  std::vector<size_t> originals;     // indices into the original's primitives (empty: unmatched)
+  PairingRule rule = PairingRule::None;
+  double meanDistance = 0.0;         // ByGeometry: mean sample distance to the chosen surface
+};
+
+struct PairingOptions {
+  // --pair REMESH_NAME=ORIGINAL_NAME: names are node or mesh names.
+  std::vector<std::pair<std::string, std::string>> explicitPairs;
+  size_t geometrySamples = 256;      // remesh vertices sampled for ByGeometry
+};
+
+// Rules, in order: explicit pairs; same node or mesh name; same order when the primitive counts
+// match; else by geometry. A remeshed primitive whose samples lie over several original
+// primitives (a remesher that merged the scene) is paired with all of them: the transfer then
+// gives each triangle the material of the surface it lies on.
+std::vector<Pairing> pairPrimitives(const std::vector<MeshPrimitive>& originals,
+                                    const std::vector<MeshPrimitive>& remeshed,
+                                    const PairingOptions& options);
+
+const char* pairingRuleName(PairingRule rule);
+
+}  // namespace uvp

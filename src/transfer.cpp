@@ -1,0 +1,183 @@
+// The transfer entry point: validates the inputs, matches every target vertex on the original,
+// then hands over to the chosen seam treatment and fit. Reads like the pipeline it runs.
+#include "uvpreserve/transfer.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <string>
+
+#include "transfer_internal.h"
+
+namespace uvp {
+
+namespace {
+
+Status checkMesh(const char* what, size_t vertexCount, const std::vector<uint32_t>& indices) {
+  if (indices.size() % 3 != 0)
+    return Status::error(ErrorKind::InvalidInput, std::string(what) + ": index count is not a multiple of 3");
+  for (uint32_t i : indices)
+    if (i >= vertexCount)
+      return Status::error(ErrorKind::InvalidInput, std::string(what) + ": index " + std::to_string(i) +
+                                                        " out of range (" + std::to_string(vertexCount) + " vertices)");
+  return Status::success();
+}
+
+bool finite(const glm::vec3& v) { return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z); }
+
+// Unmatched vertices take the mean UV of matched neighbours, spreading inwards ring by ring, so
+// a patch beyond maxDistance still gets a continuous (if approximate) UV.
+size_t fillUnmatched(const TargetMesh& target, std::vector<detail::Match>& matches,
+                     std::vector<glm::dvec2>& uvs, std::vector<bool>& known) {
+  size_t unmatched = std::count(known.begin(), known.end(), false);
+  if (unmatched == 0 || unmatched == known.size()) return unmatched;
+  std::vector<std::vector<uint32_t>> adj(target.positions.size());
+  for (size_t t = 0; t + 2 < target.indices.size(); t += 3)
+    for (int k = 0; k < 3; ++k) {
+      adj[target.indices[t + k]].push_back(target.indices[t + (k + 1) % 3]);
+      adj[target.indices[t + (k + 1) % 3]].push_back(target.indices[t + k]);
+    }
+  for (bool changed = true; changed;) {
+    changed = false;
+    std::vector<bool> next = known;
+    for (size_t v = 0; v < known.size(); ++v) {
+      if (known[v]) continue;
+      glm::dvec2 sum(0.0);
+      int n = 0;
+      uint32_t donor = UINT32_MAX;
+      for (uint32_t w : adj[v])
+        if (known[w]) { sum += uvs[w]; ++n; donor = std::min(donor, w); }
+      if (n == 0) continue;
+      uvs[v] = sum / double(n);
+      matches[v].triangle = matches[donor].triangle;  // for the material vote only
+      matches[v].barycentric = glm::dvec3(1.0 / 3);
+      next[v] = true;
+      changed = true;
+    }
+    known.swap(next);
+  }
+  return unmatched;
+}
+
+}  // namespace
+
+Status transferUVs(const SourceSurface& source, const TargetMesh& target,
+                   const TransferOptions& options, TransferResult& result) {
+  result = TransferResult{};
+  if (Status s = checkMesh("original", source.positions.size(), source.indices); !s) return s;
+  if (Status s = checkMesh("remesh", target.positions.size(), target.indices); !s) return s;
+  if (source.uvs.size() != source.positions.size())
+    return Status::error(ErrorKind::InvalidInput, "original: needs one UV per vertex");
+  if (!source.group.empty() && source.group.size() != source.indices.size() / 3)
+    return Status::error(ErrorKind::InvalidInput, "original: needs one group per triangle");
+  if (source.indices.empty()) return Status::error(ErrorKind::InvalidInput, "original: has no triangles");
+  for (const auto& p : source.positions)
+    if (!finite(p)) return Status::error(ErrorKind::InvalidInput, "original: non-finite position");
+  for (const auto& p : target.positions)
+    if (!finite(p)) return Status::error(ErrorKind::InvalidInput, "remesh: non-finite position");
+
+  const SurfaceIndex index(source.positions, source.indices);
+  const double diag = glm::length(index.boundsMax() - index.boundsMin());
+  const double maxDistance = options.maxDistance >= 0 ? options.maxDistance : 0.05 * diag;
+
+  std::vector<glm::dvec3> points(target.positions.begin(), target.positions.end());
+  std::vector<glm::dvec3> normals;
+  if (target.normals.size() == target.positions.size()) {
+    normals.assign(target.normals.begin(), target.normals.end());
+    for (auto& n : normals) {
+      double len = glm::length(n);
+      n = (std::isfinite(len) && len > 0) ? n / len : glm::dvec3(0.0);
+    }
+  } else {
+    normals = detail::vertexNormals(target.positions, target.indices);
+  }
+
+  // 1. Match every target vertex on the original.
+  std::vector<detail::Match> matches;
+  std::vector<glm::dvec2> uvs;
+  const bool paper = options.method != Method::Exact;
+  if (paper) {
+    detail::transferPaper(source, points, options.method == Method::PaperLinearScan, options.threads, uvs,
+                          matches);
+  } else {
+    detail::matchExact(source, index, points, normals, maxDistance, options.threads, matches);
+    uvs.assign(points.size(), glm::dvec2(0.0));
+    for (size_t i = 0; i < points.size(); ++i)
+      if (matches[i].valid()) uvs[i] = detail::interpolateUV(source, matches[i].triangle, matches[i].barycentric);
+  }
+  std::vector<bool> known(points.size());
+  double sumDistance = 0, maxSeen = 0;
+  size_t matchedCount = 0;
+  for (size_t i = 0; i < points.size(); ++i) {
+    known[i] = matches[i].valid();
+    if (known[i]) {
+      sumDistance += matches[i].distance;
+      maxSeen = std::max(maxSeen, matches[i].distance);
+      ++matchedCount;
+    }
+  }
+  std::vector<detail::Match> filledMatches = matches;
+  result.stats.unmatchedCorners = fillUnmatched(target, filledMatches, uvs, known);
+  result.stats.meanDistance = matchedCount ? sumDistance / double(matchedCount) : 0.0;
+  result.stats.maxDistance = maxSeen;
+  result.stats.targetVertices = target.positions.size();
+  result.stats.targetTriangles = target.indices.size() / 3;
+
+  const detail::Regions regions = detail::computeRegions(source);
+  const detail::SeamContext ctx{source, index, regions, target, normals, filledMatches, options, maxDistance};
+  // Seam-straddling target triangles: corners matched into different regions.
+  for (size_t t = 0; t + 2 < target.indices.size(); t += 3) {
+    uint32_t r[3];
+    bool ok = true;
+    for (int k = 0; k < 3; ++k) {
+      const auto& m = filledMatches[target.indices[t + k]];
+      ok = ok && m.valid();
+      r[k] = ok ? regions.ofTriangle[m.triangle] : 0;
+    }
+    if (ok && (r[0] != r[1] || r[1] != r[2])) result.stats.straddlingTriangles++;
+  }
+
+  // 2. Seams. The paper's method is the per-vertex baseline: it never splits.
+  const Seams seams = paper ? Seams::Off : options.seams;
+  if (seams == Seams::Off) {
+    result.positions = target.positions;
+    if (target.normals.size() == target.positions.size()) result.normals = target.normals;
+    result.uvs.resize(uvs.size());
+    for (size_t i = 0; i < uvs.size(); ++i) result.uvs[i] = glm::vec2(uvs[i]);
+    result.indices = target.indices;
+    result.sourceVertex.resize(target.positions.size());
+    result.matchDistance.resize(target.positions.size());
+    for (size_t i = 0; i < target.positions.size(); ++i) {
+      result.sourceVertex[i] = uint32_t(i);
+      result.matchDistance[i] = matches[i].valid() ? float(matches[i].distance) : -1.0f;
+    }
+    // Each triangle lies on the group most of its corners landed on (lowest id on a tie).
+    result.group.resize(target.indices.size() / 3, 0);
+    if (!source.group.empty()) {
+      for (size_t t = 0; t < result.group.size(); ++t) {
+        std::map<int, int> votes;
+        for (int k = 0; k < 3; ++k) {
+          const auto& m = filledMatches[target.indices[3 * t + k]];
+          if (m.valid()) votes[source.group[m.triangle]]++;
+        }
+        int best = source.group[0], bestVotes = 0;
+        for (auto& [g, v] : votes)
+          if (v > bestVotes) { best = g; bestVotes = v; }
+        result.group[t] = best;
+      }
+    }
+  } else if (seams == Seams::Split) {
+    detail::buildSplit(ctx, result);
+  } else {
+    detail::buildCut(ctx, result);
+  }
+
+  // 3. Fit.
+  if (!paper && options.fit == Fit::L2) detail::fitLeastSquares(ctx, result);
+
+  result.stats.outputVertices = result.positions.size();
+  result.stats.outputTriangles = result.indices.size() / 3;
+  return Status::success();
+}
+
+}  // namespace uvp

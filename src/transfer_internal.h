@@ -1,0 +1,86 @@
+// Internal pieces shared by the transfer stages (not part of the public API).
+#pragma once
+#include <glm/glm.hpp>
+#include <cstdint>
+#include <functional>
+#include <vector>
+
+#include "uvpreserve/surface_index.h"
+#include "uvpreserve/transfer.h"
+
+namespace uvp {
+namespace detail {
+
+// Runs body(i) for i in [0, n) on `threads` threads (0 = hardware). Each index is processed
+// exactly once, independently, so results never depend on the thread count.
+void parallelFor(size_t n, int threads, const std::function<void(size_t)>& body);
+
+// Where a target point lands on the original surface.
+struct Match {
+  uint32_t triangle = UINT32_MAX;  // original triangle, UINT32_MAX when unmatched
+  glm::dvec3 barycentric{0.0};
+  double distance = 0.0;
+  bool valid() const { return triangle != UINT32_MAX; }
+};
+
+// UV of the original at barycentric coordinates of one of its triangles (unclamped allowed).
+glm::dvec2 interpolateUV(const SourceSurface& s, uint32_t triangle, const glm::dvec3& bary);
+
+// Area-weighted per-vertex normals of a triangle mesh (unit length; zero for isolated vertices).
+std::vector<glm::dvec3> vertexNormals(const std::vector<glm::vec3>& positions,
+                                      const std::vector<uint32_t>& indices);
+// Unit normal of a triangle (zero when degenerate).
+glm::dvec3 triangleNormal(const glm::dvec3& a, const glm::dvec3& b, const glm::dvec3& c);
+
+// Exact matching: the closest point on the original for every point, through the index.
+// pointNormals (optional, may be empty) enables the fold-aware choice between nearby sheets:
+// among hits within a tolerance of the nearest, those whose face normal opposes the point's
+// normal are rejected. Hits farther than maxDistance are left unmatched.
+void matchExact(const SourceSurface& s, const SurfaceIndex& index,
+                const std::vector<glm::dvec3>& points, const std::vector<glm::dvec3>& pointNormals,
+                double maxDistance, int threads, std::vector<Match>& matches);
+
+// The paper's Algorithm 1 for every point. Fills, per point, the UV and the face it used
+// (matches[i].barycentric holds the percentages as (1 - Pct1 - Pct2, Pct1, Pct2)).
+// linearScan: find the nearest original vertex by the paper's O(n*m) scan instead of a kd-tree.
+void transferPaper(const SourceSurface& s, const std::vector<glm::dvec3>& points, bool linearScan,
+                   int threads, std::vector<glm::dvec2>& uvs, std::vector<Match>& matches);
+
+// The two percentages of Algorithm 1 (lines 7-13) of p in face (a, b, c): p is projected onto
+// the face's plane, lines through it parallel to edges ac and ab meet edges ab and ac.
+glm::dvec2 paperPercentages(const glm::dvec3& p, const glm::dvec3& a, const glm::dvec3& b,
+                            const glm::dvec3& c);
+// Lines 15-18: the point where the parallels through the percentages meet in UV space.
+glm::dvec2 paperUV(const glm::dvec2& pct, const glm::dvec2& ua, const glm::dvec2& ub,
+                   const glm::dvec2& uc);
+
+// Regions of the original: parts of a UV chart reachable without crossing a seam edge. Built on
+// welded positions, so glTF's duplicated seam vertices connect their triangles geometrically;
+// an edge is a seam when the two triangles' UVs at its ends disagree.
+struct Regions {
+  std::vector<uint32_t> ofTriangle;  // region id per original triangle
+  uint32_t count = 0;
+};
+Regions computeRegions(const SourceSurface& s);
+
+// Inputs shared by the seam-aware builders.
+struct SeamContext {
+  const SourceSurface& source;
+  const SurfaceIndex& index;
+  const Regions& regions;
+  const TargetMesh& target;
+  const std::vector<glm::dvec3>& targetNormals;  // per target vertex
+  const std::vector<Match>& vertexMatches;       // per target vertex
+  const TransferOptions& options;
+  double maxDistance;
+};
+// --seams split and --seams cut: fills result (positions, normals, uvs, indices, group,
+// sourceVertex, matchDistance) and the seam statistics.
+void buildSplit(const SeamContext& ctx, TransferResult& result);
+void buildCut(const SeamContext& ctx, TransferResult& result);
+
+// --fit l2: least-squares corner UVs per region against the original's UVs at sample points.
+void fitLeastSquares(const SeamContext& ctx, TransferResult& result);
+
+}  // namespace detail
+}  // namespace uvp
