@@ -93,14 +93,16 @@ Status transferUVs(const SourceSurface& source, const TargetMesh& target,
   }
 
   // 1. Match every target vertex on the original.
-  std::vector<detail::Match> matches;
+  const detail::Matcher matcher(index, maxDistance);
+  std::vector<detail::Match> matches(points.size());
   std::vector<glm::dvec2> uvs;
   const bool paper = options.method != Method::Exact;
   if (paper) {
     detail::transferPaper(source, points, options.method == Method::PaperLinearScan, options.threads, uvs,
                           matches);
   } else {
-    detail::matchExact(source, index, points, normals, maxDistance, options.threads, matches);
+    detail::parallelFor(points.size(), options.threads,
+                        [&](size_t i) { matches[i] = matcher.match(points[i], normals[i]); });
     uvs.assign(points.size(), glm::dvec2(0.0));
     for (size_t i = 0; i < points.size(); ++i)
       if (matches[i].valid()) uvs[i] = detail::interpolateUV(source, matches[i].triangle, matches[i].barycentric);
@@ -124,7 +126,7 @@ Status transferUVs(const SourceSurface& source, const TargetMesh& target,
   result.stats.targetTriangles = target.indices.size() / 3;
 
   const detail::Regions regions = detail::computeRegions(source);
-  const detail::SeamContext ctx{source, index, regions, target, normals, filledMatches, options, maxDistance};
+  const detail::SeamContext ctx{source, index, regions, target, normals, filledMatches, options, matcher};
   // Seam-straddling target triangles: corners matched into different regions.
   for (size_t t = 0; t + 2 < target.indices.size(); t += 3) {
     uint32_t r[3];
@@ -139,6 +141,7 @@ Status transferUVs(const SourceSurface& source, const TargetMesh& target,
 
   // 2. Seams. The paper's method is the per-vertex baseline: it never splits.
   const Seams seams = paper ? Seams::Off : options.seams;
+  std::vector<uint32_t> triangleRegion;
   if (seams == Seams::Off) {
     result.positions = target.positions;
     if (target.normals.size() == target.positions.size()) result.normals = target.normals;
@@ -166,14 +169,24 @@ Status transferUVs(const SourceSurface& source, const TargetMesh& target,
         result.group[t] = best;
       }
     }
+    // The region a triangle lies in, for the fit: where most of its corners landed.
+    triangleRegion.resize(result.group.size());
+    for (size_t t = 0; t < triangleRegion.size(); ++t) {
+      uint32_t r[3];
+      for (int k = 0; k < 3; ++k) {
+        const auto& m = filledMatches[target.indices[3 * t + k]];
+        r[k] = m.valid() ? regions.ofTriangle[m.triangle] : UINT32_MAX;
+      }
+      triangleRegion[t] = (r[1] == r[2]) ? r[1] : r[0];
+    }
   } else if (seams == Seams::Split) {
-    detail::buildSplit(ctx, result);
+    detail::buildSplit(ctx, result, triangleRegion);
   } else {
-    detail::buildCut(ctx, result);
+    detail::buildCut(ctx, result, triangleRegion);
   }
 
   // 3. Fit.
-  if (!paper && options.fit == Fit::L2) detail::fitLeastSquares(ctx, result);
+  if (!paper && options.fit == Fit::L2) detail::fitLeastSquares(ctx, triangleRegion, result);
 
   result.stats.outputVertices = result.positions.size();
   result.stats.outputTriangles = result.indices.size() / 3;

@@ -38,16 +38,6 @@ std::vector<glm::dvec3> vertexNormals(const std::vector<glm::vec3>& positions,
 }
 
 namespace {
-
-// Candidates within this much of the nearest distance compete on normal agreement. The slack
-// has an absolute part so that points lying exactly on a sheet (distance 0) still see a sheet
-// just behind them, and a relative part for remeshes that float above the original.
-struct FoldRule {
-  double absoluteSlack;
-  double relativeSlack = 0.5;
-  double opposingDot = 0.0;  // a face whose normal has dot < this with the point's is rejected
-};
-
 Match toMatch(const SurfaceHit& h) {
   Match m;
   m.triangle = h.triangle;
@@ -55,49 +45,51 @@ Match toMatch(const SurfaceHit& h) {
   m.distance = std::sqrt(h.distanceSquared);
   return m;
 }
-
 }  // namespace
 
-void matchExact(const SourceSurface& s, const SurfaceIndex& index,
+Matcher::Matcher(const SurfaceIndex& index, double maxDistance)
+    : index_(index), maxDistance_(maxDistance) {
+  faceNormals_.resize(index.triangleCount());
+  for (size_t t = 0; t < faceNormals_.size(); ++t)
+    faceNormals_[t] = triangleNormal(index.corner(uint32_t(t), 0), index.corner(uint32_t(t), 1),
+                                     index.corner(uint32_t(t), 2));
+  // Candidates within this much of the nearest distance compete on normal agreement. The
+  // absolute part lets a point lying exactly on one sheet (distance 0) still see the sheet just
+  // behind it; the relative part serves remeshes that float above the original.
+  absoluteSlack_ = 1e-3 * glm::length(index.boundsMax() - index.boundsMin());
+}
+
+Match Matcher::matchIf(const glm::dvec3& p, const std::function<bool(uint32_t)>& accept) const {
+  SurfaceHit h = index_.closestIf(p, accept);
+  return h.valid() ? toMatch(h) : Match{};
+}
+
+Match Matcher::match(const glm::dvec3& p, const glm::dvec3& n) const {
+  SurfaceHit nearest = index_.closest(p);
+  if (!nearest.valid()) return {};
+  const double d = std::sqrt(nearest.distanceSquared);
+  if (d > maxDistance_) return {};
+  auto agrees = [&](uint32_t tri) {
+    const glm::dvec3& fn = faceNormals_[tri];
+    return glm::dot(fn, fn) == 0.0 || glm::dot(fn, n) >= 0.0;
+  };
+  if (glm::dot(n, n) == 0.0 || agrees(nearest.triangle)) return toMatch(nearest);
+  // The nearest face opposes the point's normal: the other sheet of a thin shell or a fold
+  // may be just behind it. Take an agreeing face if one is nearly as close.
+  const double radius = std::min(d * 1.5 + absoluteSlack_, maxDistance_);
+  SurfaceHit alt = index_.closestIf(p, agrees);
+  if (alt.valid() && std::sqrt(alt.distanceSquared) <= radius) return toMatch(alt);
+  return toMatch(nearest);
+}
+
+void matchExact(const SourceSurface&, const SurfaceIndex& index,
                 const std::vector<glm::dvec3>& points, const std::vector<glm::dvec3>& pointNormals,
                 double maxDistance, int threads, std::vector<Match>& matches) {
   matches.assign(points.size(), Match{});
-  const size_t triCount = s.indices.size() / 3;
-  std::vector<glm::dvec3> faceNormals(triCount);
-  for (size_t t = 0; t < triCount; ++t)
-    faceNormals[t] = triangleNormal(index.corner(uint32_t(t), 0), index.corner(uint32_t(t), 1),
-                                    index.corner(uint32_t(t), 2));
-  const double diag = glm::length(index.boundsMax() - index.boundsMin());
-  FoldRule rule{1e-3 * diag};
-  const bool foldAware = pointNormals.size() == points.size();
-
+  Matcher matcher(index, maxDistance);
+  const bool withNormals = pointNormals.size() == points.size();
   parallelFor(points.size(), threads, [&](size_t i) {
-    const glm::dvec3& p = points[i];
-    SurfaceHit nearest = index.closest(p);
-    if (!nearest.valid()) return;
-    double d = std::sqrt(nearest.distanceSquared);
-    if (d > maxDistance) return;
-    if (!foldAware || glm::dot(pointNormals[i], pointNormals[i]) == 0.0) {
-      matches[i] = toMatch(nearest);
-      return;
-    }
-    const glm::dvec3& n = pointNormals[i];
-    auto agrees = [&](uint32_t tri) {
-      const glm::dvec3& fn = faceNormals[tri];
-      return glm::dot(fn, fn) == 0.0 || glm::dot(fn, n) >= rule.opposingDot;
-    };
-    if (agrees(nearest.triangle)) {
-      matches[i] = toMatch(nearest);
-      return;
-    }
-    // The nearest face opposes the point's normal: look for an agreeing face nearby (the other
-    // sheet of a thin shell or fold). Only when none is close enough keep the nearest.
-    double radius = d * (1 + rule.relativeSlack) + rule.absoluteSlack;
-    SurfaceHit alt = index.closestIf(p, agrees);
-    if (alt.valid() && std::sqrt(alt.distanceSquared) <= std::min(radius, maxDistance))
-      matches[i] = toMatch(alt);
-    else
-      matches[i] = toMatch(nearest);
+    matches[i] = matcher.match(points[i], withNormals ? pointNormals[i] : glm::dvec3(0.0));
   });
 }
 

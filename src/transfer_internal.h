@@ -32,10 +32,27 @@ std::vector<glm::dvec3> vertexNormals(const std::vector<glm::vec3>& positions,
 // Unit normal of a triangle (zero when degenerate).
 glm::dvec3 triangleNormal(const glm::dvec3& a, const glm::dvec3& b, const glm::dvec3& c);
 
-// Exact matching: the closest point on the original for every point, through the index.
-// pointNormals (optional, may be empty) enables the fold-aware choice between nearby sheets:
-// among hits within a tolerance of the nearest, those whose face normal opposes the point's
-// normal are rejected. Hits farther than maxDistance are left unmatched.
+// Exact matching: the closest point on the original, fold-aware. Where the surface folds or two
+// sheets lie close, the nearest point can be on the wrong sheet: among hits within a tolerance
+// of the nearest, faces whose normal opposes the point's normal are rejected.
+class Matcher {
+ public:
+  Matcher(const SurfaceIndex& index, double maxDistance);
+  // normal may be zero (no preference). Unmatched when nothing lies within maxDistance.
+  Match match(const glm::dvec3& p, const glm::dvec3& normal) const;
+  // The closest point among triangles accepted by `accept`, without distance bound.
+  Match matchIf(const glm::dvec3& p, const std::function<bool(uint32_t)>& accept) const;
+  const glm::dvec3& faceNormal(uint32_t tri) const { return faceNormals_[tri]; }
+  const SurfaceIndex& index() const { return index_; }
+
+ private:
+  const SurfaceIndex& index_;
+  double maxDistance_;
+  double absoluteSlack_;
+  std::vector<glm::dvec3> faceNormals_;
+};
+
+// matchExact: Matcher::match for every point, in parallel. pointNormals may be empty.
 void matchExact(const SourceSurface& s, const SurfaceIndex& index,
                 const std::vector<glm::dvec3>& points, const std::vector<glm::dvec3>& pointNormals,
                 double maxDistance, int threads, std::vector<Match>& matches);
@@ -72,15 +89,18 @@ struct SeamContext {
   const std::vector<glm::dvec3>& targetNormals;  // per target vertex
   const std::vector<Match>& vertexMatches;       // per target vertex
   const TransferOptions& options;
-  double maxDistance;
+  const Matcher& matcher;
 };
 // --seams split and --seams cut: fills result (positions, normals, uvs, indices, group,
 // sourceVertex, matchDistance) and the seam statistics.
-void buildSplit(const SeamContext& ctx, TransferResult& result);
-void buildCut(const SeamContext& ctx, TransferResult& result);
+// triangleRegion receives the region of every output triangle.
+void buildSplit(const SeamContext& ctx, TransferResult& result, std::vector<uint32_t>& triangleRegion);
+void buildCut(const SeamContext& ctx, TransferResult& result, std::vector<uint32_t>& triangleRegion);
 
 // --fit l2: least-squares corner UVs per region against the original's UVs at sample points.
-void fitLeastSquares(const SeamContext& ctx, TransferResult& result);
+// Vertices lying on the original (match distance ~0) keep their exact UVs.
+void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triangleRegion,
+                     TransferResult& result);
 
 }  // namespace detail
 }  // namespace uvp

@@ -14,6 +14,7 @@
 #include <algorithm>
 #include <limits>
 #include <map>
+#include <memory>
 
 #include "uvpreserve/closest_point.h"
 #include "transfer_internal.h"

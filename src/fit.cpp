@@ -1,0 +1,177 @@
+// --fit l2: least-squares corner UVs. Taking each corner's UV at its own closest point is exact
+// only where the remesh lies on the original; where it floats off the surface or its triangles
+// are large, linear interpolation of the corner UVs drifts from the texture underneath. We choose
+// the corner UVs that minimise the squared UV error at sample points inside every output
+// triangle against the original's UV at their closest points (restricted to the triangle's own
+// region, so no sample pulls across a seam). Each vertex's own closest-point UV enters as one
+// more sample, which keeps the system well posed; vertices lying on the original stay fixed.
+// Vertices are already split per region, so the system decouples per region; one conjugate
+// gradient solve over all of them is the same thing.
+#include <algorithm>
+#include <cmath>
+
+#include "transfer_internal.h"
+
+namespace uvp {
+namespace detail {
+
+namespace {
+
+// Interior and edge sample points (barycentric) with their weights.
+struct Sample { glm::dvec3 b; double w; };
+const Sample kSamples[] = {
+    {{1.0 / 3, 1.0 / 3, 1.0 / 3}, 1.0}, {{0.6, 0.2, 0.2}, 1.0}, {{0.2, 0.6, 0.2}, 1.0},
+    {{0.2, 0.2, 0.6}, 1.0},             {{0.5, 0.5, 0.0}, 0.5}, {{0.0, 0.5, 0.5}, 0.5},
+    {{0.5, 0.0, 0.5}, 0.5},
+};
+constexpr int kSampleCount = sizeof(kSamples) / sizeof(kSamples[0]);
+
+// Symmetric sparse matrix in CSR form built from (row, col, value) contributions.
+struct Sparse {
+  std::vector<uint32_t> start, col;
+  std::vector<double> val;
+  void multiply(const std::vector<double>& x, std::vector<double>& y) const {
+    y.assign(x.size(), 0.0);
+    for (size_t r = 0; r + 1 < start.size(); ++r) {
+      double s = 0;
+      for (uint32_t k = start[r]; k < start[r + 1]; ++k) s += val[k] * x[col[k]];
+      y[r] = s;
+    }
+  }
+};
+
+// Jacobi-preconditioned conjugate gradient on an SPD system.
+void solveCG(const Sparse& A, const std::vector<double>& diag, const std::vector<double>& b,
+             std::vector<double>& x) {
+  const size_t n = b.size();
+  std::vector<double> r(n), z(n), p(n), q(n);
+  A.multiply(x, q);
+  double bnorm = 0;
+  for (size_t i = 0; i < n; ++i) { r[i] = b[i] - q[i]; bnorm += b[i] * b[i]; }
+  if (bnorm == 0) bnorm = 1;
+  for (size_t i = 0; i < n; ++i) z[i] = r[i] / diag[i];
+  p = z;
+  double rz = 0;
+  for (size_t i = 0; i < n; ++i) rz += r[i] * z[i];
+  for (int it = 0; it < 500; ++it) {
+    double rr = 0;
+    for (size_t i = 0; i < n; ++i) rr += r[i] * r[i];
+    if (rr <= 1e-24 * bnorm) break;
+    A.multiply(p, q);
+    double pq = 0;
+    for (size_t i = 0; i < n; ++i) pq += p[i] * q[i];
+    if (!(pq > 0)) break;
+    double alpha = rz / pq;
+    for (size_t i = 0; i < n; ++i) { x[i] += alpha * p[i]; r[i] -= alpha * q[i]; }
+    for (size_t i = 0; i < n; ++i) z[i] = r[i] / diag[i];
+    double rzNew = 0;
+    for (size_t i = 0; i < n; ++i) rzNew += r[i] * z[i];
+    double beta = rzNew / rz;
+    rz = rzNew;
+    for (size_t i = 0; i < n; ++i) p[i] = z[i] + beta * p[i];
+  }
+}
+
+}  // namespace
+
+void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triangleRegion,
+                     TransferResult& out) {
+  const size_t nv = out.positions.size(), nt = out.indices.size() / 3;
+  if (nv == 0 || nt == 0) return;
+  const auto& regionOf = ctx.regions.ofTriangle;
+  const double diag = glm::length(ctx.index.boundsMax() - ctx.index.boundsMin());
+  const double exactDistance = 1e-6 * diag;
+
+  // Targets at every sample, computed in parallel (each independent).
+  std::vector<glm::dvec2> target(nt * kSampleCount);
+  std::vector<char> haveTarget(nt * kSampleCount, 0);
+  parallelFor(nt, ctx.options.threads, [&](size_t t) {
+    const uint32_t* v = &out.indices[3 * t];
+    glm::dvec3 P[3] = {glm::dvec3(out.positions[v[0]]), glm::dvec3(out.positions[v[1]]),
+                       glm::dvec3(out.positions[v[2]])};
+    glm::dvec3 n = triangleNormal(P[0], P[1], P[2]);
+    const uint32_t region = triangleRegion[t];
+    if (region == UINT32_MAX) return;
+    for (int s = 0; s < kSampleCount; ++s) {
+      glm::dvec3 p = P[0] * kSamples[s].b.x + P[1] * kSamples[s].b.y + P[2] * kSamples[s].b.z;
+      Match m = ctx.matcher.match(p, n);
+      if (!m.valid()) continue;
+      if (regionOf[m.triangle] != region)
+        m = ctx.matcher.matchIf(p, [&](uint32_t tri) { return regionOf[tri] == region; });
+      if (!m.valid()) continue;
+      target[t * kSampleCount + s] = interpolateUV(ctx.source, m.triangle, m.barycentric);
+      haveTarget[t * kSampleCount + s] = 1;
+    }
+  });
+
+  // Unknowns: vertices not lying on the original. Exact ones are constants.
+  std::vector<int64_t> unknown(nv, -1);
+  size_t nu = 0;
+  for (size_t v = 0; v < nv; ++v) {
+    bool exact = out.matchDistance[v] >= 0 && out.matchDistance[v] <= exactDistance;
+    if (!exact) unknown[v] = int64_t(nu++);
+  }
+  if (nu == 0) return;
+
+  // Normal equations, assembled as per-row maps of (col -> value), then CSR.
+  std::vector<std::vector<std::pair<uint32_t, double>>> rows(nu);
+  std::vector<double> bu(nu, 0.0), bv(nu, 0.0);
+  auto addRow = [&](const uint32_t* verts, const double* w, int k, const glm::dvec2& rhs, double weight) {
+    glm::dvec2 r = rhs;
+    for (int i = 0; i < k; ++i)
+      if (unknown[verts[i]] < 0) r -= w[i] * glm::dvec2(out.uvs[verts[i]]);
+    for (int i = 0; i < k; ++i) {
+      int64_t ui = unknown[verts[i]];
+      if (ui < 0) continue;
+      bu[ui] += weight * w[i] * r.x;
+      bv[ui] += weight * w[i] * r.y;
+      for (int j = 0; j < k; ++j) {
+        int64_t uj = unknown[verts[j]];
+        if (uj >= 0) rows[ui].push_back({uint32_t(uj), weight * w[i] * w[j]});
+      }
+    }
+  };
+  for (size_t t = 0; t < nt; ++t)
+    for (int s = 0; s < kSampleCount; ++s) {
+      if (!haveTarget[t * kSampleCount + s]) continue;
+      double w[3] = {kSamples[s].b.x, kSamples[s].b.y, kSamples[s].b.z};
+      addRow(&out.indices[3 * t], w, 3, target[t * kSampleCount + s], kSamples[s].w);
+    }
+  // Each vertex's own closest-point UV: its current value (point fit, cut or split result).
+  for (size_t v = 0; v < nv; ++v) {
+    if (unknown[v] < 0) continue;
+    uint32_t vv = uint32_t(v);
+    double one = 1.0;
+    addRow(&vv, &one, 1, glm::dvec2(out.uvs[v]), 0.5);
+  }
+  Sparse A;
+  A.start.assign(nu + 1, 0);
+  std::vector<double> diagonal(nu, 1e-30);
+  for (size_t r = 0; r < nu; ++r) {
+    auto& row = rows[r];
+    std::sort(row.begin(), row.end(), [](auto& a, auto& b) { return a.first < b.first; });
+    size_t w = 0;
+    for (size_t i = 0; i < row.size(); ++i) {
+      if (w > 0 && row[w - 1].first == row[i].first) row[w - 1].second += row[i].second;
+      else row[w++] = row[i];
+    }
+    row.resize(w);
+    A.start[r + 1] = A.start[r] + uint32_t(w);
+    for (auto& [c, val] : row) {
+      A.col.push_back(c);
+      A.val.push_back(val);
+      if (c == r) diagonal[r] = val;
+    }
+  }
+  std::vector<double> xu(nu), xv(nu);
+  for (size_t v = 0; v < nv; ++v)
+    if (unknown[v] >= 0) { xu[unknown[v]] = out.uvs[v].x; xv[unknown[v]] = out.uvs[v].y; }
+  solveCG(A, diagonal, bu, xu);
+  solveCG(A, diagonal, bv, xv);
+  for (size_t v = 0; v < nv; ++v)
+    if (unknown[v] >= 0 && std::isfinite(xu[unknown[v]]) && std::isfinite(xv[unknown[v]]))
+      out.uvs[v] = glm::vec2(float(xu[unknown[v]]), float(xv[unknown[v]]));
+}
+
+}  // namespace detail
+}  // namespace uvp

@@ -1,0 +1,135 @@
+// The texel-error measurement (definition in include/uvpreserve/quality.h). It uses the plain
+// closest point, with no fold or region preference: it is the ruler, not the method.
+#include "uvpreserve/quality.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "transfer_internal.h"
+
+namespace uvp {
+
+namespace {
+
+const glm::dvec3 kSamples[4] = {{1.0 / 3, 1.0 / 3, 1.0 / 3}, {0.6, 0.2, 0.2}, {0.2, 0.6, 0.2}, {0.2, 0.2, 0.6}};
+
+double wrapDelta(double d, bool repeat) {
+  return repeat ? d - std::round(d) : d;
+}
+
+glm::dvec2 applyTransform(const TextureSpace& ts, const glm::dvec2& uv) {
+  if (!ts.hasTransform) return uv;
+  glm::dvec3 r = ts.transform * glm::dvec3(uv, 1.0);
+  return {r.x, r.y};
+}
+
+}  // namespace
+
+std::vector<double> sampleTexelErrors(const SourceSurface& source, const std::vector<TextureSpace>& groupSpaces,
+                                      const std::vector<glm::vec3>& positions, const std::vector<glm::vec2>& uvs,
+                                      const std::vector<uint32_t>& indices, int threads) {
+  const size_t nt = indices.size() / 3;
+  std::vector<double> errors(nt * 4, std::numeric_limits<double>::infinity());
+  if (uvs.size() != positions.size() || source.indices.empty()) return errors;
+  const SurfaceIndex index(source.positions, source.indices);
+  const TextureSpace fallback;
+  detail::parallelFor(nt, threads, [&](size_t t) {
+    const uint32_t* v = &indices[3 * t];
+    for (int s = 0; s < 4; ++s) {
+      const glm::dvec3& b = kSamples[s];
+      glm::dvec3 p = glm::dvec3(positions[v[0]]) * b.x + glm::dvec3(positions[v[1]]) * b.y +
+                     glm::dvec3(positions[v[2]]) * b.z;
+      glm::dvec2 uv = glm::dvec2(uvs[v[0]]) * b.x + glm::dvec2(uvs[v[1]]) * b.y + glm::dvec2(uvs[v[2]]) * b.z;
+      SurfaceHit hit = index.closest(p);
+      if (!hit.valid()) continue;
+      glm::dvec2 truth = detail::interpolateUV(source, hit.triangle, hit.barycentric);
+      int g = source.group.empty() ? 0 : source.group[hit.triangle];
+      const TextureSpace& ts = (g >= 0 && size_t(g) < groupSpaces.size()) ? groupSpaces[g] : fallback;
+      glm::dvec2 a = applyTransform(ts, uv), e = applyTransform(ts, truth);
+      double du = wrapDelta(a.x - e.x, ts.repeatU) * ts.width;
+      double dv = wrapDelta(a.y - e.y, ts.repeatV) * ts.height;
+      errors[t * 4 + s] = std::sqrt(du * du + dv * dv);
+    }
+  });
+  return errors;
+}
+
+TexelErrorStats summarizeTexelErrors(std::vector<double> errors) {
+  TexelErrorStats st;
+  st.samples = errors.size();
+  if (errors.empty()) return st;
+  std::sort(errors.begin(), errors.end());
+  auto rank = [&](double q) {
+    size_t k = size_t(std::ceil(q * double(errors.size())));
+    return errors[std::min(errors.size() - 1, k == 0 ? 0 : k - 1)];
+  };
+  st.median = rank(0.5);
+  st.p90 = rank(0.9);
+  st.p99 = rank(0.99);
+  st.max = errors.back();
+  size_t over1 = 0, over10 = 0;
+  for (double e : errors) {
+    over1 += e > 1.0;
+    over10 += e > 10.0;
+  }
+  st.shareOver1 = double(over1) / double(errors.size());
+  st.shareOver10 = double(over10) / double(errors.size());
+  return st;
+}
+
+TexelErrorStats measureTexelError(const LoadedScene& original, const std::vector<OutputPrimitive>& output,
+                                  int threads) {
+  SourceSurface source;
+  std::vector<TextureSpace> spaces;
+  std::vector<int> groupOfMaterial(original.materials.size() + 1, -1);
+  for (const MeshPrimitive& p : original.primitives) {
+    if (p.uvs.size() != p.positions.size()) continue;
+    size_t slot = p.material >= 0 ? size_t(p.material) : original.materials.size();
+    if (groupOfMaterial[slot] < 0) {
+      groupOfMaterial[slot] = int(spaces.size());
+      TextureSpace ts;
+      if (p.material >= 0) {
+        const MaterialInfo& m = original.materials[size_t(p.material)];
+        if (m.baseColorWidth > 0 && m.baseColorHeight > 0) {
+          ts.width = m.baseColorWidth;
+          ts.height = m.baseColorHeight;
+        }
+        ts.repeatU = m.repeatU;
+        ts.repeatV = m.repeatV;
+        ts.hasTransform = m.hasTextureTransform;
+        ts.transform = m.textureTransform;
+      }
+      spaces.push_back(ts);
+    }
+    uint32_t base = uint32_t(source.positions.size());
+    source.positions.insert(source.positions.end(), p.positions.begin(), p.positions.end());
+    source.uvs.insert(source.uvs.end(), p.uvs.begin(), p.uvs.end());
+    for (uint32_t i : p.indices) source.indices.push_back(base + i);
+    source.group.insert(source.group.end(), p.indices.size() / 3, groupOfMaterial[slot]);
+  }
+  std::vector<double> all;
+  for (const OutputPrimitive& o : output) {
+    std::vector<double> e = sampleTexelErrors(source, spaces, o.positions, o.uvs, o.indices, threads);
+    all.insert(all.end(), e.begin(), e.end());
+  }
+  return summarizeTexelErrors(std::move(all));
+}
+
+double straddlingShare(const SourceSurface& source, const std::vector<glm::vec3>& positions,
+                       const std::vector<uint32_t>& indices) {
+  if (indices.empty() || source.indices.empty()) return 0.0;
+  const SurfaceIndex index(source.positions, source.indices);
+  const detail::Regions regions = detail::computeRegions(source);
+  std::vector<uint32_t> vreg(positions.size());
+  detail::parallelFor(positions.size(), 0, [&](size_t v) {
+    SurfaceHit h = index.closest(glm::dvec3(positions[v]));
+    vreg[v] = h.valid() ? regions.ofTriangle[h.triangle] : UINT32_MAX;
+  });
+  size_t straddling = 0;
+  for (size_t t = 0; t + 2 < indices.size(); t += 3)
+    straddling += vreg[indices[t]] != vreg[indices[t + 1]] || vreg[indices[t + 1]] != vreg[indices[t + 2]];
+  return double(straddling) / double(indices.size() / 3);
+}
+
+}  // namespace uvp

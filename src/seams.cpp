@@ -1,0 +1,449 @@
+// Seams: the paper's first failure (its Figure 10). One UV per remesh vertex cannot be right
+// inside a remesh triangle whose corners land in different parts of the UV atlas: the renderer
+// interpolates across the gap between charts. We find the original's regions (parts of a chart
+// reachable without crossing a seam edge) and either
+//   split: give every remesh triangle all its corner UVs from one region, splitting vertices, or
+//   cut:   split remesh triangles along the original's seams so each piece lies in one region.
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <numeric>
+#include <tuple>
+#include <unordered_map>
+
+#include "uvpreserve/closest_point.h"
+#include "transfer_internal.h"
+
+namespace uvp {
+namespace detail {
+
+namespace {
+
+constexpr uint32_t kNoRegion = UINT32_MAX;
+
+struct UnionFind {
+  std::vector<uint32_t> parent;
+  explicit UnionFind(size_t n) : parent(n) { std::iota(parent.begin(), parent.end(), 0u); }
+  uint32_t find(uint32_t x) {
+    while (parent[x] != x) x = parent[x] = parent[parent[x]];
+    return x;
+  }
+  void unite(uint32_t a, uint32_t b) {
+    a = find(a);
+    b = find(b);
+    if (a != b) parent[std::max(a, b)] = std::min(a, b);
+  }
+};
+
+struct PositionHash {
+  size_t operator()(const glm::vec3& p) const {
+    uint32_t h[3];
+    std::memcpy(h, &p, sizeof h);
+    return (size_t(h[0]) * 73856093u) ^ (size_t(h[1]) * 19349663u) ^ (size_t(h[2]) * 83492791u);
+  }
+};
+
+bool sameUV(const glm::vec2& a, const glm::vec2& b) {
+  return std::abs(a.x - b.x) <= 1e-6f * (1 + std::abs(a.x)) && std::abs(a.y - b.y) <= 1e-6f * (1 + std::abs(a.y));
+}
+
+// Output vertices are created once per (kind, id, region) and numbered in creation order.
+struct VertexKey {
+  uint8_t kind;  // 0 corner (id = target vertex), 1 edge crossing (id = edge*64+j), 2 centre (id = triangle)
+  uint64_t id;
+  uint32_t region;
+  bool operator==(const VertexKey& o) const { return kind == o.kind && id == o.id && region == o.region; }
+};
+struct VertexKeyHash {
+  size_t operator()(const VertexKey& k) const {
+    return std::hash<uint64_t>()(k.id * 31 + k.kind) ^ (size_t(k.region) * 0x9E3779B97F4A7C15ull);
+  }
+};
+
+// Accumulates output vertices; UVs of new vertices are computed afterwards, in parallel.
+struct OutputBuilder {
+  const SeamContext& ctx;
+  TransferResult& out;
+  std::unordered_map<VertexKey, uint32_t, VertexKeyHash> ids;
+  // A new vertex's UV comes from one original face's affine map (face != UINT32_MAX), or from
+  // the nearest face of `region`.
+  struct Pending { uint32_t vertex; uint32_t region; bool extend; uint32_t face; };
+  std::vector<Pending> pending;
+  bool withNormals;
+
+  OutputBuilder(const SeamContext& c, TransferResult& r)
+      : ctx(c), out(r), withNormals(c.target.normals.size() == c.target.positions.size()) {}
+
+  uint32_t add(const VertexKey& key, const glm::dvec3& p, const glm::dvec3& n, uint32_t source,
+               const glm::dvec2* uv, float distance, bool extend, uint32_t face = UINT32_MAX) {
+    auto it = ids.find(key);
+    if (it != ids.end()) return it->second;
+    uint32_t id = uint32_t(out.positions.size());
+    ids.emplace(key, id);
+    out.positions.push_back(glm::vec3(p));
+    if (withNormals) out.normals.push_back(glm::vec3(n));
+    out.sourceVertex.push_back(source);
+    out.uvs.push_back(uv ? glm::vec2(*uv) : glm::vec2(0.0f));
+    out.matchDistance.push_back(distance);
+    if (!uv) pending.push_back({id, key.region, extend, face});
+    return id;
+  }
+
+  // UV of region `region`'s map at p: the closest face of that region, with its affine map
+  // extended beyond the face (unclamped barycentrics) when `extend`.
+  void resolvePending() {
+    const auto& regions = ctx.regions.ofTriangle;
+    parallelFor(pending.size(), ctx.options.threads, [&](size_t i) {
+      const Pending& pd = pending[i];
+      glm::dvec3 p(out.positions[pd.vertex]);
+      Match m;
+      if (pd.face != UINT32_MAX) {
+        const SurfaceIndex& idx = ctx.matcher.index();
+        TrianglePoint cp = closestPointOnTriangle(p, idx.corner(pd.face, 0), idx.corner(pd.face, 1),
+                                                  idx.corner(pd.face, 2));
+        m.triangle = pd.face;
+        m.barycentric = cp.barycentric;
+        m.distance = std::sqrt(cp.distanceSquared);
+      } else {
+        m = ctx.matcher.matchIf(p, [&](uint32_t tri) { return regions[tri] == pd.region; });
+      }
+      if (!m.valid()) return;
+      glm::dvec3 bary = m.barycentric;
+      if (pd.extend) {
+        const SurfaceIndex& idx = ctx.matcher.index();
+        glm::dvec3 e = planeBarycentric(p, idx.corner(m.triangle, 0), idx.corner(m.triangle, 1),
+                                        idx.corner(m.triangle, 2));
+        // A sliver face would extrapolate wildly: keep the clamped point there.
+        if (e.x > -1 && e.y > -1 && e.z > -1 && e.x < 2 && e.y < 2 && e.z < 2) bary = e;
+      }
+      out.uvs[pd.vertex] = glm::vec2(interpolateUV(ctx.source, m.triangle, bary));
+      out.matchDistance[pd.vertex] = float(m.distance);
+    });
+  }
+};
+
+std::vector<uint32_t> regionGroups(const SeamContext& ctx) {
+  std::vector<uint32_t> g(ctx.regions.count, 0);
+  for (size_t t = 0; t < ctx.regions.ofTriangle.size(); ++t)
+    g[ctx.regions.ofTriangle[t]] = ctx.source.group.empty() ? 0 : uint32_t(ctx.source.group[t]);
+  return g;
+}
+
+std::vector<uint32_t> vertexRegions(const SeamContext& ctx) {
+  std::vector<uint32_t> r(ctx.vertexMatches.size(), kNoRegion);
+  for (size_t v = 0; v < r.size(); ++v)
+    if (ctx.vertexMatches[v].valid()) r[v] = ctx.regions.ofTriangle[ctx.vertexMatches[v].triangle];
+  return r;
+}
+
+glm::dvec2 vertexUV(const SeamContext& ctx, uint32_t v) {
+  const Match& m = ctx.vertexMatches[v];
+  return m.valid() ? interpolateUV(ctx.source, m.triangle, m.barycentric) : glm::dvec2(0.0);
+}
+
+float vertexDistance(const SeamContext& ctx, uint32_t v) {
+  const Match& m = ctx.vertexMatches[v];
+  return m.valid() ? float(m.distance) : -1.0f;
+}
+
+void finish(const SeamContext& ctx, TransferResult& out) {
+  out.stats.verticesAddedBySeams = out.positions.size() - ctx.target.positions.size();
+  out.stats.trianglesAddedBySeams = out.indices.size() / 3 - ctx.target.indices.size() / 3;
+}
+
+}  // namespace
+
+Regions computeRegions(const SourceSurface& s) {
+  Regions regions;
+  const size_t triCount = s.indices.size() / 3;
+  // Weld by exact position: glTF splits vertices along seams, the surface is still connected.
+  std::unordered_map<glm::vec3, uint32_t, PositionHash> ids;
+  std::vector<uint32_t> weld(s.positions.size());
+  for (size_t v = 0; v < s.positions.size(); ++v)
+    weld[v] = ids.emplace(s.positions[v], uint32_t(ids.size())).first->second;
+
+  struct EdgeSide { uint32_t lo, hi, triangle; glm::vec2 uvLo, uvHi; };
+  std::vector<EdgeSide> sides;
+  sides.reserve(triCount * 3);
+  for (size_t t = 0; t < triCount; ++t)
+    for (int k = 0; k < 3; ++k) {
+      uint32_t a = s.indices[3 * t + k], b = s.indices[3 * t + (k + 1) % 3];
+      uint32_t wa = weld[a], wb = weld[b];
+      if (wa == wb) continue;
+      if (wa > wb) { std::swap(wa, wb); std::swap(a, b); }
+      sides.push_back({wa, wb, uint32_t(t), s.uvs[a], s.uvs[b]});
+    }
+  std::sort(sides.begin(), sides.end(), [](const EdgeSide& x, const EdgeSide& y) {
+    return std::tie(x.lo, x.hi, x.triangle) < std::tie(y.lo, y.hi, y.triangle);
+  });
+  UnionFind uf(triCount);
+  auto groupOf = [&](uint32_t t) { return s.group.empty() ? 0 : s.group[t]; };
+  for (size_t i = 0; i < sides.size();) {
+    size_t j = i;
+    while (j < sides.size() && sides[j].lo == sides[i].lo && sides[j].hi == sides[i].hi) ++j;
+    // Two faces on an edge are in one region when their UVs agree at both ends (no seam).
+    for (size_t a = i; a < j; ++a)
+      for (size_t b = a + 1; b < j; ++b)
+        if (groupOf(sides[a].triangle) == groupOf(sides[b].triangle) && sameUV(sides[a].uvLo, sides[b].uvLo) &&
+            sameUV(sides[a].uvHi, sides[b].uvHi))
+          uf.unite(sides[a].triangle, sides[b].triangle);
+    i = j;
+  }
+  regions.ofTriangle.resize(triCount);
+  std::vector<uint32_t> compact(triCount, kNoRegion);
+  for (size_t t = 0; t < triCount; ++t) {
+    uint32_t root = uf.find(uint32_t(t));
+    if (compact[root] == kNoRegion) compact[root] = regions.count++;
+    regions.ofTriangle[t] = compact[root];
+  }
+  return regions;
+}
+
+void buildSplit(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>& triangleRegion) {
+  triangleRegion.clear();
+  const auto& target = ctx.target;
+  const std::vector<uint32_t> vreg = vertexRegions(ctx);
+  const std::vector<uint32_t> groups = regionGroups(ctx);
+  OutputBuilder builder(ctx, out);
+  double scale = 1e-6 * glm::length(ctx.index.boundsMax() - ctx.index.boundsMin());
+  for (size_t t = 0; t + 2 < target.indices.size(); t += 3) {
+    const uint32_t* v = &target.indices[t];
+    glm::dvec3 nT = triangleNormal(glm::dvec3(target.positions[v[0]]), glm::dvec3(target.positions[v[1]]),
+                                   glm::dvec3(target.positions[v[2]]));
+    // Vote: corners close to the original and facing the same way count most.
+    uint32_t chosen = kNoRegion;
+    double bestWeight = -1;
+    for (int k = 0; k < 3; ++k) {
+      uint32_t r = vreg[v[k]];
+      if (r == kNoRegion) continue;
+      double w = 0;
+      for (int j = 0; j < 3; ++j) {
+        if (vreg[v[j]] != r) continue;
+        const Match& m = ctx.vertexMatches[v[j]];
+        double facing = glm::clamp(glm::dot(nT, ctx.matcher.faceNormal(m.triangle)), 0.05, 1.0);
+        w += facing / (m.distance + scale);
+      }
+      if (w > bestWeight || (w == bestWeight && r < chosen)) { bestWeight = w; chosen = r; }
+    }
+    uint32_t tri[3];
+    for (int k = 0; k < 3; ++k) {
+      uint32_t r = chosen == kNoRegion ? kNoRegion : chosen;
+      glm::dvec3 p(target.positions[v[k]]);
+      glm::dvec3 n = builder.withNormals ? glm::dvec3(target.normals[v[k]]) : glm::dvec3(0.0);
+      if (vreg[v[k]] == r || r == kNoRegion) {
+        glm::dvec2 uv = vertexUV(ctx, v[k]);
+        tri[k] = builder.add({0, v[k], r}, p, n, v[k], &uv, vertexDistance(ctx, v[k]), false);
+      } else {
+        tri[k] = builder.add({0, v[k], r}, p, n, v[k], nullptr, -1.0f, true);
+      }
+    }
+    out.indices.insert(out.indices.end(), tri, tri + 3);
+    out.group.push_back(chosen == kNoRegion ? 0 : int(groups[chosen]));
+    triangleRegion.push_back(chosen);
+  }
+  builder.resolvePending();
+  finish(ctx, out);
+}
+
+void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>& triangleRegion) {
+  triangleRegion.clear();
+  const auto& target = ctx.target;
+  const auto& regionOf = ctx.regions.ofTriangle;
+  const SurfaceIndex& idx = ctx.index;
+  const std::vector<uint32_t> groups = regionGroups(ctx);
+  const bool withNormals = target.normals.size() == target.positions.size();
+
+  // Per original face: its UV diameter (how far UVs move across it), and the mean edge length.
+  std::vector<double> uvDiam(idx.triangleCount());
+  double meanEdge = 0;
+  for (uint32_t t = 0; t < idx.triangleCount(); ++t) {
+    const uint32_t* v = &ctx.source.indices[3 * size_t(t)];
+    glm::dvec2 a(ctx.source.uvs[v[0]]), b(ctx.source.uvs[v[1]]), c(ctx.source.uvs[v[2]]);
+    uvDiam[t] = std::max({glm::length(b - a), glm::length(c - b), glm::length(a - c)});
+    meanEdge += glm::length(idx.corner(t, 1) - idx.corner(t, 0)) + glm::length(idx.corner(t, 2) - idx.corner(t, 1)) +
+                glm::length(idx.corner(t, 0) - idx.corner(t, 2));
+  }
+  meanEdge /= std::max<double>(1, 3.0 * idx.triangleCount());
+  // Sample spacing along remesh edges: half the original's mean edge length, so a seam that
+  // enters and leaves an edge between its ends is still seen.
+  const double spacing = std::max(meanEdge * 0.5, 1e-12);
+
+  // UV of face f's affine map at p (extended beyond the face).
+  auto faceUV = [&](uint32_t f, const glm::dvec3& p) {
+    return interpolateUV(ctx.source, f, planeBarycentric(p, idx.corner(f, 0), idx.corner(f, 1), idx.corner(f, 2)));
+  };
+  // Two faces are on one side of every seam when they share a region and their UV maps agree
+  // where they meet. The second test also catches a cut inside one chart (a cylinder unrolled
+  // into one rectangle), which region ids alone cannot see.
+  auto continuous = [&](uint32_t f, uint32_t g, const glm::dvec3& p) {
+    if (f == g) return true;
+    if (regionOf[f] != regionOf[g]) return false;
+    return glm::length(faceUV(f, p) - faceUV(g, p)) <= 0.5 * std::max(uvDiam[f], uvDiam[g]) + 1e-12;
+  };
+
+  // Unique undirected edges of the target, in first-seen order.
+  struct Edge { uint32_t lo, hi; };
+  std::vector<Edge> edges;
+  std::unordered_map<uint64_t, uint32_t> edgeId;
+  std::vector<uint32_t> triEdges(target.indices.size());
+  for (size_t c = 0; c < target.indices.size(); ++c) {
+    uint32_t a = target.indices[c], b = target.indices[c - c % 3 + (c % 3 + 1) % 3];
+    uint32_t lo = std::min(a, b), hi = std::max(a, b);
+    uint64_t key = (uint64_t(lo) << 32) | hi;
+    auto it = edgeId.emplace(key, uint32_t(edges.size()));
+    if (it.second) edges.push_back({lo, hi});
+    triEdges[c] = it.first->second;
+  }
+
+  // Where each edge crosses a seam: sample the closest face along it (lo -> hi), then bisect
+  // every discontinuity down to a tiny fraction of the edge.
+  struct Crossing { double t; uint32_t before, after; };  // faces on either side
+  std::vector<std::vector<Crossing>> crossings(edges.size());
+  parallelFor(edges.size(), ctx.options.threads, [&](size_t e) {
+    const Edge& ed = edges[e];
+    const Match &ma = ctx.vertexMatches[ed.lo], &mb = ctx.vertexMatches[ed.hi];
+    if (!ma.valid() || !mb.valid()) return;
+    glm::dvec3 a(target.positions[ed.lo]), b(target.positions[ed.hi]);
+    glm::dvec3 n = ctx.targetNormals[ed.lo] + ctx.targetNormals[ed.hi];
+    if (glm::dot(n, n) > 0) n = glm::normalize(n);
+    auto at = [&](double t) { return a + (b - a) * t; };
+    auto faceAt = [&](double t) {
+      Match m = ctx.matcher.match(at(t), n);
+      return m.valid() ? m.triangle : UINT32_MAX;
+    };
+    const int steps = int(std::clamp(std::ceil(glm::length(b - a) / spacing), 1.0, 32.0));
+    std::vector<std::pair<double, uint32_t>> seq;
+    seq.push_back({0.0, ma.triangle});
+    for (int i = 1; i < steps; ++i) {
+      double t = double(i) / steps;
+      uint32_t f = faceAt(t);
+      if (f != UINT32_MAX) seq.push_back({t, f});
+    }
+    seq.push_back({1.0, mb.triangle});
+    auto& list = crossings[e];
+    for (size_t i = 0; i + 1 < seq.size() && list.size() < 32; ++i) {
+      double tl = seq[i].first;
+      uint32_t fl = seq[i].second;
+      const double tEnd = seq[i + 1].first;
+      const uint32_t fEnd = seq[i + 1].second;
+      while (!continuous(fl, fEnd, at(tEnd)) && list.size() < 32) {
+        double th = tEnd;
+        uint32_t fh = fEnd;
+        for (int it = 0; it < 40 && (th - tl) * glm::length(b - a) > 1e-7 * meanEdge; ++it) {
+          double mid = 0.5 * (tl + th);
+          uint32_t fm = faceAt(mid);
+          if (fm == UINT32_MAX || continuous(fl, fm, at(mid))) { tl = mid; if (fm != UINT32_MAX) fl = fm; }
+          else { th = mid; fh = fm; }
+        }
+        list.push_back({0.5 * (tl + th), fl, fh});
+        tl = th;
+        fl = fh;
+      }
+    }
+  });
+
+  OutputBuilder builder(ctx, out);
+  struct LoopPoint {
+    glm::dvec3 p, n;
+    uint32_t corner;             // target vertex, or UINT32_MAX for a crossing
+    uint64_t crossingId;         // edge * 64 + index, for crossings
+    uint32_t before, after;      // original faces on either side, in this triangle's loop order
+    uint8_t sideBefore, sideAfter;  // which output copy of a crossing serves each side
+    unsigned edgeMask;           // which triangle edges (bits 0..2) the point lies on
+  };
+  std::vector<LoopPoint> loop;
+  std::vector<size_t> cuts;
+  // A loop point as an output vertex, seen from the piece on its `after` side or `before` side.
+  auto vertexFor = [&](const LoopPoint& lp, bool afterSide) {
+    if (lp.corner != UINT32_MAX) {
+      glm::dvec2 uv = vertexUV(ctx, lp.corner);
+      return builder.add({0, lp.corner, 0}, lp.p, lp.n, lp.corner, &uv, vertexDistance(ctx, lp.corner), false);
+    }
+    uint8_t side = afterSide ? lp.sideAfter : lp.sideBefore;
+    uint32_t face = afterSide ? lp.after : lp.before;
+    return builder.add({1, lp.crossingId, side}, lp.p, lp.n, UINT32_MAX, nullptr, -1.0f, true, face);
+  };
+  auto emit = [&](uint32_t a, uint32_t b, uint32_t c, uint32_t face) {
+    out.indices.push_back(a);
+    out.indices.push_back(b);
+    out.indices.push_back(c);
+    uint32_t region = face == UINT32_MAX ? kNoRegion : regionOf[face];
+    out.group.push_back(region == kNoRegion ? 0 : int(groups[region]));
+    triangleRegion.push_back(region);
+  };
+
+  for (size_t t = 0; t + 2 < target.indices.size(); t += 3) {
+    const uint32_t* v = &target.indices[t];
+    loop.clear();
+    cuts.clear();
+    for (int k = 0; k < 3; ++k) {
+      uint32_t a = v[k], b = v[(k + 1) % 3];
+      glm::dvec3 pa(target.positions[a]), pb(target.positions[b]);
+      glm::dvec3 na = withNormals ? glm::dvec3(target.normals[a]) : glm::dvec3(0.0);
+      glm::dvec3 nb = withNormals ? glm::dvec3(target.normals[b]) : glm::dvec3(0.0);
+      uint32_t fa = ctx.vertexMatches[a].valid() ? ctx.vertexMatches[a].triangle : UINT32_MAX;
+      loop.push_back({pa, na, a, 0, fa, fa, 0, 0, (1u << k) | (1u << ((k + 2) % 3))});
+      uint32_t e = triEdges[t + k];
+      const auto& list = crossings[e];
+      const bool forward = edges[e].lo == a;
+      for (size_t j = 0; j < list.size(); ++j) {
+        size_t jj = forward ? j : list.size() - 1 - j;
+        const Crossing& c = list[jj];
+        double s = forward ? c.t : 1 - c.t;  // parameter from a to b
+        glm::dvec3 n = na * (1 - s) + nb * s;
+        if (glm::dot(n, n) > 0) n = glm::normalize(n);
+        LoopPoint lp{pa + (pb - pa) * s, n, UINT32_MAX, uint64_t(e) * 64 + jj,
+                     forward ? c.before : c.after, forward ? c.after : c.before,
+                     uint8_t(forward ? 0 : 1), uint8_t(forward ? 1 : 0), 1u << k};
+        cuts.push_back(loop.size());
+        loop.push_back(lp);
+      }
+    }
+
+    if (cuts.empty()) {
+      emit(vertexFor(loop[0], true), vertexFor(loop[1], true), vertexFor(loop[2], true), loop[0].after);
+      continue;
+    }
+    if (cuts.size() == 2) {
+      // One seam chord: two convex pieces, each fanned from its first crossing.
+      for (int side = 0; side < 2; ++side) {
+        size_t from = cuts[side], to = cuts[1 - side];
+        uint32_t face = loop[from].after;
+        std::vector<size_t> poly;
+        for (size_t i = from;; i = (i + 1) % loop.size()) {
+          poly.push_back(i);
+          if (i == to) break;
+        }
+        for (size_t k = 1; k + 1 < poly.size(); ++k) {
+          const LoopPoint &p0 = loop[poly[0]], &p1 = loop[poly[k]], &p2 = loop[poly[k + 1]];
+          if (p0.edgeMask & p1.edgeMask & p2.edgeMask) continue;  // collinear on one edge
+          emit(vertexFor(p0, true), vertexFor(p1, poly[k] != to), vertexFor(p2, poly[k + 1] != to), face);
+        }
+      }
+      continue;
+    }
+    // Three or more seam crossings: the seams meet inside. A centre vertex (one copy per piece,
+    // on that piece's face map) and a fan of one triangle per boundary segment.
+    glm::dvec3 centre(0.0), centreNormal(0.0);
+    for (size_t i : cuts) centre += loop[i].p;
+    centre /= double(cuts.size());
+    if (withNormals) {
+      for (int k = 0; k < 3; ++k) centreNormal += glm::dvec3(target.normals[v[k]]);
+      if (glm::dot(centreNormal, centreNormal) > 0) centreNormal = glm::normalize(centreNormal);
+    }
+    size_t run = 0;
+    for (size_t i = 0; i < loop.size(); ++i) {
+      const LoopPoint &p1 = loop[i], &p2 = loop[(i + 1) % loop.size()];
+      if (p1.corner == UINT32_MAX) ++run;  // a new piece starts after every crossing
+      uint32_t face = p1.after;
+      uint32_t c = builder.add({2, uint64_t(t / 3) * 64 + (run % cuts.size()), 0}, centre, centreNormal,
+                               UINT32_MAX, nullptr, -1.0f, true, face);
+      emit(c, vertexFor(p1, true), vertexFor(p2, false), face);
+    }
+  }
+  builder.resolvePending();
+  finish(ctx, out);
+}
+
+}  // namespace detail
+}  // namespace uvp
