@@ -1,0 +1,206 @@
+// The transfer core: paper method equals barycentric interpolation inside faces; exact method
+// reproduces analytic UVs; paper and exact agree where the 1-ring holds the closest face.
+#include <doctest/doctest.h>
+
+#include <cmath>
+
+#include "transfer_internal.h"
+#include "uvpreserve/closest_point.h"
+#include "uvpreserve/transfer.h"
+
+using namespace uvp;
+
+namespace {
+struct Lcg {
+  uint64_t s;
+  double next() {
+    s = s * 6364136223846793005ull + 1442695040888963407ull;
+    return double(s >> 11) / double(1ull << 53);
+  }
+};
+
+double height(double x, double y) { return 0.2 * std::sin(3 * x) * std::cos(2 * y); }
+
+// A height-field patch over [0,1]^2 with UV = (x, y): on every triangle of the tessellation the
+// UV is an affine function of position, so any point on the tessellation has UV = (x, y).
+SourceSurface patch(int n) {
+  SourceSurface s;
+  for (int j = 0; j <= n; ++j)
+    for (int i = 0; i <= n; ++i) {
+      double x = double(i) / n, y = double(j) / n;
+      s.positions.push_back(glm::vec3(float(x), float(y), float(height(x, y))));
+      s.uvs.push_back(glm::vec2(float(x), float(y)));
+    }
+  for (int j = 0; j < n; ++j)
+    for (int i = 0; i < n; ++i) {
+      uint32_t a = uint32_t(j * (n + 1) + i), b = a + 1, c = a + uint32_t(n) + 1, d = c + 1;
+      s.indices.insert(s.indices.end(), {a, b, d, a, d, c});
+    }
+  return s;
+}
+
+// The point of the tessellation above (x, y).
+glm::vec3 onPatch(const SourceSurface& s, int n, double x, double y) {
+  int i = std::min(n - 1, int(x * n)), j = std::min(n - 1, int(y * n));
+  double fx = x * n - i, fy = y * n - j;
+  auto z = [&](int ii, int jj) { return double(s.positions[size_t(jj * (n + 1) + ii)].z); };
+  double h = fx >= fy ? z(i, j) + fx * (z(i + 1, j) - z(i, j)) + fy * (z(i + 1, j + 1) - z(i + 1, j))
+                      : z(i, j) + fy * (z(i, j + 1) - z(i, j)) + fx * (z(i + 1, j + 1) - z(i, j + 1));
+  return glm::vec3(float(x), float(y), float(h));
+}
+
+// A remesh of the patch: another grid, jittered inside the square, vertices on the tessellation.
+TargetMesh remeshPatch(const SourceSurface& s, int n, int m, uint64_t seed) {
+  TargetMesh t;
+  Lcg rng{seed};
+  for (int j = 0; j <= m; ++j)
+    for (int i = 0; i <= m; ++i) {
+      double x = double(i) / m, y = double(j) / m;
+      if (i > 0 && i < m) x += (rng.next() - 0.5) * 0.4 / m;
+      if (j > 0 && j < m) y += (rng.next() - 0.5) * 0.4 / m;
+      t.positions.push_back(onPatch(s, n, x, y));
+    }
+  for (int j = 0; j < m; ++j)
+    for (int i = 0; i < m; ++i) {
+      uint32_t a = uint32_t(j * (m + 1) + i), b = a + 1, c = a + uint32_t(m) + 1, d = c + 1;
+      t.indices.insert(t.indices.end(), {a, b, c, b, d, c});
+    }
+  return t;
+}
+}  // namespace
+
+TEST_CASE("paper percentages equal barycentric interpolation inside faces") {
+  Lcg rng{7};
+  for (int k = 0; k < 1000; ++k) {
+    glm::dvec3 a(rng.next(), rng.next(), rng.next()), b(rng.next(), rng.next(), rng.next()),
+        c(rng.next(), rng.next(), rng.next());
+    double u = rng.next(), v = rng.next() * (1 - u);
+    glm::dvec3 n = glm::normalize(glm::cross(b - a, c - a));
+    glm::dvec3 p = a + u * (b - a) + v * (c - a) + n * (rng.next() - 0.5);  // off the plane too
+    glm::dvec2 ua(rng.next(), rng.next()), ub(rng.next(), rng.next()), uc(rng.next(), rng.next());
+    glm::dvec2 pct = detail::paperPercentages(p, a, b, c);
+    CHECK(pct.x == doctest::Approx(u).epsilon(1e-6));
+    CHECK(pct.y == doctest::Approx(v).epsilon(1e-6));
+    glm::dvec2 uv = detail::paperUV(pct, ua, ub, uc);
+    glm::dvec2 bary = ua * (1 - u - v) + ub * u + uc * v;
+    CHECK(glm::length(uv - bary) < 1e-9);
+  }
+}
+
+TEST_CASE("exact method reproduces analytic UVs within 1e-5 (all seam and fit levels)") {
+  const int n = 40;
+  SourceSurface s = patch(n);
+  TargetMesh t = remeshPatch(s, n, 23, 99);
+  for (Seams seams : {Seams::Off, Seams::Split, Seams::Cut})
+    for (Fit fit : {Fit::Point, Fit::L2}) {
+      TransferOptions o;
+      o.seams = seams;
+      o.fit = fit;
+      TransferResult r;
+      REQUIRE(transferUVs(s, t, o, r).ok());
+      REQUIRE(r.uvs.size() == r.positions.size());
+      double worst = 0;
+      for (size_t v = 0; v < r.positions.size(); ++v)
+        worst = std::max(worst, double(glm::length(r.uvs[v] - glm::vec2(r.positions[v].x, r.positions[v].y))));
+      CHECK(worst < 1e-5);
+      CHECK(r.stats.verticesAddedBySeams == 0);
+      CHECK(r.stats.unmatchedCorners == 0);
+    }
+}
+
+TEST_CASE("exact method matches the brute-force closest triangle on random meshes") {
+  Lcg rng{4242};
+  SourceSurface s;
+  for (int tri = 0; tri < 300; ++tri) {
+    glm::vec3 c(rng.next(), rng.next(), rng.next());
+    for (int k = 0; k < 3; ++k) {
+      s.positions.push_back(c + 0.15f * glm::vec3(rng.next() - 0.5, rng.next() - 0.5, rng.next() - 0.5));
+      s.uvs.push_back(glm::vec2(rng.next(), rng.next()));
+      s.indices.push_back(uint32_t(s.positions.size() - 1));
+    }
+  }
+  TargetMesh t;
+  for (int v = 0; v < 600; ++v) t.positions.push_back(glm::vec3(rng.next(), rng.next(), rng.next()));
+  for (uint32_t v = 0; v + 2 < 600; v += 3) t.indices.insert(t.indices.end(), {v, v + 1, v + 2});
+  TransferOptions o;
+  o.seams = Seams::Off;
+  o.fit = Fit::Point;
+  o.maxDistance = 10;
+  t.normals.assign(t.positions.size(), glm::vec3(0));  // no normal preference: plain closest point
+  TransferResult r;
+  REQUIRE(transferUVs(s, t, o, r).ok());
+  for (size_t v = 0; v < t.positions.size(); ++v) {
+    glm::dvec3 p(t.positions[v]);
+    double best = 1e300;
+    glm::dvec2 bestUV(0);
+    for (size_t tri = 0; tri < s.indices.size() / 3; ++tri) {
+      TrianglePoint cp = closestPointOnTriangle(p, glm::dvec3(s.positions[3 * tri]), glm::dvec3(s.positions[3 * tri + 1]),
+                                                glm::dvec3(s.positions[3 * tri + 2]));
+      if (cp.distanceSquared < best) {
+        best = cp.distanceSquared;
+        bestUV = detail::interpolateUV(s, uint32_t(tri), cp.barycentric);
+      }
+    }
+    CHECK(double(r.matchDistance[v]) == doctest::Approx(std::sqrt(best)).epsilon(1e-5));
+    CHECK(glm::length(glm::dvec2(r.uvs[v]) - bestUV) < 1e-4);
+  }
+}
+
+TEST_CASE("paper method equals the exact method where the 1-ring holds the closest face") {
+  const int n = 30;
+  SourceSurface s = patch(n);
+  TargetMesh t = remeshPatch(s, n, 17, 5);
+  TransferOptions exact;
+  exact.seams = Seams::Off;
+  exact.fit = Fit::Point;
+  TransferOptions paper = exact;
+  paper.method = Method::Paper;
+  TransferOptions scan = exact;
+  scan.method = Method::PaperLinearScan;
+  TransferResult re, rp, rs;
+  REQUIRE(transferUVs(s, t, exact, re).ok());
+  REQUIRE(transferUVs(s, t, paper, rp).ok());
+  REQUIRE(transferUVs(s, t, scan, rs).ok());
+  size_t agree = 0;
+  for (size_t v = 0; v < t.positions.size(); ++v) {
+    CHECK(rp.uvs[v] == rs.uvs[v]);  // the kd-tree and the scan find the same vertex
+    if (glm::length(rp.uvs[v] - re.uvs[v]) < 1e-5) ++agree;
+  }
+  // Vertices exactly on the tessellation: the 1-ring of the nearest vertex nearly always holds
+  // the face the point lies on.
+  CHECK(double(agree) >= 0.95 * double(t.positions.size()));
+}
+
+TEST_CASE("transfer rejects malformed inputs with a clear status") {
+  SourceSurface s = patch(4);
+  TargetMesh t = remeshPatch(s, 4, 3, 1);
+  TransferResult r;
+  TargetMesh bad = t;
+  bad.indices.push_back(9999);
+  bad.indices.push_back(0);
+  bad.indices.push_back(1);
+  Status st = transferUVs(s, bad, TransferOptions{}, r);
+  CHECK(st.kind == ErrorKind::InvalidInput);
+  CHECK(st.message.find("out of range") != std::string::npos);
+  SourceSurface noUV = s;
+  noUV.uvs.clear();
+  CHECK(transferUVs(noUV, t, TransferOptions{}, r).kind == ErrorKind::InvalidInput);
+  TargetMesh nan = t;
+  nan.positions[0].x = std::nanf("");
+  CHECK(transferUVs(s, nan, TransferOptions{}, r).kind == ErrorKind::InvalidInput);
+}
+
+TEST_CASE("transfer is identical for one and two threads") {
+  SourceSurface s = patch(50);
+  TargetMesh t = remeshPatch(s, 50, 41, 3);
+  for (auto& p : t.positions) p.z += 0.003f * std::sin(40 * p.x);  // off the surface: fit works
+  TransferOptions o1, o2;
+  o1.threads = 1;
+  o2.threads = 2;
+  TransferResult a, b;
+  REQUIRE(transferUVs(s, t, o1, a).ok());
+  REQUIRE(transferUVs(s, t, o2, b).ok());
+  CHECK(a.uvs == b.uvs);
+  CHECK(a.indices == b.indices);
+  CHECK(a.positions == b.positions);
+}
