@@ -1,0 +1,31 @@
+#!/usr/bin/env bash
+# Sets up a fresh Debian 12 machine (compiler, CMake and git present) and builds the project:
+# installs the Debian packages we depend on, the npm validator used by the tests, then builds.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+packages=(libtinygltf-dev nlohmann-json3-dev libmeshoptimizer-dev libnanoflann-dev libglm-dev
+          doctest-dev libstb-dev assimp-testmodels nodejs npm)
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+# node and npm may come from elsewhere than Debian: only install them when absent.
+if command -v node >/dev/null && command -v npm >/dev/null; then
+  missing=("${missing[@]/nodejs/}"); missing=("${missing[@]/npm/}")
+fi
+missing=($(printf '%s\n' "${missing[@]}" | grep -v '^$' || true))
+if [ ${#missing[@]} -gt 0 ]; then
+  SUDO=""; [ "$(id -u)" -eq 0 ] || SUDO="sudo"
+  echo "setup: installing ${missing[*]}"
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+fi
+
+# The Khronos glTF-Validator (npm package, pinned by tools/package-lock.json).
+if [ -f tools/package-lock.json ] && [ ! -d tools/node_modules/gltf-validator ]; then
+  npm ci --prefix tools --no-audit --no-fund --loglevel=error
+fi
+
+cmake -S . -B build -DCMAKE_BUILD_TYPE=Release >/dev/null
+cmake --build build -j"$(nproc)"
