@@ -61,3 +61,8 @@ if(UVP_BUILD_TESTS)
   include(doctest)
   doctest_discover_tests(uvpreserve_tests WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
 endif()
+
+# Benchmarks and measurement tools (not tests: they report figures).
+add_executable(uvp-quality-table bench/quality_table.cpp)
+target_link_libraries(uvp-quality-table PRIVATE uvpreserve)
+target_compile_definitions(uvp-quality-table PRIVATE UVP_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")

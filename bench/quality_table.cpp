@@ -1,0 +1,121 @@
+// Transfer quality on the real remesh pairs in ../shared/cases, for each seam/fit level, beside
+// Blender's Data Transfer figures read from the cases README. Prints a Markdown table.
+//   uvp-quality-table [CASES_DIR]   (default: ../shared/cases next to the source tree)
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "uvpreserve/convert.h"
+#include "uvpreserve/quality.h"
+
+namespace fs = std::filesystem;
+using namespace uvp;
+
+namespace {
+
+struct Config {
+  const char* name;
+  Method method;
+  Seams seams;
+  Fit fit;
+};
+
+// "| jeep_dec35 | 2030 | 710 | ... | 73.4% | 37.4% |" -> name -> over-1 share (column 7).
+std::map<std::string, std::pair<std::string, std::string>> blenderFigures(const fs::path& readme) {
+  std::map<std::string, std::pair<std::string, std::string>> out;
+  std::ifstream in(readme);
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.size() < 2 || line[0] != '|') continue;
+    std::vector<std::string> cells;
+    std::stringstream ss(line.substr(1));
+    std::string cell;
+    while (std::getline(ss, cell, '|')) {
+      size_t a = cell.find_first_not_of(' '), b = cell.find_last_not_of(' ');
+      cells.push_back(a == std::string::npos ? "" : cell.substr(a, b - a + 1));
+    }
+    if (cells.size() >= 8 && cells[6].find('/') != std::string::npos)
+      out[cells[0]] = {cells[7], cells[6].substr(cells[6].find('/') + 2)};  // (>1 share, p99)
+  }
+  return out;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  fs::path cases = argc > 1 ? fs::path(argv[1]) : fs::path(UVP_SOURCE_DIR) / ".." / "shared" / "cases";
+  if (!fs::is_directory(cases)) {
+    std::fprintf(stderr, "uvp-quality-table: %s: not a folder\n", cases.string().c_str());
+    return 2;
+  }
+  auto blender = blenderFigures(cases / "README.md");
+  const Config configs[] = {
+      {"paper (method paper)", Method::Paper, Seams::Off, Fit::Point},
+      {"off+point", Method::Exact, Seams::Off, Fit::Point},
+      {"split+point", Method::Exact, Seams::Split, Fit::Point},
+      {"cut+point", Method::Exact, Seams::Cut, Fit::Point},
+      {"cut+l2 (default)", Method::Exact, Seams::Cut, Fit::L2},
+  };
+  std::vector<fs::path> dirs;
+  for (auto& e : fs::directory_iterator(cases))
+    if (e.is_directory() && fs::exists(e.path() / "scene.glb")) dirs.push_back(e.path());
+  std::sort(dirs.begin(), dirs.end());
+
+  std::printf("| case | straddling |");
+  for (const Config& c : configs) std::printf(" %s >1 / p99 |", c.name);
+  std::printf(" added verts / tris (default) | Blender >1 / p99 | default vs Blender |\n|---|---|");
+  for (size_t i = 0; i < sizeof configs / sizeof configs[0]; ++i) std::printf("---|");
+  std::printf("---|---|---|\n");
+  int failures = 0;
+  for (const fs::path& dir : dirs) {
+    std::string name = dir.filename().string();
+    std::printf("| %s |", name.c_str());
+    bool first = true;
+    double defaultShare = 0;
+    std::string added;
+    for (const Config& c : configs) {
+      ConvertOptions o;
+      o.transfer.method = c.method;
+      o.transfer.seams = c.seams;
+      o.transfer.fit = c.fit;
+      ConvertResult r;
+      Status st = convertScenes((dir / "scene.glb").string(), (dir / "remesh.glb").string(), o, r);
+      if (!st.ok()) {
+        std::printf(" error: %s |", st.message.c_str());
+        ++failures;
+        continue;
+      }
+      if (first) {
+        size_t straddling = 0, tris = 0;
+        for (auto& p : r.report.primitives) {
+          straddling += p.stats.straddlingTriangles;
+          tris += p.stats.targetTriangles;
+        }
+        std::printf(" %.1f%% |", tris ? 100.0 * double(straddling) / double(tris) : 0.0);
+        first = false;
+      }
+      TexelErrorStats q = measureTexelError(r.original, r.primitives);
+      std::printf(" %.1f%% / %.1f |", 100 * q.shareOver1, q.p99);
+      if (c.fit == Fit::L2) {
+        defaultShare = 100 * q.shareOver1;
+        size_t av = 0, at = 0;
+        for (auto& p : r.report.primitives) {
+          av += p.stats.verticesAddedBySeams;
+          at += p.stats.trianglesAddedBySeams;
+        }
+        added = std::to_string(av) + " / " + std::to_string(at);
+      }
+    }
+    auto it = blender.find(name);
+    std::string b = it != blender.end() ? it->second.first + " / " + it->second.second : "?";
+    double bShare = it != blender.end() ? std::atof(it->second.first.c_str()) : 0;
+    std::printf(" %s | %s | %.2fx |\n", added.c_str(), b.c_str(), bShare > 0 ? defaultShare / bShare : 0.0);
+    std::fflush(stdout);
+  }
+  return failures ? 1 : 0;
+}
