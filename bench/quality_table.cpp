@@ -1,6 +1,7 @@
 // Transfer quality on the real remesh pairs in ../shared/cases, for each seam/fit level, beside
 // Blender's Data Transfer figures read from the cases README. Prints a Markdown table.
 //   uvp-quality-table [CASES_DIR]   (default: ../shared/cases next to the source tree)
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>

@@ -1,0 +1,783 @@
+// Writing the result: the remesh's scene (node tree, cameras, lights, extras) with its meshes
+// rebuilt from the output primitives, and the original's materials, textures, samplers and images.
+//
+// tinygltf serializes the model, but its writer has habits we cannot use as is: for .gltf it
+// always embeds buffers as data URIs when writing to a stream, its default image writer re-encodes
+// images, and it drops sampler extensions and writes perspective "zfar": 0. So we serialize a model
+// WITHOUT buffers, parse the JSON back with nlohmann (tinygltf's own JSON library), patch it, and
+// assemble the .glb container or the .gltf text ourselves.
+#include <glm/glm.hpp>
+#include <nlohmann/json.hpp>
+#include <tiny_gltf.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <map>
+#include <set>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#ifdef _WIN32
+#include <process.h>
+#define UVP_GETPID _getpid
+#else
+#include <unistd.h>
+#define UVP_GETPID getpid
+#endif
+
+#include "document.h"
+#include "uvpreserve/gltf.h"
+
+namespace uvp {
+
+namespace fs = std::filesystem;
+using Json = nlohmann::json;
+using Bytes = std::vector<unsigned char>;
+
+namespace {
+
+// An image of the original, as the bytes that go into the output unchanged.
+struct ImageData {
+  Bytes bytes;
+  std::string mimeType;  // may be "" for .gltf output when the format is unknown
+  std::string uri;       // the original's uri ("" when it was embedded)
+};
+
+// The output model before serialization. model.buffers stays empty: the single buffer is added
+// to the JSON afterwards (see the file comment); its bufferViews already point at buffer 0.
+struct BuiltScene {
+  tinygltf::Model model;
+  Bytes bin;
+  std::vector<ImageData> images;                // one per model.images entry
+  std::vector<std::string> requiredCandidates;  // extensionsRequired of both inputs
+};
+
+// A file to be written: its final path and its contents.
+struct PendingFile {
+  fs::path target;
+  Bytes bytes;
+};
+
+}  // namespace
+
+static size_t alignUp4(size_t n) { return (n + 3) & ~size_t(3); }
+
+static std::string lowerAscii(std::string s) {
+  for (char& c : s)
+    if (c >= 'A' && c <= 'Z') c = char(c - 'A' + 'a');
+  return s;
+}
+
+// Appends `size` bytes as a new bufferView of buffer 0, at a 4-byte aligned offset (every
+// component type we write is at most 4 bytes, and GLB chunks are 4-aligned).
+static int appendBufferView(tinygltf::Model& model, Bytes& bin, const void* data, size_t size,
+                            int target) {
+  bin.resize(alignUp4(bin.size()), 0);
+  tinygltf::BufferView view;
+  view.buffer = 0;
+  view.byteOffset = bin.size();
+  view.byteLength = size;
+  view.target = target;
+  const auto* p = static_cast<const unsigned char*>(data);
+  bin.insert(bin.end(), p, p + size);
+  model.bufferViews.push_back(view);
+  return int(model.bufferViews.size() - 1);
+}
+
+// glTF buffers are little-endian; like tinygltf itself, we assume a little-endian host and copy
+// the arrays as they are in memory.
+template <typename T>
+static int appendAccessor(tinygltf::Model& model, Bytes& bin, const std::vector<T>& values,
+                          size_t count, int componentType, int type, int target) {
+  tinygltf::Accessor accessor;
+  accessor.bufferView =
+      appendBufferView(model, bin, values.data(), values.size() * sizeof(T), target);
+  accessor.componentType = componentType;
+  accessor.count = count;
+  accessor.type = type;
+  model.accessors.push_back(std::move(accessor));
+  return int(model.accessors.size() - 1);
+}
+
+static bool allFinite(const glm::dvec3& v) {
+  return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z);
+}
+
+// Moves one output primitive back into its node's local space and appends its accessors.
+static bool appendPrimitive(const OutputPrimitive& p, size_t index, tinygltf::Model& model,
+                            Bytes& bin, tinygltf::Primitive& out, std::string& err) {
+  const std::string label = "output primitive " + std::to_string(index);
+  const size_t vertexCount = p.positions.size();
+  if (!p.normals.empty() && p.normals.size() != vertexCount) {
+    err = label + ": " + std::to_string(p.normals.size()) + " normals for " +
+          std::to_string(vertexCount) + " positions";
+    return false;
+  }
+  if (!p.uvs.empty() && p.uvs.size() != vertexCount) {
+    err = label + ": " + std::to_string(p.uvs.size()) + " UVs for " + std::to_string(vertexCount) +
+          " positions";
+    return false;
+  }
+  if (p.indices.size() % 3 != 0) {
+    err = label + ": index count " + std::to_string(p.indices.size()) + " is not a multiple of 3";
+    return false;
+  }
+  for (uint32_t i : p.indices) {
+    if (i >= vertexCount) {
+      err = label + ": index " + std::to_string(i) + " out of range (" +
+            std::to_string(vertexCount) + " vertices)";
+      return false;
+    }
+  }
+
+  const glm::dmat3 linear(p.worldFromLocal);
+  const double det = glm::determinant(linear);
+  if (!std::isfinite(det) || det == 0.0) {
+    err = label + ": the world transform of node " + std::to_string(p.remeshNode) +
+          " is not invertible";
+    return false;
+  }
+  const glm::dmat4 localFromWorld = glm::inverse(p.worldFromLocal);
+  // Normals transform with the inverse transpose; going back to local space that is the transpose.
+  const glm::dmat3 normalToLocal = glm::transpose(linear);
+
+  std::vector<float> positions(vertexCount * 3);
+  glm::vec3 lo(0.0f), hi(0.0f);
+  for (size_t v = 0; v < vertexCount; ++v) {
+    const glm::dvec3 local =
+        glm::dvec3(localFromWorld * glm::dvec4(glm::dvec3(p.positions[v]), 1.0));
+    if (!allFinite(local)) {
+      err = label + ": non-finite position at vertex " + std::to_string(v);
+      return false;
+    }
+    const glm::vec3 f(local);
+    // min/max must match the stored floats exactly (validators compare them).
+    lo = v == 0 ? f : glm::min(lo, f);
+    hi = v == 0 ? f : glm::max(hi, f);
+    positions[3 * v + 0] = f.x;
+    positions[3 * v + 1] = f.y;
+    positions[3 * v + 2] = f.z;
+  }
+  const int positionAccessor =
+      appendAccessor(model, bin, positions, vertexCount, TINYGLTF_COMPONENT_TYPE_FLOAT,
+                     TINYGLTF_TYPE_VEC3, TINYGLTF_TARGET_ARRAY_BUFFER);
+  model.accessors[size_t(positionAccessor)].minValues = {lo.x, lo.y, lo.z};
+  model.accessors[size_t(positionAccessor)].maxValues = {hi.x, hi.y, hi.z};
+  out.attributes["POSITION"] = positionAccessor;
+
+  if (!p.normals.empty()) {
+    std::vector<float> normals(vertexCount * 3);
+    for (size_t v = 0; v < vertexCount; ++v) {
+      glm::dvec3 n = normalToLocal * glm::dvec3(p.normals[v]);
+      const double len = glm::length(n);
+      // A zero or broken normal has no direction to keep; NORMAL must be unit length to be valid.
+      n = (std::isfinite(len) && len > 1e-300) ? n / len : glm::dvec3(0.0, 0.0, 1.0);
+      normals[3 * v + 0] = float(n.x);
+      normals[3 * v + 1] = float(n.y);
+      normals[3 * v + 2] = float(n.z);
+    }
+    out.attributes["NORMAL"] =
+        appendAccessor(model, bin, normals, vertexCount, TINYGLTF_COMPONENT_TYPE_FLOAT,
+                       TINYGLTF_TYPE_VEC3, TINYGLTF_TARGET_ARRAY_BUFFER);
+  }
+
+  if (!p.uvs.empty()) {
+    std::vector<float> uvs(vertexCount * 2);
+    for (size_t v = 0; v < vertexCount; ++v) {
+      if (!std::isfinite(p.uvs[v].x) || !std::isfinite(p.uvs[v].y)) {
+        err = label + ": non-finite UV at vertex " + std::to_string(v);
+        return false;
+      }
+      uvs[2 * v + 0] = p.uvs[v].x;
+      uvs[2 * v + 1] = p.uvs[v].y;
+    }
+    out.attributes["TEXCOORD_0"] =
+        appendAccessor(model, bin, uvs, vertexCount, TINYGLTF_COMPONENT_TYPE_FLOAT,
+                       TINYGLTF_TYPE_VEC2, TINYGLTF_TARGET_ARRAY_BUFFER);
+  }
+
+  // The reader reversed the winding of mirrored instances so world space is CCW; in local space
+  // the original order is the correct one again.
+  std::vector<uint32_t> indices = p.indices;
+  if (det < 0.0)
+    for (size_t t = 0; t + 2 < indices.size(); t += 3) std::swap(indices[t + 1], indices[t + 2]);
+  // 65535 is the primitive-restart value for 16-bit indices, so at most 65535 vertices (0..65534).
+  if (vertexCount <= 65535) {
+    std::vector<uint16_t> small(indices.begin(), indices.end());
+    out.indices =
+        appendAccessor(model, bin, small, small.size(), TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT,
+                       TINYGLTF_TYPE_SCALAR, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER);
+  } else {
+    out.indices =
+        appendAccessor(model, bin, indices, indices.size(), TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT,
+                       TINYGLTF_TYPE_SCALAR, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER);
+  }
+  out.mode = TINYGLTF_MODE_TRIANGLES;
+  out.material = p.material;
+  return true;
+}
+
+static bool startsWith(const Bytes& b, const char* magic, size_t offset = 0) {
+  const size_t n = std::strlen(magic);
+  return b.size() >= offset + n && std::memcmp(b.data() + offset, magic, n) == 0;
+}
+
+// Only for images whose mimeType the reader did not record: recognise the format by its signature.
+static std::string sniffMimeType(const Bytes& b) {
+  if (startsWith(b, "\x89PNG\r\n\x1a\n")) return "image/png";
+  if (startsWith(b, "\xff\xd8\xff")) return "image/jpeg";
+  if (startsWith(b, "RIFF") && startsWith(b, "WEBP", 8)) return "image/webp";
+  if (startsWith(b, "\xabKTX 20\xbb\r\n\x1a\n")) return "image/ktx2";
+  if (startsWith(b, "GIF8")) return "image/gif";
+  if (startsWith(b, "BM")) return "image/bmp";
+  return "";
+}
+
+static std::string mimeTypeFromUri(const std::string& uri) {
+  const std::string ext = lowerAscii(fs::path(uri).extension().string());
+  if (ext == ".png") return "image/png";
+  if (ext == ".jpg" || ext == ".jpeg") return "image/jpeg";
+  if (ext == ".webp") return "image/webp";
+  if (ext == ".ktx2") return "image/ktx2";
+  return "";
+}
+
+static std::string extensionForMimeType(const std::string& mime) {
+  if (mime == "image/png") return "png";
+  if (mime == "image/jpeg") return "jpg";
+  if (mime == "image/webp") return "webp";
+  if (mime == "image/ktx2") return "ktx2";
+  if (mime == "image/gif") return "gif";
+  if (mime == "image/bmp") return "bmp";
+  return "img";
+}
+
+// The encoded bytes of image `index`: kept as-is by the reader, or still in a bufferView.
+static bool collectImage(const tinygltf::Model& original, size_t index, ImageData& out,
+                         std::string& err) {
+  const tinygltf::Image& image = original.images[index];
+  const std::string label =
+      "image " + std::to_string(index) + (image.name.empty() ? "" : " '" + image.name + "'");
+  if (image.as_is && !image.image.empty()) {
+    out.bytes = image.image;
+  } else if (image.bufferView >= 0) {
+    if (size_t(image.bufferView) >= original.bufferViews.size()) {
+      err = label + ": bufferView " + std::to_string(image.bufferView) + " out of range";
+      return false;
+    }
+    const tinygltf::BufferView& view = original.bufferViews[size_t(image.bufferView)];
+    if (view.buffer < 0 || size_t(view.buffer) >= original.buffers.size() ||
+        view.byteOffset + view.byteLength > original.buffers[size_t(view.buffer)].data.size()) {
+      err = label + ": bufferView " + std::to_string(image.bufferView) + " out of its buffer";
+      return false;
+    }
+    const Bytes& data = original.buffers[size_t(view.buffer)].data;
+    out.bytes.assign(data.begin() + std::ptrdiff_t(view.byteOffset),
+                     data.begin() + std::ptrdiff_t(view.byteOffset + view.byteLength));
+  } else {
+    // Decoded pixels would have to be re-encoded, which we never do.
+    err = label + ": its encoded bytes were not loaded";
+    return false;
+  }
+  out.uri = image.uri;
+  out.mimeType = image.mimeType;
+  if (out.mimeType.empty()) out.mimeType = sniffMimeType(out.bytes);
+  if (out.mimeType.empty()) out.mimeType = mimeTypeFromUri(image.uri);
+  return true;
+}
+
+static bool buildScene(const LoadedScene& original, const LoadedScene& remesh,
+                       const std::vector<OutputPrimitive>& primitives, const WriteOptions& options,
+                       bool embedImages, BuiltScene& built, std::string& err) {
+  if (!original.document || !remesh.document) {
+    err = std::string("no parsed document for the ") + (original.document ? "remesh" : "original");
+    return false;
+  }
+  const tinygltf::Model& om = original.document->model;
+  const tinygltf::Model& rm = remesh.document->model;
+  tinygltf::Model& m = built.model;
+
+  m.asset = rm.asset;
+  m.asset.version = "2.0";
+  m.asset.generator = options.generator;
+  if (m.asset.copyright.empty()) m.asset.copyright = om.asset.copyright;
+
+  m.scenes = rm.scenes;
+  m.defaultScene = rm.defaultScene;
+  m.nodes = rm.nodes;
+  m.cameras = rm.cameras;
+  m.lights = rm.lights;
+  m.extensions = rm.extensions;
+  m.extras = rm.extras;
+  // Skins, animations and morph targets reference the remesh's accessors, which are not copied.
+  for (tinygltf::Node& node : m.nodes) {
+    node.mesh = -1;
+    node.skin = -1;
+    node.weights.clear();
+    // Its per-instance transforms are accessors of the remesh, which are not copied either.
+    node.extensions.erase("EXT_mesh_gpu_instancing");
+  }
+
+  m.materials = om.materials;
+  m.textures = om.textures;
+  m.samplers = om.samplers;
+
+  // One output mesh per node (instances may receive different UVs). std::map keeps the output
+  // ordered by node index, independent of the order primitives arrive in.
+  std::map<int, std::vector<size_t>> byNode;
+  for (size_t i = 0; i < primitives.size(); ++i) {
+    const OutputPrimitive& p = primitives[i];
+    if (p.remeshNode < 0 || size_t(p.remeshNode) >= m.nodes.size()) {
+      err = "output primitive " + std::to_string(i) + ": remesh node " +
+            std::to_string(p.remeshNode) + " out of range";
+      return false;
+    }
+    if (p.material < -1 || (p.material >= 0 && size_t(p.material) >= om.materials.size())) {
+      err = "output primitive " + std::to_string(i) + ": material " + std::to_string(p.material) +
+            " out of range (the original has " + std::to_string(om.materials.size()) + ")";
+      return false;
+    }
+    // Accessors need count >= 1: a primitive without triangles cannot be written at all.
+    if (p.positions.empty() || p.indices.empty()) continue;
+    byNode[p.remeshNode].push_back(i);
+  }
+  for (auto& [nodeIndex, list] : byNode) {
+    std::stable_sort(list.begin(), list.end(), [&](size_t a, size_t b) {
+      return primitives[a].remeshPrimitive < primitives[b].remeshPrimitive;
+    });
+    tinygltf::Mesh mesh;
+    const int source = primitives[list.front()].remeshMesh;
+    if (source >= 0 && size_t(source) < rm.meshes.size()) {
+      mesh.name = rm.meshes[size_t(source)].name;
+      mesh.extras = rm.meshes[size_t(source)].extras;
+    }
+    for (size_t i : list) {
+      tinygltf::Primitive prim;
+      if (!appendPrimitive(primitives[i], i, m, built.bin, prim, err)) return false;
+      mesh.primitives.push_back(std::move(prim));
+    }
+    m.nodes[size_t(nodeIndex)].mesh = int(m.meshes.size());
+    m.meshes.push_back(std::move(mesh));
+  }
+
+  // Every image is copied, in order, so the textures' (and texture extensions') indices hold.
+  for (size_t i = 0; i < om.images.size(); ++i) {
+    ImageData data;
+    if (!collectImage(om, i, data, err)) return false;
+    const tinygltf::Image& src = om.images[i];
+    tinygltf::Image image;
+    image.name = src.name;
+    image.extras = src.extras;
+    image.extensions = src.extensions;
+    if (embedImages) {
+      if (data.mimeType.empty()) {
+        err = "image " + std::to_string(i) + ": unknown format, cannot set its mimeType";
+        return false;
+      }
+      // A bufferView image is written by tinygltf as is: no image callback, no re-encoding.
+      image.bufferView = appendBufferView(m, built.bin, data.bytes.data(), data.bytes.size(), 0);
+      image.mimeType = data.mimeType;
+    }
+    m.images.push_back(std::move(image));
+    built.images.push_back(std::move(data));
+  }
+  built.bin.resize(alignUp4(built.bin.size()), 0);
+
+  built.requiredCandidates = rm.extensionsRequired;
+  built.requiredCandidates.insert(built.requiredCandidates.end(), om.extensionsRequired.begin(),
+                                  om.extensionsRequired.end());
+  return true;
+}
+
+// Image writer for tinygltf: write nothing and keep image.uri (which we set to the file we write
+// ourselves). Without it tinygltf's default writer re-encodes the pixels into a data URI.
+static bool keepImageUri(const std::string*, const std::string*, const tinygltf::Image*, bool,
+                         std::string*, void*) {
+  return false;
+}
+
+static Json valueToJson(const tinygltf::Value& v) {
+  switch (v.Type()) {
+    case tinygltf::BOOL_TYPE:
+      return v.Get<bool>();
+    case tinygltf::INT_TYPE:
+      return v.Get<int>();
+    case tinygltf::REAL_TYPE:
+      return v.Get<double>();
+    case tinygltf::STRING_TYPE:
+      return v.Get<std::string>();
+    case tinygltf::ARRAY_TYPE: {
+      Json a = Json::array();
+      for (size_t i = 0; i < v.ArrayLen(); ++i) a.push_back(valueToJson(v.Get(int(i))));
+      return a;
+    }
+    case tinygltf::OBJECT_TYPE: {
+      Json o = Json::object();
+      for (const std::string& key : v.Keys()) o[key] = valueToJson(v.Get(key));
+      return o;
+    }
+    default:
+      return nullptr;
+  }
+}
+
+// Every extension name attached to some object of the document. "extras" is free-form user data
+// whose keys mean nothing to glTF, so it is skipped.
+static void collectExtensionNames(const Json& j, std::set<std::string>& names) {
+  if (j.is_object()) {
+    for (auto it = j.begin(); it != j.end(); ++it) {
+      if (it.key() == "extras") continue;
+      if (it.key() == "extensions" && it->is_object())
+        for (auto e = it->begin(); e != it->end(); ++e) names.insert(e.key());
+      collectExtensionNames(*it, names);
+    }
+  } else if (j.is_array()) {
+    for (const Json& v : j) collectExtensionNames(v, names);
+  }
+}
+
+// The document's JSON, with the single buffer (uri `binUri`, or none for GLB) and everything
+// tinygltf's serializer gets wrong or cannot know patched in.
+static bool serializeJson(const BuiltScene& built, const std::string& binUri, Json& j,
+                          std::string& err) {
+  tinygltf::TinyGLTF gltf;
+  gltf.SetImageWriter(&keepImageUri, nullptr);
+  std::ostringstream stream;
+  try {
+    if (!gltf.WriteGltfSceneToStream(&built.model, stream, false, false)) {
+      err = "tinygltf failed to serialize the scene";
+      return false;
+    }
+    j = Json::parse(stream.str());
+  } catch (const std::exception& e) {
+    err = std::string("cannot serialize the scene: ") + e.what();
+    return false;
+  }
+
+  // A buffer needs byteLength >= 1, so an empty one is left out entirely.
+  if (!built.bin.empty()) {
+    Json buffer = Json::object();
+    buffer["byteLength"] = built.bin.size();
+    if (!binUri.empty()) buffer["uri"] = binUri;
+    j["buffers"] = Json::array({buffer});
+  }
+
+  // tinygltf serializes an object whose properties all have default values (a node that lost its
+  // mesh, a scene without nodes, ...) as null, which is invalid: it must be an empty object.
+  for (auto it = j.begin(); it != j.end(); ++it)
+    if (it->is_array())
+      for (Json& element : *it)
+        if (element.is_null()) element = Json::object();
+
+  // tinygltf 2.7 does not serialize sampler extensions.
+  const auto& samplers = built.model.samplers;
+  for (size_t i = 0; i < samplers.size(); ++i) {
+    if (samplers[i].extensions.empty() || !j.contains("samplers")) continue;
+    Json& ext = j["samplers"][i]["extensions"];
+    for (const auto& [name, value] : samplers[i].extensions) {
+      Json v = valueToJson(value);
+      ext[name] = v.is_null() ? Json::object() : v;
+    }
+  }
+
+  // tinygltf writes "zfar": 0 for an infinite perspective projection; the schema wants it absent.
+  if (j.contains("cameras")) {
+    for (Json& camera : j["cameras"]) {
+      if (!camera.contains("perspective")) continue;
+      Json& persp = camera["perspective"];
+      if (persp.contains("zfar") && persp["zfar"].is_number() && persp["zfar"].get<double>() <= 0.0)
+        persp.erase("zfar");
+    }
+  }
+
+  // List exactly the extensions that survive in the output: copied materials and textures bring
+  // theirs, while extensions on the remesh's dropped geometry (Draco, quantization, ...) go away.
+  j.erase("extensionsUsed");
+  j.erase("extensionsRequired");
+  std::set<std::string> used;
+  collectExtensionNames(j, used);
+  std::set<std::string> required;
+  for (const std::string& name : built.requiredCandidates)
+    if (used.count(name)) required.insert(name);
+  if (!used.empty()) j["extensionsUsed"] = Json(std::vector<std::string>(used.begin(), used.end()));
+  if (!required.empty())
+    j["extensionsRequired"] = Json(std::vector<std::string>(required.begin(), required.end()));
+  return true;
+}
+
+static bool dumpJson(const Json& j, int indent, std::string& out, std::string& err) {
+  try {
+    out = j.dump(indent);
+  } catch (const std::exception& e) {
+    err = std::string("cannot serialize the scene: ") + e.what();
+    return false;
+  }
+  return true;
+}
+
+static void putU32(Bytes& out, uint32_t v) {
+  for (int i = 0; i < 4; ++i) out.push_back(static_cast<unsigned char>(v >> (8 * i)));
+}
+
+// The GLB container: header, JSON chunk padded with spaces, BIN chunk padded with zeros.
+static bool makeGlb(const std::string& json, const Bytes& bin, Bytes& out, std::string& err) {
+  const size_t jsonLength = alignUp4(json.size());
+  const size_t binLength = alignUp4(bin.size());
+  const size_t total = 12 + 8 + jsonLength + (bin.empty() ? 0 : 8 + binLength);
+  if (total > 0xffffffffu) {
+    err = "the scene is too large for a GLB file (" + std::to_string(total) + " bytes)";
+    return false;
+  }
+  out.clear();
+  out.reserve(total);
+  putU32(out, 0x46546C67);  // "glTF"
+  putU32(out, 2);
+  putU32(out, uint32_t(total));
+  putU32(out, uint32_t(jsonLength));
+  putU32(out, 0x4E4F534A);  // "JSON"
+  out.insert(out.end(), json.begin(), json.end());
+  out.resize(12 + 8 + jsonLength, ' ');
+  if (!bin.empty()) {
+    putU32(out, uint32_t(binLength));
+    putU32(out, 0x004E4942);  // "BIN\0"
+    out.insert(out.end(), bin.begin(), bin.end());
+    out.resize(total, 0);
+  }
+  return true;
+}
+
+static bool buildGlb(const LoadedScene& original, const LoadedScene& remesh,
+                     const std::vector<OutputPrimitive>& primitives, const WriteOptions& options,
+                     Bytes& out, std::string& err) {
+  BuiltScene built;
+  Json j;
+  std::string json;
+  return buildScene(original, remesh, primitives, options, true, built, err) &&
+         serializeJson(built, "", j, err) && dumpJson(j, -1, json, err) &&
+         makeGlb(json, built.bin, out, err);
+}
+
+// ---- files -------------------------------------------------------------------------------------
+
+// Files the inputs were read from; the output must never replace one of them.
+static std::vector<fs::path> inputFiles(const LoadedScene& original, const LoadedScene& remesh) {
+  std::vector<fs::path> files;
+  for (const LoadedScene* scene : {&original, &remesh}) {
+    files.emplace_back(scene->path);
+    if (scene->document) files.emplace_back(scene->document->path);
+    for (const std::string& f : scene->filesRead) files.emplace_back(f);
+  }
+  files.erase(
+      std::remove_if(files.begin(), files.end(), [](const fs::path& p) { return p.empty(); }),
+      files.end());
+  return files;
+}
+
+static const fs::path* inputAt(const fs::path& target, const std::vector<fs::path>& inputs) {
+  std::error_code ec;
+  if (!fs::exists(target, ec)) return nullptr;
+  for (const fs::path& input : inputs)
+    if (fs::equivalent(target, input, ec) && !ec) return &input;
+  return nullptr;
+}
+
+static std::string percentDecode(const std::string& s) {
+  auto hex = [](char c) {
+    if (c >= '0' && c <= '9') return c - '0';
+    if (c >= 'a' && c <= 'f') return c - 'a' + 10;
+    if (c >= 'A' && c <= 'F') return c - 'A' + 10;
+    return -1;
+  };
+  std::string out;
+  for (size_t i = 0; i < s.size(); ++i) {
+    if (s[i] == '%' && i + 2 < s.size() && hex(s[i + 1]) >= 0 && hex(s[i + 2]) >= 0) {
+      out.push_back(char(hex(s[i + 1]) * 16 + hex(s[i + 2])));
+      i += 2;
+    } else {
+      out.push_back(s[i]);
+    }
+  }
+  return out;
+}
+
+// A file name as a relative URI reference: RFC 3986 unreserved characters stay, the rest
+// (spaces, '#', '%', UTF-8 bytes, ...) are percent-encoded.
+static std::string percentEncode(const std::string& name) {
+  static const char* digits = "0123456789ABCDEF";
+  std::string out;
+  for (unsigned char c : name) {
+    if ((c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '-' ||
+        c == '.' || c == '_' || c == '~') {
+      out.push_back(char(c));
+    } else {
+      out.push_back('%');
+      out.push_back(digits[c >> 4]);
+      out.push_back(digits[c & 15]);
+    }
+  }
+  return out;
+}
+
+// A relative reference to a file: not a data URI, no scheme, not an absolute path.
+static bool isRelativeFileUri(const std::string& uri) {
+  if (uri.empty() || uri[0] == '/' || uri[0] == '\\') return false;
+  const size_t colon = uri.find(':');
+  const size_t slash = uri.find_first_of("/\\");
+  return colon == std::string::npos || (slash != std::string::npos && slash < colon);
+}
+
+// A plain file name we can create beside the output on any common file system.
+static bool usableFileName(const std::string& name) {
+  if (name.empty() || name[0] == '.' || name.size() > 200) return false;
+  for (unsigned char c : name)
+    if (c < 0x20 || std::strchr("/\\:*?\"<>|", c)) return false;
+  return true;
+}
+
+// The file an image goes to beside a .gltf: the original's own file name when it had one,
+// else <stem>_img<N>.<ext>. Names are unique (ignoring case, for case-insensitive file systems)
+// and never one of the input files: an input image is never overwritten.
+static std::string chooseImageName(const ImageData& image, size_t index, const std::string& stem,
+                                   const fs::path& dir, const std::vector<fs::path>& inputs,
+                                   std::set<std::string>& taken) {
+  auto available = [&](const std::string& name) {
+    return !taken.count(lowerAscii(name)) && !inputAt(dir / name, inputs);
+  };
+  std::string name;
+  if (isRelativeFileUri(image.uri)) {
+    const std::string decoded = percentDecode(image.uri);
+    const size_t slash = decoded.find_last_of("/\\");
+    name = slash == std::string::npos ? decoded : decoded.substr(slash + 1);
+  }
+  if (!usableFileName(name) || !available(name)) {
+    const std::string base = stem + "_img" + std::to_string(index);
+    const std::string ext = "." + extensionForMimeType(image.mimeType);
+    name = base + ext;
+    for (int k = 1; !available(name); ++k) name = base + "_" + std::to_string(k) + ext;
+  }
+  taken.insert(lowerAscii(name));
+  return name;
+}
+
+static std::string errnoText() { return std::strerror(errno); }
+
+static bool writeWholeFile(const fs::path& path, const Bytes& bytes, std::string& err) {
+  std::FILE* f = std::fopen(path.string().c_str(), "wb");
+  if (!f) {
+    err = errnoText();
+    return false;
+  }
+  const bool wrote = bytes.empty() || std::fwrite(bytes.data(), 1, bytes.size(), f) == bytes.size();
+  if (!wrote) err = errnoText();
+  // fclose flushes, so it reports delayed write errors (e.g. a full disk).
+  if (std::fclose(f) != 0 && wrote) {
+    err = errnoText();
+    return false;
+  }
+  return wrote;
+}
+
+static fs::path tempPathFor(const fs::path& target) {
+  return fs::path(target.string() + ".tmp-" + std::to_string(long(UVP_GETPID())));
+}
+
+static Status outputError(const std::string& path, const std::string& reason) {
+  return Status::error(ErrorKind::OutputFailed, path + ": " + reason);
+}
+
+// Writes every file to a temporary beside it, then renames them into place in order (the main
+// file last, so it never references a side file that is missing). Nothing half-written is left.
+static Status commitFiles(const std::vector<PendingFile>& files) {
+  std::vector<fs::path> temps;
+  auto removeTemps = [&](size_t from) {
+    std::error_code ec;
+    for (size_t i = from; i < temps.size(); ++i) fs::remove(temps[i], ec);
+  };
+  for (const PendingFile& file : files) {
+    temps.push_back(tempPathFor(file.target));
+    std::string err;
+    if (!writeWholeFile(temps.back(), file.bytes, err)) {
+      removeTemps(0);
+      return outputError(file.target.string(), err);
+    }
+  }
+  for (size_t i = 0; i < files.size(); ++i) {
+    if (std::rename(temps[i].string().c_str(), files[i].target.string().c_str()) != 0) {
+      const std::string err = errnoText();
+      removeTemps(i);
+      return outputError(files[i].target.string(), err);
+    }
+  }
+  return Status::success();
+}
+
+Status writeSceneGlbToMemory(const LoadedScene& original, const LoadedScene& remesh,
+                             const std::vector<OutputPrimitive>& primitives,
+                             const WriteOptions& options, std::vector<unsigned char>& out) {
+  std::string err;
+  if (!buildGlb(original, remesh, primitives, options, out, err)) {
+    out.clear();
+    return outputError("GLB output", err);
+  }
+  return Status::success();
+}
+
+Status writeScene(const std::string& path, const LoadedScene& original, const LoadedScene& remesh,
+                  const std::vector<OutputPrimitive>& primitives, const WriteOptions& options) {
+  const fs::path out(path);
+  const std::string ext = lowerAscii(out.extension().string());
+  if (ext != ".glb" && ext != ".gltf")
+    return outputError(path, "unsupported output extension '" + out.extension().string() +
+                                 "' (expected .glb or .gltf)");
+  const std::vector<fs::path> inputs = inputFiles(original, remesh);
+  if (const fs::path* input = inputAt(out, inputs))
+    return outputError(path, "refusing to overwrite the input file '" + input->string() + "'");
+
+  std::string err;
+  std::vector<PendingFile> files;
+  if (ext == ".glb") {
+    Bytes glb;
+    if (!buildGlb(original, remesh, primitives, options, glb, err)) return outputError(path, err);
+    files.push_back({out, std::move(glb)});
+    return commitFiles(files);
+  }
+
+  BuiltScene built;
+  if (!buildScene(original, remesh, primitives, options, false, built, err))
+    return outputError(path, err);
+  const fs::path dir = out.parent_path();
+  const std::string stem = out.stem().string();
+  std::set<std::string> taken = {lowerAscii(out.filename().string())};
+
+  std::string binUri;
+  if (!built.bin.empty()) {
+    const std::string binName = stem + ".bin";
+    const fs::path binPath = dir / binName;
+    if (const fs::path* input = inputAt(binPath, inputs))
+      return outputError(binPath.string(),
+                         "refusing to overwrite the input file '" + input->string() + "'");
+    taken.insert(lowerAscii(binName));
+    binUri = percentEncode(binName);
+    files.push_back({binPath, built.bin});
+  }
+  for (size_t i = 0; i < built.images.size(); ++i) {
+    const std::string name = chooseImageName(built.images[i], i, stem, dir, inputs, taken);
+    built.model.images[i].uri = percentEncode(name);
+    files.push_back({dir / name, std::move(built.images[i].bytes)});
+  }
+
+  Json j;
+  std::string text;
+  if (!serializeJson(built, binUri, j, err) || !dumpJson(j, 2, text, err))
+    return outputError(path, err);
+  text += '\n';
+  files.push_back({out, Bytes(text.begin(), text.end())});
+  return commitFiles(files);
+}
+
+}  // namespace uvp
