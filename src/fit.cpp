@@ -81,6 +81,11 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
   const auto& regionOf = ctx.regions.ofTriangle;
   const double diag = glm::length(ctx.index.boundsMax() - ctx.index.boundsMin());
   const double exactDistance = 1e-6 * diag;
+  auto texels = [&](size_t t) {
+    int g = out.group.empty() ? 0 : out.group[t];
+    const auto& sizes = ctx.options.groupTextureSize;
+    return (g >= 0 && size_t(g) < sizes.size()) ? sizes[size_t(g)] : glm::dvec2(1024.0);
+  };
 
   // Targets at every sample, computed in parallel (each independent).
   std::vector<glm::dvec2> target(nt * kSampleCount);
@@ -112,65 +117,87 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
     if (!exact) unknown[v] = int64_t(nu++);
   }
   if (nu == 0) return;
+  const std::vector<glm::vec2> pointUVs = out.uvs;
 
-  // Normal equations, assembled as per-row maps of (col -> value), then CSR.
-  std::vector<std::vector<std::pair<uint32_t, double>>> rows(nu);
-  std::vector<double> bu(nu, 0.0), bv(nu, 0.0);
-  auto addRow = [&](const uint32_t* verts, const double* w, int k, const glm::dvec2& rhs, double weight) {
-    glm::dvec2 r = rhs;
-    for (int i = 0; i < k; ++i)
-      if (unknown[verts[i]] < 0) r -= w[i] * glm::dvec2(out.uvs[verts[i]]);
-    for (int i = 0; i < k; ++i) {
-      int64_t ui = unknown[verts[i]];
-      if (ui < 0) continue;
-      bu[ui] += weight * w[i] * r.x;
-      bv[ui] += weight * w[i] * r.y;
-      for (int j = 0; j < k; ++j) {
-        int64_t uj = unknown[verts[j]];
-        if (uj >= 0) rows[ui].push_back({uint32_t(uj), weight * w[i] * w[j]});
+  // Iteratively reweighted least squares. Plain least squares lets a few samples whose closest
+  // point jumps to another part of the surface (a thin feature's far side) drag whole patches
+  // off; Huber weights with a 1-texel knee keep the fit on the bulk of the samples, and samples
+  // tens of texels off (another sheet, not a drift) are dropped.
+  std::vector<double> sampleWeight(nt * kSampleCount, 1.0);
+  for (int iteration = 0; iteration < 4; ++iteration) {
+    // Residuals of the current UVs, in texels.
+    for (size_t t = 0; t < nt; ++t) {
+      const glm::dvec2 scale = texels(t);
+      const uint32_t* v = &out.indices[3 * t];
+      for (int s = 0; s < kSampleCount; ++s) {
+        size_t k = t * kSampleCount + s;
+        if (!haveTarget[k]) continue;
+        const glm::dvec3& b = kSamples[s].b;
+        glm::dvec2 uv = glm::dvec2(out.uvs[v[0]]) * b.x + glm::dvec2(out.uvs[v[1]]) * b.y + glm::dvec2(out.uvs[v[2]]) * b.z;
+        double r = glm::length((uv - target[k]) * scale);
+        sampleWeight[k] = r > 32.0 ? 0.0 : (r <= 1.0 ? 1.0 : 1.0 / r);
       }
     }
-  };
-  for (size_t t = 0; t < nt; ++t)
-    for (int s = 0; s < kSampleCount; ++s) {
-      if (!haveTarget[t * kSampleCount + s]) continue;
-      double w[3] = {kSamples[s].b.x, kSamples[s].b.y, kSamples[s].b.z};
-      addRow(&out.indices[3 * t], w, 3, target[t * kSampleCount + s], kSamples[s].w);
+    std::vector<std::vector<std::pair<uint32_t, double>>> rows(nu);
+    std::vector<double> bu(nu, 0.0), bv(nu, 0.0);
+    auto addRow = [&](const uint32_t* verts, const double* w, int k, const glm::dvec2& rhs, double weight) {
+      glm::dvec2 r = rhs;
+      for (int i = 0; i < k; ++i)
+        if (unknown[verts[i]] < 0) r -= w[i] * glm::dvec2(out.uvs[verts[i]]);
+      for (int i = 0; i < k; ++i) {
+        int64_t ui = unknown[verts[i]];
+        if (ui < 0) continue;
+        bu[ui] += weight * w[i] * r.x;
+        bv[ui] += weight * w[i] * r.y;
+        for (int j = 0; j < k; ++j) {
+          int64_t uj = unknown[verts[j]];
+          if (uj >= 0) rows[ui].push_back({uint32_t(uj), weight * w[i] * w[j]});
+        }
+      }
+    };
+    for (size_t t = 0; t < nt; ++t)
+      for (int s = 0; s < kSampleCount; ++s) {
+        size_t k = t * kSampleCount + s;
+        if (!haveTarget[k] || sampleWeight[k] == 0.0) continue;
+        double w[3] = {kSamples[s].b.x, kSamples[s].b.y, kSamples[s].b.z};
+        addRow(&out.indices[3 * t], w, 3, target[k], kSamples[s].w * sampleWeight[k]);
+      }
+    // Each vertex's own closest-point UV enters as one more (light) sample: it keeps the
+    // system well posed where a vertex has no usable samples.
+    for (size_t v = 0; v < nv; ++v) {
+      if (unknown[v] < 0) continue;
+      uint32_t vv = uint32_t(v);
+      double one = 1.0;
+      addRow(&vv, &one, 1, glm::dvec2(pointUVs[v]), 0.25);
     }
-  // Each vertex's own closest-point UV: its current value (point fit, cut or split result).
-  for (size_t v = 0; v < nv; ++v) {
-    if (unknown[v] < 0) continue;
-    uint32_t vv = uint32_t(v);
-    double one = 1.0;
-    addRow(&vv, &one, 1, glm::dvec2(out.uvs[v]), 0.5);
+    Sparse A;
+    A.start.assign(nu + 1, 0);
+    std::vector<double> diagonal(nu, 1e-30);
+    for (size_t r = 0; r < nu; ++r) {
+      auto& row = rows[r];
+      std::sort(row.begin(), row.end(), [](auto& a, auto& b) { return a.first < b.first; });
+      size_t w = 0;
+      for (size_t i = 0; i < row.size(); ++i) {
+        if (w > 0 && row[w - 1].first == row[i].first) row[w - 1].second += row[i].second;
+        else row[w++] = row[i];
+      }
+      row.resize(w);
+      A.start[r + 1] = A.start[r] + uint32_t(w);
+      for (auto& [c, val] : row) {
+        A.col.push_back(c);
+        A.val.push_back(val);
+        if (c == r) diagonal[r] = val;
+      }
+    }
+    std::vector<double> xu(nu), xv(nu);
+    for (size_t v = 0; v < nv; ++v)
+      if (unknown[v] >= 0) { xu[unknown[v]] = out.uvs[v].x; xv[unknown[v]] = out.uvs[v].y; }
+    solveCG(A, diagonal, bu, xu);
+    solveCG(A, diagonal, bv, xv);
+    for (size_t v = 0; v < nv; ++v)
+      if (unknown[v] >= 0 && std::isfinite(xu[unknown[v]]) && std::isfinite(xv[unknown[v]]))
+        out.uvs[v] = glm::vec2(float(xu[unknown[v]]), float(xv[unknown[v]]));
   }
-  Sparse A;
-  A.start.assign(nu + 1, 0);
-  std::vector<double> diagonal(nu, 1e-30);
-  for (size_t r = 0; r < nu; ++r) {
-    auto& row = rows[r];
-    std::sort(row.begin(), row.end(), [](auto& a, auto& b) { return a.first < b.first; });
-    size_t w = 0;
-    for (size_t i = 0; i < row.size(); ++i) {
-      if (w > 0 && row[w - 1].first == row[i].first) row[w - 1].second += row[i].second;
-      else row[w++] = row[i];
-    }
-    row.resize(w);
-    A.start[r + 1] = A.start[r] + uint32_t(w);
-    for (auto& [c, val] : row) {
-      A.col.push_back(c);
-      A.val.push_back(val);
-      if (c == r) diagonal[r] = val;
-    }
-  }
-  std::vector<double> xu(nu), xv(nu);
-  for (size_t v = 0; v < nv; ++v)
-    if (unknown[v] >= 0) { xu[unknown[v]] = out.uvs[v].x; xv[unknown[v]] = out.uvs[v].y; }
-  solveCG(A, diagonal, bu, xu);
-  solveCG(A, diagonal, bv, xv);
-  for (size_t v = 0; v < nv; ++v)
-    if (unknown[v] >= 0 && std::isfinite(xu[unknown[v]]) && std::isfinite(xv[unknown[v]]))
-      out.uvs[v] = glm::vec2(float(xu[unknown[v]]), float(xv[unknown[v]]));
 }
 
 }  // namespace detail

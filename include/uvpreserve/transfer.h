@@ -39,6 +39,9 @@ struct TransferOptions {
   Fit fit = Fit::L2;
   double maxDistance = -1.0;  // bound on a match; < 0: 5% of the original's bounding-box diagonal
   int threads = 0;            // 0: all hardware threads
+  // Texture size (width, height) per source group, so the fit can weigh errors in texels.
+  // Missing groups count as 1024 x 1024.
+  std::vector<glm::dvec2> groupTextureSize;
 };
 
 struct TransferStats {
