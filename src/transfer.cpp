@@ -183,6 +183,7 @@ Status transferUVs(const SourceSurface& source, const TargetMesh& target,
     detail::buildSplit(ctx, result, triangleRegion);
   } else {
     detail::buildCut(ctx, result, triangleRegion);
+    detail::refineByOverlay(ctx, options.refineTexels, result, triangleRegion);
   }
 
   // 3. Fit.

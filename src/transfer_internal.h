@@ -102,5 +102,10 @@ void buildCut(const SeamContext& ctx, TransferResult& result, std::vector<uint32
 void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triangleRegion,
                      TransferResult& result);
 
+// Splits output triangles whose sampled texel error exceeds the tolerance along the original's
+// edges projected onto them, conforming the neighbours (see refine.cpp).
+void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferResult& result,
+                     std::vector<uint32_t>& triangleRegion);
+
 }  // namespace detail
 }  // namespace uvp

@@ -39,6 +39,9 @@ struct TransferOptions {
   Fit fit = Fit::L2;
   double maxDistance = -1.0;  // bound on a match; < 0: 5% of the original's bounding-box diagonal
   int threads = 0;            // 0: all hardware threads
+  // With Seams::Cut: triangles whose sampled error exceeds this many texels are split along the
+  // original's edges under them (0 disables the refinement).
+  double refineTexels = 0.5;
   // Texture size (width, height) per source group, so the fit can weigh errors in texels.
   // Missing groups count as 1024 x 1024.
   std::vector<glm::dvec2> groupTextureSize;

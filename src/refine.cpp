@@ -1,0 +1,468 @@
+// Refinement: where a remesh triangle is large compared with the original's faces, or floats
+// off the surface, the UV under it is piecewise affine with kinks along the original's edges,
+// and no single linear interpolation of three corner UVs follows it. Triangles whose sampled
+// texel error exceeds the tolerance are split along the original's edges projected onto them
+// (a local overlay), so each piece maps through one original face's affine map and samples
+// the texture exactly. Neighbours receive the new edge points too, so no T-junction is left:
+// the mesh stays watertight and its shape does not change (every new vertex lies on the
+// remesh's own triangle).
+#include <algorithm>
+#include <array>
+#include <functional>
+#include <cmath>
+#include <cstring>
+#include <unordered_map>
+
+#include "uvpreserve/closest_point.h"
+#include "transfer_internal.h"
+
+namespace uvp {
+namespace detail {
+
+namespace {
+
+const glm::dvec3 kProbe[7] = {{1.0 / 3, 1.0 / 3, 1.0 / 3}, {0.6, 0.2, 0.2}, {0.2, 0.6, 0.2}, {0.2, 0.2, 0.6},
+                              {0.5, 0.5, 0.0},             {0.0, 0.5, 0.5}, {0.5, 0.0, 0.5}};
+constexpr size_t kMaxPieces = 96;
+
+struct PositionKey {
+  uint32_t b[3];
+  bool operator==(const PositionKey& o) const { return b[0] == o.b[0] && b[1] == o.b[1] && b[2] == o.b[2]; }
+};
+struct PositionKeyHash {
+  size_t operator()(const PositionKey& k) const {
+    return (size_t(k.b[0]) * 73856093u) ^ (size_t(k.b[1]) * 19349663u) ^ (size_t(k.b[2]) * 83492791u);
+  }
+};
+PositionKey keyOf(const glm::vec3& p) {
+  PositionKey k;
+  std::memcpy(k.b, &p, sizeof k.b);
+  return k;
+}
+
+// A point of a piece: 2D coordinates in the triangle's frame; on triangle edge `edge` (0..2,
+// from corner edge to corner edge+1) at parameter s, or -1 inside.
+struct PiecePoint {
+  glm::dvec2 q;
+  int edge;
+  double s;
+};
+struct Piece {
+  std::vector<PiecePoint> pts;  // convex, in the triangle's winding
+  uint32_t face = UINT32_MAX;
+  // The feature of `face` the piece's closest points lie on: bit k set when corner k takes part
+  // (7: the face's interior, two bits: an edge, one bit: a vertex). Each gives an affine map.
+  unsigned feature = 7;
+  double area = 0;
+};
+
+// Parameter of a point along triangle edge k, if it lies on it: a corner k is stored as
+// (edge k, s 0) and is also the end (s 1) of edge k-1.
+bool paramOn(int edge, double s, int k, double& out) {
+  if (edge == k) { out = s; return true; }
+  if (edge == (k + 1) % 3 && s <= 1e-12) { out = 1.0; return true; }
+  return false;
+}
+// The triangle edge two points share, if any, with their parameters along it.
+bool commonEdge(int ea, double sa, int eb, double sb, int& k, double& pa, double& pb) {
+  if (ea < 0 || eb < 0) return false;
+  for (int c : {ea, (ea + 2) % 3})
+    if (paramOn(ea, sa, c, pa) && paramOn(eb, sb, c, pb)) { k = c; return true; }
+  return false;
+}
+
+// Splits a convex polygon by the line through a with direction d; returns false if it does not
+// cross the polygon's interior.
+bool splitPolygon(const Piece& in, const glm::dvec2& a, const glm::dvec2& d, double eps, Piece& left, Piece& right) {
+  const glm::dvec2 n(-d.y, d.x);
+  std::vector<double> side(in.pts.size());
+  bool pos = false, neg = false;
+  for (size_t i = 0; i < in.pts.size(); ++i) {
+    side[i] = glm::dot(in.pts[i].q - a, n);
+    pos = pos || side[i] > eps;
+    neg = neg || side[i] < -eps;
+  }
+  if (!pos || !neg) return false;
+  left.pts.clear();
+  right.pts.clear();
+  for (size_t i = 0; i < in.pts.size(); ++i) {
+    const PiecePoint& p = in.pts[i];
+    const PiecePoint& q = in.pts[(i + 1) % in.pts.size()];
+    double sp = side[i], sq = side[(i + 1) % in.pts.size()];
+    if (sp >= -eps) left.pts.push_back(p);
+    if (sp <= eps) right.pts.push_back(p);
+    if ((sp > eps && sq < -eps) || (sp < -eps && sq > eps)) {
+      double t = sp / (sp - sq);
+      PiecePoint x{p.q + (q.q - p.q) * t, -1, 0.0};
+      // Both ends on the same triangle edge: so is the crossing.
+      int k;
+      double sp2, sq2;
+      if (commonEdge(p.edge, p.s, q.edge, q.s, k, sp2, sq2)) {
+        x.edge = k;
+        x.s = sp2 + (sq2 - sp2) * t;
+      }
+      left.pts.push_back(x);
+      right.pts.push_back(x);
+    }
+  }
+  return left.pts.size() >= 3 && right.pts.size() >= 3;
+}
+
+// Does segment [p, q] pass through the interior of the convex polygon?
+bool segmentTouches(const Piece& poly, const glm::dvec2& p, const glm::dvec2& q) {
+  double t0 = 0, t1 = 1;
+  const glm::dvec2 d = q - p;
+  for (size_t i = 0; i < poly.pts.size(); ++i) {
+    glm::dvec2 a = poly.pts[i].q, b = poly.pts[(i + 1) % poly.pts.size()].q;
+    glm::dvec2 e = b - a;
+    glm::dvec2 inward(-e.y, e.x);  // counter-clockwise polygon: interior on the left
+    double num = glm::dot(p - a, inward), den = glm::dot(d, inward);
+    if (den == 0) {
+      if (num < 0) return false;
+      continue;
+    }
+    double t = -num / den;
+    if (den > 0) t0 = std::max(t0, t);
+    else t1 = std::min(t1, t);
+    if (t0 > t1) return false;
+  }
+  return t1 - t0 > 1e-9;
+}
+
+}  // namespace
+
+void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferResult& out,
+                     std::vector<uint32_t>& triangleRegion) {
+  const size_t nt = out.indices.size() / 3;
+  if (nt == 0 || toleranceTexels <= 0) return;
+  const SurfaceIndex& idx = ctx.index;
+  const auto& regionOf = ctx.regions.ofTriangle;
+  const bool withNormals = out.normals.size() == out.positions.size();
+  auto texels = [&](int g) {
+    const auto& sizes = ctx.options.groupTextureSize;
+    return (g >= 0 && size_t(g) < sizes.size()) ? sizes[size_t(g)] : glm::dvec2(1024.0);
+  };
+  std::vector<uint32_t> groupOfRegion(ctx.regions.count, 0);
+  for (size_t t = 0; t < regionOf.size(); ++t)
+    groupOfRegion[regionOf[t]] = ctx.source.group.empty() ? 0 : uint32_t(ctx.source.group[t]);
+  // The closest-point map restricted to one feature is affine: projection onto the face's plane,
+  // onto an edge's line, or the vertex itself.
+  auto featureUV = [&](uint32_t f, unsigned feature, const glm::dvec3& p) {
+    const uint32_t* c = &ctx.source.indices[3 * size_t(f)];
+    if (feature == 7) return glm::dvec2(0.0);  // handled by faceUV
+    int ks[3], nk = 0;
+    for (int k = 0; k < 3; ++k)
+      if (feature & (1u << k)) ks[nk++] = k;
+    if (nk == 1) return glm::dvec2(ctx.source.uvs[c[ks[0]]]);
+    glm::dvec3 a = idx.corner(f, ks[0]), b = idx.corner(f, ks[1]);
+    double len2 = glm::dot(b - a, b - a);
+    double t = len2 > 0 ? glm::dot(p - a, b - a) / len2 : 0.0;
+    return glm::dvec2(ctx.source.uvs[c[ks[0]]]) * (1 - t) + glm::dvec2(ctx.source.uvs[c[ks[1]]]) * t;
+  };
+  auto faceUV = [&](uint32_t f, const glm::dvec3& p) {
+    glm::dvec3 b = planeBarycentric(p, idx.corner(f, 0), idx.corner(f, 1), idx.corner(f, 2));
+    if (!(b.x > -1 && b.y > -1 && b.z > -1 && b.x < 2 && b.y < 2 && b.z < 2))
+      b = closestPointOnTriangle(p, idx.corner(f, 0), idx.corner(f, 1), idx.corner(f, 2)).barycentric;
+    return interpolateUV(ctx.source, f, b);
+  };
+
+  // 1. Which triangles need it: the worst sampled error against the closest point.
+  std::vector<char> needs(nt, 0);
+  parallelFor(nt, ctx.options.threads, [&](size_t t) {
+    const uint32_t* v = &out.indices[3 * t];
+    glm::dvec3 P[3] = {glm::dvec3(out.positions[v[0]]), glm::dvec3(out.positions[v[1]]), glm::dvec3(out.positions[v[2]])};
+    glm::dvec3 n = triangleNormal(P[0], P[1], P[2]);
+    if (glm::dot(n, n) == 0) return;
+    for (const glm::dvec3& b : kProbe) {
+      Match m = ctx.matcher.match(P[0] * b.x + P[1] * b.y + P[2] * b.z, glm::dvec3(0.0));
+      if (!m.valid()) continue;
+      glm::dvec2 truth = interpolateUV(ctx.source, m.triangle, m.barycentric);
+      glm::dvec2 uv = glm::dvec2(out.uvs[v[0]]) * b.x + glm::dvec2(out.uvs[v[1]]) * b.y + glm::dvec2(out.uvs[v[2]]) * b.z;
+      int g = int(groupOfRegion[regionOf[m.triangle]]);
+      if (glm::length((uv - truth) * texels(g)) > toleranceTexels) { needs[t] = 1; return; }
+    }
+  });
+  if (std::find(needs.begin(), needs.end(), 1) == needs.end()) return;
+
+  // 2. Pieces of every such triangle: split along the projected edges of the original faces
+  //    under it, then give each piece the face its centre lands on.
+  std::vector<std::vector<Piece>> pieces(nt);
+  parallelFor(nt, ctx.options.threads, [&](size_t t) {
+    if (!needs[t]) return;
+    const uint32_t* v = &out.indices[3 * t];
+    glm::dvec3 P[3] = {glm::dvec3(out.positions[v[0]]), glm::dvec3(out.positions[v[1]]), glm::dvec3(out.positions[v[2]])};
+    glm::dvec3 n = triangleNormal(P[0], P[1], P[2]);
+    glm::dvec3 e1 = glm::normalize(P[1] - P[0]), e2 = glm::cross(n, e1);
+    auto flat = [&](const glm::dvec3& x) { return glm::dvec2(glm::dot(x - P[0], e1), glm::dot(x - P[0], e2)); };
+    glm::dvec2 Q[3] = {flat(P[0]), flat(P[1]), flat(P[2])};
+    glm::dvec3 centre = (P[0] + P[1] + P[2]) / 3.0;
+    double reach = 0, depth = 0;
+    for (int k = 0; k < 3; ++k) {
+      reach = std::max(reach, glm::length(P[k] - centre));
+      depth = std::max(depth, double(out.matchDistance[v[k]]));
+    }
+    std::vector<uint32_t> faces;
+    idx.forEachWithin(centre, reach + 2 * depth + 1e-9 * (1 + reach), [&](const SurfaceHit& h) {
+      faces.push_back(h.triangle);
+    });
+    std::sort(faces.begin(), faces.end());  // visit order must not depend on the tree
+    std::vector<Piece> list(1);
+    for (int k = 0; k < 3; ++k) list[0].pts.push_back({Q[k], k, 0.0});
+    const double eps = 1e-9 * (1 + reach);
+    Piece left, right;
+    // Cell boundaries of the closest-point map, as segments in the triangle's plane: the sides
+    // of each face's prism (its edge swept along its normal), and between two faces sharing an
+    // edge their bisector. Sorted and unique so the result does not depend on visit order.
+    std::vector<std::pair<glm::dvec2, glm::dvec2>> segments;
+    auto sweep = [&](const glm::dvec3& a, const glm::dvec3& b, const glm::dvec3& dir) {
+      double den = glm::dot(dir, n);
+      if (std::abs(den) < 1e-3) return;
+      double la = glm::dot(P[0] - a, n) / den, lb = glm::dot(P[0] - b, n) / den;
+      glm::dvec2 qa = flat(a + dir * la), qb = flat(b + dir * lb);
+      if (glm::length(qb - qa) > eps) segments.push_back({qa, qb});
+    };
+    for (uint32_t f : faces) {
+      const glm::dvec3& nf = ctx.matcher.faceNormal(f);
+      if (glm::dot(nf, nf) == 0) continue;
+      for (int k = 0; k < 3; ++k) sweep(idx.corner(f, k), idx.corner(f, (k + 1) % 3), nf);
+    }
+    for (size_t i = 0; i < faces.size(); ++i)
+      for (size_t j = i + 1; j < faces.size(); ++j) {
+        uint32_t f = faces[i], g = faces[j];
+        // A shared edge: two corners at the same positions.
+        int shared[2], ns = 0;
+        for (int a = 0; a < 3 && ns < 2; ++a)
+          for (int b = 0; b < 3; ++b)
+            if (idx.corner(f, a) == idx.corner(g, b)) { shared[ns++] = a; break; }
+        if (ns != 2) continue;
+        glm::dvec3 m = ctx.matcher.faceNormal(f) + ctx.matcher.faceNormal(g);
+        if (glm::dot(m, m) < 1e-12) continue;
+        sweep(idx.corner(f, shared[0]), idx.corner(f, shared[1]), glm::normalize(m));
+      }
+    const double minArea = 1e-3 * std::abs((Q[1].x - Q[0].x) * (Q[2].y - Q[0].y) - (Q[2].x - Q[0].x) * (Q[1].y - Q[0].y)) / 2;
+    auto polyArea = [](const Piece& pc) {
+      double a = 0;
+      for (size_t i = 0; i < pc.pts.size(); ++i) {
+        const glm::dvec2 &p = pc.pts[i].q, &q = pc.pts[(i + 1) % pc.pts.size()].q;
+        a += p.x * q.y - p.y * q.x;
+      }
+      return a / 2;
+    };
+    for (const auto& [a, b] : segments) {
+      for (size_t i = 0; i < list.size() && list.size() < kMaxPieces; ++i) {
+        if (!segmentTouches(list[i], a, b)) continue;
+        // Slivers would sample the wrong side of a boundary more often than they help.
+        if (splitPolygon(list[i], a, b - a, eps, left, right) && polyArea(left) > minArea && polyArea(right) > minArea) {
+          list[i] = left;
+          list.push_back(right);
+        }
+      }
+    }
+    for (Piece& piece : list) {
+      glm::dvec2 c(0.0);
+      for (auto& p : piece.pts) c += p.q;
+      c /= double(piece.pts.size());
+      Match m = ctx.matcher.match(P[0] + e1 * c.x + e2 * c.y, glm::dvec3(0.0));
+      piece.face = m.valid() ? m.triangle : UINT32_MAX;
+      if (m.valid()) {
+        piece.feature = 0;
+        for (int k = 0; k < 3; ++k)
+          if (m.barycentric[k] > 1e-9) piece.feature |= 1u << k;
+        if (piece.feature == 0) piece.feature = 7;
+      }
+    }
+    pieces[t] = std::move(list);
+  });
+
+  // 3. Edge points, shared by both triangles on an edge (edges keyed by welded positions).
+  std::unordered_map<PositionKey, uint32_t, PositionKeyHash> weldIds;
+  std::vector<uint32_t> weld(out.positions.size());
+  for (size_t i = 0; i < out.positions.size(); ++i)
+    weld[i] = weldIds.emplace(keyOf(out.positions[i]), uint32_t(weldIds.size())).first->second;
+  std::unordered_map<uint64_t, std::vector<double>> edgePoints;  // s along lo -> hi (welded ids)
+  auto edgeKey = [&](uint32_t a, uint32_t b) {
+    uint32_t wa = weld[a], wb = weld[b];
+    return (uint64_t(std::min(wa, wb)) << 32) | std::max(wa, wb);
+  };
+  for (size_t t = 0; t < nt; ++t)
+    for (const Piece& piece : pieces[t])
+      for (const PiecePoint& p : piece.pts) {
+        if (p.edge < 0 || p.s <= 1e-9 || p.s >= 1 - 1e-9) continue;
+        uint32_t a = out.indices[3 * t + p.edge], b = out.indices[3 * t + (p.edge + 1) % 3];
+        double s = weld[a] < weld[b] ? p.s : 1 - p.s;
+        edgePoints[edgeKey(a, b)].push_back(s);
+      }
+  for (auto& [key, list] : edgePoints) {
+    std::sort(list.begin(), list.end());
+    std::vector<double> merged;
+    for (double s : list)
+      if (merged.empty() || s - merged.back() > 1e-7) merged.push_back(s);
+    list.swap(merged);
+  }
+
+  // 4. Rebuild. New vertices are deduplicated by (position, UV).
+  TransferResult next;
+  next.stats = out.stats;
+  std::vector<uint32_t> nextRegion;
+  std::unordered_map<PositionKey, std::vector<uint32_t>, PositionKeyHash> byPosition;
+  auto addVertex = [&](const glm::dvec3& p, const glm::dvec3& nrm, const glm::dvec2& uv, uint32_t source, float dist) {
+    glm::vec3 pf(p);
+    glm::vec2 uvf(uv);
+    auto& bucket = byPosition[keyOf(pf)];
+    for (uint32_t id : bucket)
+      if (std::abs(next.uvs[id].x - uvf.x) <= 1e-7f && std::abs(next.uvs[id].y - uvf.y) <= 1e-7f) return id;
+    uint32_t id = uint32_t(next.positions.size());
+    bucket.push_back(id);
+    next.positions.push_back(pf);
+    if (withNormals) next.normals.push_back(glm::vec3(nrm));
+    next.uvs.push_back(uvf);
+    next.sourceVertex.push_back(source);
+    next.matchDistance.push_back(dist);
+    return id;
+  };
+  // Copies an existing vertex (keeps its identity and attributes).
+  std::vector<uint32_t> copied(out.positions.size(), UINT32_MAX);
+  auto keepVertex = [&](uint32_t v) {
+    if (copied[v] == UINT32_MAX) {
+      glm::dvec3 nrm = withNormals ? glm::dvec3(out.normals[v]) : glm::dvec3(0.0);
+      copied[v] = addVertex(glm::dvec3(out.positions[v]), nrm, glm::dvec2(out.uvs[v]), out.sourceVertex[v],
+                            out.matchDistance[v]);
+    }
+    return copied[v];
+  };
+  // A polygon (boundary points with their output vertices; each point may lie on a triangle
+  // edge) triangulated without T-junctions: the strict corners are fanned, then every
+  // boundary edge that carries extra points is fanned from its opposite vertex.
+  struct Corner { uint32_t vertex; int edge; double s; };
+  auto triangulate = [&](const std::vector<Corner>& poly, int group, uint32_t region,
+                         const std::function<std::vector<std::pair<double, uint32_t>>(const Corner&, const Corner&)>& extra) {
+    std::vector<std::array<uint32_t, 3>> tris;
+    for (size_t k = 1; k + 1 < poly.size(); ++k) tris.push_back({poly[0].vertex, poly[k].vertex, poly[k + 1].vertex});
+    for (size_t i = 0; i < poly.size(); ++i) {
+      const Corner &a = poly[i], &b = poly[(i + 1) % poly.size()];
+      auto points = extra(a, b);
+      if (points.empty()) continue;
+      for (size_t k = 0; k < tris.size(); ++k) {
+        auto& tr = tris[k];
+        for (int j = 0; j < 3; ++j) {
+          if (tr[j] != a.vertex || tr[(j + 1) % 3] != b.vertex) continue;
+          uint32_t w = tr[(j + 2) % 3];
+          std::vector<uint32_t> chain{a.vertex};
+          for (auto& [s, id] : points) chain.push_back(id);
+          chain.push_back(b.vertex);
+          tris.erase(tris.begin() + long(k));
+          for (size_t c = 0; c + 1 < chain.size(); ++c) tris.push_back({w, chain[c], chain[c + 1]});
+          k = tris.size();
+          break;
+        }
+      }
+    }
+    for (auto& tr : tris) {
+      if (tr[0] == tr[1] || tr[1] == tr[2] || tr[0] == tr[2]) continue;
+      next.indices.insert(next.indices.end(), tr.begin(), tr.end());
+      next.group.push_back(group);
+      nextRegion.push_back(region);
+    }
+  };
+
+  for (size_t t = 0; t < nt; ++t) {
+    const uint32_t* v = &out.indices[3 * t];
+    glm::dvec3 P[3] = {glm::dvec3(out.positions[v[0]]), glm::dvec3(out.positions[v[1]]), glm::dvec3(out.positions[v[2]])};
+    glm::dvec3 N[3];
+    for (int k = 0; k < 3; ++k) N[k] = withNormals ? glm::dvec3(out.normals[v[k]]) : glm::dvec3(0.0);
+    // Edge k as (a, b, forward) for lookups in canonical direction.
+    auto edgeS = [&](int k, double s) { return weld[v[k]] < weld[v[(k + 1) % 3]] ? s : 1 - s; };
+    auto pointOnEdge = [&](int k, double sLocal) {
+      // Computed from the canonical direction so both triangles get identical floats.
+      int a = k, b = (k + 1) % 3;
+      bool fwd = weld[v[a]] < weld[v[b]];
+      double s = fwd ? sLocal : 1 - sLocal;
+      const glm::dvec3& lo = fwd ? P[a] : P[b];
+      const glm::dvec3& hi = fwd ? P[b] : P[a];
+      return lo + (hi - lo) * s;
+    };
+    auto normalOnEdge = [&](int k, double s) {
+      glm::dvec3 nn = N[k] * (1 - s) + N[(k + 1) % 3] * s;
+      return glm::dot(nn, nn) > 0 ? glm::normalize(nn) : nn;
+    };
+    auto extraFor = [&](int k, double s0, double s1, const std::function<uint32_t(double)>& make) {
+      std::vector<std::pair<double, uint32_t>> pts;
+      auto it = edgePoints.find(edgeKey(v[k], v[(k + 1) % 3]));
+      if (it == edgePoints.end()) return pts;
+      for (double sc : it->second) {
+        double s = edgeS(k, sc);  // canonical -> local
+        if (s > std::min(s0, s1) + 1e-7 && s < std::max(s0, s1) - 1e-7) pts.push_back({s, make(s)});
+      }
+      std::sort(pts.begin(), pts.end());
+      if (s1 < s0) std::reverse(pts.begin(), pts.end());
+      return pts;
+    };
+
+    if (!needs[t]) {
+      // Unchanged, but the edge points of refined neighbours are inserted (linear UVs, so its
+      // texture does not change).
+      std::vector<Corner> poly;
+      for (int k = 0; k < 3; ++k) poly.push_back({keepVertex(v[k]), k, 0.0});
+      auto extra = [&](const Corner& a, const Corner&) {
+        int k = a.edge;
+        return extraFor(k, 0.0, 1.0, [&](double s) {
+          glm::dvec2 uv = glm::dvec2(out.uvs[v[k]]) * (1 - s) + glm::dvec2(out.uvs[v[(k + 1) % 3]]) * s;
+          float d = float(out.matchDistance[v[k]] * (1 - s) + out.matchDistance[v[(k + 1) % 3]] * s);
+          return addVertex(pointOnEdge(k, s), normalOnEdge(k, s), uv, UINT32_MAX, d);
+        });
+      };
+      triangulate(poly, out.group[t], triangleRegion[t], extra);
+      continue;
+    }
+    glm::dvec3 n = triangleNormal(P[0], P[1], P[2]);
+    glm::dvec3 e1 = glm::normalize(P[1] - P[0]), e2 = glm::cross(n, e1);
+    for (const Piece& piece : pieces[t]) {
+      uint32_t f = piece.face;
+      uint32_t region = f == UINT32_MAX ? triangleRegion[t] : regionOf[f];
+      int group = f == UINT32_MAX ? out.group[t] : int(groupOfRegion[region]);
+      // Barycentric of a point of the triangle, for normals.
+      auto bary = [&](const glm::dvec3& x) { return planeBarycentric(x, P[0], P[1], P[2]); };
+      auto vertexAt = [&](const glm::dvec3& x) {
+        glm::dvec3 b = bary(x);
+        glm::dvec3 nrm = N[0] * b.x + N[1] * b.y + N[2] * b.z;
+        if (glm::dot(nrm, nrm) > 0) nrm = glm::normalize(nrm);
+        glm::dvec2 uv = f == UINT32_MAX ? glm::dvec2(out.uvs[v[0]]) * b.x + glm::dvec2(out.uvs[v[1]]) * b.y +
+                                              glm::dvec2(out.uvs[v[2]]) * b.z
+                                        : (piece.feature == 7 ? faceUV(f, x) : featureUV(f, piece.feature, x));
+        float d = f == UINT32_MAX ? -1.0f : float(std::sqrt(closestPointOnTriangle(x, idx.corner(f, 0), idx.corner(f, 1),
+                                                                                   idx.corner(f, 2)).distanceSquared));
+        return addVertex(x, nrm, uv, UINT32_MAX, d);
+      };
+      std::vector<Corner> poly;
+      for (const PiecePoint& p : piece.pts) {
+        glm::dvec3 x;
+        int edge = p.edge;
+        double s = p.s;
+        if (edge >= 0 && s <= 1e-9) x = P[edge];
+        else if (edge >= 0 && s >= 1 - 1e-9) x = P[(edge + 1) % 3];
+        else if (edge >= 0) x = pointOnEdge(edge, s);
+        else x = P[0] + e1 * p.q.x + e2 * p.q.y;
+        uint32_t id;
+        if (edge >= 0 && (s <= 1e-9 || s >= 1 - 1e-9) && f == UINT32_MAX) id = keepVertex(v[s <= 1e-9 ? edge : (edge + 1) % 3]);
+        else id = vertexAt(x);
+        poly.push_back({id, edge, s});
+      }
+      auto extra = [&](const Corner& a, const Corner& b) {
+        std::vector<std::pair<double, uint32_t>> none;
+        // Both ends on one triangle edge: the neighbour's points between them belong here.
+        int k;
+        double sa, sb;
+        if (!commonEdge(a.edge, a.s, b.edge, b.s, k, sa, sb)) return none;
+        return extraFor(k, sa, sb, [&](double s) { return vertexAt(pointOnEdge(k, s)); });
+      };
+      triangulate(poly, group, region, extra);
+    }
+  }
+  next.stats.verticesAddedBySeams += next.positions.size() - out.positions.size();
+  next.stats.trianglesAddedBySeams += next.indices.size() / 3 - nt;
+  out = std::move(next);
+  triangleRegion.swap(nextRegion);
+}
+
+}  // namespace detail
+}  // namespace uvp
