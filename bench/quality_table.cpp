@@ -1,6 +1,6 @@
 // Transfer quality on the real remesh pairs in ../shared/cases, for each seam/fit level, beside
 // Blender's Data Transfer figures read from the cases README. Prints a Markdown table.
-//   uvp-quality-table [CASES_DIR]   (default: ../shared/cases next to the source tree)
+//   uvp-quality-table [--refine T] [CASES_DIR]   (default: ../shared/cases next to the source tree)
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -40,8 +40,8 @@ std::map<std::string, std::pair<std::string, std::string>> blenderFigures(const 
       size_t a = cell.find_first_not_of(' '), b = cell.find_last_not_of(' ');
       cells.push_back(a == std::string::npos ? "" : cell.substr(a, b - a + 1));
     }
-    if (cells.size() >= 8 && cells[6].find('/') != std::string::npos)
-      out[cells[0]] = {cells[7], cells[6].substr(cells[6].find('/') + 2)};  // (>1 share, p99)
+    if (cells.size() >= 8 && cells[5].find('/') != std::string::npos)
+      out[cells[0]] = {cells[6], cells[5].substr(cells[5].find("/") + 2)};  // (>1 share, p99)
   }
   return out;
 }
@@ -49,7 +49,13 @@ std::map<std::string, std::pair<std::string, std::string>> blenderFigures(const 
 }  // namespace
 
 int main(int argc, char** argv) {
-  fs::path cases = argc > 1 ? fs::path(argv[1]) : fs::path(UVP_SOURCE_DIR) / ".." / "shared" / "cases";
+  double refine = -1;
+  int arg = 1;
+  if (argc > 2 && std::string(argv[1]) == "--refine") {
+    refine = std::atof(argv[2]);
+    arg = 3;
+  }
+  fs::path cases = argc > arg ? fs::path(argv[arg]) : fs::path(UVP_SOURCE_DIR) / ".." / "shared" / "cases";
   if (!fs::is_directory(cases)) {
     std::fprintf(stderr, "uvp-quality-table: %s: not a folder\n", cases.string().c_str());
     return 2;
@@ -84,6 +90,7 @@ int main(int argc, char** argv) {
       o.transfer.method = c.method;
       o.transfer.seams = c.seams;
       o.transfer.fit = c.fit;
+      if (refine >= 0) o.transfer.refineTexels = refine;
       ConvertResult r;
       Status st = convertScenes((dir / "scene.glb").string(), (dir / "remesh.glb").string(), o, r);
       if (!st.ok()) {

@@ -184,9 +184,17 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
   });
   if (std::find(needs.begin(), needs.end(), 1) == needs.end()) return;
 
-  // 2. Pieces of every such triangle: split along the projected edges of the original faces
-  //    under it, then give each piece the face its centre lands on.
+  // 2. Pieces of every such triangle, by an error-driven binary partition: a piece whose
+  //    probes all agree (to the tolerance) with the affine map of the feature its centre lands
+  //    on is final; otherwise it is split along a cell boundary of the closest-point map between
+  //    its centre's face and its worst probe's face (a side of a face's prism, i.e. its edge
+  //    swept along its normal, or the bisector of two faces sharing an edge), or failing that
+  //    half-way between the two. So pieces appear only where the texture needs them.
+  auto mapUV = [&](uint32_t f, unsigned feature, const glm::dvec3& x) {
+    return feature == 7 ? faceUV(f, x) : featureUV(f, feature, x);
+  };
   std::vector<std::vector<Piece>> pieces(nt);
+  const double ambiguity = 1e-3 * glm::length(idx.boundsMax() - idx.boundsMin());
   parallelFor(nt, ctx.options.threads, [&](size_t t) {
     if (!needs[t]) return;
     const uint32_t* v = &out.indices[3 * t];
@@ -194,52 +202,11 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
     glm::dvec3 n = triangleNormal(P[0], P[1], P[2]);
     glm::dvec3 e1 = glm::normalize(P[1] - P[0]), e2 = glm::cross(n, e1);
     auto flat = [&](const glm::dvec3& x) { return glm::dvec2(glm::dot(x - P[0], e1), glm::dot(x - P[0], e2)); };
+    auto lift = [&](const glm::dvec2& q) { return P[0] + e1 * q.x + e2 * q.y; };
     glm::dvec2 Q[3] = {flat(P[0]), flat(P[1]), flat(P[2])};
-    glm::dvec3 centre = (P[0] + P[1] + P[2]) / 3.0;
-    double reach = 0, depth = 0;
-    for (int k = 0; k < 3; ++k) {
-      reach = std::max(reach, glm::length(P[k] - centre));
-      depth = std::max(depth, double(out.matchDistance[v[k]]));
-    }
-    std::vector<uint32_t> faces;
-    idx.forEachWithin(centre, reach + 2 * depth + 1e-9 * (1 + reach), [&](const SurfaceHit& h) {
-      faces.push_back(h.triangle);
-    });
-    std::sort(faces.begin(), faces.end());  // visit order must not depend on the tree
-    std::vector<Piece> list(1);
-    for (int k = 0; k < 3; ++k) list[0].pts.push_back({Q[k], k, 0.0});
+    double reach = 0;
+    for (int k = 0; k < 3; ++k) reach = std::max(reach, glm::length(P[k] - (P[0] + P[1] + P[2]) / 3.0));
     const double eps = 1e-9 * (1 + reach);
-    Piece left, right;
-    // Cell boundaries of the closest-point map, as segments in the triangle's plane: the sides
-    // of each face's prism (its edge swept along its normal), and between two faces sharing an
-    // edge their bisector. Sorted and unique so the result does not depend on visit order.
-    std::vector<std::pair<glm::dvec2, glm::dvec2>> segments;
-    auto sweep = [&](const glm::dvec3& a, const glm::dvec3& b, const glm::dvec3& dir) {
-      double den = glm::dot(dir, n);
-      if (std::abs(den) < 1e-3) return;
-      double la = glm::dot(P[0] - a, n) / den, lb = glm::dot(P[0] - b, n) / den;
-      glm::dvec2 qa = flat(a + dir * la), qb = flat(b + dir * lb);
-      if (glm::length(qb - qa) > eps) segments.push_back({qa, qb});
-    };
-    for (uint32_t f : faces) {
-      const glm::dvec3& nf = ctx.matcher.faceNormal(f);
-      if (glm::dot(nf, nf) == 0) continue;
-      for (int k = 0; k < 3; ++k) sweep(idx.corner(f, k), idx.corner(f, (k + 1) % 3), nf);
-    }
-    for (size_t i = 0; i < faces.size(); ++i)
-      for (size_t j = i + 1; j < faces.size(); ++j) {
-        uint32_t f = faces[i], g = faces[j];
-        // A shared edge: two corners at the same positions.
-        int shared[2], ns = 0;
-        for (int a = 0; a < 3 && ns < 2; ++a)
-          for (int b = 0; b < 3; ++b)
-            if (idx.corner(f, a) == idx.corner(g, b)) { shared[ns++] = a; break; }
-        if (ns != 2) continue;
-        glm::dvec3 m = ctx.matcher.faceNormal(f) + ctx.matcher.faceNormal(g);
-        if (glm::dot(m, m) < 1e-12) continue;
-        sweep(idx.corner(f, shared[0]), idx.corner(f, shared[1]), glm::normalize(m));
-      }
-    const double minArea = 1e-3 * std::abs((Q[1].x - Q[0].x) * (Q[2].y - Q[0].y) - (Q[2].x - Q[0].x) * (Q[1].y - Q[0].y)) / 2;
     auto polyArea = [](const Piece& pc) {
       double a = 0;
       for (size_t i = 0; i < pc.pts.size(); ++i) {
@@ -248,30 +215,101 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
       }
       return a / 2;
     };
-    for (const auto& [a, b] : segments) {
-      for (size_t i = 0; i < list.size() && list.size() < kMaxPieces; ++i) {
-        if (!segmentTouches(list[i], a, b)) continue;
-        // Slivers would sample the wrong side of a boundary more often than they help.
-        if (splitPolygon(list[i], a, b - a, eps, left, right) && polyArea(left) > minArea && polyArea(right) > minArea) {
-          list[i] = left;
-          list.push_back(right);
-        }
+    auto featureOf = [](const Match& m) {
+      unsigned f = 0;
+      for (int k = 0; k < 3; ++k)
+        if (m.barycentric[k] > 1e-9) f |= 1u << k;
+      return f == 0 ? 7u : f;
+    };
+    // The line where the edge (a, b) swept along dir meets the triangle's plane.
+    auto sweep = [&](const glm::dvec3& a, const glm::dvec3& b, const glm::dvec3& dir,
+                     std::vector<std::pair<glm::dvec2, glm::dvec2>>& into) {
+      double den = glm::dot(dir, n);
+      if (std::abs(den) < 1e-3) return;
+      glm::dvec2 qa = flat(a + dir * (glm::dot(P[0] - a, n) / den));
+      glm::dvec2 qb = flat(b + dir * (glm::dot(P[0] - b, n) / den));
+      if (glm::length(qb - qa) > eps) into.push_back({qa, qb});
+    };
+    auto boundaries = [&](uint32_t f, uint32_t g, std::vector<std::pair<glm::dvec2, glm::dvec2>>& into) {
+      into.clear();
+      int shared[2], ns = 0;
+      for (int a = 0; a < 3 && ns < 2; ++a)
+        for (int b = 0; b < 3; ++b)
+          if (idx.corner(f, a) == idx.corner(g, b)) { shared[ns++] = a; break; }
+      if (ns == 2) {
+        glm::dvec3 m = ctx.matcher.faceNormal(f) + ctx.matcher.faceNormal(g);
+        if (glm::dot(m, m) > 1e-12) sweep(idx.corner(f, shared[0]), idx.corner(f, shared[1]), glm::normalize(m), into);
       }
-    }
-    for (Piece& piece : list) {
+      for (uint32_t h : {f, g}) {
+        const glm::dvec3& nh = ctx.matcher.faceNormal(h);
+        if (glm::dot(nh, nh) == 0) continue;
+        for (int k = 0; k < 3; ++k) sweep(idx.corner(h, k), idx.corner(h, (k + 1) % 3), nh, into);
+      }
+    };
+    const double minArea = 1e-3 * std::abs(polyArea(Piece{{{Q[0], 0, 0.0}, {Q[1], 1, 0.0}, {Q[2], 2, 0.0}}}));
+    std::vector<Piece> done, todo(1);
+    for (int k = 0; k < 3; ++k) todo[0].pts.push_back({Q[k], k, 0.0});
+    std::vector<std::pair<glm::dvec2, glm::dvec2>> lines;
+    Piece left, right;
+    while (!todo.empty()) {
+      Piece piece = std::move(todo.back());
+      todo.pop_back();
       glm::dvec2 c(0.0);
       for (auto& p : piece.pts) c += p.q;
       c /= double(piece.pts.size());
-      Match m = ctx.matcher.match(P[0] + e1 * c.x + e2 * c.y, glm::dvec3(0.0));
-      piece.face = m.valid() ? m.triangle : UINT32_MAX;
-      if (m.valid()) {
-        piece.feature = 0;
-        for (int k = 0; k < 3; ++k)
-          if (m.barycentric[k] > 1e-9) piece.feature |= 1u << k;
-        if (piece.feature == 0) piece.feature = 7;
+      Match mc = ctx.matcher.match(lift(c), glm::dvec3(0.0));
+      if (!mc.valid()) { done.push_back(std::move(piece)); continue; }
+      piece.face = mc.triangle;
+      piece.feature = featureOf(mc);
+      // Probes: towards every corner and edge middle, slightly inside.
+      double worst = toleranceTexels;
+      glm::dvec2 worstQ(0.0);
+      uint32_t worstFace = UINT32_MAX;
+      const size_t np = piece.pts.size();
+      for (size_t i = 0; i < 2 * np; ++i) {
+        glm::dvec2 q = i < np ? piece.pts[i].q : 0.5 * (piece.pts[i - np].q + piece.pts[(i - np + 1) % np].q);
+        q = c + (q - c) * 0.85;
+        glm::dvec3 x = lift(q);
+        Match m = ctx.matcher.match(x, glm::dvec3(0.0));
+        if (!m.valid()) continue;
+        // Where another sheet lies within a hair of the piece's own face (double-sided or
+        // coincident geometry), which one is nearest flips arbitrarily: splitting there only
+        // multiplies triangles. Such probes do not drive the partition.
+        if (m.triangle != piece.face) {
+          double own = std::sqrt(closestPointOnTriangle(x, idx.corner(piece.face, 0), idx.corner(piece.face, 1),
+                                                        idx.corner(piece.face, 2)).distanceSquared);
+          if (own - m.distance < ambiguity) continue;
+        }
+        glm::dvec2 truth = interpolateUV(ctx.source, m.triangle, m.barycentric);
+        int g = int(groupOfRegion[regionOf[m.triangle]]);
+        double e = glm::length((mapUV(piece.face, piece.feature, x) - truth) * texels(g));
+        if (e > worst) { worst = e; worstQ = q; worstFace = m.triangle; }
       }
+      if (worstFace == UINT32_MAX || done.size() + todo.size() + 2 > kMaxPieces || polyArea(piece) < 4 * minArea) {
+        done.push_back(std::move(piece));
+        continue;
+      }
+      boundaries(piece.face, worstFace, lines);
+      bool split = false;
+      for (const auto& [a, b] : lines) {
+        glm::dvec2 d = b - a, nn(-d.y, d.x);
+        // Only a boundary that separates the centre from the worst probe helps.
+        if (glm::dot(c - a, nn) * glm::dot(worstQ - a, nn) >= 0) continue;
+        if (splitPolygon(piece, a, d, eps, left, right) && polyArea(left) > minArea && polyArea(right) > minArea) {
+          split = true;
+          break;
+        }
+      }
+      if (!split) {
+        glm::dvec2 mid = 0.5 * (c + worstQ), d = worstQ - c;
+        split = splitPolygon(piece, mid, glm::dvec2(-d.y, d.x), eps, left, right) && polyArea(left) > minArea &&
+                polyArea(right) > minArea;
+      }
+      if (!split) { done.push_back(std::move(piece)); continue; }
+      todo.push_back(left);
+      todo.push_back(right);
     }
-    pieces[t] = std::move(list);
+    pieces[t] = std::move(done);
   });
 
   // 3. Edge points, shared by both triangles on an edge (edges keyed by welded positions).
