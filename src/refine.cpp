@@ -174,7 +174,7 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
     glm::dvec3 n = triangleNormal(P[0], P[1], P[2]);
     if (glm::dot(n, n) == 0) return;
     for (const glm::dvec3& b : kProbe) {
-      Match m = ctx.matcher.match(P[0] * b.x + P[1] * b.y + P[2] * b.z, glm::dvec3(0.0));
+      Match m = ctx.matcher.match(P[0] * b.x + P[1] * b.y + P[2] * b.z, n);
       if (!m.valid()) continue;
       glm::dvec2 truth = interpolateUV(ctx.source, m.triangle, m.barycentric);
       glm::dvec2 uv = glm::dvec2(out.uvs[v[0]]) * b.x + glm::dvec2(out.uvs[v[1]]) * b.y + glm::dvec2(out.uvs[v[2]]) * b.z;
@@ -257,7 +257,7 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
       glm::dvec2 c(0.0);
       for (auto& p : piece.pts) c += p.q;
       c /= double(piece.pts.size());
-      Match mc = ctx.matcher.match(lift(c), glm::dvec3(0.0));
+      Match mc = ctx.matcher.match(lift(c), n);
       if (!mc.valid()) { done.push_back(std::move(piece)); continue; }
       piece.face = mc.triangle;
       piece.feature = featureOf(mc);
@@ -270,7 +270,7 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
         glm::dvec2 q = i < np ? piece.pts[i].q : 0.5 * (piece.pts[i - np].q + piece.pts[(i - np + 1) % np].q);
         q = c + (q - c) * 0.85;
         glm::dvec3 x = lift(q);
-        Match m = ctx.matcher.match(x, glm::dvec3(0.0));
+        Match m = ctx.matcher.match(x, n);
         if (!m.valid()) continue;
         // Where another sheet lies within a hair of the piece's own face (double-sided or
         // coincident geometry), which one is nearest flips arbitrarily: splitting there only

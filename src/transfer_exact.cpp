@@ -71,7 +71,7 @@ Match Matcher::match(const glm::dvec3& p, const glm::dvec3& n) const {
   if (d > maxDistance_) return {};
   auto agrees = [&](uint32_t tri) {
     const glm::dvec3& fn = faceNormals_[tri];
-    return glm::dot(fn, fn) == 0.0 || glm::dot(fn, n) >= 0.0;
+    return glm::dot(fn, fn) == 0.0 || glm::dot(fn, n) >= -0.5;  // clearly facing the other way: another sheet
   };
   if (glm::dot(n, n) == 0.0 || agrees(nearest.triangle)) return toMatch(nearest);
   // The nearest face opposes the point's normal: the other sheet of a thin shell or a fold
