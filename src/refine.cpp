@@ -161,7 +161,7 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
   };
   auto faceUV = [&](uint32_t f, const glm::dvec3& p) {
     glm::dvec3 b = planeBarycentric(p, idx.corner(f, 0), idx.corner(f, 1), idx.corner(f, 2));
-    if (!(b.x > -1 && b.y > -1 && b.z > -1 && b.x < 2 && b.y < 2 && b.z < 2))
+    if (!extendable(idx, f, b))
       b = closestPointOnTriangle(p, idx.corner(f, 0), idx.corner(f, 1), idx.corner(f, 2)).barycentric;
     return interpolateUV(ctx.source, f, b);
   };

@@ -114,7 +114,7 @@ struct OutputBuilder {
         glm::dvec3 e = planeBarycentric(p, idx.corner(m.triangle, 0), idx.corner(m.triangle, 1),
                                         idx.corner(m.triangle, 2));
         // A sliver face would extrapolate wildly: keep the clamped point there.
-        if (e.x > -1 && e.y > -1 && e.z > -1 && e.x < 2 && e.y < 2 && e.z < 2) bary = e;
+        if (extendable(idx, m.triangle, e)) bary = e;
       }
       out.uvs[pd.vertex] = glm::vec2(interpolateUV(ctx.source, m.triangle, bary));
       out.matchDistance[pd.vertex] = float(m.distance);
@@ -299,6 +299,7 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
   // every discontinuity down to a tiny fraction of the edge.
   struct Crossing { double t; uint32_t before, after; };  // faces on either side
   std::vector<std::vector<Crossing>> crossings(edges.size());
+  std::vector<std::pair<uint32_t, uint32_t>> edgeEnds(edges.size(), {UINT32_MAX, UINT32_MAX});
   parallelFor(edges.size(), ctx.options.threads, [&](size_t e) {
     const Edge& ed = edges[e];
     const Match &ma = ctx.vertexMatches[ed.lo], &mb = ctx.vertexMatches[ed.hi];
@@ -312,14 +313,19 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
       return m.valid() ? m.triangle : UINT32_MAX;
     };
     const int steps = int(std::clamp(std::ceil(glm::length(b - a) / spacing), 1.0, 32.0));
+    // The faces just inside the edge's ends, not the ends' own: a vertex lying on a seam (a
+    // remesh vertex on a cube edge) belongs to both sides, and each edge sees its own side.
+    const double inset = 1e-4;
+    uint32_t fa = faceAt(inset), fb = faceAt(1 - inset);
+    edgeEnds[e] = {fa != UINT32_MAX ? fa : ma.triangle, fb != UINT32_MAX ? fb : mb.triangle};
     std::vector<std::pair<double, uint32_t>> seq;
-    seq.push_back({0.0, ma.triangle});
+    seq.push_back({0.0, edgeEnds[e].first});
     for (int i = 1; i < steps; ++i) {
       double t = double(i) / steps;
       uint32_t f = faceAt(t);
       if (f != UINT32_MAX) seq.push_back({t, f});
     }
-    seq.push_back({1.0, mb.triangle});
+    seq.push_back({1.0, edgeEnds[e].second});
     auto& list = crossings[e];
     for (size_t i = 0; i + 1 < seq.size() && list.size() < 32; ++i) {
       double tl = seq[i].first;
@@ -356,8 +362,15 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
   // A loop point as an output vertex, seen from the piece on its `after` side or `before` side.
   auto vertexFor = [&](const LoopPoint& lp, bool afterSide) {
     if (lp.corner != UINT32_MAX) {
-      glm::dvec2 uv = vertexUV(ctx, lp.corner);
-      return builder.add({0, lp.corner, 0}, lp.p, lp.n, lp.corner, &uv, vertexDistance(ctx, lp.corner), false);
+      // The corner's own UV, unless the piece lies across a seam from the corner's own match
+      // (the corner sits on the seam): then a copy on the piece's face map.
+      uint32_t face = afterSide ? lp.after : lp.before;
+      const Match& own = ctx.vertexMatches[lp.corner];
+      if (face == UINT32_MAX || !own.valid() || continuous(face, own.triangle, lp.p)) {
+        glm::dvec2 uv = vertexUV(ctx, lp.corner);
+        return builder.add({0, lp.corner, 0}, lp.p, lp.n, lp.corner, &uv, vertexDistance(ctx, lp.corner), false);
+      }
+      return builder.add({3, lp.corner, face}, lp.p, lp.n, lp.corner, nullptr, -1.0f, true, face);
     }
     uint8_t side = afterSide ? lp.sideAfter : lp.sideBefore;
     uint32_t face = afterSide ? lp.after : lp.before;
@@ -381,11 +394,21 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
       glm::dvec3 pa(target.positions[a]), pb(target.positions[b]);
       glm::dvec3 na = withNormals ? glm::dvec3(target.normals[a]) : glm::dvec3(0.0);
       glm::dvec3 nb = withNormals ? glm::dvec3(target.normals[b]) : glm::dvec3(0.0);
-      uint32_t fa = ctx.vertexMatches[a].valid() ? ctx.vertexMatches[a].triangle : UINT32_MAX;
-      loop.push_back({pa, na, a, 0, fa, fa, 0, 0, (1u << k) | (1u << ((k + 2) % 3))});
+      // Corner k: the face seen along the previous edge before it, along edge k after it.
       uint32_t e = triEdges[t + k];
-      const auto& list = crossings[e];
       const bool forward = edges[e].lo == a;
+      uint32_t ePrev = triEdges[t + (k + 2) % 3];
+      const bool prevForward = edges[ePrev].hi == a;  // previous edge runs (k-1) -> k
+      uint32_t before = prevForward ? edgeEnds[ePrev].second : edgeEnds[ePrev].first;
+      uint32_t after = forward ? edgeEnds[e].first : edgeEnds[e].second;
+      if (before == UINT32_MAX || after == UINT32_MAX) {
+        uint32_t own = ctx.vertexMatches[a].valid() ? ctx.vertexMatches[a].triangle : UINT32_MAX;
+        if (before == UINT32_MAX) before = own;
+        if (after == UINT32_MAX) after = own;
+      }
+      if (before != UINT32_MAX && after != UINT32_MAX && !continuous(before, after, pa)) cuts.push_back(loop.size());
+      loop.push_back({pa, na, a, 0, before, after, 0, 0, (1u << k) | (1u << ((k + 2) % 3))});
+      const auto& list = crossings[e];
       for (size_t j = 0; j < list.size(); ++j) {
         size_t jj = forward ? j : list.size() - 1 - j;
         const Crossing& c = list[jj];
@@ -434,7 +457,7 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
     size_t run = 0;
     for (size_t i = 0; i < loop.size(); ++i) {
       const LoopPoint &p1 = loop[i], &p2 = loop[(i + 1) % loop.size()];
-      if (p1.corner == UINT32_MAX) ++run;  // a new piece starts after every crossing
+      if (std::binary_search(cuts.begin(), cuts.end(), i)) ++run;  // a new piece starts after every cut point
       uint32_t face = p1.after;
       uint32_t c = builder.add({2, uint64_t(t / 3) * 64 + (run % cuts.size()), 0}, centre, centreNormal,
                                UINT32_MAX, nullptr, -1.0f, true, face);

@@ -1,6 +1,8 @@
 // Internal pieces shared by the transfer stages (not part of the public API).
 #pragma once
 #include <glm/glm.hpp>
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <functional>
 #include <vector>
@@ -31,6 +33,17 @@ std::vector<glm::dvec3> vertexNormals(const std::vector<glm::vec3>& positions,
                                       const std::vector<uint32_t>& indices);
 // Unit normal of a triangle (zero when degenerate).
 glm::dvec3 triangleNormal(const glm::dvec3& a, const glm::dvec3& b, const glm::dvec3& c);
+
+// Whether a face's affine map may be extended to barycentric coordinates `b` outside it: always
+// for a well-shaped face, only moderately for a sliver (whose map extrapolates wildly).
+inline bool extendable(const SurfaceIndex& index, uint32_t f, const glm::dvec3& b) {
+  if (!(std::isfinite(b.x) && std::isfinite(b.y) && std::isfinite(b.z))) return false;
+  const glm::dvec3 &p = index.corner(f, 0), &q = index.corner(f, 1), &r = index.corner(f, 2);
+  double longest = std::max({glm::dot(q - p, q - p), glm::dot(r - q, r - q), glm::dot(p - r, p - r)});
+  double quality = longest > 0 ? glm::length(glm::cross(q - p, r - p)) / longest : 0.0;
+  if (quality > 0.05) return std::abs(b.x) < 1e3 && std::abs(b.y) < 1e3 && std::abs(b.z) < 1e3;
+  return b.x > -1 && b.y > -1 && b.z > -1 && b.x < 2 && b.y < 2 && b.z < 2;
+}
 
 // Exact matching: the closest point on the original, fold-aware. Where the surface folds or two
 // sheets lie close, the nearest point can be on the wrong sheet: among hits within a tolerance

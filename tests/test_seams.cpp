@@ -1,0 +1,193 @@
+// Seam handling and fold awareness on generated surfaces with known answers: a cube with six
+// charts, a cylinder with one wrap-around cut, a thin shell and a fold. Each test shows the
+// per-vertex transfer (the paper's behaviour) failing where the seam-aware one succeeds.
+#include <doctest/doctest.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "test_surfaces.h"
+#include "uvpreserve/quality.h"
+#include "uvpreserve/surface_index.h"
+#include "uvpreserve/transfer.h"
+
+using namespace uvp;
+namespace ts = uvp::testsurf;
+
+namespace {
+
+SourceSurface toSource(const ts::Surface& s) { return SourceSurface{s.positions, s.uvs, s.indices, {}}; }
+TargetMesh toTarget(const ts::Target& t) { return TargetMesh{t.positions, t.indices, {}}; }
+
+TransferResult run(const SourceSurface& s, const TargetMesh& t, Seams seams, Fit fit, Method method = Method::Exact) {
+  TransferOptions o;
+  o.seams = seams;
+  o.fit = fit;
+  o.method = method;
+  o.groupTextureSize = {glm::dvec2(1024.0)};
+  TransferResult r;
+  REQUIRE(transferUVs(s, t, o, r).ok());
+  REQUIRE(r.uvs.size() == r.positions.size());
+  return r;
+}
+
+TexelErrorStats texelError(const SourceSurface& s, const TransferResult& r) {
+  TextureSpace space;
+  space.width = space.height = 1024;
+  space.repeatU = space.repeatV = false;
+  return summarizeTexelErrors(sampleTexelErrors(s, {space}, r.positions, r.uvs, r.indices, 1));
+}
+
+glm::dvec3 centroid(const TransferResult& r, size_t t) {
+  return (glm::dvec3(r.positions[r.indices[3 * t]]) + glm::dvec3(r.positions[r.indices[3 * t + 1]]) +
+          glm::dvec3(r.positions[r.indices[3 * t + 2]])) / 3.0;
+}
+
+}  // namespace
+
+TEST_CASE("seams: cube with six charts, no output triangle spans a chart") {
+  const SourceSurface s = toSource(ts::cube(8));
+  const TargetMesh t = toTarget(ts::cubeRemesh(5));
+  // Per vertex: a vertex on a cube edge belongs to two charts but gets one UV.
+  TransferResult off = run(s, t, Seams::Off, Fit::Point);
+  CHECK(texelError(s, off).shareOver1 > 0.05);
+  for (Fit fit : {Fit::Point, Fit::L2}) {
+    TransferResult cut = run(s, t, Seams::Cut, fit);
+    TexelErrorStats q = texelError(s, cut);
+    CHECK(q.max < 0.01);
+    // Every corner UV lies in the chart (atlas cell) of the face its triangle is on.
+    size_t spanning = 0;
+    for (size_t tri = 0; tri < cut.indices.size() / 3; ++tri) {
+      glm::vec2 c = ts::cubeUV(glm::vec3(centroid(cut, tri)));
+      const float x0 = std::floor(c.x * 3) / 3, y0 = std::floor(c.y * 3) / 3;
+      for (int k = 0; k < 3; ++k) {
+        glm::vec2 uv = cut.uvs[cut.indices[3 * tri + k]];
+        if (uv.x < x0 - 1e-5f || uv.x > x0 + 1 / 3.f + 1e-5f || uv.y < y0 - 1e-5f || uv.y > y0 + 1 / 3.f + 1e-5f) ++spanning;
+      }
+    }
+    CHECK(spanning == 0);
+    // The remesh's shape does not change: every output vertex lies on the cube.
+    for (const glm::vec3& p : cut.positions) {
+      float m = std::max({std::abs(p.x), std::abs(p.y), std::abs(p.z)});
+      CHECK(m == doctest::Approx(0.5f).epsilon(1e-5));
+    }
+  }
+}
+
+TEST_CASE("seams: cylinder with a wrap-around cut is split along the cut") {
+  const SourceSurface s = toSource(ts::cylinder(24, 6));
+  TargetMesh t = toTarget(ts::cylinderRemesh(67, 4));
+  // Put the remesh's vertices on the original (a 24-gon prism), as a remesher following it would.
+  const SurfaceIndex index(s.positions, s.indices);
+  for (glm::vec3& p : t.positions) p = glm::vec3(index.closest(glm::dvec3(p)).point);
+  TransferResult off = run(s, t, Seams::Off, Fit::Point);
+  auto maxJump = [](const TransferResult& r) {
+    double worst = 0;
+    for (size_t tri = 0; tri < r.indices.size() / 3; ++tri)
+      for (int k = 0; k < 3; ++k)
+        worst = std::max(worst, double(std::abs(r.uvs[r.indices[3 * tri + k]].x - r.uvs[r.indices[3 * tri + (k + 1) % 3]].x)));
+    return worst;
+  };
+  CHECK(maxJump(off) > 0.5);  // triangles across the cut interpolate u from ~1 back to ~0
+  CHECK(texelError(s, off).shareOver10 > 0.01);
+  TransferResult cut = run(s, t, Seams::Cut, Fit::L2);
+  CHECK(maxJump(cut) < 0.1);
+  // Texel error at the samples that lie on the original (remesh triangles inside one facet).
+  TextureSpace space;
+  space.width = space.height = 1024;
+  space.repeatU = space.repeatV = false;
+  std::vector<double> errors = sampleTexelErrors(s, {space}, cut.positions, cut.uvs, cut.indices, 1);
+  const glm::dvec3 kSample[4] = {{1.0 / 3, 1.0 / 3, 1.0 / 3}, {0.6, 0.2, 0.2}, {0.2, 0.6, 0.2}, {0.2, 0.2, 0.6}};
+  double worstOn = 0, worstAll = 0;
+  size_t on = 0;
+  for (size_t tri = 0; tri < cut.indices.size() / 3; ++tri)
+    for (int k = 0; k < 4; ++k) {
+      glm::dvec3 p(0.0);
+      for (int c = 0; c < 3; ++c) p += kSample[k][c] * glm::dvec3(cut.positions[cut.indices[3 * tri + c]]);
+      worstAll = std::max(worstAll, errors[4 * tri + k]);
+      if (std::sqrt(index.closest(p).distanceSquared) > 1e-6) continue;
+      worstOn = std::max(worstOn, errors[4 * tri + k]);
+      ++on;
+    }
+  MESSAGE("cylinder cut: " << on << " samples on the original, worst " << worstOn << " texels; worst anywhere "
+                           << worstAll << "; vertices " << t.positions.size() << " -> " << cut.positions.size());
+  CHECK(on > 50);
+  CHECK(worstOn < 0.01);
+  CHECK(worstAll < 0.5);
+  CHECK(cut.stats.verticesAddedBySeams > 0);
+  // New vertices lie on the remesh's own triangles, chords of the 24-gon: never outside it.
+  for (const glm::vec3& p : cut.positions) {
+    double r = std::hypot(double(p.x), double(p.y));
+    CHECK(r <= ts::kCylinderRadius * (1 + 1e-5));
+    CHECK(r >= ts::kCylinderRadius * std::cos(ts::kPi / 24) * 0.99);
+  }
+}
+
+TEST_CASE("folds: thin shell, each remesh sheet takes its UVs from its own sheet") {
+  const double gap = 0.005;
+  const SourceSurface s = toSource(ts::thinShell(10, gap));
+  ts::Target shell = ts::thinShellRemesh(7, gap);
+  // Each remesh sheet floats 0.6 gap towards the other original sheet: its nearest point is on
+  // the wrong sheet, but the wrong sheet faces the other way.
+  const size_t perSheet = shell.positions.size() / 2;
+  for (size_t v = 0; v < shell.positions.size(); ++v) shell.positions[v].z += float(v < perSheet ? -0.6 * gap : 0.6 * gap);
+  const TargetMesh t = toTarget(shell);
+  auto wrongSheet = [&](const TransferResult& r) {
+    size_t wrong = 0;
+    for (size_t tri = 0; tri < r.indices.size() / 3; ++tri) {
+      glm::dvec3 a(r.positions[r.indices[3 * tri]]), b(r.positions[r.indices[3 * tri + 1]]), c(r.positions[r.indices[3 * tri + 2]]);
+      bool sheetA = glm::cross(b - a, c - a).z > 0;  // sheet A faces +z
+      for (int k = 0; k < 3; ++k) {
+        float u = r.uvs[r.indices[3 * tri + k]].x;
+        if (sheetA ? u > 0.5f + 1e-4f : u < 0.5f - 1e-4f) ++wrong;
+      }
+    }
+    return wrong;
+  };
+  CHECK(wrongSheet(run(s, t, Seams::Off, Fit::Point, Method::Paper)) > 0);  // the paper's nearest vertex
+  TransferResult r = run(s, t, Seams::Cut, Fit::L2);
+  CHECK(wrongSheet(r) == 0);
+  // And each vertex gets its own sheet's analytic UV.
+  for (size_t v = 0; v < r.positions.size(); ++v) {
+    if (r.sourceVertex[v] == UINT32_MAX) continue;
+    const glm::vec3& p = r.positions[v];
+    glm::vec2 expect = ts::thinShellSheetUV(r.sourceVertex[v] < perSheet ? 0 : 1, p.x, p.y);
+    CHECK(glm::length(r.uvs[v] - expect) < 1e-4f);
+  }
+}
+
+TEST_CASE("folds: a hairpin fold, each remesh vertex takes its UV from its own leg") {
+  const SourceSurface s = toSource(ts::fold(80));
+  ts::Target f = ts::foldRemesh(57);
+  std::vector<float> ownU(f.positions.size());
+  for (size_t v = 0; v < f.positions.size(); ++v) ownU[v] = ts::foldUV(f.positions[v]).x;
+  // Push every vertex 0.006 towards the inside of the fold: where the legs are 0.01 apart the
+  // other leg is then nearer than its own.
+  std::vector<glm::dvec3> normals(f.positions.size(), glm::dvec3(0.0));
+  for (size_t i = 0; i < f.indices.size(); i += 3) {
+    glm::dvec3 a(f.positions[f.indices[i]]), b(f.positions[f.indices[i + 1]]), c(f.positions[f.indices[i + 2]]);
+    glm::dvec3 n = glm::cross(b - a, c - a);
+    for (int k = 0; k < 3; ++k) normals[f.indices[i + k]] += n;
+  }
+  for (size_t v = 0; v < f.positions.size(); ++v) f.positions[v] -= glm::vec3(0.006 * glm::normalize(normals[v]));
+  const TargetMesh t = toTarget(f);
+  auto wrongLeg = [&](const TransferResult& r) {
+    size_t wrong = 0;
+    for (size_t v = 0; v < r.positions.size(); ++v)
+      if (r.sourceVertex[v] != UINT32_MAX && std::abs(r.uvs[v].x - ownU[r.sourceVertex[v]]) > 0.05f) ++wrong;
+    return wrong;
+  };
+  TransferResult paper = run(s, t, Seams::Off, Fit::Point, Method::Paper);
+  CHECK(wrongLeg(paper) > 0);
+  TransferResult r = run(s, t, Seams::Cut, Fit::L2);
+  CHECK(wrongLeg(r) == 0);
+}
+
+TEST_CASE("seams: split gives every triangle corners from one region") {
+  const SourceSurface s = toSource(ts::cube(6));
+  const TargetMesh t = toTarget(ts::cubeRemesh(4));
+  TransferResult split = run(s, t, Seams::Split, Fit::Point);
+  CHECK(split.stats.verticesAddedBySeams > 0);  // cube-edge vertices are split per chart
+  CHECK(texelError(s, split).max < 0.01);
+  CHECK(split.indices.size() == t.indices.size());  // split never adds triangles
+}
