@@ -1,0 +1,215 @@
+// The whole job, one stage after the other: load both scenes, pair primitives, transfer UVs per
+// remeshed primitive, split by material, optimize, write. Each stage is one call; the helpers
+// below only move data between the plain structs the stages share.
+#include "uvpreserve/convert.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cstdint>
+#include <map>
+#include <string>
+
+#include "optimize.h"
+
+namespace uvp {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double secondsSince(Clock::time_point start) {
+  return std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+bool anyNameMatches(const std::vector<MeshPrimitive>& prims, const std::string& name) {
+  for (const auto& p : prims)
+    if (p.nodeName == name || p.meshName == name) return true;
+  return false;
+}
+
+// --pair names that match nothing are a typo the user wants to hear about, not a silent fallback.
+Status checkExplicitPairs(const ConvertOptions& options, const LoadedScene& original, const LoadedScene& remesh) {
+  for (const auto& [r, o] : options.pairing.explicitPairs) {
+    const std::string pair = "--pair " + r + "=" + o;
+    if (r.empty() || o.empty()) return Status::error(ErrorKind::Usage, pair + ": expected REMESH_NAME=ORIGINAL_NAME");
+    if (!anyNameMatches(remesh.primitives, r))
+      return Status::error(ErrorKind::Usage, pair + ": " + remesh.path + " has no node or mesh named '" + r + "'");
+    if (!anyNameMatches(original.primitives, o))
+      return Status::error(ErrorKind::Usage, pair + ": " + original.path + " has no node or mesh named '" + o + "'");
+  }
+  return Status::success();
+}
+
+// The paired originals as one surface; group g of a triangle is the g-th distinct original
+// material (in order of the originals), so the split afterwards is one primitive per material.
+void mergeOriginals(const LoadedScene& original, const std::vector<size_t>& paired, SourceSurface& surface,
+                    std::vector<int>& groupMaterial) {
+  surface = SourceSurface{};
+  groupMaterial.clear();
+  for (size_t oi : paired) {
+    const MeshPrimitive& o = original.primitives[oi];
+    auto found = std::find(groupMaterial.begin(), groupMaterial.end(), o.material);
+    const int group = int(found - groupMaterial.begin());
+    if (found == groupMaterial.end()) groupMaterial.push_back(o.material);
+    const uint32_t base = uint32_t(surface.positions.size());
+    surface.positions.insert(surface.positions.end(), o.positions.begin(), o.positions.end());
+    surface.uvs.insert(surface.uvs.end(), o.uvs.begin(), o.uvs.end());
+    for (uint32_t i : o.indices) surface.indices.push_back(base + i);
+    surface.group.insert(surface.group.end(), o.indices.size() / 3, group);
+  }
+}
+
+TargetMesh targetOf(const MeshPrimitive& r) {
+  TargetMesh t;
+  t.positions = r.positions;
+  t.indices = r.indices;
+  if (r.normals.size() == r.positions.size()) t.normals = r.normals;
+  return t;
+}
+
+OutputPrimitive outputShell(const MeshPrimitive& r) {
+  OutputPrimitive p;
+  p.remeshNode = r.node;
+  p.remeshMesh = r.mesh;
+  p.remeshPrimitive = r.primitive;
+  p.worldFromLocal = r.worldFromLocal;
+  return p;
+}
+
+// One output primitive per group that has triangles, in group order. Vertices are renumbered in
+// order of first use by that group's triangles, so only used vertices are kept.
+void splitByGroup(const MeshPrimitive& r, const TransferResult& tr, const std::vector<int>& groupMaterial,
+                  std::vector<OutputPrimitive>& out) {
+  const size_t triangles = tr.indices.size() / 3;
+  const bool haveNormals = tr.normals.size() == tr.positions.size() && !tr.normals.empty();
+  const bool haveUVs = tr.uvs.size() == tr.positions.size();
+  auto groupOf = [&](size_t t) {
+    int g = t < tr.group.size() ? tr.group[t] : 0;
+    return (g >= 0 && size_t(g) < groupMaterial.size()) ? g : 0;
+  };
+  std::vector<uint32_t> newIndex(tr.positions.size(), UINT32_MAX);
+  for (size_t g = 0; g < groupMaterial.size(); ++g) {
+    OutputPrimitive p = outputShell(r);
+    p.material = groupMaterial[g];
+    std::fill(newIndex.begin(), newIndex.end(), UINT32_MAX);
+    for (size_t t = 0; t < triangles; ++t) {
+      if (size_t(groupOf(t)) != g) continue;
+      for (int k = 0; k < 3; ++k) {
+        const uint32_t v = tr.indices[3 * t + k];
+        if (newIndex[v] == UINT32_MAX) {
+          newIndex[v] = uint32_t(p.positions.size());
+          p.positions.push_back(tr.positions[v]);
+          if (haveNormals) p.normals.push_back(tr.normals[v]);
+          if (haveUVs) p.uvs.push_back(tr.uvs[v]);
+        }
+        p.indices.push_back(newIndex[v]);
+      }
+    }
+    if (!p.indices.empty()) out.push_back(std::move(p));
+  }
+}
+
+}  // namespace
+
+Status convertScenes(const std::string& originalPath, const std::string& remeshPath,
+                     const ConvertOptions& options, ConvertResult& result) {
+  const auto start = Clock::now();
+  result = ConvertResult{};
+  ConvertReport& report = result.report;
+  LoadedScene& original = result.original;
+  LoadedScene& remesh = result.remesh;
+
+  // 1. Load.
+  auto stage = Clock::now();
+  if (Status s = loadScene(originalPath, options.load, original); !s) return s;
+  if (Status s = loadScene(remeshPath, options.load, remesh); !s) return s;
+  report.times.load = secondsSince(stage);
+  for (const LoadedScene* scene : {&original, &remesh}) {
+    report.warnings.insert(report.warnings.end(), scene->warnings.begin(), scene->warnings.end());
+    report.filesRead.insert(report.filesRead.end(), scene->filesRead.begin(), scene->filesRead.end());
+  }
+  if (original.primitives.empty())
+    return Status::error(ErrorKind::InvalidInput, original.path + ": has no triangle primitives");
+  if (remesh.primitives.empty())
+    return Status::error(ErrorKind::InvalidInput, remesh.path + ": has no triangle primitives");
+  if (Status s = checkExplicitPairs(options, original, remesh); !s) return s;
+
+  // 2. Pair.
+  stage = Clock::now();
+  const std::vector<Pairing> pairings = pairPrimitives(original.primitives, remesh.primitives, options.pairing);
+  report.times.pair = secondsSince(stage);
+  for (const Pairing& p : pairings)
+    for (size_t oi : p.originals) {
+      const MeshPrimitive& o = original.primitives[oi];
+      if (o.uvs.empty() || o.uvs.size() != o.positions.size())
+        return Status::error(ErrorKind::InvalidInput, original.path + ": " + o.label() + " has no TEXCOORD_0");
+    }
+
+  // 3. Transfer, one remeshed primitive after the other (the transfer itself is parallel).
+  stage = Clock::now();
+  SourceSurface surface;
+  std::vector<int> groupMaterial;
+  for (const Pairing& pairing : pairings) {
+    const MeshPrimitive& r = remesh.primitives[pairing.remesh];
+    report.inputVertices += r.positions.size();
+    PrimitiveReport pr;
+    pr.remeshLabel = r.label();
+    pr.rule = pairing.rule;
+    for (size_t oi : pairing.originals) pr.originals.push_back(original.primitives[oi].label());
+    if (!r.uvs.empty())
+      report.warnings.push_back(remesh.path + ": " + r.label() + " already has TEXCOORD_0; it is replaced");
+    const size_t before = result.primitives.size();
+
+    if (r.indices.empty()) {
+      report.warnings.push_back(remesh.path + ": " + r.label() + " has no triangles; skipped");
+    } else if (pairing.originals.empty()) {
+      report.warnings.push_back(remesh.path + ": " + r.label() + " matches no original primitive; written without UVs");
+      OutputPrimitive p = outputShell(r);
+      p.positions = r.positions;
+      if (r.normals.size() == r.positions.size()) p.normals = r.normals;
+      p.indices = r.indices;
+      result.primitives.push_back(std::move(p));
+      pr.stats.targetVertices = pr.stats.outputVertices = r.positions.size();
+      pr.stats.targetTriangles = pr.stats.outputTriangles = r.indices.size() / 3;
+    } else {
+      mergeOriginals(original, pairing.originals, surface, groupMaterial);
+      TransferResult tr;
+      if (Status s = transferUVs(surface, targetOf(r), options.transfer, tr); !s)
+        return Status::error(s.kind, remesh.path + ": " + r.label() + ": " + s.message);
+      splitByGroup(r, tr, groupMaterial, result.primitives);
+      pr.stats = tr.stats;
+    }
+    pr.outputPrimitives = result.primitives.size() - before;
+    report.primitives.push_back(std::move(pr));
+  }
+  report.times.transfer = secondsSince(stage);
+
+  // 4. Optimize.
+  stage = Clock::now();
+  if (options.optimize)
+    for (OutputPrimitive& p : result.primitives) detail::optimizePrimitive(p);
+  report.times.optimize = secondsSince(stage);
+
+  report.outputPrimitives = result.primitives.size();
+  for (const OutputPrimitive& p : result.primitives) report.outputVertices += p.positions.size();
+  report.times.total = secondsSince(start);
+  return Status::success();
+}
+
+Status convertFiles(const std::string& originalPath, const std::string& remeshPath,
+                    const std::string& outputPath, const ConvertOptions& options, ConvertReport& report) {
+  const auto start = Clock::now();
+  ConvertResult result;
+  Status s = convertScenes(originalPath, remeshPath, options, result);
+  report = std::move(result.report);
+  if (!s) return s;
+  // 5. Write.
+  const auto stage = Clock::now();
+  if (Status w = writeScene(outputPath, result.original, result.remesh, result.primitives, options.write); !w)
+    return w;
+  report.times.write = secondsSince(stage);
+  report.times.total = secondsSince(start);
+  return Status::success();
+}
+
+}  // namespace uvp

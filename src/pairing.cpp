@@ -1,0 +1,240 @@
+// Pairing: which original primitive(s) each remeshed primitive came from.
+//
+// Rules, first that applies wins, per remeshed primitive:
+//   1. explicit --pair REMESH=ORIGINAL (node or mesh names);
+//   2. same node name, else same mesh name (non-empty);
+//   3. same position in the list, when both scenes have as many primitives, and the pair is
+//      plausible (mean sample distance under 5% of the pair's bounding-box diagonal);
+//   4. geometry: sampled remesh vertices vote for the original primitive closest to them.
+// Names are tried first because they are cheap and the user's intent; geometry decides when the
+// remesher renamed everything (Blender calls its output "remesh", the mesh "src.NNN").
+#include "uvpreserve/pairing.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <memory>
+
+#include "uvpreserve/surface_index.h"
+
+namespace uvp {
+
+namespace {
+
+constexpr double kOrderPlausibleShare = 0.05;   // of the pair's bbox diagonal
+constexpr double kGeometryRangeShare = 0.10;    // of the combined originals' bbox diagonal
+constexpr double kGeometryVoteShare = 0.02;     // of the samples within range
+
+struct Box {
+  glm::dvec3 lo{std::numeric_limits<double>::infinity()};
+  glm::dvec3 hi{-std::numeric_limits<double>::infinity()};
+  bool empty() const { return !(lo.x <= hi.x); }
+  void add(const glm::dvec3& p) { lo = glm::min(lo, p); hi = glm::max(hi, p); }
+  void add(const Box& b) {
+    if (!b.empty()) { add(b.lo); add(b.hi); }
+  }
+  double diagonal() const { return empty() ? 0.0 : glm::length(hi - lo); }
+  double distanceSquared(const glm::dvec3& p) const {
+    glm::dvec3 d = glm::max(glm::max(lo - p, p - hi), glm::dvec3(0.0));
+    return glm::dot(d, d);
+  }
+};
+
+Box boxOf(const MeshPrimitive& m) {
+  Box b;
+  for (uint32_t i : m.indices)
+    if (i < m.positions.size()) b.add(glm::dvec3(m.positions[i]));
+  return b;
+}
+
+// Up to `count` vertices of the triangles, evenly strided over the used vertices in index order
+// (so unused vertices never vote, and the choice is the same on every run).
+std::vector<glm::dvec3> samplesOf(const MeshPrimitive& m, size_t count) {
+  std::vector<uint32_t> used;
+  used.reserve(m.indices.size());
+  for (uint32_t i : m.indices)
+    if (i < m.positions.size()) used.push_back(i);
+  std::sort(used.begin(), used.end());
+  used.erase(std::unique(used.begin(), used.end()), used.end());
+  std::vector<glm::dvec3> out;
+  if (used.empty() || count == 0) return out;
+  const size_t n = std::min(count, used.size());
+  out.reserve(n);
+  for (size_t i = 0; i < n; ++i) out.emplace_back(m.positions[used[i * used.size() / n]]);
+  return out;
+}
+
+// Spatial indices over the original primitives, built the first time they are needed.
+class Originals {
+ public:
+  explicit Originals(const std::vector<MeshPrimitive>& prims) : prims_(prims), index_(prims.size()) {
+    boxes_.reserve(prims.size());
+    for (const auto& p : prims) {
+      boxes_.push_back(boxOf(p));
+      all_.add(boxes_.back());
+    }
+  }
+  size_t size() const { return prims_.size(); }
+  const Box& box(size_t i) const { return boxes_[i]; }
+  const Box& all() const { return all_; }
+  const SurfaceIndex& index(size_t i) {
+    if (!index_[i]) index_[i] = std::make_unique<SurfaceIndex>(prims_[i].positions, validIndices(prims_[i]));
+    return *index_[i];
+  }
+  // Distance from p to original i, or +inf when it has no triangles.
+  double distance(size_t i, const glm::dvec3& p) {
+    const SurfaceIndex& idx = index(i);
+    if (idx.empty()) return std::numeric_limits<double>::infinity();
+    return std::sqrt(idx.closest(p).distanceSquared);
+  }
+  // The closest original among `candidates` (all when empty); ties go to the lowest index.
+  std::pair<size_t, double> closest(const glm::dvec3& p, const std::vector<size_t>* candidates = nullptr) {
+    size_t best = SIZE_MAX;
+    double bestD2 = std::numeric_limits<double>::infinity();
+    const size_t n = candidates ? candidates->size() : prims_.size();
+    for (size_t k = 0; k < n; ++k) {
+      const size_t i = candidates ? (*candidates)[k] : k;
+      if (boxes_[i].empty() || boxes_[i].distanceSquared(p) > bestD2) continue;
+      const SurfaceIndex& idx = index(i);
+      if (idx.empty()) continue;
+      const double d2 = idx.closest(p).distanceSquared;
+      if (d2 < bestD2 || (d2 == bestD2 && i < best)) { best = i; bestD2 = d2; }
+    }
+    return {best, std::sqrt(bestD2)};
+  }
+
+ private:
+  static std::vector<uint32_t> validIndices(const MeshPrimitive& m) {
+    std::vector<uint32_t> out;
+    out.reserve(m.indices.size());
+    for (size_t t = 0; t + 2 < m.indices.size(); t += 3)
+      if (m.indices[t] < m.positions.size() && m.indices[t + 1] < m.positions.size() &&
+          m.indices[t + 2] < m.positions.size())
+        out.insert(out.end(), m.indices.begin() + t, m.indices.begin() + t + 3);
+    return out;
+  }
+  const std::vector<MeshPrimitive>& prims_;
+  std::vector<std::unique_ptr<SurfaceIndex>> index_;
+  std::vector<Box> boxes_;
+  Box all_;
+};
+
+bool nameMatches(const std::string& name, const MeshPrimitive& m) {
+  return !name.empty() && (m.nodeName == name || m.meshName == name);
+}
+
+std::vector<size_t> byName(const std::vector<MeshPrimitive>& originals, const MeshPrimitive& r) {
+  std::vector<size_t> out;
+  if (!r.nodeName.empty())
+    for (size_t i = 0; i < originals.size(); ++i)
+      if (originals[i].nodeName == r.nodeName) out.push_back(i);
+  if (out.empty() && !r.meshName.empty())
+    for (size_t i = 0; i < originals.size(); ++i)
+      if (originals[i].meshName == r.meshName) out.push_back(i);
+  return out;
+}
+
+double meanDistance(Originals& originals, const std::vector<glm::dvec3>& samples,
+                    const std::vector<size_t>& chosen) {
+  if (samples.empty() || chosen.empty()) return 0.0;
+  double sum = 0;
+  for (const auto& p : samples) sum += originals.closest(p, &chosen).second;
+  return sum / double(samples.size());
+}
+
+}  // namespace
+
+std::vector<Pairing> pairPrimitives(const std::vector<MeshPrimitive>& originals,
+                                    const std::vector<MeshPrimitive>& remeshed,
+                                    const PairingOptions& options) {
+  Originals orig(originals);
+  const size_t sampleCount = std::max<size_t>(options.geometrySamples, 1);
+  const bool sameCount = originals.size() == remeshed.size();
+  std::vector<Pairing> out;
+  out.reserve(remeshed.size());
+
+  for (size_t r = 0; r < remeshed.size(); ++r) {
+    const MeshPrimitive& rm = remeshed[r];
+    Pairing p;
+    p.remesh = r;
+    const std::vector<glm::dvec3> samples = samplesOf(rm, sampleCount);
+
+    // 1. Explicit pairs: every original whose node or mesh carries the name.
+    for (const auto& [remeshName, originalName] : options.explicitPairs) {
+      if (!nameMatches(remeshName, rm)) continue;
+      for (size_t i = 0; i < originals.size(); ++i)
+        if (nameMatches(originalName, originals[i]) &&
+            std::find(p.originals.begin(), p.originals.end(), i) == p.originals.end())
+          p.originals.push_back(i);
+    }
+    if (!p.originals.empty()) {
+      std::sort(p.originals.begin(), p.originals.end());
+      p.rule = PairingRule::Explicit;
+      p.meanDistance = meanDistance(orig, samples, p.originals);
+      out.push_back(std::move(p));
+      continue;
+    }
+
+    // 2. Same node name, else same mesh name.
+    p.originals = byName(originals, rm);
+    if (!p.originals.empty()) {
+      p.rule = PairingRule::ByName;
+      p.meanDistance = meanDistance(orig, samples, p.originals);
+      out.push_back(std::move(p));
+      continue;
+    }
+
+    if (samples.empty()) {  // nothing to place: no triangles
+      out.push_back(std::move(p));
+      continue;
+    }
+
+    // 3. By order, when it is geometrically plausible.
+    if (sameCount) {
+      Box pair = orig.box(r);
+      pair.add(boxOf(rm));
+      const double mean = meanDistance(orig, samples, {r});
+      if (!orig.box(r).empty() && mean < kOrderPlausibleShare * pair.diagonal()) {
+        p.originals = {r};
+        p.rule = PairingRule::ByOrder;
+        p.meanDistance = mean;
+        out.push_back(std::move(p));
+        continue;
+      }
+    }
+
+    // 4. By geometry: each sample votes for the original closest to it.
+    const double range = kGeometryRangeShare * orig.all().diagonal();
+    std::vector<size_t> votes(originals.size(), 0);
+    size_t inRange = 0;
+    for (const auto& s : samples) {
+      auto [best, d] = orig.closest(s);
+      if (best == SIZE_MAX || d > range) continue;
+      votes[best]++;
+      inRange++;
+    }
+    if (inRange > 0) {
+      for (size_t i = 0; i < originals.size(); ++i)
+        if (votes[i] > 0 && double(votes[i]) >= kGeometryVoteShare * double(inRange)) p.originals.push_back(i);
+      if (p.originals.empty())  // votes spread thin over many originals: keep the strongest
+        p.originals.push_back(size_t(std::max_element(votes.begin(), votes.end()) - votes.begin()));
+      p.rule = PairingRule::ByGeometry;
+      p.meanDistance = meanDistance(orig, samples, p.originals);
+    }
+    out.push_back(std::move(p));
+  }
+  return out;
+}
+
+const char* pairingRuleName(PairingRule rule) {
+  switch (rule) {
+    case PairingRule::Explicit: return "explicit";
+    case PairingRule::ByName: return "name";
+    case PairingRule::ByOrder: return "order";
+    case PairingRule::ByGeometry: return "geometry";
+    case PairingRule::None: return "none";
+  }
+  return "none";
+}
+
+}  // namespace uvp

@@ -1,0 +1,943 @@
+// Pairing on tiny meshes with known answers, the convert pipeline on hand-built glTF files, and
+// end-to-end runs of the CLI binary: exit codes, outputs read back with tinygltf, the shared
+// real remesh cases.
+#include <doctest/doctest.h>
+#include <stb/stb_image_write.h>
+#include <tiny_gltf.h>
+#include <sys/wait.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <glm/gtc/matrix_transform.hpp>
+#include <glm/gtc/quaternion.hpp>
+#include <glm/gtc/type_ptr.hpp>
+#include <map>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "uvpreserve/convert.h"
+#include "uvpreserve/pairing.h"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+// ---------------------------------------------------------------------------------------------
+// Tiny meshes.
+
+// An nx x ny grid over [x0, x0+w] x [y0, y0+h] at height z, counter-clockwise seen from +z.
+uvp::MeshPrimitive grid(int nx, int ny, double x0, double y0, double w, double h, double z = 0.0,
+                        const std::string& node = "", const std::string& mesh = "") {
+  uvp::MeshPrimitive m;
+  m.nodeName = node;
+  m.meshName = mesh;
+  for (int j = 0; j <= ny; ++j)
+    for (int i = 0; i <= nx; ++i) {
+      m.positions.emplace_back(float(x0 + w * i / nx), float(y0 + h * j / ny), float(z));
+      m.uvs.emplace_back(float(i) / nx, float(j) / ny);
+    }
+  for (int j = 0; j < ny; ++j)
+    for (int i = 0; i < nx; ++i) {
+      uint32_t a = j * (nx + 1) + i, b = a + 1, c = a + nx + 1, d = c + 1;
+      m.indices.insert(m.indices.end(), {a, b, d, a, d, c});
+    }
+  return m;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Hand-built glTF files.
+
+struct TPrim {
+  std::vector<glm::vec3> positions, normals;
+  std::vector<glm::vec2> uvs;
+  std::vector<uint32_t> indices;
+  int material = -1;
+};
+struct TMesh {
+  std::string name;
+  std::vector<TPrim> prims;
+};
+struct TNode {
+  TNode(std::string n = "", int m = -1, std::vector<int> c = {}) : name(std::move(n)), mesh(m), children(std::move(c)) {}
+  std::string name;
+  int mesh = -1;
+  std::vector<int> children;
+  glm::dmat4 matrix{1.0};  // used when !trs
+  bool trs = false;
+  glm::dvec3 t{0.0}, s{1.0};
+  glm::dquat r{1, 0, 0, 0};
+};
+struct TScene {
+  std::vector<TMesh> meshes;
+  std::vector<TNode> nodes;
+  std::vector<int> roots;  // empty: every node that is nobody's child
+  int materials = 0;       // each gets its own small PNG base-colour texture
+};
+
+TPrim toPrim(const uvp::MeshPrimitive& m, bool withUVs, int material = -1) {
+  TPrim p;
+  p.positions = m.positions;
+  if (withUVs) p.uvs = m.uvs;
+  p.indices = m.indices;
+  p.material = material;
+  return p;
+}
+
+void appendPng(std::vector<unsigned char>& out, int colour) {
+  unsigned char px[4 * 4 * 3];
+  for (int i = 0; i < 16; ++i) {
+    px[3 * i] = (unsigned char)(40 * colour + 10 * i);
+    px[3 * i + 1] = (unsigned char)(200 - 30 * colour);
+    px[3 * i + 2] = (unsigned char)(i * 15);
+  }
+  stbi_write_png_to_func(
+      [](void* ctx, void* data, int size) {
+        auto* v = static_cast<std::vector<unsigned char>*>(ctx);
+        v->insert(v->end(), (unsigned char*)data, (unsigned char*)data + size);
+      },
+      &out, 4, 4, 3, px, 4 * 3);
+}
+
+void writeScene(const TScene& sc, const std::string& path) {
+  tinygltf::Model model;
+  model.asset.version = "2.0";
+  model.asset.generator = "uvpreserve tests";
+  model.buffers.emplace_back();
+  auto& data = model.buffers[0].data;
+  auto align = [&] { while (data.size() % 4) data.push_back(0); };
+  auto view = [&](const void* bytes, size_t n, int target) {
+    align();
+    tinygltf::BufferView bv;
+    bv.buffer = 0;
+    bv.byteOffset = data.size();
+    bv.byteLength = n;
+    bv.target = target;
+    data.insert(data.end(), (const unsigned char*)bytes, (const unsigned char*)bytes + n);
+    model.bufferViews.push_back(bv);
+    return int(model.bufferViews.size() - 1);
+  };
+  auto accessor = [&](int bv, int comp, size_t count, int type) {
+    tinygltf::Accessor a;
+    a.bufferView = bv;
+    a.componentType = comp;
+    a.count = count;
+    a.type = type;
+    model.accessors.push_back(a);
+    return int(model.accessors.size() - 1);
+  };
+  for (int m = 0; m < sc.materials; ++m) {
+    std::vector<unsigned char> png;
+    appendPng(png, m);
+    tinygltf::Image img;
+    img.name = "tex" + std::to_string(m);
+    img.mimeType = "image/png";
+    img.bufferView = view(png.data(), png.size(), 0);
+    model.images.push_back(img);
+    tinygltf::Texture tex;
+    tex.source = m;
+    model.textures.push_back(tex);
+    tinygltf::Material mat;
+    mat.name = "material" + std::to_string(m);
+    mat.pbrMetallicRoughness.baseColorTexture.index = m;
+    model.materials.push_back(mat);
+  }
+  for (const TMesh& tm : sc.meshes) {
+    tinygltf::Mesh mesh;
+    mesh.name = tm.name;
+    for (const TPrim& p : tm.prims) {
+      tinygltf::Primitive prim;
+      prim.mode = TINYGLTF_MODE_TRIANGLES;
+      prim.material = p.material;
+      int pos = accessor(view(p.positions.data(), p.positions.size() * 12, TINYGLTF_TARGET_ARRAY_BUFFER),
+                         TINYGLTF_COMPONENT_TYPE_FLOAT, p.positions.size(), TINYGLTF_TYPE_VEC3);
+      glm::vec3 lo(1e30f), hi(-1e30f);
+      for (auto& v : p.positions) { lo = glm::min(lo, v); hi = glm::max(hi, v); }
+      model.accessors[pos].minValues = {lo.x, lo.y, lo.z};
+      model.accessors[pos].maxValues = {hi.x, hi.y, hi.z};
+      prim.attributes["POSITION"] = pos;
+      if (!p.normals.empty())
+        prim.attributes["NORMAL"] =
+            accessor(view(p.normals.data(), p.normals.size() * 12, TINYGLTF_TARGET_ARRAY_BUFFER),
+                     TINYGLTF_COMPONENT_TYPE_FLOAT, p.normals.size(), TINYGLTF_TYPE_VEC3);
+      if (!p.uvs.empty())
+        prim.attributes["TEXCOORD_0"] =
+            accessor(view(p.uvs.data(), p.uvs.size() * 8, TINYGLTF_TARGET_ARRAY_BUFFER),
+                     TINYGLTF_COMPONENT_TYPE_FLOAT, p.uvs.size(), TINYGLTF_TYPE_VEC2);
+      prim.indices = accessor(view(p.indices.data(), p.indices.size() * 4, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER),
+                              TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT, p.indices.size(), TINYGLTF_TYPE_SCALAR);
+      mesh.primitives.push_back(prim);
+    }
+    model.meshes.push_back(mesh);
+  }
+  std::set<int> children;
+  for (const TNode& tn : sc.nodes) {
+    tinygltf::Node node;
+    node.name = tn.name;
+    node.mesh = tn.mesh;
+    node.children = tn.children;
+    children.insert(tn.children.begin(), tn.children.end());
+    if (tn.trs) {
+      node.translation = {tn.t.x, tn.t.y, tn.t.z};
+      node.rotation = {tn.r.x, tn.r.y, tn.r.z, tn.r.w};
+      node.scale = {tn.s.x, tn.s.y, tn.s.z};
+    } else if (tn.matrix != glm::dmat4(1.0)) {
+      const double* m = glm::value_ptr(tn.matrix);
+      node.matrix.assign(m, m + 16);
+    }
+    model.nodes.push_back(node);
+  }
+  tinygltf::Scene scene;
+  if (!sc.roots.empty()) scene.nodes = sc.roots;
+  else
+    for (int i = 0; i < int(sc.nodes.size()); ++i)
+      if (!children.count(i)) scene.nodes.push_back(i);
+  model.scenes.push_back(scene);
+  model.defaultScene = 0;
+  tinygltf::TinyGLTF gltf;
+  const bool glb = fs::path(path).extension() == ".glb";
+  REQUIRE(gltf.WriteGltfSceneToFile(&model, path, true, true, !glb, glb));
+}
+
+// ---------------------------------------------------------------------------------------------
+// Reading outputs back with tinygltf directly.
+
+bool keepImageBytes(tinygltf::Image*, const int, std::string*, std::string*, int, int, const unsigned char*, int,
+                    void*) {
+  return true;  // the tests compare encoded bytes, they never need pixels
+}
+
+bool loadModel(const std::string& path, tinygltf::Model& model, std::string& err) {
+  tinygltf::TinyGLTF gltf;
+  gltf.SetImageLoader(keepImageBytes, nullptr);
+  std::string warn;
+  if (fs::path(path).extension() == ".glb") return gltf.LoadBinaryFromFile(&model, &err, &warn, path);
+  return gltf.LoadASCIIFromFile(&model, &err, &warn, path);
+}
+
+// Any accessor as doubles (float, or integer types, normalized or not), `comps` per element.
+std::vector<double> readAccessor(const tinygltf::Model& m, int index, int& comps) {
+  std::vector<double> out;
+  const tinygltf::Accessor& a = m.accessors.at(index);
+  comps = tinygltf::GetNumComponentsInType(a.type);
+  if (a.bufferView < 0) return std::vector<double>(a.count * comps, 0.0);
+  const tinygltf::BufferView& bv = m.bufferViews.at(a.bufferView);
+  const auto& buf = m.buffers.at(bv.buffer).data;
+  const int csize = tinygltf::GetComponentSizeInBytes(a.componentType);
+  const size_t stride = bv.byteStride ? bv.byteStride : size_t(csize * comps);
+  const unsigned char* base = buf.data() + bv.byteOffset + a.byteOffset;
+  for (size_t i = 0; i < a.count; ++i)
+    for (int c = 0; c < comps; ++c) {
+      const unsigned char* p = base + i * stride + c * csize;
+      double v = 0;
+      switch (a.componentType) {
+        case TINYGLTF_COMPONENT_TYPE_FLOAT: { float f; memcpy(&f, p, 4); v = f; break; }
+        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: v = *p; if (a.normalized) v /= 255.0; break;
+        case TINYGLTF_COMPONENT_TYPE_BYTE: v = *(const int8_t*)p; if (a.normalized) v = std::max(v / 127.0, -1.0); break;
+        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: { uint16_t s; memcpy(&s, p, 2); v = s; if (a.normalized) v /= 65535.0; break; }
+        case TINYGLTF_COMPONENT_TYPE_SHORT: { int16_t s; memcpy(&s, p, 2); v = s; if (a.normalized) v = std::max(v / 32767.0, -1.0); break; }
+        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT: { uint32_t s; memcpy(&s, p, 4); v = s; break; }
+        default: break;
+      }
+      out.push_back(v);
+    }
+  return out;
+}
+
+glm::dmat4 localMatrix(const tinygltf::Node& n) {
+  if (n.matrix.size() == 16) return glm::make_mat4(n.matrix.data());
+  glm::dmat4 t(1.0), r(1.0), s(1.0);
+  if (n.translation.size() == 3) t = glm::translate(glm::dmat4(1.0), glm::make_vec3(n.translation.data()));
+  if (n.rotation.size() == 4)
+    r = glm::mat4_cast(glm::dquat(n.rotation[3], n.rotation[0], n.rotation[1], n.rotation[2]));
+  if (n.scale.size() == 3) s = glm::scale(glm::dmat4(1.0), glm::make_vec3(n.scale.data()));
+  return t * r * s;
+}
+
+// A primitive instance of the output, in world space.
+struct WorldPrim {
+  int node = -1, material = -1;
+  std::string nodeName;
+  std::vector<glm::dvec3> positions;
+  std::vector<glm::dvec2> uvs;  // empty when the primitive has no TEXCOORD_0
+  std::vector<uint32_t> indices;
+  size_t uvCount = 0;
+};
+
+std::vector<WorldPrim> worldPrims(const tinygltf::Model& m) {
+  std::vector<WorldPrim> out;
+  std::vector<std::pair<int, glm::dmat4>> stack;
+  const int sceneIndex = m.defaultScene >= 0 ? m.defaultScene : 0;
+  if (m.scenes.empty()) return out;
+  for (int n : m.scenes[sceneIndex].nodes) stack.emplace_back(n, glm::dmat4(1.0));
+  while (!stack.empty()) {
+    auto [ni, parent] = stack.back();
+    stack.pop_back();
+    const tinygltf::Node& node = m.nodes.at(ni);
+    const glm::dmat4 world = parent * localMatrix(node);
+    for (int c : node.children) stack.emplace_back(c, world);
+    if (node.mesh < 0) continue;
+    for (const tinygltf::Primitive& p : m.meshes.at(node.mesh).primitives) {
+      WorldPrim w;
+      w.node = ni;
+      w.nodeName = node.name;
+      w.material = p.material;
+      int comps = 0;
+      std::vector<double> pos = readAccessor(m, p.attributes.at("POSITION"), comps);
+      for (size_t i = 0; i + 2 < pos.size(); i += 3)
+        w.positions.push_back(glm::dvec3(world * glm::dvec4(pos[i], pos[i + 1], pos[i + 2], 1.0)));
+      auto uv = p.attributes.find("TEXCOORD_0");
+      if (uv != p.attributes.end()) {
+        std::vector<double> t = readAccessor(m, uv->second, comps);
+        for (size_t i = 0; i + 1 < t.size(); i += 2) w.uvs.emplace_back(t[i], t[i + 1]);
+        w.uvCount = m.accessors[uv->second].count;
+      }
+      if (p.indices >= 0) {
+        std::vector<double> idx = readAccessor(m, p.indices, comps);
+        for (double d : idx) w.indices.push_back(uint32_t(d));
+      } else {
+        for (uint32_t i = 0; i < w.positions.size(); ++i) w.indices.push_back(i);
+      }
+      out.push_back(std::move(w));
+    }
+  }
+  return out;
+}
+
+std::vector<unsigned char> imageBytes(const tinygltf::Model& m, const tinygltf::Image& img) {
+  if (img.bufferView < 0) return {};
+  const auto& bv = m.bufferViews.at(img.bufferView);
+  const auto& buf = m.buffers.at(bv.buffer).data;
+  return std::vector<unsigned char>(buf.begin() + bv.byteOffset, buf.begin() + bv.byteOffset + bv.byteLength);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Running the CLI.
+
+std::string quote(const std::string& s) {
+  std::string out = "'";
+  for (char c : s) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return out + "'";
+}
+
+struct CliRun {
+  int exitCode = -1;
+  std::string stderrText;
+};
+
+// A fresh directory under the build directory (next to the CLI binary).
+fs::path tempDir(const std::string& name) {
+  fs::path dir = fs::path(UVP_CLI).parent_path() / "test-tmp" / name;
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir;
+}
+
+CliRun runCli(const std::string& args, const fs::path& dir) {
+  const fs::path err = dir / "stderr.txt";
+  const std::string cmd = quote(UVP_CLI) + " " + args + " 2>" + quote(err.string()) + " >/dev/null";
+  const int rc = std::system(cmd.c_str());
+  CliRun run;
+  run.exitCode = (rc != -1 && WIFEXITED(rc)) ? WEXITSTATUS(rc) : -1;
+  std::ifstream in(err);
+  run.stderrText.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  fs::remove(err);
+  return run;
+}
+
+size_t countLines(const std::string& s) { return size_t(std::count(s.begin(), s.end(), '\n')); }
+
+std::vector<std::string> filesIn(const fs::path& dir) {
+  std::vector<std::string> out;
+  for (const auto& e : fs::directory_iterator(dir)) out.push_back(e.path().filename().string());
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+std::vector<fs::path> sharedCases() {
+  std::vector<fs::path> out;
+  const fs::path root = fs::path(UVP_SHARED_DIR) / "cases";
+  std::error_code ec;
+  if (!fs::is_directory(root, ec)) return out;
+  for (const auto& e : fs::directory_iterator(root))
+    if (e.is_directory() && fs::exists(e.path() / "scene.glb") && fs::exists(e.path() / "remesh.glb"))
+      out.push_back(e.path());
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+// Analytic UV of the test planes: a linear map of the original's local (x, y).
+glm::dvec2 planeUV(const glm::dvec3& local) { return {0.1 + 0.8 * local.x, 0.2 + 0.5 * local.y}; }
+
+uvp::MeshPrimitive uvPlane(int nx, int ny, double x0, double y0, double w, double h) {
+  uvp::MeshPrimitive m = grid(nx, ny, x0, y0, w, h);
+  for (size_t i = 0; i < m.positions.size(); ++i) m.uvs[i] = glm::vec2(planeUV(glm::dvec3(m.positions[i])));
+  return m;
+}
+
+}  // namespace
+
+// =============================================================================================
+// Pairing.
+
+TEST_CASE("pairing: by node name then by mesh name") {
+  std::vector<uvp::MeshPrimitive> originals = {grid(4, 4, 0, 0, 1, 1, 0, "a", "ma"),
+                                               grid(4, 4, 5, 0, 1, 1, 0, "b", "mb")};
+  // Lies over "a" but carries "b"'s node name: the name wins.
+  std::vector<uvp::MeshPrimitive> remeshed = {grid(3, 3, 0, 0, 1, 1, 0, "b", "other"),
+                                              grid(3, 3, 5, 0, 1, 1, 0, "x", "ma")};
+  auto pairs = uvp::pairPrimitives(originals, remeshed, {});
+  REQUIRE(pairs.size() == 2);
+  CHECK(pairs[0].rule == uvp::PairingRule::ByName);
+  CHECK(pairs[0].originals == std::vector<size_t>{1});
+  CHECK(pairs[1].rule == uvp::PairingRule::ByName);
+  CHECK(pairs[1].originals == std::vector<size_t>{0});
+  CHECK(std::string(uvp::pairingRuleName(uvp::PairingRule::ByName)) == "name");
+}
+
+TEST_CASE("pairing: explicit pairs cover every primitive of the named original mesh") {
+  std::vector<uvp::MeshPrimitive> originals = {grid(4, 4, 0, 0, 1, 1, 0, "n0", "body"),
+                                               grid(4, 4, 1, 0, 1, 1, 0, "n0", "body"),
+                                               grid(4, 4, 5, 0, 1, 1, 0, "n1", "wheel")};
+  std::vector<uvp::MeshPrimitive> remeshed = {grid(3, 3, 0, 0, 2, 1, 0, "remesh", "src.001")};
+  uvp::PairingOptions opt;
+  opt.explicitPairs = {{"src.001", "body"}};
+  auto pairs = uvp::pairPrimitives(originals, remeshed, opt);
+  REQUIRE(pairs.size() == 1);
+  CHECK(pairs[0].rule == uvp::PairingRule::Explicit);
+  CHECK(pairs[0].originals == std::vector<size_t>{0, 1});
+  // Explicit beats a matching name.
+  remeshed[0].nodeName = "n1";
+  opt.explicitPairs = {{"n1", "wheel"}, {"remesh", "body"}};
+  pairs = uvp::pairPrimitives(originals, remeshed, opt);
+  CHECK(pairs[0].rule == uvp::PairingRule::Explicit);
+  CHECK(pairs[0].originals == std::vector<size_t>{2});
+}
+
+TEST_CASE("pairing: by order when counts match and the pair is plausible or else by geometry") {
+  std::vector<uvp::MeshPrimitive> originals = {grid(4, 4, 0, 0, 1, 1), grid(4, 4, 5, 0, 1, 1)};
+  std::vector<uvp::MeshPrimitive> remeshed = {grid(3, 5, 0, 0, 1, 1), grid(5, 3, 5, 0, 1, 1)};
+  auto pairs = uvp::pairPrimitives(originals, remeshed, {});
+  REQUIRE(pairs.size() == 2);
+  CHECK(pairs[0].rule == uvp::PairingRule::ByOrder);
+  CHECK(pairs[0].originals == std::vector<size_t>{0});
+  CHECK(pairs[1].rule == uvp::PairingRule::ByOrder);
+  CHECK(pairs[1].originals == std::vector<size_t>{1});
+  CHECK(pairs[0].meanDistance == doctest::Approx(0.0).epsilon(1e-6));
+
+  // The remesher reordered its output: order is implausible, geometry finds the right ones.
+  std::swap(remeshed[0], remeshed[1]);
+  pairs = uvp::pairPrimitives(originals, remeshed, {});
+  CHECK(pairs[0].rule == uvp::PairingRule::ByGeometry);
+  CHECK(pairs[0].originals == std::vector<size_t>{1});
+  CHECK(pairs[1].rule == uvp::PairingRule::ByGeometry);
+  CHECK(pairs[1].originals == std::vector<size_t>{0});
+}
+
+TEST_CASE("pairing: by geometry a merged remesh over two originals pairs with both") {
+  // Two halves of a plane with different materials; the remesher merged them (different names,
+  // as Blender's "remesh"/"src.NNN" never match "<MS3DRoot>"/"Mesh_0").
+  std::vector<uvp::MeshPrimitive> originals = {grid(4, 8, 0, 0, 0.5, 1, 0, "<MS3DRoot>", "Mesh_0"),
+                                               grid(4, 8, 0.5, 0, 0.5, 1, 0, "<MS3DRoot>", "Mesh_0")};
+  originals[0].material = 0;
+  originals[1].material = 1;
+  originals[0].nodeName = originals[1].nodeName = "<IQMRoot>";
+  std::vector<uvp::MeshPrimitive> remeshed = {grid(7, 9, 0, 0, 1, 1, 0.001, "remesh", "src.008")};
+  auto pairs = uvp::pairPrimitives(originals, remeshed, {});
+  REQUIRE(pairs.size() == 1);
+  CHECK(pairs[0].rule == uvp::PairingRule::ByGeometry);
+  CHECK(pairs[0].originals == std::vector<size_t>{0, 1});
+  CHECK(pairs[0].meanDistance == doctest::Approx(0.001).epsilon(1e-3));
+
+  // A remesh over only one half pairs with that half only.
+  remeshed = {grid(3, 9, 0.55, 0, 0.45, 1, 0, "remesh", "src.009"), grid(3, 3, 7, 7, 1, 1)};
+  pairs = uvp::pairPrimitives(originals, remeshed, {});
+  CHECK(pairs[0].rule == uvp::PairingRule::ByGeometry);
+  CHECK(pairs[0].originals == std::vector<size_t>{1});
+}
+
+TEST_CASE("pairing: a remesh far from every original is unmatched") {
+  std::vector<uvp::MeshPrimitive> originals = {grid(4, 4, 0, 0, 1, 1, 0, "a", "m")};
+  std::vector<uvp::MeshPrimitive> remeshed = {grid(4, 4, 0, 0, 1, 1, 0, "near", ""),
+                                              grid(4, 4, 0, 0, 1, 1, 3.0, "far", "")};
+  auto pairs = uvp::pairPrimitives(originals, remeshed, {});
+  REQUIRE(pairs.size() == 2);
+  CHECK(pairs[0].rule == uvp::PairingRule::ByGeometry);
+  CHECK(pairs[0].originals == std::vector<size_t>{0});
+  CHECK(pairs[1].rule == uvp::PairingRule::None);
+  CHECK(pairs[1].originals.empty());
+  CHECK(std::string(uvp::pairingRuleName(uvp::PairingRule::None)) == "none");
+
+  // Same counts but implausible by order: falls to geometry, which finds nothing either.
+  pairs = uvp::pairPrimitives(originals, {remeshed[1]}, {});
+  CHECK(pairs[0].rule == uvp::PairingRule::None);
+  CHECK(pairs[0].originals.empty());
+}
+
+TEST_CASE("pairing: deterministic and sampling is bounded") {
+  std::vector<uvp::MeshPrimitive> originals = {grid(10, 10, 0, 0, 1, 1), grid(10, 10, 1, 0, 1, 1),
+                                               grid(10, 10, 2, 0, 1, 1)};
+  std::vector<uvp::MeshPrimitive> remeshed = {grid(40, 13, 0, 0, 3, 1, 0.01)};
+  uvp::PairingOptions opt;
+  opt.geometrySamples = 16;
+  auto a = uvp::pairPrimitives(originals, remeshed, opt);
+  auto b = uvp::pairPrimitives(originals, remeshed, opt);
+  REQUIRE(a.size() == 1);
+  CHECK(a[0].originals == b[0].originals);
+  CHECK(a[0].originals == std::vector<size_t>{0, 1, 2});
+  CHECK(a[0].meanDistance == b[0].meanDistance);
+}
+
+// =============================================================================================
+// Convert on hand-built files.
+
+TEST_CASE("convert: a merged remesh over two materials is split per material with exact UVs") {
+  const fs::path dir = tempDir("convert-two-materials");
+  TScene orig;
+  orig.materials = 2;
+  orig.meshes = {{"Mesh_0", {toPrim(uvPlane(4, 8, 0, 0, 0.5, 1), true, 0), toPrim(uvPlane(4, 8, 0.5, 0, 0.5, 1), true, 1)}}};
+  orig.nodes = {{"<MS3DRoot>", 0}};
+  writeScene(orig, (dir / "scene.glb").string());
+  TScene rem;
+  // x = 0.5 is not a grid line: the default seam cutting splits the triangles across it.
+  rem.meshes = {{"src.008", {toPrim(grid(11, 7, 0, 0, 1, 1), false)}}};
+  rem.nodes = {{"remesh", 0}};
+  writeScene(rem, (dir / "remesh.glb").string());
+
+  uvp::ConvertResult result;
+  uvp::Status s = uvp::convertScenes((dir / "scene.glb").string(), (dir / "remesh.glb").string(), {}, result);
+  REQUIRE_MESSAGE(s.ok(), s.message);
+  REQUIRE(result.report.primitives.size() == 1);
+  CHECK(result.report.primitives[0].rule == uvp::PairingRule::ByGeometry);
+  CHECK(result.report.primitives[0].originals.size() == 2);
+  CHECK(result.report.primitives[0].outputPrimitives == 2);
+  REQUIRE(result.primitives.size() == 2);
+  std::set<int> materials;
+  for (const auto& p : result.primitives) {
+    materials.insert(p.material);
+    CHECK(p.uvs.size() == p.positions.size());
+    for (size_t t = 0; t < p.indices.size(); t += 3) {
+      const glm::vec3 a = p.positions[p.indices[t]], b = p.positions[p.indices[t + 1]], c = p.positions[p.indices[t + 2]];
+      if (glm::length(glm::cross(b - a, c - a)) < 1e-9) continue;  // slivers have no side
+      const double cx = (a.x + b.x + c.x) / 3;
+      CHECK((cx < 0.5) == (p.material == 0));
+    }
+    std::vector<bool> used(p.positions.size(), false);
+    for (uint32_t i : p.indices) used.at(i) = true;
+    CHECK(std::count(used.begin(), used.end(), false) == 0);  // compacted
+    for (size_t i = 0; i < p.positions.size(); ++i) {
+      glm::dvec2 want = planeUV(glm::dvec3(p.positions[i]));
+      CHECK(std::abs(p.uvs[i].x - want.x) < 1e-4);
+      CHECK(std::abs(p.uvs[i].y - want.y) < 1e-4);
+    }
+  }
+  CHECK(materials == std::set<int>{0, 1});
+  CHECK(result.report.inputVertices == 12 * 8);
+  CHECK(result.report.outputPrimitives == 2);
+  CHECK(result.report.times.total >= result.report.times.load);
+
+  // Same through the CLI, read back with tinygltf: two primitives, two materials, images kept.
+  CliRun run = runCli(quote((dir / "scene.glb").string()) + " " + quote((dir / "remesh.glb").string()) + " -o " +
+                          quote((dir / "out.glb").string()) + " -v",
+                      dir);
+  REQUIRE_MESSAGE(run.exitCode == 0, run.stderrText);
+  CHECK(run.stderrText.find("(geometry)") != std::string::npos);
+  CHECK(run.stderrText.find("1 -> 2 primitives") != std::string::npos);
+  tinygltf::Model out, in;
+  std::string err;
+  REQUIRE_MESSAGE(loadModel((dir / "out.glb").string(), out, err), err);
+  REQUIRE(loadModel((dir / "scene.glb").string(), in, err));
+  auto prims = worldPrims(out);
+  REQUIRE(prims.size() == 2);
+  std::set<int> outMaterials;
+  for (const auto& p : prims) {
+    REQUIRE(p.material >= 0);
+    REQUIRE(p.material < int(out.materials.size()));
+    outMaterials.insert(p.material);
+    CHECK(p.uvs.size() == p.positions.size());
+  }
+  CHECK(outMaterials.size() == 2);
+  REQUIRE(out.images.size() == in.images.size());
+  for (size_t i = 0; i < in.images.size(); ++i) CHECK(imageBytes(out, out.images[i]) == imageBytes(in, in.images[i]));
+}
+
+TEST_CASE("convert: UVs stay right when the remesh node has another transform than the original") {
+  const fs::path dir = tempDir("convert-transform");
+  // The original: local plane z = 0, node with a matrix (rotate -90 deg about x, then move).
+  const glm::dmat4 To = glm::translate(glm::dmat4(1.0), glm::dvec3(1, 2, 3)) *
+                        glm::rotate(glm::dmat4(1.0), glm::radians(-90.0), glm::dvec3(1, 0, 0));
+  TScene orig;
+  orig.materials = 1;
+  orig.meshes = {{"Mesh_0", {toPrim(uvPlane(6, 6, 0, 0, 1, 1), true, 0)}}};
+  orig.nodes = {{"<IQMRoot>", 0}};
+  orig.nodes[0].matrix = To;
+  writeScene(orig, (dir / "scene.gltf").string());
+
+  // The remesh: another grid of the same world surface, stored in the local space of a child
+  // node (TRS, non-uniform scale) under a scaled parent.
+  TNode parent{"root", -1, {1}};
+  parent.matrix = glm::scale(glm::dmat4(1.0), glm::dvec3(2.0));
+  TNode child{"remesh", 0};
+  child.trs = true;
+  child.t = {0.5, -1.0, 2.0};
+  child.r = glm::angleAxis(glm::radians(30.0), glm::normalize(glm::dvec3(1, 2, 3)));
+  child.s = {1.5, 0.5, 2.0};
+  const glm::dmat4 Tr = parent.matrix * glm::translate(glm::dmat4(1.0), child.t) * glm::mat4_cast(child.r) *
+                        glm::scale(glm::dmat4(1.0), child.s);
+  uvp::MeshPrimitive g = grid(9, 7, 0, 0, 1, 1);
+  TPrim rp;
+  const glm::dmat4 remeshFromOriginal = glm::inverse(Tr) * To;
+  const glm::dvec3 n = glm::normalize(glm::transpose(glm::inverse(glm::dmat3(remeshFromOriginal))) * glm::dvec3(0, 0, 1));
+  for (const auto& p : g.positions) {
+    rp.positions.push_back(glm::vec3(remeshFromOriginal * glm::dvec4(glm::dvec3(p), 1.0)));
+    rp.normals.push_back(glm::vec3(n));
+  }
+  rp.indices = g.indices;
+  TScene rem;
+  rem.meshes = {{"src.001", {rp}}};
+  rem.nodes = {parent, child};
+  writeScene(rem, (dir / "remesh.glb").string());
+
+  CliRun run = runCli(quote((dir / "scene.gltf").string()) + " " + quote((dir / "remesh.glb").string()) + " -o " +
+                          quote((dir / "out.glb").string()),
+                      dir);
+  REQUIRE_MESSAGE(run.exitCode == 0, run.stderrText);
+  tinygltf::Model out;
+  std::string err;
+  REQUIRE_MESSAGE(loadModel((dir / "out.glb").string(), out, err), err);
+  auto prims = worldPrims(out);
+  REQUIRE(prims.size() == 1);
+  CHECK(prims[0].nodeName == "remesh");
+  REQUIRE(prims[0].uvs.size() == prims[0].positions.size());
+  CHECK(prims[0].positions.size() >= g.positions.size());
+  const glm::dmat4 originalFromWorld = glm::inverse(To);
+  double worst = 0;
+  for (size_t i = 0; i < prims[0].positions.size(); ++i) {
+    const glm::dvec3 local = glm::dvec3(originalFromWorld * glm::dvec4(prims[0].positions[i], 1.0));
+    CHECK(std::abs(local.z) < 1e-4);  // still on the surface: the writer moved it back correctly
+    worst = std::max(worst, glm::length(prims[0].uvs[i] - planeUV(local)));
+  }
+  CHECK(worst < 1e-4);
+}
+
+TEST_CASE("convert: meshes instanced by two nodes") {
+  const fs::path dir = tempDir("convert-instanced");
+  SUBCASE("original mesh instanced twice, remesh merged into one mesh") {
+    TScene orig;
+    orig.materials = 1;
+    orig.meshes = {{"Mesh_0", {toPrim(uvPlane(5, 5, 0, 0, 1, 1), true, 0)}}};
+    orig.nodes = {{"left", 0}, {"right", 0}};
+    orig.nodes[1].matrix = glm::translate(glm::dmat4(1.0), glm::dvec3(3, 0, 0));
+    writeScene(orig, (dir / "scene.glb").string());
+    uvp::MeshPrimitive a = grid(7, 6, 0, 0, 1, 1), b = grid(6, 7, 3, 0, 1, 1);
+    TPrim merged = toPrim(a, false);
+    for (uint32_t i : b.indices) merged.indices.push_back(i + uint32_t(a.positions.size()));
+    merged.positions.insert(merged.positions.end(), b.positions.begin(), b.positions.end());
+    TScene rem;
+    rem.meshes = {{"src.002", {merged}}};
+    rem.nodes = {{"remesh", 0}};
+    writeScene(rem, (dir / "remesh.glb").string());
+
+    CliRun run = runCli(quote((dir / "scene.glb").string()) + " " + quote((dir / "remesh.glb").string()) + " -o " +
+                            quote((dir / "out.glb").string()),
+                        dir);
+    REQUIRE_MESSAGE(run.exitCode == 0, run.stderrText);
+    tinygltf::Model out;
+    std::string err;
+    REQUIRE_MESSAGE(loadModel((dir / "out.glb").string(), out, err), err);
+    auto prims = worldPrims(out);
+    REQUIRE(prims.size() == 1);  // one material: one primitive
+    REQUIRE(prims[0].uvs.size() == prims[0].positions.size());
+    double worst = 0;
+    for (size_t i = 0; i < prims[0].positions.size(); ++i) {
+      glm::dvec3 p = prims[0].positions[i];
+      if (p.x > 2) p.x -= 3;  // the right instance's local space
+      worst = std::max(worst, glm::length(prims[0].uvs[i] - planeUV(p)));
+    }
+    CHECK(worst < 1e-4);
+  }
+  SUBCASE("remesh mesh instanced twice over two different originals") {
+    // Two distinct originals with different UV maps; the remesh reuses one mesh for both places,
+    // so each instance needs its own UVs.
+    TScene orig;
+    orig.materials = 2;
+    uvp::MeshPrimitive right = uvPlane(5, 5, 3, 0, 1, 1);
+    for (auto& uv : right.uvs) uv = glm::vec2(1.0f - uv.x, uv.y * 0.5f);
+    orig.meshes = {{"A", {toPrim(uvPlane(5, 5, 0, 0, 1, 1), true, 0)}}, {"B", {toPrim(right, true, 1)}}};
+    orig.nodes = {{"a", 0}, {"b", 1}};
+    writeScene(orig, (dir / "scene.glb").string());
+    TScene rem;
+    rem.meshes = {{"src.003", {toPrim(grid(8, 6, 0, 0, 1, 1), false)}}};
+    rem.nodes = {{"r0", 0}, {"r1", 0}};
+    rem.nodes[1].matrix = glm::translate(glm::dmat4(1.0), glm::dvec3(3, 0, 0));
+    writeScene(rem, (dir / "remesh.glb").string());
+
+    CliRun run = runCli(quote((dir / "scene.glb").string()) + " " + quote((dir / "remesh.glb").string()) + " -o " +
+                            quote((dir / "out.glb").string()),
+                        dir);
+    REQUIRE_MESSAGE(run.exitCode == 0, run.stderrText);
+    tinygltf::Model out;
+    std::string err;
+    REQUIRE_MESSAGE(loadModel((dir / "out.glb").string(), out, err), err);
+    auto prims = worldPrims(out);
+    REQUIRE(prims.size() == 2);
+    std::set<int> materials;
+    for (const auto& p : prims) {
+      REQUIRE(p.uvs.size() == p.positions.size());
+      materials.insert(p.material);
+      double worst = 0;
+      for (size_t i = 0; i < p.positions.size(); ++i) {
+        const bool isRight = p.positions[i].x > 2;
+        glm::dvec3 local = p.positions[i];
+        glm::dvec2 want = planeUV(local);
+        if (isRight) {
+          want = planeUV(local);
+          want = glm::dvec2(1.0 - float(want.x), float(want.y) * 0.5);
+        }
+        worst = std::max(worst, glm::length(p.uvs[i] - want));
+        CHECK(isRight == (p.material == 1));
+      }
+      CHECK(worst < 1e-4);
+    }
+    CHECK(materials == std::set<int>{0, 1});
+  }
+}
+
+TEST_CASE("convert: a remesh that already has UVs gets them replaced with a warning") {
+  const fs::path dir = tempDir("convert-replace-uvs");
+  TScene orig;
+  orig.materials = 1;
+  orig.meshes = {{"Mesh_0", {toPrim(uvPlane(4, 4, 0, 0, 1, 1), true, 0)}}};
+  orig.nodes = {{"<MS3DRoot>", 0}};
+  writeScene(orig, (dir / "scene.glb").string());
+  TScene rem;
+  TPrim rp = toPrim(grid(5, 5, 0, 0, 1, 1), true);  // grid UVs, not the original's map
+  rem.meshes = {{"src.004", {rp}}};
+  rem.nodes = {{"remesh", 0}};
+  writeScene(rem, (dir / "remesh.glb").string());
+  CliRun run = runCli(quote((dir / "scene.glb").string()) + " " + quote((dir / "remesh.glb").string()) + " -o " +
+                          quote((dir / "out.glb").string()),
+                      dir);
+  REQUIRE_MESSAGE(run.exitCode == 0, run.stderrText);
+  CHECK(run.stderrText.find("gltf-uvpreserve: warning: ") != std::string::npos);
+  CHECK(run.stderrText.find("TEXCOORD_0") != std::string::npos);
+  tinygltf::Model out;
+  std::string err;
+  REQUIRE(loadModel((dir / "out.glb").string(), out, err));
+  auto prims = worldPrims(out);
+  REQUIRE(prims.size() == 1);
+  for (size_t i = 0; i < prims[0].positions.size(); ++i)
+    CHECK(glm::length(prims[0].uvs.at(i) - planeUV(prims[0].positions[i])) < 1e-4);
+
+  // -q: nothing at all on success.
+  run = runCli(quote((dir / "scene.glb").string()) + " " + quote((dir / "remesh.glb").string()) + " -o " +
+                   quote((dir / "out2.glb").string()) + " -q",
+               dir);
+  CHECK(run.exitCode == 0);
+  CHECK(run.stderrText.empty());
+}
+
+TEST_CASE("convert: an unmatched remesh primitive is written without UVs and a warning") {
+  const fs::path dir = tempDir("convert-unmatched");
+  TScene orig;
+  orig.materials = 1;
+  orig.meshes = {{"Mesh_0", {toPrim(uvPlane(4, 4, 0, 0, 1, 1), true, 0)}}};
+  orig.nodes = {{"<MS3DRoot>", 0}};
+  writeScene(orig, (dir / "scene.glb").string());
+  TScene rem;
+  rem.meshes = {{"near", {toPrim(grid(5, 5, 0, 0, 1, 1), false)}}, {"far", {toPrim(grid(3, 3, 0, 0, 1, 1, 50.0), false)}}};
+  rem.nodes = {{"n0", 0}, {"n1", 1}};
+  writeScene(rem, (dir / "remesh.glb").string());
+  uvp::ConvertResult result;
+  uvp::Status s = uvp::convertScenes((dir / "scene.glb").string(), (dir / "remesh.glb").string(), {}, result);
+  REQUIRE_MESSAGE(s.ok(), s.message);
+  REQUIRE(result.primitives.size() == 2);
+  bool warned = false;
+  for (const auto& w : result.report.warnings)
+    warned = warned || w.find("matches no original primitive; written without UVs") != std::string::npos;
+  CHECK(warned);
+  REQUIRE(result.report.primitives.size() == 2);
+  CHECK(result.report.primitives[1].rule == uvp::PairingRule::None);
+  int withUVs = 0, without = 0;
+  for (const auto& p : result.primitives) {
+    if (p.uvs.empty()) { ++without; CHECK(p.material == -1); }
+    else ++withUVs;
+  }
+  CHECK(withUVs == 1);
+  CHECK(without == 1);
+}
+
+TEST_CASE("convert: an original primitive without TEXCOORD_0 is invalid input") {
+  const fs::path dir = tempDir("convert-no-uvs");
+  TScene orig;
+  orig.meshes = {{"Mesh_0", {toPrim(grid(4, 4, 0, 0, 1, 1), false)}}};
+  orig.nodes = {{"<MS3DRoot>", 0}};
+  writeScene(orig, (dir / "scene.glb").string());
+  TScene rem;
+  rem.meshes = {{"src", {toPrim(grid(5, 5, 0, 0, 1, 1), false)}}};
+  rem.nodes = {{"remesh", 0}};
+  writeScene(rem, (dir / "remesh.glb").string());
+  uvp::ConvertResult result;
+  uvp::Status s = uvp::convertScenes((dir / "scene.glb").string(), (dir / "remesh.glb").string(), {}, result);
+  CHECK(s.kind == uvp::ErrorKind::InvalidInput);
+  CHECK(s.message.find("has no TEXCOORD_0") != std::string::npos);
+  CHECK(s.message.find("scene.glb") != std::string::npos);
+
+  CliRun run = runCli(quote((dir / "scene.glb").string()) + " " + quote((dir / "remesh.glb").string()) + " -o " +
+                          quote((dir / "out.glb").string()),
+                      dir);
+  CHECK(run.exitCode == 2);
+  CHECK(run.stderrText.rfind("gltf-uvpreserve: ", 0) == 0);
+  CHECK(!fs::exists(dir / "out.glb"));
+}
+
+// =============================================================================================
+// The CLI: options and exit codes.
+
+TEST_CASE("cli: exit codes and one-line errors and no output left behind on failure") {
+  const fs::path dir = tempDir("cli-exit-codes");
+  TScene orig;
+  orig.materials = 1;
+  orig.meshes = {{"Mesh_0", {toPrim(uvPlane(4, 4, 0, 0, 1, 1), true, 0)}}};
+  orig.nodes = {{"<MS3DRoot>", 0}};
+  writeScene(orig, (dir / "scene.glb").string());
+  TScene rem;
+  rem.meshes = {{"src", {toPrim(grid(5, 5, 0, 0, 1, 1), false)}}};
+  rem.nodes = {{"remesh", 0}};
+  writeScene(rem, (dir / "remesh.glb").string());
+  { std::ofstream(dir / "garbage.glb") << "this is not a glTF file at all"; }
+  const std::string scene = quote((dir / "scene.glb").string()), remesh = quote((dir / "remesh.glb").string());
+  const std::string out = quote((dir / "out.glb").string());
+  const std::vector<std::string> before = filesIn(dir);
+
+  struct Case { const char* what; std::string args; int code; };
+  const std::vector<Case> cases = {
+      {"missing input file", quote((dir / "missing.glb").string()) + " " + remesh + " -o " + out, 2},
+      {"missing remesh file", scene + " " + quote((dir / "missing.glb").string()) + " -o " + out, 2},
+      {"garbage input", quote((dir / "garbage.glb").string()) + " " + remesh + " -o " + out, 2},
+      {"garbage remesh", scene + " " + quote((dir / "garbage.glb").string()) + " -o " + out, 2},
+      {"unknown option", scene + " " + remesh + " -o " + out + " --frobnicate", 1},
+      {"missing -o", scene + " " + remesh, 1},
+      {"-o without a value", scene + " " + remesh + " -o", 1},
+      {"one input only", scene + " -o " + out, 1},
+      {"three inputs", scene + " " + remesh + " " + remesh + " -o " + out, 1},
+      {"bad method", scene + " " + remesh + " -o " + out + " --method fast", 1},
+      {"bad seams", scene + " " + remesh + " -o " + out + " --seams maybe", 1},
+      {"bad fit", scene + " " + remesh + " -o " + out + " --fit l3", 1},
+      {"negative threads", scene + " " + remesh + " -o " + out + " --threads -1", 1},
+      {"fractional threads", scene + " " + remesh + " -o " + out + " --threads 2.5", 1},
+      {"threads not a number", scene + " " + remesh + " -o " + out + " --threads many", 1},
+      {"negative max distance", scene + " " + remesh + " -o " + out + " --max-distance -0.1", 1},
+      {"nan max distance", scene + " " + remesh + " -o " + out + " --max-distance nan", 1},
+      {"inf max distance", scene + " " + remesh + " -o " + out + " --max-distance inf", 1},
+      {"bad pair", scene + " " + remesh + " -o " + out + " --pair nothing", 1},
+      {"pair naming nothing", scene + " " + remesh + " -o " + out + " --pair src=NoSuchMesh", 1},
+      {"-v with -q", scene + " " + remesh + " -o " + out + " -v -q", 1},
+      {"output overwrites an input", scene + " " + remesh + " -o " + remesh, 1},
+      {"output into a missing folder", scene + " " + remesh + " -o " + quote((dir / "no/such/dir/out.glb").string()), 4},
+  };
+  for (const Case& c : cases) {
+    INFO(c.what);
+    CliRun run = runCli(c.args, dir);
+    CHECK(run.exitCode == c.code);
+    CHECK(countLines(run.stderrText) == 1);
+    CHECK(run.stderrText.rfind("gltf-uvpreserve: ", 0) == 0);
+    CHECK(run.stderrText.find("warning") == std::string::npos);
+    CHECK(filesIn(dir) == before);  // no output, no temporary file left
+  }
+  CHECK(fs::file_size(dir / "remesh.glb") > 0);
+
+  // Options that are fine.
+  CliRun run = runCli(scene + " " + remesh + " -o " + out +
+                          " --method=paper --threads 2 --max-distance 0.5 --fit point --seams off --no-optimize",
+                      dir);
+  CHECK_MESSAGE(run.exitCode == 0, run.stderrText);
+  CHECK(fs::exists(dir / "out.glb"));
+  run = runCli(scene + " " + remesh + " -o " + out + " --pair src=Mesh_0 -v", dir);
+  CHECK_MESSAGE(run.exitCode == 0, run.stderrText);
+  CHECK(run.stderrText.find("(explicit)") != std::string::npos);
+  CHECK(run.stderrText.find("times:") != std::string::npos);
+  run = runCli(scene + " " + remesh + " -o " + out, dir);
+  CHECK(run.exitCode == 0);
+  CHECK(countLines(run.stderrText) == 1);  // the summary
+  CHECK(run.stderrText.find("-> ") != std::string::npos);
+  CHECK(run.stderrText.find(" vertices, ") != std::string::npos);
+}
+
+TEST_CASE("cli: --help documents every option with its default and the exit codes and --version works") {
+  const fs::path dir = tempDir("cli-help");
+  const std::string helpFile = (dir / "help.txt").string();
+  int rc = std::system((quote(UVP_CLI) + " --help >" + quote(helpFile) + " 2>&1").c_str());
+  REQUIRE(WIFEXITED(rc));
+  CHECK(WEXITSTATUS(rc) == 0);
+  std::ifstream in(helpFile);
+  const std::string help((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  for (const char* opt : {"-o", "--method", "exact", "paper-scan", "--seams", "cut", "split", "--fit", "l2", "point",
+                          "--max-distance", "--threads", "--pair", "--allow-external-uris", "--no-optimize", "-v",
+                          "-q", "--help", "--version", "default", "Exit codes"})
+    CHECK_MESSAGE(help.find(opt) != std::string::npos, opt);
+  for (const char* code : {"0 ", "1 ", "2 ", "3 ", "4 "}) CHECK(help.find(std::string("  ") + code) != std::string::npos);
+  rc = std::system((quote(UVP_CLI) + " --version >" + quote(helpFile) + " 2>&1").c_str());
+  CHECK(WEXITSTATUS(rc) == 0);
+  rc = std::system((quote(UVP_CLI) + " >" + quote(helpFile) + " 2>&1").c_str());
+  CHECK(WEXITSTATUS(rc) == 1);
+}
+
+// =============================================================================================
+// The real remesh pairs.
+
+TEST_CASE("cli: the shared real remesh cases convert and keep materials and image bytes") {
+  const std::vector<fs::path> cases = sharedCases();
+  if (cases.empty()) {
+    MESSAGE("no shared cases in " UVP_SHARED_DIR "/cases: skipped");
+    return;
+  }
+  CHECK(cases.size() == 15);
+  const fs::path dir = tempDir("cli-shared-cases");
+  for (const fs::path& c : cases) {
+    const std::string name = c.filename().string();
+    INFO("case " << name);
+    const fs::path out = dir / (name + ".glb");
+    CliRun run = runCli(quote((c / "scene.glb").string()) + " " + quote((c / "remesh.glb").string()) + " -o " +
+                            quote(out.string()),
+                        dir);
+    CHECK_MESSAGE(run.exitCode == 0, run.stderrText);
+    if (run.exitCode != 0) continue;
+    CHECK(run.stderrText.find("warning") == std::string::npos);
+
+    tinygltf::Model result, original;
+    std::string err;
+    REQUIRE_MESSAGE(loadModel(out.string(), result, err), err);
+    REQUIRE_MESSAGE(loadModel((c / "scene.glb").string(), original, err), err);
+    const auto prims = worldPrims(result);
+    REQUIRE(!prims.empty());
+    std::set<int> used;
+    for (const auto& p : prims) {
+      CHECK(p.uvs.size() == p.positions.size());
+      CHECK(p.uvCount == p.positions.size());
+      for (const auto& uv : p.uvs) {
+        if (!std::isfinite(uv.x) || !std::isfinite(uv.y)) { CHECK(std::isfinite(uv.x + uv.y)); break; }
+      }
+      CHECK(p.material >= 0);
+      CHECK(p.material < int(result.materials.size()));
+      used.insert(p.material);
+    }
+    // Every material the original's primitives use comes out (mrfixit: body and head).
+    std::set<int> originalUsed;
+    for (const auto& p : worldPrims(original)) originalUsed.insert(p.material);
+    CHECK(used.size() == originalUsed.size());
+    CHECK(result.materials.size() == original.materials.size());
+    // Image bytes pass through unchanged.
+    REQUIRE(result.images.size() == original.images.size());
+    std::multiset<std::vector<unsigned char>> a, b;
+    for (const auto& img : original.images) a.insert(imageBytes(original, img));
+    for (const auto& img : result.images) b.insert(imageBytes(result, img));
+    CHECK(a == b);
+    for (const auto& img : original.images) CHECK(!imageBytes(original, img).empty());
+  }
+}
