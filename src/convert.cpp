@@ -4,6 +4,7 @@
 #include "uvpreserve/convert.h"
 
 #include <algorithm>
+#include <memory>
 #include <chrono>
 #include <cstdint>
 #include <map>
@@ -173,8 +174,18 @@ Status convertScenes(const std::string& originalPath, const std::string& remeshP
       pr.stats.targetTriangles = pr.stats.outputTriangles = r.indices.size() / 3;
     } else {
       mergeOriginals(original, pairing.originals, surface, groupMaterial);
+      // The fit and the refinement weigh errors in texels of each group's base-colour texture
+      // (2048 x 2048 without one, as the quality definition says).
+      TransferOptions transfer = options.transfer;
+      transfer.groupTextureSize.clear();
+      for (int m : groupMaterial) {
+        glm::dvec2 size(2048.0);
+        if (m >= 0 && size_t(m) < original.materials.size() && original.materials[size_t(m)].baseColorWidth > 0)
+          size = glm::dvec2(original.materials[size_t(m)].baseColorWidth, original.materials[size_t(m)].baseColorHeight);
+        transfer.groupTextureSize.push_back(size);
+      }
       TransferResult tr;
-      if (Status s = transferUVs(surface, targetOf(r), options.transfer, tr); !s)
+      if (Status s = transferUVs(surface, targetOf(r), transfer, tr); !s)
         return Status::error(s.kind, remesh.path + ": " + r.label() + ": " + s.message);
       splitByGroup(r, tr, groupMaterial, result.primitives);
       pr.stats = tr.stats;
@@ -189,6 +200,42 @@ Status convertScenes(const std::string& originalPath, const std::string& remeshP
   if (options.optimize)
     for (OutputPrimitive& p : result.primitives) detail::optimizePrimitive(p);
   report.times.optimize = secondsSince(stage);
+
+  // 5. Quality, per output primitive (texel error, quality.h).
+  stage = Clock::now();
+  {
+    std::unique_ptr<TexelErrorMeter> meter;
+    if (options.measureQuality) meter.reset(new TexelErrorMeter(original));
+    std::vector<double> all;
+    size_t next = 0;
+    for (PrimitiveReport& pr : report.primitives) {
+      std::vector<double> mine;
+      for (size_t k = 0; k < pr.outputPrimitives; ++k, ++next) {
+        const OutputPrimitive& p = result.primitives[next];
+        OutputReport o;
+        o.material = p.material;
+        if (p.material >= 0 && size_t(p.material) < original.materials.size())
+          o.materialName = original.materials[size_t(p.material)].name;
+        o.vertices = p.positions.size();
+        o.triangles = p.indices.size() / 3;
+        if (meter) {
+          std::vector<double> e = meter->sampleErrors(p, options.transfer.threads);
+          o.quality = summarizeTexelErrors(e);
+          mine.insert(mine.end(), e.begin(), e.end());
+        }
+        pr.outputs.push_back(std::move(o));
+      }
+      if (meter) {
+        pr.quality = summarizeTexelErrors(mine);
+        all.insert(all.end(), mine.begin(), mine.end());
+      }
+    }
+    if (meter) {
+      report.quality = summarizeTexelErrors(std::move(all));
+      report.qualityMeasured = true;
+    }
+  }
+  report.times.quality = secondsSince(stage);
 
   report.outputPrimitives = result.primitives.size();
   for (const OutputPrimitive& p : result.primitives) report.outputVertices += p.positions.size();

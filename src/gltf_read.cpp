@@ -1257,6 +1257,16 @@ static bool allFinite(const std::vector<float>& values, size_t& bad) {
   return true;
 }
 
+// A flat array of floats as glm vectors, `Vec::length()` floats each.
+template <typename Vec>
+static std::vector<Vec> toVectors(const std::vector<float>& values) {
+  const size_t n = size_t(Vec::length());
+  std::vector<Vec> out(values.size() / n);
+  for (size_t i = 0; i < out.size(); ++i)
+    for (size_t k = 0; k < n; ++k) out[i][typename Vec::length_type(k)] = values[i * n + k];
+  return out;
+}
+
 static Status decodePrimitive(const tinygltf::Model& m, int meshIndex, int primIndex,
                               const std::string& file, LocalPrimitive& out,
                               std::vector<std::string>& warnings) {
@@ -1295,8 +1305,7 @@ static Status decodePrimitive(const tinygltf::Model& m, int meshIndex, int primI
     return fail("POSITION of vertex " + std::to_string(bad / 3) + " is not finite");
   const size_t vertexCount = values.size() / 3;
   if (vertexCount > std::numeric_limits<uint32_t>::max()) return fail("too many vertices");
-  out.positions.resize(vertexCount);
-  std::memcpy(out.positions.data(), values.data(), values.size() * sizeof(float));
+  out.positions = toVectors<glm::vec3>(values);
 
   if (auto normal = prim.attributes.find("NORMAL"); normal != prim.attributes.end()) {
     if (!readAccessor(m, normal->second, TINYGLTF_TYPE_VEC3, values, why))
@@ -1304,8 +1313,7 @@ static Status decodePrimitive(const tinygltf::Model& m, int meshIndex, int primI
     if (values.size() / 3 != vertexCount)
       return fail("NORMAL has " + std::to_string(values.size() / 3) + " elements, POSITION " +
                   std::to_string(vertexCount));
-    out.normals.resize(vertexCount);
-    std::memcpy(out.normals.data(), values.data(), values.size() * sizeof(float));
+    out.normals = toVectors<glm::vec3>(values);
   }
   if (auto uv = prim.attributes.find("TEXCOORD_0"); uv != prim.attributes.end()) {
     if (!readAccessor(m, uv->second, TINYGLTF_TYPE_VEC2, values, why))
@@ -1315,8 +1323,7 @@ static Status decodePrimitive(const tinygltf::Model& m, int meshIndex, int primI
                   std::to_string(vertexCount));
     if (!allFinite(values, bad))
       return fail("TEXCOORD_0 of vertex " + std::to_string(bad / 2) + " is not finite");
-    out.uvs.resize(vertexCount);
-    std::memcpy(out.uvs.data(), values.data(), values.size() * sizeof(float));
+    out.uvs = toVectors<glm::vec2>(values);
   }
 
   std::vector<uint32_t> list;

@@ -26,13 +26,14 @@ glm::dvec2 applyTransform(const TextureSpace& ts, const glm::dvec2& uv) {
 
 }  // namespace
 
-std::vector<double> sampleTexelErrors(const SourceSurface& source, const std::vector<TextureSpace>& groupSpaces,
-                                      const std::vector<glm::vec3>& positions, const std::vector<glm::vec2>& uvs,
-                                      const std::vector<uint32_t>& indices, int threads) {
+namespace {
+std::vector<double> sampleWithIndex(const SourceSurface& source, const SurfaceIndex& index,
+                                    const std::vector<TextureSpace>& groupSpaces,
+                                    const std::vector<glm::vec3>& positions, const std::vector<glm::vec2>& uvs,
+                                    const std::vector<uint32_t>& indices, int threads) {
   const size_t nt = indices.size() / 3;
   std::vector<double> errors(nt * 4, std::numeric_limits<double>::infinity());
   if (uvs.size() != positions.size() || source.indices.empty()) return errors;
-  const SurfaceIndex index(source.positions, source.indices);
   const TextureSpace fallback;
   detail::parallelFor(nt, threads, [&](size_t t) {
     const uint32_t* v = &indices[3 * t];
@@ -53,6 +54,14 @@ std::vector<double> sampleTexelErrors(const SourceSurface& source, const std::ve
     }
   });
   return errors;
+}
+}  // namespace
+
+std::vector<double> sampleTexelErrors(const SourceSurface& source, const std::vector<TextureSpace>& groupSpaces,
+                                      const std::vector<glm::vec3>& positions, const std::vector<glm::vec2>& uvs,
+                                      const std::vector<uint32_t>& indices, int threads) {
+  const SurfaceIndex index(source.positions, source.indices);
+  return sampleWithIndex(source, index, groupSpaces, positions, uvs, indices, threads);
 }
 
 TexelErrorStats summarizeTexelErrors(std::vector<double> errors) {
@@ -78,19 +87,25 @@ TexelErrorStats summarizeTexelErrors(std::vector<double> errors) {
   return st;
 }
 
-TexelErrorStats measureTexelError(const LoadedScene& original, const std::vector<OutputPrimitive>& output,
-                                  int threads) {
+struct TexelErrorMeter::Impl {
   SourceSurface source;
   std::vector<TextureSpace> spaces;
+  SurfaceIndex index;
+};
+
+TexelErrorMeter::TexelErrorMeter(const LoadedScene& original) : impl_(new Impl) {
+  SourceSurface& source = impl_->source;
+  std::vector<TextureSpace>& spaces = impl_->spaces;
   std::vector<int> groupOfMaterial(original.materials.size() + 1, -1);
   for (const MeshPrimitive& p : original.primitives) {
     if (p.uvs.size() != p.positions.size()) continue;
-    size_t slot = p.material >= 0 ? size_t(p.material) : original.materials.size();
+    size_t slot = (p.material >= 0 && size_t(p.material) < original.materials.size()) ? size_t(p.material)
+                                                                                       : original.materials.size();
     if (groupOfMaterial[slot] < 0) {
       groupOfMaterial[slot] = int(spaces.size());
       TextureSpace ts;
-      if (p.material >= 0) {
-        const MaterialInfo& m = original.materials[size_t(p.material)];
+      if (slot < original.materials.size()) {
+        const MaterialInfo& m = original.materials[slot];
         if (m.baseColorWidth > 0 && m.baseColorHeight > 0) {
           ts.width = m.baseColorWidth;
           ts.height = m.baseColorHeight;
@@ -108,9 +123,21 @@ TexelErrorStats measureTexelError(const LoadedScene& original, const std::vector
     for (uint32_t i : p.indices) source.indices.push_back(base + i);
     source.group.insert(source.group.end(), p.indices.size() / 3, groupOfMaterial[slot]);
   }
+  impl_->index = SurfaceIndex(source.positions, source.indices);
+}
+
+TexelErrorMeter::~TexelErrorMeter() { delete impl_; }
+
+std::vector<double> TexelErrorMeter::sampleErrors(const OutputPrimitive& o, int threads) const {
+  return sampleWithIndex(impl_->source, impl_->index, impl_->spaces, o.positions, o.uvs, o.indices, threads);
+}
+
+TexelErrorStats measureTexelError(const LoadedScene& original, const std::vector<OutputPrimitive>& output,
+                                  int threads) {
+  TexelErrorMeter meter(original);
   std::vector<double> all;
   for (const OutputPrimitive& o : output) {
-    std::vector<double> e = sampleTexelErrors(source, spaces, o.positions, o.uvs, o.indices, threads);
+    std::vector<double> e = meter.sampleErrors(o, threads);
     all.insert(all.end(), e.begin(), e.end());
   }
   return summarizeTexelErrors(std::move(all));

@@ -154,20 +154,17 @@ Status transferUVs(const SourceSurface& source, const TargetMesh& target,
       result.sourceVertex[i] = uint32_t(i);
       result.matchDistance[i] = matches[i].valid() ? float(matches[i].distance) : -1.0f;
     }
-    // Each triangle lies on the group most of its corners landed on (lowest id on a tie).
+    // Each triangle lies on the group its centre lands on (not a vote of its corners: a corner on
+    // the line between two materials would otherwise decide for the lower-numbered one).
     result.group.resize(target.indices.size() / 3, 0);
     if (!source.group.empty()) {
-      for (size_t t = 0; t < result.group.size(); ++t) {
-        std::map<int, int> votes;
-        for (int k = 0; k < 3; ++k) {
-          const auto& m = filledMatches[target.indices[3 * t + k]];
-          if (m.valid()) votes[source.group[m.triangle]]++;
-        }
-        int best = source.group[0], bestVotes = 0;
-        for (auto& [g, v] : votes)
-          if (v > bestVotes) { best = g; bestVotes = v; }
-        result.group[t] = best;
-      }
+      detail::parallelFor(result.group.size(), options.threads, [&](size_t t) {
+        glm::dvec3 P[3];
+        for (int k = 0; k < 3; ++k) P[k] = glm::dvec3(target.positions[target.indices[3 * t + k]]);
+        detail::Match m = matcher.match((P[0] + P[1] + P[2]) / 3.0, detail::triangleNormal(P[0], P[1], P[2]));
+        if (!m.valid()) m = filledMatches[target.indices[3 * t]];
+        result.group[t] = m.valid() ? source.group[m.triangle] : source.group[0];
+      });
     }
     // The region a triangle lies in, for the fit: where most of its corners landed.
     triangleRegion.resize(result.group.size());
@@ -189,6 +186,25 @@ Status transferUVs(const SourceSurface& source, const TargetMesh& target,
   // 3. Fit.
   if (!paper && options.fit == Fit::L2) detail::fitLeastSquares(ctx, triangleRegion, result);
 
+  // Seam cutting can leave zero-area slivers where a remesh vertex lies exactly on a seam; they
+  // draw nothing and only confuse later tools.
+  if (seams != Seams::Off) {
+    size_t kept = 0;
+    for (size_t t = 0; t < result.indices.size() / 3; ++t) {
+      const uint32_t* v = &result.indices[3 * t];
+      bool fresh = result.sourceVertex[v[0]] == UINT32_MAX || result.sourceVertex[v[1]] == UINT32_MAX ||
+                   result.sourceVertex[v[2]] == UINT32_MAX;
+      glm::dvec3 a(result.positions[v[0]]), b(result.positions[v[1]]), c(result.positions[v[2]]);
+      bool flat = v[0] == v[1] || v[1] == v[2] || v[0] == v[2] || glm::length(glm::cross(b - a, c - a)) == 0.0;
+      if (fresh && flat) continue;
+      for (int k = 0; k < 3; ++k) result.indices[3 * kept + k] = v[k];
+      result.group[kept] = result.group[t];
+      ++kept;
+    }
+    result.stats.trianglesAddedBySeams -= std::min(result.stats.trianglesAddedBySeams, result.indices.size() / 3 - kept);
+    result.indices.resize(3 * kept);
+    result.group.resize(kept);
+  }
   result.stats.outputVertices = result.positions.size();
   result.stats.outputTriangles = result.indices.size() / 3;
   return Status::success();

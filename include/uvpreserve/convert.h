@@ -7,6 +7,7 @@
 
 #include "uvpreserve/gltf.h"
 #include "uvpreserve/pairing.h"
+#include "uvpreserve/quality.h"
 #include "uvpreserve/status.h"
 #include "uvpreserve/transfer.h"
 
@@ -18,6 +19,14 @@ struct ConvertOptions {
   LoadOptions load;
   WriteOptions write;
   bool optimize = true;  // meshoptimizer vertex cache / fetch ordering of each output primitive
+  bool measureQuality = true;  // texel error of the result (quality.h), in the report
+};
+
+struct OutputReport {  // one output primitive (a remeshed primitive splits per material)
+  int material = -1;            // the original's material index
+  std::string materialName;
+  size_t vertices = 0, triangles = 0;
+  TexelErrorStats quality;      // when measured
 };
 
 struct PrimitiveReport {
@@ -26,10 +35,12 @@ struct PrimitiveReport {
   PairingRule rule = PairingRule::None;
   TransferStats stats;
   size_t outputPrimitives = 0;         // after splitting by material
+  std::vector<OutputReport> outputs;   // those output primitives
+  TexelErrorStats quality;             // over all of them, when measured
 };
 
 struct StageTimes {  // seconds
-  double load = 0, pair = 0, transfer = 0, optimize = 0, write = 0, total = 0;
+  double load = 0, pair = 0, transfer = 0, optimize = 0, quality = 0, write = 0, total = 0;
 };
 
 struct ConvertReport {
@@ -38,6 +49,8 @@ struct ConvertReport {
   std::vector<std::string> filesRead;
   size_t inputVertices = 0, outputVertices = 0;
   size_t outputPrimitives = 0;
+  bool qualityMeasured = false;
+  TexelErrorStats quality;             // over the whole output, when measured
   StageTimes times;
 };
 

@@ -38,7 +38,23 @@ std::vector<double> sampleTexelErrors(const SourceSurface& source, const std::ve
 // Percentiles (nearest rank) and shares over 1 and 10 texels.
 TexelErrorStats summarizeTexelErrors(std::vector<double> errors);
 
-// Scene level: the output primitives against every original primitive that has TEXCOORD_0.
+// Scene level: measures output primitives against every original primitive that has
+// TEXCOORD_0 (merged once, with one spatial index, for any number of measurements).
+class TexelErrorMeter {
+ public:
+  explicit TexelErrorMeter(const LoadedScene& original);
+  ~TexelErrorMeter();
+  TexelErrorMeter(const TexelErrorMeter&) = delete;
+  TexelErrorMeter& operator=(const TexelErrorMeter&) = delete;
+  // 4 errors per triangle of `output`, in triangle order.
+  std::vector<double> sampleErrors(const OutputPrimitive& output, int threads = 0) const;
+
+ private:
+  struct Impl;
+  Impl* impl_;
+};
+
+// The output primitives against every original primitive that has TEXCOORD_0.
 TexelErrorStats measureTexelError(const LoadedScene& original, const std::vector<OutputPrimitive>& output,
                                   int threads = 0);
 

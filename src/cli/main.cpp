@@ -12,6 +12,10 @@
 #include <vector>
 
 #include "uvpreserve/convert.h"
+#include "uvpreserve/report.h"
+
+#include <fstream>
+#include <unistd.h>
 
 #ifndef UVP_VERSION
 #define UVP_VERSION "0.0.0"
@@ -41,6 +45,11 @@ Options:
                            an original UV seam are handled (exact method only)
   --fit F                l2 | point (default: l2); least-squares UV fit per region, or the
                            UV of each vertex's closest point
+  --refine T             with --seams cut: split triangles whose sampled error exceeds T
+                           texels along the original's surface cells, a number >= 0
+                           (default: 0.5; 0 keeps the triangle count near the remesh's)
+  --report FILE          write a JSON report (pairing, seam statistics, texel error per
+                           output primitive, timings; schema in README.md), atomically
   --max-distance D       largest accepted distance from a remesh vertex to the original, in
                            world units, finite and >= 0 (default: 5% of the original's
                            bounding-box diagonal)
@@ -64,7 +73,7 @@ Exit codes:
 )";
 
 struct Args {
-  std::string scene, remesh, output;
+  std::string scene, remesh, output, report;
   uvp::ConvertOptions options;
   bool verbose = false, quiet = false, help = false, version = false;
 };
@@ -163,6 +172,14 @@ std::string parseArgs(int argc, char** argv, Args& a) {
       if (v == "l2") a.options.transfer.fit = uvp::Fit::L2;
       else if (v == "point") a.options.transfer.fit = uvp::Fit::Point;
       else return "--fit '" + v + "': expected l2 or point";
+    } else if (name == "--refine") {
+      double d = 0;
+      if (!value(v)) return name + " needs a tolerance in texels";
+      if (!parseDouble(v, d) || !std::isfinite(d) || d < 0) return "--refine '" + v + "': expected a finite number >= 0";
+      a.options.transfer.refineTexels = d;
+    } else if (name == "--report") {
+      if (!value(v) || v.empty()) return name + " needs a file name";
+      a.report = v;
     } else if (name == "--max-distance") {
       double d = 0;
       if (!value(v)) return name + " needs a distance";
@@ -234,11 +251,16 @@ void printVerbose(const Args& a, const uvp::ConvertReport& r) {
                  s.targetVertices, s.outputVertices, s.targetTriangles, s.outputTriangles,
                  s.verticesAddedBySeams, s.trianglesAddedBySeams, s.straddlingTriangles, s.unmatchedCorners,
                  s.meanDistance, s.maxDistance);
+    if (r.qualityMeasured)
+      std::fprintf(stderr, "  texel error: median %.3f, p90 %.3f, p99 %.3f, max %.3f; %.2f%% over 1, %.2f%% over 10\n",
+                   p.quality.median, p.quality.p90, p.quality.p99, p.quality.max, 100 * p.quality.shareOver1,
+                   100 * p.quality.shareOver10);
   }
   const auto& t = r.times;
   std::fprintf(stderr,
-               "times: load %.3f s, pair %.3f s, transfer %.3f s, optimize %.3f s, write %.3f s, total %.3f s\n",
-               t.load, t.pair, t.transfer, t.optimize, t.write, t.total);
+               "times: load %.3f s, pair %.3f s, transfer %.3f s, optimize %.3f s, quality %.3f s, write %.3f s, "
+               "total %.3f s\n",
+               t.load, t.pair, t.transfer, t.optimize, t.quality, t.write, t.total);
   for (const auto& f : r.filesRead) std::fprintf(stderr, "read %s\n", f.c_str());
   (void)a;
 }
@@ -256,12 +278,31 @@ int run(int argc, char** argv) {
   }
   if (samePath(a.output, a.scene) || samePath(a.output, a.remesh))
     return usage("the output '" + a.output + "' would overwrite an input");
+  if (!a.report.empty() && (samePath(a.report, a.scene) || samePath(a.report, a.remesh) || samePath(a.report, a.output)))
+    return usage("the report '" + a.report + "' would overwrite an input or the output");
 
   uvp::ConvertReport report;
   const uvp::Status status = uvp::convertFiles(a.scene, a.remesh, a.output, a.options, report);
   if (!a.quiet)
     for (const auto& w : report.warnings) std::fprintf(stderr, "%s: warning: %s\n", kProgram, w.c_str());
   if (!status) return fail(status.kind, status.message);
+  if (!a.report.empty()) {
+    // Written like the output: to a temporary file, then renamed.
+    const std::string tmp = a.report + ".tmp-" + std::to_string(getpid());
+    {
+      std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+      out << uvp::reportToJson(report, {a.scene, a.remesh, a.output});
+      out.close();
+      if (!out) {
+        std::remove(tmp.c_str());
+        return fail(uvp::ErrorKind::OutputFailed, a.report + ": cannot write the report");
+      }
+    }
+    if (std::rename(tmp.c_str(), a.report.c_str()) != 0) {
+      std::remove(tmp.c_str());
+      return fail(uvp::ErrorKind::OutputFailed, a.report + ": cannot write the report");
+    }
+  }
   if (a.quiet) return 0;
 
   if (a.verbose) printVerbose(a, report);
@@ -269,10 +310,13 @@ int run(int argc, char** argv) {
                           ? plural(report.outputPrimitives, "primitive")
                           : std::to_string(report.primitives.size()) + " -> " +
                                 plural(report.outputPrimitives, "primitive");
-  std::fprintf(stderr, "%s (%s) + %s (%s) -> %s (%s): %s, %zu -> %zu vertices, %.2f s\n",
+  char quality[64] = "";
+  if (report.qualityMeasured)
+    std::snprintf(quality, sizeof quality, ", p99 %.2f texel", report.quality.p99);
+  std::fprintf(stderr, "%s (%s) + %s (%s) -> %s (%s): %s, %zu -> %zu vertices%s, %.2f s\n",
                a.scene.c_str(), fileSize(a.scene).c_str(), a.remesh.c_str(), fileSize(a.remesh).c_str(),
                a.output.c_str(), fileSize(a.output).c_str(), prims.c_str(), report.inputVertices,
-               report.outputVertices, report.times.total);
+               report.outputVertices, quality, report.times.total);
   return 0;
 }
 
