@@ -1,0 +1,90 @@
+// Transfer quality on the real remesh pairs of ../shared/cases, default settings, against
+// Blender's Data Transfer figures from the cases README (the anchor we must beat).
+#include <doctest/doctest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+
+#include "uvpreserve/convert.h"
+#include "uvpreserve/quality.h"
+#include "uvpreserve/surface_index.h"
+
+namespace fs = std::filesystem;
+using namespace uvp;
+
+namespace {
+
+// case name -> Blender's share of samples over 1 texel (0..1), from the README's table.
+std::map<std::string, double> blenderOver1(const fs::path& readme) {
+  std::map<std::string, double> out;
+  std::ifstream in(readme);
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.size() < 2 || line[0] != '|') continue;
+    std::vector<std::string> cells;
+    std::stringstream ss(line.substr(1));
+    std::string cell;
+    while (std::getline(ss, cell, '|')) {
+      size_t a = cell.find_first_not_of(' '), b = cell.find_last_not_of(' ');
+      cells.push_back(a == std::string::npos ? "" : cell.substr(a, b - a + 1));
+    }
+    if (cells.size() >= 8 && cells[5].find('/') != std::string::npos && cells[6].find('%') != std::string::npos)
+      out[cells[0]] = std::atof(cells[6].c_str()) / 100.0;
+  }
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE("quality: every shared case beats half of Blender's share over 1 texel with the right materials") {
+  const fs::path cases = fs::path(UVP_SHARED_DIR) / "cases";
+  if (!fs::is_directory(cases)) {
+    MESSAGE("no shared cases at " << cases.string() << ": skipped");
+    return;
+  }
+  const auto blender = blenderOver1(cases / "README.md");
+  REQUIRE(blender.size() == 15);
+  size_t checked = 0;
+  for (const auto& [name, anchor] : blender) {
+    CAPTURE(name);
+    const fs::path dir = cases / name;
+    ConvertOptions options;
+    ConvertResult r;
+    REQUIRE(convertScenes((dir / "scene.glb").string(), (dir / "remesh.glb").string(), options, r).ok());
+    REQUIRE(r.report.qualityMeasured);
+    const TexelErrorStats& q = r.report.quality;
+    MESSAGE(name << ": " << 100 * q.shareOver1 << "% over 1 texel (Blender " << 100 * anchor << "%), p99 " << q.p99);
+    CHECK(q.shareOver1 <= 0.5 * anchor);
+    // No vertex without TEXCOORD_0.
+    for (const OutputPrimitive& p : r.primitives) CHECK(p.uvs.size() == p.positions.size());
+    // The right material on every triangle: the material of the original surface under the
+    // triangle's centre. Where two materials' surfaces touch, either is right.
+    std::vector<glm::vec3> pos;
+    std::vector<uint32_t> idx;
+    std::vector<int> material;
+    for (const MeshPrimitive& o : r.original.primitives) {
+      uint32_t base = uint32_t(pos.size());
+      pos.insert(pos.end(), o.positions.begin(), o.positions.end());
+      for (uint32_t i : o.indices) idx.push_back(base + i);
+      material.insert(material.end(), o.indices.size() / 3, o.material);
+    }
+    SurfaceIndex index(pos, idx);
+    const double diag = glm::length(index.boundsMax() - index.boundsMin());
+    size_t wrong = 0, total = 0;
+    for (const OutputPrimitive& p : r.primitives)
+      for (size_t t = 0; t < p.indices.size() / 3; ++t, ++total) {
+        glm::dvec3 c = (glm::dvec3(p.positions[p.indices[3 * t]]) + glm::dvec3(p.positions[p.indices[3 * t + 1]]) +
+                        glm::dvec3(p.positions[p.indices[3 * t + 2]])) / 3.0;
+        SurfaceHit nearest = index.closest(c);
+        if (material[nearest.triangle] == p.material) continue;
+        // Another material's surface is the nearest: right only if this one's is about as near.
+        SurfaceHit own = index.closestIf(c, [&](uint32_t tri) { return material[tri] == p.material; });
+        if (!own.valid() || std::sqrt(own.distanceSquared) > std::sqrt(nearest.distanceSquared) + 1e-3 * diag) ++wrong;
+      }
+    CHECK(wrong == 0);
+    ++checked;
+  }
+  CHECK(checked == 15);
+}

@@ -1,0 +1,58 @@
+// The --report JSON: its schema (README.md, "Report") and that its figures are the run's.
+#include <doctest/doctest.h>
+
+#include <nlohmann/json.hpp>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+
+namespace fs = std::filesystem;
+
+TEST_CASE("report: the JSON report follows the documented schema") {
+  const fs::path assets = fs::path(UVP_SOURCE_DIR) / "assets";
+  REQUIRE(fs::exists(assets / "sample_scene.glb"));
+  const fs::path dir = fs::current_path() / "test-tmp" / "report";
+  fs::create_directories(dir);
+  const fs::path out = dir / "out.glb", report = dir / "report.json";
+  fs::remove(report);
+  std::string cmd = std::string("\"") + UVP_CLI + "\" \"" + (assets / "sample_scene.glb").string() + "\" \"" +
+                    (assets / "sample_remesh.glb").string() + "\" -o \"" + out.string() + "\" -q --report \"" +
+                    report.string() + "\"";
+  REQUIRE(std::system(cmd.c_str()) == 0);
+  std::ifstream in(report);
+  nlohmann::json j = nlohmann::json::parse(in);
+  CHECK(j["schema"] == "gltf-uvpreserve-report/1");
+  for (const char* f : {"scene", "remesh", "output"}) {
+    CHECK(j[f]["path"].is_string());
+    CHECK(j[f]["bytes"].get<uint64_t>() > 0);
+  }
+  CHECK(j["output"]["bytes"].get<uint64_t>() == fs::file_size(out));
+  CHECK(j["input_vertices"] == 2402);
+  auto checkQuality = [](const nlohmann::json& q) {
+    for (const char* k : {"samples", "median", "p90", "p99", "max", "share_over_1", "share_over_10"}) CHECK(q.contains(k));
+    CHECK(q["median"].get<double>() <= q["p90"].get<double>());
+    CHECK(q["p90"].get<double>() <= q["p99"].get<double>());
+    CHECK(q["p99"].get<double>() <= q["max"].get<double>());
+    CHECK(q["share_over_10"].get<double>() <= q["share_over_1"].get<double>());
+  };
+  checkQuality(j["quality"]);
+  REQUIRE(j["primitives"].size() == 1);
+  const auto& p = j["primitives"][0];
+  CHECK(p["pairing"] == "name");
+  CHECK(p["vertices_in"] == 2402);
+  CHECK(p["triangles_in"] == 4800);
+  CHECK(p["vertices_out"].get<size_t>() == p["vertices_in"].get<size_t>() + p["vertices_added_by_seams"].get<size_t>());
+  CHECK(p["straddling_share"].get<double>() > 0.0);
+  CHECK(p["straddling_share"].get<double>() < 1.0);
+  CHECK(p["unmatched_corners"] == 0);
+  CHECK(p["distance"]["max"].get<double>() >= p["distance"]["mean"].get<double>());
+  checkQuality(p["quality"]);
+  REQUIRE(p["outputs"].size() == 1);
+  CHECK(p["outputs"][0]["material_name"] == "leather");
+  CHECK(p["outputs"][0]["quality"]["samples"].get<size_t>() == 4 * p["outputs"][0]["triangles"].get<size_t>());
+  CHECK(j["output_vertices"] == p["outputs"][0]["vertices"]);
+  for (const char* k : {"load", "pair", "transfer", "optimize", "quality", "write", "total"})
+    CHECK(j["seconds"][k].get<double>() >= 0.0);
+  CHECK(j["files_read"].size() == 2);
+}
