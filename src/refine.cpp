@@ -23,7 +23,8 @@ namespace {
 
 const glm::dvec3 kProbe[7] = {{1.0 / 3, 1.0 / 3, 1.0 / 3}, {0.6, 0.2, 0.2}, {0.2, 0.6, 0.2}, {0.2, 0.2, 0.6},
                               {0.5, 0.5, 0.0},             {0.0, 0.5, 0.5}, {0.5, 0.0, 0.5}};
-constexpr size_t kMaxPieces = 96;
+constexpr size_t kMaxPieces = 32;
+constexpr double kMergeTexels = 0.05;
 
 struct PositionKey {
   uint32_t b[3];
@@ -343,12 +344,16 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
   next.stats = out.stats;
   std::vector<uint32_t> nextRegion;
   std::unordered_map<PositionKey, std::vector<uint32_t>, PositionKeyHash> byPosition;
+  // Points shared by pieces whose maps agree to a small fraction of a texel become one vertex:
+  // neighbouring faces' maps differ a little along the boundaries between them (the kink
+  // between them times the distance), and a vertex per piece there would only add weight.
+  float mergeUV = 1e-7f;
   auto addVertex = [&](const glm::dvec3& p, const glm::dvec3& nrm, const glm::dvec2& uv, uint32_t source, float dist) {
     glm::vec3 pf(p);
     glm::vec2 uvf(uv);
     auto& bucket = byPosition[keyOf(pf)];
     for (uint32_t id : bucket)
-      if (std::abs(next.uvs[id].x - uvf.x) <= 1e-7f && std::abs(next.uvs[id].y - uvf.y) <= 1e-7f) return id;
+      if (std::abs(next.uvs[id].x - uvf.x) <= mergeUV && std::abs(next.uvs[id].y - uvf.y) <= mergeUV) return id;
     uint32_t id = uint32_t(next.positions.size());
     bucket.push_back(id);
     next.positions.push_back(pf);
@@ -436,6 +441,7 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
       return pts;
     };
 
+    mergeUV = 1e-7f;
     if (!needs[t]) {
       // Unchanged, but the edge points of refined neighbours are inserted (linear UVs, so its
       // texture does not change).
@@ -454,6 +460,10 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
     }
     glm::dvec3 n = triangleNormal(P[0], P[1], P[2]);
     glm::dvec3 e1 = glm::normalize(P[1] - P[0]), e2 = glm::cross(n, e1);
+    {
+      glm::dvec2 size = texels(out.group[t]);
+      mergeUV = float(kMergeTexels / std::max(size.x, size.y));
+    }
     for (const Piece& piece : pieces[t]) {
       uint32_t f = piece.face;
       uint32_t region = f == UINT32_MAX ? triangleRegion[t] : regionOf[f];
