@@ -11,6 +11,7 @@ set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 
 option(UVP_BUILD_TESTS "Build the test suite" ON)
 option(UVP_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(UVP_FUZZ "Build the libFuzzer target fuzz_convert (needs clang; see fuzz/run.sh)" OFF)
 
 find_package(TinyGLTF REQUIRED)
 find_package(meshoptimizer REQUIRED)
@@ -19,9 +20,18 @@ find_package(glm REQUIRED)
 find_package(Threads REQUIRED)
 find_path(STB_INCLUDE_DIR stb/stb_image.h REQUIRED)
 find_library(STB_LIBRARY stb REQUIRED)
+# libstb as an imported target, so the exported static library names it relocatably (the package
+# config recreates it).
+add_library(gltf_uvpreserve::stb UNKNOWN IMPORTED)
+set_target_properties(gltf_uvpreserve::stb PROPERTIES IMPORTED_LOCATION "${STB_LIBRARY}")
 
 if(UVP_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+if(UVP_FUZZ)
+  # Everything instrumented for coverage and checked by ASan+UBSan; only fuzz_convert gets libFuzzer's main.
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
@@ -33,9 +43,17 @@ target_include_directories(uvpreserve PUBLIC
   $<INSTALL_INTERFACE:include>)
 target_include_directories(uvpreserve PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src ${STB_INCLUDE_DIR})
 target_link_libraries(uvpreserve PUBLIC glm::glm PRIVATE TinyGLTF::TinyGLTF meshoptimizer::meshoptimizer
-  nanoflann::nanoflann ${STB_LIBRARY} Threads::Threads)
+  nanoflann::nanoflann gltf_uvpreserve::stb Threads::Threads)
 target_compile_options(uvpreserve PRIVATE -Wall -Wextra)
 target_compile_definitions(uvpreserve PRIVATE UVP_VERSION="${PROJECT_VERSION}")
+
+if(UVP_FUZZ)
+  add_executable(fuzz_convert fuzz/fuzz_convert.cpp)
+  target_link_libraries(fuzz_convert PRIVATE uvpreserve)
+  target_link_options(fuzz_convert PRIVATE -fsanitize=fuzzer)
+  target_compile_definitions(fuzz_convert PRIVATE UVP_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+  add_executable(fuzz_make_seeds fuzz/make_seeds.cpp)  # the generated part of the seed corpus
+endif()
 
 add_executable(gltf-uvpreserve src/cli/main.cpp)
 target_link_libraries(gltf-uvpreserve PRIVATE uvpreserve)
@@ -66,3 +84,57 @@ endif()
 add_executable(uvp-quality-table bench/quality_table.cpp)
 target_link_libraries(uvp-quality-table PRIVATE uvpreserve)
 target_compile_definitions(uvp-quality-table PRIVATE UVP_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+
+# Speed and memory benchmark (paper's Table 2 sizes on generated surfaces + the shared cases).
+add_executable(uvp-perf bench/perf.cpp)
+target_link_libraries(uvp-perf PRIVATE uvpreserve TinyGLTF::TinyGLTF ${STB_LIBRARY})
+target_include_directories(uvp-perf PRIVATE ${STB_INCLUDE_DIR})
+target_compile_definitions(uvp-perf PRIVATE UVP_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+add_dependencies(uvp-perf gltf-uvpreserve)
+
+# Output sizes, vertex-cache ACMR and overdraw per shared case, next to gltfpack (bench/size_table.cpp).
+add_executable(uvp-size-table bench/size_table.cpp)
+target_link_libraries(uvp-size-table PRIVATE uvpreserve meshoptimizer::meshoptimizer)
+target_include_directories(uvp-size-table PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_compile_definitions(uvp-size-table PRIVATE UVP_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+add_dependencies(uvp-size-table gltf-uvpreserve)
+
+# Install: headers, the library, the CLI and its man page, a CMake package
+# (find_package(gltf_uvpreserve CONFIG) -> gltf_uvpreserve::uvpreserve) and uvpreserve.pc.
+# Static by default; -DBUILD_SHARED_LIBS=ON for a shared library.
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+get_target_property(UVP_LIBRARY_TYPE uvpreserve TYPE)
+if(UVP_LIBRARY_TYPE STREQUAL "STATIC_LIBRARY")
+  set(UVP_STATIC 1)
+else()
+  set(UVP_STATIC 0)
+endif()
+set(UVP_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/gltf_uvpreserve)
+install(TARGETS uvpreserve EXPORT gltf_uvpreserveTargets
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}
+  INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(DIRECTORY include/uvpreserve DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} FILES_MATCHING PATTERN "*.h")
+install(TARGETS gltf-uvpreserve RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(FILES docs/gltf-uvpreserve.1 DESTINATION ${CMAKE_INSTALL_MANDIR}/man1)
+install(EXPORT gltf_uvpreserveTargets NAMESPACE gltf_uvpreserve:: DESTINATION ${UVP_CMAKE_DIR})
+configure_package_config_file(cmake/gltf_uvpreserveConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/gltf_uvpreserveConfig.cmake INSTALL_DESTINATION ${UVP_CMAKE_DIR})
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/gltf_uvpreserveConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/gltf_uvpreserveConfig.cmake
+  ${CMAKE_CURRENT_BINARY_DIR}/gltf_uvpreserveConfigVersion.cmake DESTINATION ${UVP_CMAKE_DIR})
+file(RELATIVE_PATH UVP_PC_RELPREFIX "/prefix/${CMAKE_INSTALL_LIBDIR}/pkgconfig" "/prefix")
+string(REGEX REPLACE "/$" "" UVP_PC_RELPREFIX "${UVP_PC_RELPREFIX}")
+configure_file(cmake/uvpreserve.pc.in ${CMAKE_CURRENT_BINARY_DIR}/uvpreserve.pc @ONLY)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/uvpreserve.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
+
+if(UVP_BUILD_TESTS)
+  # Installs into the build folder, then configures, builds and runs tests/consumer against it
+  # (find_package + the plain-arrays core API), and compiles it once more through pkg-config.
+  add_test(NAME install_consumer COMMAND ${CMAKE_COMMAND}
+    -DUVP_BUILD_DIR=${CMAKE_CURRENT_BINARY_DIR} -DUVP_SOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}
+    -DUVP_CXX=${CMAKE_CXX_COMPILER} -P ${CMAKE_CURRENT_SOURCE_DIR}/tests/consumer/run.cmake)
+endif()

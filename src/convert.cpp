@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <memory>
 #include <chrono>
+#include <cmath>
 #include <cstdint>
 #include <map>
 #include <string>
@@ -110,10 +111,19 @@ void splitByGroup(const MeshPrimitive& r, const TransferResult& tr, const std::v
   }
 }
 
-}  // namespace
+// Progress shares of the whole job: load, pair, transfer, optimize, quality; write is the rest.
+constexpr double kLoadEnd = 0.05, kPairEnd = 0.08, kTransferEnd = 0.80, kOptimizeEnd = 0.83, kQualityEnd = 0.97;
 
-Status convertScenes(const std::string& originalPath, const std::string& remeshPath,
-                     const ConvertOptions& options, ConvertResult& result) {
+void notify(const ConvertOptions& options, const char* stage, double fraction) {
+  if (options.progress) options.progress(stage, std::min(1.0, std::max(0.0, fraction)));
+}
+
+// Everything after loading: pair, transfer, split, optimize, measure. `result.original` and
+// `result.remesh` are loaded; the load time is already in the report.
+Status convertLoaded(const ConvertOptions& options, ConvertResult& result, Clock::time_point start);
+
+Status loadAndConvert(const std::string& originalPath, const std::string& remeshPath,
+                      const ConvertOptions& options, ConvertResult& result) {
   const auto start = Clock::now();
   result = ConvertResult{};
   ConvertReport& report = result.report;
@@ -121,10 +131,23 @@ Status convertScenes(const std::string& originalPath, const std::string& remeshP
   LoadedScene& remesh = result.remesh;
 
   // 1. Load.
-  auto stage = Clock::now();
+  const auto stage = Clock::now();
+  notify(options, "load", 0.0);
   if (Status s = loadScene(originalPath, options.load, original); !s) return s;
-  if (Status s = loadScene(remeshPath, options.load, remesh); !s) return s;
+  notify(options, "load", kLoadEnd / 2);
+  if (Status s = loadScene(remeshPath, options.load, remesh); !s) {
+    report.filesRead = original.filesRead;
+    return s;
+  }
   report.times.load = secondsSince(stage);
+  return convertLoaded(options, result, start);
+}
+
+Status convertLoaded(const ConvertOptions& options, ConvertResult& result, Clock::time_point start) {
+  ConvertReport& report = result.report;
+  LoadedScene& original = result.original;
+  LoadedScene& remesh = result.remesh;
+  auto stage = Clock::now();
   for (const LoadedScene* scene : {&original, &remesh}) {
     report.warnings.insert(report.warnings.end(), scene->warnings.begin(), scene->warnings.end());
     report.filesRead.insert(report.filesRead.end(), scene->filesRead.begin(), scene->filesRead.end());
@@ -136,6 +159,7 @@ Status convertScenes(const std::string& originalPath, const std::string& remeshP
   if (Status s = checkExplicitPairs(options, original, remesh); !s) return s;
 
   // 2. Pair.
+  notify(options, "pair", kLoadEnd);
   stage = Clock::now();
   const std::vector<Pairing> pairings = pairPrimitives(original.primitives, remesh.primitives, options.pairing);
   report.times.pair = secondsSince(stage);
@@ -150,8 +174,13 @@ Status convertScenes(const std::string& originalPath, const std::string& remeshP
   stage = Clock::now();
   SourceSurface surface;
   std::vector<int> groupMaterial;
+  size_t trianglesTotal = 0, trianglesDone = 0;
+  for (const Pairing& pairing : pairings) trianglesTotal += remesh.primitives[pairing.remesh].indices.size() / 3;
   for (const Pairing& pairing : pairings) {
     const MeshPrimitive& r = remesh.primitives[pairing.remesh];
+    notify(options, "transfer",
+                kPairEnd + (kTransferEnd - kPairEnd) * double(trianglesDone) / double(std::max<size_t>(1, trianglesTotal)));
+    trianglesDone += r.indices.size() / 3;
     report.inputVertices += r.positions.size();
     PrimitiveReport pr;
     pr.remeshLabel = r.label();
@@ -161,10 +190,17 @@ Status convertScenes(const std::string& originalPath, const std::string& remeshP
       report.warnings.push_back(remesh.path + ": " + r.label() + " already has TEXCOORD_0; it is replaced");
     const size_t before = result.primitives.size();
 
+    const double det = glm::determinant(glm::dmat3(r.worldFromLocal));
+    if (!r.indices.empty() && (!std::isfinite(det) || det == 0.0))  // the writer could not move it back
+      return Status::error(ErrorKind::Unsupported, remesh.path + ": " + r.label() +
+                                                       ": the node's world transform is singular (a zero scale); "
+                                                       "new geometry cannot be written under it");
     if (r.indices.empty()) {
       report.warnings.push_back(remesh.path + ": " + r.label() + " has no triangles; skipped");
     } else if (pairing.originals.empty()) {
-      report.warnings.push_back(remesh.path + ": " + r.label() + " matches no original primitive; written without UVs");
+      report.warnings.push_back(remesh.path + ": " + r.label() +
+                                " matches no original primitive; written without UVs (no original surface lies near "
+                                "its vertices: check it overlaps " + original.path + ", or use --pair and --max-distance)");
       OutputPrimitive p = outputShell(r);
       p.positions = r.positions;
       if (r.normals.size() == r.positions.size()) p.normals = r.normals;
@@ -187,7 +223,19 @@ Status convertScenes(const std::string& originalPath, const std::string& remeshP
       TransferResult tr;
       if (Status s = transferUVs(surface, targetOf(r), transfer, tr); !s)
         return Status::error(s.kind, remesh.path + ": " + r.label() + ": " + s.message);
-      splitByGroup(r, tr, groupMaterial, result.primitives);
+      if (tr.stats.targetVertices > 0 && tr.stats.unmatchedCorners == tr.stats.targetVertices) {
+        // Paired (by --pair, name or order) but nowhere near: no transferred UV would mean anything.
+        report.warnings.push_back(remesh.path + ": " + r.label() + " has no vertex within --max-distance of " +
+                                  pr.originals.front() + " in " + original.path +
+                                  " it was paired with; written without UVs");
+        OutputPrimitive p = outputShell(r);
+        p.positions = r.positions;
+        if (r.normals.size() == r.positions.size()) p.normals = r.normals;
+        p.indices = r.indices;
+        result.primitives.push_back(std::move(p));
+      } else {
+        splitByGroup(r, tr, groupMaterial, result.primitives);
+      }
       pr.stats = tr.stats;
     }
     pr.outputPrimitives = result.primitives.size() - before;
@@ -196,12 +244,19 @@ Status convertScenes(const std::string& originalPath, const std::string& remeshP
   report.times.transfer = secondsSince(stage);
 
   // 4. Optimize.
+  notify(options, "optimize", kTransferEnd);
   stage = Clock::now();
+  for (OutputPrimitive& p : result.primitives)
+    if (options.computeNormals || p.normals.size() != p.positions.size()) detail::computeSmoothNormals(p);
   if (options.optimize)
     for (OutputPrimitive& p : result.primitives) detail::optimizePrimitive(p);
+  if (options.write.quantize)
+    for (const OutputPrimitive& p : result.primitives)
+      if (std::string w = detail::uvRangeWarning(p); !w.empty()) report.warnings.push_back(remesh.path + ": " + w);
   report.times.optimize = secondsSince(stage);
 
   // 5. Quality, per output primitive (texel error, quality.h).
+  notify(options, "quality", kOptimizeEnd);
   stage = Clock::now();
   {
     std::unique_ptr<TexelErrorMeter> meter;
@@ -219,9 +274,12 @@ Status convertScenes(const std::string& originalPath, const std::string& remeshP
         o.vertices = p.positions.size();
         o.triangles = p.indices.size() / 3;
         if (meter) {
+          notify(options, "quality",
+                      kOptimizeEnd + (kQualityEnd - kOptimizeEnd) * double(next) / double(result.primitives.size()));
           std::vector<double> e = meter->sampleErrors(p, options.transfer.threads);
           o.quality = summarizeTexelErrors(e);
           mine.insert(mine.end(), e.begin(), e.end());
+          result.sampleErrors.push_back(std::move(e));
         }
         pr.outputs.push_back(std::move(o));
       }
@@ -240,23 +298,71 @@ Status convertScenes(const std::string& originalPath, const std::string& remeshP
   report.outputPrimitives = result.primitives.size();
   for (const OutputPrimitive& p : result.primitives) report.outputVertices += p.positions.size();
   report.times.total = secondsSince(start);
+  notify(options, "write", kQualityEnd);
+  return Status::success();
+}
+
+}  // namespace
+
+Status convertScenes(const std::string& originalPath, const std::string& remeshPath,
+                     const ConvertOptions& options, ConvertResult& result) {
+  Status s = loadAndConvert(originalPath, remeshPath, options, result);
+  if (s) notify(options, "done", 1.0);
+  return s;
+}
+
+Status convertFiles(const std::string& originalPath, const std::string& remeshPath,
+                    const std::string& outputPath, const ConvertOptions& options, ConvertResult& result) {
+  const auto start = Clock::now();
+  Status s = loadAndConvert(originalPath, remeshPath, options, result);
+  if (!s) return s;
+  // 6. Write.
+  const auto stage = Clock::now();
+  if (Status w = writeScene(outputPath, result.original, result.remesh, result.primitives, options.write); !w)
+    return w;
+  result.report.times.write = secondsSince(stage);
+  result.report.times.total = secondsSince(start);
+  notify(options, "done", 1.0);
   return Status::success();
 }
 
 Status convertFiles(const std::string& originalPath, const std::string& remeshPath,
                     const std::string& outputPath, const ConvertOptions& options, ConvertReport& report) {
-  const auto start = Clock::now();
   ConvertResult result;
-  Status s = convertScenes(originalPath, remeshPath, options, result);
+  Status s = convertFiles(originalPath, remeshPath, outputPath, options, result);
   report = std::move(result.report);
-  if (!s) return s;
-  // 5. Write.
-  const auto stage = Clock::now();
-  if (Status w = writeScene(outputPath, result.original, result.remesh, result.primitives, options.write); !w)
-    return w;
-  report.times.write = secondsSince(stage);
-  report.times.total = secondsSince(start);
-  return Status::success();
+  return s;
+}
+
+Status convertBuffers(const unsigned char* scene, size_t sceneSize, const unsigned char* remesh,
+                      size_t remeshSize, const ConvertOptions& options, std::vector<unsigned char>& glbOut,
+                      ConvertReport& report) {
+  const auto start = Clock::now();
+  glbOut.clear();
+  ConvertResult result;
+  // 1. Load, from memory: no base folder, so external URIs are refused.
+  auto stage = Clock::now();
+  notify(options, "load", 0.0);
+  Status s = loadSceneFromMemory(scene, sceneSize, "", "scene buffer", options.load, result.original);
+  if (s) {
+    notify(options, "load", kLoadEnd / 2);
+    s = loadSceneFromMemory(remesh, remeshSize, "", "remesh buffer", options.load, result.remesh);
+  }
+  if (s) {
+    result.report.times.load = secondsSince(stage);
+    s = convertLoaded(options, result, start);
+  }
+  if (s) {
+    // 6. Write, into memory.
+    stage = Clock::now();
+    s = writeSceneGlbToMemory(result.original, result.remesh, result.primitives, options.write, glbOut);
+    if (!s) glbOut.clear();
+    result.report.times.write = secondsSince(stage);
+  }
+  result.report.times.total = secondsSince(start);
+  report = std::move(result.report);
+  if (s) notify(options, "done", 1.0);
+  return s;
 }
 
 }  // namespace uvp

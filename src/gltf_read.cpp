@@ -28,6 +28,7 @@
 
 #include "accessor.h"
 #include "document.h"
+#include "pack.h"
 #include "uvpreserve/gltf.h"
 
 namespace fs = std::filesystem;
@@ -674,7 +675,85 @@ static std::string objectArray(const json& root, const char* key, const json*& o
 static bool supportedRequiredExtension(const std::string& name) {
   return name.rfind("KHR_materials_", 0) == 0 || name == "KHR_texture_transform" ||
          name == "KHR_mesh_quantization" || name == "KHR_texture_basisu" ||
-         name == "EXT_texture_webp" || name == "KHR_lights_punctual";
+         name == "EXT_texture_webp" || name == "KHR_lights_punctual" ||
+         name == "EXT_meshopt_compression";
+}
+
+// An EXT_meshopt_compression fallback buffer without data: its views are decoded from
+// their compressed bytes after loading.
+static bool isMeshoptFallback(const json& buffer) {
+  auto ext = buffer.find("extensions");
+  if (ext == buffer.end() || !ext->is_object()) return false;
+  auto m = ext->find("EXT_meshopt_compression");
+  return m != ext->end() && m->is_object() && m->value("fallback", false) == true && !buffer.contains("uri");
+}
+
+// tinygltf insists on loading every buffer: data-less fallback buffers get a one-byte data URI
+// for it. Returns the indices and real byte lengths of those buffers.
+static std::vector<std::pair<size_t, uint64_t>> stubMeshoptFallbacks(json& root) {
+  std::vector<std::pair<size_t, uint64_t>> out;
+  auto buffers = root.find("buffers");
+  if (buffers == root.end() || !buffers->is_array()) return out;
+  for (size_t i = 0; i < buffers->size(); ++i) {
+    json& b = (*buffers)[i];
+    if (!isMeshoptFallback(b)) continue;
+    out.emplace_back(i, b["byteLength"].get<uint64_t>());
+    b["byteLength"] = 1;
+    b["uri"] = "data:application/octet-stream;base64,AA==";
+  }
+  return out;
+}
+
+// Decodes every EXT_meshopt_compression bufferView whose buffer is a data-less fallback
+// (meshopt_decodeVertexBuffer / IndexBuffer / IndexSequence, then the filter).
+static std::string decodeMeshoptViews(tinygltf::Model& model,
+                                      const std::vector<std::pair<size_t, uint64_t>>& fallbacks) {
+  std::set<size_t> stubbed;
+  for (const auto& [index, length] : fallbacks) {
+    if (index >= model.buffers.size()) return "buffer " + std::to_string(index) + " is missing";
+    model.buffers[index].data.assign(size_t(length), 0);
+    model.buffers[index].uri.clear();
+    stubbed.insert(index);
+  }
+  for (size_t i = 0; i < model.bufferViews.size(); ++i) {
+    const tinygltf::BufferView& view = model.bufferViews[i];
+    auto it = view.extensions.find("EXT_meshopt_compression");
+    const std::string name = "bufferView " + std::to_string(i) + ": EXT_meshopt_compression";
+    if (it == view.extensions.end()) {
+      if (view.buffer >= 0 && stubbed.count(size_t(view.buffer)))
+        return "bufferView " + std::to_string(i) + " lies in a fallback buffer but is not compressed";
+      continue;
+    }
+    if (view.buffer < 0 || !stubbed.count(size_t(view.buffer))) continue;  // real fallback data
+    const tinygltf::Value& e = it->second;
+    auto number = [&](const char* key, uint64_t& out, bool required) {
+      if (!e.Has(key)) return !required;
+      const tinygltf::Value& v = e.Get(key);
+      if (!v.IsNumber() || v.GetNumberAsDouble() < 0 || v.GetNumberAsDouble() > 9.0e15) return false;
+      out = uint64_t(v.GetNumberAsDouble());
+      return double(out) == v.GetNumberAsDouble();
+    };
+    uint64_t buffer = 0, offset = 0, length = 0, stride = 0, count = 0;
+    if (!e.IsObject() || !number("buffer", buffer, true) || !number("byteOffset", offset, false) ||
+        !number("byteLength", length, true) || !number("byteStride", stride, true) || !number("count", count, true))
+      return name + ": buffer, byteLength, byteStride and count must be non-negative integers";
+    const std::string mode = e.Has("mode") && e.Get("mode").IsString() ? e.Get("mode").Get<std::string>() : "";
+    const std::string filter = e.Has("filter") && e.Get("filter").IsString() ? e.Get("filter").Get<std::string>() : "NONE";
+    if (buffer >= model.buffers.size() || stubbed.count(size_t(buffer)))
+      return name + ": buffer " + std::to_string(buffer) + " is missing or has no data";
+    const std::vector<unsigned char>& source = model.buffers[size_t(buffer)].data;
+    std::vector<unsigned char>& target = model.buffers[size_t(view.buffer)].data;
+    if (!rangeFits(offset, length, source.size()))
+      return name + ": its compressed bytes exceed buffer " + std::to_string(buffer);
+    if (count > (uint64_t(1) << 32) || stride > 256 || !rangeFits(0, count * stride, view.byteLength) ||
+        !rangeFits(view.byteOffset, view.byteLength, target.size()))
+      return name + ": count * byteStride exceeds the bufferView or its buffer";
+    if (std::string why = detail::decodeMeshopt(source.data() + offset, size_t(length), size_t(count), size_t(stride),
+                                                mode, filter, target.data() + view.byteOffset);
+        !why.empty())
+      return name + ": " + why;
+  }
+  return "";
 }
 
 namespace {
@@ -708,12 +787,20 @@ static Status preCheck(const json& root, const Container& container, const std::
     }
   }
 
-  const json *buffers = nullptr, *views = nullptr, *images = nullptr;
+  const json *buffers = nullptr, *views = nullptr, *images = nullptr, *accessors = nullptr;
   const std::pair<const char*, const json**> arrays[] = {
-      {"buffers", &buffers}, {"bufferViews", &views}, {"images", &images}};
+      {"buffers", &buffers}, {"bufferViews", &views}, {"images", &images}, {"accessors", &accessors}};
   for (const auto& a : arrays)
     if (std::string why = objectArray(root, a.first, *a.second); !why.empty())
       return invalid(file, why);
+  // tinygltf 2.7 quietly reads a negative or fractional byteOffset or count as 0.
+  for (size_t i = 0; i < accessors->size(); ++i) {
+    const json& a = (*accessors)[i];
+    uint64_t value = 0;
+    if (!a.contains("count") || !jsonUnsigned(a["count"], value) || !optionalUnsigned(a, "byteOffset", value))
+      return invalid(file, "accessor " + std::to_string(i) +
+                               ": count and byteOffset must be non-negative integers");
+  }
 
   std::vector<uint64_t> bufferLengths;
   for (size_t i = 0; i < buffers->size(); ++i) {
@@ -724,6 +811,7 @@ static Status preCheck(const json& root, const Container& container, const std::
       return invalid(file, name + ": byteLength must be a positive integer");
     bufferLengths.push_back(byteLength);
     auto uriIt = b.find("uri");
+    if (uriIt == b.end() && isMeshoptFallback(b)) continue;  // filled by decodeMeshoptViews
     if (uriIt == b.end()) {
       if (!container.glb || i != 0 || !container.hasBin)
         return invalid(file, name + " has no uri" +
@@ -1456,6 +1544,38 @@ static Status loadImpl(const unsigned char* data, size_t size, const std::string
   }
   PreCheck pre;
   if (Status s = preCheck(root, container, baseDir, options, name, pre); !s) return s;
+  // EXT_meshopt_compression: tinygltf gets a copy whose data-less fallback buffers are stubs.
+  const auto fallbacks = stubMeshoptFallbacks(root);
+  std::string stubbedJson;
+  std::vector<unsigned char> stubbedGlb;
+  const unsigned char* glbData = data;
+  uint32_t glbLength = container.glbLength;
+  const char* jsonText = container.json;
+  size_t jsonSize = container.jsonSize;
+  if (!fallbacks.empty()) {
+    stubbedJson = root.dump();
+    jsonText = stubbedJson.data();
+    jsonSize = stubbedJson.size();
+    if (container.glb) {
+      while (stubbedJson.size() % 4) stubbedJson.push_back(' ');
+      jsonText = stubbedJson.data();
+      jsonSize = stubbedJson.size();
+      const size_t binStart = 20 + container.jsonSize;  // the BIN chunk (header included), if any
+      const size_t rest = container.glbLength > binStart ? container.glbLength - binStart : 0;
+      const uint64_t total = 20 + uint64_t(stubbedJson.size()) + rest;
+      if (total > 0xffffffffu) return invalid(name, "GLB too large");
+      auto u32 = [&](uint32_t v) { for (int k = 0; k < 4; ++k) stubbedGlb.push_back((unsigned char)(v >> (8 * k))); };
+      u32(0x46546C67);
+      u32(2);
+      u32(uint32_t(total));
+      u32(uint32_t(stubbedJson.size()));
+      u32(0x4E4F534A);
+      stubbedGlb.insert(stubbedGlb.end(), stubbedJson.begin(), stubbedJson.end());
+      stubbedGlb.insert(stubbedGlb.end(), data + binStart, data + binStart + rest);
+      glbData = stubbedGlb.data();
+      glbLength = uint32_t(total);
+    }
+  }
   root = json();  // tinygltf parses its own copy; free ours
 
   auto document = std::make_shared<Document>();
@@ -1468,12 +1588,17 @@ static Status loadImpl(const unsigned char* data, size_t size, const std::string
   std::string err, warn;  // tinygltf's only warnings are about images, which finishImages reports
   const bool loaded =
       container.glb
-          ? loader.LoadBinaryFromMemory(&document->model, &err, &warn, data, container.glbLength,
+          ? loader.LoadBinaryFromMemory(&document->model, &err, &warn, glbData, glbLength,
                                         baseDir)
-          : loader.LoadASCIIFromString(&document->model, &err, &warn, container.json,
-                                       static_cast<unsigned int>(container.jsonSize), baseDir);
+          : loader.LoadASCIIFromString(&document->model, &err, &warn, jsonText,
+                                       static_cast<unsigned int>(jsonSize), baseDir);
   if (!loaded) return invalid(name, err.empty() ? "tinygltf could not load the document" : err);
   tinygltf::Model& model = document->model;
+  if (!fallbacks.empty()) {
+    stubbedJson = std::string();
+    stubbedGlb = std::vector<unsigned char>();
+    if (std::string why = decodeMeshoptViews(model, fallbacks); !why.empty()) return invalid(name, why);
+  }
 
   if (!inputFile.empty()) out.filesRead.push_back(inputFile);
   out.filesRead.insert(out.filesRead.end(), pre.access.read.begin(), pre.access.read.end());

@@ -7,6 +7,8 @@
 // WITHOUT buffers, parse the JSON back with nlohmann (tinygltf's own JSON library), patch it, and
 // assemble the .glb container or the .gltf text ourselves.
 #include <glm/glm.hpp>
+#include <glm/gtc/matrix_transform.hpp>
+#include <glm/gtc/quaternion.hpp>
 #include <nlohmann/json.hpp>
 #include <tiny_gltf.h>
 
@@ -31,6 +33,7 @@
 #endif
 
 #include "document.h"
+#include "pack.h"
 #include "uvpreserve/gltf.h"
 
 namespace uvp {
@@ -55,6 +58,26 @@ struct BuiltScene {
   Bytes bin;
   std::vector<ImageData> images;                // one per model.images entry
   std::vector<std::string> requiredCandidates;  // extensionsRequired of both inputs
+  // KHR_mesh_quantization / EXT_meshopt_compression (WriteOptions::quantize, ::compress).
+  std::vector<std::string> extraUsed;           // extensions no JSON object names (quantization)
+  std::map<int, detail::UvQuantization> uvQuantization;  // per material: KHR_texture_transform
+  Bytes fallback;                               // compress: the uncompressed views (buffer 1)
+  struct CompressedView {
+    int view = -1;
+    size_t count = 0, stride = 0;
+    bool triangles = false;
+    std::vector<uint32_t> indices;  // triangles: the indices to encode
+    size_t vertexCount = 0;
+    size_t byteOffset = 0, byteLength = 0;  // of the encoded bytes in buffer 0
+  };
+  std::vector<CompressedView> compressed;
+};
+
+// What appendPrimitive needs besides the primitive: where views go, and the quantization.
+struct GeometrySink {
+  BuiltScene* built = nullptr;
+  const WriteOptions* options = nullptr;
+  const detail::PositionQuantization* positions = nullptr;  // this node's, when quantizing
 };
 
 // A file to be written: its final path and its contents.
@@ -108,9 +131,64 @@ static bool allFinite(const glm::dvec3& v) {
   return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z);
 }
 
+// A vertex attribute or index bufferView: into buffer 0, or with compression into the fallback
+// buffer 1, recorded for encoding once the whole buffer is known. `stride` is the element size.
+static int appendGeometryView(GeometrySink& sink, const void* data, size_t size, size_t count,
+                              size_t stride, int target, const std::vector<uint32_t>* triangles,
+                              size_t vertexCount) {
+  BuiltScene& b = *sink.built;
+  tinygltf::Model& model = b.model;
+  int view = -1;
+  if (!sink.options->compress) {
+    view = appendBufferView(model, b.bin, data, size, target);
+  } else {
+    b.fallback.resize(alignUp4(b.fallback.size()), 0);
+    tinygltf::BufferView v;
+    v.buffer = 1;
+    v.byteOffset = b.fallback.size();
+    v.byteLength = size;
+    v.target = target;
+    const auto* bytes = static_cast<const unsigned char*>(data);
+    b.fallback.insert(b.fallback.end(), bytes, bytes + size);
+    model.bufferViews.push_back(v);
+    view = int(model.bufferViews.size() - 1);
+    BuiltScene::CompressedView c;
+    c.view = view;
+    c.count = count;
+    c.stride = stride;
+    c.triangles = triangles != nullptr;
+    if (triangles) c.indices = *triangles;
+    c.vertexCount = vertexCount;
+    b.compressed.push_back(std::move(c));
+  }
+  // Attribute elements are 4-byte aligned; a padded element (quantized VEC3) needs the stride.
+  if (target == TINYGLTF_TARGET_ARRAY_BUFFER && (sink.options->compress || sink.options->quantize))
+    model.bufferViews[size_t(view)].byteStride = stride;
+  return view;
+}
+
+template <typename T>
+static int appendGeometryAccessor(GeometrySink& sink, const std::vector<T>& values, size_t count,
+                                  size_t components, int componentType, int type, bool normalized,
+                                  int target, const std::vector<uint32_t>* triangles = nullptr,
+                                  size_t vertexCount = 0) {
+  tinygltf::Model& model = sink.built->model;
+  tinygltf::Accessor accessor;
+  accessor.bufferView = appendGeometryView(sink, values.data(), values.size() * sizeof(T), count,
+                                           components * sizeof(T), target, triangles, vertexCount);
+  accessor.componentType = componentType;
+  accessor.count = count;
+  accessor.type = type;
+  accessor.normalized = normalized;
+  model.accessors.push_back(std::move(accessor));
+  return int(model.accessors.size() - 1);
+}
+
 // Moves one output primitive back into its node's local space and appends its accessors.
-static bool appendPrimitive(const OutputPrimitive& p, size_t index, tinygltf::Model& model,
-                            Bytes& bin, tinygltf::Primitive& out, std::string& err) {
+static bool appendPrimitive(const OutputPrimitive& p, size_t index, GeometrySink& sink,
+                            tinygltf::Primitive& out, std::string& err) {
+  tinygltf::Model& model = sink.built->model;
+  const WriteOptions& options = *sink.options;
   const std::string label = "output primitive " + std::to_string(index);
   const size_t vertexCount = p.positions.size();
   if (!p.normals.empty() && p.normals.size() != vertexCount) {
@@ -146,6 +224,30 @@ static bool appendPrimitive(const OutputPrimitive& p, size_t index, tinygltf::Mo
   // Normals transform with the inverse transpose; going back to local space that is the transpose.
   const glm::dmat3 normalToLocal = glm::transpose(linear);
 
+  if (sink.positions) {  // KHR_mesh_quantization: u16 x 4 (padded), the node dequantizes
+    const detail::PositionQuantization& q = *sink.positions;
+    std::vector<uint16_t> quantized(vertexCount * 4, 0);
+    uint16_t qlo[3] = {0, 0, 0}, qhi[3] = {0, 0, 0};
+    for (size_t v = 0; v < vertexCount; ++v) {
+      const glm::dvec3 local =
+          glm::dvec3(localFromWorld * glm::dvec4(glm::dvec3(p.positions[v]), 1.0));
+      if (!allFinite(local)) {
+        err = label + ": non-finite position at vertex " + std::to_string(v);
+        return false;
+      }
+      for (int k = 0; k < 3; ++k) {
+        const uint16_t c = detail::quantizePosition(local[k], q.offset[k], q);
+        quantized[4 * v + size_t(k)] = c;
+        qlo[k] = v == 0 ? c : std::min(qlo[k], c);
+        qhi[k] = v == 0 ? c : std::max(qhi[k], c);
+      }
+    }
+    const int accessor = appendGeometryAccessor(sink, quantized, vertexCount, 4, TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT,
+                                                TINYGLTF_TYPE_VEC3, false, TINYGLTF_TARGET_ARRAY_BUFFER);
+    model.accessors[size_t(accessor)].minValues = {double(qlo[0]), double(qlo[1]), double(qlo[2])};
+    model.accessors[size_t(accessor)].maxValues = {double(qhi[0]), double(qhi[1]), double(qhi[2])};
+    out.attributes["POSITION"] = accessor;
+  } else {
   std::vector<float> positions(vertexCount * 3);
   glm::vec3 lo(0.0f), hi(0.0f);
   for (size_t v = 0; v < vertexCount; ++v) {
@@ -164,13 +266,28 @@ static bool appendPrimitive(const OutputPrimitive& p, size_t index, tinygltf::Mo
     positions[3 * v + 2] = f.z;
   }
   const int positionAccessor =
-      appendAccessor(model, bin, positions, vertexCount, TINYGLTF_COMPONENT_TYPE_FLOAT,
-                     TINYGLTF_TYPE_VEC3, TINYGLTF_TARGET_ARRAY_BUFFER);
+      appendGeometryAccessor(sink, positions, vertexCount, 3, TINYGLTF_COMPONENT_TYPE_FLOAT,
+                             TINYGLTF_TYPE_VEC3, false, TINYGLTF_TARGET_ARRAY_BUFFER);
   model.accessors[size_t(positionAccessor)].minValues = {lo.x, lo.y, lo.z};
   model.accessors[size_t(positionAccessor)].maxValues = {hi.x, hi.y, hi.z};
   out.attributes["POSITION"] = positionAccessor;
+  }
 
-  if (!p.normals.empty()) {
+  if (!p.normals.empty() && options.quantize) {  // normalized i8 x 4 or i16 x 4 (padded)
+    std::vector<int16_t> q(vertexCount * 4, 0);
+    for (size_t v = 0; v < vertexCount; ++v)
+      detail::quantizeNormal(normalToLocal * glm::dvec3(p.normals[v]), options.normalBits, &q[4 * v]);
+    if (options.normalBits <= 8) {
+      std::vector<int8_t> small(q.begin(), q.end());
+      out.attributes["NORMAL"] =
+          appendGeometryAccessor(sink, small, vertexCount, 4, TINYGLTF_COMPONENT_TYPE_BYTE,
+                                 TINYGLTF_TYPE_VEC3, true, TINYGLTF_TARGET_ARRAY_BUFFER);
+    } else {
+      out.attributes["NORMAL"] =
+          appendGeometryAccessor(sink, q, vertexCount, 4, TINYGLTF_COMPONENT_TYPE_SHORT,
+                                 TINYGLTF_TYPE_VEC3, true, TINYGLTF_TARGET_ARRAY_BUFFER);
+    }
+  } else if (!p.normals.empty()) {
     std::vector<float> normals(vertexCount * 3);
     for (size_t v = 0; v < vertexCount; ++v) {
       glm::dvec3 n = normalToLocal * glm::dvec3(p.normals[v]);
@@ -182,8 +299,8 @@ static bool appendPrimitive(const OutputPrimitive& p, size_t index, tinygltf::Mo
       normals[3 * v + 2] = float(n.z);
     }
     out.attributes["NORMAL"] =
-        appendAccessor(model, bin, normals, vertexCount, TINYGLTF_COMPONENT_TYPE_FLOAT,
-                       TINYGLTF_TYPE_VEC3, TINYGLTF_TARGET_ARRAY_BUFFER);
+        appendGeometryAccessor(sink, normals, vertexCount, 3, TINYGLTF_COMPONENT_TYPE_FLOAT,
+                               TINYGLTF_TYPE_VEC3, false, TINYGLTF_TARGET_ARRAY_BUFFER);
   }
 
   if (!p.uvs.empty()) {
@@ -196,9 +313,20 @@ static bool appendPrimitive(const OutputPrimitive& p, size_t index, tinygltf::Mo
       uvs[2 * v + 0] = p.uvs[v].x;
       uvs[2 * v + 1] = p.uvs[v].y;
     }
-    out.attributes["TEXCOORD_0"] =
-        appendAccessor(model, bin, uvs, vertexCount, TINYGLTF_COMPONENT_TYPE_FLOAT,
-                       TINYGLTF_TYPE_VEC2, TINYGLTF_TARGET_ARRAY_BUFFER);
+    auto quant = sink.built->uvQuantization.find(p.material);
+    if (options.quantize && quant != sink.built->uvQuantization.end() && quant->second.quantized) {
+      // Normalized u16; the material's KHR_texture_transform maps them back (serializeJson).
+      std::vector<uint16_t> q(vertexCount * 2);
+      for (size_t v = 0; v < vertexCount; ++v)
+        for (int k = 0; k < 2; ++k) q[2 * v + size_t(k)] = detail::quantizeUv(uvs[2 * v + size_t(k)], k, quant->second);
+      out.attributes["TEXCOORD_0"] =
+          appendGeometryAccessor(sink, q, vertexCount, 2, TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT,
+                                 TINYGLTF_TYPE_VEC2, true, TINYGLTF_TARGET_ARRAY_BUFFER);
+    } else {
+      out.attributes["TEXCOORD_0"] =
+          appendGeometryAccessor(sink, uvs, vertexCount, 2, TINYGLTF_COMPONENT_TYPE_FLOAT,
+                                 TINYGLTF_TYPE_VEC2, false, TINYGLTF_TARGET_ARRAY_BUFFER);
+    }
   }
 
   // The reader reversed the winding of mirrored instances so world space is CCW; in local space
@@ -210,12 +338,14 @@ static bool appendPrimitive(const OutputPrimitive& p, size_t index, tinygltf::Mo
   if (vertexCount <= 65535) {
     std::vector<uint16_t> small(indices.begin(), indices.end());
     out.indices =
-        appendAccessor(model, bin, small, small.size(), TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT,
-                       TINYGLTF_TYPE_SCALAR, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER);
+        appendGeometryAccessor(sink, small, small.size(), 1, TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT,
+                               TINYGLTF_TYPE_SCALAR, false, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER,
+                               &indices, vertexCount);
   } else {
     out.indices =
-        appendAccessor(model, bin, indices, indices.size(), TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT,
-                       TINYGLTF_TYPE_SCALAR, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER);
+        appendGeometryAccessor(sink, indices, indices.size(), 1, TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT,
+                               TINYGLTF_TYPE_SCALAR, false, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER,
+                               &indices, vertexCount);
   }
   out.mode = TINYGLTF_MODE_TRIANGLES;
   out.material = p.material;
@@ -291,6 +421,134 @@ static bool collectImage(const tinygltf::Model& original, size_t index, ImageDat
   return true;
 }
 
+// ---- quantization (KHR_mesh_quantization) --------------------------------------------------------
+
+// Bounds of a primitive's positions in its node's local space, merged into lo/hi.
+static void localBounds(const OutputPrimitive& p, glm::dvec3& lo, glm::dvec3& hi, bool& any) {
+  const double det = glm::determinant(glm::dmat3(p.worldFromLocal));
+  if (!std::isfinite(det) || det == 0.0) return;  // appendPrimitive reports it
+  const glm::dmat4 localFromWorld = glm::inverse(p.worldFromLocal);
+  for (const glm::vec3& w : p.positions) {
+    const glm::dvec3 l = glm::dvec3(localFromWorld * glm::dvec4(glm::dvec3(w), 1.0));
+    if (!allFinite(l)) continue;
+    lo = any ? glm::min(lo, l) : l;
+    hi = any ? glm::max(hi, l) : l;
+    any = true;
+  }
+}
+
+// Texture indices of every textureInfo in a material's extensions (keys ending in "Texture").
+static void extensionTextures(const tinygltf::Value& v, const std::string& key, std::vector<int>& out) {
+  if (v.IsObject()) {
+    const bool isTextureInfo = key.size() >= 7 && key.compare(key.size() - 7, 7, "Texture") == 0;
+    if (isTextureInfo && v.Has("index") && v.Get("index").IsNumber())
+      out.push_back(int(v.Get("index").GetNumberAsDouble()));
+    for (const std::string& k : v.Keys()) extensionTextures(v.Get(k), k, out);
+  } else if (v.IsArray()) {
+    for (size_t i = 0; i < v.ArrayLen(); ++i) extensionTextures(v.Get(int(i)), key, out);
+  }
+}
+
+// The largest width and height among the textures material `mi` samples (0 x 0: none known).
+static glm::dvec2 largestTexture(const tinygltf::Model& om, int mi, std::map<int, glm::dvec2>& imageSizes,
+                                 int& textureCount) {
+  const tinygltf::Material& mat = om.materials[size_t(mi)];
+  std::vector<int> textures = {mat.pbrMetallicRoughness.baseColorTexture.index,
+                               mat.pbrMetallicRoughness.metallicRoughnessTexture.index,
+                               mat.normalTexture.index, mat.occlusionTexture.index,
+                               mat.emissiveTexture.index};
+  for (const auto& [name, ext] : mat.extensions) extensionTextures(ext, name, textures);
+  glm::dvec2 size(0.0);
+  textureCount = 0;
+  for (int t : textures) {
+    if (t < 0 || size_t(t) >= om.textures.size()) continue;
+    ++textureCount;
+    std::vector<int> sources = {om.textures[size_t(t)].source};
+    for (const auto& [name, ext] : om.textures[size_t(t)].extensions)  // KHR_texture_basisu, EXT_texture_webp
+      if (ext.Has("source") && ext.Get("source").IsNumber()) sources.push_back(int(ext.Get("source").GetNumberAsDouble()));
+    for (int image : sources) {
+      if (image < 0 || size_t(image) >= om.images.size()) continue;
+      auto it = imageSizes.find(image);
+      if (it == imageSizes.end()) {
+        ImageData data;
+        std::string ignored;
+        int w = 0, h = 0;
+        if (collectImage(om, size_t(image), data, ignored)) detail::encodedImageSize(data.bytes, w, h);
+        it = imageSizes.emplace(image, glm::dvec2(w, h)).first;
+      }
+      size = glm::max(size, it->second);
+    }
+  }
+  return size;
+}
+
+// Per material: the UV range of every primitive that uses it, and the bits (WriteOptions::uvBits,
+// or the fewest for 1/8 texel of its largest texture). Materials whose UVs would need more than
+// 16 bits keep float UVs.
+static void chooseUvQuantization(const tinygltf::Model& om, const std::vector<OutputPrimitive>& primitives,
+                                 const WriteOptions& options, std::map<int, detail::UvQuantization>& out) {
+  std::map<int, std::pair<glm::dvec2, glm::dvec2>> ranges;
+  for (const OutputPrimitive& p : primitives) {
+    if (p.material < 0 || size_t(p.material) >= om.materials.size() || p.uvs.empty()) continue;
+    auto [it, fresh] = ranges.emplace(p.material, std::make_pair(glm::dvec2(p.uvs[0]), glm::dvec2(p.uvs[0])));
+    for (const glm::vec2& uv : p.uvs) {
+      it->second.first = glm::min(it->second.first, glm::dvec2(uv));
+      it->second.second = glm::max(it->second.second, glm::dvec2(uv));
+    }
+    (void)fresh;
+  }
+  std::map<int, glm::dvec2> imageSizes;
+  for (const auto& [material, range] : ranges) {
+    const glm::dvec2 extent = range.second - range.first;
+    if (!std::isfinite(extent.x) || !std::isfinite(extent.y)) continue;
+    int bits = options.uvBits, textures = 0;
+    const glm::dvec2 texels = largestTexture(om, material, imageSizes, textures);
+    if (textures == 0) continue;  // no textureInfo could carry the dequantization: floats
+    if (bits <= 0) {
+      bits = texels.x > 0 && texels.y > 0 ? detail::uvBitsFor(extent, texels) : 12;
+      if (bits > 16) continue;  // floats: 16 bits would be coarser than 1/8 texel
+    }
+    out[material] = detail::uvQuantization(range.first, range.second, std::clamp(bits, 1, 16));
+  }
+}
+
+// The mesh on node `n` stores quantized positions q: local = offset + scale * q. The node's own
+// transform takes the dequantization when it has no children (T' = T + R S offset, S' = S scale;
+// a matrix becomes M * D); otherwise a child node carries the mesh and the dequantization, so the
+// children's transforms are untouched.
+static void addDequantization(tinygltf::Model& m, int n, const detail::PositionQuantization& q) {
+  tinygltf::Node& node = m.nodes[size_t(n)];
+  if (!node.children.empty()) {
+    tinygltf::Node child;
+    child.name = node.name;
+    child.mesh = node.mesh;
+    child.translation = {q.offset.x, q.offset.y, q.offset.z};
+    child.scale = {q.scale, q.scale, q.scale};
+    node.mesh = -1;
+    m.nodes.push_back(std::move(child));
+    m.nodes[size_t(n)].children.push_back(int(m.nodes.size() - 1));
+    return;
+  }
+  if (node.matrix.size() == 16) {
+    glm::dmat4 mat(1.0);
+    for (int c = 0; c < 4; ++c)
+      for (int r = 0; r < 4; ++r) mat[c][r] = node.matrix[size_t(4 * c + r)];
+    mat = mat * glm::translate(glm::dmat4(1.0), q.offset) * glm::scale(glm::dmat4(1.0), glm::dvec3(q.scale));
+    for (int c = 0; c < 4; ++c)
+      for (int r = 0; r < 4; ++r) node.matrix[size_t(4 * c + r)] = mat[c][r];
+    return;
+  }
+  glm::dvec3 t(0.0), s(1.0);
+  glm::dquat r(1.0, 0.0, 0.0, 0.0);
+  if (node.translation.size() == 3) t = glm::dvec3(node.translation[0], node.translation[1], node.translation[2]);
+  if (node.scale.size() == 3) s = glm::dvec3(node.scale[0], node.scale[1], node.scale[2]);
+  if (node.rotation.size() == 4) r = glm::dquat(node.rotation[3], node.rotation[0], node.rotation[1], node.rotation[2]);
+  t += r * (s * q.offset);
+  s *= q.scale;
+  node.translation = {t.x, t.y, t.z};
+  node.scale = {s.x, s.y, s.z};
+}
+
 static bool buildScene(const LoadedScene& original, const LoadedScene& remesh,
                        const std::vector<OutputPrimitive>& primitives, const WriteOptions& options,
                        bool embedImages, BuiltScene& built, std::string& err) {
@@ -346,10 +604,23 @@ static bool buildScene(const LoadedScene& original, const LoadedScene& remesh,
     if (p.positions.empty() || p.indices.empty()) continue;
     byNode[p.remeshNode].push_back(i);
   }
+  if (options.quantize) chooseUvQuantization(om, primitives, options, built.uvQuantization);
+  GeometrySink sink;
+  sink.built = &built;
+  sink.options = &options;
   for (auto& [nodeIndex, list] : byNode) {
     std::stable_sort(list.begin(), list.end(), [&](size_t a, size_t b) {
       return primitives[a].remeshPrimitive < primitives[b].remeshPrimitive;
     });
+    // One position grid per mesh (= per node): its bounds in the node's local space.
+    detail::PositionQuantization positionGrid;
+    if (options.quantize) {
+      glm::dvec3 lo(0.0), hi(0.0);
+      bool any = false;
+      for (size_t i : list) localBounds(primitives[i], lo, hi, any);
+      positionGrid = detail::positionQuantization(lo, hi, options.positionBits);
+      sink.positions = &positionGrid;
+    }
     tinygltf::Mesh mesh;
     const int source = primitives[list.front()].remeshMesh;
     if (source >= 0 && size_t(source) < rm.meshes.size()) {
@@ -358,12 +629,14 @@ static bool buildScene(const LoadedScene& original, const LoadedScene& remesh,
     }
     for (size_t i : list) {
       tinygltf::Primitive prim;
-      if (!appendPrimitive(primitives[i], i, m, built.bin, prim, err)) return false;
+      if (!appendPrimitive(primitives[i], i, sink, prim, err)) return false;
       mesh.primitives.push_back(std::move(prim));
     }
     m.nodes[size_t(nodeIndex)].mesh = int(m.meshes.size());
     m.meshes.push_back(std::move(mesh));
+    if (options.quantize) addDequantization(m, nodeIndex, positionGrid);
   }
+  if (options.quantize && !m.meshes.empty()) built.extraUsed.push_back("KHR_mesh_quantization");
 
   // Every image is copied, in order, so the textures' (and texture extensions') indices hold.
   for (size_t i = 0; i < om.images.size(); ++i) {
@@ -386,11 +659,29 @@ static bool buildScene(const LoadedScene& original, const LoadedScene& remesh,
     m.images.push_back(std::move(image));
     built.images.push_back(std::move(data));
   }
+  // EXT_meshopt_compression: the encoded views go after everything else in buffer 0.
+  for (BuiltScene::CompressedView& c : built.compressed) {
+    const tinygltf::BufferView& view = m.bufferViews[size_t(c.view)];
+    const Bytes encoded =
+        c.triangles ? detail::encodeTriangles(c.indices, c.vertexCount)
+                    : detail::encodeAttributes(built.fallback.data() + view.byteOffset, c.count, c.stride);
+    built.bin.resize(alignUp4(built.bin.size()), 0);
+    c.byteOffset = built.bin.size();
+    c.byteLength = encoded.size();
+    built.bin.insert(built.bin.end(), encoded.begin(), encoded.end());
+    c.indices = {};
+  }
   built.bin.resize(alignUp4(built.bin.size()), 0);
+  built.fallback.resize(alignUp4(built.fallback.size()), 0);
 
   built.requiredCandidates = rm.extensionsRequired;
   built.requiredCandidates.insert(built.requiredCandidates.end(), om.extensionsRequired.begin(),
                                   om.extensionsRequired.end());
+  // Without these a renderer would draw the quantized or compressed data wrongly.
+  built.requiredCandidates.push_back("KHR_mesh_quantization");
+  built.requiredCandidates.push_back("EXT_meshopt_compression");
+  for (const auto& [material, q] : built.uvQuantization)
+    if (q.quantized) built.requiredCandidates.push_back("KHR_texture_transform");
   return true;
 }
 
@@ -441,6 +732,33 @@ static void collectExtensionNames(const Json& j, std::set<std::string>& names) {
   }
 }
 
+// Walks a material's JSON: every textureInfo (a key ending in "Texture" whose object has an
+// "index") that samples TEXCOORD_0 gets KHR_texture_transform = its own transform * dequantization.
+static void addTextureDequantization(Json& j, const std::string& key, const detail::UvQuantization& q) {
+  if (j.is_array()) {
+    for (Json& v : j) addTextureDequantization(v, key, q);
+    return;
+  }
+  if (!j.is_object()) return;
+  const bool isTextureInfo = key.size() >= 7 && key.compare(key.size() - 7, 7, "Texture") == 0 &&
+                             j.contains("index") && j["index"].is_number_integer();
+  if (isTextureInfo) {
+    const Json* existing = nullptr;
+    if (j.contains("extensions") && j["extensions"].is_object() && j["extensions"].contains("KHR_texture_transform"))
+      existing = &j["extensions"]["KHR_texture_transform"];
+    int set = j.contains("texCoord") && j["texCoord"].is_number_integer() ? j["texCoord"].get<int>() : 0;
+    if (existing && existing->contains("texCoord") && (*existing)["texCoord"].is_number_integer())
+      set = (*existing)["texCoord"].get<int>();
+    if (set == 0) {
+      Json transform = detail::composeTextureTransform(existing, q);
+      j["extensions"]["KHR_texture_transform"] = std::move(transform);
+    }
+    return;
+  }
+  for (auto it = j.begin(); it != j.end(); ++it)
+    if (it.key() != "extras") addTextureDequantization(*it, it.key(), q);
+}
+
 // The document's JSON, with the single buffer (uri `binUri`, or none for GLB) and everything
 // tinygltf's serializer gets wrong or cannot know patched in.
 static bool serializeJson(const BuiltScene& built, const std::string& binUri, Json& j,
@@ -466,6 +784,28 @@ static bool serializeJson(const BuiltScene& built, const std::string& binUri, Js
     if (!binUri.empty()) buffer["uri"] = binUri;
     j["buffers"] = Json::array({buffer});
   }
+  // EXT_meshopt_compression: buffer 1 is the fallback (no data); each compressed view points at
+  // its encoded bytes in buffer 0.
+  if (!built.compressed.empty()) {
+    Json fallback = Json::object();
+    fallback["byteLength"] = built.fallback.size();
+    fallback["extensions"]["EXT_meshopt_compression"] = {{"fallback", true}};
+    j["buffers"].push_back(fallback);
+    for (const BuiltScene::CompressedView& c : built.compressed) {
+      Json ext = Json::object();
+      ext["buffer"] = 0;
+      ext["byteOffset"] = c.byteOffset;
+      ext["byteLength"] = c.byteLength;
+      ext["byteStride"] = c.stride;
+      ext["count"] = c.count;
+      ext["mode"] = c.triangles ? "TRIANGLES" : "ATTRIBUTES";
+      j["bufferViews"][size_t(c.view)]["extensions"]["EXT_meshopt_compression"] = ext;
+    }
+  }
+  // Quantized UVs: every textureInfo of the material that samples TEXCOORD_0 dequantizes them.
+  for (const auto& [material, q] : built.uvQuantization)
+    if (q.quantized && j.contains("materials") && size_t(material) < j["materials"].size())
+      addTextureDequantization(j["materials"][size_t(material)], "", q);
 
   // tinygltf serializes an object whose properties all have default values (a node that lost its
   // mesh, a scene without nodes, ...) as null, which is invalid: it must be an empty object.
@@ -474,10 +814,12 @@ static bool serializeJson(const BuiltScene& built, const std::string& binUri, Js
       for (Json& element : *it)
         if (element.is_null()) element = Json::object();
 
-  // tinygltf 2.7 does not serialize sampler extensions.
+  // tinygltf 2.7 serializes neither sampler extensions nor sampler names.
   const auto& samplers = built.model.samplers;
   for (size_t i = 0; i < samplers.size(); ++i) {
-    if (samplers[i].extensions.empty() || !j.contains("samplers")) continue;
+    if (!j.contains("samplers")) break;
+    if (!samplers[i].name.empty()) j["samplers"][i]["name"] = samplers[i].name;
+    if (samplers[i].extensions.empty()) continue;
     Json& ext = j["samplers"][i]["extensions"];
     for (const auto& [name, value] : samplers[i].extensions) {
       Json v = valueToJson(value);
@@ -499,7 +841,7 @@ static bool serializeJson(const BuiltScene& built, const std::string& binUri, Js
   // theirs, while extensions on the remesh's dropped geometry (Draco, quantization, ...) go away.
   j.erase("extensionsUsed");
   j.erase("extensionsRequired");
-  std::set<std::string> used;
+  std::set<std::string> used(built.extraUsed.begin(), built.extraUsed.end());
   collectExtensionNames(j, used);
   std::set<std::string> required;
   for (const std::string& name : built.requiredCandidates)

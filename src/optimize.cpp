@@ -1,16 +1,23 @@
-// meshoptimizer's vertex cache and vertex fetch optimisations on each output primitive.
-// One remap table from meshopt_optimizeVertexFetchRemap reorders every vertex stream, so the
-// streams stay in step (the pattern gltfpack uses).
+// meshoptimizer on each output primitive: weld, vertex cache, overdraw, vertex fetch.
+// One remap table at a time reorders every vertex stream, so the streams stay in step (the
+// pattern gltfpack uses).
 #include "optimize.h"
 
 #include <meshoptimizer.h>
 
+#include <cstdio>
+#include <cstring>
+#include <unordered_map>
 #include <vector>
 
 namespace uvp {
 namespace detail {
 
 namespace {
+
+static_assert(sizeof(unsigned int) == sizeof(uint32_t), "index type");
+static_assert(sizeof(glm::vec3) == 12 && sizeof(glm::vec2) == 8, "packed glm vectors");
+
 template <typename T>
 void remapStream(std::vector<T>& stream, size_t vertexCount, size_t newCount, const std::vector<unsigned int>& remap) {
   if (stream.size() != vertexCount) return;  // absent (empty) stream
@@ -18,24 +25,117 @@ void remapStream(std::vector<T>& stream, size_t vertexCount, size_t newCount, co
   meshopt_remapVertexBuffer(out.data(), stream.data(), vertexCount, sizeof(T), remap.data());
   stream.swap(out);
 }
-}  // namespace
 
-void optimizePrimitive(OutputPrimitive& p) {
-  const size_t vertexCount = p.positions.size();
-  if (p.indices.empty() || vertexCount == 0) return;
-  for (uint32_t i : p.indices)
-    if (i >= vertexCount) return;  // not ours to fix; the writer reports it
-  static_assert(sizeof(unsigned int) == sizeof(uint32_t), "index type");
-
-  std::vector<unsigned int> indices(p.indices.size());
-  meshopt_optimizeVertexCache(indices.data(), p.indices.data(), p.indices.size(), vertexCount);
-
-  std::vector<unsigned int> remap(vertexCount);
-  const size_t newCount = meshopt_optimizeVertexFetchRemap(remap.data(), indices.data(), indices.size(), vertexCount);
-  meshopt_remapIndexBuffer(p.indices.data(), indices.data(), indices.size(), remap.data());
+void remapAll(OutputPrimitive& p, size_t vertexCount, size_t newCount, const std::vector<unsigned int>& remap) {
+  meshopt_remapIndexBuffer(p.indices.data(), p.indices.data(), p.indices.size(), remap.data());
   remapStream(p.positions, vertexCount, newCount, remap);
   remapStream(p.normals, vertexCount, newCount, remap);
   remapStream(p.uvs, vertexCount, newCount, remap);
+}
+
+// Positions compare by their bits, with -0 folded onto +0 so they weld with each other.
+struct PositionKey {
+  uint32_t bits[3];
+  bool operator==(const PositionKey& o) const { return std::memcmp(bits, o.bits, sizeof bits) == 0; }
+};
+struct PositionHash {
+  size_t operator()(const PositionKey& k) const {
+    uint64_t h = 1469598103934665603ull;
+    for (uint32_t b : k.bits) h = (h ^ b) * 1099511628211ull;
+    return size_t(h);
+  }
+};
+PositionKey keyOf(const glm::vec3& v) {
+  PositionKey k;
+  for (int i = 0; i < 3; ++i) {
+    const float f = v[i] == 0.0f ? 0.0f : v[i];
+    std::memcpy(&k.bits[i], &f, 4);
+  }
+  return k;
+}
+
+}  // namespace
+
+void computeSmoothNormals(OutputPrimitive& p) {
+  const size_t n = p.positions.size();
+  std::vector<uint32_t> group(n);
+  std::unordered_map<PositionKey, uint32_t, PositionHash> groups;
+  groups.reserve(n);
+  for (size_t v = 0; v < n; ++v) group[v] = groups.emplace(keyOf(p.positions[v]), uint32_t(groups.size())).first->second;
+  std::vector<glm::dvec3> sum(groups.size(), glm::dvec3(0.0));
+  for (size_t t = 0; t + 2 < p.indices.size(); t += 3) {
+    const uint32_t a = p.indices[t], b = p.indices[t + 1], c = p.indices[t + 2];
+    if (a >= n || b >= n || c >= n) continue;
+    const glm::dvec3 pa(p.positions[a]), pb(p.positions[b]), pc(p.positions[c]);
+    const glm::dvec3 face = glm::cross(pb - pa, pc - pa);  // |face| = 2 * area: area-weighted
+    sum[group[a]] += face;
+    sum[group[b]] += face;
+    sum[group[c]] += face;
+  }
+  p.normals.resize(n);
+  for (size_t v = 0; v < n; ++v) {
+    const glm::dvec3 s = sum[group[v]];
+    const double len = glm::length(s);
+    p.normals[v] = len > 0.0 ? glm::vec3(s / len) : glm::vec3(0.0f, 0.0f, 1.0f);
+  }
+}
+
+void optimizePrimitive(OutputPrimitive& p) {
+  const size_t vertexCount = p.positions.size();
+  if (p.indices.empty() || vertexCount == 0 || p.indices.size() % 3 != 0) return;
+  for (uint32_t i : p.indices)
+    if (i >= vertexCount) return;  // not ours to fix; the writer reports it
+  const bool normals = p.normals.size() == vertexCount, uvs = p.uvs.size() == vertexCount;
+
+  // 1. Weld vertices whose every attribute is equal.
+  std::vector<meshopt_Stream> streams = {{p.positions.data(), sizeof(glm::vec3), sizeof(glm::vec3)}};
+  if (normals) streams.push_back({p.normals.data(), sizeof(glm::vec3), sizeof(glm::vec3)});
+  if (uvs) streams.push_back({p.uvs.data(), sizeof(glm::vec2), sizeof(glm::vec2)});
+  std::vector<unsigned int> remap(vertexCount);
+  const size_t welded = meshopt_generateVertexRemapMulti(remap.data(), p.indices.data(), p.indices.size(), vertexCount,
+                                                         streams.data(), streams.size());
+  remapAll(p, vertexCount, welded, remap);
+
+  // 2. Triangle order for the post-transform cache, then for overdraw (within 5% of the cache
+  // efficiency), 3. vertex order of first use.
+  const size_t count = p.positions.size();
+  std::vector<unsigned int> indices(p.indices.size());
+  meshopt_optimizeVertexCache(indices.data(), p.indices.data(), p.indices.size(), count);
+  meshopt_optimizeOverdraw(p.indices.data(), indices.data(), indices.size(), &p.positions[0].x, count,
+                           sizeof(glm::vec3), 1.05f);
+  remap.assign(count, 0);
+  const size_t used = meshopt_optimizeVertexFetchRemap(remap.data(), p.indices.data(), p.indices.size(), count);
+  remapAll(p, count, used, remap);
+}
+
+MeshEfficiency analyzeEfficiency(const std::vector<glm::vec3>& positions, const std::vector<uint32_t>& indices) {
+  MeshEfficiency e;
+  e.vertices = positions.size();
+  e.triangles = indices.size() / 3;
+  if (positions.empty() || indices.size() < 3) return e;
+  const meshopt_VertexCacheStatistics vc =
+      meshopt_analyzeVertexCache(indices.data(), indices.size(), positions.size(), 16, 0, 0);
+  const meshopt_OverdrawStatistics od =
+      meshopt_analyzeOverdraw(indices.data(), indices.size(), &positions[0].x, positions.size(), sizeof(glm::vec3));
+  e.acmr = vc.acmr;
+  e.atvr = vc.atvr;
+  e.overdraw = od.overdraw;
+  return e;
+}
+
+std::string uvRangeWarning(const OutputPrimitive& p) {
+  if (p.uvs.empty()) return "";
+  glm::vec2 lo = p.uvs[0], hi = p.uvs[0];
+  for (const glm::vec2& uv : p.uvs) {
+    lo = glm::min(lo, uv);
+    hi = glm::max(hi, uv);
+  }
+  const glm::vec2 span = hi - lo;
+  if (!(span.x > 16.0f || span.y > 16.0f)) return "";
+  char buf[200];
+  std::snprintf(buf, sizeof buf, "%.1f x %.1f texture periods", double(span.x), double(span.y));
+  return "output primitive of node " + std::to_string(p.remeshNode) + ", material " + std::to_string(p.material) +
+         ": TEXCOORD_0 spans " + buf + "; quantized UVs need many bits there (-noq keeps floats)";
 }
 
 }  // namespace detail

@@ -1,14 +1,39 @@
-// Vertex cache and vertex fetch ordering of output primitives (meshoptimizer). Internal.
+// Per-primitive mesh optimisation of output primitives (meshoptimizer 0.18). Internal.
 #pragma once
+#include <cstddef>
+#include <string>
+
 #include "uvpreserve/gltf.h"
 
 namespace uvp {
 namespace detail {
 
-// Reorders the triangles for the post-transform vertex cache, then the vertices in first-use
-// order, with one remap applied to every vertex stream (positions, normals, UVs). Vertices no
-// triangle uses are dropped. The geometry and its attributes are unchanged, only their order.
+// Smooth, area-weighted vertex normals: every vertex gets the normalized sum of the (unnormalized,
+// i.e. area-weighted) face normals of all triangles that touch ANY vertex at the same position,
+// so vertices split along UV seams share one normal and the shading shows no seam. World space,
+// counter-clockwise winding. Replaces p.normals.
+void computeSmoothNormals(OutputPrimitive& p);
+
+// Welds identical vertices (every attribute bit-equal: meshopt_generateVertexRemapMulti), then
+// meshopt_optimizeVertexCache, meshopt_optimizeOverdraw (threshold 1.05) and the vertex fetch
+// order (meshopt_optimizeVertexFetchRemap), with one remap applied to the indices and every
+// vertex stream (positions, normals, UVs). Vertices no triangle uses are dropped. The triangles
+// and their attributes are unchanged, only their order and vertex sharing.
 void optimizePrimitive(OutputPrimitive& primitive);
+
+// GPU-efficiency figures of one triangle list (meshopt_analyzeVertexCache with a 16-entry FIFO,
+// meshopt_analyzeOverdraw).
+struct MeshEfficiency {
+  size_t vertices = 0, triangles = 0;
+  double acmr = 0;      // transformed vertices per triangle (lower is better, >= 0.5)
+  double atvr = 0;      // transformed vertices per vertex (1 is ideal)
+  double overdraw = 0;  // shaded pixels per covered pixel (1 is ideal)
+};
+MeshEfficiency analyzeEfficiency(const std::vector<glm::vec3>& positions, const std::vector<uint32_t>& indices);
+
+// A warning line when p's TEXCOORD_0 spans more than 16 texture periods on an axis (quantized
+// UVs then need many bits or lose precision), else "".
+std::string uvRangeWarning(const OutputPrimitive& p);
 
 }  // namespace detail
 }  // namespace uvp

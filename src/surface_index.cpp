@@ -86,8 +86,15 @@ SurfaceHit SurfaceIndex::closest(const glm::dvec3& p) const {
 
 SurfaceHit SurfaceIndex::closestIf(const glm::dvec3& p,
                                    const std::function<bool(uint32_t)>& accept) const {
+  return closestWithin(p, std::numeric_limits<double>::infinity(), accept);
+}
+
+SurfaceHit SurfaceIndex::closestWithin(const glm::dvec3& p, double radius,
+                                       const std::function<bool(uint32_t)>& accept) const {
   SurfaceHit best;
-  best.distanceSquared = std::numeric_limits<double>::infinity();
+  // Starting from radius^2 prunes every box beyond the radius; a hit at exactly the radius still
+  // counts (best.triangle is UINT32_MAX, so `better` takes it).
+  best.distanceSquared = radius >= 0 ? radius * radius : -1.0;
   if (nodes_.empty()) return best;
   // Explicit stack of (node, box distance); depth is O(log n) for a median-split tree.
   struct Entry { uint32_t node; double d2; };

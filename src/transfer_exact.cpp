@@ -65,7 +65,9 @@ Match Matcher::matchIf(const glm::dvec3& p, const std::function<bool(uint32_t)>&
 }
 
 Match Matcher::match(const glm::dvec3& p, const glm::dvec3& n) const {
-  SurfaceHit nearest = index_.closest(p);
+  // Bounded by maxDistance: a point far from the original (a remesh edge spanning empty space)
+  // is rejected after one box test instead of a walk over the whole tree.
+  SurfaceHit nearest = index_.closestWithin(p, maxDistance_);
   if (!nearest.valid()) return {};
   const double d = std::sqrt(nearest.distanceSquared);
   if (d > maxDistance_) return {};
@@ -77,7 +79,7 @@ Match Matcher::match(const glm::dvec3& p, const glm::dvec3& n) const {
   // The nearest face opposes the point's normal: the other sheet of a thin shell or a fold
   // may be just behind it. Take an agreeing face if one is nearly as close.
   const double radius = std::min(d * 1.5 + absoluteSlack_, maxDistance_);
-  SurfaceHit alt = index_.closestIf(p, agrees);
+  SurfaceHit alt = index_.closestWithin(p, radius, agrees);
   if (alt.valid() && std::sqrt(alt.distanceSquared) <= radius) return toMatch(alt);
   return toMatch(nearest);
 }

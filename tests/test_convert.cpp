@@ -604,7 +604,7 @@ TEST_CASE("convert: UVs stay right when the remesh node has another transform th
   writeScene(rem, (dir / "remesh.glb").string());
 
   CliRun run = runCli(quote((dir / "scene.gltf").string()) + " " + quote((dir / "remesh.glb").string()) + " -o " +
-                          quote((dir / "out.glb").string()),
+                          quote((dir / "out.glb").string()) + " -noq",  // exact float UVs
                       dir);
   REQUIRE_MESSAGE(run.exitCode == 0, run.stderrText);
   tinygltf::Model out;
@@ -644,7 +644,7 @@ TEST_CASE("convert: meshes instanced by two nodes") {
     writeScene(rem, (dir / "remesh.glb").string());
 
     CliRun run = runCli(quote((dir / "scene.glb").string()) + " " + quote((dir / "remesh.glb").string()) + " -o " +
-                            quote((dir / "out.glb").string()),
+                            quote((dir / "out.glb").string()) + " -noq",  // exact float UVs
                         dir);
     REQUIRE_MESSAGE(run.exitCode == 0, run.stderrText);
     tinygltf::Model out;
@@ -678,7 +678,7 @@ TEST_CASE("convert: meshes instanced by two nodes") {
     writeScene(rem, (dir / "remesh.glb").string());
 
     CliRun run = runCli(quote((dir / "scene.glb").string()) + " " + quote((dir / "remesh.glb").string()) + " -o " +
-                            quote((dir / "out.glb").string()),
+                            quote((dir / "out.glb").string()) + " -noq",  // exact float UVs
                         dir);
     REQUIRE_MESSAGE(run.exitCode == 0, run.stderrText);
     tinygltf::Model out;
@@ -721,7 +721,7 @@ TEST_CASE("convert: a remesh that already has UVs gets them replaced with a warn
   rem.nodes = {{"remesh", 0}};
   writeScene(rem, (dir / "remesh.glb").string());
   CliRun run = runCli(quote((dir / "scene.glb").string()) + " " + quote((dir / "remesh.glb").string()) + " -o " +
-                          quote((dir / "out.glb").string()),
+                          quote((dir / "out.glb").string()) + " -noq",  // exact float UVs
                       dir);
   REQUIRE_MESSAGE(run.exitCode == 0, run.stderrText);
   CHECK(run.stderrText.find("gltf-uvpreserve: warning: ") != std::string::npos);

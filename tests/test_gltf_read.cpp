@@ -945,7 +945,7 @@ TEST_CASE("gltf read: image data URIs of any media type pass through") {
 }
 
 TEST_CASE("gltf read: required extensions") {
-  for (const char* ext : {"KHR_draco_mesh_compression", "EXT_meshopt_compression", "EXT_unknown"}) {
+  for (const char* ext : {"KHR_draco_mesh_compression", "EXT_unknown"}) {
     Builder b = triangle();
     b.doc["extensionsRequired"] = {ext};
     LoadedScene scene;

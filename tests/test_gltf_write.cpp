@@ -738,3 +738,100 @@ TEST_CASE("write: sampler extensions and nested texture extensions are kept and 
                                  "KHR_materials_clearcoat", "KHR_materials_emissive_strength",
                                  "KHR_texture_transform"});
 }
+
+// KHR_texture_transform of material m's base-colour (else normal) texture as T * R * S, with
+// the reader's rotation convention (rows [cos sin; -sin cos]); identity when absent.
+glm::dmat3 uvTransformOf(const nlohmann::json& j, int m) {
+  glm::dmat3 t(1.0), r(1.0), sc(1.0);
+  if (m < 0 || !j.contains("materials")) return t;
+  const nlohmann::json& mat = j["materials"][size_t(m)];
+  const nlohmann::json* info = nullptr;
+  if (mat.contains("pbrMetallicRoughness") && mat["pbrMetallicRoughness"].contains("baseColorTexture"))
+    info = &mat["pbrMetallicRoughness"]["baseColorTexture"];
+  else if (mat.contains("normalTexture"))
+    info = &mat["normalTexture"];
+  if (!info || !info->contains("extensions") || !(*info)["extensions"].contains("KHR_texture_transform")) return t;
+  const nlohmann::json& e = (*info)["extensions"]["KHR_texture_transform"];
+  const double rot = e.value("rotation", 0.0);
+  const std::vector<double> o = e.value("offset", std::vector<double>{0, 0}), s = e.value("scale", std::vector<double>{1, 1});
+  t[2][0] = o[0];
+  t[2][1] = o[1];
+  r[0][0] = std::cos(rot);
+  r[1][0] = std::sin(rot);
+  r[0][1] = -std::sin(rot);
+  r[1][1] = std::cos(rot);
+  sc[0][0] = s[0];
+  sc[1][1] = s[1];
+  return t * r * sc;
+}
+
+// KHR_mesh_quantization and EXT_meshopt_compression: what the reader gets back from a quantized
+// and/or compressed output is the -noq geometry within the quantization steps, with the
+// dequantization on the mesh node (folded into its TRS, or a child node when it has children)
+// and on the materials' KHR_texture_transform.
+TEST_CASE("write: quantized and compressed outputs load back with the same world-space geometry") {
+  uvp::LoadedScene original = makeOriginal();
+  uvp::LoadedScene remesh = makeRemesh();
+  auto doc = std::make_shared<uvp::Document>(*remesh.document);
+  doc->model.nodes[2].children = {4};  // the Instance mesh node gets a child
+  doc->model.nodes[0].children = {1, 2, 3};
+  remesh.document = doc;
+  const std::vector<uvp::OutputPrimitive> outputs = makeOutputs();
+
+  auto load = [&](bool quantize, bool compress, uvp::LoadedScene& out, nlohmann::json& json) {
+    uvp::WriteOptions o = testOptions();
+    o.quantize = quantize;
+    o.compress = compress;
+    Bytes glb;
+    REQUIRE(uvp::writeSceneGlbToMemory(original, remesh, outputs, o, glb).ok());
+    uint32_t jsonLength = 0;
+    std::memcpy(&jsonLength, glb.data() + 12, 4);
+    json = nlohmann::json::parse(glb.begin() + 20, glb.begin() + 20 + jsonLength);
+    const uvp::Status s = uvp::loadSceneFromMemory(glb.data(), glb.size(), "", "out.glb", {}, out);
+    REQUIRE_MESSAGE(s.ok(), s.message);
+  };
+  uvp::LoadedScene reference;
+  nlohmann::json referenceJson;
+  load(false, false, reference, referenceJson);
+  CHECK(referenceJson["extensionsRequired"] == nlohmann::json({"KHR_texture_transform"}));  // the remesh's are gone
+  REQUIRE(reference.primitives.size() == 4);
+
+  for (int variant = 0; variant < 3; ++variant) {
+    const bool quantize = variant != 1, compress = variant != 0;
+    CAPTURE(quantize);
+    CAPTURE(compress);
+    uvp::LoadedScene got;
+    nlohmann::json j;
+    load(quantize, compress, got, j);
+    const auto required = j.value("extensionsRequired", std::vector<std::string>{});
+    auto has = [&](const char* e) { return std::find(required.begin(), required.end(), e) != required.end(); };
+    CHECK(has("KHR_mesh_quantization") == quantize);
+    CHECK(has("EXT_meshopt_compression") == compress);
+    if (quantize) {
+      // The mesh of the node with children moved to a new child node; the other node kept it.
+      CHECK(j["nodes"].size() == referenceJson["nodes"].size() + 1);
+      CHECK(!j["nodes"][2].contains("mesh"));
+      CHECK(j["nodes"][1].contains("mesh"));
+    }
+    REQUIRE(got.primitives.size() == reference.primitives.size());
+    for (size_t i = 0; i < got.primitives.size(); ++i) {
+      const uvp::MeshPrimitive& a = got.primitives[i];
+      const uvp::MeshPrimitive& b = reference.primitives[i];
+      CAPTURE(i);
+      REQUIRE(a.positions.size() == b.positions.size());
+      CHECK(a.indices == b.indices);
+      CHECK(a.material == b.material);
+      for (size_t v = 0; v < a.positions.size(); ++v)
+        CHECK(glm::length(a.positions[v] - b.positions[v]) < 2e-3f);  // 14 bits over a few units
+      REQUIRE(a.normals.size() == b.normals.size());
+      for (size_t v = 0; v < a.normals.size(); ++v)
+        CHECK(glm::dot(glm::normalize(a.normals[v]), b.normals[v]) > 0.999f);
+      REQUIRE(a.uvs.size() == b.uvs.size());
+      const glm::dmat3 ta = uvTransformOf(j, a.material), tb = uvTransformOf(referenceJson, b.material);
+      for (size_t v = 0; v < a.uvs.size(); ++v) {
+        const glm::dvec3 ua = ta * glm::dvec3(a.uvs[v], 1.0), ub = tb * glm::dvec3(b.uvs[v], 1.0);
+        CHECK(glm::length(glm::dvec2(ua) - glm::dvec2(ub)) < 1e-3);
+      }
+    }
+  }
+}

@@ -63,7 +63,7 @@ std::vector<Pair> inputs() {
 
 }  // namespace
 
-TEST_CASE("validator: every CLI output passes the Khronos glTF validator with 0 errors") {
+TEST_CASE("validator: every CLI output passes the Khronos glTF validator with 0 errors and 0 warnings") {
   const fs::path tools = fs::path(UVP_SOURCE_DIR) / "tools";
   REQUIRE_MESSAGE(fs::exists(tools / "validate.js"), "tools/validate.js is missing");
   REQUIRE_MESSAGE(fs::exists(tools / "node_modules" / "gltf-validator" / "package.json"),
@@ -81,14 +81,19 @@ TEST_CASE("validator: every CLI output passes the Khronos glTF validator with 0 
   fs::create_directories(dir);
 
   std::vector<std::string> outputs;
-  for (const Pair& p : pairs) {
-    INFO("case " << p.name);
-    const fs::path result = dir / (p.name + ".glb");
-    const int rc = runCommand(shellQuote(UVP_CLI) + " " + shellQuote(p.scene.string()) + " " +
-                                  shellQuote(p.remesh.string()) + " -o " + shellQuote(result.string()) + " -q",
-                              out);
-    CHECK_MESSAGE(rc == 0, out);
-    if (rc == 0) outputs.push_back(result.string());
+  // Default (quantized) and -noq on every pair; -c (EXT_meshopt_compression) on the first.
+  for (const char* setting : {"", "-noq", "-c"}) {
+    for (const Pair& p : pairs) {
+      if (std::string(setting) == "-c" && &p != &pairs.front()) break;
+      INFO("case " << p.name << " " << setting);
+      const fs::path result = dir / (p.name + (*setting ? std::string("_") + (setting + 1) : std::string()) + ".glb");
+      const int rc = runCommand(shellQuote(UVP_CLI) + " " + shellQuote(p.scene.string()) + " " +
+                                    shellQuote(p.remesh.string()) + " -o " + shellQuote(result.string()) + " -q " +
+                                    setting,
+                                out);
+      CHECK_MESSAGE(rc == 0, out);
+      if (rc == 0) outputs.push_back(result.string());
+    }
   }
   // One .gltf output too: external .bin and image files beside it, resolved by validate.js.
   if (!pairs.empty()) {
@@ -114,7 +119,7 @@ TEST_CASE("validator: every CLI output passes the Khronos glTF validator with 0 
   while (std::getline(lines, line)) {
     if (line.rfind("  ", 0) == 0) continue;  // an error message under its file
     ++reported;
-    CHECK_MESSAGE(line.find(": 0 errors,") != std::string::npos, line);
+    CHECK_MESSAGE(line.find(": 0 errors, 0 warnings") != std::string::npos, line);
   }
   CHECK(reported == outputs.size());
 }

@@ -4,8 +4,8 @@
 //   npm ci --prefix tools          (once: installs the pinned validator)
 //   node tools/validate.js FILE...
 //
-// Prints one line per file, "FILE: N errors, M warnings", followed by each error message
-// (indented). External buffers and images are read relative to the file. Exits 1 when any file
+// Prints one line per file, "FILE: N errors, M warnings", followed by each error and warning
+// message (indented). External buffers and images are read relative to the file. Exits 1 when any file
 // has errors or cannot be read, 2 on usage errors, 0 otherwise.
 'use strict';
 
@@ -65,6 +65,7 @@ async function validateFile(file) {
   console.log(`${file}: ${errors} error${errors === 1 ? '' : 's'}, ${warnings} warning${warnings === 1 ? '' : 's'}`);
   for (const m of issues.messages || []) {
     if (m.severity === 0) console.log(`  error ${m.code}: ${m.message}${pointer(m)}`);
+    else if (m.severity === 1) console.log(`  warning ${m.code}: ${m.message}${pointer(m)}`);
   }
   return errors === 0;
 }

@@ -1,6 +1,23 @@
-// The whole job, as the CLI and engine import steps call it: load both scenes, pair, transfer,
-// optimize, write. Never prints, never exits; everything comes back as values.
+// convert.h -- the whole job on glTF scenes, as the CLI and engine import steps call it.
+//
+// Loads the original (textured) scene and the remeshed one, pairs each remeshed primitive with
+// the original primitive(s) it came from (pairing.h), transfers TEXCOORD_0 and the material
+// (transfer.h), splits the result per material, optimizes the vertex order (meshoptimizer),
+// measures the texel error (quality.h) and writes a GLB / glTF (gltf.h).
+//
+// Three entry points, all with the same pipeline and the same ConvertReport:
+//   convertScenes   files in, the result in memory (ConvertResult), nothing written;
+//   convertFiles    files in, a file out (written atomically); optionally keeps the result;
+//   convertBuffers  GLB / self-contained .gltf bytes in, GLB bytes out; no file system at all.
+//
+// Never prints, never exits, never throws for bad input: every failure comes back as a Status
+// (status.h) whose kind matches the CLI's exit codes and whose message is one line naming the
+// input and the reason. Thread-safe in the sense that independent calls may run concurrently;
+// one call uses up to TransferOptions::threads worker threads internally.
+//
+// Link: gltf_uvpreserve::uvpreserve (CMake) or `pkg-config --libs uvpreserve`.
 #pragma once
+#include <functional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -13,13 +30,23 @@
 
 namespace uvp {
 
+// Everything a conversion can be told. The defaults are the CLI's defaults.
 struct ConvertOptions {
-  TransferOptions transfer;
-  PairingOptions pairing;
-  LoadOptions load;
-  WriteOptions write;
+  TransferOptions transfer;    // method, seams, fit, refinement, max distance, threads (transfer.h)
+  PairingOptions pairing;      // explicit --pair names, geometry sampling (pairing.h)
+  LoadOptions load;            // external URI policy (gltf.h)
+  WriteOptions write;          // generator string (gltf.h)
   bool optimize = true;  // meshoptimizer vertex cache / fetch ordering of each output primitive
+  // Normals: false keeps the remesh's (smooth area-weighted normals are computed when it has
+  // none); true (--normals compute) always computes them.
+  bool computeNormals = false;
   bool measureQuality = true;  // texel error of the result (quality.h), in the report
+  // Optional progress callback; empty by default. Called on the calling thread only, between
+  // stages and between remeshed primitives, never concurrently. `stage` is the stage about to
+  // run or running ("load", "pair", "transfer", "optimize", "quality", "write"), then "done";
+  // `fraction` is the share of the whole job done so far, in [0, 1], never decreasing, and the
+  // last call is ("done", 1.0) on success. The library itself never prints.
+  std::function<void(const char* stage, double fraction)> progress;
 };
 
 struct OutputReport {  // one output primitive (a remeshed primitive splits per material)
@@ -54,19 +81,50 @@ struct ConvertReport {
   StageTimes times;
 };
 
-// The in-memory result of convert() before writing (for engines and tests).
+// The in-memory result of a conversion before (or after) writing (for engines, tests, previews).
 struct ConvertResult {
   LoadedScene original, remesh;
   std::vector<OutputPrimitive> primitives;
+  // When quality is measured: per output primitive (same order as `primitives`), the texel error
+  // of each of its samples, 4 per triangle in triangle order (quality.h); else empty.
+  std::vector<std::vector<double>> sampleErrors;
   ConvertReport report;
 };
 
-// Loads, pairs and transfers, without writing.
+// convertScenes: loads `originalPath` and `remeshPath` (.glb or .gltf; external buffers and
+// images resolved against each file's folder under options.load), pairs, transfers, optimizes
+// and measures, without writing anything.
+// Needs: both files readable; every original primitive that gets paired has TEXCOORD_0.
+// Returns: success, with `result` filled (scenes, output primitives in world space, per-sample
+// errors, report; report.times.write stays 0). On failure `result.report` holds what was known
+// so far (warnings, files read) and the Status says why: InvalidInput (unreadable / invalid
+// input, no triangles, no TEXCOORD_0), Unsupported (a required extension), Usage (a --pair name
+// that matches nothing).
 Status convertScenes(const std::string& originalPath, const std::string& remeshPath,
                      const ConvertOptions& options, ConvertResult& result);
 
-// Loads, pairs, transfers and writes `outputPath` atomically.
+// convertFiles: convertScenes, then writes `outputPath` (.glb, or .gltf with its .bin and images
+// beside it) to a temporary file in the same folder and renames it into place, so a failure
+// never leaves a partial output (an existing file at `outputPath` is then left unchanged).
+// Returns: as convertScenes, plus OutputFailed when the output cannot be written. `report` is
+// filled in every case (report.filesRead: every file read, inputs first).
 Status convertFiles(const std::string& originalPath, const std::string& remeshPath,
                     const std::string& outputPath, const ConvertOptions& options, ConvertReport& report);
+
+// Same as above, and keeps the whole in-memory result (geometry, per-sample errors, report) in
+// `result`, e.g. to draw a preview (preview.h) of what was written.
+Status convertFiles(const std::string& originalPath, const std::string& remeshPath,
+                    const std::string& outputPath, const ConvertOptions& options, ConvertResult& result);
+
+// convertBuffers: the same job on bytes in memory, for engines and asset pipelines that never
+// touch the file system. `scene` / `remesh` hold a .glb or a self-contained .gltf (JSON with
+// data: URIs); external URIs are refused (InvalidInput), so nothing outside the buffers is read.
+// The buffers are only read during the call and may be freed afterwards.
+// Returns: success with `glbOut` replaced by the GLB bytes of the output (the same bytes
+// convertFiles writes to a .glb) and `report` filled (report.filesRead empty); on failure
+// `glbOut` is left empty and the Status names "scene buffer" or "remesh buffer" and the reason.
+Status convertBuffers(const unsigned char* scene, size_t sceneSize, const unsigned char* remesh,
+                      size_t remeshSize, const ConvertOptions& options, std::vector<unsigned char>& glbOut,
+                      ConvertReport& report);
 
 }  // namespace uvp

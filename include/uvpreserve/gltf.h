@@ -1,5 +1,8 @@
-// Reading glTF scenes into world-space primitives, and writing the result.
-// The only stage that knows glTF; tinygltf stays behind src/gltf_*.cpp.
+// gltf.h -- reading glTF scenes into world-space primitives (mesh.h), and writing the result.
+// The only stage that knows glTF; tinygltf stays behind src/gltf_*.cpp, so including this pulls
+// in no glTF library. Every function returns a Status (status.h): InvalidInput for unreadable or
+// invalid files, Unsupported for required extensions it cannot handle, OutputFailed for writes;
+// the message is one line naming the file. Nothing is printed; input files are never modified.
 #pragma once
 #include <memory>
 #include <string>
@@ -27,10 +30,16 @@ struct LoadedScene {
   std::vector<std::string> filesRead;                // the file itself, external buffers and images
 };
 
-// Loads a .glb or .gltf file. On failure returns a Status naming the file and the reason.
+// loadScene: reads a .glb or .gltf file, its external buffers and images (resolved against its
+// folder; absolute URIs and URIs leaving it only with options.allowExternalUris), checks it and
+// flattens every triangle primitive instance into world space (strips and fans as triangles).
+// Returns: success with `out` filled (out.filesRead: the file, then buffers and images read);
+// on failure a Status naming the file and the reason.
 Status loadScene(const std::string& path, const LoadOptions& options, LoadedScene& out);
 
-// Loads from memory. baseDir resolves external URIs ("" refuses them); name is used in messages.
+// loadSceneFromMemory: the same from bytes in memory (a .glb, or .gltf JSON). baseDir resolves
+// external URIs ("" refuses them: InvalidInput); name stands for the file in messages and in
+// out.path. The bytes are only read during the call.
 Status loadSceneFromMemory(const unsigned char* data, size_t size, const std::string& baseDir,
                            const std::string& name, const LoadOptions& options, LoadedScene& out);
 
@@ -50,6 +59,16 @@ struct OutputPrimitive {
 
 struct WriteOptions {
   std::string generator = "gltf-uvpreserve";
+  // KHR_mesh_quantization (the CLI's default; -noq turns it off): positions as 16-bit integers
+  // dequantized by the mesh node's transform, normals as normalized 8/16-bit integers, UVs as
+  // normalized 16-bit integers dequantized by KHR_texture_transform on the material's textures.
+  bool quantize = false;
+  int positionBits = 14;  // 1..16
+  int normalBits = 8;     // 1..16
+  int uvBits = 0;         // 1..16; 0: the fewest bits whose step is <= 1/8 texel of the largest
+                          // texture the material samples (at least 12 without a texture)
+  // EXT_meshopt_compression of vertex and index buffers (the CLI's -c), with a fallback buffer.
+  bool compress = false;
 };
 
 // Writes the remesh's scene (nodes, names, extras, cameras) with its mesh primitives replaced by
@@ -59,7 +78,8 @@ struct WriteOptions {
 Status writeScene(const std::string& path, const LoadedScene& original, const LoadedScene& remesh,
                   const std::vector<OutputPrimitive>& primitives, const WriteOptions& options);
 
-// Same, into memory (GLB bytes).
+// writeSceneGlbToMemory: the same, as GLB bytes in `out` (replaced); nothing touches the disk.
+// Returns OutputFailed when the scene cannot be assembled (e.g. an image's bytes are missing).
 Status writeSceneGlbToMemory(const LoadedScene& original, const LoadedScene& remesh,
                              const std::vector<OutputPrimitive>& primitives,
                              const WriteOptions& options, std::vector<unsigned char>& out);

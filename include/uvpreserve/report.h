@@ -1,4 +1,5 @@
-// The conversion report as JSON (the CLI's --report). Schema: README.md, "Report".
+// report.h -- the conversion report (convert.h) as JSON, the CLI's --report. Schema
+// "gltf-uvpreserve-report/1", described in README.md, "Report".
 #pragma once
 #include <string>
 
@@ -10,7 +11,9 @@ struct ReportFiles {
   std::string scene, remesh, output;  // paths as given
 };
 
-// Pretty-printed JSON, keys in a fixed order.
+// reportToJson: the report as pretty-printed JSON, keys in a fixed order, infinite values as
+// null; `files` gives the three paths as the user named them (their sizes are read from disk).
+// Never fails; returns the text.
 std::string reportToJson(const ConvertReport& report, const ReportFiles& files);
 
 }  // namespace uvp

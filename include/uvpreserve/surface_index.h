@@ -31,6 +31,11 @@ class SurfaceIndex {
   // Same, restricted to triangles for which accept(triangle) returns true.
   SurfaceHit closestIf(const glm::dvec3& p, const std::function<bool(uint32_t)>& accept) const;
 
+  // The closest point among triangles within `radius` of p (and accepted, when accept is set);
+  // invalid when there is none. Points far from every triangle cost one box test, not a walk.
+  SurfaceHit closestWithin(const glm::dvec3& p, double radius,
+                           const std::function<bool(uint32_t)>& accept = nullptr) const;
+
   // Calls visit(hit) for every triangle whose closest point to p is within `radius`.
   void forEachWithin(const glm::dvec3& p, double radius,
                      const std::function<void(const SurfaceHit&)>& visit) const;

@@ -1,5 +1,7 @@
-// The core, glTF-free: transfer UVs from an original surface onto a target (remeshed) mesh.
-// Engines that hold their own meshes call this directly with plain arrays.
+// transfer.h -- the core, glTF-free: transfer UVs from an original surface onto a target
+// (remeshed) mesh. Engines that hold their own meshes call this directly with plain arrays (glm
+// vectors); no file, no glTF, no printing. Depends only on glm (public) and status.h.
+// Link: gltf_uvpreserve::uvpreserve (CMake) or `pkg-config --libs uvpreserve`.
 #pragma once
 #include <glm/glm.hpp>
 #include <cstdint>
@@ -68,7 +70,16 @@ struct TransferResult {
   TransferStats stats;
 };
 
-// Transfers UVs. Deterministic: the same inputs give the same result for any thread count.
+// transferUVs: gives every vertex of `target` the UV of the original surface at its closest
+// point (or the paper's construction, options.method), cuts or splits the triangles that
+// straddle a UV seam (options.seams), refines and fits (options.refineTexels, options.fit).
+// Needs: source.uvs.size() == source.positions.size(); indices in range and a multiple of 3 in
+// both; source.group empty or one per source triangle; target.normals empty or one per vertex.
+// Returns: success with `result` replaced: output vertices (the target's first, in order, then
+// the ones seam handling added; `sourceVertex` says which target vertex each copies), one UV,
+// match distance and (with target normals) normal per vertex, triangles with their source
+// group, and statistics. InvalidInput for inconsistent arrays or an empty source.
+// Deterministic: the same inputs give the same result for any thread count.
 Status transferUVs(const SourceSurface& source, const TargetMesh& target,
                    const TransferOptions& options, TransferResult& result);
 

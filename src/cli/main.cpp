@@ -12,9 +12,15 @@
 #include <vector>
 
 #include "uvpreserve/convert.h"
+#include "uvpreserve/preview.h"
 #include "uvpreserve/report.h"
 
+#include <algorithm>
+#include <chrono>
+#include <condition_variable>
 #include <fstream>
+#include <mutex>
+#include <thread>
 #include <unistd.h>
 
 #ifndef UVP_VERSION
@@ -50,6 +56,11 @@ Options:
                            (default: 0.5; 0 keeps the triangle count near the remesh's)
   --report FILE          write a JSON report (pairing, seam statistics, texel error per
                            output primitive, timings; schema in README.md), atomically
+  --depfile FILE         write a Make dependency file, "OUT: SCENE REMESH ..." naming every
+                           file read (inputs, external buffers and images), atomically
+  --preview FILE.png     write a PNG of the first material's base-colour texture with the
+                           output's UV triangles over it, green (0) to red (1 texel or more)
+                           by texel error, chart boundaries dark, the original's UVs faint
   --max-distance D       largest accepted distance from a remesh vertex to the original, in
                            world units, finite and >= 0 (default: 5% of the original's
                            bounding-box diagonal)
@@ -58,11 +69,26 @@ Options:
   --pair A=B             pair the remesh node or mesh named A with the original node or mesh
                            named B (repeatable; default: pair by name, order, then geometry)
   --allow-external-uris  allow absolute URIs and URIs outside the input's folder (default: off)
-  --no-optimize          skip meshoptimizer vertex cache / fetch ordering (default: optimize)
+  --no-optimize          skip meshoptimizer vertex welding, cache / overdraw / fetch ordering
+                           (default: optimize)
+  --normals M            keep | compute (default: keep): keep the remesh's normals (smooth
+                           area-weighted normals are computed when it has none), or always
+                           compute them
+  -noq                   no quantization: float positions, normals and UVs (default: quantize
+                           with KHR_mesh_quantization, like gltfpack)
+  -vp N                  position bits, an integer from 1 to 16 (default: 14)
+  -vt N                  UV bits, an integer from 1 to 16 (default: the fewest whose step is
+                           at most 1/8 texel of the material's largest texture; floats when
+                           that needs more than 16)
+  -vn N                  normal bits, an integer from 1 to 16 (default: 8)
+  -c                     compress vertex and index buffers (EXT_meshopt_compression)
   -v, --verbose          also print the pairing, stage timings and seam statistics
-  -q, --quiet            print nothing but errors (no warnings, no summary)
+  -q, --quiet            print nothing but errors (no warnings, no summary, no progress)
   -h, --help             print this help and exit
   --version              print the version and exit
+
+A progress bar is drawn on stderr when stderr is a terminal and the work takes more than
+a second.
 
 Exit codes:
   0  success
@@ -73,7 +99,7 @@ Exit codes:
 )";
 
 struct Args {
-  std::string scene, remesh, output, report;
+  std::string scene, remesh, output, report, depfile, preview;
   uvp::ConvertOptions options;
   bool verbose = false, quiet = false, help = false, version = false;
 };
@@ -148,6 +174,20 @@ std::string parseArgs(int argc, char** argv, Args& a) {
     } else if (name == "--no-optimize") {
       if (!flag()) return name + " takes no value";
       a.options.optimize = false;
+    } else if (name == "--normals") {
+      if (!value(v)) return name + " needs a value: keep or compute";
+      if (v == "keep") a.options.computeNormals = false;
+      else if (v == "compute") a.options.computeNormals = true;
+      else return "--normals '" + v + "': expected keep or compute";
+    } else if (name == "-noq") {
+      a.options.write.quantize = false;
+    } else if (name == "-c") {
+      a.options.write.compress = true;
+    } else if (name == "-vp" || name == "-vt" || name == "-vn") {
+      long n = 0;
+      if (!value(v)) return name + " needs a number of bits";
+      if (!parseInt(v, n) || n < 1 || n > 16) return name + " '" + v + "': expected an integer from 1 to 16";
+      (name == "-vp" ? a.options.write.positionBits : name == "-vt" ? a.options.write.uvBits : a.options.write.normalBits) = int(n);
     } else if (name == "--allow-external-uris") {
       if (!flag()) return name + " takes no value";
       a.options.load.allowExternalUris = true;
@@ -180,6 +220,12 @@ std::string parseArgs(int argc, char** argv, Args& a) {
     } else if (name == "--report") {
       if (!value(v) || v.empty()) return name + " needs a file name";
       a.report = v;
+    } else if (name == "--depfile") {
+      if (!value(v) || v.empty()) return name + " needs a file name";
+      a.depfile = v;
+    } else if (name == "--preview") {
+      if (!value(v) || v.empty()) return name + " needs a file name";
+      a.preview = v;
     } else if (name == "--max-distance") {
       double d = 0;
       if (!value(v)) return name + " needs a distance";
@@ -265,8 +311,113 @@ void printVerbose(const Args& a, const uvp::ConvertReport& r) {
   (void)a;
 }
 
+// Writes `text` to `path` through a temporary file in the same folder and a rename.
+bool writeAtomically(const std::string& path, const std::string& text) {
+  const std::string tmp = path + ".tmp-" + std::to_string(getpid());
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    out << text;
+    out.close();
+    if (!out) {
+      std::remove(tmp.c_str());
+      return false;
+    }
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+    std::remove(tmp.c_str());
+    return false;
+  }
+  return true;
+}
+
+// A file name as a Make rule word: spaces and '#' escaped with a backslash (and the backslashes
+// right before them doubled), '$' as '$$'.
+std::string makeEscape(const std::string& path) {
+  std::string out;
+  size_t backslashes = 0;
+  for (char c : path) {
+    if (c == ' ' || c == '\t' || c == '#') {
+      out.append(backslashes, '\\');
+      out += '\\';
+    }
+    backslashes = c == '\\' ? backslashes + 1 : 0;
+    if (c == '$') out += '$';
+    out += c;
+  }
+  return out;
+}
+
+// "OUT: IN1 IN2 ..." and an empty rule per input (like gcc -MP), so that a deleted or renamed
+// input makes the output out of date instead of stopping make.
+std::string depfileText(const std::string& output, const std::vector<std::string>& filesRead) {
+  std::vector<std::string> inputs;
+  for (const std::string& f : filesRead)
+    if (std::find(inputs.begin(), inputs.end(), f) == inputs.end()) inputs.push_back(f);
+  std::string text = makeEscape(output) + ":";
+  for (const std::string& f : inputs) text += " \\\n " + makeEscape(f);
+  text += "\n";
+  for (const std::string& f : inputs) text += "\n" + makeEscape(f) + ":\n";
+  return text;
+}
+
+// The progress bar: drawn on stderr (a terminal) from a ticker thread, first after one second.
+class ProgressBar {
+ public:
+  explicit ProgressBar(bool enabled) : enabled_(enabled), start_(Clock::now()) {
+    if (enabled_) ticker_ = std::thread([this] { tick(); });
+  }
+  ~ProgressBar() { stop(); }
+  void update(const char* stage, double fraction) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    stage_ = stage;
+    fraction_ = fraction;
+  }
+  // Clears the bar; call before printing anything else.
+  void stop() {
+    if (!enabled_) return;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      done_ = true;
+    }
+    wake_.notify_all();
+    if (ticker_.joinable()) ticker_.join();
+    if (shown_) std::fputs("\r\033[K", stderr);
+    std::fflush(stderr);
+    enabled_ = false;
+  }
+
+ private:
+  using Clock = std::chrono::steady_clock;
+  void tick() {
+    std::unique_lock<std::mutex> lock(mutex_);
+    while (!done_) {
+      wake_.wait_for(lock, std::chrono::milliseconds(100));
+      if (done_) break;
+      const double elapsed = std::chrono::duration<double>(Clock::now() - start_).count();
+      if (elapsed < 1.0) continue;
+      constexpr int kWidth = 30;
+      const int filled = int(std::clamp(fraction_, 0.0, 1.0) * kWidth + 0.5);
+      std::string bar(size_t(filled), '#');
+      bar.append(size_t(kWidth - filled), '-');
+      std::fprintf(stderr, "\r%s [%s] %3d%% %-8s %.1f s\033[K", kProgram, bar.c_str(), int(fraction_ * 100 + 0.5),
+                   stage_.c_str(), elapsed);
+      std::fflush(stderr);
+      shown_ = true;
+    }
+  }
+  bool enabled_;
+  Clock::time_point start_;
+  std::thread ticker_;
+  std::mutex mutex_;
+  std::condition_variable wake_;
+  std::string stage_ = "load";
+  double fraction_ = 0;
+  bool done_ = false, shown_ = false;
+};
+
 int run(int argc, char** argv) {
   Args a;
+  a.options.write.quantize = true;  // like gltfpack; -noq turns it off
   if (std::string err = parseArgs(argc, argv, a); !err.empty()) return usage(err);
   if (a.help) {
     std::fputs(kHelp, stdout);
@@ -280,12 +431,23 @@ int run(int argc, char** argv) {
     return usage("the output '" + a.output + "' would overwrite an input");
   if (!a.report.empty() && (samePath(a.report, a.scene) || samePath(a.report, a.remesh) || samePath(a.report, a.output)))
     return usage("the report '" + a.report + "' would overwrite an input or the output");
+  for (const std::string* extra : {&a.depfile, &a.preview})
+    if (!extra->empty() && (samePath(*extra, a.scene) || samePath(*extra, a.remesh) || samePath(*extra, a.output) ||
+                            (!a.report.empty() && samePath(*extra, a.report))))
+      return usage("'" + *extra + "' would overwrite an input, the output or the report");
+  if (!a.depfile.empty() && !a.preview.empty() && samePath(a.depfile, a.preview))
+    return usage("--depfile and --preview name the same file");
 
-  uvp::ConvertReport report;
-  const uvp::Status status = uvp::convertFiles(a.scene, a.remesh, a.output, a.options, report);
+  ProgressBar progress(!a.quiet && isatty(STDERR_FILENO) == 1);
+  a.options.progress = [&progress](const char* stage, double fraction) { progress.update(stage, fraction); };
+  uvp::ConvertResult result;
+  const uvp::Status status = uvp::convertFiles(a.scene, a.remesh, a.output, a.options, result);
+  progress.stop();
+  const uvp::ConvertReport& report = result.report;
+  // A failure is one line on stderr: the warnings gathered before it are not printed.
+  if (!status) return fail(status.kind, status.message);
   if (!a.quiet)
     for (const auto& w : report.warnings) std::fprintf(stderr, "%s: warning: %s\n", kProgram, w.c_str());
-  if (!status) return fail(status.kind, status.message);
   if (!a.report.empty()) {
     // Written like the output: to a temporary file, then renamed.
     const std::string tmp = a.report + ".tmp-" + std::to_string(getpid());
@@ -303,6 +465,15 @@ int run(int argc, char** argv) {
       return fail(uvp::ErrorKind::OutputFailed, a.report + ": cannot write the report");
     }
   }
+  if (!a.preview.empty()) {
+    uvp::PreviewImage image;
+    if (uvp::Status s = uvp::renderPreview(result.original, result.primitives, result.sampleErrors, {}, image); !s)
+      return fail(s.kind, a.preview + ": " + s.message);
+    if (uvp::Status s = uvp::writePreviewPng(a.preview, image); !s) return fail(s.kind, s.message);
+  }
+  // Last, so that make sees it only with a complete output.
+  if (!a.depfile.empty() && !writeAtomically(a.depfile, depfileText(a.output, report.filesRead)))
+    return fail(uvp::ErrorKind::OutputFailed, a.depfile + ": cannot write the dependency file");
   if (a.quiet) return 0;
 
   if (a.verbose) printVerbose(a, report);

@@ -1,0 +1,215 @@
+// Quantization and meshopt compression helpers (pack.h).
+#include "pack.h"
+
+#include <meshoptimizer.h>
+#include <stb/stb_image.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <limits>
+
+namespace uvp {
+namespace detail {
+
+PositionQuantization positionQuantization(const glm::dvec3& lo, const glm::dvec3& hi, int bits) {
+  PositionQuantization q;
+  q.bits = bits;
+  q.offset = lo;
+  const double extent = std::max({hi.x - lo.x, hi.y - lo.y, hi.z - lo.z});
+  const double levels = double((1u << bits) - 1u);
+  q.scale = extent > 0.0 && std::isfinite(extent) ? extent / levels : 1.0;
+  // The float the node transform stores is what a renderer multiplies by.
+  q.scale = double(float(q.scale));
+  if (q.scale <= 0.0) q.scale = 1.0;
+  return q;
+}
+
+uint16_t quantizePosition(double value, double offset, const PositionQuantization& q) {
+  const double levels = double((1u << q.bits) - 1u);
+  const double v = std::round((value - offset) / q.scale);
+  return uint16_t(std::clamp(v, 0.0, levels));
+}
+
+void quantizeNormal(const glm::dvec3& nIn, int bits, int16_t out[3]) {
+  glm::dvec3 n = nIn;
+  const double len = glm::length(n);
+  n = (std::isfinite(len) && len > 1e-300) ? n / len : glm::dvec3(0.0, 0.0, 1.0);
+  const int levels = (1 << (bits - 1)) - 1;  // 127 for 8 bits
+  const int storage = bits <= 8 ? 127 : 32767;
+  // Search the lattice around n * levels for the closest direction whose stored length is unit
+  // within the validator's tolerance (the plain rounding can be 0.7% off at 8 bits).
+  const glm::dvec3 base = glm::floor(n * double(levels));
+  double best = std::numeric_limits<double>::max();
+  int bestC[3] = {0, 0, storage};
+  for (int dx = -1; dx <= 2; ++dx)
+    for (int dy = -1; dy <= 2; ++dy)
+      for (int dz = -1; dz <= 2; ++dz) {
+        const glm::dvec3 qv = base + glm::dvec3(dx, dy, dz);
+        if (glm::any(glm::greaterThan(glm::abs(qv), glm::dvec3(levels)))) continue;
+        int c[3];
+        glm::dvec3 decoded;
+        for (int k = 0; k < 3; ++k) {
+          c[k] = int(std::lround(qv[k] * storage / levels));
+          decoded[k] = std::max(double(c[k]) / storage, -1.0);
+        }
+        const double dl = glm::length(decoded);
+        if (dl <= 0.0) continue;
+        const double angle = 1.0 - glm::dot(decoded / dl, n);
+        const double lenErr = std::abs(dl - 1.0);
+        const double score = angle + (lenErr > 0.004 ? 1.0 + lenErr : 0.0);
+        if (score < best) {
+          best = score;
+          std::copy(c, c + 3, bestC);
+        }
+      }
+  for (int k = 0; k < 3; ++k) out[k] = int16_t(bestC[k]);
+}
+
+int uvBitsFor(const glm::dvec2& range, const glm::dvec2& texels) {
+  int bits = 1;
+  for (int a = 0; a < 2; ++a) {
+    const double steps = 8.0 * texels[a] * range[a];  // steps needed over the range
+    if (!(steps > 1.0)) continue;
+    bits = std::max(bits, int(std::ceil(std::log2(steps + 1.0) - 1e-12)));
+  }
+  return std::min(bits, 31);
+}
+
+UvQuantization uvQuantization(const glm::dvec2& lo, const glm::dvec2& hi, int bits) {
+  UvQuantization q;
+  q.quantized = true;
+  q.bits = bits;
+  q.offset = lo;
+  const double levels = double((1u << bits) - 1u);
+  for (int a = 0; a < 2; ++a) {
+    const double range = hi[a] - lo[a];
+    // q / 65535 spans [0, levels / 65535]: scale maps that back onto the range.
+    q.scale[a] = range > 0.0 ? range * 65535.0 / levels : 1.0;
+  }
+  return q;
+}
+
+uint16_t quantizeUv(double value, int axis, const UvQuantization& q) {
+  const double levels = double((1u << q.bits) - 1u);
+  const double range = q.scale[axis] * levels / 65535.0;
+  const double t = range > 0.0 ? (value - q.offset[axis]) / range : 0.0;
+  const double step = std::round(std::clamp(t, 0.0, 1.0) * levels);
+  // Stored so that stored / 65535 * scale = step / levels * range.
+  return uint16_t(step);
+}
+
+nlohmann::json composeTextureTransform(const nlohmann::json* existing, const UvQuantization& q) {
+  // T_e = Translate(o) * Rotate(r) * Scale(s); D = Translate(od) * Scale(sd).
+  // T_e * D = Translate(o + R(s * od)) * Rotate(r) * Scale(s * sd)  (diagonal scales commute).
+  double o[2] = {0.0, 0.0}, s[2] = {1.0, 1.0}, r = 0.0;
+  nlohmann::json out = nlohmann::json::object();
+  if (existing && existing->is_object()) {
+    out = *existing;
+    auto pair = [&](const char* key, double* v) {
+      auto it = existing->find(key);
+      if (it == existing->end() || !it->is_array() || it->size() != 2 || !(*it)[0].is_number() || !(*it)[1].is_number())
+        return;
+      v[0] = (*it)[0].get<double>();
+      v[1] = (*it)[1].get<double>();
+    };
+    pair("offset", o);
+    pair("scale", s);
+    if (auto it = existing->find("rotation"); it != existing->end() && it->is_number()) r = it->get<double>();
+  }
+  // The rotation as the reader applies it (rows [cos sin; -sin cos], KhronosGroup/glTF#1563).
+  const double c = std::cos(r), sn = std::sin(r);
+  const double x = s[0] * q.offset.x, y = s[1] * q.offset.y;
+  out["offset"] = {o[0] + c * x + sn * y, o[1] - sn * x + c * y};
+  out["scale"] = {s[0] * q.scale.x, s[1] * q.scale.y};
+  return out;
+}
+
+static uint32_t readU32(const unsigned char* p) {
+  return uint32_t(p[0]) | uint32_t(p[1]) << 8 | uint32_t(p[2]) << 16 | uint32_t(p[3]) << 24;
+}
+
+void encodedImageSize(const std::vector<unsigned char>& bytes, int& width, int& height) {
+  width = height = 0;
+  const unsigned char* p = bytes.data();
+  const size_t n = bytes.size();
+  if (n == 0) return;
+  int w = 0, h = 0, comp = 0;
+  if (n <= size_t(std::numeric_limits<int>::max()) && stbi_info_from_memory(p, int(n), &w, &h, &comp)) {
+    width = w;
+    height = h;
+    return;
+  }
+  static const unsigned char kKtx2[12] = {0xAB, 'K', 'T', 'X', ' ', '2', '0', 0xBB, '\r', '\n', 0x1A, '\n'};
+  uint64_t w64 = 0, h64 = 0;
+  if (n >= 28 && std::memcmp(p, kKtx2, 12) == 0) {
+    w64 = readU32(p + 20);
+    h64 = readU32(p + 24);
+  } else if (n >= 30 && std::memcmp(p, "RIFF", 4) == 0 && std::memcmp(p + 8, "WEBP", 4) == 0) {
+    const unsigned char* d = p + 20;
+    if (std::memcmp(p + 12, "VP8 ", 4) == 0 && d[3] == 0x9D && d[4] == 0x01 && d[5] == 0x2A) {
+      w64 = (d[6] | d[7] << 8) & 0x3FFF;
+      h64 = (d[8] | d[9] << 8) & 0x3FFF;
+    } else if (std::memcmp(p + 12, "VP8L", 4) == 0 && d[0] == 0x2F) {
+      const uint32_t b = readU32(d + 1);
+      w64 = (b & 0x3FFF) + 1;
+      h64 = ((b >> 14) & 0x3FFF) + 1;
+    } else if (std::memcmp(p + 12, "VP8X", 4) == 0) {
+      w64 = (d[4] | d[5] << 8 | d[6] << 16) + 1;
+      h64 = (d[7] | d[8] << 8 | d[9] << 16) + 1;
+    }
+  }
+  if (w64 > 0 && h64 > 0 && w64 <= 1u << 30 && h64 <= 1u << 30) {
+    width = int(w64);
+    height = int(h64);
+  }
+}
+
+std::vector<unsigned char> encodeAttributes(const unsigned char* data, size_t count, size_t stride) {
+  std::vector<unsigned char> out(meshopt_encodeVertexBufferBound(count, stride));
+  out.resize(meshopt_encodeVertexBuffer(out.data(), out.size(), data, count, stride));
+  return out;
+}
+
+std::vector<unsigned char> encodeTriangles(const std::vector<uint32_t>& indices, size_t vertexCount) {
+  std::vector<unsigned char> out(meshopt_encodeIndexBufferBound(indices.size(), vertexCount));
+  out.resize(meshopt_encodeIndexBuffer(out.data(), out.size(), indices.data(), indices.size()));
+  return out;
+}
+
+std::string decodeMeshopt(const unsigned char* data, size_t size, size_t count, size_t stride,
+                          const std::string& mode, const std::string& filter, unsigned char* out) {
+  int rc = 0;
+  if (mode == "ATTRIBUTES") {
+    if (stride == 0 || stride % 4 != 0 || stride > 256) return "ATTRIBUTES byteStride must be a multiple of 4 up to 256";
+    rc = meshopt_decodeVertexBuffer(out, count, stride, data, size);
+  } else if (mode == "TRIANGLES") {
+    if (stride != 2 && stride != 4) return "TRIANGLES byteStride must be 2 or 4";
+    if (count % 3 != 0) return "TRIANGLES count must be a multiple of 3";
+    rc = meshopt_decodeIndexBuffer(out, count, stride, data, size);
+  } else if (mode == "INDICES") {
+    if (stride != 2 && stride != 4) return "INDICES byteStride must be 2 or 4";
+    rc = meshopt_decodeIndexSequence(out, count, stride, data, size);
+  } else {
+    return "unknown mode '" + mode + "'";
+  }
+  if (rc != 0) return "the compressed data is malformed (meshoptimizer error " + std::to_string(rc) + ")";
+  if (filter == "NONE" || filter.empty()) return "";
+  if (mode != "ATTRIBUTES") return "filter " + filter + " needs mode ATTRIBUTES";
+  if (filter == "OCTAHEDRAL") {
+    if (stride != 4 && stride != 8) return "OCTAHEDRAL byteStride must be 4 or 8";
+    meshopt_decodeFilterOct(out, count, stride);
+  } else if (filter == "QUATERNION") {
+    if (stride != 8) return "QUATERNION byteStride must be 8";
+    meshopt_decodeFilterQuat(out, count, stride);
+  } else if (filter == "EXPONENTIAL") {
+    if (stride % 4 != 0) return "EXPONENTIAL byteStride must be a multiple of 4";
+    meshopt_decodeFilterExp(out, count, stride);
+  } else {
+    return "unsupported filter '" + filter + "'";
+  }
+  return "";
+}
+
+}  // namespace detail
+}  // namespace uvp

@@ -1,0 +1,187 @@
+// The glTF-level library calls engines use: convertBuffers, the progress callback, the preview.
+#include <doctest/doctest.h>
+#include <stb/stb_image.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <string>
+#include <vector>
+
+#include "uvpreserve/convert.h"
+#include "uvpreserve/preview.h"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::vector<unsigned char> readBytes(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+const fs::path kScene = fs::path(UVP_SOURCE_DIR) / "assets" / "sample_scene.glb";
+const fs::path kRemesh = fs::path(UVP_SOURCE_DIR) / "assets" / "sample_remesh.glb";
+
+fs::path freshDir(const std::string& name) {
+  fs::path dir = fs::path(UVP_CLI).parent_path() / "test-tmp" / name;
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir;
+}
+
+struct ProgressLog {
+  std::vector<std::string> stages;
+  std::vector<double> fractions;
+  void attach(uvp::ConvertOptions& o) {
+    o.progress = [this](const char* stage, double f) {
+      stages.emplace_back(stage);
+      fractions.push_back(f);
+    };
+  }
+  void checkComplete() const {
+    REQUIRE(!fractions.empty());
+    CHECK(stages.front() == "load");
+    CHECK(fractions.front() == 0.0);
+    CHECK(stages.back() == "done");
+    CHECK(fractions.back() == 1.0);
+    for (size_t i = 1; i < fractions.size(); ++i) CHECK(fractions[i] >= fractions[i - 1]);
+    for (const char* s : {"pair", "transfer", "optimize", "quality"})
+      CHECK_MESSAGE(std::find(stages.begin(), stages.end(), s) != stages.end(), s);
+  }
+};
+
+}  // namespace
+
+TEST_CASE("library: convertBuffers gives the same GLB bytes as convertFiles") {
+  const std::vector<unsigned char> scene = readBytes(kScene), remesh = readBytes(kRemesh);
+  REQUIRE(!scene.empty());
+  uvp::ConvertOptions options;
+  options.transfer.threads = 2;
+  ProgressLog log;
+  log.attach(options);
+  std::vector<unsigned char> glb;
+  uvp::ConvertReport report;
+  const uvp::Status s = uvp::convertBuffers(scene.data(), scene.size(), remesh.data(), remesh.size(), options, glb, report);
+  REQUIRE_MESSAGE(s.ok(), s.message);
+  log.checkComplete();
+  CHECK(report.filesRead.empty());
+  CHECK(report.outputPrimitives == 1);
+  CHECK(report.qualityMeasured);
+  CHECK(report.quality.median < 0.1);
+  REQUIRE(glb.size() > 12);
+  CHECK(std::string(glb.begin(), glb.begin() + 4) == "glTF");
+
+  const fs::path dir = freshDir("library-buffers");
+  uvp::ConvertOptions fileOptions;
+  fileOptions.transfer.threads = 2;
+  ProgressLog fileLog;
+  fileLog.attach(fileOptions);
+  uvp::ConvertResult result;
+  const uvp::Status f = uvp::convertFiles(kScene.string(), kRemesh.string(), (dir / "out.glb").string(), fileOptions, result);
+  REQUIRE_MESSAGE(f.ok(), f.message);
+  fileLog.checkComplete();
+  CHECK(readBytes(dir / "out.glb") == glb);
+  CHECK(result.report.filesRead.size() == 2);
+  REQUIRE(result.sampleErrors.size() == result.primitives.size());
+  for (size_t i = 0; i < result.primitives.size(); ++i)
+    CHECK(result.sampleErrors[i].size() == result.primitives[i].indices.size() / 3 * 4);
+}
+
+TEST_CASE("library: convertBuffers reports bad input and refuses external URIs") {
+  const std::vector<unsigned char> remesh = readBytes(kRemesh);
+  std::vector<unsigned char> glb{1, 2, 3};
+  uvp::ConvertReport report;
+  const std::string garbage = "not a glTF file at all";
+  uvp::Status s = uvp::convertBuffers(reinterpret_cast<const unsigned char*>(garbage.data()), garbage.size(),
+                                      remesh.data(), remesh.size(), {}, glb, report);
+  CHECK(s.kind == uvp::ErrorKind::InvalidInput);
+  CHECK(s.message.find("scene buffer") != std::string::npos);
+  CHECK(glb.empty());
+
+  const std::string external =
+      R"({"asset":{"version":"2.0"},"buffers":[{"uri":"scene.bin","byteLength":36}],"bufferViews":[{"buffer":0,"byteLength":36}],)"
+      R"("accessors":[{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3","min":[0,0,0],"max":[1,1,0]}],)"
+      R"("meshes":[{"primitives":[{"attributes":{"POSITION":0}}]}],"nodes":[{"mesh":0}],"scenes":[{"nodes":[0]}]})";
+  s = uvp::convertBuffers(reinterpret_cast<const unsigned char*>(external.data()), external.size(), remesh.data(),
+                          remesh.size(), {}, glb, report);
+  CHECK(s.kind == uvp::ErrorKind::InvalidInput);
+  CHECK(glb.empty());
+}
+
+TEST_CASE("preview: draws the output triangles over the decoded texture coloured by error") {
+  uvp::ConvertOptions options;
+  options.transfer.threads = 2;
+  uvp::ConvertResult result;
+  REQUIRE(uvp::convertScenes(kScene.string(), kRemesh.string(), options, result).ok());
+  uvp::PreviewImage image;
+  uvp::PreviewOptions po;
+  po.maxSize = 512;  // the texture's own size: one pixel per texel
+  REQUIRE(uvp::renderPreview(result.original, result.primitives, result.sampleErrors, po, image).ok());
+  CHECK(image.width == 512);
+  CHECK(image.height == 512);
+  CHECK(image.textureDecoded);
+  CHECK(image.material == 0);
+  size_t triangles = 0;
+  for (const auto& p : result.primitives) triangles += p.indices.size() / 3;
+  CHECK(image.trianglesDrawn == triangles);
+
+  // The pixel at the UV centroid of a well-transferred triangle is green over the texture; with
+  // every error set to 100 texels it turns red.
+  const uvp::OutputPrimitive& p = result.primitives[0];
+  size_t good = SIZE_MAX;
+  for (size_t t = 0; t < p.indices.size() / 3 && good == SIZE_MAX; ++t) {
+    double e = 0;
+    for (int k = 0; k < 4; ++k) e = std::max(e, result.sampleErrors[0][4 * t + size_t(k)]);
+    glm::vec2 a = p.uvs[p.indices[3 * t]], b = p.uvs[p.indices[3 * t + 1]], c = p.uvs[p.indices[3 * t + 2]];
+    const double area = std::abs((b.x - a.x) * (c.y - a.y) - (b.y - a.y) * (c.x - a.x)) * 512 * 512 / 2;
+    if (e < 0.05 && area > 12) good = t;
+  }
+  REQUIRE(good != SIZE_MAX);
+  const glm::vec2 centroid =
+      (p.uvs[p.indices[3 * good]] + p.uvs[p.indices[3 * good + 1]] + p.uvs[p.indices[3 * good + 2]]) / 3.0f;
+  auto pixel = [&](const uvp::PreviewImage& im) {
+    const int x = int(centroid.x * float(im.width)), y = int(centroid.y * float(im.height));
+    return &im.rgba[(size_t(y) * size_t(im.width) + size_t(x)) * 4];
+  };
+  const unsigned char* g = pixel(image);
+  CHECK(int(g[1]) > int(g[0]) + 20);
+
+  std::vector<std::vector<double>> bad = result.sampleErrors;
+  for (auto& v : bad) std::fill(v.begin(), v.end(), 100.0);
+  uvp::PreviewImage red;
+  REQUIRE(uvp::renderPreview(result.original, result.primitives, bad, po, red).ok());
+  const unsigned char* r = pixel(red);
+  CHECK(int(r[0]) > int(r[1]) + 20);
+
+  unsigned char rgb[3];
+  uvp::previewErrorColour(0.0, 1.0, rgb);
+  CHECK((rgb[1] > rgb[0] && rgb[1] > rgb[2]));
+  uvp::previewErrorColour(1.0, 1.0, rgb);
+  CHECK((rgb[0] > rgb[1] && rgb[0] > rgb[2]));
+  uvp::previewErrorColour(INFINITY, 1.0, rgb);
+  CHECK(rgb[0] > rgb[1]);
+
+  // Mismatched errors and a material out of range are refused; the PNG round-trips.
+  CHECK(uvp::renderPreview(result.original, result.primitives, {{1.0}}, po, red).kind == uvp::ErrorKind::InvalidInput);
+  po.material = 7;
+  CHECK(uvp::renderPreview(result.original, result.primitives, {}, po, red).kind == uvp::ErrorKind::InvalidInput);
+  std::vector<unsigned char> png;
+  REQUIRE(uvp::encodePreviewPng(image, png).ok());
+  int w = 0, h = 0, comp = 0;
+  REQUIRE(stbi_info_from_memory(png.data(), int(png.size()), &w, &h, &comp));
+  CHECK(w == 512);
+  CHECK(h == 512);
+}
+
+TEST_CASE("preview: the bundled sample's preview is committed and small") {
+  const fs::path png = fs::path(UVP_SOURCE_DIR) / "assets" / "sample_preview.png";
+  REQUIRE(fs::exists(png));
+  CHECK(fs::file_size(png) < 500 * 1000);
+  const std::vector<unsigned char> bytes = readBytes(png);
+  int w = 0, h = 0, comp = 0;
+  REQUIRE(stbi_info_from_memory(bytes.data(), int(bytes.size()), &w, &h, &comp));
+  CHECK(w == 1024);
+  CHECK(h == 1024);
+}

@@ -1,0 +1,265 @@
+// Issue 4: per-primitive optimisation (weld, cache, overdraw, fetch, normals), quantization
+// (KHR_mesh_quantization) and compression (EXT_meshopt_compression), on small meshes and on the
+// shared cases, measured by loading the written outputs back.
+#include <doctest/doctest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <map>
+#include <set>
+#include <tuple>
+
+#include "optimize.h"
+#include "pack.h"
+#include "uvpreserve/convert.h"
+#include "uvpreserve/quality.h"
+
+namespace fs = std::filesystem;
+using namespace uvp;
+
+namespace {
+
+// A unit cube with 24 vertices (4 per face, split by UV), 12 triangles, each face listed twice
+// over so that welding has identical vertices to merge.
+OutputPrimitive splitCube() {
+  OutputPrimitive p;
+  const glm::vec3 n[6] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+  for (int f = 0; f < 6; ++f) {
+    const glm::vec3 a = n[f], u = glm::vec3(a.y != 0 || a.z != 0 ? 1 : 0, a.x != 0 ? 1 : 0, 0) ,
+                    v = glm::cross(a, u);
+    const uint32_t base = uint32_t(p.positions.size());
+    const glm::vec2 uv0(float(f) / 6, 0);
+    for (int k = 0; k < 4; ++k) {
+      const float su = (k == 1 || k == 2) ? 1.f : -1.f, sv = k >= 2 ? 1.f : -1.f;
+      p.positions.push_back(0.5f * (a + su * u + sv * v));
+      p.uvs.push_back(uv0 + glm::vec2((su + 1) / 14, (sv + 1) / 2));  // charts apart
+    }
+    for (int copy = 0; copy < 2; ++copy)  // a duplicate of every vertex, to be welded
+      for (uint32_t k : {0u, 1u, 2u, 0u, 2u, 3u}) p.indices.push_back(base + k);
+  }
+  // Duplicate the vertex data: second copies referenced by the second half of each face's list.
+  const size_t n0 = p.positions.size();
+  for (size_t i = 0; i < n0; ++i) {
+    p.positions.push_back(p.positions[i]);
+    p.uvs.push_back(p.uvs[i]);
+  }
+  for (size_t t = 0; t < p.indices.size(); t += 12)
+    for (size_t k = 6; k < 12; ++k) p.indices[t + k] += uint32_t(n0);
+  // Orient every triangle outward (counter-clockwise seen from outside).
+  for (size_t t = 0; t < p.indices.size(); t += 3) {
+    const glm::vec3 a = p.positions[p.indices[t]], b = p.positions[p.indices[t + 1]], c = p.positions[p.indices[t + 2]];
+    if (glm::dot(glm::cross(b - a, c - a), a + b + c) < 0) std::swap(p.indices[t + 1], p.indices[t + 2]);
+  }
+  return p;
+}
+
+using Corner = std::tuple<float, float, float, float, float>;
+std::multiset<std::vector<Corner>> triangleSet(const OutputPrimitive& p) {
+  std::multiset<std::vector<Corner>> out;
+  for (size_t t = 0; t < p.indices.size(); t += 3) {
+    std::vector<Corner> tri;
+    for (int k = 0; k < 3; ++k) {
+      const uint32_t i = p.indices[t + size_t(k)];
+      tri.emplace_back(p.positions[i].x, p.positions[i].y, p.positions[i].z, p.uvs[i].x, p.uvs[i].y);
+    }
+    std::rotate(tri.begin(), std::min_element(tri.begin(), tri.end()), tri.end());  // keeps winding
+    out.insert(tri);
+  }
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE("optimize: welds identical vertices and keeps every triangle with its winding") {
+  OutputPrimitive p = splitCube();
+  const auto before = triangleSet(p);
+  REQUIRE(p.positions.size() == 48);
+  detail::optimizePrimitive(p);
+  CHECK(p.positions.size() == 24);  // the duplicates merged, the UV split kept
+  CHECK(p.uvs.size() == 24);
+  CHECK(triangleSet(p) == before);
+  const detail::MeshEfficiency e = detail::analyzeEfficiency(p.positions, p.indices);
+  CHECK(e.acmr <= 1.0);  // 24 vertices for 24 triangles
+}
+
+TEST_CASE("optimize: smooth normals are area-weighted and shared across UV seams") {
+  OutputPrimitive p = splitCube();
+  detail::computeSmoothNormals(p);
+  REQUIRE(p.normals.size() == p.positions.size());
+  std::map<std::tuple<float, float, float>, glm::vec3> byPosition;
+  for (size_t v = 0; v < p.positions.size(); ++v) {
+    CHECK(std::abs(glm::length(p.normals[v]) - 1.0f) < 1e-5f);
+    // A cube corner: the normal points out between its three faces.
+    CHECK(glm::dot(p.normals[v], glm::normalize(p.positions[v])) > 0.9f);
+    auto [it, fresh] = byPosition.emplace(std::make_tuple(p.positions[v].x, p.positions[v].y, p.positions[v].z), p.normals[v]);
+    if (!fresh) CHECK(it->second == p.normals[v]);  // bit-identical across the split
+  }
+  // Area weighting: a big and a small triangle sharing a vertex.
+  OutputPrimitive q;
+  q.positions = {{0, 0, 0}, {10, 0, 0}, {0, 10, 0}, {0, 0, 0}, {0, 0, 1}, {0, -1, 0}};
+  q.indices = {0, 1, 2, 3, 4, 5};
+  detail::computeSmoothNormals(q);
+  const glm::vec3 expected = glm::normalize(glm::vec3(0, 0, 100) + glm::vec3(1, 0, 0));
+  CHECK(glm::dot(q.normals[0], expected) > 0.99999f);
+  CHECK(q.normals[0] == q.normals[3]);
+}
+
+TEST_CASE("pack: quantized normals stay unit length and close in direction") {
+  for (int bits : {8, 10, 16}) {
+    double worst = 0;
+    for (int i = 0; i < 2000; ++i) {
+      const double z = -1.0 + 2.0 * (i + 0.5) / 2000.0, phi = i * 2.399963;
+      const glm::dvec3 n(std::sqrt(1 - z * z) * std::cos(phi), std::sqrt(1 - z * z) * std::sin(phi), z);
+      int16_t q[3];
+      detail::quantizeNormal(n, bits, q);
+      const double s = bits <= 8 ? 127.0 : 32767.0;
+      const glm::dvec3 d(q[0] / s, q[1] / s, q[2] / s);
+      CHECK(std::abs(glm::length(d) - 1.0) <= 0.004);
+      worst = std::max(worst, std::acos(std::min(1.0, glm::dot(glm::normalize(d), n))));
+    }
+    CAPTURE(bits);
+    CHECK(worst < (bits == 8 ? 0.02 : 0.002));  // radians
+  }
+}
+
+TEST_CASE("pack: UV bits follow the texture and the dequantization composes with a texture transform") {
+  // levels = 2^bits - 1 >= 8 * texels * range
+  CHECK(detail::uvBitsFor({1, 1}, {512, 512}) == 13);  // 4096 steps need 8191 levels
+  CHECK(detail::uvBitsFor({0.99, 0.5}, {512, 512}) == 12);
+  CHECK(detail::uvBitsFor({1, 1}, {4096, 4096}) == 16);
+  CHECK(detail::uvBitsFor({1, 0.25}, {256, 4096}) == 14);
+  CHECK(detail::uvBitsFor({4, 4}, {4096, 4096}) == 18);  // > 16: floats are kept
+  const detail::UvQuantization q = detail::uvQuantization({-0.5, 0.25}, {2.5, 1.25}, 13);
+  const nlohmann::json existing = {{"offset", {0.1, 0.2}}, {"rotation", 0.7}, {"scale", {2.0, 0.5}}, {"texCoord", 0}};
+  const nlohmann::json c = detail::composeTextureTransform(&existing, q);
+  CHECK(c["rotation"].get<double>() == 0.7);
+  CHECK(c["texCoord"].get<int>() == 0);
+  auto apply = [](const nlohmann::json& t, glm::dvec2 uv) {  // T * R * S (reader's rotation)
+    const double r = t.value("rotation", 0.0), c = std::cos(r), s = std::sin(r);
+    uv *= glm::dvec2(t["scale"][0].get<double>(), t["scale"][1].get<double>());
+    uv = glm::dvec2(c * uv.x + s * uv.y, -s * uv.x + c * uv.y);
+    return uv + glm::dvec2(t["offset"][0].get<double>(), t["offset"][1].get<double>());
+  };
+  for (const glm::dvec2 uv : {glm::dvec2(-0.5, 0.25), glm::dvec2(0.3, 1.0), glm::dvec2(2.5, 1.25)}) {
+    const double stored[2] = {double(detail::quantizeUv(uv.x, 0, q)), double(detail::quantizeUv(uv.y, 1, q))};
+    const glm::dvec2 decoded(stored[0] / 65535.0, stored[1] / 65535.0);
+    const glm::dvec2 viaComposed = apply(c, decoded);
+    const glm::dvec2 direct = apply(existing, q.offset + q.scale * decoded);
+    CHECK(glm::length(viaComposed - direct) < 1e-12);
+    CHECK(glm::length(q.offset + q.scale * decoded - uv) <= 0.5 * 3.0 / 8191 * 1.0001);  // half a step
+  }
+}
+
+namespace {
+
+// The world-space geometry of a loaded output as OutputPrimitives, its UVs mapped back into the
+// original's raw UV space (the output's material transform, then the original's inverse).
+std::vector<OutputPrimitive> asOutputs(const LoadedScene& loaded, const LoadedScene& original) {
+  std::vector<OutputPrimitive> out;
+  for (const MeshPrimitive& m : loaded.primitives) {
+    OutputPrimitive p;
+    p.positions = m.positions;
+    p.indices = m.indices;
+    p.material = m.material;
+    p.uvs = m.uvs;
+    if (m.material >= 0 && size_t(m.material) < loaded.materials.size() && size_t(m.material) < original.materials.size()) {
+      const glm::dmat3 toOriginal =
+          glm::inverse(original.materials[size_t(m.material)].textureTransform) * loaded.materials[size_t(m.material)].textureTransform;
+      for (glm::vec2& uv : p.uvs) uv = glm::vec2(toOriginal * glm::dvec3(uv, 1.0));
+    }
+    out.push_back(std::move(p));
+  }
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE("pack: on the shared cases compressed outputs decode to the uncompressed ones and quantized UVs stay within 0.1 texel p99") {
+  const fs::path cases = fs::path(UVP_SHARED_DIR) / "cases";
+  if (!fs::is_directory(cases)) {
+    MESSAGE("no shared cases at " << cases.string() << ": skipped");
+    return;
+  }
+  std::vector<std::string> names;
+  for (const auto& e : fs::directory_iterator(cases))
+    if (fs::exists(e.path() / "scene.glb") && fs::exists(e.path() / "remesh.glb")) names.push_back(e.path().filename().string());
+  std::sort(names.begin(), names.end());
+  CHECK(names.size() == 15);
+  for (const std::string& name : names) {
+    CAPTURE(name);
+    ConvertOptions options;
+    options.measureQuality = false;
+    ConvertResult r;
+    REQUIRE(convertScenes((cases / name / "scene.glb").string(), (cases / name / "remesh.glb").string(), options, r).ok());
+    LoadedScene loaded[4];  // -noq, default (quantized), -noq -c, -c
+    size_t bytes[4];
+    for (int k = 0; k < 4; ++k) {
+      WriteOptions w;
+      w.quantize = k % 2 == 1;
+      w.compress = k >= 2;
+      std::vector<unsigned char> glb;
+      REQUIRE(writeSceneGlbToMemory(r.original, r.remesh, r.primitives, w, glb).ok());
+      bytes[k] = glb.size();
+      const Status s = loadSceneFromMemory(glb.data(), glb.size(), "", name + ".glb", {}, loaded[k]);
+      REQUIRE_MESSAGE(s.ok(), s.message);
+    }
+    CHECK(bytes[1] < bytes[0]);
+    CHECK(bytes[3] < bytes[1]);
+    // Compression is lossless: -c decodes to exactly what the uncompressed file holds.
+    for (int k = 0; k < 2; ++k) {
+      REQUIRE(loaded[k + 2].primitives.size() == loaded[k].primitives.size());
+      for (size_t i = 0; i < loaded[k].primitives.size(); ++i) {
+        const MeshPrimitive &a = loaded[k].primitives[i], &b = loaded[k + 2].primitives[i];
+        // The index codec may rotate a triangle's corners (the winding stays).
+        REQUIRE(a.indices.size() == b.indices.size());
+        size_t rotatedWrong = 0;
+        for (size_t t = 0; t < a.indices.size(); t += 3) {
+          bool same = false;
+          for (int rot = 0; rot < 3 && !same; ++rot)
+            same = a.indices[t] == b.indices[t + size_t(rot)] && a.indices[t + 1] == b.indices[t + size_t(rot + 1) % 3] &&
+                   a.indices[t + 2] == b.indices[t + size_t(rot + 2) % 3];
+          rotatedWrong += same ? 0 : 1;
+        }
+        CHECK(rotatedWrong == 0);
+        CHECK(a.positions == b.positions);
+        CHECK(a.normals == b.normals);
+        CHECK(a.uvs == b.uvs);
+        CHECK(a.material == b.material);
+      }
+    }
+    // Quantized vs float geometry: positions within the 14-bit grid.
+    // The grid is per mesh (one per node), so the bound is the node's extent.
+    REQUIRE(loaded[1].primitives.size() == loaded[0].primitives.size());
+    std::map<std::string, std::pair<glm::vec3, glm::vec3>> nodeBounds;
+    for (const MeshPrimitive& a : loaded[0].primitives)
+      for (const glm::vec3& v : a.positions) {
+        auto [it, fresh] = nodeBounds.emplace(a.nodeName, std::make_pair(v, v));
+        it->second.first = glm::min(it->second.first, v);
+        it->second.second = glm::max(it->second.second, v);
+      }
+    for (size_t i = 0; i < loaded[0].primitives.size(); ++i) {
+      const MeshPrimitive &a = loaded[0].primitives[i], &b = loaded[1].primitives[i];
+      REQUIRE(a.positions.size() == b.positions.size());
+      const glm::vec3 size = nodeBounds[a.nodeName].second - nodeBounds[a.nodeName].first;
+      const float extent = std::max({size.x, size.y, size.z});
+      float worst = 0;
+      for (size_t v = 0; v < a.positions.size(); ++v) worst = std::max(worst, glm::length(a.positions[v] - b.positions[v]));
+      CHECK(worst <= extent / 16383.0f * 1.5f);
+    }
+    // UVs survive quantization: the quantized UVs on the -noq positions (same vertices, same
+    // order) are within 0.1 texel (p99) of the float UVs.
+    const TexelErrorStats noq = measureTexelError(r.original, asOutputs(loaded[0], r.original));
+    const std::vector<OutputPrimitive> quantized = asOutputs(loaded[1], r.original);
+    std::vector<OutputPrimitive> uvOnly = asOutputs(loaded[0], r.original);
+    for (size_t i = 0; i < uvOnly.size(); ++i) uvOnly[i].uvs = quantized[i].uvs;
+    const TexelErrorStats qUv = measureTexelError(r.original, uvOnly);
+    CHECK(qUv.p99 <= noq.p99 + 0.1);
+    // The whole quantized output (positions on the 14-bit grid too) is reported, not asserted:
+    // samples that the position grid moves across a seam of the original change its p99.
+    const TexelErrorStats q = measureTexelError(r.original, quantized);
+    MESSAGE(name << ": p99 -noq " << noq.p99 << "; quantized UVs on float positions " << qUv.p99
+                 << "; whole quantized output " << q.p99 << "; bytes -noq " << bytes[0] << " default " << bytes[1]
+                 << " -noq -c " << bytes[2] << " -c " << bytes[3]);
+  }
+}
