@@ -396,7 +396,9 @@ void writeGeneratedGlbs(const SourceSurface& s, const TargetMesh& t, const std::
 // ---------------------------------------------------------------------------------------------
 // Real cases: every primitive of each scene merged into one surface / mesh, in world space.
 // ---------------------------------------------------------------------------------------------
-void mergeScene(const LoadedScene& scene, SourceSurface& s) {
+// groupTextureSize receives, per group, the base-colour texture size of its material (2048 x 2048
+// without one), as convertScenes passes it to transferUVs.
+void mergeScene(const LoadedScene& scene, SourceSurface& s, std::vector<glm::dvec2>& groupTextureSize) {
   std::vector<int> groupMaterial;
   for (const MeshPrimitive& p : scene.primitives) {
     if (p.uvs.size() != p.positions.size()) continue;
@@ -408,6 +410,13 @@ void mergeScene(const LoadedScene& scene, SourceSurface& s) {
     s.uvs.insert(s.uvs.end(), p.uvs.begin(), p.uvs.end());
     for (uint32_t i : p.indices) s.indices.push_back(base + i);
     s.group.insert(s.group.end(), p.indices.size() / 3, group);
+  }
+  groupTextureSize.clear();
+  for (int m : groupMaterial) {
+    glm::dvec2 size(2048.0);
+    if (m >= 0 && size_t(m) < scene.materials.size() && scene.materials[size_t(m)].baseColorWidth > 0)
+      size = glm::dvec2(scene.materials[size_t(m)].baseColorWidth, scene.materials[size_t(m)].baseColorHeight);
+    groupTextureSize.push_back(size);
   }
 }
 
@@ -552,9 +561,11 @@ std::string ms(double s);
 
 // --profile: one configuration only, repeated, so a profiler sees nothing else (but the setup).
 int runProfile(const Options& opt, const SourceSurface& source, const TargetMesh& target,
-               const std::string& scenePath, const std::string& remeshPath) {
+               const std::vector<glm::dvec2>& textureSizes, const std::string& scenePath,
+               const std::string& remeshPath) {
   TransferOptions o;
   o.threads = 1;
+  o.groupTextureSize = textureSizes;
   const std::string& c = opt.profile;
   if (c == "linear") o.method = Method::PaperLinearScan;
   else if (c == "paper") o.method = Method::Paper;
@@ -589,6 +600,7 @@ int runCase(const Options& opt) {
   std::string scenePath, remeshPath;
   SourceSurface source;
   TargetMesh target;
+  std::vector<glm::dvec2> textureSizes = {glm::dvec2(1024.0)};  // the generated texture
   bool generated = name.rfind("gen_", 0) == 0;
   const auto t0 = Clock::now();
   if (generated) {
@@ -614,7 +626,7 @@ int runCase(const Options& opt) {
     LoadedScene o, r;
     if (Status s = loadScene(scenePath, {}, o); !s) die(s.message);
     if (Status s = loadScene(remeshPath, {}, r); !s) die(s.message);
-    mergeScene(o, source);
+    mergeScene(o, source, textureSizes);
     mergeScene(r, target);
     e.put("kind", "real");
     e.put("label", name);
@@ -627,7 +639,7 @@ int runCase(const Options& opt) {
   e.put("rssAfterSetup", double(peakRssKb()));
   std::fflush(stdout);
 
-  if (!opt.profile.empty()) return runProfile(opt, source, target, scenePath, remeshPath);
+  if (!opt.profile.empty()) return runProfile(opt, source, target, textureSizes, scenePath, remeshPath);
 
   auto progress = [&](const char* what) {
     std::fprintf(stderr, "  [%s] %s\n", name.c_str(), what);
@@ -647,6 +659,7 @@ int runCase(const Options& opt) {
   };
   TransferOptions base;
   base.threads = 1;
+  base.groupTextureSize = textureSizes;  // as convertScenes sets it
 
   const double scanWork = double(source.positions.size()) * double(target.positions.size());
   const bool bigScan = name == "gen_last_100k_120k";
