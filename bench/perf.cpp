@@ -892,7 +892,7 @@ std::string sourceState() {
   if (head.empty()) return "unknown (no git)";
   const std::string dirty =
       run("git -C '" + dir + "' status --porcelain -- src include 2>/dev/null | wc -l");
-  return "HEAD " + head + ", " + dirty + " uncommitted file(s) under src/ include/ at run time";
+  return "HEAD " + head + ", " + dirty + " uncommitted file(s) under src/ include/";
 }
 
 std::string loadAverage() {
@@ -972,6 +972,7 @@ int runParent(const Options& opt) {
   std::vector<CaseRun> runs;
   const auto start = Clock::now();
   const std::string loadBefore = loadAverage();
+  const std::string source = sourceState();
   for (const std::string& n : names) {
     std::fprintf(stderr, "uvp-perf: case %s (%.0f s so far)\n", n.c_str(), seconds(start, Clock::now()));
     std::vector<std::string> argv = {self, "--case", n, "--tmp", tmp, "--reps", std::to_string(opt.reps),
@@ -1018,7 +1019,9 @@ int runParent(const Options& opt) {
               "columns show it: about 1.0 for an unstarved 1-thread run, up to 2.0 for 2 threads).\n\n",
               opt.reps, std::thread::hardware_concurrency(), seconds(start, Clock::now()), loadBefore.c_str(),
               loadAverage().c_str());
-  std::printf("Source: %s (the library is linked in statically when uvp-perf is built).\n\n", sourceState().c_str());
+  std::printf("Source tree when the run started: %s. The library is linked in statically: the figures belong to the "
+              "tree as it was when uvp-perf was last built.\n\n",
+              source.c_str());
 
   // ---- sizes
   {
