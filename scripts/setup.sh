@@ -29,3 +29,8 @@ fi
 
 cmake -S . -B build -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build build -j"$(nproc)"
+
+# The AddressSanitizer + UndefinedBehaviorSanitizer build of the tests and the CLI. The main
+# build's CTest test sanitizers-asan-ubsan-hostile-input-subset (CMakeLists.txt) runs its hostile-input subset.
+cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DUVP_SANITIZE=ON >/dev/null
+cmake --build build-asan -j"$(nproc)" --target uvpreserve_tests gltf-uvpreserve

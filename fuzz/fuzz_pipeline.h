@@ -1,0 +1,136 @@
+// The pipeline fuzz_convert runs on one input, shared with tests/test_regressions.cpp (which
+// replays every input that ever crashed or hung through it): loadSceneFromMemory ->
+// pairPrimitives -> transferUVs -> writeSceneGlbToMemory -> read the output back. The fuzzed
+// bytes are one input; the bundled sample is the other. Byte 0 picks the role (bit 0: the fuzzed
+// file is the scene; bit 1: it is named .glb) and the transfer options (bits 2-7); the rest is
+// the file.
+#pragma once
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <iterator>
+#include <string>
+#include <vector>
+
+#include "uvpreserve/gltf.h"
+#include "uvpreserve/pairing.h"
+#include "uvpreserve/transfer.h"
+
+#ifndef UVP_SOURCE_DIR
+#define UVP_SOURCE_DIR "."
+#endif
+
+namespace uvp_fuzz {
+
+inline std::vector<unsigned char> readFile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::vector<unsigned char>(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+}
+
+inline const uvp::LoadedScene& fixedScene(bool scene) {
+  static uvp::LoadedScene original, remesh;
+  static bool loaded = false;
+  if (!loaded) {
+    const std::string assets = std::string(UVP_SOURCE_DIR) + "/assets/";
+    for (int k = 0; k < 2; ++k) {
+      const std::string name = assets + (k == 0 ? "sample_scene.glb" : "sample_remesh.glb");
+      const std::vector<unsigned char> bytes = readFile(name);
+      uvp::Status s = uvp::loadSceneFromMemory(bytes.data(), bytes.size(), "", name, {}, k == 0 ? original : remesh);
+      if (!s) {
+        std::fprintf(stderr, "fuzz_convert: cannot load %s: %s\n", name.c_str(), s.message.c_str());
+        std::abort();
+      }
+    }
+    loaded = true;
+  }
+  return scene ? original : remesh;
+}
+
+// The guard the CLI would trip anyway: keep each execution short.
+inline size_t workOf(const uvp::LoadedScene& s) {
+  size_t n = 0;
+  for (const auto& p : s.primitives) n += p.positions.size() + p.indices.size();
+  return n;
+}
+
+}  // namespace uvp_fuzz
+
+// Returns "" when the pipeline behaved (any input may be refused), else what went wrong.
+inline std::string runFuzzPipeline(const uint8_t* data, size_t size) {
+  if (size < 1) return "";
+  const uint8_t control = data[0];
+  const bool fuzzIsScene = (control & 1) != 0;
+  const bool named = (control & 2) != 0;  // pass the name as .glb (GLB expected) or .gltf
+  const std::string name = named ? "fuzz.glb" : "fuzz.gltf";
+
+  uvp::LoadedScene fuzzed;
+  // baseDir "" refuses every external URI: the fuzzer never opens files.
+  if (!uvp::loadSceneFromMemory(data + 1, size - 1, "", name, {}, fuzzed)) return "";
+  if (fuzzed.primitives.empty()) return "";
+  // Large inputs (mutants of the sample scene) are loaded and written but not transferred: a
+  // transfer against the sample takes a second under the sanitizers, and the small generated
+  // seeds cover the transfer code far faster.
+  const bool transfer = uvp_fuzz::workOf(fuzzed) <= 20000;
+
+  const uvp::LoadedScene& original = fuzzIsScene ? fuzzed : uvp_fuzz::fixedScene(true);
+  const uvp::LoadedScene& remesh = fuzzIsScene ? uvp_fuzz::fixedScene(false) : fuzzed;
+
+  const std::vector<uvp::Pairing> pairings = uvp::pairPrimitives(original.primitives, remesh.primitives, {});
+  uvp::TransferOptions options;
+  options.threads = 1;
+  options.method = (control >> 2) % 3 == 0 ? uvp::Method::Exact : (control >> 2) % 3 == 1 ? uvp::Method::Paper : uvp::Method::Exact;
+  options.seams = (control >> 4) % 3 == 0 ? uvp::Seams::Cut : (control >> 4) % 3 == 1 ? uvp::Seams::Split : uvp::Seams::Off;
+  options.fit = (control & 0x40) ? uvp::Fit::Point : uvp::Fit::L2;
+  options.refineTexels = (control & 0x80) ? 0.5 : 0.0;
+
+  std::vector<uvp::OutputPrimitive> outputs;
+  for (const uvp::Pairing& pairing : pairings) {
+    const uvp::MeshPrimitive& r = remesh.primitives[pairing.remesh];
+    uvp::OutputPrimitive out;
+    out.remeshNode = r.node;
+    out.remeshMesh = r.mesh;
+    out.remeshPrimitive = r.primitive;
+    out.worldFromLocal = r.worldFromLocal;
+    uvp::SourceSurface surface;
+    bool haveUVs = transfer && !pairing.originals.empty();
+    for (size_t oi : pairing.originals) {
+      const uvp::MeshPrimitive& o = original.primitives[oi];
+      if (o.uvs.size() != o.positions.size()) haveUVs = false;
+    }
+    if (haveUVs) {
+      for (size_t oi : pairing.originals) {
+        const uvp::MeshPrimitive& o = original.primitives[oi];
+        const uint32_t base = uint32_t(surface.positions.size());
+        surface.positions.insert(surface.positions.end(), o.positions.begin(), o.positions.end());
+        surface.uvs.insert(surface.uvs.end(), o.uvs.begin(), o.uvs.end());
+        for (uint32_t i : o.indices) surface.indices.push_back(base + i);
+      }
+      uvp::TargetMesh target;
+      target.positions = r.positions;
+      target.indices = r.indices;
+      if (r.normals.size() == r.positions.size()) target.normals = r.normals;
+      uvp::TransferResult tr;
+      if (uvp::transferUVs(surface, target, options, tr)) {
+        out.positions = tr.positions;
+        out.normals = tr.normals;
+        out.uvs = tr.uvs;
+        out.indices = tr.indices;
+        out.material = original.primitives[pairing.originals.front()].material;
+      }
+    }
+    if (out.indices.empty()) {
+      out.positions = r.positions;
+      out.indices = r.indices;
+    }
+    outputs.push_back(std::move(out));
+  }
+  std::vector<unsigned char> glb;
+  if (!uvp::writeSceneGlbToMemory(original, remesh, outputs, {}, glb)) return "";
+  // What we write must read back.
+  uvp::LoadedScene again;
+  if (uvp::Status s = uvp::loadSceneFromMemory(glb.data(), glb.size(), "", "out.glb", {}, again); !s) {
+    return "the output does not read back: " + s.message;
+  }
+  return "";
+}

@@ -1,0 +1,158 @@
+// Writes the small generated part of fuzz_convert's seed corpus into the folder given: tiny
+// .gltf (data URI) and .glb scenes with and without UVs, strips, sparse, quantized and node
+// graphs. Each file starts with fuzz_convert's control byte (see fuzz_convert.cpp).
+#include <cstdint>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+using nlohmann::json;
+
+namespace {
+
+std::string base64(const std::vector<unsigned char>& in) {
+  static const char* k = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  std::string out;
+  size_t i = 0;
+  for (; i + 2 < in.size(); i += 3) {
+    uint32_t v = uint32_t(in[i]) << 16 | uint32_t(in[i + 1]) << 8 | in[i + 2];
+    for (int s = 18; s >= 0; s -= 6) out += k[(v >> s) & 63];
+  }
+  if (i + 1 == in.size()) {
+    uint32_t v = uint32_t(in[i]) << 16;
+    out += k[(v >> 18) & 63];
+    out += k[(v >> 12) & 63];
+    out += "==";
+  } else if (i + 2 == in.size()) {
+    uint32_t v = uint32_t(in[i]) << 16 | uint32_t(in[i + 1]) << 8;
+    out += k[(v >> 18) & 63];
+    out += k[(v >> 12) & 63];
+    out += k[(v >> 6) & 63];
+    out += '=';
+  }
+  return out;
+}
+
+template <typename T>
+void append(std::vector<unsigned char>& out, const std::vector<T>& v) {
+  const size_t at = out.size();
+  out.resize(at + v.size() * sizeof(T));
+  std::memcpy(out.data() + at, v.data(), v.size() * sizeof(T));
+  while (out.size() % 4) out.push_back(0);
+}
+
+// A grid of n x n quads in the XY plane (z = height * x), with UVs when asked.
+json grid(int n, bool uvs, int mode, std::vector<unsigned char>& bin) {
+  std::vector<float> pos, uv;
+  std::vector<uint16_t> idx;
+  for (int y = 0; y <= n; ++y)
+    for (int x = 0; x <= n; ++x) {
+      pos.insert(pos.end(), {float(x) / n, float(y) / n, 0.1f * float(x * y) / (n * n)});
+      uv.insert(uv.end(), {float(x) / n, float(y) / n});
+    }
+  for (int y = 0; y < n; ++y)
+    for (int x = 0; x < n; ++x) {
+      uint16_t a = uint16_t(y * (n + 1) + x), b = uint16_t(a + 1), c = uint16_t(a + n + 1), d = uint16_t(c + 1);
+      idx.insert(idx.end(), {a, b, d, a, d, c});
+    }
+  json j;
+  j["asset"] = {{"version", "2.0"}};
+  const size_t posAt = bin.size();
+  append(bin, pos);
+  const size_t uvAt = bin.size();
+  append(bin, uv);
+  const size_t idxAt = bin.size();
+  append(bin, idx);
+  const size_t verts = pos.size() / 3;
+  j["bufferViews"] = json::array({{{"buffer", 0}, {"byteOffset", posAt}, {"byteLength", pos.size() * 4}},
+                                  {{"buffer", 0}, {"byteOffset", uvAt}, {"byteLength", uv.size() * 4}},
+                                  {{"buffer", 0}, {"byteOffset", idxAt}, {"byteLength", idx.size() * 2}}});
+  j["accessors"] = json::array(
+      {{{"bufferView", 0}, {"componentType", 5126}, {"count", verts}, {"type", "VEC3"},
+        {"min", {0, 0, 0}}, {"max", {1, 1, 0.1}}},
+       {{"bufferView", 1}, {"componentType", 5126}, {"count", verts}, {"type", "VEC2"}},
+       {{"bufferView", 2}, {"componentType", 5123}, {"count", idx.size()}, {"type", "SCALAR"}}});
+  json attributes = {{"POSITION", 0}};
+  if (uvs) attributes["TEXCOORD_0"] = 1;
+  json prim = {{"attributes", attributes}, {"indices", 2}, {"mode", mode}};
+  if (uvs) prim["material"] = 0;
+  j["meshes"] = json::array({{{"name", "grid"}, {"primitives", json::array({prim})}}});
+  j["nodes"] = json::array({{{"name", "root"}, {"children", {1}}, {"translation", {0, 0, 0}}},
+                            {{"name", "grid"}, {"mesh", 0}, {"scale", {1, 1, 1}}}});
+  j["scenes"] = json::array({{{"nodes", {0}}}});
+  j["scene"] = 0;
+  if (uvs) {
+    j["materials"] = json::array({{{"name", "m"},
+                                   {"pbrMetallicRoughness",
+                                    {{"baseColorTexture",
+                                      {{"index", 0},
+                                       {"extensions", {{"KHR_texture_transform", {{"scale", {2, 2}}}}}}}}}}}});
+    j["textures"] = json::array({{{"source", 0}, {"sampler", 0}}});
+    j["samplers"] = json::array({{{"wrapS", 10497}, {"wrapT", 33071}}});
+    // A 1x1 PNG-looking header is enough: images are passed through, never decoded.
+    j["images"] = json::array({{{"uri", "data:image/png;base64," + base64({0x89, 'P', 'N', 'G', 13, 10, 26, 10})}}});
+  }
+  return j;
+}
+
+void write(const std::string& path, unsigned char control, const std::vector<unsigned char>& bytes) {
+  std::ofstream out(path, std::ios::binary);
+  out.put(char(control));
+  out.write(reinterpret_cast<const char*>(bytes.data()), std::streamsize(bytes.size()));
+}
+
+std::vector<unsigned char> glb(json j, const std::vector<unsigned char>& bin) {
+  j["buffers"] = json::array({{{"byteLength", bin.size()}}});
+  std::string text = j.dump();
+  while (text.size() % 4) text += ' ';
+  std::vector<unsigned char> out;
+  auto u32 = [&out](uint32_t v) {
+    for (int k = 0; k < 4; ++k) out.push_back((v >> (8 * k)) & 0xFF);
+  };
+  out.insert(out.end(), {'g', 'l', 'T', 'F'});
+  u32(2);
+  u32(uint32_t(12 + 8 + text.size() + 8 + bin.size()));
+  u32(uint32_t(text.size()));
+  u32(0x4E4F534Au);
+  out.insert(out.end(), text.begin(), text.end());
+  u32(uint32_t(bin.size()));
+  u32(0x004E4942u);
+  out.insert(out.end(), bin.begin(), bin.end());
+  return out;
+}
+
+std::vector<unsigned char> gltf(json j, const std::vector<unsigned char>& bin) {
+  j["buffers"] = json::array(
+      {{{"byteLength", bin.size()}, {"uri", "data:application/octet-stream;base64," + base64(bin)}}});
+  const std::string text = j.dump();
+  return std::vector<unsigned char>(text.begin(), text.end());
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc != 2) {
+    std::fprintf(stderr, "usage: make_seeds DIR\n");
+    return 1;
+  }
+  const std::string dir = argv[1];
+  int n = 0;
+  for (int size : {1, 3}) {
+    for (bool uvs : {true, false}) {
+      for (int mode : {4, 5, 6}) {
+        std::vector<unsigned char> bin;
+        const json j = grid(size, uvs, mode, bin);
+        // Control byte: bit 0 = the fuzzed file is the scene, bit 1 = named .glb.
+        const unsigned char role = uvs ? 1 : 0;
+        write(dir + "/gen" + std::to_string(n++) + ".glb", role | 2, glb(j, bin));
+        write(dir + "/gen" + std::to_string(n++) + ".gltf", role, gltf(j, bin));
+      }
+    }
+  }
+  std::printf("%d seeds written to %s\n", n, dir.c_str());
+  return 0;
+}
