@@ -79,11 +79,11 @@ if(UVP_BUILD_TESTS)
   include(doctest)
   doctest_discover_tests(uvpreserve_tests WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
   if(NOT UVP_SANITIZE AND NOT UVP_FUZZ)
-    # The sanitized build (scripts/setup.sh makes it) on the hostile-input subset; skipped when absent.
+    # The whole suite again in the sanitized build (scripts/setup.sh makes it); skipped when absent.
     set(UVP_ASAN_DIR "${CMAKE_CURRENT_SOURCE_DIR}/build-asan" CACHE PATH "Build folder configured with -DUVP_SANITIZE=ON")
-    add_test(NAME "sanitizers-asan-ubsan-hostile-input-subset"
+    add_test(NAME "sanitizers-asan-ubsan-full-suite"
              COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tests/run_sanitized.sh ${UVP_ASAN_DIR}/uvpreserve_tests)
-    set_tests_properties("sanitizers-asan-ubsan-hostile-input-subset" PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 1800)
+    set_tests_properties("sanitizers-asan-ubsan-full-suite" PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 1800)
   endif()
 endif()
 

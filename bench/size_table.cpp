@@ -4,14 +4,22 @@
 //                                          tools/node_modules/gltfpack: npm ci --prefix tools)
 //
 // For every case: our output with the default settings (quantized), -noq and -c; our
-// unoptimized output (--no-optimize -noq) run through gltfpack with matching settings (default,
-// -noq, -c); sizes in bytes, and vertex-cache ACMR (meshopt_analyzeVertexCache, 16-entry FIFO)
-// and overdraw (meshopt_analyzeOverdraw) of the geometry as our loader reads it back: before
-// optimization (the --no-optimize output), after (ours) and gltfpack's. Triangle-weighted over
-// every primitive of the scene. Prints a Markdown table.
+// unoptimized output (--no-optimize -noq) run through gltfpack (default, -noq, -c); sizes in
+// bytes, and vertex-cache ACMR (meshopt_analyzeVertexCache, 16-entry FIFO) and overdraw
+// (meshopt_analyzeOverdraw) of the geometry as our loader reads it back: before optimization
+// (the --no-optimize output), after (ours) and gltfpack's. Triangle-weighted over every
+// primitive of the scene. Prints two Markdown tables.
+//
+// Matching settings. Our default UV bits follow the texture (1/8 texel of the largest texture a
+// material samples: 13 bits for the 2048 textures here), gltfpack's default is 12, and a bit per
+// component is worth about 4% of the UV stream. So the -c comparison is made at equal settings
+// both ways: ours -c -vt 12 against gltfpack -c (both 12), and our default -c against gltfpack
+// -c -vt B, where B is the most bits our file uses for any material (read back from its UVs:
+// the largest stored code is 2^bits - 1). The goals count those two.
 #include <sys/wait.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -60,6 +68,24 @@ Efficiency measure(const std::string& path) {
   return e;
 }
 
+// The UV bits of a quantized output: the most any primitive uses (its largest stored code is
+// 2^bits - 1, the quantization maps the top of the UV range there); 0 when UVs are floats.
+int uvBitsOf(const std::string& path) {
+  uvp::LoadedScene scene;
+  if (!uvp::loadScene(path, {}, scene).ok()) return 0;
+  int bits = 0;
+  for (const uvp::MeshPrimitive& p : scene.primitives) {
+    double top = 0;
+    for (const glm::vec2& uv : p.uvs) top = std::max({top, double(uv.x), double(uv.y)});
+    const long code = std::lround(top * 65535.0);
+    if (top > 1.0 || code <= 0) continue;  // floats, not normalized integers
+    int b = 1;
+    while (b < 16 && (1L << b) - 1 < code) ++b;
+    bits = std::max(bits, b);
+  }
+  return bits;
+}
+
 std::string size(const fs::path& p) {
   std::error_code ec;
   const auto n = fs::file_size(p, ec);
@@ -93,6 +119,13 @@ int main(int argc, char** argv) {
 
   std::printf("| case | ours | ours -noq | ours -c | gltfpack | gltfpack -noq | gltfpack -c | ACMR before | ACMR ours | ACMR gltfpack | overdraw before | overdraw ours | overdraw gltfpack |\n");
   std::printf("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+  struct Matched {
+    std::string name;
+    int bits = 0;
+    std::string ours12, theirs12, oursB, theirsB;
+    bool smaller12 = false, smallerB = false;
+  };
+  std::vector<Matched> matched;
   size_t cNotLarger = 0, acmrNotWorse = 0, counted = 0;
   for (const std::string& name : names) {
     const fs::path dir = cases / name;
@@ -104,6 +137,7 @@ int main(int argc, char** argv) {
       return o;
     };
     const fs::path q = ours("q", ""), noq = ours("noq", "-noq"), c = ours("c", "-c"), raw = ours("raw", "--no-optimize -noq");
+    const fs::path c12 = ours("c_vt12", "-c -vt 12");
     auto pack = [&](const std::string& tag, const std::string& flags) {
       const fs::path o = out / (name + "_gltfpack_" + tag + ".glb");
       fs::remove(o);
@@ -111,6 +145,8 @@ int main(int argc, char** argv) {
       return o;
     };
     const fs::path gq = pack("q", ""), gnoq = pack("noq", "-noq"), gc = pack("c", "-c");
+    const int bits = uvBitsOf(q.string());
+    const fs::path gcB = bits > 0 ? pack("c_vt" + std::to_string(bits), "-c -vt " + std::to_string(bits)) : fs::path();
     const Efficiency before = measure(raw.string()), after = measure(q.string()), theirs = measure(gq.string());
     std::printf("| %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s |\n", name.c_str(), size(q).c_str(),
                 size(noq).c_str(), size(c).c_str(), size(gq).c_str(), size(gnoq).c_str(), size(gc).c_str(),
@@ -119,13 +155,36 @@ int main(int argc, char** argv) {
                 fmt(theirs.overdraw, theirs.ok).c_str());
     std::fflush(stdout);
     std::error_code ec;
-    if (fs::exists(c) && fs::exists(gc) && after.ok && theirs.ok) {
+    Matched m;
+    m.name = name;
+    m.bits = bits;
+    m.ours12 = size(c12);
+    m.theirs12 = size(gc);
+    m.oursB = size(c);
+    m.theirsB = bits > 0 ? size(gcB) : "-";
+    if (fs::exists(c12) && fs::exists(gc) && (bits <= 0 || fs::exists(gcB)) && after.ok && theirs.ok) {
       ++counted;
-      cNotLarger += fs::file_size(c, ec) <= fs::file_size(gc, ec);
+      m.smaller12 = fs::file_size(c12, ec) <= fs::file_size(gc, ec);
+      m.smallerB = bits > 0 && fs::file_size(c, ec) <= fs::file_size(gcB, ec);
+      cNotLarger += m.smaller12 && m.smallerB;
       acmrNotWorse += after.acmr <= theirs.acmr + 1e-9;
     }
+    matched.push_back(m);
   }
-  std::printf("\n-c no larger than gltfpack -c: %zu of %zu; ACMR no worse than gltfpack: %zu of %zu\n", cNotLarger, counted,
-              acmrNotWorse, counted);
+  std::printf("\n| case | ours -c -vt 12 | gltfpack -c (12) | ours / gltfpack | our UV bits B | ours -c (B) | gltfpack -c -vt B | ours / gltfpack |\n");
+  std::printf("|---|---:|---:|---:|---:|---:|---:|---:|\n");
+  for (const Matched& m : matched) {
+    auto ratio = [](const std::string& a, const std::string& b) {
+      if (a == "-" || b == "-") return std::string("-");
+      char buf[32];
+      std::snprintf(buf, sizeof buf, "%.4f", std::stod(a) / std::stod(b));
+      return std::string(buf);
+    };
+    std::printf("| %s | %s | %s | %s | %d | %s | %s | %s |\n", m.name.c_str(), m.ours12.c_str(), m.theirs12.c_str(),
+                ratio(m.ours12, m.theirs12).c_str(), m.bits, m.oursB.c_str(), m.theirsB.c_str(),
+                ratio(m.oursB, m.theirsB).c_str());
+  }
+  std::printf("\n-c no larger than gltfpack -c at matching UV bits (both ways): %zu of %zu; ACMR no worse than gltfpack: %zu of %zu\n",
+              cNotLarger, counted, acmrNotWorse, counted);
   return 0;
 }

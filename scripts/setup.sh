@@ -31,6 +31,6 @@ cmake -S . -B build -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build build -j"$(nproc)"
 
 # The AddressSanitizer + UndefinedBehaviorSanitizer build of the tests and the CLI. The main
-# build's CTest test sanitizers-asan-ubsan-hostile-input-subset (CMakeLists.txt) runs its hostile-input subset.
+# build's CTest test sanitizers-asan-ubsan-full-suite (CMakeLists.txt) runs the whole suite with it.
 cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DUVP_SANITIZE=ON >/dev/null
 cmake --build build-asan -j"$(nproc)" --target uvpreserve_tests gltf-uvpreserve

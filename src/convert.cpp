@@ -272,7 +272,7 @@ Status convertLoaded(const ConvertOptions& options, ConvertResult& result, Clock
         if (p.material >= 0 && size_t(p.material) < original.materials.size())
           o.materialName = original.materials[size_t(p.material)].name;
         o.vertices = p.positions.size();
-        o.triangles = p.indices.size() / 3;
+        o.triangles = o.measuredTriangles = p.indices.size() / 3;
         if (meter) {
           notify(options, "quality",
                       kOptimizeEnd + (kQualityEnd - kOptimizeEnd) * double(next) / double(result.primitives.size()));
@@ -311,6 +311,28 @@ Status convertScenes(const std::string& originalPath, const std::string& remeshP
   return s;
 }
 
+// The writer's options: its weld of equal stored vertices is part of the optimization.
+static WriteOptions writeOptions(const ConvertOptions& options) {
+  WriteOptions w = options.write;
+  w.weldStored = w.weldStored && options.optimize;
+  return w;
+}
+
+// The report's output counts become what the file holds (the writer's stored weld merges
+// vertices that quantization made equal).
+static void reportWritten(const WrittenGeometry& written, ConvertReport& report) {
+  report.outputVertices = written.vertices;
+  size_t next = 0;
+  for (PrimitiveReport& pr : report.primitives)
+    for (OutputReport& o : pr.outputs) {
+      if (next < written.primitiveVertices.size()) {
+        o.vertices = written.primitiveVertices[next];
+        o.triangles = written.primitiveTriangles[next];
+      }
+      ++next;
+    }
+}
+
 Status convertFiles(const std::string& originalPath, const std::string& remeshPath,
                     const std::string& outputPath, const ConvertOptions& options, ConvertResult& result) {
   const auto start = Clock::now();
@@ -318,8 +340,10 @@ Status convertFiles(const std::string& originalPath, const std::string& remeshPa
   if (!s) return s;
   // 6. Write.
   const auto stage = Clock::now();
-  if (Status w = writeScene(outputPath, result.original, result.remesh, result.primitives, options.write); !w)
+  WrittenGeometry written;
+  if (Status w = writeScene(outputPath, result.original, result.remesh, result.primitives, writeOptions(options), &written); !w)
     return w;
+  reportWritten(written, result.report);
   result.report.times.write = secondsSince(stage);
   result.report.times.total = secondsSince(start);
   notify(options, "done", 1.0);
@@ -355,8 +379,10 @@ Status convertBuffers(const unsigned char* scene, size_t sceneSize, const unsign
   if (s) {
     // 6. Write, into memory.
     stage = Clock::now();
-    s = writeSceneGlbToMemory(result.original, result.remesh, result.primitives, options.write, glbOut);
+    WrittenGeometry written;
+    s = writeSceneGlbToMemory(result.original, result.remesh, result.primitives, writeOptions(options), glbOut, &written);
     if (!s) glbOut.clear();
+    else reportWritten(written, result.report);
     result.report.times.write = secondsSince(stage);
   }
   result.report.times.total = secondsSince(start);

@@ -9,6 +9,7 @@
 // gradient solve over all of them is the same thing.
 #include <algorithm>
 #include <cmath>
+#include <thread>
 
 #include "transfer_internal.h"
 
@@ -119,81 +120,126 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
   if (nu == 0) return;
   const std::vector<glm::vec2> pointUVs = out.uvs;
 
+  // The normal equations' sparsity does not change between reweightings, so it is built once:
+  // row r couples unknown r with every unknown it shares a triangle with. `incidence` lists, per
+  // row, the (triangle, corner) pairs that contribute to it, in triangle order (deterministic).
+  std::vector<uint32_t> incidenceStart(nu + 1, 0), incidence;
+  for (size_t t = 0; t < nt; ++t)
+    for (int i = 0; i < 3; ++i)
+      if (int64_t u = unknown[out.indices[3 * t + size_t(i)]]; u >= 0) ++incidenceStart[size_t(u) + 1];
+  for (size_t r = 0; r < nu; ++r) incidenceStart[r + 1] += incidenceStart[r];
+  incidence.resize(incidenceStart[nu]);
+  {
+    std::vector<uint32_t> fill(incidenceStart.begin(), incidenceStart.end() - 1);
+    for (size_t t = 0; t < nt; ++t)
+      for (int i = 0; i < 3; ++i)
+        if (int64_t u = unknown[out.indices[3 * t + size_t(i)]]; u >= 0) incidence[fill[size_t(u)]++] = uint32_t(3 * t + size_t(i));
+  }
+  Sparse A;
+  A.start.assign(nu + 1, 0);
+  std::vector<uint32_t> diagonalSlot(nu);
+  {
+    std::vector<uint32_t> cols;
+    for (size_t r = 0; r < nu; ++r) {
+      cols.assign(1, uint32_t(r));
+      for (uint32_t k = incidenceStart[r]; k < incidenceStart[r + 1]; ++k) {
+        const size_t t = incidence[k] / 3;
+        for (int j = 0; j < 3; ++j)
+          if (int64_t u = unknown[out.indices[3 * t + size_t(j)]]; u >= 0) cols.push_back(uint32_t(u));
+      }
+      std::sort(cols.begin(), cols.end());
+      cols.erase(std::unique(cols.begin(), cols.end()), cols.end());
+      A.start[r + 1] = A.start[r] + uint32_t(cols.size());
+      for (uint32_t c : cols) {
+        if (c == r) diagonalSlot[r] = uint32_t(A.col.size());
+        A.col.push_back(c);
+      }
+    }
+  }
+  A.val.assign(A.col.size(), 0.0);
+  auto slotOf = [&](size_t row, uint32_t column) {
+    const auto first = A.col.begin() + A.start[row], last = A.col.begin() + A.start[row + 1];
+    return uint32_t(std::lower_bound(first, last, column) - A.col.begin());
+  };
+
   // Iteratively reweighted least squares. Plain least squares lets a few samples whose closest
   // point jumps to another part of the surface (a thin feature's far side) drag whole patches
   // off; Huber weights with a 1-texel knee keep the fit on the bulk of the samples, and samples
   // tens of texels off (another sheet, not a drift) are dropped.
   std::vector<double> sampleWeight(nt * kSampleCount, 1.0);
+  // Per triangle and reweighting: the 3x3 block of its samples' normal-equation terms and the
+  // right-hand sides of its corners, computed in parallel, then gathered row by row.
+  struct Block {
+    double m[3][3];
+    glm::dvec2 rhs[3];
+  };
+  std::vector<Block> blocks(nt);
+  std::vector<double> bu(nu), bv(nu), diagonal(nu);
   for (int iteration = 0; iteration < 4; ++iteration) {
-    // Residuals of the current UVs, in texels.
-    for (size_t t = 0; t < nt; ++t) {
+    parallelFor(nt, ctx.options.threads, [&](size_t t) {
       const glm::dvec2 scale = texels(t);
       const uint32_t* v = &out.indices[3 * t];
+      Block& block = blocks[t];
+      block = Block{};
       for (int s = 0; s < kSampleCount; ++s) {
-        size_t k = t * kSampleCount + s;
+        const size_t k = t * kSampleCount + s;
         if (!haveTarget[k]) continue;
         const glm::dvec3& b = kSamples[s].b;
-        glm::dvec2 uv = glm::dvec2(out.uvs[v[0]]) * b.x + glm::dvec2(out.uvs[v[1]]) * b.y + glm::dvec2(out.uvs[v[2]]) * b.z;
-        double r = glm::length((uv - target[k]) * scale);
-        sampleWeight[k] = r > 32.0 ? 0.0 : (r <= 1.0 ? 1.0 : 1.0 / r);
-      }
-    }
-    std::vector<std::vector<std::pair<uint32_t, double>>> rows(nu);
-    std::vector<double> bu(nu, 0.0), bv(nu, 0.0);
-    auto addRow = [&](const uint32_t* verts, const double* w, int k, const glm::dvec2& rhs, double weight) {
-      glm::dvec2 r = rhs;
-      for (int i = 0; i < k; ++i)
-        if (unknown[verts[i]] < 0) r -= w[i] * glm::dvec2(out.uvs[verts[i]]);
-      for (int i = 0; i < k; ++i) {
-        int64_t ui = unknown[verts[i]];
-        if (ui < 0) continue;
-        bu[ui] += weight * w[i] * r.x;
-        bv[ui] += weight * w[i] * r.y;
-        for (int j = 0; j < k; ++j) {
-          int64_t uj = unknown[verts[j]];
-          if (uj >= 0) rows[ui].push_back({uint32_t(uj), weight * w[i] * w[j]});
+        const double w[3] = {b.x, b.y, b.z};
+        // Residual of the current UVs, in texels, sets this sample's weight.
+        const glm::dvec2 uv = glm::dvec2(out.uvs[v[0]]) * w[0] + glm::dvec2(out.uvs[v[1]]) * w[1] + glm::dvec2(out.uvs[v[2]]) * w[2];
+        const double residual = glm::length((uv - target[k]) * scale);
+        sampleWeight[k] = residual > 32.0 ? 0.0 : (residual <= 1.0 ? 1.0 : 1.0 / residual);
+        if (sampleWeight[k] == 0.0) continue;
+        const double weight = kSamples[s].w * sampleWeight[k];
+        glm::dvec2 rhs = target[k];
+        for (int i = 0; i < 3; ++i)
+          if (unknown[v[i]] < 0) rhs -= w[i] * glm::dvec2(out.uvs[v[i]]);
+        for (int i = 0; i < 3; ++i) {
+          if (unknown[v[i]] < 0) continue;
+          block.rhs[i] += weight * w[i] * rhs;
+          for (int j = 0; j < 3; ++j)
+            if (unknown[v[j]] >= 0) block.m[i][j] += weight * w[i] * w[j];
         }
       }
-    };
-    for (size_t t = 0; t < nt; ++t)
-      for (int s = 0; s < kSampleCount; ++s) {
-        size_t k = t * kSampleCount + s;
-        if (!haveTarget[k] || sampleWeight[k] == 0.0) continue;
-        double w[3] = {kSamples[s].b.x, kSamples[s].b.y, kSamples[s].b.z};
-        addRow(&out.indices[3 * t], w, 3, target[k], kSamples[s].w * sampleWeight[k]);
+    });
+    parallelFor(nu, ctx.options.threads, [&](size_t r) {
+      std::fill(A.val.begin() + A.start[r], A.val.begin() + A.start[r + 1], 0.0);
+      glm::dvec2 rhs(0.0);
+      for (uint32_t k = incidenceStart[r]; k < incidenceStart[r + 1]; ++k) {
+        const size_t t = incidence[k] / 3, i = incidence[k] % 3;
+        const Block& block = blocks[t];
+        rhs += block.rhs[i];
+        for (int j = 0; j < 3; ++j)
+          if (int64_t u = unknown[out.indices[3 * t + size_t(j)]]; u >= 0) A.val[slotOf(r, uint32_t(u))] += block.m[i][size_t(j)];
       }
+      bu[r] = rhs.x;
+      bv[r] = rhs.y;
+    });
     // Each vertex's own closest-point UV enters as one more (light) sample: it keeps the
     // system well posed where a vertex has no usable samples.
     for (size_t v = 0; v < nv; ++v) {
       if (unknown[v] < 0) continue;
-      uint32_t vv = uint32_t(v);
-      double one = 1.0;
-      addRow(&vv, &one, 1, glm::dvec2(pointUVs[v]), 0.25);
+      const size_t r = size_t(unknown[v]);
+      A.val[diagonalSlot[r]] += 0.25;
+      bu[r] += 0.25 * double(pointUVs[v].x);
+      bv[r] += 0.25 * double(pointUVs[v].y);
     }
-    Sparse A;
-    A.start.assign(nu + 1, 0);
-    std::vector<double> diagonal(nu, 1e-30);
-    for (size_t r = 0; r < nu; ++r) {
-      auto& row = rows[r];
-      std::sort(row.begin(), row.end(), [](auto& a, auto& b) { return a.first < b.first; });
-      size_t w = 0;
-      for (size_t i = 0; i < row.size(); ++i) {
-        if (w > 0 && row[w - 1].first == row[i].first) row[w - 1].second += row[i].second;
-        else row[w++] = row[i];
-      }
-      row.resize(w);
-      A.start[r + 1] = A.start[r] + uint32_t(w);
-      for (auto& [c, val] : row) {
-        A.col.push_back(c);
-        A.val.push_back(val);
-        if (c == r) diagonal[r] = val;
-      }
-    }
+    for (size_t r = 0; r < nu; ++r) diagonal[r] = A.val[diagonalSlot[r]];
     std::vector<double> xu(nu), xv(nu);
     for (size_t v = 0; v < nv; ++v)
       if (unknown[v] >= 0) { xu[unknown[v]] = out.uvs[v].x; xv[unknown[v]] = out.uvs[v].y; }
-    solveCG(A, diagonal, bu, xu);
-    solveCG(A, diagonal, bv, xv);
+    // The two solves share the matrix and are independent: one thread each. Each solve is serial
+    // code, so the result does not depend on the thread count.
+    const unsigned threads = ctx.options.threads > 0 ? unsigned(ctx.options.threads) : std::thread::hardware_concurrency();
+    if (threads <= 1 || nu < 2048) {
+      solveCG(A, diagonal, bu, xu);
+      solveCG(A, diagonal, bv, xv);
+    } else {
+      std::thread second([&] { solveCG(A, diagonal, bv, xv); });
+      solveCG(A, diagonal, bu, xu);
+      second.join();
+    }
     for (size_t v = 0; v < nv; ++v)
       if (unknown[v] >= 0 && std::isfinite(xu[unknown[v]]) && std::isfinite(xv[unknown[v]]))
         out.uvs[v] = glm::vec2(float(xu[unknown[v]]), float(xv[unknown[v]]));

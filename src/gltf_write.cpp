@@ -9,6 +9,7 @@
 #include <glm/glm.hpp>
 #include <glm/gtc/matrix_transform.hpp>
 #include <glm/gtc/quaternion.hpp>
+#include <meshoptimizer.h>
 #include <nlohmann/json.hpp>
 #include <tiny_gltf.h>
 
@@ -33,6 +34,7 @@
 #endif
 
 #include "document.h"
+#include "optimize.h"
 #include "pack.h"
 #include "uvpreserve/gltf.h"
 
@@ -71,6 +73,7 @@ struct BuiltScene {
     size_t byteOffset = 0, byteLength = 0;  // of the encoded bytes in buffer 0
   };
   std::vector<CompressedView> compressed;
+  WrittenGeometry written;  // what appendPrimitive stored
 };
 
 // What appendPrimitive needs besides the primitive: where views go, and the quantization.
@@ -110,21 +113,6 @@ static int appendBufferView(tinygltf::Model& model, Bytes& bin, const void* data
   bin.insert(bin.end(), p, p + size);
   model.bufferViews.push_back(view);
   return int(model.bufferViews.size() - 1);
-}
-
-// glTF buffers are little-endian; like tinygltf itself, we assume a little-endian host and copy
-// the arrays as they are in memory.
-template <typename T>
-static int appendAccessor(tinygltf::Model& model, Bytes& bin, const std::vector<T>& values,
-                          size_t count, int componentType, int type, int target) {
-  tinygltf::Accessor accessor;
-  accessor.bufferView =
-      appendBufferView(model, bin, values.data(), values.size() * sizeof(T), target);
-  accessor.componentType = componentType;
-  accessor.count = count;
-  accessor.type = type;
-  model.accessors.push_back(std::move(accessor));
-  return int(model.accessors.size() - 1);
 }
 
 static bool allFinite(const glm::dvec3& v) {
@@ -184,13 +172,93 @@ static int appendGeometryAccessor(GeometrySink& sink, const std::vector<T>& valu
   return int(model.accessors.size() - 1);
 }
 
+// One vertex attribute exactly as it will be stored: `size` bytes per vertex.
+struct StoredAttribute {
+  std::string name;
+  std::vector<unsigned char> bytes;
+  size_t size = 0;        // bytes per vertex (a multiple of 4 when quantized or compressed)
+  size_t components = 0;  // of the accessor type
+  int componentType = 0, type = 0;
+  bool normalized = false;
+};
+
+template <typename T>
+static StoredAttribute storedAttribute(const char* name, const std::vector<T>& values, size_t components,
+                                       size_t perVertex, int componentType, int type, bool normalized) {
+  StoredAttribute a;
+  a.name = name;
+  const auto* bytes = reinterpret_cast<const unsigned char*>(values.data());
+  a.bytes.assign(bytes, bytes + values.size() * sizeof(T));
+  a.size = perVertex * sizeof(T);
+  a.components = components;
+  a.componentType = componentType;
+  a.type = type;
+  a.normalized = normalized;
+  return a;
+}
+
+// Merges vertices whose stored attributes are byte-for-byte equal. Quantization makes vertices
+// that differed by less than a step identical in the file, and a renderer would transform each
+// copy; merging them keeps the output exactly as it draws. Triangles that collapse to a line or a
+// point (two corners now one vertex) draw nothing and go too, unless nothing would be left. When
+// anything merged, the draw order is optimized again on the merged vertices (the vertex cache
+// sees the shared vertices only now). `positions` (local, for the overdraw order) follows along.
+static void weldStoredVertices(std::vector<StoredAttribute>& attributes, std::vector<glm::vec3>& positions,
+                               std::vector<uint32_t>& indices, size_t& vertexCount) {
+  if (attributes.empty() || indices.empty() || vertexCount == 0) return;
+  auto remapAll = [&](const std::vector<unsigned int>& remap, size_t count) {
+    for (StoredAttribute& a : attributes) {
+      std::vector<unsigned char> out(count * a.size);
+      meshopt_remapVertexBuffer(out.data(), a.bytes.data(), vertexCount, a.size, remap.data());
+      a.bytes.swap(out);
+    }
+    std::vector<glm::vec3> moved(count);
+    meshopt_remapVertexBuffer(moved.data(), positions.data(), vertexCount, sizeof(glm::vec3), remap.data());
+    positions.swap(moved);
+    vertexCount = count;
+  };
+  std::vector<meshopt_Stream> streams;
+  for (const StoredAttribute& a : attributes) streams.push_back({a.bytes.data(), a.size, a.size});
+  std::vector<unsigned int> remap(vertexCount);
+  const size_t unique = meshopt_generateVertexRemapMulti(remap.data(), indices.data(), indices.size(), vertexCount,
+                                                         streams.data(), streams.size());
+  if (unique == vertexCount) return;  // nothing merged (the optimizer already dropped unused vertices)
+  std::vector<uint32_t> welded(indices.size());
+  meshopt_remapIndexBuffer(welded.data(), indices.data(), indices.size(), remap.data());
+  std::vector<uint32_t> kept;
+  kept.reserve(welded.size());
+  for (size_t t = 0; t + 2 < welded.size(); t += 3) {
+    const uint32_t a = welded[t], b = welded[t + 1], c = welded[t + 2];
+    if (a != b && b != c && a != c) kept.insert(kept.end(), {a, b, c});
+  }
+  if (kept.empty()) kept = welded;
+  remapAll(remap, unique);
+  const size_t used = detail::optimizeDrawOrder(kept, &positions[0].x, sizeof(glm::vec3), vertexCount, remap);
+  remapAll(remap, used);
+  indices.swap(kept);
+}
+
+// Per-component min and max of an attribute's stored values (POSITION needs them).
+template <typename T>
+static void storedBounds(const StoredAttribute& a, size_t vertexCount, std::vector<double>& lo, std::vector<double>& hi) {
+  lo.assign(a.components, 0.0);
+  hi.assign(a.components, 0.0);
+  for (size_t v = 0; v < vertexCount; ++v)
+    for (size_t k = 0; k < a.components; ++k) {
+      T value;
+      std::memcpy(&value, a.bytes.data() + v * a.size + k * sizeof(T), sizeof(T));
+      lo[k] = v == 0 ? double(value) : std::min(lo[k], double(value));
+      hi[k] = v == 0 ? double(value) : std::max(hi[k], double(value));
+    }
+}
+
 // Moves one output primitive back into its node's local space and appends its accessors.
 static bool appendPrimitive(const OutputPrimitive& p, size_t index, GeometrySink& sink,
                             tinygltf::Primitive& out, std::string& err) {
   tinygltf::Model& model = sink.built->model;
   const WriteOptions& options = *sink.options;
   const std::string label = "output primitive " + std::to_string(index);
-  const size_t vertexCount = p.positions.size();
+  size_t vertexCount = p.positions.size();
   if (!p.normals.empty() && p.normals.size() != vertexCount) {
     err = label + ": " + std::to_string(p.normals.size()) + " normals for " +
           std::to_string(vertexCount) + " positions";
@@ -224,53 +292,29 @@ static bool appendPrimitive(const OutputPrimitive& p, size_t index, GeometrySink
   // Normals transform with the inverse transpose; going back to local space that is the transpose.
   const glm::dmat3 normalToLocal = glm::transpose(linear);
 
-  if (sink.positions) {  // KHR_mesh_quantization: u16 x 4 (padded), the node dequantizes
-    const detail::PositionQuantization& q = *sink.positions;
-    std::vector<uint16_t> quantized(vertexCount * 4, 0);
-    uint16_t qlo[3] = {0, 0, 0}, qhi[3] = {0, 0, 0};
-    for (size_t v = 0; v < vertexCount; ++v) {
-      const glm::dvec3 local =
-          glm::dvec3(localFromWorld * glm::dvec4(glm::dvec3(p.positions[v]), 1.0));
-      if (!allFinite(local)) {
-        err = label + ": non-finite position at vertex " + std::to_string(v);
-        return false;
-      }
-      for (int k = 0; k < 3; ++k) {
-        const uint16_t c = detail::quantizePosition(local[k], q.offset[k], q);
-        quantized[4 * v + size_t(k)] = c;
-        qlo[k] = v == 0 ? c : std::min(qlo[k], c);
-        qhi[k] = v == 0 ? c : std::max(qhi[k], c);
-      }
-    }
-    const int accessor = appendGeometryAccessor(sink, quantized, vertexCount, 4, TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT,
-                                                TINYGLTF_TYPE_VEC3, false, TINYGLTF_TARGET_ARRAY_BUFFER);
-    model.accessors[size_t(accessor)].minValues = {double(qlo[0]), double(qlo[1]), double(qlo[2])};
-    model.accessors[size_t(accessor)].maxValues = {double(qhi[0]), double(qhi[1]), double(qhi[2])};
-    out.attributes["POSITION"] = accessor;
-  } else {
-  std::vector<float> positions(vertexCount * 3);
-  glm::vec3 lo(0.0f), hi(0.0f);
+  // 1. Every attribute as it will be stored.
+  std::vector<StoredAttribute> attributes;
+  std::vector<glm::dvec3> local(vertexCount);
   for (size_t v = 0; v < vertexCount; ++v) {
-    const glm::dvec3 local =
-        glm::dvec3(localFromWorld * glm::dvec4(glm::dvec3(p.positions[v]), 1.0));
-    if (!allFinite(local)) {
+    local[v] = glm::dvec3(localFromWorld * glm::dvec4(glm::dvec3(p.positions[v]), 1.0));
+    if (!allFinite(local[v])) {
       err = label + ": non-finite position at vertex " + std::to_string(v);
       return false;
     }
-    const glm::vec3 f(local);
-    // min/max must match the stored floats exactly (validators compare them).
-    lo = v == 0 ? f : glm::min(lo, f);
-    hi = v == 0 ? f : glm::max(hi, f);
-    positions[3 * v + 0] = f.x;
-    positions[3 * v + 1] = f.y;
-    positions[3 * v + 2] = f.z;
   }
-  const int positionAccessor =
-      appendGeometryAccessor(sink, positions, vertexCount, 3, TINYGLTF_COMPONENT_TYPE_FLOAT,
-                             TINYGLTF_TYPE_VEC3, false, TINYGLTF_TARGET_ARRAY_BUFFER);
-  model.accessors[size_t(positionAccessor)].minValues = {lo.x, lo.y, lo.z};
-  model.accessors[size_t(positionAccessor)].maxValues = {hi.x, hi.y, hi.z};
-  out.attributes["POSITION"] = positionAccessor;
+  if (sink.positions) {  // KHR_mesh_quantization: u16 x 4 (padded), the node dequantizes
+    const detail::PositionQuantization& q = *sink.positions;
+    std::vector<uint16_t> quantized(vertexCount * 4, 0);
+    for (size_t v = 0; v < vertexCount; ++v)
+      for (int k = 0; k < 3; ++k) quantized[4 * v + size_t(k)] = detail::quantizePosition(local[v][k], q.offset[k], q);
+    attributes.push_back(storedAttribute("POSITION", quantized, 3, 4, TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT,
+                                         TINYGLTF_TYPE_VEC3, false));
+  } else {
+    std::vector<float> positions(vertexCount * 3);
+    for (size_t v = 0; v < vertexCount; ++v)
+      for (int k = 0; k < 3; ++k) positions[3 * v + size_t(k)] = float(local[v][k]);
+    attributes.push_back(storedAttribute("POSITION", positions, 3, 3, TINYGLTF_COMPONENT_TYPE_FLOAT,
+                                         TINYGLTF_TYPE_VEC3, false));
   }
 
   if (!p.normals.empty() && options.quantize) {  // normalized i8 x 4 or i16 x 4 (padded)
@@ -279,13 +323,9 @@ static bool appendPrimitive(const OutputPrimitive& p, size_t index, GeometrySink
       detail::quantizeNormal(normalToLocal * glm::dvec3(p.normals[v]), options.normalBits, &q[4 * v]);
     if (options.normalBits <= 8) {
       std::vector<int8_t> small(q.begin(), q.end());
-      out.attributes["NORMAL"] =
-          appendGeometryAccessor(sink, small, vertexCount, 4, TINYGLTF_COMPONENT_TYPE_BYTE,
-                                 TINYGLTF_TYPE_VEC3, true, TINYGLTF_TARGET_ARRAY_BUFFER);
+      attributes.push_back(storedAttribute("NORMAL", small, 3, 4, TINYGLTF_COMPONENT_TYPE_BYTE, TINYGLTF_TYPE_VEC3, true));
     } else {
-      out.attributes["NORMAL"] =
-          appendGeometryAccessor(sink, q, vertexCount, 4, TINYGLTF_COMPONENT_TYPE_SHORT,
-                                 TINYGLTF_TYPE_VEC3, true, TINYGLTF_TARGET_ARRAY_BUFFER);
+      attributes.push_back(storedAttribute("NORMAL", q, 3, 4, TINYGLTF_COMPONENT_TYPE_SHORT, TINYGLTF_TYPE_VEC3, true));
     }
   } else if (!p.normals.empty()) {
     std::vector<float> normals(vertexCount * 3);
@@ -298,9 +338,7 @@ static bool appendPrimitive(const OutputPrimitive& p, size_t index, GeometrySink
       normals[3 * v + 1] = float(n.y);
       normals[3 * v + 2] = float(n.z);
     }
-    out.attributes["NORMAL"] =
-        appendGeometryAccessor(sink, normals, vertexCount, 3, TINYGLTF_COMPONENT_TYPE_FLOAT,
-                               TINYGLTF_TYPE_VEC3, false, TINYGLTF_TARGET_ARRAY_BUFFER);
+    attributes.push_back(storedAttribute("NORMAL", normals, 3, 3, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3, false));
   }
 
   if (!p.uvs.empty()) {
@@ -319,13 +357,10 @@ static bool appendPrimitive(const OutputPrimitive& p, size_t index, GeometrySink
       std::vector<uint16_t> q(vertexCount * 2);
       for (size_t v = 0; v < vertexCount; ++v)
         for (int k = 0; k < 2; ++k) q[2 * v + size_t(k)] = detail::quantizeUv(uvs[2 * v + size_t(k)], k, quant->second);
-      out.attributes["TEXCOORD_0"] =
-          appendGeometryAccessor(sink, q, vertexCount, 2, TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT,
-                                 TINYGLTF_TYPE_VEC2, true, TINYGLTF_TARGET_ARRAY_BUFFER);
+      attributes.push_back(storedAttribute("TEXCOORD_0", q, 2, 2, TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT,
+                                           TINYGLTF_TYPE_VEC2, true));
     } else {
-      out.attributes["TEXCOORD_0"] =
-          appendGeometryAccessor(sink, uvs, vertexCount, 2, TINYGLTF_COMPONENT_TYPE_FLOAT,
-                                 TINYGLTF_TYPE_VEC2, false, TINYGLTF_TARGET_ARRAY_BUFFER);
+      attributes.push_back(storedAttribute("TEXCOORD_0", uvs, 2, 2, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC2, false));
     }
   }
 
@@ -334,6 +369,38 @@ static bool appendPrimitive(const OutputPrimitive& p, size_t index, GeometrySink
   std::vector<uint32_t> indices = p.indices;
   if (det < 0.0)
     for (size_t t = 0; t + 2 < indices.size(); t += 3) std::swap(indices[t + 1], indices[t + 2]);
+
+  // 2. Vertices that are the same in the file become one.
+  if (options.weldStored) {
+    std::vector<glm::vec3> drawPositions(local.begin(), local.end());
+    weldStoredVertices(attributes, drawPositions, indices, vertexCount);
+  }
+
+  // 3. The accessors, in the order POSITION, NORMAL, TEXCOORD_0, indices.
+  for (const StoredAttribute& a : attributes) {
+    // The bytes go in as they are: `a.size` bytes per vertex is the view's stride.
+    const int accessor = appendGeometryAccessor(sink, a.bytes, vertexCount, a.size, a.componentType, a.type,
+                                                a.normalized, TINYGLTF_TARGET_ARRAY_BUFFER);
+    if (a.name == "POSITION") {
+      // min/max must match the stored values exactly (validators compare them).
+      std::vector<double> lo, hi;
+      if (a.componentType == TINYGLTF_COMPONENT_TYPE_FLOAT) storedBounds<float>(a, vertexCount, lo, hi);
+      else storedBounds<uint16_t>(a, vertexCount, lo, hi);
+      model.accessors[size_t(accessor)].minValues = lo;
+      model.accessors[size_t(accessor)].maxValues = hi;
+    }
+    out.attributes[a.name] = accessor;
+  }
+
+  WrittenGeometry& written = sink.built->written;
+  written.vertices += vertexCount;
+  written.triangles += indices.size() / 3;
+  if (written.primitiveVertices.size() <= index) {
+    written.primitiveVertices.resize(index + 1, 0);
+    written.primitiveTriangles.resize(index + 1, 0);
+  }
+  written.primitiveVertices[index] = vertexCount;
+  written.primitiveTriangles[index] = indices.size() / 3;
   // 65535 is the primitive-restart value for 16-bit indices, so at most 65535 vertices (0..65534).
   if (vertexCount <= 65535) {
     std::vector<uint16_t> small(indices.begin(), indices.end());
@@ -895,13 +962,15 @@ static bool makeGlb(const std::string& json, const Bytes& bin, Bytes& out, std::
 
 static bool buildGlb(const LoadedScene& original, const LoadedScene& remesh,
                      const std::vector<OutputPrimitive>& primitives, const WriteOptions& options,
-                     Bytes& out, std::string& err) {
+                     Bytes& out, WrittenGeometry& written, std::string& err) {
   BuiltScene built;
   Json j;
   std::string json;
-  return buildScene(original, remesh, primitives, options, true, built, err) &&
-         serializeJson(built, "", j, err) && dumpJson(j, -1, json, err) &&
-         makeGlb(json, built.bin, out, err);
+  const bool ok = buildScene(original, remesh, primitives, options, true, built, err) &&
+                  serializeJson(built, "", j, err) && dumpJson(j, -1, json, err) &&
+                  makeGlb(json, built.bin, out, err);
+  written = built.written;
+  return ok;
 }
 
 // ---- files -------------------------------------------------------------------------------------
@@ -1060,17 +1129,21 @@ static Status commitFiles(const std::vector<PendingFile>& files) {
 
 Status writeSceneGlbToMemory(const LoadedScene& original, const LoadedScene& remesh,
                              const std::vector<OutputPrimitive>& primitives,
-                             const WriteOptions& options, std::vector<unsigned char>& out) {
+                             const WriteOptions& options, std::vector<unsigned char>& out,
+                             WrittenGeometry* written) {
   std::string err;
-  if (!buildGlb(original, remesh, primitives, options, out, err)) {
+  WrittenGeometry stored;
+  if (!buildGlb(original, remesh, primitives, options, out, stored, err)) {
     out.clear();
     return outputError("GLB output", err);
   }
+  if (written) *written = stored;
   return Status::success();
 }
 
 Status writeScene(const std::string& path, const LoadedScene& original, const LoadedScene& remesh,
-                  const std::vector<OutputPrimitive>& primitives, const WriteOptions& options) {
+                  const std::vector<OutputPrimitive>& primitives, const WriteOptions& options,
+                  WrittenGeometry* written) {
   const fs::path out(path);
   const std::string ext = lowerAscii(out.extension().string());
   if (ext != ".glb" && ext != ".gltf")
@@ -1084,14 +1157,18 @@ Status writeScene(const std::string& path, const LoadedScene& original, const Lo
   std::vector<PendingFile> files;
   if (ext == ".glb") {
     Bytes glb;
-    if (!buildGlb(original, remesh, primitives, options, glb, err)) return outputError(path, err);
+    WrittenGeometry stored;
+    if (!buildGlb(original, remesh, primitives, options, glb, stored, err)) return outputError(path, err);
     files.push_back({out, std::move(glb)});
-    return commitFiles(files);
+    Status s = commitFiles(files);
+    if (s && written) *written = stored;
+    return s;
   }
 
   BuiltScene built;
   if (!buildScene(original, remesh, primitives, options, false, built, err))
     return outputError(path, err);
+  if (written) *written = built.written;
   const fs::path dir = out.parent_path();
   const std::string stem = out.stem().string();
   std::set<std::string> taken = {lowerAscii(out.filename().string())};

@@ -26,6 +26,12 @@ void remapStream(std::vector<T>& stream, size_t vertexCount, size_t newCount, co
   stream.swap(out);
 }
 
+void remapStreamsOnly(OutputPrimitive& p, size_t vertexCount, size_t newCount, const std::vector<unsigned int>& remap) {
+  remapStream(p.positions, vertexCount, newCount, remap);
+  remapStream(p.normals, vertexCount, newCount, remap);
+  remapStream(p.uvs, vertexCount, newCount, remap);
+}
+
 void remapAll(OutputPrimitive& p, size_t vertexCount, size_t newCount, const std::vector<unsigned int>& remap) {
   meshopt_remapIndexBuffer(p.indices.data(), p.indices.data(), p.indices.size(), remap.data());
   remapStream(p.positions, vertexCount, newCount, remap);
@@ -96,16 +102,22 @@ void optimizePrimitive(OutputPrimitive& p) {
                                                          streams.data(), streams.size());
   remapAll(p, vertexCount, welded, remap);
 
-  // 2. Triangle order for the post-transform cache, then for overdraw (within 5% of the cache
-  // efficiency), 3. vertex order of first use.
+  // 2. Triangle order for the post-transform cache, then for overdraw, 3. vertex order of first use.
   const size_t count = p.positions.size();
-  std::vector<unsigned int> indices(p.indices.size());
-  meshopt_optimizeVertexCache(indices.data(), p.indices.data(), p.indices.size(), count);
-  meshopt_optimizeOverdraw(p.indices.data(), indices.data(), indices.size(), &p.positions[0].x, count,
-                           sizeof(glm::vec3), 1.05f);
-  remap.assign(count, 0);
-  const size_t used = meshopt_optimizeVertexFetchRemap(remap.data(), p.indices.data(), p.indices.size(), count);
-  remapAll(p, count, used, remap);
+  const size_t used = optimizeDrawOrder(p.indices, &p.positions[0].x, sizeof(glm::vec3), count, remap);
+  remapStreamsOnly(p, count, used, remap);
+}
+
+size_t optimizeDrawOrder(std::vector<uint32_t>& indices, const float* positions, size_t stride, size_t vertexCount,
+                         std::vector<unsigned int>& remap) {
+  std::vector<unsigned int> cached(indices.size());
+  meshopt_optimizeVertexCache(cached.data(), indices.data(), indices.size(), vertexCount);
+  // Within 5% of the cache efficiency (the threshold is relative to the cache-optimized order).
+  meshopt_optimizeOverdraw(indices.data(), cached.data(), cached.size(), positions, vertexCount, stride, 1.05f);
+  remap.assign(vertexCount, 0);
+  const size_t used = meshopt_optimizeVertexFetchRemap(remap.data(), indices.data(), indices.size(), vertexCount);
+  meshopt_remapIndexBuffer(indices.data(), indices.data(), indices.size(), remap.data());
+  return used;
 }
 
 MeshEfficiency analyzeEfficiency(const std::vector<glm::vec3>& positions, const std::vector<uint32_t>& indices) {

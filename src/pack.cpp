@@ -165,13 +165,19 @@ void encodedImageSize(const std::vector<unsigned char>& bytes, int& width, int& 
   }
 }
 
+// The formats EXT_meshopt_compression specifies: attributes version 0 (header byte 0xa0) and
+// triangles version 1 (header byte 0xe1; version 0 streams decode too but the extension does not
+// allow them). The library keeps the version in a global; setting it before each call keeps the
+// output independent of what else in the process uses meshoptimizer.
 std::vector<unsigned char> encodeAttributes(const unsigned char* data, size_t count, size_t stride) {
+  meshopt_encodeVertexVersion(0);
   std::vector<unsigned char> out(meshopt_encodeVertexBufferBound(count, stride));
   out.resize(meshopt_encodeVertexBuffer(out.data(), out.size(), data, count, stride));
   return out;
 }
 
 std::vector<unsigned char> encodeTriangles(const std::vector<uint32_t>& indices, size_t vertexCount) {
+  meshopt_encodeIndexVersion(1);
   std::vector<unsigned char> out(meshopt_encodeIndexBufferBound(indices.size(), vertexCount));
   out.resize(meshopt_encodeIndexBuffer(out.data(), out.size(), indices.data(), indices.size()));
   return out;

@@ -74,6 +74,7 @@ std::string reportToJson(const ConvertReport& r, const ReportFiles& files) {
       oj["material_name"] = o.materialName;
       oj["vertices"] = o.vertices;
       oj["triangles"] = o.triangles;
+      oj["measured_triangles"] = o.measuredTriangles;
       oj["quality"] = r.qualityMeasured ? qualityJson(o.quality) : Json(nullptr);
       outs.push_back(std::move(oj));
     }

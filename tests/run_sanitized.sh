@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
-# The CTest test "sanitizers-asan-ubsan-hostile-input-subset": runs the AddressSanitizer +
-# UndefinedBehaviorSanitizer build of the tests (build-asan/, built by scripts/setup.sh) on the
-# tests about hostile input, round trips, fuzzer regressions and the reader. Their CLI runs use
-# the sanitized CLI of the same build, so an error there shows as a failed exit code too.
+# The CTest test "sanitizers-asan-ubsan-full-suite": runs the AddressSanitizer +
+# UndefinedBehaviorSanitizer (+ LeakSanitizer) build of the whole doctest suite (build-asan/,
+# built by scripts/setup.sh). Its CLI runs use the sanitized CLI of the same build, so an error
+# there shows as a failed exit code too. About 7 minutes on the 2-core CI machine.
 set -uo pipefail
 bin="$1"
 if [ ! -x "$bin" ]; then
@@ -12,7 +12,7 @@ fi
 export ASAN_OPTIONS="detect_leaks=1:halt_on_error=1:abort_on_error=1:strict_string_checks=1"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
 start=$(date +%s)
-"$bin" --test-case="bad input*,roundtrip*,regressions*,gltf read*,accessor*,gltf write*" --no-intro
+"$bin" --no-intro
 rc=$?
 echo "sanitizers: exit $rc after $(( $(date +%s) - start )) s"
 exit $rc

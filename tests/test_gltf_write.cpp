@@ -588,7 +588,9 @@ TEST_CASE("write: 16-bit indices up to 65535 vertices, 32-bit above") {
     std::vector<uint32_t> indices = {0, 1, uint32_t(vertexCount - 1)};
     const uvp::OutputPrimitive p = makeOutput(2, 0, 0, kInstance, positions, {}, {}, indices, -1);
     Bytes glb;
-    REQUIRE(uvp::writeSceneGlbToMemory(original, remesh, {p}, testOptions(), glb).ok());
+    uvp::WriteOptions options = testOptions();
+    options.weldStored = false;  // keep the vertices no triangle uses: the count is what is tested
+    REQUIRE(uvp::writeSceneGlbToMemory(original, remesh, {p}, options, glb).ok());
     const tinygltf::Model back = readBack(glb);
     REQUIRE(back.meshes.size() == 1);
     const tinygltf::Primitive& prim = back.meshes[0].primitives[0];

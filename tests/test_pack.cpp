@@ -105,6 +105,23 @@ TEST_CASE("optimize: smooth normals are area-weighted and shared across UV seams
   CHECK(q.normals[0] == q.normals[3]);
 }
 
+TEST_CASE("pack: compressed streams use the versions EXT_meshopt_compression specifies") {
+  // Attributes: header byte 0xa0 (version 0); triangles: 0xe1 (version 1, the only one the
+  // extension allows).
+  const std::vector<uint32_t> indices = {0, 1, 2, 2, 1, 3};
+  const std::vector<unsigned char> tri = detail::encodeTriangles(indices, 4);
+  REQUIRE(!tri.empty());
+  CHECK(int(tri[0]) == 0xe1);
+  const std::vector<uint16_t> values = {1, 2, 3, 0, 4, 5, 6, 0, 7, 8, 9, 0, 10, 11, 12, 0};
+  const std::vector<unsigned char> att =
+      detail::encodeAttributes(reinterpret_cast<const unsigned char*>(values.data()), 4, 8);
+  REQUIRE(!att.empty());
+  CHECK(int(att[0]) == 0xa0);
+  std::vector<uint32_t> decoded(6);
+  CHECK(detail::decodeMeshopt(tri.data(), tri.size(), 6, 4, "TRIANGLES", "NONE",
+                              reinterpret_cast<unsigned char*>(decoded.data())) == "");
+}
+
 TEST_CASE("pack: quantized normals stay unit length and close in direction") {
   for (int bits : {8, 10, 16}) {
     double worst = 0;
@@ -192,12 +209,15 @@ TEST_CASE("pack: on the shared cases compressed outputs decode to the uncompress
     options.measureQuality = false;
     ConvertResult r;
     REQUIRE(convertScenes((cases / name / "scene.glb").string(), (cases / name / "remesh.glb").string(), options, r).ok());
-    LoadedScene loaded[4];  // -noq, default (quantized), -noq -c, -c
-    size_t bytes[4];
-    for (int k = 0; k < 4; ++k) {
+    // -noq, quantized, -noq -c, -c on the same vertices (weldStored off, to compare them one by
+    // one), then the default: quantized with the vertices quantization made equal merged.
+    LoadedScene loaded[5];
+    size_t bytes[5];
+    for (int k = 0; k < 5; ++k) {
       WriteOptions w;
-      w.quantize = k % 2 == 1;
-      w.compress = k >= 2;
+      w.quantize = k % 2 == 1 || k == 4;
+      w.compress = k == 2 || k == 3;
+      w.weldStored = k == 4;
       std::vector<unsigned char> glb;
       REQUIRE(writeSceneGlbToMemory(r.original, r.remesh, r.primitives, w, glb).ok());
       bytes[k] = glb.size();
@@ -206,6 +226,36 @@ TEST_CASE("pack: on the shared cases compressed outputs decode to the uncompress
     }
     CHECK(bytes[1] < bytes[0]);
     CHECK(bytes[3] < bytes[1]);
+    // The weld of equal stored vertices: fewer or as many vertices, and exactly the triangles the
+    // unwelded quantized file draws (those whose corners are not all distinct draw nothing).
+    CHECK(bytes[4] <= bytes[1]);
+    REQUIRE(loaded[4].primitives.size() == loaded[1].primitives.size());
+    for (size_t i = 0; i < loaded[1].primitives.size(); ++i) {
+      const MeshPrimitive &a = loaded[1].primitives[i], &b = loaded[4].primitives[i];
+      CHECK(b.positions.size() <= a.positions.size());
+      using StoredCorner = std::tuple<float, float, float, float, float, float, float, float>;
+      auto drawn = [](const MeshPrimitive& m) {
+        std::multiset<std::vector<StoredCorner>> out;
+        for (size_t t = 0; t + 2 < m.indices.size(); t += 3) {
+          std::vector<StoredCorner> tri;
+          for (int k = 0; k < 3; ++k) {
+            const uint32_t v = m.indices[t + size_t(k)];
+            tri.emplace_back(m.positions[v].x, m.positions[v].y, m.positions[v].z, m.normals[v].x, m.normals[v].y,
+                             m.normals[v].z, m.uvs[v].x, m.uvs[v].y);
+          }
+          if (tri[0] == tri[1] || tri[1] == tri[2] || tri[0] == tri[2]) continue;
+          std::rotate(tri.begin(), std::min_element(tri.begin(), tri.end()), tri.end());  // keeps winding
+          out.insert(tri);
+        }
+        return out;
+      };
+      REQUIRE(a.normals.size() == a.positions.size());
+      REQUIRE(b.normals.size() == b.positions.size());
+      CHECK(drawn(a) == drawn(b));
+      CHECK(drawn(b).size() == b.indices.size() / 3);  // no degenerate triangle left
+      MESSAGE(name << " primitive " << i << ": " << a.positions.size() << " -> " << b.positions.size()
+                   << " vertices after the stored weld");
+    }
     // Compression is lossless: -c decodes to exactly what the uncompressed file holds.
     for (int k = 0; k < 2; ++k) {
       REQUIRE(loaded[k + 2].primitives.size() == loaded[k].primitives.size());

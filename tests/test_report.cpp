@@ -50,7 +50,10 @@ TEST_CASE("report: the JSON report follows the documented schema") {
   checkQuality(p["quality"]);
   REQUIRE(p["outputs"].size() == 1);
   CHECK(p["outputs"][0]["material_name"] == "leather");
-  CHECK(p["outputs"][0]["quality"]["samples"].get<size_t>() == 4 * p["outputs"][0]["triangles"].get<size_t>());
+  CHECK(p["outputs"][0]["quality"]["samples"].get<size_t>() == 4 * p["outputs"][0]["measured_triangles"].get<size_t>());
+  // The file holds at most the measured triangles: the stored weld only drops collapsed ones.
+  CHECK(p["outputs"][0]["triangles"].get<size_t>() <= p["outputs"][0]["measured_triangles"].get<size_t>());
+  CHECK(p["outputs"][0]["triangles"].get<size_t>() * 100 >= p["outputs"][0]["measured_triangles"].get<size_t>() * 95);
   CHECK(j["output_vertices"] == p["outputs"][0]["vertices"]);
   for (const char* k : {"load", "pair", "transfer", "optimize", "quality", "write", "total"})
     CHECK(j["seconds"][k].get<double>() >= 0.0);

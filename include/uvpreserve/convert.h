@@ -52,7 +52,8 @@ struct ConvertOptions {
 struct OutputReport {  // one output primitive (a remeshed primitive splits per material)
   int material = -1;            // the original's material index
   std::string materialName;
-  size_t vertices = 0, triangles = 0;
+  size_t vertices = 0, triangles = 0;  // as written (after the writer's stored weld)
+  size_t measuredTriangles = 0;        // the transferred triangles `quality` samples (4 each)
   TexelErrorStats quality;      // when measured
 };
 

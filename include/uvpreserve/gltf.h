@@ -69,6 +69,17 @@ struct WriteOptions {
                           // texture the material samples (at least 12 without a texture)
   // EXT_meshopt_compression of vertex and index buffers (the CLI's -c), with a fallback buffer.
   bool compress = false;
+  // Vertices whose stored attributes are byte-for-byte equal (after quantization) become one, and
+  // triangles that collapse with them are dropped; the ConvertOptions::optimize switch (the CLI's
+  // --no-optimize) turns this off with the rest of the optimization.
+  bool weldStored = true;
+};
+
+// What the writer stored: vertices and triangles summed over the output primitives (after
+// WriteOptions::weldStored merged the vertices quantization made equal).
+struct WrittenGeometry {
+  size_t vertices = 0, triangles = 0;
+  std::vector<size_t> primitiveVertices, primitiveTriangles;  // per output primitive, same order
 };
 
 // Writes the remesh's scene (nodes, names, extras, cameras) with its mesh primitives replaced by
@@ -76,12 +87,14 @@ struct WriteOptions {
 // .glb or .gltf (+ .bin and image files beside it) by the extension of `path`.
 // Written to a temporary file in the same folder and renamed: never a half-written output.
 Status writeScene(const std::string& path, const LoadedScene& original, const LoadedScene& remesh,
-                  const std::vector<OutputPrimitive>& primitives, const WriteOptions& options);
+                  const std::vector<OutputPrimitive>& primitives, const WriteOptions& options,
+                  WrittenGeometry* written = nullptr);
 
 // writeSceneGlbToMemory: the same, as GLB bytes in `out` (replaced); nothing touches the disk.
 // Returns OutputFailed when the scene cannot be assembled (e.g. an image's bytes are missing).
 Status writeSceneGlbToMemory(const LoadedScene& original, const LoadedScene& remesh,
                              const std::vector<OutputPrimitive>& primitives,
-                             const WriteOptions& options, std::vector<unsigned char>& out);
+                             const WriteOptions& options, std::vector<unsigned char>& out,
+                             WrittenGeometry* written = nullptr);
 
 }  // namespace uvp
