@@ -123,10 +123,11 @@ int main(int argc, char** argv) {
     std::string name;
     int bits = 0;
     std::string ours12, theirs12, oursB, theirsB;
+    Efficiency acmrOurs12, acmrTheirs12, acmrOursB, acmrTheirsB;
     bool smaller12 = false, smallerB = false;
   };
   std::vector<Matched> matched;
-  size_t cNotLarger = 0, acmrNotWorse = 0, counted = 0;
+  size_t cNotLarger = 0, acmrNotWorse = 0, acmrMatched = 0, counted = 0;
   for (const std::string& name : names) {
     const fs::path dir = cases / name;
     const std::string in = quote((dir / "scene.glb").string()) + " " + quote((dir / "remesh.glb").string());
@@ -162,17 +163,22 @@ int main(int argc, char** argv) {
     m.theirs12 = size(gc);
     m.oursB = size(c);
     m.theirsB = bits > 0 ? size(gcB) : "-";
+    m.acmrOurs12 = measure(c12.string());
+    m.acmrTheirs12 = measure(gc.string());
+    m.acmrOursB = measure(c.string());
+    if (bits > 0) m.acmrTheirsB = measure(gcB.string());
     if (fs::exists(c12) && fs::exists(gc) && (bits <= 0 || fs::exists(gcB)) && after.ok && theirs.ok) {
       ++counted;
       m.smaller12 = fs::file_size(c12, ec) <= fs::file_size(gc, ec);
       m.smallerB = bits > 0 && fs::file_size(c, ec) <= fs::file_size(gcB, ec);
       cNotLarger += m.smaller12 && m.smallerB;
       acmrNotWorse += after.acmr <= theirs.acmr + 1e-9;
+      acmrMatched += m.acmrOurs12.acmr <= m.acmrTheirs12.acmr + 1e-9 && m.acmrOursB.acmr <= m.acmrTheirsB.acmr + 1e-9;
     }
     matched.push_back(m);
   }
-  std::printf("\n| case | ours -c -vt 12 | gltfpack -c (12) | ours / gltfpack | our UV bits B | ours -c (B) | gltfpack -c -vt B | ours / gltfpack |\n");
-  std::printf("|---|---:|---:|---:|---:|---:|---:|---:|\n");
+  std::printf("\n| case | ours -c -vt 12 | gltfpack -c (12) | ours / gltfpack | ACMR ours / gltfpack (12) | our UV bits B | ours -c (B) | gltfpack -c -vt B | ours / gltfpack | ACMR ours / gltfpack (B) |\n");
+  std::printf("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
   for (const Matched& m : matched) {
     auto ratio = [](const std::string& a, const std::string& b) {
       if (a == "-" || b == "-") return std::string("-");
@@ -180,11 +186,14 @@ int main(int argc, char** argv) {
       std::snprintf(buf, sizeof buf, "%.4f", std::stod(a) / std::stod(b));
       return std::string(buf);
     };
-    std::printf("| %s | %s | %s | %s | %d | %s | %s | %s |\n", m.name.c_str(), m.ours12.c_str(), m.theirs12.c_str(),
-                ratio(m.ours12, m.theirs12).c_str(), m.bits, m.oursB.c_str(), m.theirsB.c_str(),
-                ratio(m.oursB, m.theirsB).c_str());
+    const std::string acmr12 = fmt(m.acmrOurs12.acmr, m.acmrOurs12.ok) + " / " + fmt(m.acmrTheirs12.acmr, m.acmrTheirs12.ok);
+    const std::string acmrB = fmt(m.acmrOursB.acmr, m.acmrOursB.ok) + " / " + fmt(m.acmrTheirsB.acmr, m.acmrTheirsB.ok);
+    std::printf("| %s | %s | %s | %s | %s | %d | %s | %s | %s | %s |\n", m.name.c_str(), m.ours12.c_str(), m.theirs12.c_str(),
+                ratio(m.ours12, m.theirs12).c_str(), acmr12.c_str(), m.bits, m.oursB.c_str(), m.theirsB.c_str(),
+                ratio(m.oursB, m.theirsB).c_str(), acmrB.c_str());
   }
-  std::printf("\n-c no larger than gltfpack -c at matching UV bits (both ways): %zu of %zu; ACMR no worse than gltfpack: %zu of %zu\n",
-              cNotLarger, counted, acmrNotWorse, counted);
+  std::printf("\n-c no larger than gltfpack -c at matching UV bits (both ways): %zu of %zu; ACMR no worse than gltfpack: "
+              "%zu of %zu at each one's defaults, %zu of %zu at matching UV bits (both ways)\n",
+              cNotLarger, counted, acmrNotWorse, counted, acmrMatched, counted);
   return 0;
 }

@@ -3,6 +3,7 @@
 #include "uvpreserve/transfer.h"
 
 #include <algorithm>
+#include <thread>
 #include <cmath>
 #include <map>
 #include <string>
@@ -76,6 +77,15 @@ Status transferUVs(const SourceSurface& source, const TargetMesh& target,
   for (const auto& p : target.positions)
     if (!finite(p)) return Status::error(ErrorKind::InvalidInput, "remesh: non-finite position");
 
+  // The original's UV regions do not depend on the index or the matching: with a second thread
+  // they are built while the BVH is (both serial work). The thread is joined on every path.
+  detail::Regions regions;
+  const unsigned hardware = options.threads > 0 ? unsigned(options.threads) : std::thread::hardware_concurrency();
+  struct JoinOnExit {
+    std::thread worker;
+    ~JoinOnExit() { if (worker.joinable()) worker.join(); }
+  } regionBuild;
+  if (hardware >= 2) regionBuild.worker = std::thread([&] { regions = detail::computeRegions(source); });
   const SurfaceIndex index(source.positions, source.indices);
   const double diag = glm::length(index.boundsMax() - index.boundsMin());
   const double maxDistance = options.maxDistance >= 0 ? options.maxDistance : 0.05 * diag;
@@ -125,7 +135,8 @@ Status transferUVs(const SourceSurface& source, const TargetMesh& target,
   result.stats.targetVertices = target.positions.size();
   result.stats.targetTriangles = target.indices.size() / 3;
 
-  const detail::Regions regions = detail::computeRegions(source);
+  if (regionBuild.worker.joinable()) regionBuild.worker.join();
+  else regions = detail::computeRegions(source);
   const detail::SeamContext ctx{source, index, regions, target, normals, filledMatches, options, matcher};
   // Seam-straddling target triangles: corners matched into different regions.
   for (size_t t = 0; t + 2 < target.indices.size(); t += 3) {
