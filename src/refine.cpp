@@ -24,7 +24,6 @@ namespace {
 const glm::dvec3 kProbe[7] = {{1.0 / 3, 1.0 / 3, 1.0 / 3}, {0.6, 0.2, 0.2}, {0.2, 0.6, 0.2}, {0.2, 0.2, 0.6},
                               {0.5, 0.5, 0.0},             {0.0, 0.5, 0.5}, {0.5, 0.0, 0.5}};
 constexpr size_t kMaxPieces = 32;
-constexpr double kMergeTexels = 0.05;
 
 struct PositionKey {
   uint32_t b[3];
@@ -344,9 +343,12 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
   next.stats = out.stats;
   std::vector<uint32_t> nextRegion;
   std::unordered_map<PositionKey, std::vector<uint32_t>, PositionKeyHash> byPosition;
-  // Points shared by pieces whose maps agree to a small fraction of a texel become one vertex:
+  // Points shared by pieces whose maps agree within half the tolerance become one vertex:
   // neighbouring faces' maps differ a little along the boundaries between them (the kink
-  // between them times the distance), and a vertex per piece there would only add weight.
+  // between them times the distance), and a vertex per piece there would only add weight (and
+  // a crack in the UV map). Half the tolerance keeps what merging moves well inside it; on the
+  // shared cases it removes 3-12% of the output vertices for <= 0.05 points of share over 1 texel.
+  const double mergeTexels = 0.5 * toleranceTexels;
   float mergeUV = 1e-7f;
   auto addVertex = [&](const glm::dvec3& p, const glm::dvec3& nrm, const glm::dvec2& uv, uint32_t source, float dist) {
     glm::vec3 pf(p);
@@ -408,7 +410,10 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
     }
   };
 
+  // Refined triangles first, so the unrefined ones find their vertices on shared edges.
+  for (int pass = 0; pass < 2; ++pass)
   for (size_t t = 0; t < nt; ++t) {
+    if ((pass == 0) != (needs[t] != 0)) continue;
     const uint32_t* v = &out.indices[3 * t];
     glm::dvec3 P[3] = {glm::dvec3(out.positions[v[0]]), glm::dvec3(out.positions[v[1]]), glm::dvec3(out.positions[v[2]])};
     glm::dvec3 N[3];
@@ -452,7 +457,15 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
         return extraFor(k, 0.0, 1.0, [&](double s) {
           glm::dvec2 uv = glm::dvec2(out.uvs[v[k]]) * (1 - s) + glm::dvec2(out.uvs[v[(k + 1) % 3]]) * s;
           float d = float(out.matchDistance[v[k]] * (1 - s) + out.matchDistance[v[(k + 1) % 3]] * s);
-          return addVertex(pointOnEdge(k, s), normalOnEdge(k, s), uv, UINT32_MAX, d);
+          // The refined neighbour (built first) already has a vertex here on the exact map; when
+          // this triangle's linear UV agrees with it as closely as pieces must to merge, the two
+          // sides share it instead of leaving a crack in the UV map.
+          const float own = mergeUV;
+          const glm::dvec2 size = texels(out.group[t]);
+          mergeUV = float(mergeTexels / std::max(size.x, size.y));
+          const uint32_t id = addVertex(pointOnEdge(k, s), normalOnEdge(k, s), uv, UINT32_MAX, d);
+          mergeUV = own;
+          return id;
         });
       };
       triangulate(poly, out.group[t], triangleRegion[t], extra);
@@ -462,7 +475,7 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
     glm::dvec3 e1 = glm::normalize(P[1] - P[0]), e2 = glm::cross(n, e1);
     {
       glm::dvec2 size = texels(out.group[t]);
-      mergeUV = float(kMergeTexels / std::max(size.x, size.y));
+      mergeUV = float(mergeTexels / std::max(size.x, size.y));
     }
     for (const Piece& piece : pieces[t]) {
       uint32_t f = piece.face;
