@@ -15,7 +15,9 @@
 // component is worth about 4% of the UV stream. So the -c comparison is made at equal settings
 // both ways: ours -c -vt 12 against gltfpack -c (both 12), and our default -c against gltfpack
 // -c -vt B, where B is the most bits our file uses for any material (read back from its UVs:
-// the largest stored code is 2^bits - 1). The goals count those two.
+// the largest stored code is 2^bits - 1). The goals count those two. A last column shows ours
+// with --overdraw 0 (the vertex-cache order alone, as gltfpack orders), to separate what the
+// overdraw pass costs from the rest.
 #include <sys/wait.h>
 
 #include <algorithm>
@@ -123,7 +125,8 @@ int main(int argc, char** argv) {
     std::string name;
     int bits = 0;
     std::string ours12, theirs12, oursB, theirsB;
-    Efficiency acmrOurs12, acmrTheirs12, acmrOursB, acmrTheirsB;
+    Efficiency acmrOurs12, acmrTheirs12, acmrOursB, acmrTheirsB, acmrOff12;
+    std::string off12;  // ours -c -vt 12 --overdraw 0
     bool smaller12 = false, smallerB = false;
   };
   std::vector<Matched> matched;
@@ -139,6 +142,7 @@ int main(int argc, char** argv) {
     };
     const fs::path q = ours("q", ""), noq = ours("noq", "-noq"), c = ours("c", "-c"), raw = ours("raw", "--no-optimize -noq");
     const fs::path c12 = ours("c_vt12", "-c -vt 12");
+    const fs::path c12off = ours("c_vt12_od0", "-c -vt 12 --overdraw 0");
     auto pack = [&](const std::string& tag, const std::string& flags) {
       const fs::path o = out / (name + "_gltfpack_" + tag + ".glb");
       fs::remove(o);
@@ -164,6 +168,8 @@ int main(int argc, char** argv) {
     m.oursB = size(c);
     m.theirsB = bits > 0 ? size(gcB) : "-";
     m.acmrOurs12 = measure(c12.string());
+    m.off12 = size(c12off);
+    m.acmrOff12 = measure(c12off.string());
     m.acmrTheirs12 = measure(gc.string());
     m.acmrOursB = measure(c.string());
     if (bits > 0) m.acmrTheirsB = measure(gcB.string());
@@ -177,8 +183,8 @@ int main(int argc, char** argv) {
     }
     matched.push_back(m);
   }
-  std::printf("\n| case | ours -c -vt 12 | gltfpack -c (12) | ours / gltfpack | ACMR ours / gltfpack (12) | our UV bits B | ours -c (B) | gltfpack -c -vt B | ours / gltfpack | ACMR ours / gltfpack (B) |\n");
-  std::printf("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+  std::printf("\n| case | ours -c -vt 12 | gltfpack -c (12) | ours / gltfpack | ACMR ours / gltfpack (12) | our UV bits B | ours -c (B) | gltfpack -c -vt B | ours / gltfpack | ACMR ours / gltfpack (B) | ours -c -vt 12 --overdraw 0 | / gltfpack -c | its ACMR |\n");
+  std::printf("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
   for (const Matched& m : matched) {
     auto ratio = [](const std::string& a, const std::string& b) {
       if (a == "-" || b == "-") return std::string("-");
@@ -188,9 +194,10 @@ int main(int argc, char** argv) {
     };
     const std::string acmr12 = fmt(m.acmrOurs12.acmr, m.acmrOurs12.ok) + " / " + fmt(m.acmrTheirs12.acmr, m.acmrTheirs12.ok);
     const std::string acmrB = fmt(m.acmrOursB.acmr, m.acmrOursB.ok) + " / " + fmt(m.acmrTheirsB.acmr, m.acmrTheirsB.ok);
-    std::printf("| %s | %s | %s | %s | %s | %d | %s | %s | %s | %s |\n", m.name.c_str(), m.ours12.c_str(), m.theirs12.c_str(),
-                ratio(m.ours12, m.theirs12).c_str(), acmr12.c_str(), m.bits, m.oursB.c_str(), m.theirsB.c_str(),
-                ratio(m.oursB, m.theirsB).c_str(), acmrB.c_str());
+    std::printf("| %s | %s | %s | %s | %s | %d | %s | %s | %s | %s | %s | %s | %s |\n", m.name.c_str(), m.ours12.c_str(),
+                m.theirs12.c_str(), ratio(m.ours12, m.theirs12).c_str(), acmr12.c_str(), m.bits, m.oursB.c_str(),
+                m.theirsB.c_str(), ratio(m.oursB, m.theirsB).c_str(), acmrB.c_str(), m.off12.c_str(),
+                ratio(m.off12, m.theirs12).c_str(), fmt(m.acmrOff12.acmr, m.acmrOff12.ok).c_str());
   }
   std::printf("\n-c no larger than gltfpack -c at matching UV bits (both ways): %zu of %zu; ACMR no worse than gltfpack: "
               "%zu of %zu at each one's defaults, %zu of %zu at matching UV bits (both ways)\n",

@@ -249,7 +249,7 @@ Status convertLoaded(const ConvertOptions& options, ConvertResult& result, Clock
   for (OutputPrimitive& p : result.primitives)
     if (options.computeNormals || p.normals.size() != p.positions.size()) detail::computeSmoothNormals(p);
   if (options.optimize)
-    for (OutputPrimitive& p : result.primitives) detail::optimizePrimitive(p);
+    for (OutputPrimitive& p : result.primitives) detail::optimizePrimitive(p, options.write.overdrawThreshold);
   if (options.write.quantize)
     for (const OutputPrimitive& p : result.primitives)
       if (std::string w = detail::uvRangeWarning(p); !w.empty()) report.warnings.push_back(remesh.path + ": " + w);

@@ -204,7 +204,7 @@ static StoredAttribute storedAttribute(const char* name, const std::vector<T>& v
 // anything merged, the draw order is optimized again on the merged vertices (the vertex cache
 // sees the shared vertices only now). `positions` (local, for the overdraw order) follows along.
 static void weldStoredVertices(std::vector<StoredAttribute>& attributes, std::vector<glm::vec3>& positions,
-                               std::vector<uint32_t>& indices, size_t& vertexCount) {
+                               std::vector<uint32_t>& indices, size_t& vertexCount, double overdrawThreshold) {
   if (attributes.empty() || indices.empty() || vertexCount == 0) return;
   auto remapAll = [&](const std::vector<unsigned int>& remap, size_t count) {
     for (StoredAttribute& a : attributes) {
@@ -233,7 +233,8 @@ static void weldStoredVertices(std::vector<StoredAttribute>& attributes, std::ve
   }
   if (kept.empty()) kept = welded;
   remapAll(remap, unique);
-  const size_t used = detail::optimizeDrawOrder(kept, &positions[0].x, sizeof(glm::vec3), vertexCount, remap);
+  const size_t used =
+      detail::optimizeDrawOrder(kept, &positions[0].x, sizeof(glm::vec3), vertexCount, remap, overdrawThreshold);
   remapAll(remap, used);
   indices.swap(kept);
 }
@@ -373,7 +374,7 @@ static bool appendPrimitive(const OutputPrimitive& p, size_t index, GeometrySink
   // 2. Vertices that are the same in the file become one.
   if (options.weldStored) {
     std::vector<glm::vec3> drawPositions(local.begin(), local.end());
-    weldStoredVertices(attributes, drawPositions, indices, vertexCount);
+    weldStoredVertices(attributes, drawPositions, indices, vertexCount, options.overdrawThreshold);
   }
 
   // 3. The accessors, in the order POSITION, NORMAL, TEXCOORD_0, indices.

@@ -86,7 +86,7 @@ void computeSmoothNormals(OutputPrimitive& p) {
   }
 }
 
-void optimizePrimitive(OutputPrimitive& p) {
+void optimizePrimitive(OutputPrimitive& p, double overdrawThreshold) {
   const size_t vertexCount = p.positions.size();
   if (p.indices.empty() || vertexCount == 0 || p.indices.size() % 3 != 0) return;
   for (uint32_t i : p.indices)
@@ -104,16 +104,22 @@ void optimizePrimitive(OutputPrimitive& p) {
 
   // 2. Triangle order for the post-transform cache, then for overdraw, 3. vertex order of first use.
   const size_t count = p.positions.size();
-  const size_t used = optimizeDrawOrder(p.indices, &p.positions[0].x, sizeof(glm::vec3), count, remap);
+  const size_t used = optimizeDrawOrder(p.indices, &p.positions[0].x, sizeof(glm::vec3), count, remap, overdrawThreshold);
   remapStreamsOnly(p, count, used, remap);
 }
 
 size_t optimizeDrawOrder(std::vector<uint32_t>& indices, const float* positions, size_t stride, size_t vertexCount,
-                         std::vector<unsigned int>& remap) {
+                         std::vector<unsigned int>& remap, double overdrawThreshold) {
   std::vector<unsigned int> cached(indices.size());
   meshopt_optimizeVertexCache(cached.data(), indices.data(), indices.size(), vertexCount);
-  // Within 5% of the cache efficiency (the threshold is relative to the cache-optimized order).
-  meshopt_optimizeOverdraw(indices.data(), cached.data(), cached.size(), positions, vertexCount, stride, 1.05f);
+  // Within the threshold of the cache efficiency (relative to the cache-optimized order; the
+  // default 1.05 allows 5%). The clusters it reorders also cost compression: vertex deltas and
+  // triangle codes see less locality.
+  if (overdrawThreshold > 0)
+    meshopt_optimizeOverdraw(indices.data(), cached.data(), cached.size(), positions, vertexCount, stride,
+                             float(overdrawThreshold));
+  else
+    indices = cached;
   remap.assign(vertexCount, 0);
   const size_t used = meshopt_optimizeVertexFetchRemap(remap.data(), indices.data(), indices.size(), vertexCount);
   meshopt_remapIndexBuffer(indices.data(), indices.data(), indices.size(), remap.data());

@@ -19,14 +19,15 @@ void computeSmoothNormals(OutputPrimitive& p);
 // order (meshopt_optimizeVertexFetchRemap), with one remap applied to the indices and every
 // vertex stream (positions, normals, UVs). Vertices no triangle uses are dropped. The triangles
 // and their attributes are unchanged, only their order and vertex sharing.
-void optimizePrimitive(OutputPrimitive& primitive);
+// `overdrawThreshold` 0 skips the overdraw pass.
+void optimizePrimitive(OutputPrimitive& primitive, double overdrawThreshold = 1.05);
 
 // The ordering part of optimizePrimitive on any vertex data: meshopt_optimizeVertexCache, then
 // meshopt_optimizeOverdraw (threshold 1.05) on `positions` (3 floats at `stride` bytes), then the
 // order of first use. Rewrites `indices` and fills `remap` (old vertex -> new, ~0u when unused);
 // returns the number of vertices used. The writer calls it again after its stored weld.
 size_t optimizeDrawOrder(std::vector<uint32_t>& indices, const float* positions, size_t stride, size_t vertexCount,
-                         std::vector<unsigned int>& remap);
+                         std::vector<unsigned int>& remap, double overdrawThreshold = 1.05);
 
 // GPU-efficiency figures of one triangle list (meshopt_analyzeVertexCache with a 16-entry FIFO,
 // meshopt_analyzeOverdraw).

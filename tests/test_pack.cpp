@@ -313,3 +313,29 @@ TEST_CASE("pack: on the shared cases compressed outputs decode to the uncompress
                  << " -noq -c " << bytes[2] << " -c " << bytes[3]);
   }
 }
+
+TEST_CASE("optimize: --overdraw 0 keeps the vertex-cache order, 1.05 trades ACMR for less overdraw") {
+  const fs::path dir = fs::path(UVP_SHARED_DIR) / "cases" / "jeep_dec35";
+  if (!fs::exists(dir / "scene.glb")) {
+    MESSAGE("no shared case at " << dir.string() << ": skipped");
+    return;
+  }
+  ConvertOptions options;
+  options.measureQuality = false;
+  options.optimize = false;
+  ConvertResult r;
+  REQUIRE(convertScenes((dir / "scene.glb").string(), (dir / "remesh.glb").string(), options, r).ok());
+  REQUIRE(!r.primitives.empty());
+  OutputPrimitive off = r.primitives[0], on = r.primitives[0];
+  const auto before = triangleSet(off);
+  detail::optimizePrimitive(off, 0.0);
+  detail::optimizePrimitive(on, 1.05);
+  CHECK(triangleSet(off) == before);
+  CHECK(triangleSet(on) == before);
+  const detail::MeshEfficiency eOff = detail::analyzeEfficiency(off.positions, off.indices);
+  const detail::MeshEfficiency eOn = detail::analyzeEfficiency(on.positions, on.indices);
+  MESSAGE("ACMR " << eOff.acmr << " -> " << eOn.acmr << ", overdraw " << eOff.overdraw << " -> " << eOn.overdraw);
+  CHECK(eOff.acmr <= eOn.acmr);
+  CHECK(eOn.acmr <= eOff.acmr * 1.05 + 1e-9);
+  CHECK(eOn.overdraw < eOff.overdraw);
+}

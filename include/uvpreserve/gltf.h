@@ -73,6 +73,10 @@ struct WriteOptions {
   // triangles that collapse with them are dropped; the ConvertOptions::optimize switch (the CLI's
   // --no-optimize) turns this off with the rest of the optimization.
   bool weldStored = true;
+  // meshoptimizer's overdraw ordering after the vertex-cache order: the cache efficiency may
+  // degrade by at most this factor (meshopt_optimizeOverdraw's threshold); 0 turns it off. Used by
+  // the optimization (ConvertOptions::optimize) and by the writer's re-order after weldStored.
+  double overdrawThreshold = 1.05;
 };
 
 // What the writer stored: vertices and triangles summed over the output primitives (after

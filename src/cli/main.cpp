@@ -71,6 +71,9 @@ Options:
   --allow-external-uris  allow absolute URIs and URIs outside the input's folder (default: off)
   --no-optimize          skip meshoptimizer vertex welding, cache / overdraw / fetch ordering
                            (default: optimize)
+  --overdraw T           overdraw ordering may cost at most this factor of vertex-cache
+                           efficiency: 0 (off: the vertex-cache order, smallest -c output) or
+                           a number from 1 to 3 (default: 1.05)
   --normals M            keep | compute (default: keep): keep the remesh's normals (smooth
                            area-weighted normals are computed when it has none), or always
                            compute them
@@ -174,6 +177,12 @@ std::string parseArgs(int argc, char** argv, Args& a) {
     } else if (name == "--no-optimize") {
       if (!flag()) return name + " takes no value";
       a.options.optimize = false;
+    } else if (name == "--overdraw") {
+      double d = 0;
+      if (!value(v)) return name + " needs a threshold: 0 (off) or a number from 1 to 3";
+      if (!parseDouble(v, d) || !std::isfinite(d) || !(d == 0.0 || (d >= 1.0 && d <= 3.0)))
+        return "--overdraw '" + v + "': expected 0 (off) or a number from 1 to 3";
+      a.options.write.overdrawThreshold = d;
     } else if (name == "--normals") {
       if (!value(v)) return name + " needs a value: keep or compute";
       if (v == "keep") a.options.computeNormals = false;
