@@ -60,8 +60,12 @@ Matcher::Matcher(const SurfaceIndex& index, double maxDistance)
 }
 
 Match Matcher::matchIf(const glm::dvec3& p, const std::function<bool(uint32_t)>& accept) const {
-  SurfaceHit h = index_.closestIf(p, accept);
-  return h.valid() ? toMatch(h) : Match{};
+  // Bounded like match(): without the bound, a point whose accepted triangles are all far away
+  // (a region that is a few scattered faces, as in a broken original) walks the whole tree, once
+  // per sample; the fuzzer found an input where that took seconds.
+  SurfaceHit h = index_.closestWithin(p, maxDistance_, accept);
+  if (!h.valid() || std::sqrt(h.distanceSquared) > maxDistance_) return {};
+  return toMatch(h);
 }
 
 Match Matcher::match(const glm::dvec3& p, const glm::dvec3& n) const {

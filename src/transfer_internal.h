@@ -53,7 +53,7 @@ class Matcher {
   Matcher(const SurfaceIndex& index, double maxDistance);
   // normal may be zero (no preference). Unmatched when nothing lies within maxDistance.
   Match match(const glm::dvec3& p, const glm::dvec3& normal) const;
-  // The closest point among triangles accepted by `accept`, without distance bound.
+  // The closest point among triangles accepted by `accept`, within maxDistance (else unmatched).
   Match matchIf(const glm::dvec3& p, const std::function<bool(uint32_t)>& accept) const;
   const glm::dvec3& faceNormal(uint32_t tri) const { return faceNormals_[tri]; }
   const SurfaceIndex& index() const { return index_; }

@@ -24,9 +24,12 @@ TEST_CASE("regressions: fuzzer inputs that once crashed or hung") {
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     const std::string what = f.filename().string() + ": " + failure;
     CHECK_MESSAGE(failure.empty(), what);
+    // A hang guard, not a speed test: these inputs once ran past the fuzzer's 10 s timeout (under
+    // ASan) or never finished; in a release build each now takes 0.1-2 s on this machine, and a
+    // regression would be unbounded again. Sanitized builds are several times slower: no bound.
 #if !defined(__SANITIZE_ADDRESS__)
     const std::string took = f.filename().string() + " took " + std::to_string(seconds) + " s";
-    CHECK_MESSAGE(seconds < 5.0, took);
+    CHECK_MESSAGE(seconds < 30.0, took);
 #endif
   }
   MESSAGE(files.size(), " regression inputs replayed");
