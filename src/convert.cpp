@@ -242,6 +242,19 @@ Status convertLoaded(const ConvertOptions& options, ConvertResult& result, Clock
     report.primitives.push_back(std::move(pr));
   }
   report.times.transfer = secondsSince(stage);
+  // Some remesh primitives far from the original are written without UVs (warned above); when
+  // that is every one of them, the two files share no space at all and the run fails.
+  bool anyUVs = false, anyTriangles = false;
+  for (const OutputPrimitive& p : result.primitives) {
+    anyUVs = anyUVs || !p.uvs.empty();
+    anyTriangles = anyTriangles || !p.indices.empty();
+  }
+  if (anyTriangles && !anyUVs)
+    return Status::error(ErrorKind::InvalidInput,
+                         remesh.path + ": no remesh triangle lies within --max-distance of the original " +
+                             original.path +
+                             " (no triangles in common space: not the same model, or moved or scaled; "
+                             "raise --max-distance if this is intended)");
 
   // 4. Optimize.
   notify(options, "optimize", kTransferEnd);

@@ -692,10 +692,11 @@ TEST_CASE("bad input: a remesh that already has UVs is converted with a warning"
   CHECK_MESSAGE(o.err.find("already has TEXCOORD_0; it is replaced") != std::string::npos, o.err);
 }
 
-TEST_CASE("bad input: a remesh far from the original is written without UVs and a clear warning") {
+TEST_CASE("bad input: a remesh with no triangles in common space with the original fails clearly") {
   const fs::path dir = freshDir("far");
   const Bytes remesh = readBytes(sampleRemesh());
-  // Same names (paired by name) and renamed (paired by order), moved 1000 units away.
+  // Same names (paired by name) and renamed (paired by order), moved 1000 units away: nothing of
+  // the remesh lies near the original, so the run fails (exit 2) naming both files.
   for (bool rename : {false, true}) {
     const fs::path input = dir / (rename ? "far-renamed.glb" : "far.glb");
     writeBytes(input, edited(remesh, [rename](Glb& g) {
@@ -706,16 +707,29 @@ TEST_CASE("bad input: a remesh far from the original is written without UVs and 
                  }
                }));
     const Outcome o = runCli(sampleScene(), input, dir / "out", kFast);
-    REQUIRE_MESSAGE(o.code == 0, describe(input.string(), o));
-    CHECK_MESSAGE(o.err.find("gltf-uvpreserve: warning: ") != std::string::npos, o.err);
-    CHECK_MESSAGE(o.err.find("written without UVs") != std::string::npos, o.err);
+    checkContract("far remesh " + input.string(), o, input.string(), {2}, "no triangles in common space");
+    CHECK_MESSAGE(o.err.find(sampleScene().string()) != std::string::npos, o.err);
     CHECK_MESSAGE(o.err.find("--max-distance") != std::string::npos, o.err);
-    CHECK_MESSAGE(o.err.find(input.string()) != std::string::npos, o.err);
-    // The output has the remesh's primitive, without TEXCOORD_0.
-    const Glb out = parseGlb(readBytes(dir / "out" / "out.glb"));
-    REQUIRE(out.doc["meshes"].size() == 1);
-    for (const json& p : out.doc["meshes"][0]["primitives"]) CHECK(!p["attributes"].contains("TEXCOORD_0"));
   }
+  // One instance near the original and one far away: the run succeeds, the far copy is written
+  // without UVs with a warning naming it, the near one has its UVs.
+  const fs::path partial = dir / "partly-far.glb";
+  writeBytes(partial, edited(remesh, [](Glb& g) {
+               g.doc["nodes"].push_back({{"name", "far copy"}, {"mesh", 0}, {"translation", {1000.0, 0.0, 0.0}}});
+               g.doc["scenes"][0]["nodes"].push_back(2);
+             }));
+  const Outcome o = runCli(sampleScene(), partial, dir / "out", kFast);
+  REQUIRE_MESSAGE(o.code == 0, describe(partial.string(), o));
+  CHECK_MESSAGE(o.err.find("gltf-uvpreserve: warning: ") != std::string::npos, o.err);
+  CHECK_MESSAGE(o.err.find("written without UVs") != std::string::npos, o.err);
+  CHECK_MESSAGE(o.err.find("--max-distance") != std::string::npos, o.err);
+  CHECK_MESSAGE(o.err.find(partial.string()) != std::string::npos, o.err);
+  const Glb out = parseGlb(readBytes(dir / "out" / "out.glb"));
+  size_t with = 0, without = 0;
+  for (const json& m : out.doc["meshes"])
+    for (const json& p : m["primitives"]) (p["attributes"].contains("TEXCOORD_0") ? with : without)++;
+  CHECK(with >= 1);
+  CHECK(without >= 1);
 }
 
 TEST_CASE("bad input: KTX2 and WebP images pass through as raw bytes") {
