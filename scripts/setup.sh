@@ -5,7 +5,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 packages=(libtinygltf-dev nlohmann-json3-dev libmeshoptimizer-dev libnanoflann-dev libglm-dev
-          doctest-dev libstb-dev assimp-testmodels nodejs npm)
+          doctest-dev libstb-dev assimp-testmodels pkgconf nodejs npm)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
