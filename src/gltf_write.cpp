@@ -202,10 +202,11 @@ static StoredAttribute storedAttribute(const char* name, const std::vector<T>& v
 // copy; merging them keeps the output exactly as it draws. Triangles that collapse to a line or a
 // point (two corners now one vertex) draw nothing and go too, unless nothing would be left. When
 // anything merged, the draw order is optimized again on the merged vertices (the vertex cache
-// sees the shared vertices only now). `positions` (local, for the overdraw order) follows along.
-static void weldStoredVertices(std::vector<StoredAttribute>& attributes, std::vector<glm::vec3>& positions,
+// sees the shared vertices only now; `local` gives the overdraw order its positions).
+static void weldStoredVertices(std::vector<StoredAttribute>& attributes, const std::vector<glm::dvec3>& local,
                                std::vector<uint32_t>& indices, size_t& vertexCount, double overdrawThreshold) {
   if (attributes.empty() || indices.empty() || vertexCount == 0) return;
+  std::vector<glm::vec3> positions;
   auto remapAll = [&](const std::vector<unsigned int>& remap, size_t count) {
     for (StoredAttribute& a : attributes) {
       std::vector<unsigned char> out(count * a.size);
@@ -223,6 +224,7 @@ static void weldStoredVertices(std::vector<StoredAttribute>& attributes, std::ve
   const size_t unique = meshopt_generateVertexRemapMulti(remap.data(), indices.data(), indices.size(), vertexCount,
                                                          streams.data(), streams.size());
   if (unique == vertexCount) return;  // nothing merged (the optimizer already dropped unused vertices)
+  positions.assign(local.begin(), local.end());
   std::vector<uint32_t> welded(indices.size());
   meshopt_remapIndexBuffer(welded.data(), indices.data(), indices.size(), remap.data());
   std::vector<uint32_t> kept;
@@ -372,10 +374,7 @@ static bool appendPrimitive(const OutputPrimitive& p, size_t index, GeometrySink
     for (size_t t = 0; t + 2 < indices.size(); t += 3) std::swap(indices[t + 1], indices[t + 2]);
 
   // 2. Vertices that are the same in the file become one.
-  if (options.weldStored) {
-    std::vector<glm::vec3> drawPositions(local.begin(), local.end());
-    weldStoredVertices(attributes, drawPositions, indices, vertexCount, options.overdrawThreshold);
-  }
+  if (options.weldStored) weldStoredVertices(attributes, local, indices, vertexCount, options.overdrawThreshold);
 
   // 3. The accessors, in the order POSITION, NORMAL, TEXCOORD_0, indices.
   for (const StoredAttribute& a : attributes) {

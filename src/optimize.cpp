@@ -34,9 +34,7 @@ void remapStreamsOnly(OutputPrimitive& p, size_t vertexCount, size_t newCount, c
 
 void remapAll(OutputPrimitive& p, size_t vertexCount, size_t newCount, const std::vector<unsigned int>& remap) {
   meshopt_remapIndexBuffer(p.indices.data(), p.indices.data(), p.indices.size(), remap.data());
-  remapStream(p.positions, vertexCount, newCount, remap);
-  remapStream(p.normals, vertexCount, newCount, remap);
-  remapStream(p.uvs, vertexCount, newCount, remap);
+  remapStreamsOnly(p, vertexCount, newCount, remap);
 }
 
 // Positions compare by their bits, with -0 folded onto +0 so they weld with each other.

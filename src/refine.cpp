@@ -348,9 +348,15 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
   // between them times the distance), and a vertex per piece there would only add weight (and
   // a crack in the UV map). Half the tolerance keeps what merging moves well inside it; on the
   // shared cases it removes 3-12% of the output vertices for <= 0.05 points of share over 1 texel.
+  // Elsewhere only points whose UVs are equal up to float noise are one vertex.
   const double mergeTexels = 0.5 * toleranceTexels;
-  float mergeUV = 1e-7f;
-  auto addVertex = [&](const glm::dvec3& p, const glm::dvec3& nrm, const glm::dvec2& uv, uint32_t source, float dist) {
+  constexpr float kSameUV = 1e-7f;
+  auto mergeUVOf = [&](size_t t) {
+    const glm::dvec2 size = texels(out.group[t]);
+    return float(mergeTexels / std::max(size.x, size.y));
+  };
+  auto addVertex = [&](const glm::dvec3& p, const glm::dvec3& nrm, const glm::dvec2& uv, uint32_t source, float dist,
+                       float mergeUV) {
     glm::vec3 pf(p);
     glm::vec2 uvf(uv);
     auto& bucket = byPosition[keyOf(pf)];
@@ -367,11 +373,11 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
   };
   // Copies an existing vertex (keeps its identity and attributes).
   std::vector<uint32_t> copied(out.positions.size(), UINT32_MAX);
-  auto keepVertex = [&](uint32_t v) {
+  auto keepVertex = [&](uint32_t v, float mergeUV) {
     if (copied[v] == UINT32_MAX) {
       glm::dvec3 nrm = withNormals ? glm::dvec3(out.normals[v]) : glm::dvec3(0.0);
       copied[v] = addVertex(glm::dvec3(out.positions[v]), nrm, glm::dvec2(out.uvs[v]), out.sourceVertex[v],
-                            out.matchDistance[v]);
+                            out.matchDistance[v], mergeUV);
     }
     return copied[v];
   };
@@ -446,12 +452,12 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
       return pts;
     };
 
-    mergeUV = 1e-7f;
+    const float pieceMergeUV = mergeUVOf(t);
     if (!needs[t]) {
       // Unchanged, but the edge points of refined neighbours are inserted (linear UVs, so its
       // texture does not change).
       std::vector<Corner> poly;
-      for (int k = 0; k < 3; ++k) poly.push_back({keepVertex(v[k]), k, 0.0});
+      for (int k = 0; k < 3; ++k) poly.push_back({keepVertex(v[k], kSameUV), k, 0.0});
       auto extra = [&](const Corner& a, const Corner&) {
         int k = a.edge;
         return extraFor(k, 0.0, 1.0, [&](double s) {
@@ -460,12 +466,7 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
           // The refined neighbour (built first) already has a vertex here on the exact map; when
           // this triangle's linear UV agrees with it as closely as pieces must to merge, the two
           // sides share it instead of leaving a crack in the UV map.
-          const float own = mergeUV;
-          const glm::dvec2 size = texels(out.group[t]);
-          mergeUV = float(mergeTexels / std::max(size.x, size.y));
-          const uint32_t id = addVertex(pointOnEdge(k, s), normalOnEdge(k, s), uv, UINT32_MAX, d);
-          mergeUV = own;
-          return id;
+          return addVertex(pointOnEdge(k, s), normalOnEdge(k, s), uv, UINT32_MAX, d, pieceMergeUV);
         });
       };
       triangulate(poly, out.group[t], triangleRegion[t], extra);
@@ -473,10 +474,6 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
     }
     glm::dvec3 n = triangleNormal(P[0], P[1], P[2]);
     glm::dvec3 e1 = glm::normalize(P[1] - P[0]), e2 = glm::cross(n, e1);
-    {
-      glm::dvec2 size = texels(out.group[t]);
-      mergeUV = float(mergeTexels / std::max(size.x, size.y));
-    }
     for (const Piece& piece : pieces[t]) {
       uint32_t f = piece.face;
       uint32_t region = f == UINT32_MAX ? triangleRegion[t] : regionOf[f];
@@ -492,7 +489,7 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
                                         : (piece.feature == 7 ? faceUV(f, x) : featureUV(f, piece.feature, x));
         float d = f == UINT32_MAX ? -1.0f : float(std::sqrt(closestPointOnTriangle(x, idx.corner(f, 0), idx.corner(f, 1),
                                                                                    idx.corner(f, 2)).distanceSquared));
-        return addVertex(x, nrm, uv, UINT32_MAX, d);
+        return addVertex(x, nrm, uv, UINT32_MAX, d, pieceMergeUV);
       };
       std::vector<Corner> poly;
       for (const PiecePoint& p : piece.pts) {
@@ -504,7 +501,7 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
         else if (edge >= 0) x = pointOnEdge(edge, s);
         else x = P[0] + e1 * p.q.x + e2 * p.q.y;
         uint32_t id;
-        if (edge >= 0 && (s <= 1e-9 || s >= 1 - 1e-9) && f == UINT32_MAX) id = keepVertex(v[s <= 1e-9 ? edge : (edge + 1) % 3]);
+        if (edge >= 0 && (s <= 1e-9 || s >= 1 - 1e-9) && f == UINT32_MAX) id = keepVertex(v[s <= 1e-9 ? edge : (edge + 1) % 3], pieceMergeUV);
         else id = vertexAt(x);
         poly.push_back({id, edge, s});
       }

@@ -23,16 +23,13 @@
 
 #include <nlohmann/json.hpp>
 
+#include "test_util.h"
+
 namespace {
 
 namespace fs = std::filesystem;
 using nlohmann::json;
 using Bytes = std::vector<unsigned char>;
-
-Bytes readBytes(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  return Bytes(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-}
 
 void writeBytes(const fs::path& p, const Bytes& b) {
   std::ofstream out(p, std::ios::binary | std::ios::trunc);
@@ -40,12 +37,6 @@ void writeBytes(const fs::path& p, const Bytes& b) {
 }
 
 void writeText(const fs::path& p, const std::string& s) { writeBytes(p, Bytes(s.begin(), s.end())); }
-
-std::string shq(const std::string& s) {
-  std::string out = "'";
-  for (char c : s) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return out + "'";
-}
 
 fs::path assetsDir() { return fs::path(UVP_SOURCE_DIR) / "assets"; }
 fs::path sampleScene() { return assetsDir() / "sample_scene.glb"; }
@@ -177,7 +168,7 @@ struct Outcome {
 // A run that takes more than 120 s is killed (a hang shows as SIGKILL).
 Outcome runCli(const fs::path& scene, const fs::path& remesh, const fs::path& outDir, const std::string& extra = "",
                long memLimitKb = 0) {
-  const Bytes sceneBefore = readBytes(scene), remeshBefore = readBytes(remesh);
+  const Bytes sceneBefore = uvp_test::readFileBytes(scene), remeshBefore = uvp_test::readFileBytes(remesh);
   fs::remove_all(outDir);
   fs::create_directories(outDir);
   const fs::path errFile = outDir.string() + ".stderr";
@@ -187,8 +178,8 @@ Outcome runCli(const fs::path& scene, const fs::path& remesh, const fs::path& ou
 #else
   (void)memLimitKb;
 #endif
-  cmd += "exec timeout -s KILL 120 " + shq(UVP_CLI) + " " + shq(scene.string()) + " " + shq(remesh.string()) + " -o " +
-         shq((outDir / "out.glb").string()) + " " + extra + " 2>" + shq(errFile.string()) + " >/dev/null";
+  cmd += "exec timeout -s KILL 120 " + uvp_test::shellQuote(UVP_CLI) + " " + uvp_test::shellQuote(scene.string()) + " " + uvp_test::shellQuote(remesh.string()) + " -o " +
+         uvp_test::shellQuote((outDir / "out.glb").string()) + " " + extra + " 2>" + uvp_test::shellQuote(errFile.string()) + " >/dev/null";
   const int rc = std::system(cmd.c_str());
   Outcome o;
   if (rc != -1 && WIFSIGNALED(rc)) {
@@ -201,11 +192,11 @@ Outcome runCli(const fs::path& scene, const fs::path& remesh, const fs::path& ou
       o.signal = o.code - 128;
     }
   }
-  const Bytes err = readBytes(errFile);
+  const Bytes err = uvp_test::readFileBytes(errFile);
   o.err.assign(err.begin(), err.end());
   fs::remove(errFile);
   for (const auto& e : fs::directory_iterator(outDir)) o.left.push_back(e.path().filename().string());
-  o.inputsChanged = readBytes(scene) != sceneBefore || readBytes(remesh) != remeshBefore;
+  o.inputsChanged = uvp_test::readFileBytes(scene) != sceneBefore || uvp_test::readFileBytes(remesh) != remeshBefore;
   return o;
 }
 
@@ -322,7 +313,7 @@ TEST_CASE("bad input: truncated GLB files") {
   const fs::path dir = freshDir("truncated");
   Tally tally;
   for (bool scene : {true, false}) {
-    const Bytes full = readBytes(scene ? sampleScene() : sampleRemesh());
+    const Bytes full = uvp_test::readFileBytes(scene ? sampleScene() : sampleRemesh());
     const size_t jsonEnd = 20 + u32At(full, 12);
     // Every chunk boundary (header fields, chunk headers, chunk ends) and one byte either side.
     std::set<size_t> cuts;
@@ -347,7 +338,7 @@ TEST_CASE("bad input: bit flips") {
   const fs::path dir = freshDir("bitflips");
   Tally tally;
   for (bool scene : {true, false}) {
-    const Bytes full = readBytes(scene ? sampleScene() : sampleRemesh());
+    const Bytes full = uvp_test::readFileBytes(scene ? sampleScene() : sampleRemesh());
     const size_t jsonEnd = 20 + u32At(full, 12);
     Lcg lcg(scene ? 1234 : 4321);
     for (int k = 0; k < 100; ++k) {
@@ -368,7 +359,7 @@ TEST_CASE("bad input: bit flips") {
 
 TEST_CASE("bad input: GLB headers and chunk lengths that lie") {
   const fs::path dir = freshDir("chunks");
-  const Bytes full = readBytes(sampleScene());
+  const Bytes full = uvp_test::readFileBytes(sampleScene());
   const size_t jsonLength = u32At(full, 12), jsonEnd = 20 + jsonLength;
   const size_t binLength = u32At(full, jsonEnd);
   std::vector<Mutant> ms;
@@ -442,7 +433,7 @@ TEST_CASE("bad input: GLB headers and chunk lengths that lie") {
 
 TEST_CASE("bad input: JSON mutants of the sample") {
   const fs::path dir = freshDir("json");
-  const Bytes scene = readBytes(sampleScene()), remesh = readBytes(sampleRemesh());
+  const Bytes scene = uvp_test::readFileBytes(sampleScene()), remesh = uvp_test::readFileBytes(sampleRemesh());
   std::vector<Mutant> ms;
   auto add = [&](const std::string& name, bool asScene, std::set<int> allowed, const std::string& needle,
                  const std::function<void(Glb&)>& edit) {
@@ -639,7 +630,7 @@ TEST_CASE("bad input: declared sizes far beyond the file are refused before allo
   // Under `ulimit -v 400000` (400 MB of address space; a normal run needs < 200 MB): an
   // allocation of the declared size would fail and be reported as "out of memory".
   const fs::path dir = freshDir("sizes");
-  const Bytes scene = readBytes(sampleScene());
+  const Bytes scene = uvp_test::readFileBytes(sampleScene());
   std::vector<Mutant> ms;
   auto add = [&](const std::string& name, const std::function<void(Glb&)>& edit) {
     Mutant m;
@@ -677,7 +668,7 @@ TEST_CASE("bad input: an original without TEXCOORD_0 names the primitive") {
   const fs::path dir = freshDir("no-uvs");
   Mutant m;
   m.name = "scene-without-uvs";
-  m.bytes = edited(readBytes(sampleScene()),
+  m.bytes = edited(uvp_test::readFileBytes(sampleScene()),
                    [](Glb& g) { g.doc["meshes"][0]["primitives"][0]["attributes"].erase("TEXCOORD_0"); });
   m.needle = "node 'last' mesh 'last' primitive 0 has no TEXCOORD_0";
   Tally tally;
@@ -694,7 +685,7 @@ TEST_CASE("bad input: a remesh that already has UVs is converted with a warning"
 
 TEST_CASE("bad input: a remesh with no triangles in common space with the original fails clearly") {
   const fs::path dir = freshDir("far");
-  const Bytes remesh = readBytes(sampleRemesh());
+  const Bytes remesh = uvp_test::readFileBytes(sampleRemesh());
   // Same names (paired by name) and renamed (paired by order), moved 1000 units away: nothing of
   // the remesh lies near the original, so the run fails (exit 2) naming both files.
   for (bool rename : {false, true}) {
@@ -724,7 +715,7 @@ TEST_CASE("bad input: a remesh with no triangles in common space with the origin
   CHECK_MESSAGE(o.err.find("written without UVs") != std::string::npos, o.err);
   CHECK_MESSAGE(o.err.find("--max-distance") != std::string::npos, o.err);
   CHECK_MESSAGE(o.err.find(partial.string()) != std::string::npos, o.err);
-  const Glb out = parseGlb(readBytes(dir / "out" / "out.glb"));
+  const Glb out = parseGlb(uvp_test::readFileBytes(dir / "out" / "out.glb"));
   size_t with = 0, without = 0;
   for (const json& m : out.doc["meshes"])
     for (const json& p : m["primitives"]) (p["attributes"].contains("TEXCOORD_0") ? with : without)++;
@@ -742,7 +733,7 @@ TEST_CASE("bad input: KTX2 and WebP images pass through as raw bytes") {
   for (int k = 0; k < 150; ++k) webp.push_back(uint8_t(k * 13 + 1));
   setU32(webp, 4, uint32_t(webp.size() - 8));
   const fs::path input = dir / "scene-ktx2-webp.glb";
-  writeBytes(input, edited(readBytes(sampleScene()), [&](Glb& g) {
+  writeBytes(input, edited(uvp_test::readFileBytes(sampleScene()), [&](Glb& g) {
                const int kv = appendView(g, ktx2), wv = appendView(g, webp);
                g.doc["images"].push_back({{"bufferView", kv}, {"mimeType", "image/ktx2"}});
                g.doc["images"].push_back({{"bufferView", wv}, {"mimeType", "image/webp"}});
@@ -752,7 +743,7 @@ TEST_CASE("bad input: KTX2 and WebP images pass through as raw bytes") {
              }));
   const Outcome o = runCli(input, sampleRemesh(), dir / "out", kFast);
   REQUIRE_MESSAGE(o.code == 0, describe("ktx2/webp", o));
-  const Glb out = parseGlb(readBytes(dir / "out" / "out.glb"));
+  const Glb out = parseGlb(uvp_test::readFileBytes(dir / "out" / "out.glb"));
   std::set<std::string> found;
   for (const json& img : out.doc["images"]) {
     REQUIRE(img.contains("bufferView"));
@@ -776,7 +767,7 @@ TEST_CASE("bad input: URIs outside the input's folder need --allow-external-uris
   const fs::path dir = freshDir("uris");
   const fs::path inside = dir / "in" / "sub";
   fs::create_directories(inside);
-  const Glb g = parseGlb(readBytes(sampleScene()));
+  const Glb g = parseGlb(uvp_test::readFileBytes(sampleScene()));
   writeBytes(dir / "in" / "outside.bin", g.bin);
   writeBytes(inside / "scene.bin", g.bin);
   fs::create_symlink("../outside.bin", inside / "link.bin");

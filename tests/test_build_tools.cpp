@@ -16,15 +16,11 @@
 #include <string>
 #include <vector>
 
+#include "test_util.h"
+
 namespace fs = std::filesystem;
 
 namespace {
-
-std::string q(const std::string& s) {
-  std::string out = "'";
-  for (char c : s) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return out + "'";
-}
 
 fs::path freshDir(const std::string& name) {
   fs::path dir = fs::path(UVP_CLI).parent_path() / "test-tmp" / name;
@@ -41,7 +37,7 @@ std::string readText(const fs::path& p) {
 // Runs `command` in `dir` with stdout and stderr into `log`; returns the exit code.
 int sh(const std::string& command, const fs::path& dir, std::string* log = nullptr) {
   const fs::path out = dir / "sh-output.txt";
-  const std::string cmd = "cd " + q(dir.string()) + " && (" + command + ") >" + q(out.string()) + " 2>&1";
+  const std::string cmd = "cd " + uvp_test::shellQuote(dir.string()) + " && (" + command + ") >" + uvp_test::shellQuote(out.string()) + " 2>&1";
   const int rc = std::system(cmd.c_str());
   if (log) *log = readText(out);
   fs::remove(out);
@@ -58,12 +54,12 @@ TEST_CASE("cli: --depfile names the output and every file read with spaces escap
   fs::create_directories(dir);
   // A .gltf original with an external .bin and image: convert the sample to .gltf first.
   std::string log;
-  REQUIRE(sh(q(UVP_CLI) + " " + q(kScene.string()) + " " + q(kRemesh.string()) + " -o first.gltf -q", dir, &log) == 0);
+  REQUIRE(sh(uvp_test::shellQuote(UVP_CLI) + " " + uvp_test::shellQuote(kScene.string()) + " " + uvp_test::shellQuote(kRemesh.string()) + " -o first.gltf -q", dir, &log) == 0);
   std::vector<std::string> written;
   for (const auto& e : fs::directory_iterator(dir)) written.push_back(e.path().filename().string());
   REQUIRE(written.size() >= 3);  // first.gltf, its .bin, its image(s)
 
-  REQUIRE(sh(q(UVP_CLI) + " first.gltf " + q(kRemesh.string()) + " -o 'out put.glb' --depfile out.d -q", dir, &log) == 0);
+  REQUIRE(sh(uvp_test::shellQuote(UVP_CLI) + " first.gltf " + uvp_test::shellQuote(kRemesh.string()) + " -o 'out put.glb' --depfile out.d -q", dir, &log) == 0);
   CHECK(log.empty());
   const std::string dep = readText(dir / "out.d");
   MESSAGE(dep);
@@ -88,7 +84,7 @@ TEST_CASE("cli: --depfile names the output and every file read with spaces escap
 
   // A failed conversion writes no depfile.
   fs::remove(dir / "out.d");
-  CHECK(sh(q(UVP_CLI) + " missing.glb " + q(kRemesh.string()) + " -o x.glb --depfile out.d -q", dir) == 2);
+  CHECK(sh(uvp_test::shellQuote(UVP_CLI) + " missing.glb " + uvp_test::shellQuote(kRemesh.string()) + " -o x.glb --depfile out.d -q", dir) == 2);
   CHECK(!fs::exists(dir / "out.d"));
   CHECK(!fs::exists(dir / "x.glb"));
 }
@@ -96,28 +92,28 @@ TEST_CASE("cli: --depfile names the output and every file read with spaces escap
 TEST_CASE("cli: --preview writes a PNG of the texture size scaled to 1024") {
   const fs::path dir = freshDir("cli-preview");
   std::string log;
-  REQUIRE(sh(q(UVP_CLI) + " " + q(kScene.string()) + " " + q(kRemesh.string()) + " -o out.glb --preview p.png", dir, &log) == 0);
+  REQUIRE(sh(uvp_test::shellQuote(UVP_CLI) + " " + uvp_test::shellQuote(kScene.string()) + " " + uvp_test::shellQuote(kRemesh.string()) + " -o out.glb --preview p.png", dir, &log) == 0);
   CHECK(log.find("out.glb") != std::string::npos);
   const std::string png = readText(dir / "p.png");
   int w = 0, h = 0, comp = 0;
   REQUIRE(stbi_info_from_memory(reinterpret_cast<const unsigned char*>(png.data()), int(png.size()), &w, &h, &comp));
   CHECK(w == 1024);
   CHECK(h == 1024);
-  CHECK(sh(q(UVP_CLI) + " " + q(kScene.string()) + " " + q(kRemesh.string()) + " -o out2.glb --preview out2.glb", dir) == 1);
-  CHECK(sh(q(UVP_CLI) + " " + q(kScene.string()) + " " + q(kRemesh.string()) + " -o out2.glb --preview", dir) == 1);
+  CHECK(sh(uvp_test::shellQuote(UVP_CLI) + " " + uvp_test::shellQuote(kScene.string()) + " " + uvp_test::shellQuote(kRemesh.string()) + " -o out2.glb --preview out2.glb", dir) == 1);
+  CHECK(sh(uvp_test::shellQuote(UVP_CLI) + " " + uvp_test::shellQuote(kScene.string()) + " " + uvp_test::shellQuote(kRemesh.string()) + " -o out2.glb --preview", dir) == 1);
 }
 
 TEST_CASE("cli: the progress bar appears only on a terminal and only after a second") {
   const fs::path dir = freshDir("cli-progress");
   std::string log;
   // Not a terminal: no carriage returns, ever (even for slow work).
-  REQUIRE(sh(q(UVP_CLI) + " " + q(kScene.string()) + " " + q(kRemesh.string()) + " -o out.glb --method paper-scan --threads 1",
+  REQUIRE(sh(uvp_test::shellQuote(UVP_CLI) + " " + uvp_test::shellQuote(kScene.string()) + " " + uvp_test::shellQuote(kRemesh.string()) + " -o out.glb --method paper-scan --threads 1",
              dir, &log) == 0);
   CHECK(log.find('\r') == std::string::npos);
   CHECK(std::count(log.begin(), log.end(), '\n') == 1);
   // A terminal (script(1) gives the CLI a pseudo-terminal): a quick job prints no bar.
   if (sh("command -v script", dir) != 0) return;
-  REQUIRE(sh("script -qec " + q(q(UVP_CLI) + " " + q(kScene.string()) + " " + q(kRemesh.string()) + " -o out.glb -q") +
+  REQUIRE(sh("script -qec " + uvp_test::shellQuote(uvp_test::shellQuote(UVP_CLI) + " " + uvp_test::shellQuote(kScene.string()) + " " + uvp_test::shellQuote(kRemesh.string()) + " -o out.glb -q") +
                  " /dev/null",
              dir, &log) == 0);
   CHECK(log.find('[') == std::string::npos);
@@ -127,7 +123,7 @@ TEST_CASE("cli: the progress bar appears only on a terminal and only after a sec
   if (!fs::exists(slow / "scene.glb")) return;
   const auto start = std::chrono::steady_clock::now();
   REQUIRE(sh("script -qec " +
-                 q(q(UVP_CLI) + " " + q((slow / "scene.glb").string()) + " " + q((slow / "remesh.glb").string()) +
+                 uvp_test::shellQuote(uvp_test::shellQuote(UVP_CLI) + " " + uvp_test::shellQuote((slow / "scene.glb").string()) + " " + uvp_test::shellQuote((slow / "remesh.glb").string()) +
                    " -o out.glb --threads 1") +
                  " /dev/null",
              dir, &log) == 0);
@@ -146,7 +142,7 @@ TEST_CASE("cli: the progress bar appears only on a terminal and only after a sec
 TEST_CASE("cli: every option of --help is in the man page") {
   const fs::path dir = freshDir("cli-manpage");
   std::string help;
-  REQUIRE(sh(q(UVP_CLI) + " --help", dir, &help) == 0);
+  REQUIRE(sh(uvp_test::shellQuote(UVP_CLI) + " --help", dir, &help) == 0);
   std::string man = readText(fs::path(UVP_SOURCE_DIR) / "docs" / "gltf-uvpreserve.1");
   REQUIRE(!man.empty());
   // roff writes a minus as "\-".
@@ -184,7 +180,7 @@ TEST_CASE("make: examples/assets.mk builds pairs in parallel and incrementally w
     fs::copy_file(kRemesh, dir / "pairs" / name / "remesh.glb");
   }
   fs::copy_file(fs::path(UVP_SOURCE_DIR) / "examples" / "assets.mk", dir / "assets.mk");
-  const std::string make = "env -u MAKEFLAGS -u MFLAGS -u MAKELEVEL make -f assets.mk UVPRESERVE=" + q(UVP_CLI) + " ";
+  const std::string make = "env -u MAKEFLAGS -u MFLAGS -u MAKELEVEL make -f assets.mk UVPRESERVE=" + uvp_test::shellQuote(UVP_CLI) + " ";
   const std::vector<std::string> names{"alpha", "bravo", "charlie"};
   auto mtimes = [&]() {
     std::vector<fs::file_time_type> t;

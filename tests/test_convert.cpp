@@ -24,6 +24,8 @@
 #include "uvpreserve/convert.h"
 #include "uvpreserve/pairing.h"
 
+#include "test_util.h"
+
 namespace fs = std::filesystem;
 
 namespace {
@@ -319,12 +321,6 @@ std::vector<unsigned char> imageBytes(const tinygltf::Model& m, const tinygltf::
 // ---------------------------------------------------------------------------------------------
 // Running the CLI.
 
-std::string quote(const std::string& s) {
-  std::string out = "'";
-  for (char c : s) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return out + "'";
-}
-
 struct CliRun {
   int exitCode = -1;
   std::string stderrText;
@@ -340,7 +336,7 @@ fs::path tempDir(const std::string& name) {
 
 CliRun runCli(const std::string& args, const fs::path& dir) {
   const fs::path err = dir / "stderr.txt";
-  const std::string cmd = quote(UVP_CLI) + " " + args + " 2>" + quote(err.string()) + " >/dev/null";
+  const std::string cmd = uvp_test::shellQuote(UVP_CLI) + " " + args + " 2>" + uvp_test::shellQuote(err.string()) + " >/dev/null";
   const int rc = std::system(cmd.c_str());
   CliRun run;
   run.exitCode = (rc != -1 && WIFEXITED(rc)) ? WEXITSTATUS(rc) : -1;
@@ -542,8 +538,8 @@ TEST_CASE("convert: a merged remesh over two materials is split per material wit
   CHECK(result.report.times.total >= result.report.times.load);
 
   // Same through the CLI, read back with tinygltf: two primitives, two materials, images kept.
-  CliRun run = runCli(quote((dir / "scene.glb").string()) + " " + quote((dir / "remesh.glb").string()) + " -o " +
-                          quote((dir / "out.glb").string()) + " -v",
+  CliRun run = runCli(uvp_test::shellQuote((dir / "scene.glb").string()) + " " + uvp_test::shellQuote((dir / "remesh.glb").string()) + " -o " +
+                          uvp_test::shellQuote((dir / "out.glb").string()) + " -v",
                       dir);
   REQUIRE_MESSAGE(run.exitCode == 0, run.stderrText);
   CHECK(run.stderrText.find("(geometry)") != std::string::npos);
@@ -603,8 +599,8 @@ TEST_CASE("convert: UVs stay right when the remesh node has another transform th
   rem.nodes = {parent, child};
   writeScene(rem, (dir / "remesh.glb").string());
 
-  CliRun run = runCli(quote((dir / "scene.gltf").string()) + " " + quote((dir / "remesh.glb").string()) + " -o " +
-                          quote((dir / "out.glb").string()) + " -noq",  // exact float UVs
+  CliRun run = runCli(uvp_test::shellQuote((dir / "scene.gltf").string()) + " " + uvp_test::shellQuote((dir / "remesh.glb").string()) + " -o " +
+                          uvp_test::shellQuote((dir / "out.glb").string()) + " -noq",  // exact float UVs
                       dir);
   REQUIRE_MESSAGE(run.exitCode == 0, run.stderrText);
   tinygltf::Model out;
@@ -643,8 +639,8 @@ TEST_CASE("convert: meshes instanced by two nodes") {
     rem.nodes = {{"remesh", 0}};
     writeScene(rem, (dir / "remesh.glb").string());
 
-    CliRun run = runCli(quote((dir / "scene.glb").string()) + " " + quote((dir / "remesh.glb").string()) + " -o " +
-                            quote((dir / "out.glb").string()) + " -noq",  // exact float UVs
+    CliRun run = runCli(uvp_test::shellQuote((dir / "scene.glb").string()) + " " + uvp_test::shellQuote((dir / "remesh.glb").string()) + " -o " +
+                            uvp_test::shellQuote((dir / "out.glb").string()) + " -noq",  // exact float UVs
                         dir);
     REQUIRE_MESSAGE(run.exitCode == 0, run.stderrText);
     tinygltf::Model out;
@@ -677,8 +673,8 @@ TEST_CASE("convert: meshes instanced by two nodes") {
     rem.nodes[1].matrix = glm::translate(glm::dmat4(1.0), glm::dvec3(3, 0, 0));
     writeScene(rem, (dir / "remesh.glb").string());
 
-    CliRun run = runCli(quote((dir / "scene.glb").string()) + " " + quote((dir / "remesh.glb").string()) + " -o " +
-                            quote((dir / "out.glb").string()) + " -noq",  // exact float UVs
+    CliRun run = runCli(uvp_test::shellQuote((dir / "scene.glb").string()) + " " + uvp_test::shellQuote((dir / "remesh.glb").string()) + " -o " +
+                            uvp_test::shellQuote((dir / "out.glb").string()) + " -noq",  // exact float UVs
                         dir);
     REQUIRE_MESSAGE(run.exitCode == 0, run.stderrText);
     tinygltf::Model out;
@@ -720,8 +716,8 @@ TEST_CASE("convert: a remesh that already has UVs gets them replaced with a warn
   rem.meshes = {{"src.004", {rp}}};
   rem.nodes = {{"remesh", 0}};
   writeScene(rem, (dir / "remesh.glb").string());
-  CliRun run = runCli(quote((dir / "scene.glb").string()) + " " + quote((dir / "remesh.glb").string()) + " -o " +
-                          quote((dir / "out.glb").string()) + " -noq",  // exact float UVs
+  CliRun run = runCli(uvp_test::shellQuote((dir / "scene.glb").string()) + " " + uvp_test::shellQuote((dir / "remesh.glb").string()) + " -o " +
+                          uvp_test::shellQuote((dir / "out.glb").string()) + " -noq",  // exact float UVs
                       dir);
   REQUIRE_MESSAGE(run.exitCode == 0, run.stderrText);
   CHECK(run.stderrText.find("gltf-uvpreserve: warning: ") != std::string::npos);
@@ -735,8 +731,8 @@ TEST_CASE("convert: a remesh that already has UVs gets them replaced with a warn
     CHECK(glm::length(prims[0].uvs.at(i) - planeUV(prims[0].positions[i])) < 1e-4);
 
   // -q: nothing at all on success.
-  run = runCli(quote((dir / "scene.glb").string()) + " " + quote((dir / "remesh.glb").string()) + " -o " +
-                   quote((dir / "out2.glb").string()) + " -q",
+  run = runCli(uvp_test::shellQuote((dir / "scene.glb").string()) + " " + uvp_test::shellQuote((dir / "remesh.glb").string()) + " -o " +
+                   uvp_test::shellQuote((dir / "out2.glb").string()) + " -q",
                dir);
   CHECK(run.exitCode == 0);
   CHECK(run.stderrText.empty());
@@ -788,8 +784,8 @@ TEST_CASE("convert: an original primitive without TEXCOORD_0 is invalid input") 
   CHECK(s.message.find("has no TEXCOORD_0") != std::string::npos);
   CHECK(s.message.find("scene.glb") != std::string::npos);
 
-  CliRun run = runCli(quote((dir / "scene.glb").string()) + " " + quote((dir / "remesh.glb").string()) + " -o " +
-                          quote((dir / "out.glb").string()),
+  CliRun run = runCli(uvp_test::shellQuote((dir / "scene.glb").string()) + " " + uvp_test::shellQuote((dir / "remesh.glb").string()) + " -o " +
+                          uvp_test::shellQuote((dir / "out.glb").string()),
                       dir);
   CHECK(run.exitCode == 2);
   CHECK(run.stderrText.rfind("gltf-uvpreserve: ", 0) == 0);
@@ -811,16 +807,16 @@ TEST_CASE("cli: exit codes and one-line errors and no output left behind on fail
   rem.nodes = {{"remesh", 0}};
   writeScene(rem, (dir / "remesh.glb").string());
   { std::ofstream(dir / "garbage.glb") << "this is not a glTF file at all"; }
-  const std::string scene = quote((dir / "scene.glb").string()), remesh = quote((dir / "remesh.glb").string());
-  const std::string out = quote((dir / "out.glb").string());
+  const std::string scene = uvp_test::shellQuote((dir / "scene.glb").string()), remesh = uvp_test::shellQuote((dir / "remesh.glb").string());
+  const std::string out = uvp_test::shellQuote((dir / "out.glb").string());
   const std::vector<std::string> before = filesIn(dir);
 
   struct Case { const char* what; std::string args; int code; };
   const std::vector<Case> cases = {
-      {"missing input file", quote((dir / "missing.glb").string()) + " " + remesh + " -o " + out, 2},
-      {"missing remesh file", scene + " " + quote((dir / "missing.glb").string()) + " -o " + out, 2},
-      {"garbage input", quote((dir / "garbage.glb").string()) + " " + remesh + " -o " + out, 2},
-      {"garbage remesh", scene + " " + quote((dir / "garbage.glb").string()) + " -o " + out, 2},
+      {"missing input file", uvp_test::shellQuote((dir / "missing.glb").string()) + " " + remesh + " -o " + out, 2},
+      {"missing remesh file", scene + " " + uvp_test::shellQuote((dir / "missing.glb").string()) + " -o " + out, 2},
+      {"garbage input", uvp_test::shellQuote((dir / "garbage.glb").string()) + " " + remesh + " -o " + out, 2},
+      {"garbage remesh", scene + " " + uvp_test::shellQuote((dir / "garbage.glb").string()) + " -o " + out, 2},
       {"unknown option", scene + " " + remesh + " -o " + out + " --frobnicate", 1},
       {"missing -o", scene + " " + remesh, 1},
       {"-o without a value", scene + " " + remesh + " -o", 1},
@@ -839,7 +835,7 @@ TEST_CASE("cli: exit codes and one-line errors and no output left behind on fail
       {"pair naming nothing", scene + " " + remesh + " -o " + out + " --pair src=NoSuchMesh", 1},
       {"-v with -q", scene + " " + remesh + " -o " + out + " -v -q", 1},
       {"output overwrites an input", scene + " " + remesh + " -o " + remesh, 1},
-      {"output into a missing folder", scene + " " + remesh + " -o " + quote((dir / "no/such/dir/out.glb").string()), 4},
+      {"output into a missing folder", scene + " " + remesh + " -o " + uvp_test::shellQuote((dir / "no/such/dir/out.glb").string()), 4},
   };
   for (const Case& c : cases) {
     INFO(c.what);
@@ -872,7 +868,7 @@ TEST_CASE("cli: exit codes and one-line errors and no output left behind on fail
 TEST_CASE("cli: --help documents every option with its default and the exit codes and --version works") {
   const fs::path dir = tempDir("cli-help");
   const std::string helpFile = (dir / "help.txt").string();
-  int rc = std::system((quote(UVP_CLI) + " --help >" + quote(helpFile) + " 2>&1").c_str());
+  int rc = std::system((uvp_test::shellQuote(UVP_CLI) + " --help >" + uvp_test::shellQuote(helpFile) + " 2>&1").c_str());
   REQUIRE(WIFEXITED(rc));
   CHECK(WEXITSTATUS(rc) == 0);
   std::ifstream in(helpFile);
@@ -882,9 +878,9 @@ TEST_CASE("cli: --help documents every option with its default and the exit code
                           "-q", "--help", "--version", "default", "Exit codes"})
     CHECK_MESSAGE(help.find(opt) != std::string::npos, opt);
   for (const char* code : {"0 ", "1 ", "2 ", "3 ", "4 "}) CHECK(help.find(std::string("  ") + code) != std::string::npos);
-  rc = std::system((quote(UVP_CLI) + " --version >" + quote(helpFile) + " 2>&1").c_str());
+  rc = std::system((uvp_test::shellQuote(UVP_CLI) + " --version >" + uvp_test::shellQuote(helpFile) + " 2>&1").c_str());
   CHECK(WEXITSTATUS(rc) == 0);
-  rc = std::system((quote(UVP_CLI) + " >" + quote(helpFile) + " 2>&1").c_str());
+  rc = std::system((uvp_test::shellQuote(UVP_CLI) + " >" + uvp_test::shellQuote(helpFile) + " 2>&1").c_str());
   CHECK(WEXITSTATUS(rc) == 1);
 }
 
@@ -903,8 +899,8 @@ TEST_CASE("cli: the shared real remesh cases convert and keep materials and imag
     const std::string name = c.filename().string();
     INFO("case " << name);
     const fs::path out = dir / (name + ".glb");
-    CliRun run = runCli(quote((c / "scene.glb").string()) + " " + quote((c / "remesh.glb").string()) + " -o " +
-                            quote(out.string()),
+    CliRun run = runCli(uvp_test::shellQuote((c / "scene.glb").string()) + " " + uvp_test::shellQuote((c / "remesh.glb").string()) + " -o " +
+                            uvp_test::shellQuote(out.string()),
                         dir);
     CHECK_MESSAGE(run.exitCode == 0, run.stderrText);
     if (run.exitCode != 0) continue;

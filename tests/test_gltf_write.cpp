@@ -23,6 +23,8 @@
 #include "document.h"
 #include "uvpreserve/gltf.h"
 
+#include "test_util.h"
+
 namespace {
 
 namespace fs = std::filesystem;
@@ -63,11 +65,6 @@ struct TempDir {
     return names;
   }
 };
-
-Bytes readFile(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  return Bytes(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-}
 
 void writeFile(const fs::path& p, const Bytes& b) {
   std::ofstream out(p, std::ios::binary);
@@ -492,7 +489,7 @@ TEST_CASE("write: glb restores local space, winding, materials and image bytes")
   checkScene(readBack(out), original);
 
   // Images live in bufferViews with a mimeType, never as URIs; the infinite camera has no zfar.
-  const nlohmann::json j = glbJson(readFile(out));
+  const nlohmann::json j = glbJson(uvp_test::readFileBytes(out));
   for (const auto& image : j["images"]) {
     CHECK(image.contains("bufferView"));
     CHECK(image["mimeType"] == "image/png");
@@ -517,8 +514,8 @@ TEST_CASE("write: glb to memory matches the file and is deterministic") {
   const fs::path a = dir.path / "a.glb", b = dir.path / "b.glb";
   REQUIRE(uvp::writeScene(a.string(), original, remesh, makeOutputs(), testOptions()).ok());
   REQUIRE(uvp::writeScene(b.string(), original, remesh, makeOutputs(), testOptions()).ok());
-  CHECK(readFile(a) == first);
-  CHECK(readFile(b) == first);
+  CHECK(uvp_test::readFileBytes(a) == first);
+  CHECK(uvp_test::readFileBytes(b) == first);
 
   const fs::path ga = dir.path / "x" / "s.gltf", gb = dir.path / "y" / "s.gltf";
   fs::create_directories(ga.parent_path());
@@ -526,7 +523,7 @@ TEST_CASE("write: glb to memory matches the file and is deterministic") {
   REQUIRE(uvp::writeScene(ga.string(), original, remesh, makeOutputs(), testOptions()).ok());
   REQUIRE(uvp::writeScene(gb.string(), original, remesh, makeOutputs(), testOptions()).ok());
   for (const char* name : {"s.gltf", "s.bin", "albedo.png", "s_img1.png"})
-    CHECK(readFile(ga.parent_path() / name) == readFile(gb.parent_path() / name));
+    CHECK(uvp_test::readFileBytes(ga.parent_path() / name) == uvp_test::readFileBytes(gb.parent_path() / name));
 }
 
 TEST_CASE("write: gltf writes the bin and image files beside it and reads back") {
@@ -541,10 +538,10 @@ TEST_CASE("write: gltf writes the bin and image files beside it and reads back")
   // The image with a relative uri keeps its file name; the embedded one gets <stem>_img<N>.
   CHECK(dir.entries() ==
         std::vector<std::string>{"albedo.png", "scene.bin", "scene.gltf", "scene_img1.png"});
-  CHECK(readFile(dir.path / "albedo.png") == kPngA);
-  CHECK(readFile(dir.path / "scene_img1.png") == kPngB);
+  CHECK(uvp_test::readFileBytes(dir.path / "albedo.png") == kPngA);
+  CHECK(uvp_test::readFileBytes(dir.path / "scene_img1.png") == kPngB);
 
-  const Bytes text = readFile(out);
+  const Bytes text = uvp_test::readFileBytes(out);
   const nlohmann::json j = nlohmann::json::parse(text.begin(), text.end());
   CHECK(std::string(text.begin(), text.end()).find("data:") == std::string::npos);
   CHECK(j["buffers"][0]["uri"] == "scene.bin");
@@ -566,9 +563,9 @@ TEST_CASE("write: gltf never overwrites an input image and encodes odd file name
       uvp::writeScene(out.string(), original, makeRemesh(), makeOutputs(), testOptions());
   INFO(st.message);
   REQUIRE(st.ok());
-  CHECK(readFile(dir.path / "albedo.png") == sentinel);
-  CHECK(readFile(dir.path / "my scene_img0.png") == kPngA);
-  const Bytes text = readFile(out);
+  CHECK(uvp_test::readFileBytes(dir.path / "albedo.png") == sentinel);
+  CHECK(uvp_test::readFileBytes(dir.path / "my scene_img0.png") == kPngA);
+  const Bytes text = uvp_test::readFileBytes(out);
   const nlohmann::json j = nlohmann::json::parse(text.begin(), text.end());
   CHECK(j["buffers"][0]["uri"] == "my%20scene.bin");
   CHECK(j["images"][0]["uri"] == "my%20scene_img0.png");
@@ -663,7 +660,7 @@ TEST_CASE("write: refuses to overwrite an input file") {
       uvp::writeScene(sameFile.string(), original, remesh, makeOutputs(), testOptions());
   CHECK(st.kind == uvp::ErrorKind::OutputFailed);
   CHECK(st.message.find("input") != std::string::npos);
-  CHECK(readFile(input) == before);
+  CHECK(uvp_test::readFileBytes(input) == before);
   CHECK(dir.entries() == std::vector<std::string>{"remesh.glb"});
 
   // The .bin of a .gltf output must not replace an input's .bin either.
@@ -672,7 +669,7 @@ TEST_CASE("write: refuses to overwrite an input file") {
   CHECK(uvp::writeScene((dir.path / "orig.gltf").string(), original, makeRemesh(), makeOutputs(),
                         testOptions())
             .kind == uvp::ErrorKind::OutputFailed);
-  CHECK(readFile(dir.path / "orig.bin") == before);
+  CHECK(uvp_test::readFileBytes(dir.path / "orig.bin") == before);
   CHECK(dir.entries() == std::vector<std::string>{"orig.bin", "remesh.glb"});
 }
 

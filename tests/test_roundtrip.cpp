@@ -20,22 +20,13 @@
 
 #include <nlohmann/json.hpp>
 
+#include "test_util.h"
+
 namespace {
 
 namespace fs = std::filesystem;
 using nlohmann::json;
 using Bytes = std::vector<unsigned char>;
-
-Bytes readAll(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  return Bytes(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-}
-
-std::string sq(const std::string& s) {
-  std::string out = "'";
-  for (char c : s) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return out + "'";
-}
 
 uint32_t rd32(const Bytes& b, size_t at) {
   return uint32_t(b[at]) | uint32_t(b[at + 1]) << 8 | uint32_t(b[at + 2]) << 16 | uint32_t(b[at + 3]) << 24;
@@ -130,8 +121,8 @@ Bytes imageBytes(const json& doc, const Bytes& bin, size_t image) {
 }
 
 int runQuiet(const std::string& args, std::string& err, const fs::path& errFile) {
-  const int rc = std::system((sq(UVP_CLI) + " " + args + " 2>" + sq(errFile.string()) + " >/dev/null").c_str());
-  const Bytes e = readAll(errFile);
+  const int rc = std::system((uvp_test::shellQuote(UVP_CLI) + " " + args + " 2>" + uvp_test::shellQuote(errFile.string()) + " >/dev/null").c_str());
+  const Bytes e = uvp_test::readFileBytes(errFile);
   err.assign(e.begin(), e.end());
   fs::remove(errFile);
   return rc != -1 && WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
@@ -236,13 +227,13 @@ TEST_CASE("roundtrip: materials, textures, samplers, images, nodes, cameras, lig
     CAPTURE(quantized);
     const fs::path outPath = dir / (quantized ? "out-q.glb" : "out.glb");
     std::string err;
-    const int code = runQuiet(sq((dir / "scene.glb").string()) + " " + sq((dir / "remesh.glb").string()) + " -o " +
-                                  sq(outPath.string()) + (quantized ? "" : " -noq"),
+    const int code = runQuiet(uvp_test::shellQuote((dir / "scene.glb").string()) + " " + uvp_test::shellQuote((dir / "remesh.glb").string()) + " -o " +
+                                  uvp_test::shellQuote(outPath.string()) + (quantized ? "" : " -noq"),
                               err, dir / "stderr.txt");
     REQUIRE_MESSAGE(code == 0, err);
     CHECK_MESSAGE(err.find("written without UVs") != std::string::npos, err);  // the unrelated primitive
 
-    const Bytes out = readAll(outPath);
+    const Bytes out = uvp_test::readFileBytes(outPath);
     REQUIRE(out.size() > 28);
     const uint32_t jl = rd32(out, 12);
     const json j = json::parse(out.begin() + 20, out.begin() + 20 + jl);
@@ -309,8 +300,8 @@ TEST_CASE("roundtrip: materials, textures, samplers, images, nodes, cameras, lig
     }
   }
   // Inputs untouched.
-  CHECK(readAll(dir / "scene.glb") == og);
-  CHECK(readAll(dir / "remesh.glb") == rg);
+  CHECK(uvp_test::readFileBytes(dir / "scene.glb") == og);
+  CHECK(uvp_test::readFileBytes(dir / "remesh.glb") == rg);
 }
 
 TEST_CASE("roundtrip: a run that fails midway leaves no output and no temporary file") {
@@ -319,14 +310,14 @@ TEST_CASE("roundtrip: a run that fails midway leaves no output and no temporary 
   const fs::path outDir = dir / "out";
   fs::create_directories(outDir);
   const fs::path assets = fs::path(UVP_SOURCE_DIR) / "assets";
-  const std::string scene = sq((assets / "sample_scene.glb").string()), remesh = sq((assets / "sample_remesh.glb").string());
+  const std::string scene = uvp_test::shellQuote((assets / "sample_scene.glb").string()), remesh = uvp_test::shellQuote((assets / "sample_remesh.glb").string());
   std::string err;
   const fs::path errFile = dir / "stderr.txt";
 
   // An invalid second input: nothing is written.
   {
     std::ofstream(dir / "broken.glb") << "glTF but not really";
-    const int code = runQuiet(scene + " " + sq((dir / "broken.glb").string()) + " -o " + sq((outDir / "a.glb").string()),
+    const int code = runQuiet(scene + " " + uvp_test::shellQuote((dir / "broken.glb").string()) + " -o " + uvp_test::shellQuote((outDir / "a.glb").string()),
                               err, errFile);
     CHECK_MESSAGE(code == 2, err);
     CHECK(listDir(outDir).empty());
@@ -335,7 +326,7 @@ TEST_CASE("roundtrip: a run that fails midway leaves no output and no temporary 
   // file was written to its temporary name), which must be removed.
   {
     fs::create_directories(outDir / "b.glb");
-    const int code = runQuiet(scene + " " + remesh + " -o " + sq((outDir / "b.glb").string()) + " --refine 0", err, errFile);
+    const int code = runQuiet(scene + " " + remesh + " -o " + uvp_test::shellQuote((outDir / "b.glb").string()) + " --refine 0", err, errFile);
     CHECK_MESSAGE(code == 4, err);
     CHECK_MESSAGE(listDir(outDir) == std::set<std::string>{"b.glb"}, err);
     CHECK(fs::is_empty(outDir / "b.glb"));
@@ -344,14 +335,14 @@ TEST_CASE("roundtrip: a run that fails midway leaves no output and no temporary 
   // .gltf output whose .bin name is taken by a directory: neither file is left.
   {
     fs::create_directories(outDir / "c.bin");
-    const int code = runQuiet(scene + " " + remesh + " -o " + sq((outDir / "c.gltf").string()) + " --refine 0", err, errFile);
+    const int code = runQuiet(scene + " " + remesh + " -o " + uvp_test::shellQuote((outDir / "c.gltf").string()) + " --refine 0", err, errFile);
     CHECK_MESSAGE(code == 4, err);
     CHECK_MESSAGE(listDir(outDir) == std::set<std::string>{"c.bin"}, err);
     fs::remove_all(outDir / "c.bin");
   }
   // A folder that does not exist.
   {
-    const int code = runQuiet(scene + " " + remesh + " -o " + sq((outDir / "missing" / "d.glb").string()), err, errFile);
+    const int code = runQuiet(scene + " " + remesh + " -o " + uvp_test::shellQuote((outDir / "missing" / "d.glb").string()), err, errFile);
     CHECK_MESSAGE(code == 4, err);
     CHECK(listDir(outDir).empty());
   }
@@ -360,7 +351,7 @@ TEST_CASE("roundtrip: a run that fails midway leaves no output and no temporary 
     const fs::path ro = dir / "readonly";
     fs::create_directories(ro);
     fs::permissions(ro, fs::perms::owner_read | fs::perms::owner_exec);
-    const int code = runQuiet(scene + " " + remesh + " -o " + sq((ro / "e.glb").string()) + " --refine 0", err, errFile);
+    const int code = runQuiet(scene + " " + remesh + " -o " + uvp_test::shellQuote((ro / "e.glb").string()) + " --refine 0", err, errFile);
     CHECK_MESSAGE(code == 4, err);
     fs::permissions(ro, fs::perms::owner_all);
     CHECK(listDir(ro).empty());

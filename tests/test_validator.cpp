@@ -12,15 +12,11 @@
 #include <string>
 #include <vector>
 
+#include "test_util.h"
+
 namespace fs = std::filesystem;
 
 namespace {
-
-std::string shellQuote(const std::string& s) {
-  std::string out = "'";
-  for (char c : s) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return out + "'";
-}
 
 // Runs a shell command, returns its exit code and stdout+stderr.
 int runCommand(const std::string& cmd, std::string& output) {
@@ -87,8 +83,8 @@ TEST_CASE("validator: every CLI output passes the Khronos glTF validator with 0 
       if (std::string(setting) == "-c" && &p != &pairs.front()) break;
       INFO("case " << p.name << " " << setting);
       const fs::path result = dir / (p.name + (*setting ? std::string("_") + (setting + 1) : std::string()) + ".glb");
-      const int rc = runCommand(shellQuote(UVP_CLI) + " " + shellQuote(p.scene.string()) + " " +
-                                    shellQuote(p.remesh.string()) + " -o " + shellQuote(result.string()) + " -q " +
+      const int rc = runCommand(uvp_test::shellQuote(UVP_CLI) + " " + uvp_test::shellQuote(p.scene.string()) + " " +
+                                    uvp_test::shellQuote(p.remesh.string()) + " -o " + uvp_test::shellQuote(result.string()) + " -q " +
                                     setting,
                                 out);
       CHECK_MESSAGE(rc == 0, out);
@@ -99,8 +95,8 @@ TEST_CASE("validator: every CLI output passes the Khronos glTF validator with 0 
   if (!pairs.empty()) {
     const fs::path result = dir / "gltf-output" / (pairs.front().name + ".gltf");
     fs::create_directories(result.parent_path());
-    const int rc = runCommand(shellQuote(UVP_CLI) + " " + shellQuote(pairs.front().scene.string()) + " " +
-                                  shellQuote(pairs.front().remesh.string()) + " -o " + shellQuote(result.string()) +
+    const int rc = runCommand(uvp_test::shellQuote(UVP_CLI) + " " + uvp_test::shellQuote(pairs.front().scene.string()) + " " +
+                                  uvp_test::shellQuote(pairs.front().remesh.string()) + " -o " + uvp_test::shellQuote(result.string()) +
                                   " -q",
                               out);
     CHECK_MESSAGE(rc == 0, out);
@@ -108,8 +104,8 @@ TEST_CASE("validator: every CLI output passes the Khronos glTF validator with 0 
   }
   REQUIRE(!outputs.empty());
 
-  std::string cmd = "node " + shellQuote((tools / "validate.js").string());
-  for (const auto& o : outputs) cmd += " " + shellQuote(o);
+  std::string cmd = "node " + uvp_test::shellQuote((tools / "validate.js").string());
+  for (const auto& o : outputs) cmd += " " + uvp_test::shellQuote(o);
   const int rc = runCommand(cmd, out);
   INFO("validator output:\n" << out);
   CHECK(rc == 0);
