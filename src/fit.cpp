@@ -88,10 +88,12 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
     return (g >= 0 && size_t(g) < sizes.size()) ? sizes[size_t(g)] : glm::dvec2(1024.0);
   };
 
-  // Targets at every sample, computed in parallel (each independent).
-  std::vector<glm::dvec2> target(nt * kSampleCount);
-  std::vector<char> haveTarget(nt * kSampleCount, 0);
+  // Targets at every sample, computed in parallel (each independent; every entry of haveTarget
+  // is written, target only where haveTarget is set).
+  const auto target = uninitializedArray<glm::dvec2>(nt * kSampleCount);
+  const auto haveTarget = uninitializedArray<char>(nt * kSampleCount);
   parallelFor(nt, ctx.options.threads, [&](size_t t) {
+    std::fill(&haveTarget[t * kSampleCount], &haveTarget[t * kSampleCount] + kSampleCount, char(0));
     const uint32_t* v = &out.indices[3 * t];
     glm::dvec3 P[3] = {glm::dvec3(out.positions[v[0]]), glm::dvec3(out.positions[v[1]]),
                        glm::dvec3(out.positions[v[2]])};
@@ -166,14 +168,13 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
   // point jumps to another part of the surface (a thin feature's far side) drag whole patches
   // off; Huber weights with a 1-texel knee keep the fit on the bulk of the samples, and samples
   // tens of texels off (another sheet, not a drift) are dropped.
-  std::vector<double> sampleWeight(nt * kSampleCount, 1.0);
   // Per triangle and reweighting: the 3x3 block of its samples' normal-equation terms and the
   // right-hand sides of its corners, computed in parallel, then gathered row by row.
   struct Block {
     double m[3][3];
     glm::dvec2 rhs[3];
   };
-  std::vector<Block> blocks(nt);
+  const auto blocks = uninitializedArray<Block>(nt);  // each reset by its triangle's task
   std::vector<double> bu(nu), bv(nu), diagonal(nu);
   for (int iteration = 0; iteration < 4; ++iteration) {
     parallelFor(nt, ctx.options.threads, [&](size_t t) {
@@ -189,9 +190,9 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
         // Residual of the current UVs, in texels, sets this sample's weight.
         const glm::dvec2 uv = glm::dvec2(out.uvs[v[0]]) * w[0] + glm::dvec2(out.uvs[v[1]]) * w[1] + glm::dvec2(out.uvs[v[2]]) * w[2];
         const double residual = glm::length((uv - target[k]) * scale);
-        sampleWeight[k] = residual > 32.0 ? 0.0 : (residual <= 1.0 ? 1.0 : 1.0 / residual);
-        if (sampleWeight[k] == 0.0) continue;
-        const double weight = kSamples[s].w * sampleWeight[k];
+        const double sampleWeight = residual > 32.0 ? 0.0 : (residual <= 1.0 ? 1.0 : 1.0 / residual);
+        if (sampleWeight == 0.0) continue;
+        const double weight = kSamples[s].w * sampleWeight;
         glm::dvec2 rhs = target[k];
         for (int i = 0; i < 3; ++i)
           if (unknown[v[i]] < 0) rhs -= w[i] * glm::dvec2(out.uvs[v[i]]);

@@ -123,7 +123,7 @@ TexelErrorMeter::TexelErrorMeter(const LoadedScene& original) : impl_(new Impl) 
     for (uint32_t i : p.indices) source.indices.push_back(base + i);
     source.group.insert(source.group.end(), p.indices.size() / 3, groupOfMaterial[slot]);
   }
-  impl_->index = SurfaceIndex(source.positions, source.indices);
+  impl_->index = SurfaceIndex(source.positions, source.indices, 0);
 }
 
 TexelErrorMeter::~TexelErrorMeter() { delete impl_; }

@@ -108,27 +108,6 @@ bool splitPolygon(const Piece& in, const glm::dvec2& a, const glm::dvec2& d, dou
   return left.pts.size() >= 3 && right.pts.size() >= 3;
 }
 
-// Does segment [p, q] pass through the interior of the convex polygon?
-bool segmentTouches(const Piece& poly, const glm::dvec2& p, const glm::dvec2& q) {
-  double t0 = 0, t1 = 1;
-  const glm::dvec2 d = q - p;
-  for (size_t i = 0; i < poly.pts.size(); ++i) {
-    glm::dvec2 a = poly.pts[i].q, b = poly.pts[(i + 1) % poly.pts.size()].q;
-    glm::dvec2 e = b - a;
-    glm::dvec2 inward(-e.y, e.x);  // counter-clockwise polygon: interior on the left
-    double num = glm::dot(p - a, inward), den = glm::dot(d, inward);
-    if (den == 0) {
-      if (num < 0) return false;
-      continue;
-    }
-    double t = -num / den;
-    if (den > 0) t0 = std::max(t0, t);
-    else t1 = std::min(t1, t);
-    if (t0 > t1) return false;
-  }
-  return t1 - t0 > 1e-9;
-}
-
 }  // namespace
 
 void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferResult& out,

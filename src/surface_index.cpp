@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <limits>
+#include <thread>
 
 #include "uvpreserve/closest_point.h"
 
@@ -13,7 +14,8 @@ namespace uvp {
 namespace {
 constexpr uint32_t kLeafSize = 4;
 
-double boxDistanceSquared(const glm::dvec3& p, const glm::dvec3& lo, const glm::dvec3& hi) {
+double boxDistanceSquared(const glm::dvec3& p, const glm::vec3& boxLo, const glm::vec3& boxHi) {
+  const glm::dvec3 lo(boxLo), hi(boxHi);
   glm::dvec3 d = glm::max(glm::max(lo - p, p - hi), glm::dvec3(0.0));
   return glm::dot(d, d);
 }
@@ -25,59 +27,99 @@ bool better(double d2, uint32_t tri, const SurfaceHit& best) {
 }
 }  // namespace
 
-SurfaceIndex::SurfaceIndex(const std::vector<glm::vec3>& positions,
-                           const std::vector<uint32_t>& indices) {
+// Builds the subtree over order[first, first + count) into `nodes` (its root first), with node
+// ids offset by `base` (where `nodes` will start in the final array). The two halves of a split
+// are independent: below the root they may be built on a second thread into a vector of their
+// own and appended, which gives exactly the serial layout.
+struct SurfaceIndex::Build {
+  const std::vector<Tri>& triangles;       // by triangle index
+  const std::vector<glm::vec3>& centroids;  // by triangle index
+  std::vector<uint32_t>& order;
+
+  uint32_t node(std::vector<Node>& nodes, uint32_t base, uint32_t first, uint32_t count, int spareThreads) const {
+    const uint32_t local = uint32_t(nodes.size());
+    nodes.emplace_back();
+    glm::vec3 lo(std::numeric_limits<float>::infinity()), hi(-std::numeric_limits<float>::infinity());
+    glm::vec3 clo = lo, chi = hi;
+    for (uint32_t i = first; i < first + count; ++i) {
+      const Tri& t = triangles[order[i]];
+      for (int k = 0; k < 3; ++k) {
+        lo = glm::min(lo, t.v[k]);
+        hi = glm::max(hi, t.v[k]);
+      }
+      clo = glm::min(clo, centroids[order[i]]);
+      chi = glm::max(chi, centroids[order[i]]);
+    }
+    nodes[local].lo = lo;
+    nodes[local].hi = hi;
+    if (count <= kLeafSize) {
+      nodes[local].first = first;
+      nodes[local].count = count;
+      return base + local;
+    }
+    const glm::vec3 ext = chi - clo;
+    const int axis = (ext.x >= ext.y && ext.x >= ext.z) ? 0 : (ext.y >= ext.z ? 1 : 2);
+    const uint32_t half = count / 2;
+    auto begin = order.begin() + first;
+    std::nth_element(begin, begin + half, begin + count, [&](uint32_t a, uint32_t b) {
+      const float ca = centroids[a][axis], cb = centroids[b][axis];
+      return ca < cb || (ca == cb && a < b);
+    });
+    uint32_t left, right;
+    if (spareThreads > 0 && count >= 4096) {
+      // The right half on a thread of its own; its nodes follow the left subtree's.
+      std::vector<Node> rightNodes;
+      rightNodes.reserve(2 * size_t(count - half) / kLeafSize + 2);
+      uint32_t rightLocal = 0;
+      std::thread worker([&] { rightLocal = node(rightNodes, 0, first + half, count - half, (spareThreads - 1) / 2); });
+      left = node(nodes, base, first, half, (spareThreads - 1) - (spareThreads - 1) / 2);
+      worker.join();
+      const uint32_t offset = base + uint32_t(nodes.size());
+      for (Node& n : rightNodes)
+        if (n.count == 0) {
+          n.left += offset;
+          n.right += offset;
+        }
+      right = offset + rightLocal;
+      nodes.insert(nodes.end(), rightNodes.begin(), rightNodes.end());
+    } else {
+      left = node(nodes, base, first, half, 0);
+      right = node(nodes, base, first + half, count - half, 0);
+    }
+    nodes[local].left = left;
+    nodes[local].right = right;
+    nodes[local].count = 0;
+    return base + local;
+  }
+};
+
+SurfaceIndex::SurfaceIndex(const std::vector<glm::vec3>& positions, const std::vector<uint32_t>& indices,
+                           int threads) {
   const size_t n = indices.size() / 3;
-  triangles_.resize(n);
-  std::vector<glm::dvec3> centroids(n);
+  if (n == 0) return;
+  std::vector<Tri> triangles(n);
+  std::vector<glm::vec3> centroids(n);
   for (size_t t = 0; t < n; ++t) {
-    for (int k = 0; k < 3; ++k) triangles_[t].v[k] = glm::dvec3(positions[indices[3 * t + k]]);
-    centroids[t] = (triangles_[t].v[0] + triangles_[t].v[1] + triangles_[t].v[2]) / 3.0;
+    for (int k = 0; k < 3; ++k) triangles[t].v[k] = positions[indices[3 * t + k]];
+    // In double, rounded once: the split order only shapes the tree, never a query's answer.
+    const glm::dvec3 c = (glm::dvec3(triangles[t].v[0]) + glm::dvec3(triangles[t].v[1]) + glm::dvec3(triangles[t].v[2])) / 3.0;
+    centroids[t] = glm::vec3(c);
   }
   order_.resize(n);
   for (size_t t = 0; t < n; ++t) order_[t] = uint32_t(t);
-  if (n == 0) return;
+  const unsigned hardware = std::max(1u, std::thread::hardware_concurrency());
+  const int useThreads = threads > 0 ? threads : int(hardware);
   nodes_.reserve(2 * n / kLeafSize + 2);
-  build(0, uint32_t(n), centroids);
-  boundsMin_ = nodes_[0].lo;
-  boundsMax_ = nodes_[0].hi;
-}
-
-uint32_t SurfaceIndex::build(uint32_t first, uint32_t count, std::vector<glm::dvec3>& centroids) {
-  const uint32_t id = uint32_t(nodes_.size());
-  nodes_.emplace_back();
-  glm::dvec3 lo(std::numeric_limits<double>::infinity()), hi(-std::numeric_limits<double>::infinity());
-  glm::dvec3 clo = lo, chi = hi;
-  for (uint32_t i = first; i < first + count; ++i) {
-    const Tri& t = triangles_[order_[i]];
-    for (int k = 0; k < 3; ++k) {
-      lo = glm::min(lo, t.v[k]);
-      hi = glm::max(hi, t.v[k]);
-    }
-    clo = glm::min(clo, centroids[order_[i]]);
-    chi = glm::max(chi, centroids[order_[i]]);
+  const Build build{triangles, centroids, order_};
+  build.node(nodes_, 0, 0, uint32_t(n), useThreads - 1);
+  leafTriangles_.resize(n);
+  slot_.resize(n);
+  for (size_t i = 0; i < n; ++i) {
+    leafTriangles_[i] = triangles[order_[i]];
+    slot_[order_[i]] = uint32_t(i);
   }
-  nodes_[id].lo = lo;
-  nodes_[id].hi = hi;
-  if (count <= kLeafSize) {
-    nodes_[id].first = first;
-    nodes_[id].count = count;
-    return id;
-  }
-  glm::dvec3 ext = chi - clo;
-  int axis = (ext.x >= ext.y && ext.x >= ext.z) ? 0 : (ext.y >= ext.z ? 1 : 2);
-  uint32_t half = count / 2;
-  auto begin = order_.begin() + first;
-  std::nth_element(begin, begin + half, begin + count, [&](uint32_t a, uint32_t b) {
-    double ca = centroids[a][axis], cb = centroids[b][axis];
-    return ca < cb || (ca == cb && a < b);
-  });
-  uint32_t left = build(first, half, centroids);
-  uint32_t right = build(first + half, count - half, centroids);
-  nodes_[id].left = left;
-  nodes_[id].right = right;
-  nodes_[id].count = 0;
-  return id;
+  boundsMin_ = glm::dvec3(nodes_[0].lo);
+  boundsMax_ = glm::dvec3(nodes_[0].hi);
 }
 
 SurfaceHit SurfaceIndex::closest(const glm::dvec3& p) const {
@@ -109,8 +151,8 @@ SurfaceHit SurfaceIndex::closestWithin(const glm::dvec3& p, double radius,
       for (uint32_t i = node.first; i < node.first + node.count; ++i) {
         uint32_t tri = order_[i];
         if (accept && !accept(tri)) continue;
-        const Tri& t = triangles_[tri];
-        TrianglePoint cp = closestPointOnTriangle(p, t.v[0], t.v[1], t.v[2]);
+        const Tri& t = leafTriangles_[i];
+        TrianglePoint cp = closestPointOnTriangle(p, glm::dvec3(t.v[0]), glm::dvec3(t.v[1]), glm::dvec3(t.v[2]));
         if (better(cp.distanceSquared, tri, best)) {
           best.triangle = tri;
           best.distanceSquared = cp.distanceSquared;
@@ -147,8 +189,8 @@ void SurfaceIndex::forEachWithin(const glm::dvec3& p, double radius,
     if (node.count > 0) {
       for (uint32_t i = node.first; i < node.first + node.count; ++i) {
         uint32_t tri = order_[i];
-        const Tri& t = triangles_[tri];
-        TrianglePoint cp = closestPointOnTriangle(p, t.v[0], t.v[1], t.v[2]);
+        const Tri& t = leafTriangles_[i];
+        TrianglePoint cp = closestPointOnTriangle(p, glm::dvec3(t.v[0]), glm::dvec3(t.v[1]), glm::dvec3(t.v[2]));
         if (cp.distanceSquared <= r2) {
           SurfaceHit h;
           h.triangle = tri;

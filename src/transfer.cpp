@@ -86,7 +86,7 @@ Status transferUVs(const SourceSurface& source, const TargetMesh& target,
     ~JoinOnExit() { if (worker.joinable()) worker.join(); }
   } regionBuild;
   if (hardware >= 2) regionBuild.worker = std::thread([&] { regions = detail::computeRegions(source); });
-  const SurfaceIndex index(source.positions, source.indices);
+  const SurfaceIndex index(source.positions, source.indices, options.threads);
   const double diag = glm::length(index.boundsMax() - index.boundsMin());
   const double maxDistance = options.maxDistance >= 0 ? options.maxDistance : 0.05 * diag;
 

@@ -5,6 +5,8 @@
 #include <cmath>
 #include <cstdint>
 #include <functional>
+#include <memory>
+#include <type_traits>
 #include <vector>
 
 #include "uvpreserve/surface_index.h"
@@ -16,6 +18,16 @@ namespace detail {
 // Runs body(i) for i in [0, n) on `threads` threads (0 = hardware). Each index is processed
 // exactly once, independently, so results never depend on the thread count.
 void parallelFor(size_t n, int threads, const std::function<void(size_t)>& body);
+
+// An array whose elements are left unwritten, for buffers that a parallelFor fills completely.
+// A std::vector would zero it first on one thread, and first writes to fresh memory are page
+// faults: on a virtual machine they cost about 3 ms per MB, serial work the second thread
+// cannot share. Written inside the parallel loop, they are spread over the threads.
+template <typename T>
+std::unique_ptr<T[]> uninitializedArray(size_t n) {
+  static_assert(std::is_trivially_default_constructible<T>::value, "elements are left unwritten");
+  return std::unique_ptr<T[]>(new T[n]);
+}
 
 // Where a target point lands on the original surface.
 struct Match {

@@ -67,3 +67,49 @@ TEST_CASE("surface index: filtered queries and radius visits") {
   SurfaceIndex empty;
   CHECK_FALSE(empty.closest({0, 0, 0}).valid());
 }
+
+TEST_CASE("surface index: built on several threads it answers exactly as built on one") {
+  // Big enough that the builder splits the tree between threads (>= 4096 triangles under a split).
+  Lcg rng{777};
+  std::vector<glm::vec3> pos;
+  std::vector<uint32_t> idx;
+  const int tris = 20000;
+  for (int t = 0; t < tris; ++t) {
+    glm::vec3 c(rng.next(), rng.next(), rng.next() * 0.2);
+    for (int k = 0; k < 3; ++k) {
+      pos.push_back(c + 0.02f * glm::vec3(rng.next() - 0.5, rng.next() - 0.5, rng.next() - 0.5));
+      idx.push_back(uint32_t(pos.size() - 1));
+    }
+  }
+  const SurfaceIndex one(pos, idx, 1), two(pos, idx, 2), four(pos, idx, 4);
+  REQUIRE(one.triangleCount() == size_t(tris));
+  CHECK(two.triangleCount() == one.triangleCount());
+  CHECK(two.boundsMin() == one.boundsMin());
+  CHECK(two.boundsMax() == one.boundsMax());
+  for (uint32_t t = 0; t < uint32_t(tris); t += 97)
+    for (int k = 0; k < 3; ++k) {
+      CHECK(one.corner(t, k) == glm::dvec3(pos[idx[3 * t + k]]));  // corners are stored exactly
+      CHECK(two.corner(t, k) == one.corner(t, k));
+    }
+  int compared = 0;
+  for (int q = 0; q < 2000; ++q) {
+    glm::dvec3 p(rng.next() * 1.2 - 0.1, rng.next() * 1.2 - 0.1, rng.next() * 0.4 - 0.1);
+    const SurfaceHit a = one.closest(p), b = two.closest(p), c = four.closest(p);
+    REQUIRE(a.valid());
+    CHECK(b.triangle == a.triangle);
+    CHECK(c.triangle == a.triangle);
+    CHECK(b.distanceSquared == a.distanceSquared);
+    CHECK(b.barycentric == a.barycentric);
+    CHECK(c.point == a.point);
+    // And against the brute force for a sample of them.
+    if (q % 50 == 0) {
+      double best = std::numeric_limits<double>::infinity();
+      for (int t = 0; t < tris; ++t)
+        best = std::min(best, closestPointOnTriangle(p, glm::dvec3(pos[idx[3 * t]]), glm::dvec3(pos[idx[3 * t + 1]]),
+                                                     glm::dvec3(pos[idx[3 * t + 2]])).distanceSquared);
+      CHECK(a.distanceSquared == best);
+      ++compared;
+    }
+  }
+  CHECK(compared == 40);
+}

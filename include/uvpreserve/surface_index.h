@@ -18,11 +18,12 @@ struct SurfaceHit {
 class SurfaceIndex {
  public:
   SurfaceIndex() = default;
-  // positions: vertices; indices: 3 per triangle. The index keeps copies.
-  SurfaceIndex(const std::vector<glm::vec3>& positions, const std::vector<uint32_t>& indices);
+  // positions: vertices; indices: 3 per triangle. The index keeps copies. threads: how many
+  // threads may build it (0 = all hardware threads); the index is the same for any count.
+  SurfaceIndex(const std::vector<glm::vec3>& positions, const std::vector<uint32_t>& indices, int threads = 1);
 
-  size_t triangleCount() const { return triangles_.size(); }
-  bool empty() const { return triangles_.empty(); }
+  size_t triangleCount() const { return slot_.size(); }
+  bool empty() const { return slot_.empty(); }
 
   // The true closest point over all triangles. Ties are broken by the lowest triangle index,
   // so the answer does not depend on the tree's shape.
@@ -41,23 +42,27 @@ class SurfaceIndex {
                      const std::function<void(const SurfaceHit&)>& visit) const;
 
   // Triangle corners (world space).
-  const glm::dvec3& corner(uint32_t triangle, int k) const { return triangles_[triangle].v[k]; }
+  glm::dvec3 corner(uint32_t triangle, int k) const { return glm::dvec3(leafTriangles_[slot_[triangle]].v[k]); }
   // Axis-aligned bounds of all triangles.
   glm::dvec3 boundsMin() const { return boundsMin_; }
   glm::dvec3 boundsMax() const { return boundsMax_; }
 
  private:
-  struct Tri { glm::dvec3 v[3]; };
+  // Single precision: the corners come from float positions, so every value (and every box
+  // bound, a min or max of them) is exact in float; queries compute in double. Half the
+  // memory of double corners, and a leaf's triangles sit side by side.
+  struct Tri { glm::vec3 v[3]; };
   struct Node {
-    glm::dvec3 lo, hi;
-    uint32_t first = 0, count = 0;  // leaf: range in order_; inner: count == 0
+    glm::vec3 lo, hi;
+    uint32_t first = 0, count = 0;  // leaf: range in leafTriangles_/order_; inner: count == 0
     uint32_t left = 0, right = 0;   // inner: children
   };
-  std::vector<Tri> triangles_;
-  std::vector<uint32_t> order_;
-  std::vector<Node> nodes_;
+  std::vector<Tri> leafTriangles_;  // in leaf order
+  std::vector<uint32_t> order_;     // leaf slot -> triangle index
+  std::vector<uint32_t> slot_;      // triangle index -> leaf slot
+  std::vector<Node> nodes_;         // depth first, left subtree before right
   glm::dvec3 boundsMin_{0.0}, boundsMax_{0.0};
-  uint32_t build(uint32_t first, uint32_t count, std::vector<glm::dvec3>& centroids);
+  struct Build;  // the tree builder (surface_index.cpp)
 };
 
 }  // namespace uvp
