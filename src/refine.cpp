@@ -292,10 +292,8 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
   });
 
   // 3. Edge points, shared by both triangles on an edge (edges keyed by welded positions).
-  std::unordered_map<PositionKey, uint32_t, PositionKeyHash> weldIds;
-  std::vector<uint32_t> weld(out.positions.size());
-  for (size_t i = 0; i < out.positions.size(); ++i)
-    weld[i] = weldIds.emplace(keyOf(out.positions[i]), uint32_t(weldIds.size())).first->second;
+  size_t weldCount = 0;
+  const std::vector<uint32_t> weld = weldPositions(out.positions, weldCount);
   std::unordered_map<uint64_t, std::vector<double>> edgePoints;  // s along lo -> hi (welded ids)
   auto edgeKey = [&](uint32_t a, uint32_t b) {
     uint32_t wa = weld[a], wb = weld[b];

@@ -35,14 +35,6 @@ struct UnionFind {
   }
 };
 
-struct PositionHash {
-  size_t operator()(const glm::vec3& p) const {
-    uint32_t h[3];
-    std::memcpy(h, &p, sizeof h);
-    return (size_t(h[0]) * 73856093u) ^ (size_t(h[1]) * 19349663u) ^ (size_t(h[2]) * 83492791u);
-  }
-};
-
 bool sameUV(const glm::vec2& a, const glm::vec2& b) {
   return std::abs(a.x - b.x) <= 1e-6f * (1 + std::abs(a.x)) && std::abs(a.y - b.y) <= 1e-6f * (1 + std::abs(a.y));
 }
@@ -157,37 +149,26 @@ Regions computeRegions(const SourceSurface& s) {
   Regions regions;
   const size_t triCount = s.indices.size() / 3;
   // Weld by exact position: glTF splits vertices along seams, the surface is still connected.
-  std::unordered_map<glm::vec3, uint32_t, PositionHash> ids;
-  std::vector<uint32_t> weld(s.positions.size());
-  for (size_t v = 0; v < s.positions.size(); ++v)
-    weld[v] = ids.emplace(s.positions[v], uint32_t(ids.size())).first->second;
-
-  struct EdgeSide { uint32_t lo, hi, triangle; glm::vec2 uvLo, uvHi; };
-  std::vector<EdgeSide> sides;
-  sides.reserve(triCount * 3);
-  for (size_t t = 0; t < triCount; ++t)
-    for (int k = 0; k < 3; ++k) {
-      uint32_t a = s.indices[3 * t + k], b = s.indices[3 * t + (k + 1) % 3];
-      uint32_t wa = weld[a], wb = weld[b];
-      if (wa == wb) continue;
-      if (wa > wb) { std::swap(wa, wb); std::swap(a, b); }
-      sides.push_back({wa, wb, uint32_t(t), s.uvs[a], s.uvs[b]});
-    }
-  std::sort(sides.begin(), sides.end(), [](const EdgeSide& x, const EdgeSide& y) {
-    return std::tie(x.lo, x.hi, x.triangle) < std::tie(y.lo, y.hi, y.triangle);
-  });
+  size_t weldCount = 0;
+  const std::vector<uint32_t> weld = weldPositions(s.positions, weldCount);
+  const CornerEdges edges = groupCornerEdges(s.indices, weld, weldCount, true);
   UnionFind uf(triCount);
   auto groupOf = [&](uint32_t t) { return s.group.empty() ? 0 : s.group[t]; };
-  for (size_t i = 0; i < sides.size();) {
-    size_t j = i;
-    while (j < sides.size() && sides[j].lo == sides[i].lo && sides[j].hi == sides[i].hi) ++j;
+  // A corner's UVs at the edge's lower and upper (welded) end.
+  auto uvsAt = [&](uint32_t c) {
+    const uint32_t a = s.indices[c], b = s.indices[c - c % 3 + (c % 3 + 1) % 3];
+    return weld[a] < weld[b] ? std::make_pair(s.uvs[a], s.uvs[b]) : std::make_pair(s.uvs[b], s.uvs[a]);
+  };
+  for (size_t e = 0; e < edges.edgeCount(); ++e) {
+    const uint32_t first = edges.edgeStart[e], last = edges.edgeStart[e + 1];
     // Two faces on an edge are in one region when their UVs agree at both ends (no seam).
-    for (size_t a = i; a < j; ++a)
-      for (size_t b = a + 1; b < j; ++b)
-        if (groupOf(sides[a].triangle) == groupOf(sides[b].triangle) && sameUV(sides[a].uvLo, sides[b].uvLo) &&
-            sameUV(sides[a].uvHi, sides[b].uvHi))
-          uf.unite(sides[a].triangle, sides[b].triangle);
-    i = j;
+    for (uint32_t a = first; a < last; ++a)
+      for (uint32_t b = a + 1; b < last; ++b) {
+        const uint32_t ca = edges.corners[a], cb = edges.corners[b];
+        const auto ua = uvsAt(ca), ub = uvsAt(cb);
+        if (groupOf(ca / 3) == groupOf(cb / 3) && sameUV(ua.first, ub.first) && sameUV(ua.second, ub.second))
+          uf.unite(ca / 3, cb / 3);
+      }
   }
   regions.ofTriangle.resize(triCount);
   std::vector<uint32_t> compact(triCount, kNoRegion);
@@ -281,18 +262,15 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
     return glm::length(faceUV(f, p) - faceUV(g, p)) <= 0.5 * std::max(uvDiam[f], uvDiam[g]) + 1e-12;
   };
 
-  // Unique undirected edges of the target, in first-seen order.
+  // Unique undirected edges of the target (degenerate ones too: every corner needs its edge).
   struct Edge { uint32_t lo, hi; };
   std::vector<Edge> edges;
-  std::unordered_map<uint64_t, uint32_t> edgeId;
-  std::vector<uint32_t> triEdges(target.indices.size());
-  for (size_t c = 0; c < target.indices.size(); ++c) {
-    uint32_t a = target.indices[c], b = target.indices[c - c % 3 + (c % 3 + 1) % 3];
-    uint32_t lo = std::min(a, b), hi = std::max(a, b);
-    uint64_t key = (uint64_t(lo) << 32) | hi;
-    auto it = edgeId.emplace(key, uint32_t(edges.size()));
-    if (it.second) edges.push_back({lo, hi});
-    triEdges[c] = it.first->second;
+  std::vector<uint32_t> triEdges;
+  {
+    CornerEdges grouped = groupCornerEdges(target.indices, {}, target.positions.size(), false);
+    edges.resize(grouped.edgeCount());
+    for (size_t e = 0; e < edges.size(); ++e) edges[e] = {grouped.lo[e], grouped.hi[e]};
+    triEdges = std::move(grouped.edgeOfCorner);
   }
 
   // Where each edge crosses a seam: sample the closest face along it (lo -> hi), then bisect

@@ -29,6 +29,25 @@ std::unique_ptr<T[]> uninitializedArray(size_t n) {
   return std::unique_ptr<T[]>(new T[n]);
 }
 
+// Vertices with bit-identical positions share an id; ids are numbered in order of first
+// appearance (0..count-1), as a hash map filled in vertex order would number them.
+std::vector<uint32_t> weldPositions(const std::vector<glm::vec3>& positions, size_t& count);
+
+// The undirected edges of a triangle list, with the corners that use each. Corner c = 3t + k is
+// the edge from indices[c] to the next corner of triangle t; endpoints are compared by
+// ids[vertex] (ids empty: the vertex itself). Built by counting sort, without hashing: edges in
+// order of (lo, hi), the corners of an edge in ascending order, so the result is deterministic.
+struct CornerEdges {
+  std::vector<uint32_t> lo, hi;       // per edge: its endpoint ids, lo <= hi
+  std::vector<uint32_t> edgeStart;    // edge e has corners corners[edgeStart[e] .. edgeStart[e + 1])
+  std::vector<uint32_t> corners;
+  std::vector<uint32_t> edgeOfCorner; // per corner: its edge, UINT32_MAX when skipped
+  size_t edgeCount() const { return lo.size(); }
+};
+// skipDegenerate: leave out corners whose two ends have the same id.
+CornerEdges groupCornerEdges(const std::vector<uint32_t>& indices, const std::vector<uint32_t>& ids, size_t idCount,
+                             bool skipDegenerate);
+
 // Where a target point lands on the original surface.
 struct Match {
   uint32_t triangle = UINT32_MAX;  // original triangle, UINT32_MAX when unmatched
@@ -50,7 +69,7 @@ glm::dvec3 triangleNormal(const glm::dvec3& a, const glm::dvec3& b, const glm::d
 // for a well-shaped face, only moderately for a sliver (whose map extrapolates wildly).
 inline bool extendable(const SurfaceIndex& index, uint32_t f, const glm::dvec3& b) {
   if (!(std::isfinite(b.x) && std::isfinite(b.y) && std::isfinite(b.z))) return false;
-  const glm::dvec3 &p = index.corner(f, 0), &q = index.corner(f, 1), &r = index.corner(f, 2);
+  const glm::dvec3 p = index.corner(f, 0), q = index.corner(f, 1), r = index.corner(f, 2);
   double longest = std::max({glm::dot(q - p, q - p), glm::dot(r - q, r - q), glm::dot(p - r, p - r)});
   double quality = longest > 0 ? glm::length(glm::cross(q - p, r - p)) / longest : 0.0;
   if (quality > 0.05) return std::abs(b.x) < 1e3 && std::abs(b.y) < 1e3 && std::abs(b.z) < 1e3;
