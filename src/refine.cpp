@@ -318,8 +318,20 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
   // 4. Rebuild. New vertices are deduplicated by (position, UV).
   TransferResult next;
   next.stats = out.stats;
+  const size_t expected = out.positions.size() + out.positions.size() / 4;  // growth copies avoided
+  next.positions.reserve(expected);
+  if (withNormals) next.normals.reserve(expected);
+  next.uvs.reserve(expected);
+  next.sourceVertex.reserve(expected);
+  next.matchDistance.reserve(expected);
   std::vector<uint32_t> nextRegion;
-  std::unordered_map<PositionKey, std::vector<uint32_t>, PositionKeyHash> byPosition;
+  // Vertices by position: the first and last of each position's chain, linked through
+  // nextAtPosition in creation order (one map entry per position, no list allocations).
+  struct Chain { uint32_t first, last; };
+  std::unordered_map<PositionKey, Chain, PositionKeyHash> byPosition;
+  byPosition.reserve(expected);
+  std::vector<uint32_t> nextAtPosition;
+  nextAtPosition.reserve(expected);
   // Points shared by pieces whose maps agree within half the tolerance become one vertex:
   // neighbouring faces' maps differ a little along the boundaries between them (the kink
   // between them times the distance), and a vertex per piece there would only add weight (and
@@ -336,11 +348,15 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
                        float mergeUV) {
     glm::vec3 pf(p);
     glm::vec2 uvf(uv);
-    auto& bucket = byPosition[keyOf(pf)];
-    for (uint32_t id : bucket)
-      if (std::abs(next.uvs[id].x - uvf.x) <= mergeUV && std::abs(next.uvs[id].y - uvf.y) <= mergeUV) return id;
-    uint32_t id = uint32_t(next.positions.size());
-    bucket.push_back(id);
+    const uint32_t id = uint32_t(next.positions.size());
+    auto [slot, fresh] = byPosition.try_emplace(keyOf(pf), Chain{id, id});
+    if (!fresh) {
+      for (uint32_t other = slot->second.first; other != UINT32_MAX; other = nextAtPosition[other])
+        if (std::abs(next.uvs[other].x - uvf.x) <= mergeUV && std::abs(next.uvs[other].y - uvf.y) <= mergeUV) return other;
+      nextAtPosition[slot->second.last] = id;
+      slot->second.last = id;
+    }
+    nextAtPosition.push_back(UINT32_MAX);
     next.positions.push_back(pf);
     if (withNormals) next.normals.push_back(glm::vec3(nrm));
     next.uvs.push_back(uvf);

@@ -57,6 +57,9 @@ struct OutputBuilder {
   const SeamContext& ctx;
   TransferResult& out;
   std::unordered_map<VertexKey, uint32_t, VertexKeyHash> ids;
+  // Most output vertices are remesh corners on the plain side (kind 0, region 0): looked up by
+  // array rather than by hash, which is most of the serial work of building the output.
+  std::vector<uint32_t> plainCorner;
   // A new vertex's UV comes from one original face's affine map (face != UINT32_MAX), or from
   // the nearest face of `region`.
   struct Pending { uint32_t vertex; uint32_t region; bool extend; uint32_t face; };
@@ -64,14 +67,30 @@ struct OutputBuilder {
   bool withNormals;
 
   OutputBuilder(const SeamContext& c, TransferResult& r)
-      : ctx(c), out(r), withNormals(c.target.normals.size() == c.target.positions.size()) {}
+      : ctx(c), out(r), plainCorner(c.target.positions.size(), UINT32_MAX),
+        withNormals(c.target.normals.size() == c.target.positions.size()) {
+    // Room for the corners and some seam vertices, so the arrays rarely grow (and copy).
+    const size_t expected = c.target.positions.size() + c.target.positions.size() / 8 + 16;
+    out.positions.reserve(expected);
+    if (withNormals) out.normals.reserve(expected);
+    out.sourceVertex.reserve(expected);
+    out.uvs.reserve(expected);
+    out.matchDistance.reserve(expected);
+    out.indices.reserve(c.target.indices.size() + c.target.indices.size() / 8 + 48);
+    out.group.reserve(out.indices.capacity() / 3);
+  }
 
   uint32_t add(const VertexKey& key, const glm::dvec3& p, const glm::dvec3& n, uint32_t source,
                const glm::dvec2* uv, float distance, bool extend, uint32_t face = UINT32_MAX) {
-    auto it = ids.find(key);
-    if (it != ids.end()) return it->second;
+    const bool plain = key.kind == 0 && key.region == 0 && key.id < plainCorner.size();
+    if (plain) {
+      if (plainCorner[key.id] != UINT32_MAX) return plainCorner[key.id];
+    } else if (auto it = ids.find(key); it != ids.end()) {
+      return it->second;
+    }
     uint32_t id = uint32_t(out.positions.size());
-    ids.emplace(key, id);
+    if (plain) plainCorner[key.id] = id;
+    else ids.emplace(key, id);
     out.positions.push_back(glm::vec3(p));
     if (withNormals) out.normals.push_back(glm::vec3(n));
     out.sourceVertex.push_back(source);

@@ -32,7 +32,8 @@ bool better(double d2, uint32_t tri, const SurfaceHit& best) {
 // are independent: below the root they may be built on a second thread into a vector of their
 // own and appended, which gives exactly the serial layout.
 struct SurfaceIndex::Build {
-  const std::vector<Tri>& triangles;       // by triangle index
+  const std::vector<glm::vec3>& positions;
+  const std::vector<uint32_t>& indices;
   const std::vector<glm::vec3>& centroids;  // by triangle index
   std::vector<uint32_t>& order;
 
@@ -42,10 +43,10 @@ struct SurfaceIndex::Build {
     glm::vec3 lo(std::numeric_limits<float>::infinity()), hi(-std::numeric_limits<float>::infinity());
     glm::vec3 clo = lo, chi = hi;
     for (uint32_t i = first; i < first + count; ++i) {
-      const Tri& t = triangles[order[i]];
+      const uint32_t* corner = &indices[3 * size_t(order[i])];
       for (int k = 0; k < 3; ++k) {
-        lo = glm::min(lo, t.v[k]);
-        hi = glm::max(hi, t.v[k]);
+        lo = glm::min(lo, positions[corner[k]]);
+        hi = glm::max(hi, positions[corner[k]]);
       }
       clo = glm::min(clo, centroids[order[i]]);
       chi = glm::max(chi, centroids[order[i]]);
@@ -97,12 +98,12 @@ SurfaceIndex::SurfaceIndex(const std::vector<glm::vec3>& positions, const std::v
                            int threads) {
   const size_t n = indices.size() / 3;
   if (n == 0) return;
-  std::vector<Tri> triangles(n);
+  // The tree is built from the caller's arrays; the copy in leaf order is made once at the end.
   std::vector<glm::vec3> centroids(n);
   for (size_t t = 0; t < n; ++t) {
-    for (int k = 0; k < 3; ++k) triangles[t].v[k] = positions[indices[3 * t + k]];
+    const uint32_t* corner = &indices[3 * t];
     // In double, rounded once: the split order only shapes the tree, never a query's answer.
-    const glm::dvec3 c = (glm::dvec3(triangles[t].v[0]) + glm::dvec3(triangles[t].v[1]) + glm::dvec3(triangles[t].v[2])) / 3.0;
+    const glm::dvec3 c = (glm::dvec3(positions[corner[0]]) + glm::dvec3(positions[corner[1]]) + glm::dvec3(positions[corner[2]])) / 3.0;
     centroids[t] = glm::vec3(c);
   }
   order_.resize(n);
@@ -110,12 +111,13 @@ SurfaceIndex::SurfaceIndex(const std::vector<glm::vec3>& positions, const std::v
   const unsigned hardware = std::max(1u, std::thread::hardware_concurrency());
   const int useThreads = threads > 0 ? threads : int(hardware);
   nodes_.reserve(2 * n / kLeafSize + 2);
-  const Build build{triangles, centroids, order_};
+  const Build build{positions, indices, centroids, order_};
   build.node(nodes_, 0, 0, uint32_t(n), useThreads - 1);
   leafTriangles_.resize(n);
   slot_.resize(n);
   for (size_t i = 0; i < n; ++i) {
-    leafTriangles_[i] = triangles[order_[i]];
+    const uint32_t* corner = &indices[3 * size_t(order_[i])];
+    for (int k = 0; k < 3; ++k) leafTriangles_[i].v[k] = positions[corner[k]];
     slot_[order_[i]] = uint32_t(i);
   }
   boundsMin_ = glm::dvec3(nodes_[0].lo);
