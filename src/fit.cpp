@@ -29,8 +29,9 @@ constexpr int kSampleCount = sizeof(kSamples) / sizeof(kSamples[0]);
 
 // Symmetric sparse matrix in CSR form built from (row, col, value) contributions.
 struct Sparse {
-  std::vector<uint32_t> start, col;
-  std::vector<double> val;
+  std::vector<uint32_t> start;
+  std::unique_ptr<uint32_t[]> col;
+  std::unique_ptr<double[]> val;
   void multiply(const std::vector<double>& x, std::vector<double>& y) const {
     y.assign(x.size(), 0.0);
     for (size_t r = 0; r + 1 < start.size(); ++r) {
@@ -140,28 +141,36 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
   Sparse A;
   A.start.assign(nu + 1, 0);
   std::vector<uint32_t> diagonalSlot(nu);
-  {
-    std::vector<uint32_t> cols;
-    for (size_t r = 0; r < nu; ++r) {
-      cols.assign(1, uint32_t(r));
-      for (uint32_t k = incidenceStart[r]; k < incidenceStart[r + 1]; ++k) {
-        const size_t t = incidence[k] / 3;
-        for (int j = 0; j < 3; ++j)
-          if (int64_t u = unknown[out.indices[3 * t + size_t(j)]]; u >= 0) cols.push_back(uint32_t(u));
-      }
-      std::sort(cols.begin(), cols.end());
-      cols.erase(std::unique(cols.begin(), cols.end()), cols.end());
-      A.start[r + 1] = A.start[r] + uint32_t(cols.size());
-      for (uint32_t c : cols) {
-        if (c == r) diagonalSlot[r] = uint32_t(A.col.size());
-        A.col.push_back(c);
-      }
+  // Row r's columns, ascending: r and every unknown it shares a triangle with. Counted, then
+  // written, both in parallel (each row on its own).
+  auto rowColumns = [&](size_t r, std::vector<uint32_t>& cols) {
+    cols.assign(1, uint32_t(r));
+    for (uint32_t k = incidenceStart[r]; k < incidenceStart[r + 1]; ++k) {
+      const size_t t = incidence[k] / 3;
+      for (int j = 0; j < 3; ++j)
+        if (int64_t u = unknown[out.indices[3 * t + size_t(j)]]; u >= 0) cols.push_back(uint32_t(u));
     }
-  }
-  A.val.assign(A.col.size(), 0.0);
+    std::sort(cols.begin(), cols.end());
+    cols.erase(std::unique(cols.begin(), cols.end()), cols.end());
+  };
+  parallelFor(nu, ctx.options.threads, [&](size_t r) {
+    thread_local std::vector<uint32_t> cols;
+    rowColumns(r, cols);
+    A.start[r + 1] = uint32_t(cols.size());
+  });
+  for (size_t r = 0; r < nu; ++r) A.start[r + 1] += A.start[r];
+  A.col = uninitializedArray<uint32_t>(A.start[nu]);
+  A.val = uninitializedArray<double>(A.start[nu]);  // each row is zeroed before it is summed
+  parallelFor(nu, ctx.options.threads, [&](size_t r) {
+    thread_local std::vector<uint32_t> cols;
+    rowColumns(r, cols);
+    std::copy(cols.begin(), cols.end(), &A.col[A.start[r]]);
+    diagonalSlot[r] = A.start[r] + uint32_t(std::lower_bound(cols.begin(), cols.end(), uint32_t(r)) - cols.begin());
+  });
   auto slotOf = [&](size_t row, uint32_t column) {
-    const auto first = A.col.begin() + A.start[row], last = A.col.begin() + A.start[row + 1];
-    return uint32_t(std::lower_bound(first, last, column) - A.col.begin());
+    const uint32_t* first = &A.col[0] + A.start[row];
+    const uint32_t* last = &A.col[0] + A.start[row + 1];
+    return uint32_t(std::lower_bound(first, last, column) - &A.col[0]);
   };
 
   // Iteratively reweighted least squares. Plain least squares lets a few samples whose closest
@@ -205,7 +214,7 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
       }
     });
     parallelFor(nu, ctx.options.threads, [&](size_t r) {
-      std::fill(A.val.begin() + A.start[r], A.val.begin() + A.start[r + 1], 0.0);
+      std::fill(&A.val[0] + A.start[r], &A.val[0] + A.start[r + 1], 0.0);
       glm::dvec2 rhs(0.0);
       for (uint32_t k = incidenceStart[r]; k < incidenceStart[r + 1]; ++k) {
         const size_t t = incidence[k] / 3, i = incidence[k] % 3;

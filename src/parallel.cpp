@@ -10,14 +10,15 @@
 namespace uvp {
 namespace detail {
 
-void parallelFor(size_t n, int threads, const std::function<void(size_t)>& body) {
+void parallelFor(size_t n, int threads, const std::function<void(size_t)>& body, size_t minChunk) {
   unsigned t = threads > 0 ? unsigned(threads) : std::max(1u, std::thread::hardware_concurrency());
-  if (t <= 1 || n < 256) {
+  minChunk = std::max<size_t>(1, minChunk);
+  if (t <= 1 || n < 4 * minChunk) {
     for (size_t i = 0; i < n; ++i) body(i);
     return;
   }
   // Dynamic chunks balance uneven query costs; the result per index is unaffected.
-  const size_t chunk = std::max<size_t>(64, n / (t * 16));
+  const size_t chunk = std::max<size_t>(minChunk, n / (t * 16));
   std::atomic<size_t> next{0};
   auto worker = [&] {
     for (;;) {

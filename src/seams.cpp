@@ -295,9 +295,8 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
   // Where each edge crosses a seam: sample the closest face along it (lo -> hi), then bisect
   // every discontinuity down to a tiny fraction of the edge.
   struct Crossing { double t; uint32_t before, after; };  // faces on either side
-  std::vector<std::vector<Crossing>> crossings(edges.size());
   std::vector<std::pair<uint32_t, uint32_t>> edgeEnds(edges.size(), {UINT32_MAX, UINT32_MAX});
-  parallelFor(edges.size(), ctx.options.threads, [&](size_t e) {
+  auto sampleEdge = [&](size_t e, std::vector<Crossing>& list) {
     const Edge& ed = edges[e];
     const Match &ma = ctx.vertexMatches[ed.lo], &mb = ctx.vertexMatches[ed.hi];
     if (!ma.valid() || !mb.valid()) return;
@@ -323,7 +322,6 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
       if (f != UINT32_MAX) seq.push_back({t, f});
     }
     seq.push_back({1.0, edgeEnds[e].second});
-    auto& list = crossings[e];
     for (size_t i = 0; i + 1 < seq.size() && list.size() < 32; ++i) {
       double tl = seq[i].first;
       uint32_t fl = seq[i].second;
@@ -343,7 +341,27 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
         fl = fh;
       }
     }
-  });
+  };
+  // Gathered per block of edges, in edge order, then laid out flat (deterministic for any thread
+  // count): a vector per edge would be fresh memory for each of the many edges crossing nothing.
+  constexpr size_t kEdgeBlock = 64;
+  const size_t edgeBlocks = (edges.size() + kEdgeBlock - 1) / kEdgeBlock;
+  std::vector<std::vector<Crossing>> blockCrossings(edgeBlocks);
+  std::vector<uint32_t> crossingStart(edges.size() + 1, 0);  // counts, then where each edge's begin
+  parallelFor(edgeBlocks, ctx.options.threads, [&](size_t block) {
+    std::vector<Crossing> list;
+    for (size_t e = block * kEdgeBlock; e < std::min(edges.size(), (block + 1) * kEdgeBlock); ++e) {
+      list.clear();
+      sampleEdge(e, list);
+      crossingStart[e + 1] = uint32_t(list.size());
+      blockCrossings[block].insert(blockCrossings[block].end(), list.begin(), list.end());
+    }
+  }, 1);
+  for (size_t e = 0; e < edges.size(); ++e) crossingStart[e + 1] += crossingStart[e];
+  std::vector<Crossing> crossings;
+  crossings.reserve(crossingStart.back());
+  for (const auto& b : blockCrossings) crossings.insert(crossings.end(), b.begin(), b.end());
+  blockCrossings = {};
 
   OutputBuilder builder(ctx, out);
   struct LoopPoint {
@@ -405,9 +423,10 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
       }
       if (before != UINT32_MAX && after != UINT32_MAX && !continuous(before, after, pa)) cuts.push_back(loop.size());
       loop.push_back({pa, na, a, 0, before, after, 0, 0, (1u << k) | (1u << ((k + 2) % 3))});
-      const auto& list = crossings[e];
-      for (size_t j = 0; j < list.size(); ++j) {
-        size_t jj = forward ? j : list.size() - 1 - j;
+      const Crossing* list = crossings.data() + crossingStart[e];
+      const size_t listSize = crossingStart[e + 1] - crossingStart[e];
+      for (size_t j = 0; j < listSize; ++j) {
+        size_t jj = forward ? j : listSize - 1 - j;
         const Crossing& c = list[jj];
         double s = forward ? c.t : 1 - c.t;  // parameter from a to b
         glm::dvec3 n = na * (1 - s) + nb * s;

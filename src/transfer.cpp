@@ -103,7 +103,7 @@ Status transferUVs(const SourceSurface& source, const TargetMesh& target,
   }
 
   // 1. Match every target vertex on the original.
-  const detail::Matcher matcher(index, maxDistance);
+  const detail::Matcher matcher(index, maxDistance, options.threads);
   std::vector<detail::Match> matches(points.size());
   std::vector<glm::dvec2> uvs;
   const bool paper = options.method != Method::Exact;

@@ -47,12 +47,13 @@ Match toMatch(const SurfaceHit& h) {
 }
 }  // namespace
 
-Matcher::Matcher(const SurfaceIndex& index, double maxDistance)
+Matcher::Matcher(const SurfaceIndex& index, double maxDistance, int threads)
     : index_(index), maxDistance_(maxDistance) {
   faceNormals_.resize(index.triangleCount());
-  for (size_t t = 0; t < faceNormals_.size(); ++t)
+  parallelFor(faceNormals_.size(), threads, [&](size_t t) {
     faceNormals_[t] = triangleNormal(index.corner(uint32_t(t), 0), index.corner(uint32_t(t), 1),
                                      index.corner(uint32_t(t), 2));
+  });
   // Candidates within this much of the nearest distance compete on normal agreement. The
   // absolute part lets a point lying exactly on one sheet (distance 0) still see the sheet just
   // behind it; the relative part serves remeshes that float above the original.
@@ -92,7 +93,7 @@ void matchExact(const SourceSurface&, const SurfaceIndex& index,
                 const std::vector<glm::dvec3>& points, const std::vector<glm::dvec3>& pointNormals,
                 double maxDistance, int threads, std::vector<Match>& matches) {
   matches.assign(points.size(), Match{});
-  Matcher matcher(index, maxDistance);
+  Matcher matcher(index, maxDistance, threads);
   const bool withNormals = pointNormals.size() == points.size();
   parallelFor(points.size(), threads, [&](size_t i) {
     matches[i] = matcher.match(points[i], withNormals ? pointNormals[i] : glm::dvec3(0.0));

@@ -17,7 +17,9 @@ namespace detail {
 
 // Runs body(i) for i in [0, n) on `threads` threads (0 = hardware). Each index is processed
 // exactly once, independently, so results never depend on the thread count.
-void parallelFor(size_t n, int threads, const std::function<void(size_t)>& body);
+// minChunk: the fewest indices a thread takes at a time (and below 4 chunks' worth everything
+// runs on the calling thread); 1 for bodies that are each a block of work.
+void parallelFor(size_t n, int threads, const std::function<void(size_t)>& body, size_t minChunk = 64);
 
 // An array whose elements are left unwritten, for buffers that a parallelFor fills completely.
 // A std::vector would zero it first on one thread, and first writes to fresh memory are page
@@ -81,7 +83,8 @@ inline bool extendable(const SurfaceIndex& index, uint32_t f, const glm::dvec3& 
 // of the nearest, faces whose normal opposes the point's normal are rejected.
 class Matcher {
  public:
-  Matcher(const SurfaceIndex& index, double maxDistance);
+  // threads: for computing the face normals (0 = all hardware threads).
+  Matcher(const SurfaceIndex& index, double maxDistance, int threads = 1);
   // normal may be zero (no preference). Unmatched when nothing lies within maxDistance.
   Match match(const glm::dvec3& p, const glm::dvec3& normal) const;
   // The closest point among triangles accepted by `accept`, within maxDistance (else unmatched).
