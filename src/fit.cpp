@@ -8,6 +8,7 @@
 // Vertices are already split per region, so the system decouples per region; one conjugate
 // gradient solve over all of them is the same thing.
 #include <algorithm>
+#include <limits>
 #include <cmath>
 #include <thread>
 
@@ -89,12 +90,13 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
     return (g >= 0 && size_t(g) < sizes.size()) ? sizes[size_t(g)] : glm::dvec2(1024.0);
   };
 
-  // Targets at every sample, computed in parallel (each independent; every entry of haveTarget
-  // is written, target only where haveTarget is set).
-  const auto target = uninitializedArray<glm::dvec2>(nt * kSampleCount);
-  const auto haveTarget = uninitializedArray<char>(nt * kSampleCount);
+  // Targets at every sample, computed in parallel (each independent). Stored as float UVs (the
+  // original's UVs are float: at 4096 texels the rounding is 1e-4 texel), NaN where a sample has
+  // none: 8 bytes a sample instead of 17, and this is the largest array of the transfer.
+  const auto target = uninitializedArray<glm::vec2>(nt * kSampleCount);
   parallelFor(nt, ctx.options.threads, [&](size_t t) {
-    std::fill(&haveTarget[t * kSampleCount], &haveTarget[t * kSampleCount] + kSampleCount, char(0));
+    std::fill(&target[t * kSampleCount], &target[t * kSampleCount] + kSampleCount,
+              glm::vec2(std::numeric_limits<float>::quiet_NaN()));
     const uint32_t* v = &out.indices[3 * t];
     glm::dvec3 P[3] = {glm::dvec3(out.positions[v[0]]), glm::dvec3(out.positions[v[1]]),
                        glm::dvec3(out.positions[v[2]])};
@@ -108,8 +110,7 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
       if (regionOf[m.triangle] != region)
         m = ctx.matcher.matchIf(p, [&](uint32_t tri) { return regionOf[tri] == region; });
       if (!m.valid()) continue;
-      target[t * kSampleCount + s] = interpolateUV(ctx.source, m.triangle, m.barycentric);
-      haveTarget[t * kSampleCount + s] = 1;
+      target[t * kSampleCount + s] = glm::vec2(interpolateUV(ctx.source, m.triangle, m.barycentric));
     }
   });
 
@@ -193,16 +194,17 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
       block = Block{};
       for (int s = 0; s < kSampleCount; ++s) {
         const size_t k = t * kSampleCount + s;
-        if (!haveTarget[k]) continue;
+        if (std::isnan(target[k].x)) continue;  // no target
         const glm::dvec3& b = kSamples[s].b;
         const double w[3] = {b.x, b.y, b.z};
         // Residual of the current UVs, in texels, sets this sample's weight.
         const glm::dvec2 uv = glm::dvec2(out.uvs[v[0]]) * w[0] + glm::dvec2(out.uvs[v[1]]) * w[1] + glm::dvec2(out.uvs[v[2]]) * w[2];
-        const double residual = glm::length((uv - target[k]) * scale);
+        const glm::dvec2 goal(target[k]);
+        const double residual = glm::length((uv - goal) * scale);
         const double sampleWeight = residual > 32.0 ? 0.0 : (residual <= 1.0 ? 1.0 : 1.0 / residual);
         if (sampleWeight == 0.0) continue;
         const double weight = kSamples[s].w * sampleWeight;
-        glm::dvec2 rhs = target[k];
+        glm::dvec2 rhs = goal;
         for (int i = 0; i < 3; ++i)
           if (unknown[v[i]] < 0) rhs -= w[i] * glm::dvec2(out.uvs[v[i]]);
         for (int i = 0; i < 3; ++i) {
