@@ -40,6 +40,50 @@ PositionKey keyOf(const glm::vec3& p) {
   return k;
 }
 
+// Open addressing from a position to a value: one flat array, no allocation per entry (the
+// rebuild below inserts one entry per output position, on one thread).
+template <typename Value>
+class PositionTable {
+ public:
+  explicit PositionTable(size_t expected) { grow(expected * 2 + 16); }
+  // The value stored for key, inserting `fresh` first when there is none (inserted = true).
+  Value& findOrInsert(const PositionKey& key, const Value& fresh, bool& inserted) {
+    if (2 * (count_ + 1) > slots_.size()) grow(slots_.size() * 2);
+    uint64_t h = PositionKeyHash()(key);
+    h = (h ^ (h >> 31)) * 0xbf58476d1ce4e5b9ull;  // spread the bits: the table uses the low ones
+    size_t i = size_t(h ^ (h >> 29)) & mask_;
+    while (slots_[i].used) {
+      if (slots_[i].key == key) {
+        inserted = false;
+        return slots_[i].value;
+      }
+      i = (i + 1) & mask_;
+    }
+    slots_[i] = {key, fresh, true};
+    ++count_;
+    inserted = true;
+    return slots_[i].value;
+  }
+
+ private:
+  struct Slot { PositionKey key; Value value; bool used; };
+  std::vector<Slot> slots_;
+  size_t count_ = 0, mask_ = 0;
+  void grow(size_t atLeast) {
+    size_t size = 16;
+    while (size < atLeast) size *= 2;
+    std::vector<Slot> old = std::move(slots_);
+    slots_.assign(size, Slot{{{0, 0, 0}}, Value{}, false});
+    mask_ = size - 1;
+    count_ = 0;
+    for (const Slot& s : old)
+      if (s.used) {
+        bool inserted;
+        findOrInsert(s.key, s.value, inserted);
+      }
+  }
+};
+
 // A point of a piece: 2D coordinates in the triangle's frame; on triangle edge `edge` (0..2,
 // from corner edge to corner edge+1) at parameter s, or -1 inside.
 struct PiecePoint {
@@ -328,8 +372,7 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
   // Vertices by position: the first and last of each position's chain, linked through
   // nextAtPosition in creation order (one map entry per position, no list allocations).
   struct Chain { uint32_t first, last; };
-  std::unordered_map<PositionKey, Chain, PositionKeyHash> byPosition;
-  byPosition.reserve(expected);
+  PositionTable<Chain> byPosition(expected);
   std::vector<uint32_t> nextAtPosition;
   nextAtPosition.reserve(expected);
   // Points shared by pieces whose maps agree within half the tolerance become one vertex:
@@ -349,12 +392,13 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
     glm::vec3 pf(p);
     glm::vec2 uvf(uv);
     const uint32_t id = uint32_t(next.positions.size());
-    auto [slot, fresh] = byPosition.try_emplace(keyOf(pf), Chain{id, id});
+    bool fresh = false;
+    Chain& chain = byPosition.findOrInsert(keyOf(pf), Chain{id, id}, fresh);
     if (!fresh) {
-      for (uint32_t other = slot->second.first; other != UINT32_MAX; other = nextAtPosition[other])
+      for (uint32_t other = chain.first; other != UINT32_MAX; other = nextAtPosition[other])
         if (std::abs(next.uvs[other].x - uvf.x) <= mergeUV && std::abs(next.uvs[other].y - uvf.y) <= mergeUV) return other;
-      nextAtPosition[slot->second.last] = id;
-      slot->second.last = id;
+      nextAtPosition[chain.last] = id;
+      chain.last = id;
     }
     nextAtPosition.push_back(UINT32_MAX);
     next.positions.push_back(pf);
