@@ -178,66 +178,56 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
   // point jumps to another part of the surface (a thin feature's far side) drag whole patches
   // off; Huber weights with a 1-texel knee keep the fit on the bulk of the samples, and samples
   // tens of texels off (another sheet, not a drift) are dropped.
-  // Per triangle and reweighting: the 3x3 block of its samples' normal-equation terms and the
-  // right-hand sides of its corners, computed in parallel, then gathered row by row.
-  struct Block {
-    double m[3][3];
-    glm::dvec2 rhs[3];
-  };
-  const auto blocks = uninitializedArray<Block>(nt);  // each reset by its triangle's task
+  // Per reweighting, row by row in parallel: each (triangle, corner) incident to the row adds its
+  // samples' normal-equation terms. A triangle is visited once per unknown corner (its residuals
+  // recomputed each time) rather than storing a 3x3 block per triangle between two passes: the
+  // blocks were the largest allocation of the whole run, and memory traffic scales worse over
+  // threads than arithmetic. The sums are taken in the same order either way.
+  std::vector<uint32_t> rowVertex(nu);
+  for (size_t v = 0; v < nv; ++v)
+    if (unknown[v] >= 0) rowVertex[size_t(unknown[v])] = uint32_t(v);
   std::vector<double> bu(nu), bv(nu), diagonal(nu);
   for (int iteration = 0; iteration < 4; ++iteration) {
-    parallelFor(nt, ctx.options.threads, [&](size_t t) {
-      const glm::dvec2 scale = texels(t);
-      const uint32_t* v = &out.indices[3 * t];
-      Block& block = blocks[t];
-      block = Block{};
-      for (int s = 0; s < kSampleCount; ++s) {
-        const size_t k = t * kSampleCount + s;
-        if (std::isnan(target[k].x)) continue;  // no target
-        const glm::dvec3& b = kSamples[s].b;
-        const double w[3] = {b.x, b.y, b.z};
-        // Residual of the current UVs, in texels, sets this sample's weight.
-        const glm::dvec2 uv = glm::dvec2(out.uvs[v[0]]) * w[0] + glm::dvec2(out.uvs[v[1]]) * w[1] + glm::dvec2(out.uvs[v[2]]) * w[2];
-        const glm::dvec2 goal(target[k]);
-        const double residual = glm::length((uv - goal) * scale);
-        const double sampleWeight = residual > 32.0 ? 0.0 : (residual <= 1.0 ? 1.0 : 1.0 / residual);
-        if (sampleWeight == 0.0) continue;
-        const double weight = kSamples[s].w * sampleWeight;
-        glm::dvec2 rhs = goal;
-        for (int i = 0; i < 3; ++i)
-          if (unknown[v[i]] < 0) rhs -= w[i] * glm::dvec2(out.uvs[v[i]]);
-        for (int i = 0; i < 3; ++i) {
-          if (unknown[v[i]] < 0) continue;
-          block.rhs[i] += weight * w[i] * rhs;
-          for (int j = 0; j < 3; ++j)
-            if (unknown[v[j]] >= 0) block.m[i][j] += weight * w[i] * w[j];
-        }
-      }
-    });
     parallelFor(nu, ctx.options.threads, [&](size_t r) {
       std::fill(&A.val[0] + A.start[r], &A.val[0] + A.start[r + 1], 0.0);
-      glm::dvec2 rhs(0.0);
-      for (uint32_t k = incidenceStart[r]; k < incidenceStart[r + 1]; ++k) {
-        const size_t t = incidence[k] / 3, i = incidence[k] % 3;
-        const Block& block = blocks[t];
-        rhs += block.rhs[i];
+      glm::dvec2 rowRhs(0.0);
+      for (uint32_t c = incidenceStart[r]; c < incidenceStart[r + 1]; ++c) {
+        const size_t t = incidence[c] / 3, i = incidence[c] % 3;
+        const glm::dvec2 scale = texels(t);
+        const uint32_t* v = &out.indices[3 * t];
+        double m[3] = {0.0, 0.0, 0.0};
+        glm::dvec2 cornerRhs(0.0);
+        for (int s = 0; s < kSampleCount; ++s) {
+          const size_t k = t * kSampleCount + s;
+          if (std::isnan(target[k].x)) continue;  // no target
+          const glm::dvec3& b = kSamples[s].b;
+          const double w[3] = {b.x, b.y, b.z};
+          // Residual of the current UVs, in texels, sets this sample's weight.
+          const glm::dvec2 uv = glm::dvec2(out.uvs[v[0]]) * w[0] + glm::dvec2(out.uvs[v[1]]) * w[1] + glm::dvec2(out.uvs[v[2]]) * w[2];
+          const glm::dvec2 goal(target[k]);
+          const double residual = glm::length((uv - goal) * scale);
+          const double sampleWeight = residual > 32.0 ? 0.0 : (residual <= 1.0 ? 1.0 : 1.0 / residual);
+          if (sampleWeight == 0.0) continue;
+          const double weight = kSamples[s].w * sampleWeight;
+          glm::dvec2 rhs = goal;
+          for (int a = 0; a < 3; ++a)
+            if (unknown[v[a]] < 0) rhs -= w[a] * glm::dvec2(out.uvs[v[a]]);
+          cornerRhs += weight * w[i] * rhs;
+          for (int j = 0; j < 3; ++j)
+            if (unknown[v[j]] >= 0) m[j] += weight * w[i] * w[j];
+        }
+        rowRhs += cornerRhs;
         for (int j = 0; j < 3; ++j)
-          if (int64_t u = unknown[out.indices[3 * t + size_t(j)]]; u >= 0) A.val[slotOf(r, uint32_t(u))] += block.m[i][size_t(j)];
+          if (int64_t u = unknown[v[j]]; u >= 0) A.val[slotOf(r, uint32_t(u))] += m[j];
       }
-      bu[r] = rhs.x;
-      bv[r] = rhs.y;
-    });
-    // Each vertex's own closest-point UV enters as one more (light) sample: it keeps the
-    // system well posed where a vertex has no usable samples.
-    for (size_t v = 0; v < nv; ++v) {
-      if (unknown[v] < 0) continue;
-      const size_t r = size_t(unknown[v]);
+      // The vertex's own closest-point UV enters as one more (light) sample: it keeps the
+      // system well posed where a vertex has no usable samples.
+      const uint32_t vertex = rowVertex[r];
       A.val[diagonalSlot[r]] += 0.25;
-      bu[r] += 0.25 * double(pointUVs[v].x);
-      bv[r] += 0.25 * double(pointUVs[v].y);
-    }
-    for (size_t r = 0; r < nu; ++r) diagonal[r] = A.val[diagonalSlot[r]];
+      bu[r] = rowRhs.x + 0.25 * double(pointUVs[vertex].x);
+      bv[r] = rowRhs.y + 0.25 * double(pointUVs[vertex].y);
+      diagonal[r] = A.val[diagonalSlot[r]];
+    });
     std::vector<double> xu(nu), xv(nu);
     for (size_t v = 0; v < nv; ++v)
       if (unknown[v] >= 0) { xu[unknown[v]] = out.uvs[v].x; xv[unknown[v]] = out.uvs[v].y; }
