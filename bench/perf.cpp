@@ -543,6 +543,25 @@ double timeIt(int reps, const std::function<void()>& f, int* used = nullptr, dou
   return median(t);
 }
 
+// The same for two functions run alternately (f1, f2, f1, f2, ...): their ratio is not skewed
+// when the machine's speed drifts between the first runs and the last (a shared machine's
+// neighbours come and go). Each gets `reps` runs (fewer when long, as above).
+struct PairTimes { double wall1, wall2, cpu1, cpu2; int used; };
+PairTimes timeInterleaved(int reps, const std::function<void()>& f1, const std::function<void()>& f2) {
+  std::vector<double> t1, t2, c1, c2;
+  for (int r = 0; r < reps; ++r) {
+    for (int which = 0; which < 2; ++which) {
+      const double c0 = cpuSeconds();
+      const auto a = Clock::now();
+      (which == 0 ? f1 : f2)();
+      (which == 0 ? t1 : t2).push_back(seconds(a, Clock::now()));
+      (which == 0 ? c1 : c2).push_back(cpuSeconds() - c0);
+    }
+    if (t1.back() + t2.back() > 40.0 && int(t1.size()) >= std::min(reps, 3)) break;
+  }
+  return {median(t1), median(t2), median(c1), median(c2), int(t1.size())};
+}
+
 bool sameResult(const TransferResult& a, const TransferResult& b) {
   auto eq = [](const auto& x, const auto& y) {
     return x.size() == y.size() && (x.empty() || std::memcmp(x.data(), y.data(), x.size() * sizeof(x[0])) == 0);
@@ -691,20 +710,39 @@ int runCase(const Options& opt) {
   };
   TransferResult single, dual;
   int defaultReps = 0;
-  for (const Config& c : configs) {
-    progress(c.key);
+  auto optionsOf = [&](const Config& c) {
     TransferOptions o = base;
     o.method = c.method;
     o.seams = c.seams;
     o.fit = c.fit;
     o.refineTexels = c.refine;
     o.threads = c.threads;
-    TransferResult& keep = std::string(c.key) == "default1" ? single : std::string(c.key) == "default2" ? dual : result;
+    return o;
+  };
+  for (const Config& c : configs) {
+    const std::string key = c.key;
+    if (key == "default2") continue;  // timed with default1
+    if (key == "default1") {
+      // 1 and 2 threads alternate, so the speed-up compares runs made side by side.
+      progress("default1 / default2 (alternating)");
+      const Config& two = *std::find_if(std::begin(configs), std::end(configs),
+                                        [](const Config& x) { return std::string(x.key) == "default2"; });
+      const TransferOptions o1 = optionsOf(c), o2 = optionsOf(two);
+      const PairTimes p = timeInterleaved(reps, [&] { transfer(o1, single); }, [&] { transfer(o2, dual); });
+      e.put("default1", p.wall1);
+      e.put("default1Cpu", p.cpu1);
+      e.put("default2", p.wall2);
+      e.put("default2Cpu", p.cpu2);
+      defaultReps = p.used;
+      std::fflush(stdout);
+      continue;
+    }
+    progress(c.key);
+    const TransferOptions o = optionsOf(c);
     int used = 0;
     double cpu = 0;
-    e.put(c.key, timeIt(reps, [&] { transfer(o, keep); }, &used, &cpu));
-    e.put(std::string(c.key) + "Cpu", cpu);
-    if (std::string(c.key) == "default1") defaultReps = used;
+    e.put(c.key, timeIt(reps, [&] { transfer(o, result); }, &used, &cpu));
+    e.put(key + "Cpu", cpu);
     std::fflush(stdout);
   }
   e.put("reps", double(defaultReps));

@@ -113,3 +113,48 @@ TEST_CASE("surface index: built on several threads it answers exactly as built o
   }
   CHECK(compared == 40);
 }
+
+TEST_CASE("surface index: a hint never changes the answer, only where the search starts") {
+  Lcg rng{4242};
+  std::vector<glm::vec3> pos;
+  std::vector<uint32_t> idx;
+  const int tris = 3000;
+  // Include exact ties: every triangle also appears shifted by a whole grid step, and queries
+  // sit on grid points, so several triangles are often at exactly the same distance.
+  for (int t = 0; t < tris; ++t) {
+    glm::vec3 c(float(int(rng.next() * 20)) / 20.0f, float(int(rng.next() * 20)) / 20.0f, 0.0f);
+    pos.push_back(c);
+    pos.push_back(c + glm::vec3(0.05f, 0.0f, 0.0f));
+    pos.push_back(c + glm::vec3(0.0f, 0.05f, 0.0f));
+    for (int k = 0; k < 3; ++k) idx.push_back(uint32_t(pos.size() - 3 + size_t(k)));
+  }
+  const SurfaceIndex index(pos, idx);
+  auto even = [](uint32_t t) { return t % 2 == 0; };
+  int withTies = 0;
+  for (int q = 0; q < 1500; ++q) {
+    const glm::dvec3 p(float(int(rng.next() * 24)) / 20.0f - 0.1, float(int(rng.next() * 24)) / 20.0f - 0.1,
+                       q % 3 == 0 ? 0.0 : rng.next() * 0.2);
+    const double radius = q % 4 == 0 ? 0.03 : 10.0;
+    const SurfaceHit plain = index.closestWithin(p, radius), filtered = index.closestWithin(p, radius, even);
+    // Count queries where some other triangle ties with the answer.
+    int ties = 0;
+    for (int t = 0; t < tris && plain.valid(); ++t)
+      if (uint32_t(t) != plain.triangle &&
+          closestPointOnTriangle(p, glm::dvec3(pos[idx[3 * t]]), glm::dvec3(pos[idx[3 * t + 1]]),
+                                 glm::dvec3(pos[idx[3 * t + 2]])).distanceSquared == plain.distanceSquared)
+        ++ties;
+    if (ties > 0) ++withTies;
+    const uint32_t hints[] = {uint32_t(rng.next() * tris), plain.valid() ? plain.triangle : 0u, uint32_t(tris - 1),
+                              uint32_t(tris + 5), UINT32_MAX};
+    for (uint32_t hint : hints) {
+      const SurfaceHit a = index.closestWithin(p, radius, nullptr, hint);
+      CHECK(a.triangle == plain.triangle);
+      CHECK(a.distanceSquared == plain.distanceSquared);
+      CHECK(a.barycentric == plain.barycentric);
+      const SurfaceHit b = index.closestWithin(p, radius, even, hint);
+      CHECK(b.triangle == filtered.triangle);
+      CHECK(b.distanceSquared == filtered.distanceSquared);
+    }
+  }
+  CHECK(withTies > 50);  // the tie-breaking path was exercised
+}
