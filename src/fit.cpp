@@ -103,12 +103,10 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
     glm::dvec3 n = triangleNormal(P[0], P[1], P[2]);
     const uint32_t region = triangleRegion[t];
     if (region == UINT32_MAX) return;
-    uint32_t hint = UINT32_MAX;  // one triangle's samples land close together
     for (int s = 0; s < kSampleCount; ++s) {
       glm::dvec3 p = P[0] * kSamples[s].b.x + P[1] * kSamples[s].b.y + P[2] * kSamples[s].b.z;
-      Match m = ctx.matcher.match(p, n, hint);
+      Match m = ctx.matcher.match(p, n);
       if (!m.valid()) continue;
-      hint = m.triangle;
       if (regionOf[m.triangle] != region)
         m = ctx.matcher.matchIf(p, [&](uint32_t tri) { return regionOf[tri] == region; });
       if (!m.valid()) continue;

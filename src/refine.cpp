@@ -196,11 +196,9 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
     glm::dvec3 P[3] = {glm::dvec3(out.positions[v[0]]), glm::dvec3(out.positions[v[1]]), glm::dvec3(out.positions[v[2]])};
     glm::dvec3 n = triangleNormal(P[0], P[1], P[2]);
     if (glm::dot(n, n) == 0) return;
-    uint32_t hint = UINT32_MAX;  // the probes of one triangle land close together
     for (const glm::dvec3& b : kProbe) {
-      Match m = ctx.matcher.match(P[0] * b.x + P[1] * b.y + P[2] * b.z, n, hint);
+      Match m = ctx.matcher.match(P[0] * b.x + P[1] * b.y + P[2] * b.z, n);
       if (!m.valid()) continue;
-      hint = m.triangle;
       glm::dvec2 truth = interpolateUV(ctx.source, m.triangle, m.barycentric);
       glm::dvec2 uv = glm::dvec2(out.uvs[v[0]]) * b.x + glm::dvec2(out.uvs[v[1]]) * b.y + glm::dvec2(out.uvs[v[2]]) * b.z;
       int g = int(groupOfRegion[regionOf[m.triangle]]);
@@ -276,16 +274,14 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
     for (int k = 0; k < 3; ++k) todo[0].pts.push_back({Q[k], k, 0.0});
     std::vector<std::pair<glm::dvec2, glm::dvec2>> lines;
     Piece left, right;
-    uint32_t pieceHint = UINT32_MAX;  // queries inside one triangle land close together
     while (!todo.empty()) {
       Piece piece = std::move(todo.back());
       todo.pop_back();
       glm::dvec2 c(0.0);
       for (auto& p : piece.pts) c += p.q;
       c /= double(piece.pts.size());
-      Match mc = ctx.matcher.match(lift(c), n, pieceHint);
+      Match mc = ctx.matcher.match(lift(c), n);
       if (!mc.valid()) { done.push_back(std::move(piece)); continue; }
-      pieceHint = mc.triangle;
       piece.face = mc.triangle;
       piece.feature = featureOf(mc);
       // Probes: towards every corner and edge middle, slightly inside.
@@ -297,7 +293,7 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
         glm::dvec2 q = i < np ? piece.pts[i].q : 0.5 * (piece.pts[i - np].q + piece.pts[(i - np + 1) % np].q);
         q = c + (q - c) * 0.85;
         glm::dvec3 x = lift(q);
-        Match m = ctx.matcher.match(x, n, mc.triangle);
+        Match m = ctx.matcher.match(x, n);
         if (!m.valid()) continue;
         // Where another sheet lies within a hair of the piece's own face (double-sided or
         // coincident geometry), which one is nearest flips arbitrarily: splitting there only

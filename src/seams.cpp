@@ -304,10 +304,8 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
     glm::dvec3 n = ctx.targetNormals[ed.lo] + ctx.targetNormals[ed.hi];
     if (glm::dot(n, n) > 0) n = glm::normalize(n);
     auto at = [&](double t) { return a + (b - a) * t; };
-    uint32_t hint = ma.triangle;  // consecutive samples along the edge land close together
     auto faceAt = [&](double t) {
-      Match m = ctx.matcher.match(at(t), n, hint);
-      if (m.valid()) hint = m.triangle;
+      Match m = ctx.matcher.match(at(t), n);
       return m.valid() ? m.triangle : UINT32_MAX;
     };
     const int steps = int(std::clamp(std::ceil(glm::length(b - a) / spacing), 1.0, 32.0));

@@ -134,25 +134,12 @@ SurfaceHit SurfaceIndex::closestIf(const glm::dvec3& p,
 }
 
 SurfaceHit SurfaceIndex::closestWithin(const glm::dvec3& p, double radius,
-                                       const std::function<bool(uint32_t)>& accept, uint32_t hint) const {
+                                       const std::function<bool(uint32_t)>& accept) const {
   SurfaceHit best;
   // Starting from radius^2 prunes every box beyond the radius; a hit at exactly the radius still
   // counts (best.triangle is UINT32_MAX, so `better` takes it).
   best.distanceSquared = radius >= 0 ? radius * radius : -1.0;
   if (nodes_.empty()) return best;
-  // The hint's hit, when it qualifies, is where the search starts: boxes farther than it are
-  // never opened. Boxes at exactly its distance still are (pruning is strict), so a tie with a
-  // lower-numbered triangle is still found, and the result never depends on the hint.
-  if (hint < slot_.size() && (!accept || accept(hint))) {
-    const Tri& t = leafTriangles_[slot_[hint]];
-    const TrianglePoint cp = closestPointOnTriangle(p, glm::dvec3(t.v[0]), glm::dvec3(t.v[1]), glm::dvec3(t.v[2]));
-    if (better(cp.distanceSquared, hint, best)) {
-      best.triangle = hint;
-      best.distanceSquared = cp.distanceSquared;
-      best.barycentric = cp.barycentric;
-      best.point = cp.point;
-    }
-  }
   // Explicit stack of (node, box distance); depth is O(log n) for a median-split tree.
   struct Entry { uint32_t node; double d2; };
   Entry stack[128];

@@ -69,10 +69,10 @@ Match Matcher::matchIf(const glm::dvec3& p, const std::function<bool(uint32_t)>&
   return toMatch(h);
 }
 
-Match Matcher::match(const glm::dvec3& p, const glm::dvec3& n, uint32_t hint) const {
+Match Matcher::match(const glm::dvec3& p, const glm::dvec3& n) const {
   // Bounded by maxDistance: a point far from the original (a remesh edge spanning empty space)
   // is rejected after one box test instead of a walk over the whole tree.
-  SurfaceHit nearest = index_.closestWithin(p, maxDistance_, nullptr, hint);
+  SurfaceHit nearest = index_.closestWithin(p, maxDistance_);
   if (!nearest.valid()) return {};
   const double d = std::sqrt(nearest.distanceSquared);
   if (d > maxDistance_) return {};

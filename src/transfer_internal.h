@@ -86,9 +86,7 @@ class Matcher {
   // threads: for computing the face normals (0 = all hardware threads).
   Matcher(const SurfaceIndex& index, double maxDistance, int threads = 1);
   // normal may be zero (no preference). Unmatched when nothing lies within maxDistance.
-  // hint: a triangle near p (the previous match along a path) that speeds the search up; the
-  // result does not depend on it.
-  Match match(const glm::dvec3& p, const glm::dvec3& normal, uint32_t hint = UINT32_MAX) const;
+  Match match(const glm::dvec3& p, const glm::dvec3& normal) const;
   // The closest point among triangles accepted by `accept`, within maxDistance (else unmatched).
   Match matchIf(const glm::dvec3& p, const std::function<bool(uint32_t)>& accept) const;
   const glm::dvec3& faceNormal(uint32_t tri) const { return faceNormals_[tri]; }

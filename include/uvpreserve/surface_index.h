@@ -34,11 +34,8 @@ class SurfaceIndex {
 
   // The closest point among triangles within `radius` of p (and accepted, when accept is set);
   // invalid when there is none. Points far from every triangle cost one box test, not a walk.
-  // hint: a triangle likely to be (near) the answer, e.g. the previous query's along a path; its
-  // distance bounds the search from the start. The answer is the same with or without it.
   SurfaceHit closestWithin(const glm::dvec3& p, double radius,
-                           const std::function<bool(uint32_t)>& accept = nullptr,
-                           uint32_t hint = UINT32_MAX) const;
+                           const std::function<bool(uint32_t)>& accept = nullptr) const;
 
   // Calls visit(hit) for every triangle whose closest point to p is within `radius`.
   void forEachWithin(const glm::dvec3& p, double radius,
