@@ -111,11 +111,11 @@ Status transferUVs(const SourceSurface& source, const TargetMesh& target,
     detail::transferPaper(source, points, options.method == Method::PaperLinearScan, options.threads, uvs,
                           matches);
   } else {
-    detail::parallelFor(points.size(), options.threads,
-                        [&](size_t i) { matches[i] = matcher.match(points[i], normals[i]); });
     uvs.assign(points.size(), glm::dvec2(0.0));
-    for (size_t i = 0; i < points.size(); ++i)
+    detail::parallelFor(points.size(), options.threads, [&](size_t i) {
+      matches[i] = matcher.match(points[i], normals[i]);
       if (matches[i].valid()) uvs[i] = detail::interpolateUV(source, matches[i].triangle, matches[i].barycentric);
+    });
   }
   std::vector<bool> known(points.size());
   double sumDistance = 0, maxSeen = 0;
