@@ -491,6 +491,18 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
 
     const float pieceMergeUV = mergeUVOf(t);
     if (!needs[t]) {
+      // Most triangles: unchanged, and no refined neighbour put points on their edges.
+      bool plain = true;
+      for (int k = 0; k < 3 && plain; ++k) plain = edgePoints.find(edgeKey(v[k], v[(k + 1) % 3])) == edgePoints.end();
+      if (plain) {
+        const uint32_t a = keepVertex(v[0], kSameUV), b = keepVertex(v[1], kSameUV), c = keepVertex(v[2], kSameUV);
+        if (a != b && b != c && a != c) {
+          next.indices.insert(next.indices.end(), {a, b, c});
+          next.group.push_back(out.group[t]);
+          nextRegion.push_back(triangleRegion[t]);
+        }
+        continue;
+      }
       // Unchanged, but the edge points of refined neighbours are inserted (linear UVs, so its
       // texture does not change).
       std::vector<Corner> poly;
