@@ -8,8 +8,8 @@
 // Vertices are already split per region, so the system decouples per region; one conjugate
 // gradient solve over all of them is the same thing.
 #include <algorithm>
-#include <limits>
 #include <cmath>
+#include <limits>
 #include <thread>
 
 #include "transfer_internal.h"
@@ -233,8 +233,7 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
       if (unknown[v] >= 0) { xu[unknown[v]] = out.uvs[v].x; xv[unknown[v]] = out.uvs[v].y; }
     // The two solves share the matrix and are independent: one thread each. Each solve is serial
     // code, so the result does not depend on the thread count.
-    const unsigned threads = ctx.options.threads > 0 ? unsigned(ctx.options.threads) : std::thread::hardware_concurrency();
-    if (threads <= 1 || nu < 2048) {
+    if (threadCount(ctx.options.threads) <= 1 || nu < 2048) {
       solveCG(A, diagonal, bu, xu);
       solveCG(A, diagonal, bv, xv);
     } else {

@@ -10,8 +10,12 @@
 namespace uvp {
 namespace detail {
 
+unsigned threadCount(int threads) {
+  return threads > 0 ? unsigned(threads) : std::max(1u, std::thread::hardware_concurrency());
+}
+
 void parallelFor(size_t n, int threads, const std::function<void(size_t)>& body, size_t minChunk) {
-  unsigned t = threads > 0 ? unsigned(threads) : std::max(1u, std::thread::hardware_concurrency());
+  const unsigned t = threadCount(threads);
   minChunk = std::max<size_t>(1, minChunk);
   if (t <= 1 || n < 4 * minChunk) {
     for (size_t i = 0; i < n; ++i) body(i);

@@ -282,26 +282,19 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
   };
 
   // Unique undirected edges of the target (degenerate ones too: every corner needs its edge).
-  struct Edge { uint32_t lo, hi; };
-  std::vector<Edge> edges;
-  std::vector<uint32_t> triEdges;
-  {
-    CornerEdges grouped = groupCornerEdges(target.indices, {}, target.positions.size(), false);
-    edges.resize(grouped.edgeCount());
-    for (size_t e = 0; e < edges.size(); ++e) edges[e] = {grouped.lo[e], grouped.hi[e]};
-    triEdges = std::move(grouped.edgeOfCorner);
-  }
+  const CornerEdges edges = groupCornerEdges(target.indices, {}, target.positions.size(), false);
+  const std::vector<uint32_t>& triEdges = edges.edgeOfCorner;
 
   // Where each edge crosses a seam: sample the closest face along it (lo -> hi), then bisect
   // every discontinuity down to a tiny fraction of the edge.
   struct Crossing { double t; uint32_t before, after; };  // faces on either side
-  std::vector<std::pair<uint32_t, uint32_t>> edgeEnds(edges.size(), {UINT32_MAX, UINT32_MAX});
+  std::vector<std::pair<uint32_t, uint32_t>> edgeEnds(edges.edgeCount(), {UINT32_MAX, UINT32_MAX});
   auto sampleEdge = [&](size_t e, std::vector<Crossing>& list) {
-    const Edge& ed = edges[e];
-    const Match &ma = ctx.vertexMatches[ed.lo], &mb = ctx.vertexMatches[ed.hi];
+    const uint32_t lo = edges.lo[e], hi = edges.hi[e];
+    const Match &ma = ctx.vertexMatches[lo], &mb = ctx.vertexMatches[hi];
     if (!ma.valid() || !mb.valid()) return;
-    glm::dvec3 a(target.positions[ed.lo]), b(target.positions[ed.hi]);
-    glm::dvec3 n = ctx.targetNormals[ed.lo] + ctx.targetNormals[ed.hi];
+    glm::dvec3 a(target.positions[lo]), b(target.positions[hi]);
+    glm::dvec3 n = ctx.targetNormals[lo] + ctx.targetNormals[hi];
     if (glm::dot(n, n) > 0) n = glm::normalize(n);
     auto at = [&](double t) { return a + (b - a) * t; };
     auto faceAt = [&](double t) {
@@ -345,19 +338,19 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
   // Gathered per block of edges, in edge order, then laid out flat (deterministic for any thread
   // count): a vector per edge would be fresh memory for each of the many edges crossing nothing.
   constexpr size_t kEdgeBlock = 64;
-  const size_t edgeBlocks = (edges.size() + kEdgeBlock - 1) / kEdgeBlock;
+  const size_t edgeBlocks = (edges.edgeCount() + kEdgeBlock - 1) / kEdgeBlock;
   std::vector<std::vector<Crossing>> blockCrossings(edgeBlocks);
-  std::vector<uint32_t> crossingStart(edges.size() + 1, 0);  // counts, then where each edge's begin
+  std::vector<uint32_t> crossingStart(edges.edgeCount() + 1, 0);  // counts, then where each edge's crossings begin
   parallelFor(edgeBlocks, ctx.options.threads, [&](size_t block) {
     std::vector<Crossing> list;
-    for (size_t e = block * kEdgeBlock; e < std::min(edges.size(), (block + 1) * kEdgeBlock); ++e) {
+    for (size_t e = block * kEdgeBlock; e < std::min(edges.edgeCount(), (block + 1) * kEdgeBlock); ++e) {
       list.clear();
       sampleEdge(e, list);
       crossingStart[e + 1] = uint32_t(list.size());
       blockCrossings[block].insert(blockCrossings[block].end(), list.begin(), list.end());
     }
   }, 1);
-  for (size_t e = 0; e < edges.size(); ++e) crossingStart[e + 1] += crossingStart[e];
+  for (size_t e = 0; e < edges.edgeCount(); ++e) crossingStart[e + 1] += crossingStart[e];
   std::vector<Crossing> crossings;
   crossings.reserve(crossingStart.back());
   for (const auto& b : blockCrossings) crossings.insert(crossings.end(), b.begin(), b.end());
@@ -411,9 +404,9 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
       glm::dvec3 nb = withNormals ? glm::dvec3(target.normals[b]) : glm::dvec3(0.0);
       // Corner k: the face seen along the previous edge before it, along edge k after it.
       uint32_t e = triEdges[t + k];
-      const bool forward = edges[e].lo == a;
+      const bool forward = edges.lo[e] == a;
       uint32_t ePrev = triEdges[t + (k + 2) % 3];
-      const bool prevForward = edges[ePrev].hi == a;  // previous edge runs (k-1) -> k
+      const bool prevForward = edges.hi[ePrev] == a;  // previous edge runs (k-1) -> k
       uint32_t before = prevForward ? edgeEnds[ePrev].second : edgeEnds[ePrev].first;
       uint32_t after = forward ? edgeEnds[e].first : edgeEnds[e].second;
       if (before == UINT32_MAX || after == UINT32_MAX) {

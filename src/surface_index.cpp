@@ -8,6 +8,7 @@
 #include <thread>
 
 #include "uvpreserve/closest_point.h"
+#include "transfer_internal.h"
 
 namespace uvp {
 
@@ -108,11 +109,9 @@ SurfaceIndex::SurfaceIndex(const std::vector<glm::vec3>& positions, const std::v
   }
   order_.resize(n);
   for (size_t t = 0; t < n; ++t) order_[t] = uint32_t(t);
-  const unsigned hardware = std::max(1u, std::thread::hardware_concurrency());
-  const int useThreads = threads > 0 ? threads : int(hardware);
   nodes_.reserve(2 * n / kLeafSize + 2);
   const Build build{positions, indices, centroids, order_};
-  build.node(nodes_, 0, 0, uint32_t(n), useThreads - 1);
+  build.node(nodes_, 0, 0, uint32_t(n), int(detail::threadCount(threads)) - 1);
   leafTriangles_.resize(n);
   slot_.resize(n);
   for (size_t i = 0; i < n; ++i) {

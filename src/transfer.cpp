@@ -3,10 +3,10 @@
 #include "uvpreserve/transfer.h"
 
 #include <algorithm>
-#include <thread>
 #include <cmath>
 #include <map>
 #include <string>
+#include <thread>
 
 #include "transfer_internal.h"
 
@@ -80,12 +80,11 @@ Status transferUVs(const SourceSurface& source, const TargetMesh& target,
   // The original's UV regions do not depend on the index or the matching: with a second thread
   // they are built while the BVH is (both serial work). The thread is joined on every path.
   detail::Regions regions;
-  const unsigned hardware = options.threads > 0 ? unsigned(options.threads) : std::thread::hardware_concurrency();
   struct JoinOnExit {
     std::thread worker;
     ~JoinOnExit() { if (worker.joinable()) worker.join(); }
   } regionBuild;
-  if (hardware >= 2) regionBuild.worker = std::thread([&] { regions = detail::computeRegions(source); });
+  if (detail::threadCount(options.threads) >= 2) regionBuild.worker = std::thread([&] { regions = detail::computeRegions(source); });
   const SurfaceIndex index(source.positions, source.indices, options.threads);
   const double diag = glm::length(index.boundsMax() - index.boundsMin());
   const double maxDistance = options.maxDistance >= 0 ? options.maxDistance : 0.05 * diag;

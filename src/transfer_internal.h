@@ -21,6 +21,10 @@ namespace detail {
 // runs on the calling thread); 1 for bodies that are each a block of work.
 void parallelFor(size_t n, int threads, const std::function<void(size_t)>& body, size_t minChunk = 64);
 
+// The thread count a `threads` option means: itself when positive, else all hardware threads
+// (at least 1).
+unsigned threadCount(int threads);
+
 // An array whose elements are left unwritten, for buffers that a parallelFor fills completely.
 // A std::vector would zero it first on one thread, and first writes to fresh memory are page
 // faults: on a virtual machine they cost about 3 ms per MB, serial work the second thread
