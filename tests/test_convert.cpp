@@ -834,6 +834,11 @@ TEST_CASE("cli: exit codes and one-line errors and no output left behind on fail
       {"bad pair", scene + " " + remesh + " -o " + out + " --pair nothing", 1},
       {"pair naming nothing", scene + " " + remesh + " -o " + out + " --pair src=NoSuchMesh", 1},
       {"-v with -q", scene + " " + remesh + " -o " + out + " -v -q", 1},
+      {"-vp out of range", scene + " " + remesh + " -o " + out + " -vp 0", 1},
+      {"-vt out of range", scene + " " + remesh + " -o " + out + " -vt 40", 1},
+      {"-vn not a number", scene + " " + remesh + " -o " + out + " -vn eight", 1},
+      {"--overdraw between 0 and 1", scene + " " + remesh + " -o " + out + " --overdraw 0.5", 1},
+      {"--overdraw too large", scene + " " + remesh + " -o " + out + " --overdraw 4", 1},
       {"output overwrites an input", scene + " " + remesh + " -o " + remesh, 1},
       {"output into a missing folder", scene + " " + remesh + " -o " + uvp_test::shellQuote((dir / "no/such/dir/out.glb").string()), 4},
   };
