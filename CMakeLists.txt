@@ -62,14 +62,16 @@ target_compile_definitions(gltf-uvpreserve PRIVATE UVP_VERSION="${PROJECT_VERSIO
 # The sample generator: makes assets/sample_scene.glb and assets/sample_remesh.glb.
 add_executable(uvp-make-sample assets/make_sample.cpp)
 target_link_libraries(uvp-make-sample PRIVATE uvpreserve)
-target_include_directories(uvp-make-sample PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src ${STB_INCLUDE_DIR})
+# support/: code the generators, benchmarks and tests share (never part of the library).
+set(UVP_SUPPORT_DIR ${CMAKE_CURRENT_SOURCE_DIR}/support)
+target_include_directories(uvp-make-sample PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src ${UVP_SUPPORT_DIR} ${STB_INCLUDE_DIR})
 
 if(UVP_BUILD_TESTS)
   enable_testing()
   find_package(doctest REQUIRED)
   file(GLOB UVP_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tests/test_*.cpp)
   add_executable(uvpreserve_tests tests/doctest_main.cpp ${UVP_TEST_SOURCES})
-  target_include_directories(uvpreserve_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src ${CMAKE_CURRENT_SOURCE_DIR}/tests ${STB_INCLUDE_DIR})
+  target_include_directories(uvpreserve_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src ${CMAKE_CURRENT_SOURCE_DIR}/tests ${UVP_SUPPORT_DIR} ${STB_INCLUDE_DIR})
   target_link_libraries(uvpreserve_tests PRIVATE uvpreserve doctest::doctest TinyGLTF::TinyGLTF ${STB_LIBRARY} Threads::Threads)
   target_compile_definitions(uvpreserve_tests PRIVATE
     UVP_SHARED_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../shared"
@@ -90,12 +92,13 @@ endif()
 # Benchmarks and measurement tools (not tests: they report figures).
 add_executable(uvp-quality-table bench/quality_table.cpp)
 target_link_libraries(uvp-quality-table PRIVATE uvpreserve)
+target_include_directories(uvp-quality-table PRIVATE ${UVP_SUPPORT_DIR})
 target_compile_definitions(uvp-quality-table PRIVATE UVP_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 
 # Speed and memory benchmark (paper's Table 2 sizes on generated surfaces + the shared cases).
 add_executable(uvp-perf bench/perf.cpp)
 target_link_libraries(uvp-perf PRIVATE uvpreserve TinyGLTF::TinyGLTF ${STB_LIBRARY})
-target_include_directories(uvp-perf PRIVATE ${STB_INCLUDE_DIR})
+target_include_directories(uvp-perf PRIVATE ${UVP_SUPPORT_DIR} ${STB_INCLUDE_DIR})
 target_compile_definitions(uvp-perf PRIVATE UVP_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 add_dependencies(uvp-perf gltf-uvpreserve)
 

@@ -14,14 +14,15 @@
 //                             world placement matches the original.
 //
 // Self-contained on purpose: it uses only tinygltf (shared library, no
-// TINYGLTF_IMPLEMENTATION here), glm and stb_image_write (implementation in
-// libstb). No std::random: the only randomness is a fixed-seed 64-bit LCG, so the
+// TINYGLTF_IMPLEMENTATION here), glm, stb_image_write (implementation in libstb) and
+// support/glb_builder.h (the glTF assembly it shares with the benchmark). No std::random: the only randomness is a fixed-seed 64-bit LCG, so the
 // output is byte-identical across runs.
 //
 // Standalone build:
-//   g++ -std=c++17 -O2 assets/make_sample.cpp -I/usr/include/stb -ltinygltf -lstb -o /tmp/make_sample
+//   g++ -std=c++17 -O2 assets/make_sample.cpp -Isupport -I/usr/include/stb -ltinygltf -lstb -o /tmp/make_sample
 
 #include <tiny_gltf.h>
+#include "glb_builder.h"
 #include <stb/stb_image_write.h>
 
 #include <glm/glm.hpp>
@@ -975,58 +976,9 @@ Mesh buildRemesh(const last::PhiTable &table) {
 // ---------------------------------------------------------------------------
 // glTF assembly
 // ---------------------------------------------------------------------------
-struct GltfBuilder {
-  tinygltf::Model model;
-  GltfBuilder() {
-    model.asset.version = "2.0";
-    model.asset.generator = "uvp-make-sample (gltf-uvpreserve)";
-    model.buffers.emplace_back();
-  }
-  std::vector<unsigned char> &bin() { return model.buffers[0].data; }
-  int addView(const void *data, size_t bytes, int target) {
-    while (bin().size() % 4) bin().push_back(0);
-    tinygltf::BufferView v;
-    v.buffer = 0;
-    v.byteOffset = bin().size();
-    v.byteLength = bytes;
-    v.target = target;
-    const auto *p = static_cast<const unsigned char *>(data);
-    bin().insert(bin().end(), p, p + bytes);
-    model.bufferViews.push_back(v);
-    return int(model.bufferViews.size() - 1);
-  }
-  int addFloats(const std::vector<float> &data, int type, int comps, bool minMax) {
-    tinygltf::Accessor a;
-    a.bufferView = addView(data.data(), data.size() * sizeof(float), TINYGLTF_TARGET_ARRAY_BUFFER);
-    a.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
-    a.type = type;
-    a.count = data.size() / comps;
-    if (minMax) {
-      a.minValues.assign(comps, 1e300);
-      a.maxValues.assign(comps, -1e300);
-      for (size_t i = 0; i < data.size(); ++i) {
-        a.minValues[i % comps] = std::min(a.minValues[i % comps], double(data[i]));
-        a.maxValues[i % comps] = std::max(a.maxValues[i % comps], double(data[i]));
-      }
-    }
-    model.accessors.push_back(a);
-    return int(model.accessors.size() - 1);
-  }
-  int addIndices(const std::vector<uint32_t> &idx, bool wide) {
-    tinygltf::Accessor a;
-    if (wide) {
-      a.bufferView = addView(idx.data(), idx.size() * 4, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER);
-      a.componentType = TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT;
-    } else {
-      std::vector<uint16_t> narrow(idx.begin(), idx.end());
-      a.bufferView = addView(narrow.data(), narrow.size() * 2, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER);
-      a.componentType = TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT;
-    }
-    a.type = TINYGLTF_TYPE_SCALAR;
-    a.count = idx.size();
-    model.accessors.push_back(a);
-    return int(model.accessors.size() - 1);
-  }
+// The shared builder (support/glb_builder.h), plus node transforms.
+struct GltfBuilder : uvp_support::GlbBuilder {
+  GltfBuilder() : GlbBuilder("uvp-make-sample (gltf-uvpreserve)") {}
   static void setTrs(tinygltf::Node &n, const Trs &trs) {
     n.translation = {trs.t.x, trs.t.y, trs.t.z};
     n.rotation = {trs.r.x, trs.r.y, trs.r.z, trs.r.w};  // glTF order: x, y, z, w
@@ -1108,27 +1060,16 @@ int main(int argc, char **argv) {
     const int aUv = g.addFloats(uv, TINYGLTF_TYPE_VEC2, 2, false);
     const int aIdx = g.addIndices(m.idx, false);
 
-    tinygltf::Image image;
-    image.name = "leather_basecolor";
-    image.mimeType = "image/png";
-    image.bufferView = g.addView(png.data(), png.size(), 0);
-    g.model.images.push_back(image);
     tinygltf::Sampler sampler;
     sampler.magFilter = TINYGLTF_TEXTURE_FILTER_LINEAR;
     sampler.minFilter = TINYGLTF_TEXTURE_FILTER_LINEAR_MIPMAP_LINEAR;
     sampler.wrapS = TINYGLTF_TEXTURE_WRAP_REPEAT;
     sampler.wrapT = TINYGLTF_TEXTURE_WRAP_REPEAT;
-    g.model.samplers.push_back(sampler);
-    tinygltf::Texture tex;
-    tex.sampler = 0;
-    tex.source = 0;
-    g.model.textures.push_back(tex);
     tinygltf::Material mat;
     mat.name = "leather";
-    mat.pbrMetallicRoughness.baseColorTexture.index = 0;
     mat.pbrMetallicRoughness.metallicFactor = 0.0;
     mat.pbrMetallicRoughness.roughnessFactor = 0.8;
-    g.model.materials.push_back(mat);
+    g.addBaseColorMaterial(png, "leather_basecolor", sampler, mat);
 
     tinygltf::Primitive prim;
     prim.attributes = {{"POSITION", aPos}, {"NORMAL", aNrm}, {"TEXCOORD_0", aUv}};

@@ -8,6 +8,7 @@
 // See bench/README.md for what each column means. This is a measuring tool, not a test: it never
 // fails on a slow figure (the goals table says "missed"), only on errors.
 #include <tiny_gltf.h>
+#include "glb_builder.h"
 #include <stb/stb_image_write.h>
 
 #include <fcntl.h>
@@ -286,52 +287,9 @@ std::vector<unsigned char> makeTexturePng() {
   return png;
 }
 
-struct GlbBuilder {
-  tinygltf::Model model;
-  GlbBuilder() {
-    model.asset.version = "2.0";
-    model.asset.generator = "uvp-perf";
-    model.buffers.emplace_back();
-  }
-  std::vector<unsigned char>& bin() { return model.buffers[0].data; }
-  int addView(const void* data, size_t bytes, int target) {
-    while (bin().size() % 4) bin().push_back(0);
-    tinygltf::BufferView v;
-    v.buffer = 0;
-    v.byteOffset = bin().size();
-    v.byteLength = bytes;
-    v.target = target;
-    const auto* p = static_cast<const unsigned char*>(data);
-    bin().insert(bin().end(), p, p + bytes);
-    model.bufferViews.push_back(v);
-    return int(model.bufferViews.size() - 1);
-  }
-  int addFloats(const float* data, size_t count, int type, int comps, bool minMax) {
-    tinygltf::Accessor a;
-    a.bufferView = addView(data, count * comps * sizeof(float), TINYGLTF_TARGET_ARRAY_BUFFER);
-    a.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
-    a.type = type;
-    a.count = count;
-    if (minMax) {
-      a.minValues.assign(comps, 1e300);
-      a.maxValues.assign(comps, -1e300);
-      for (size_t i = 0; i < count * comps; ++i) {
-        a.minValues[i % comps] = std::min(a.minValues[i % comps], double(data[i]));
-        a.maxValues[i % comps] = std::max(a.maxValues[i % comps], double(data[i]));
-      }
-    }
-    model.accessors.push_back(a);
-    return int(model.accessors.size() - 1);
-  }
-  int addIndices(const std::vector<uint32_t>& idx) {
-    tinygltf::Accessor a;
-    a.bufferView = addView(idx.data(), idx.size() * 4, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER);
-    a.componentType = TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT;
-    a.type = TINYGLTF_TYPE_SCALAR;
-    a.count = idx.size();
-    model.accessors.push_back(a);
-    return int(model.accessors.size() - 1);
-  }
+// The shared builder (support/glb_builder.h), plus the one-mesh scene around it.
+struct GlbBuilder : uvp_support::GlbBuilder {
+  GlbBuilder() : uvp_support::GlbBuilder("uvp-perf") {}
   void finish(const char* name, int material, const std::map<std::string, int>& attributes, int indices) {
     tinygltf::Primitive prim;
     prim.attributes = attributes;
@@ -363,31 +321,20 @@ void writeGeneratedGlbs(const SourceSurface& s, const TargetMesh& t, const std::
     GlbBuilder g;
     const int pos = g.addFloats(&s.positions[0].x, s.positions.size(), TINYGLTF_TYPE_VEC3, 3, true);
     const int uv = g.addFloats(&s.uvs[0].x, s.uvs.size(), TINYGLTF_TYPE_VEC2, 2, false);
-    const int idx = g.addIndices(s.indices);
+    const int idx = g.addIndices(s.indices, true);
     const std::vector<unsigned char> png = makeTexturePng();
-    tinygltf::Image image;
-    image.name = "basecolor";
-    image.mimeType = "image/png";
-    image.bufferView = g.addView(png.data(), png.size(), 0);
-    g.model.images.push_back(image);
     tinygltf::Sampler sampler;
     sampler.wrapS = sampler.wrapT = TINYGLTF_TEXTURE_WRAP_REPEAT;
-    g.model.samplers.push_back(sampler);
-    tinygltf::Texture tex;
-    tex.sampler = 0;
-    tex.source = 0;
-    g.model.textures.push_back(tex);
     tinygltf::Material mat;
     mat.name = "leather";
-    mat.pbrMetallicRoughness.baseColorTexture.index = 0;
-    g.model.materials.push_back(mat);
-    g.finish("part", 0, {{"POSITION", pos}, {"TEXCOORD_0", uv}}, idx);
+    const int material = g.addBaseColorMaterial(png, "basecolor", sampler, mat);
+    g.finish("part", material, {{"POSITION", pos}, {"TEXCOORD_0", uv}}, idx);
     g.write(scenePath);
   }
   {
     GlbBuilder g;
     const int pos = g.addFloats(&t.positions[0].x, t.positions.size(), TINYGLTF_TYPE_VEC3, 3, true);
-    const int idx = g.addIndices(t.indices);
+    const int idx = g.addIndices(t.indices, true);
     g.finish("part_remesh", -1, {{"POSITION", pos}}, idx);
     g.write(remeshPath);
   }

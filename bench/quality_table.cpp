@@ -5,12 +5,11 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <map>
-#include <sstream>
 #include <string>
 #include <vector>
 
+#include "cases_readme.h"
 #include "uvpreserve/convert.h"
 #include "uvpreserve/quality.h"
 
@@ -26,26 +25,6 @@ struct Config {
   Fit fit;
 };
 
-// "| jeep_dec35 | 2030 | 710 | ... | 73.4% | 37.4% |" -> name -> over-1 share (column 7).
-std::map<std::string, std::pair<std::string, std::string>> blenderFigures(const fs::path& readme) {
-  std::map<std::string, std::pair<std::string, std::string>> out;
-  std::ifstream in(readme);
-  std::string line;
-  while (std::getline(in, line)) {
-    if (line.size() < 2 || line[0] != '|') continue;
-    std::vector<std::string> cells;
-    std::stringstream ss(line.substr(1));
-    std::string cell;
-    while (std::getline(ss, cell, '|')) {
-      size_t a = cell.find_first_not_of(' '), b = cell.find_last_not_of(' ');
-      cells.push_back(a == std::string::npos ? "" : cell.substr(a, b - a + 1));
-    }
-    if (cells.size() >= 8 && cells[5].find('/') != std::string::npos)
-      out[cells[0]] = {cells[6], cells[5].substr(cells[5].find("/") + 2)};  // (>1 share, p99)
-  }
-  return out;
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -60,7 +39,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "uvp-quality-table: %s: not a folder\n", cases.string().c_str());
     return 2;
   }
-  auto blender = blenderFigures(cases / "README.md");
+  const auto blender = uvp_support::readBlenderFigures(cases / "README.md");
   const Config configs[] = {
       {"paper (method paper)", Method::Paper, Seams::Off, Fit::Point},
       {"off+point", Method::Exact, Seams::Off, Fit::Point},
@@ -120,8 +99,8 @@ int main(int argc, char** argv) {
       }
     }
     auto it = blender.find(name);
-    std::string b = it != blender.end() ? it->second.first + " / " + it->second.second : "?";
-    double bShare = it != blender.end() ? std::atof(it->second.first.c_str()) : 0;
+    std::string b = it != blender.end() ? it->second.over1 + " / " + it->second.p99 : "?";
+    double bShare = it != blender.end() ? 100.0 * it->second.over1Share() : 0;
     std::printf(" %s | %s | %.2fx |\n", added.c_str(), b.c_str(), bShare > 0 ? defaultShare / bShare : 0.0);
     std::fflush(stdout);
   }

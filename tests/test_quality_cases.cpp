@@ -3,10 +3,8 @@
 #include <doctest/doctest.h>
 
 #include <filesystem>
-#include <fstream>
-#include <map>
-#include <sstream>
 
+#include "cases_readme.h"
 #include "uvpreserve/convert.h"
 #include "uvpreserve/quality.h"
 #include "uvpreserve/surface_index.h"
@@ -14,40 +12,17 @@
 namespace fs = std::filesystem;
 using namespace uvp;
 
-namespace {
-
-// case name -> Blender's share of samples over 1 texel (0..1), from the README's table.
-std::map<std::string, double> blenderOver1(const fs::path& readme) {
-  std::map<std::string, double> out;
-  std::ifstream in(readme);
-  std::string line;
-  while (std::getline(in, line)) {
-    if (line.size() < 2 || line[0] != '|') continue;
-    std::vector<std::string> cells;
-    std::stringstream ss(line.substr(1));
-    std::string cell;
-    while (std::getline(ss, cell, '|')) {
-      size_t a = cell.find_first_not_of(' '), b = cell.find_last_not_of(' ');
-      cells.push_back(a == std::string::npos ? "" : cell.substr(a, b - a + 1));
-    }
-    if (cells.size() >= 8 && cells[5].find('/') != std::string::npos && cells[6].find('%') != std::string::npos)
-      out[cells[0]] = std::atof(cells[6].c_str()) / 100.0;
-  }
-  return out;
-}
-
-}  // namespace
-
 TEST_CASE("quality: every shared case beats half of Blender's share over 1 texel with the right materials") {
   const fs::path cases = fs::path(UVP_SHARED_DIR) / "cases";
   if (!fs::is_directory(cases)) {
     MESSAGE("no shared cases at " << cases.string() << ": skipped");
     return;
   }
-  const auto blender = blenderOver1(cases / "README.md");
+  const auto blender = uvp_support::readBlenderFigures(cases / "README.md");
   REQUIRE(blender.size() == 15);
   size_t checked = 0;
-  for (const auto& [name, anchor] : blender) {
+  for (const auto& [name, figures] : blender) {
+    const double anchor = figures.over1Share();
     CAPTURE(name);
     const fs::path dir = cases / name;
     ConvertOptions options;
