@@ -318,6 +318,14 @@ std::vector<unsigned char> imageBytes(const tinygltf::Model& m, const tinygltf::
   return std::vector<unsigned char>(buf.begin() + bv.byteOffset, buf.begin() + bv.byteOffset + bv.byteLength);
 }
 
+// The primitives of a written output in world space (the load must succeed).
+std::vector<WorldPrim> loadWorldPrims(const fs::path& file) {
+  tinygltf::Model model;
+  std::string err;
+  REQUIRE_MESSAGE(loadModel(file.string(), model, err), err);
+  return worldPrims(model);
+}
+
 // ---------------------------------------------------------------------------------------------
 // Running the CLI.
 
@@ -344,6 +352,15 @@ CliRun runCli(const std::string& args, const fs::path& dir) {
   run.stderrText.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
   fs::remove(err);
   return run;
+}
+
+// The usual run inside one folder: dir/scene dir/remesh.glb -o dir/out plus extra arguments.
+CliRun convertInDir(const fs::path& dir, const std::string& extra, const std::string& scene = "scene.glb",
+                    const std::string& out = "out.glb") {
+  std::string args = uvp_test::shellQuote((dir / scene).string()) + " " + uvp_test::shellQuote((dir / "remesh.glb").string()) +
+                     " -o " + uvp_test::shellQuote((dir / out).string());
+  if (!extra.empty()) args += " " + extra;
+  return runCli(args, dir);
 }
 
 size_t countLines(const std::string& s) { return size_t(std::count(s.begin(), s.end(), '\n')); }
@@ -538,9 +555,7 @@ TEST_CASE("convert: a merged remesh over two materials is split per material wit
   CHECK(result.report.times.total >= result.report.times.load);
 
   // Same through the CLI, read back with tinygltf: two primitives, two materials, images kept.
-  CliRun run = runCli(uvp_test::shellQuote((dir / "scene.glb").string()) + " " + uvp_test::shellQuote((dir / "remesh.glb").string()) + " -o " +
-                          uvp_test::shellQuote((dir / "out.glb").string()) + " -v",
-                      dir);
+  CliRun run = convertInDir(dir, "-v");
   REQUIRE_MESSAGE(run.exitCode == 0, run.stderrText);
   CHECK(run.stderrText.find("(geometry)") != std::string::npos);
   CHECK(run.stderrText.find("1 -> 2 primitives") != std::string::npos);
@@ -599,14 +614,9 @@ TEST_CASE("convert: UVs stay right when the remesh node has another transform th
   rem.nodes = {parent, child};
   writeScene(rem, (dir / "remesh.glb").string());
 
-  CliRun run = runCli(uvp_test::shellQuote((dir / "scene.gltf").string()) + " " + uvp_test::shellQuote((dir / "remesh.glb").string()) + " -o " +
-                          uvp_test::shellQuote((dir / "out.glb").string()) + " -noq",  // exact float UVs
-                      dir);
+  CliRun run = convertInDir(dir, "-noq", "scene.gltf");  // exact float UVs
   REQUIRE_MESSAGE(run.exitCode == 0, run.stderrText);
-  tinygltf::Model out;
-  std::string err;
-  REQUIRE_MESSAGE(loadModel((dir / "out.glb").string(), out, err), err);
-  auto prims = worldPrims(out);
+  auto prims = loadWorldPrims(dir / "out.glb");
   REQUIRE(prims.size() == 1);
   CHECK(prims[0].nodeName == "remesh");
   REQUIRE(prims[0].uvs.size() == prims[0].positions.size());
@@ -639,14 +649,9 @@ TEST_CASE("convert: meshes instanced by two nodes") {
     rem.nodes = {{"remesh", 0}};
     writeScene(rem, (dir / "remesh.glb").string());
 
-    CliRun run = runCli(uvp_test::shellQuote((dir / "scene.glb").string()) + " " + uvp_test::shellQuote((dir / "remesh.glb").string()) + " -o " +
-                            uvp_test::shellQuote((dir / "out.glb").string()) + " -noq",  // exact float UVs
-                        dir);
+    CliRun run = convertInDir(dir, "-noq");  // exact float UVs
     REQUIRE_MESSAGE(run.exitCode == 0, run.stderrText);
-    tinygltf::Model out;
-    std::string err;
-    REQUIRE_MESSAGE(loadModel((dir / "out.glb").string(), out, err), err);
-    auto prims = worldPrims(out);
+    auto prims = loadWorldPrims(dir / "out.glb");
     REQUIRE(prims.size() == 1);  // one material: one primitive
     REQUIRE(prims[0].uvs.size() == prims[0].positions.size());
     double worst = 0;
@@ -673,14 +678,9 @@ TEST_CASE("convert: meshes instanced by two nodes") {
     rem.nodes[1].matrix = glm::translate(glm::dmat4(1.0), glm::dvec3(3, 0, 0));
     writeScene(rem, (dir / "remesh.glb").string());
 
-    CliRun run = runCli(uvp_test::shellQuote((dir / "scene.glb").string()) + " " + uvp_test::shellQuote((dir / "remesh.glb").string()) + " -o " +
-                            uvp_test::shellQuote((dir / "out.glb").string()) + " -noq",  // exact float UVs
-                        dir);
+    CliRun run = convertInDir(dir, "-noq");  // exact float UVs
     REQUIRE_MESSAGE(run.exitCode == 0, run.stderrText);
-    tinygltf::Model out;
-    std::string err;
-    REQUIRE_MESSAGE(loadModel((dir / "out.glb").string(), out, err), err);
-    auto prims = worldPrims(out);
+    auto prims = loadWorldPrims(dir / "out.glb");
     REQUIRE(prims.size() == 2);
     std::set<int> materials;
     for (const auto& p : prims) {
@@ -716,24 +716,17 @@ TEST_CASE("convert: a remesh that already has UVs gets them replaced with a warn
   rem.meshes = {{"src.004", {rp}}};
   rem.nodes = {{"remesh", 0}};
   writeScene(rem, (dir / "remesh.glb").string());
-  CliRun run = runCli(uvp_test::shellQuote((dir / "scene.glb").string()) + " " + uvp_test::shellQuote((dir / "remesh.glb").string()) + " -o " +
-                          uvp_test::shellQuote((dir / "out.glb").string()) + " -noq",  // exact float UVs
-                      dir);
+  CliRun run = convertInDir(dir, "-noq");  // exact float UVs
   REQUIRE_MESSAGE(run.exitCode == 0, run.stderrText);
   CHECK(run.stderrText.find("gltf-uvpreserve: warning: ") != std::string::npos);
   CHECK(run.stderrText.find("TEXCOORD_0") != std::string::npos);
-  tinygltf::Model out;
-  std::string err;
-  REQUIRE(loadModel((dir / "out.glb").string(), out, err));
-  auto prims = worldPrims(out);
+  auto prims = loadWorldPrims(dir / "out.glb");
   REQUIRE(prims.size() == 1);
   for (size_t i = 0; i < prims[0].positions.size(); ++i)
     CHECK(glm::length(prims[0].uvs.at(i) - planeUV(prims[0].positions[i])) < 1e-4);
 
   // -q: nothing at all on success.
-  run = runCli(uvp_test::shellQuote((dir / "scene.glb").string()) + " " + uvp_test::shellQuote((dir / "remesh.glb").string()) + " -o " +
-                   uvp_test::shellQuote((dir / "out2.glb").string()) + " -q",
-               dir);
+  run = convertInDir(dir, "-q", "scene.glb", "out2.glb");
   CHECK(run.exitCode == 0);
   CHECK(run.stderrText.empty());
 }
@@ -784,9 +777,7 @@ TEST_CASE("convert: an original primitive without TEXCOORD_0 is invalid input") 
   CHECK(s.message.find("has no TEXCOORD_0") != std::string::npos);
   CHECK(s.message.find("scene.glb") != std::string::npos);
 
-  CliRun run = runCli(uvp_test::shellQuote((dir / "scene.glb").string()) + " " + uvp_test::shellQuote((dir / "remesh.glb").string()) + " -o " +
-                          uvp_test::shellQuote((dir / "out.glb").string()),
-                      dir);
+  CliRun run = convertInDir(dir, "");
   CHECK(run.exitCode == 2);
   CHECK(run.stderrText.rfind("gltf-uvpreserve: ", 0) == 0);
   CHECK(!fs::exists(dir / "out.glb"));
