@@ -273,7 +273,7 @@ Status convertLoaded(const ConvertOptions& options, ConvertResult& result, Clock
   stage = Clock::now();
   {
     std::unique_ptr<TexelErrorMeter> meter;
-    if (options.measureQuality) meter.reset(new TexelErrorMeter(original));
+    if (options.measureQuality) meter.reset(new TexelErrorMeter(original, options.transfer.threads));
     std::vector<double> all;
     size_t next = 0;
     for (PrimitiveReport& pr : report.primitives) {

@@ -6,9 +6,9 @@
 #include <meshoptimizer.h>
 
 #include <cstdio>
-#include <cstring>
-#include <unordered_map>
 #include <vector>
+
+#include "transfer_internal.h"  // weldPositions
 
 namespace uvp {
 namespace detail {
@@ -37,36 +37,19 @@ void remapAll(OutputPrimitive& p, size_t vertexCount, size_t newCount, const std
   remapStreamsOnly(p, vertexCount, newCount, remap);
 }
 
-// Positions compare by their bits, with -0 folded onto +0 so they weld with each other.
-struct PositionKey {
-  uint32_t bits[3];
-  bool operator==(const PositionKey& o) const { return std::memcmp(bits, o.bits, sizeof bits) == 0; }
-};
-struct PositionHash {
-  size_t operator()(const PositionKey& k) const {
-    uint64_t h = 1469598103934665603ull;
-    for (uint32_t b : k.bits) h = (h ^ b) * 1099511628211ull;
-    return size_t(h);
-  }
-};
-PositionKey keyOf(const glm::vec3& v) {
-  PositionKey k;
-  for (int i = 0; i < 3; ++i) {
-    const float f = v[i] == 0.0f ? 0.0f : v[i];
-    std::memcpy(&k.bits[i], &f, 4);
-  }
-  return k;
-}
-
 }  // namespace
 
 void computeSmoothNormals(OutputPrimitive& p) {
   const size_t n = p.positions.size();
-  std::vector<uint32_t> group(n);
-  std::unordered_map<PositionKey, uint32_t, PositionHash> groups;
-  groups.reserve(n);
-  for (size_t v = 0; v < n; ++v) group[v] = groups.emplace(keyOf(p.positions[v]), uint32_t(groups.size())).first->second;
-  std::vector<glm::dvec3> sum(groups.size(), glm::dvec3(0.0));
+  // Vertices at one position (seam splits) share a normal; -0 is folded onto +0 first so the
+  // two weld (weldPositions compares bits).
+  std::vector<glm::vec3> folded(p.positions);
+  for (glm::vec3& v : folded)
+    for (int i = 0; i < 3; ++i)
+      if (v[i] == 0.0f) v[i] = 0.0f;
+  size_t groupCount = 0;
+  const std::vector<uint32_t> group = weldPositions(folded, groupCount);
+  std::vector<glm::dvec3> sum(groupCount, glm::dvec3(0.0));
   for (size_t t = 0; t + 2 < p.indices.size(); t += 3) {
     const uint32_t a = p.indices[t], b = p.indices[t + 1], c = p.indices[t + 2];
     if (a >= n || b >= n || c >= n) continue;

@@ -93,7 +93,7 @@ struct TexelErrorMeter::Impl {
   SurfaceIndex index;
 };
 
-TexelErrorMeter::TexelErrorMeter(const LoadedScene& original) : impl_(new Impl) {
+TexelErrorMeter::TexelErrorMeter(const LoadedScene& original, int threads) : impl_(new Impl) {
   SourceSurface& source = impl_->source;
   std::vector<TextureSpace>& spaces = impl_->spaces;
   std::vector<int> groupOfMaterial(original.materials.size() + 1, -1);
@@ -123,7 +123,7 @@ TexelErrorMeter::TexelErrorMeter(const LoadedScene& original) : impl_(new Impl) 
     for (uint32_t i : p.indices) source.indices.push_back(base + i);
     source.group.insert(source.group.end(), p.indices.size() / 3, groupOfMaterial[slot]);
   }
-  impl_->index = SurfaceIndex(source.positions, source.indices, 0);
+  impl_->index = SurfaceIndex(source.positions, source.indices, threads);
 }
 
 TexelErrorMeter::~TexelErrorMeter() { delete impl_; }
@@ -134,7 +134,7 @@ std::vector<double> TexelErrorMeter::sampleErrors(const OutputPrimitive& o, int 
 
 TexelErrorStats measureTexelError(const LoadedScene& original, const std::vector<OutputPrimitive>& output,
                                   int threads) {
-  TexelErrorMeter meter(original);
+  TexelErrorMeter meter(original, threads);
   std::vector<double> all;
   for (const OutputPrimitive& o : output) {
     std::vector<double> e = meter.sampleErrors(o, threads);

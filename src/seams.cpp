@@ -6,7 +6,6 @@
 //   cut:   split remesh triangles along the original's seams so each piece lies in one region.
 #include <algorithm>
 #include <cmath>
-#include <cstring>
 #include <numeric>
 #include <tuple>
 #include <unordered_map>

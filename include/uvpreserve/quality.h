@@ -42,7 +42,8 @@ TexelErrorStats summarizeTexelErrors(std::vector<double> errors);
 // TEXCOORD_0 (merged once, with one spatial index, for any number of measurements).
 class TexelErrorMeter {
  public:
-  explicit TexelErrorMeter(const LoadedScene& original);
+  // threads: for building its spatial index (0 = all hardware threads; the index is the same).
+  explicit TexelErrorMeter(const LoadedScene& original, int threads = 0);
   ~TexelErrorMeter();
   TexelErrorMeter(const TexelErrorMeter&) = delete;
   TexelErrorMeter& operator=(const TexelErrorMeter&) = delete;
