@@ -8,6 +8,7 @@
 // Vertices are already split per region, so the system decouples per region; one conjugate
 // gradient solve over all of them is the same thing.
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <limits>
 #include <thread>
@@ -28,51 +29,178 @@ const Sample kSamples[] = {
 };
 constexpr int kSampleCount = sizeof(kSamples) / sizeof(kSamples[0]);
 
-// Symmetric sparse matrix in CSR form built from (row, col, value) contributions.
+// Symmetric sparse matrix in CSR form.
 struct Sparse {
   std::vector<uint32_t> start;
   std::unique_ptr<uint32_t[]> col;
   std::unique_ptr<double[]> val;
-  void multiply(const std::vector<double>& x, std::vector<double>& y) const {
-    y.assign(x.size(), 0.0);
-    for (size_t r = 0; r + 1 < start.size(); ++r) {
-      double s = 0;
-      for (uint32_t k = start[r]; k < start[r + 1]; ++k) s += val[k] * x[col[k]];
-      y[r] = s;
-    }
-  }
 };
 
-// Jacobi-preconditioned conjugate gradient on an SPD system.
-void solveCG(const Sparse& A, const std::vector<double>& diag, const std::vector<double>& b,
-             std::vector<double>& x) {
-  const size_t n = b.size();
-  std::vector<double> r(n), z(n), p(n), q(n);
-  A.multiply(x, q);
-  double bnorm = 0;
-  for (size_t i = 0; i < n; ++i) { r[i] = b[i] - q[i]; bnorm += b[i] * b[i]; }
-  if (bnorm == 0) bnorm = 1;
-  for (size_t i = 0; i < n; ++i) z[i] = r[i] / diag[i];
-  p = z;
-  double rz = 0;
-  for (size_t i = 0; i < n; ++i) rz += r[i] * z[i];
-  for (int it = 0; it < 500; ++it) {
-    double rr = 0;
-    for (size_t i = 0; i < n; ++i) rr += r[i] * r[i];
-    if (rr <= 1e-24 * bnorm) break;
-    A.multiply(p, q);
-    double pq = 0;
-    for (size_t i = 0; i < n; ++i) pq += p[i] * q[i];
-    if (!(pq > 0)) break;
-    double alpha = rz / pq;
-    for (size_t i = 0; i < n; ++i) { x[i] += alpha * p[i]; r[i] -= alpha * q[i]; }
-    for (size_t i = 0; i < n; ++i) z[i] = r[i] / diag[i];
-    double rzNew = 0;
-    for (size_t i = 0; i < n; ++i) rzNew += r[i] * z[i];
-    double beta = rzNew / rz;
-    rz = rzNew;
-    for (size_t i = 0; i < n; ++i) p[i] = z[i] + beta * p[i];
+// A barrier for a fixed team of threads. It spins briefly, then yields: the machine may be
+// shared, and a waiting thread must not hold a core another one needs.
+class SpinBarrier {
+ public:
+  explicit SpinBarrier(unsigned count) : count_(count) {}
+  void wait() {
+    const unsigned generation = generation_.load(std::memory_order_acquire);
+    if (arrived_.fetch_add(1, std::memory_order_acq_rel) + 1 == count_) {
+      arrived_.store(0, std::memory_order_relaxed);
+      generation_.fetch_add(1, std::memory_order_acq_rel);
+      return;
+    }
+    for (int spin = 0; generation_.load(std::memory_order_acquire) == generation; ++spin)
+      if (spin > 2000) std::this_thread::yield();
   }
+
+ private:
+  const unsigned count_;
+  std::atomic<unsigned> arrived_{0}, generation_{0};
+};
+
+// Jacobi-preconditioned conjugate gradient on an SPD system, for the u and the v right-hand
+// side at once: one pass over the matrix serves both. The rows are split between the threads in
+// fixed blocks, and every dot product is the sum of per-block partial sums taken in block order,
+// so the result is the same for any thread count. Each component stops on its own (squared
+// residual below 1e-24 of its right-hand side's, or a breakdown), as one solve per component
+// would.
+void solveCG(const Sparse& A, const std::vector<double>& diag, const std::vector<double>* const b[2],
+             std::vector<double>* const x[2], unsigned threads) {
+  constexpr size_t kBlock = 1024;
+  const size_t n = diag.size();
+  if (n == 0) return;
+  const size_t blocks = (n + kBlock - 1) / kBlock;
+  // Small systems on one thread: the barriers would cost more than the rows.
+  const unsigned team = n < 4 * kBlock ? 1u : unsigned(std::min<size_t>(std::max(1u, threads), blocks));
+  // Written first by the thread owning their rows (fresh memory is expensive when one thread
+  // touches it all; see uninitializedArray).
+  std::unique_ptr<double[]> r[2], z[2], p[2], q[2];
+  for (int c = 0; c < 2; ++c) {
+    r[c] = uninitializedArray<double>(n);
+    z[c] = uninitializedArray<double>(n);
+    p[c] = uninitializedArray<double>(n);
+    q[c] = uninitializedArray<double>(n);
+  }
+  // Per block and component: p.q, r.z, r.r and b.b (separate arrays: one phase's sums are still
+  // being read while the next phase's are written).
+  std::vector<double> pq(2 * blocks), rz(2 * blocks), rr(2 * blocks), bb(2 * blocks);
+  auto total = [&](const std::vector<double>& part, int c) {
+    double s = 0;
+    for (size_t k = 0; k < blocks; ++k) s += part[2 * k + size_t(c)];
+    return s;
+  };
+  auto rowsOf = [&](size_t block) { return std::make_pair(block * kBlock, std::min(n, (block + 1) * kBlock)); };
+  SpinBarrier barrier(team);
+
+  auto run = [&](unsigned self) {
+    const size_t firstBlock = blocks * self / team, lastBlock = blocks * (self + 1) / team;
+    // r = b - A x, z = r / diag, p = z.
+    for (size_t k = firstBlock; k < lastBlock; ++k) {
+      const auto [begin, end] = rowsOf(k);
+      for (int c = 0; c < 2; ++c) {
+        const std::vector<double>& bc = *b[c];
+        const std::vector<double>& xc = *x[c];
+        double sbb = 0, srz = 0, srr = 0;
+        for (size_t i = begin; i < end; ++i) {
+          double ax = 0;
+          for (uint32_t e = A.start[i]; e < A.start[i + 1]; ++e) ax += A.val[e] * xc[A.col[e]];
+          const double ri = bc[i] - ax, zi = ri / diag[i];
+          r[c][i] = ri;
+          z[c][i] = zi;
+          p[c][i] = zi;
+          sbb += bc[i] * bc[i];
+          srz += ri * zi;
+          srr += ri * ri;
+        }
+        bb[2 * k + size_t(c)] = sbb;
+        rz[2 * k + size_t(c)] = srz;
+        rr[2 * k + size_t(c)] = srr;
+      }
+    }
+    barrier.wait();
+    // Every thread takes the same decisions from the same sums.
+    double tolerance[2], rzOld[2], rrNow[2];
+    bool running[2];
+    for (int c = 0; c < 2; ++c) {
+      const double bnorm = total(bb, c);
+      tolerance[c] = 1e-24 * (bnorm == 0 ? 1.0 : bnorm);
+      rzOld[c] = total(rz, c);
+      rrNow[c] = total(rr, c);
+      running[c] = true;
+    }
+    for (int it = 0; it < 500; ++it) {
+      bool active[2];
+      for (int c = 0; c < 2; ++c) active[c] = running[c] = running[c] && !(rrNow[c] <= tolerance[c]);
+      if (!active[0] && !active[1]) break;
+      // q = A p (both components in one pass over the matrix), p.q.
+      for (size_t k = firstBlock; k < lastBlock; ++k) {
+        const auto [begin, end] = rowsOf(k);
+        double spq[2] = {0, 0};
+        for (size_t i = begin; i < end; ++i) {
+          double s0 = 0, s1 = 0;
+          for (uint32_t e = A.start[i]; e < A.start[i + 1]; ++e) {
+            const double v = A.val[e];
+            const uint32_t j = A.col[e];
+            s0 += v * p[0][j];
+            s1 += v * p[1][j];
+          }
+          q[0][i] = s0;
+          q[1][i] = s1;
+          spq[0] += p[0][i] * s0;
+          spq[1] += p[1][i] * s1;
+        }
+        pq[2 * k] = spq[0];
+        pq[2 * k + 1] = spq[1];
+      }
+      barrier.wait();
+      double alpha[2] = {0, 0};
+      for (int c = 0; c < 2; ++c) {
+        if (!active[c]) continue;
+        const double d = total(pq, c);
+        if (!(d > 0)) active[c] = running[c] = false;  // breakdown: x stays as it is
+        else alpha[c] = rzOld[c] / d;
+      }
+      // x += alpha p, r -= alpha q, z = r / diag; r.z and r.r. (A stopped component's vectors
+      // are left alone: its p and q are computed above but never used.)
+      for (size_t k = firstBlock; k < lastBlock; ++k) {
+        const auto [begin, end] = rowsOf(k);
+        for (int c = 0; c < 2; ++c) {
+          if (!active[c]) continue;
+          std::vector<double>& xc = *x[c];
+          double srz = 0, srr = 0;
+          for (size_t i = begin; i < end; ++i) {
+            xc[i] += alpha[c] * p[c][i];
+            r[c][i] -= alpha[c] * q[c][i];
+            z[c][i] = r[c][i] / diag[i];
+            srz += r[c][i] * z[c][i];
+            srr += r[c][i] * r[c][i];
+          }
+          rz[2 * k + size_t(c)] = srz;
+          rr[2 * k + size_t(c)] = srr;
+        }
+      }
+      barrier.wait();
+      double beta[2] = {0, 0};
+      for (int c = 0; c < 2; ++c) {
+        if (!active[c]) continue;
+        const double rzNew = total(rz, c);
+        beta[c] = rzNew / rzOld[c];
+        rzOld[c] = rzNew;
+        rrNow[c] = total(rr, c);
+      }
+      // p = z + beta p.
+      for (size_t k = firstBlock; k < lastBlock; ++k) {
+        const auto [begin, end] = rowsOf(k);
+        for (int c = 0; c < 2; ++c)
+          if (active[c])
+            for (size_t i = begin; i < end; ++i) p[c][i] = z[c][i] + beta[c] * p[c][i];
+      }
+      barrier.wait();
+    }
+  };
+  std::vector<std::thread> helpers;
+  for (unsigned k = 1; k < team; ++k) helpers.emplace_back(run, k);
+  run(0);
+  for (std::thread& t : helpers) t.join();
 }
 
 }  // namespace
@@ -231,16 +359,9 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
     std::vector<double> xu(nu), xv(nu);
     for (size_t v = 0; v < nv; ++v)
       if (unknown[v] >= 0) { xu[unknown[v]] = out.uvs[v].x; xv[unknown[v]] = out.uvs[v].y; }
-    // The two solves share the matrix and are independent: one thread each. Each solve is serial
-    // code, so the result does not depend on the thread count.
-    if (threadCount(ctx.options.threads) <= 1 || nu < 2048) {
-      solveCG(A, diagonal, bu, xu);
-      solveCG(A, diagonal, bv, xv);
-    } else {
-      std::thread second([&] { solveCG(A, diagonal, bv, xv); });
-      solveCG(A, diagonal, bu, xu);
-      second.join();
-    }
+    const std::vector<double>* const rhs[2] = {&bu, &bv};
+    std::vector<double>* const solution[2] = {&xu, &xv};
+    solveCG(A, diagonal, rhs, solution, threadCount(ctx.options.threads));
     for (size_t v = 0; v < nv; ++v)
       if (unknown[v] >= 0 && std::isfinite(xu[unknown[v]]) && std::isfinite(xv[unknown[v]]))
         out.uvs[v] = glm::vec2(float(xu[unknown[v]]), float(xv[unknown[v]]));

@@ -204,3 +204,29 @@ TEST_CASE("transfer is identical for one and two threads") {
   CHECK(a.indices == b.indices);
   CHECK(a.positions == b.positions);
 }
+
+TEST_CASE("transfer: the L2 fit's solver gives the same UVs on 1, 2 and 3 threads for a large system") {
+  // 91 x 91 remesh vertices floating off the surface: over 8,000 unknowns, enough that the
+  // conjugate gradient splits its rows between threads (it stays on one below 4,096).
+  SourceSurface s = patch(60);
+  TargetMesh t = remeshPatch(s, 60, 90, 11);
+  for (auto& p : t.positions) p.z += 0.004f * std::sin(37 * p.x) * std::cos(23 * p.y);
+  TransferResult r[3], point;
+  for (int k = 0; k < 3; ++k) {
+    TransferOptions o;
+    o.threads = k + 1;
+    REQUIRE(transferUVs(s, t, o, r[k]).ok());
+  }
+  REQUIRE(r[0].uvs.size() > 8000);
+  CHECK(r[1].uvs == r[0].uvs);
+  CHECK(r[2].uvs == r[0].uvs);
+  CHECK(r[1].indices == r[0].indices);
+  // The fit did move the UVs (the solve ran): they are not the closest-point UVs.
+  TransferOptions p;
+  p.fit = Fit::Point;
+  REQUIRE(transferUVs(s, t, p, point).ok());
+  REQUIRE(point.uvs.size() == r[0].uvs.size());
+  size_t moved = 0;
+  for (size_t i = 0; i < point.uvs.size(); ++i) moved += point.uvs[i] != r[0].uvs[i];
+  CHECK(moved > point.uvs.size() / 10);
+}
