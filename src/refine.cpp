@@ -40,46 +40,49 @@ PositionKey keyOf(const glm::vec3& p) {
   return k;
 }
 
-// Open addressing from a position to a value: one flat array, no allocation per entry (the
-// rebuild below inserts one entry per output position, on one thread).
-template <typename Value>
-class PositionTable {
+// Open addressing from a position to the first vertex there: 4 bytes a slot, the key read back
+// from that vertex's position. The rebuild below fills it on one thread, and a table is fresh
+// memory (its first writes are page faults, see uninitializedArray): the smaller the better.
+class FirstVertexAtPosition {
  public:
-  explicit PositionTable(size_t expected) { grow(expected * 2 + 16); }
-  // The value stored for key, inserting `fresh` first when there is none (inserted = true).
-  Value& findOrInsert(const PositionKey& key, const Value& fresh, bool& inserted) {
-    if (2 * (count_ + 1) > slots_.size()) grow(slots_.size() * 2);
-    uint64_t h = PositionKeyHash()(key);
-    h = (h ^ (h >> 31)) * 0xbf58476d1ce4e5b9ull;  // spread the bits: the table uses the low ones
-    size_t i = size_t(h ^ (h >> 29)) & mask_;
-    while (slots_[i].used) {
-      if (slots_[i].key == key) {
-        inserted = false;
-        return slots_[i].value;
-      }
+  FirstVertexAtPosition(const std::vector<glm::vec3>& positions, size_t expected) : positions_(positions) {
+    rehash(expected * 2 + 16);
+  }
+  // The first vertex at p; when there is none, `id` (a vertex about to be added at p) becomes it.
+  uint32_t findOrInsert(const glm::vec3& p, uint32_t id) {
+    if (2 * (count_ + 1) > slots_.size()) rehash(slots_.size() * 2);
+    const PositionKey key = keyOf(p);
+    size_t i = slotOf(key);
+    while (slots_[i] != kEmpty) {
+      if (keyOf(positions_[slots_[i]]) == key) return slots_[i];
       i = (i + 1) & mask_;
     }
-    slots_[i] = {key, fresh, true};
+    slots_[i] = id;
     ++count_;
-    inserted = true;
-    return slots_[i].value;
+    return id;
   }
 
  private:
-  struct Slot { PositionKey key; Value value; bool used; };
-  std::vector<Slot> slots_;
+  static constexpr uint32_t kEmpty = UINT32_MAX;
+  const std::vector<glm::vec3>& positions_;
+  std::vector<uint32_t> slots_;
   size_t count_ = 0, mask_ = 0;
-  void grow(size_t atLeast) {
+  size_t slotOf(const PositionKey& key) const {
+    uint64_t h = PositionKeyHash()(key);
+    h = (h ^ (h >> 31)) * 0xbf58476d1ce4e5b9ull;  // spread the bits: the table uses the low ones
+    return size_t(h ^ (h >> 29)) & mask_;
+  }
+  void rehash(size_t atLeast) {
     size_t size = 16;
     while (size < atLeast) size *= 2;
-    std::vector<Slot> old = std::move(slots_);
-    slots_.assign(size, Slot{{{0, 0, 0}}, Value{}, false});
+    const std::vector<uint32_t> old = std::move(slots_);
+    slots_.assign(size, kEmpty);
     mask_ = size - 1;
-    count_ = 0;
-    for (const Slot& s : old)
-      if (s.used) {
-        bool inserted;
-        findOrInsert(s.key, s.value, inserted);
+    for (uint32_t id : old)
+      if (id != kEmpty) {
+        size_t i = slotOf(keyOf(positions_[id]));
+        while (slots_[i] != kEmpty) i = (i + 1) & mask_;
+        slots_[i] = id;
       }
   }
 };
@@ -369,10 +372,9 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
   next.sourceVertex.reserve(expected);
   next.matchDistance.reserve(expected);
   std::vector<uint32_t> nextRegion;
-  // Vertices by position: the first and last of each position's chain, linked through
-  // nextAtPosition in creation order (one map entry per position, no list allocations).
-  struct Chain { uint32_t first, last; };
-  PositionTable<Chain> byPosition(expected);
+  // Vertices by position: the first of each position's chain, the others linked through
+  // nextAtPosition in creation order (no list allocation per position).
+  FirstVertexAtPosition byPosition(next.positions, expected);
   std::vector<uint32_t> nextAtPosition;
   nextAtPosition.reserve(expected);
   // Points shared by pieces whose maps agree within half the tolerance become one vertex:
@@ -392,13 +394,14 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
     glm::vec3 pf(p);
     glm::vec2 uvf(uv);
     const uint32_t id = uint32_t(next.positions.size());
-    bool fresh = false;
-    Chain& chain = byPosition.findOrInsert(keyOf(pf), Chain{id, id}, fresh);
-    if (!fresh) {
-      for (uint32_t other = chain.first; other != UINT32_MAX; other = nextAtPosition[other])
+    const uint32_t first = byPosition.findOrInsert(pf, id);
+    if (first != id) {
+      uint32_t last = first;
+      for (uint32_t other = first; other != UINT32_MAX; other = nextAtPosition[other]) {
         if (std::abs(next.uvs[other].x - uvf.x) <= mergeUV && std::abs(next.uvs[other].y - uvf.y) <= mergeUV) return other;
-      nextAtPosition[chain.last] = id;
-      chain.last = id;
+        last = other;
+      }
+      nextAtPosition[last] = id;
     }
     nextAtPosition.push_back(UINT32_MAX);
     next.positions.push_back(pf);
