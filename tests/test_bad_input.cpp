@@ -664,6 +664,64 @@ TEST_CASE("bad input: declared sizes far beyond the file are refused before allo
   MESSAGE("declared-size mutants under ulimit -v 400000: ", tally.text());
 }
 
+TEST_CASE("bad input: EXT_meshopt_compression streams that lie") {
+  // Our own -c output of the sample, then its compressed views broken one way at a time. The
+  // codec has no checksum: garbage inside an attribute stream may still decode (to other
+  // numbers), so those mutants may convert; everything else must be refused naming the file.
+  const fs::path dir = freshDir("meshopt");
+  const Outcome made = runCli(sampleScene(), sampleRemesh(), dir / "made", std::string(kFast) + " -c");
+  REQUIRE_MESSAGE(made.code == 0, describe("making the -c sample", made));
+  const Bytes compressed = uvp_test::readFileBytes(dir / "made" / "out.glb");
+  const Glb base = parseGlb(compressed);
+  int triangles = -1, attributes = -1;
+  for (size_t i = 0; i < base.doc["bufferViews"].size(); ++i) {
+    const json& v = base.doc["bufferViews"][i];
+    if (!v.contains("extensions") || !v["extensions"].contains("EXT_meshopt_compression")) continue;
+    const std::string mode = v["extensions"]["EXT_meshopt_compression"]["mode"].get<std::string>();
+    if (mode == "TRIANGLES" && triangles < 0) triangles = int(i);
+    if (mode == "ATTRIBUTES" && attributes < 0) attributes = int(i);
+  }
+  REQUIRE(triangles >= 0);
+  REQUIRE(attributes >= 0);
+  auto ext = [](Glb& g, int view) -> json& { return g.doc["bufferViews"][size_t(view)]["extensions"]["EXT_meshopt_compression"]; };
+  auto streamXor = [&](int view, size_t from, size_t to, unsigned char with) {
+    return [=](Glb& g) {
+      const json& e = ext(g, view);
+      const size_t at = e.value("byteOffset", size_t(0)), length = e["byteLength"].get<size_t>();
+      for (size_t k = from; k < std::min(to, length); ++k) g.bin[at + k] ^= with;
+    };
+  };
+  struct Case { std::string name; std::function<void(Glb&)> edit; std::set<int> allowed; std::string needle; };
+  const std::vector<Case> cases = {
+      {"triangles-garbage", streamXor(triangles, 1, 400, 0x5a), {2}, "malformed"},
+      {"triangles-garbage-ff", streamXor(triangles, 1, 400, 0xff), {2}, "malformed"},
+      {"triangles-bad-header", streamXor(triangles, 0, 1, 0xe1), {2}, "malformed"},
+      {"triangles-truncated", [&](Glb& g) { ext(g, triangles)["byteLength"] = ext(g, triangles)["byteLength"].get<size_t>() / 2; }, {2}, "malformed"},
+      {"attributes-garbage", streamXor(attributes, 8, 200, 0x5a), {0, 2}, ""},
+      {"attributes-bad-header", streamXor(attributes, 0, 1, 0xa0), {2}, "malformed"},
+      {"past-the-buffer", [&](Glb& g) { ext(g, attributes)["byteLength"] = 1000000000; }, {2}, "exceed"},
+      {"unknown-mode", [&](Glb& g) { ext(g, attributes)["mode"] = "BOGUS"; }, {2}, "unknown mode"},
+      {"unknown-filter", [&](Glb& g) { ext(g, attributes)["filter"] = "BOGUS"; }, {2, 3}, ""},
+      {"count-huge", [&](Glb& g) { ext(g, attributes)["count"] = 1000000000; }, {2}, ""},
+      {"stride-zero", [&](Glb& g) { ext(g, attributes)["byteStride"] = 0; }, {2}, ""},
+      {"no-buffer", [&](Glb& g) { ext(g, attributes)["buffer"] = 17; }, {2}, ""},
+  };
+  Tally tally;
+  for (const Case& c : cases)
+    for (bool asScene : {true, false}) {
+      Mutant m;
+      m.name = c.name + (asScene ? "-scene" : "-remesh");
+      m.bytes = edited(compressed, c.edit);
+      m.asScene = asScene;
+      m.allowed = c.allowed;
+      m.needle = c.needle;
+      runMutant(dir, m, tally, kFast);
+    }
+  MESSAGE("EXT_meshopt_compression mutants: ", tally.text());
+  CHECK(tally.runs == 2 * cases.size());
+  CHECK(tally.invalid + tally.unsupported >= 2 * cases.size() - 2);  // only the attribute garbage may convert
+}
+
 TEST_CASE("bad input: an original without TEXCOORD_0 names the primitive") {
   const fs::path dir = freshDir("no-uvs");
   Mutant m;
