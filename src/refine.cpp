@@ -389,35 +389,38 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
     const glm::dvec2 size = texels(out.group[t]);
     return float(mergeTexels / std::max(size.x, size.y));
   };
-  auto addVertex = [&](const glm::dvec3& p, const glm::dvec3& nrm, const glm::dvec2& uv, uint32_t source, float dist,
-                       float mergeUV) {
-    glm::vec3 pf(p);
-    glm::vec2 uvf(uv);
+  // A vertex of the output and what it carries (the output's own precision: float).
+  struct NewVertex {
+    glm::vec3 position, normal;
+    glm::vec2 uv;
+    float distance;
+  };
+  auto addVertex = [&](const NewVertex& nv, uint32_t source, float mergeUV) {
     const uint32_t id = uint32_t(next.positions.size());
-    const uint32_t first = byPosition.findOrInsert(pf, id);
+    const uint32_t first = byPosition.findOrInsert(nv.position, id);
     if (first != id) {
       uint32_t last = first;
       for (uint32_t other = first; other != UINT32_MAX; other = nextAtPosition[other]) {
-        if (std::abs(next.uvs[other].x - uvf.x) <= mergeUV && std::abs(next.uvs[other].y - uvf.y) <= mergeUV) return other;
+        if (std::abs(next.uvs[other].x - nv.uv.x) <= mergeUV && std::abs(next.uvs[other].y - nv.uv.y) <= mergeUV)
+          return other;
         last = other;
       }
       nextAtPosition[last] = id;
     }
     nextAtPosition.push_back(UINT32_MAX);
-    next.positions.push_back(pf);
-    if (withNormals) next.normals.push_back(glm::vec3(nrm));
-    next.uvs.push_back(uvf);
+    next.positions.push_back(nv.position);
+    if (withNormals) next.normals.push_back(nv.normal);
+    next.uvs.push_back(nv.uv);
     next.sourceVertex.push_back(source);
-    next.matchDistance.push_back(dist);
+    next.matchDistance.push_back(nv.distance);
     return id;
   };
   // Copies an existing vertex (keeps its identity and attributes).
   std::vector<uint32_t> copied(out.positions.size(), UINT32_MAX);
   auto keepVertex = [&](uint32_t v, float mergeUV) {
     if (copied[v] == UINT32_MAX) {
-      glm::dvec3 nrm = withNormals ? glm::dvec3(out.normals[v]) : glm::dvec3(0.0);
-      copied[v] = addVertex(glm::dvec3(out.positions[v]), nrm, glm::dvec2(out.uvs[v]), out.sourceVertex[v],
-                            out.matchDistance[v], mergeUV);
+      const glm::vec3 nrm = withNormals ? out.normals[v] : glm::vec3(0.0f);
+      copied[v] = addVertex({out.positions[v], nrm, out.uvs[v], out.matchDistance[v]}, out.sourceVertex[v], mergeUV);
     }
     return copied[v];
   };
@@ -456,105 +459,88 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
     }
   };
 
-  // Refined triangles first, so the unrefined ones find their vertices on shared edges.
-  for (int pass = 0; pass < 2; ++pass)
-  for (size_t t = 0; t < nt; ++t) {
-    if ((pass == 0) != (needs[t] != 0)) continue;
-    const uint32_t* v = &out.indices[3 * t];
-    glm::dvec3 P[3] = {glm::dvec3(out.positions[v[0]]), glm::dvec3(out.positions[v[1]]), glm::dvec3(out.positions[v[2]])};
-    glm::dvec3 N[3];
-    for (int k = 0; k < 3; ++k) N[k] = withNormals ? glm::dvec3(out.normals[v[k]]) : glm::dvec3(0.0);
-    // Edge k as (a, b, forward) for lookups in canonical direction.
-    auto edgeS = [&](int k, double s) { return weld[v[k]] < weld[v[(k + 1) % 3]] ? s : 1 - s; };
-    auto pointOnEdge = [&](int k, double sLocal) {
-      // Computed from the canonical direction so both triangles get identical floats.
-      int a = k, b = (k + 1) % 3;
-      bool fwd = weld[v[a]] < weld[v[b]];
-      double s = fwd ? sLocal : 1 - sLocal;
-      const glm::dvec3& lo = fwd ? P[a] : P[b];
-      const glm::dvec3& hi = fwd ? P[b] : P[a];
+  // A triangle's corners, and the points on its edges computed from each edge's canonical
+  // direction (lower welded id first), so both triangles on an edge get identical floats.
+  struct TriangleFrame {
+    const uint32_t* v;
+    glm::dvec3 P[3], N[3];
+    bool forward[3];  // edge k (corner k to k+1) runs in its canonical direction
+    double local(int k, double s) const { return forward[k] ? s : 1 - s; }  // canonical <-> local
+    glm::dvec3 pointOnEdge(int k, double sLocal) const {
+      const double s = local(k, sLocal);
+      const glm::dvec3& lo = forward[k] ? P[k] : P[(k + 1) % 3];
+      const glm::dvec3& hi = forward[k] ? P[(k + 1) % 3] : P[k];
       return lo + (hi - lo) * s;
-    };
-    auto normalOnEdge = [&](int k, double s) {
+    }
+    glm::dvec3 normalOnEdge(int k, double s) const {
       glm::dvec3 nn = N[k] * (1 - s) + N[(k + 1) % 3] * s;
       return glm::dot(nn, nn) > 0 ? glm::normalize(nn) : nn;
-    };
-    auto extraFor = [&](int k, double s0, double s1, const std::function<uint32_t(double)>& make) {
-      std::vector<std::pair<double, uint32_t>> pts;
-      auto it = edgePoints.find(edgeKey(v[k], v[(k + 1) % 3]));
-      if (it == edgePoints.end()) return pts;
-      for (double sc : it->second) {
-        double s = edgeS(k, sc);  // canonical -> local
-        if (s > std::min(s0, s1) + 1e-7 && s < std::max(s0, s1) - 1e-7) pts.push_back({s, make(s)});
-      }
-      std::sort(pts.begin(), pts.end());
-      if (s1 < s0) std::reverse(pts.begin(), pts.end());
-      return pts;
-    };
-
-    const float pieceMergeUV = mergeUVOf(t);
-    if (!needs[t]) {
-      // Most triangles: unchanged, and no refined neighbour put points on their edges.
-      bool plain = true;
-      for (int k = 0; k < 3 && plain; ++k) plain = edgePoints.find(edgeKey(v[k], v[(k + 1) % 3])) == edgePoints.end();
-      if (plain) {
-        const uint32_t a = keepVertex(v[0], kSameUV), b = keepVertex(v[1], kSameUV), c = keepVertex(v[2], kSameUV);
-        if (a != b && b != c && a != c) {
-          next.indices.insert(next.indices.end(), {a, b, c});
-          next.group.push_back(out.group[t]);
-          nextRegion.push_back(triangleRegion[t]);
-        }
-        continue;
-      }
-      // Unchanged, but the edge points of refined neighbours are inserted (linear UVs, so its
-      // texture does not change).
-      std::vector<Corner> poly;
-      for (int k = 0; k < 3; ++k) poly.push_back({keepVertex(v[k], kSameUV), k, 0.0});
-      auto extra = [&](const Corner& a, const Corner&) {
-        int k = a.edge;
-        return extraFor(k, 0.0, 1.0, [&](double s) {
-          glm::dvec2 uv = glm::dvec2(out.uvs[v[k]]) * (1 - s) + glm::dvec2(out.uvs[v[(k + 1) % 3]]) * s;
-          float d = float(out.matchDistance[v[k]] * (1 - s) + out.matchDistance[v[(k + 1) % 3]] * s);
-          // The refined neighbour (built first) already has a vertex here on the exact map; when
-          // this triangle's linear UV agrees with it as closely as pieces must to merge, the two
-          // sides share it instead of leaving a crack in the UV map.
-          return addVertex(pointOnEdge(k, s), normalOnEdge(k, s), uv, UINT32_MAX, d, pieceMergeUV);
-        });
-      };
-      triangulate(poly, out.group[t], triangleRegion[t], extra);
-      continue;
     }
-    glm::dvec3 n = triangleNormal(P[0], P[1], P[2]);
-    glm::dvec3 e1 = glm::normalize(P[1] - P[0]), e2 = glm::cross(n, e1);
+  };
+  auto frameOf = [&](size_t t) {
+    TriangleFrame g;
+    g.v = &out.indices[3 * t];
+    for (int k = 0; k < 3; ++k) {
+      g.P[k] = glm::dvec3(out.positions[g.v[k]]);
+      g.N[k] = withNormals ? glm::dvec3(out.normals[g.v[k]]) : glm::dvec3(0.0);
+      g.forward[k] = weld[g.v[k]] < weld[g.v[(k + 1) % 3]];
+    }
+    return g;
+  };
+  // The points neighbours put on edge k strictly between local parameters s0 and s1: make(s)
+  // turns each into a vertex, called in the edge's canonical order; returned from s0 to s1.
+  auto extraFor = [&](const TriangleFrame& g, int k, double s0, double s1, const std::function<uint32_t(double)>& make) {
+    std::vector<std::pair<double, uint32_t>> pts;
+    auto it = edgePoints.find(edgeKey(g.v[k], g.v[(k + 1) % 3]));
+    if (it == edgePoints.end()) return pts;
+    for (double sc : it->second) {
+      double s = g.local(k, sc);  // canonical -> local
+      if (s > std::min(s0, s1) + 1e-7 && s < std::max(s0, s1) - 1e-7) pts.push_back({s, make(s)});
+    }
+    std::sort(pts.begin(), pts.end());
+    if (s1 < s0) std::reverse(pts.begin(), pts.end());
+    return pts;
+  };
+
+  // Refined triangle t's pieces as polygons of output vertices, through three callbacks:
+  // vertex(compute, mergeUV) for a new vertex whose attributes compute() gives (the costly part:
+  // a face's map and a closest point), keep(v, mergeUV) for an existing vertex, and
+  // polygon(poly, group, region, extra). The calls depend on the geometry only, never on the
+  // vertex ids the callbacks return, so two runs over a triangle make the same calls.
+  auto refinedPieces = [&](size_t t, const auto& vertex, const auto& keep, const auto& polygon) {
+    const TriangleFrame g = frameOf(t);
+    const float pieceMergeUV = mergeUVOf(t);
+    const glm::dvec3 n = triangleNormal(g.P[0], g.P[1], g.P[2]);
+    const glm::dvec3 e1 = glm::normalize(g.P[1] - g.P[0]), e2 = glm::cross(n, e1);
     for (const Piece& piece : pieces[t]) {
-      uint32_t f = piece.face;
-      uint32_t region = f == UINT32_MAX ? triangleRegion[t] : regionOf[f];
-      int group = f == UINT32_MAX ? out.group[t] : int(groupOfRegion[region]);
-      // Barycentric of a point of the triangle, for normals.
-      auto bary = [&](const glm::dvec3& x) { return planeBarycentric(x, P[0], P[1], P[2]); };
+      const uint32_t f = piece.face;
+      const uint32_t region = f == UINT32_MAX ? triangleRegion[t] : regionOf[f];
+      const int group = f == UINT32_MAX ? out.group[t] : int(groupOfRegion[region]);
       auto vertexAt = [&](const glm::dvec3& x) {
-        glm::dvec3 b = bary(x);
-        glm::dvec3 nrm = N[0] * b.x + N[1] * b.y + N[2] * b.z;
-        if (glm::dot(nrm, nrm) > 0) nrm = glm::normalize(nrm);
-        glm::dvec2 uv = f == UINT32_MAX ? glm::dvec2(out.uvs[v[0]]) * b.x + glm::dvec2(out.uvs[v[1]]) * b.y +
-                                              glm::dvec2(out.uvs[v[2]]) * b.z
-                                        : (piece.feature == 7 ? faceUV(f, x) : featureUV(f, piece.feature, x));
-        float d = f == UINT32_MAX ? -1.0f : float(std::sqrt(closestPointOnTriangle(x, idx.corner(f, 0), idx.corner(f, 1),
+        return vertex([&] {
+          // Barycentric of the point in the triangle, for its normal.
+          const glm::dvec3 b = planeBarycentric(x, g.P[0], g.P[1], g.P[2]);
+          glm::dvec3 nrm = g.N[0] * b.x + g.N[1] * b.y + g.N[2] * b.z;
+          if (glm::dot(nrm, nrm) > 0) nrm = glm::normalize(nrm);
+          const glm::dvec2 uv = f == UINT32_MAX ? glm::dvec2(out.uvs[g.v[0]]) * b.x + glm::dvec2(out.uvs[g.v[1]]) * b.y +
+                                                      glm::dvec2(out.uvs[g.v[2]]) * b.z
+                                                : (piece.feature == 7 ? faceUV(f, x) : featureUV(f, piece.feature, x));
+          const float d = f == UINT32_MAX ? -1.0f
+                                          : float(std::sqrt(closestPointOnTriangle(x, idx.corner(f, 0), idx.corner(f, 1),
                                                                                    idx.corner(f, 2)).distanceSquared));
-        return addVertex(x, nrm, uv, UINT32_MAX, d, pieceMergeUV);
+          return NewVertex{glm::vec3(x), glm::vec3(nrm), glm::vec2(uv), d};
+        }, pieceMergeUV);
       };
       std::vector<Corner> poly;
       for (const PiecePoint& p : piece.pts) {
-        glm::dvec3 x;
-        int edge = p.edge;
-        double s = p.s;
-        if (edge >= 0 && s <= 1e-9) x = P[edge];
-        else if (edge >= 0 && s >= 1 - 1e-9) x = P[(edge + 1) % 3];
-        else if (edge >= 0) x = pointOnEdge(edge, s);
-        else x = P[0] + e1 * p.q.x + e2 * p.q.y;
+        const int edge = p.edge;
+        const double s = p.s;
         uint32_t id;
-        if (edge >= 0 && (s <= 1e-9 || s >= 1 - 1e-9) && f == UINT32_MAX) id = keepVertex(v[s <= 1e-9 ? edge : (edge + 1) % 3], pieceMergeUV);
-        else id = vertexAt(x);
+        if (edge >= 0 && (s <= 1e-9 || s >= 1 - 1e-9) && f == UINT32_MAX) id = keep(g.v[s <= 1e-9 ? edge : (edge + 1) % 3], pieceMergeUV);
+        else if (edge >= 0 && s <= 1e-9) id = vertexAt(g.P[edge]);
+        else if (edge >= 0 && s >= 1 - 1e-9) id = vertexAt(g.P[(edge + 1) % 3]);
+        else if (edge >= 0) id = vertexAt(g.pointOnEdge(edge, s));
+        else id = vertexAt(g.P[0] + e1 * p.q.x + e2 * p.q.y);
         poly.push_back({id, edge, s});
       }
       auto extra = [&](const Corner& a, const Corner& b) {
@@ -563,10 +549,69 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
         int k;
         double sa, sb;
         if (!commonEdge(a.edge, a.s, b.edge, b.s, k, sa, sb)) return none;
-        return extraFor(k, sa, sb, [&](double s) { return vertexAt(pointOnEdge(k, s)); });
+        return extraFor(g, k, sa, sb, [&](double s) { return vertexAt(g.pointOnEdge(k, s)); });
       };
-      triangulate(poly, group, region, extra);
+      polygon(poly, group, region, extra);
     }
+  };
+
+  // Refined triangles first, so the unrefined ones find their vertices on shared edges. Their
+  // new vertices' attributes are computed in parallel, each triangle's in the order its rebuild
+  // asks for them; numbering (deduplicating) and connecting them stays one pass in triangle
+  // order, so the output is the one a serial rebuild makes, for any thread count.
+  std::vector<std::vector<NewVertex>> created(nt);
+  parallelFor(nt, ctx.options.threads, [&](size_t t) {
+    if (!needs[t]) return;
+    std::vector<NewVertex>& list = created[t];
+    refinedPieces(
+        t, [&](const auto& compute, float) { list.push_back(compute()); return 0u; },
+        [](uint32_t, float) { return 0u; },
+        [](const std::vector<Corner>& poly, int, uint32_t, const auto& extra) {
+          for (size_t i = 0; i < poly.size(); ++i) extra(poly[i], poly[(i + 1) % poly.size()]);  // as triangulate does
+        });
+  }, 16);
+  for (size_t t = 0; t < nt; ++t) {
+    if (!needs[t]) continue;
+    size_t used = 0;
+    refinedPieces(
+        t, [&](const auto&, float mergeUV) { return addVertex(created[t][used++], UINT32_MAX, mergeUV); }, keepVertex,
+        triangulate);
+    created[t] = {};
+  }
+  for (size_t t = 0; t < nt; ++t) {
+    if (needs[t]) continue;
+    const TriangleFrame g = frameOf(t);
+    const uint32_t* v = g.v;
+    // Most triangles: unchanged, and no refined neighbour put points on their edges.
+    bool plain = true;
+    for (int k = 0; k < 3 && plain; ++k) plain = edgePoints.find(edgeKey(v[k], v[(k + 1) % 3])) == edgePoints.end();
+    if (plain) {
+      const uint32_t a = keepVertex(v[0], kSameUV), b = keepVertex(v[1], kSameUV), c = keepVertex(v[2], kSameUV);
+      if (a != b && b != c && a != c) {
+        next.indices.insert(next.indices.end(), {a, b, c});
+        next.group.push_back(out.group[t]);
+        nextRegion.push_back(triangleRegion[t]);
+      }
+      continue;
+    }
+    // Unchanged, but the edge points of refined neighbours are inserted (linear UVs, so its
+    // texture does not change).
+    const float pieceMergeUV = mergeUVOf(t);
+    std::vector<Corner> poly;
+    for (int k = 0; k < 3; ++k) poly.push_back({keepVertex(v[k], kSameUV), k, 0.0});
+    auto extra = [&](const Corner& a, const Corner&) {
+      int k = a.edge;
+      return extraFor(g, k, 0.0, 1.0, [&](double s) {
+        glm::dvec2 uv = glm::dvec2(out.uvs[v[k]]) * (1 - s) + glm::dvec2(out.uvs[v[(k + 1) % 3]]) * s;
+        float d = float(out.matchDistance[v[k]] * (1 - s) + out.matchDistance[v[(k + 1) % 3]] * s);
+        // The refined neighbour (built first) already has a vertex here on the exact map; when
+        // this triangle's linear UV agrees with it as closely as pieces must to merge, the two
+        // sides share it instead of leaving a crack in the UV map.
+        return addVertex({glm::vec3(g.pointOnEdge(k, s)), glm::vec3(g.normalOnEdge(k, s)), glm::vec2(uv), d}, UINT32_MAX,
+                         pieceMergeUV);
+      });
+    };
+    triangulate(poly, out.group[t], triangleRegion[t], extra);
   }
   next.stats.verticesAddedBySeams += next.positions.size() - out.positions.size();
   next.stats.trianglesAddedBySeams += next.indices.size() / 3 - nt;
