@@ -5,13 +5,11 @@
 // triangle against the original's UV at their closest points (restricted to the triangle's own
 // region, so no sample pulls across a seam). Each vertex's own closest-point UV enters as one
 // more sample, which keeps the system well posed; vertices lying on the original stay fixed.
-// Vertices are already split per region, so the system decouples per region; one conjugate
-// gradient solve over all of them is the same thing.
+// Vertices are already split per region, so the system falls apart into independent connected
+// components, each solved on its own (side by side on the threads).
 #include <algorithm>
-#include <atomic>
 #include <cmath>
 #include <limits>
-#include <thread>
 
 #include "transfer_internal.h"
 
@@ -36,171 +34,84 @@ struct Sparse {
   std::unique_ptr<double[]> val;
 };
 
-// A barrier for a fixed team of threads. It spins briefly, then yields: the machine may be
-// shared, and a waiting thread must not hold a core another one needs.
-class SpinBarrier {
- public:
-  explicit SpinBarrier(unsigned count) : count_(count) {}
-  void wait() {
-    const unsigned generation = generation_.load(std::memory_order_acquire);
-    if (arrived_.fetch_add(1, std::memory_order_acq_rel) + 1 == count_) {
-      arrived_.store(0, std::memory_order_relaxed);
-      generation_.fetch_add(1, std::memory_order_acq_rel);
-      return;
-    }
-    for (int spin = 0; generation_.load(std::memory_order_acquire) == generation; ++spin)
-      if (spin > 2000) std::this_thread::yield();
-  }
-
- private:
-  const unsigned count_;
-  std::atomic<unsigned> arrived_{0}, generation_{0};
-};
-
-// Jacobi-preconditioned conjugate gradient on an SPD system, for the u and the v right-hand
-// side at once: one pass over the matrix serves both. The rows are split between the threads in
-// fixed blocks, and every dot product is the sum of per-block partial sums taken in block order,
-// so the result is the same for any thread count. Each component stops on its own (squared
-// residual below 1e-24 of its right-hand side's, or a breakdown), as one solve per component
-// would.
-void solveCG(const Sparse& A, const std::vector<double>& diag, const std::vector<double>* const b[2],
-             std::vector<double>* const x[2], unsigned threads) {
-  constexpr size_t kBlock = 1024;
-  const size_t n = diag.size();
-  if (n == 0) return;
-  const size_t blocks = (n + kBlock - 1) / kBlock;
-  // Small systems on one thread: the barriers would cost more than the rows.
-  const unsigned team = n < 4 * kBlock ? 1u : unsigned(std::min<size_t>(std::max(1u, threads), blocks));
-  // Written first by the thread owning their rows (fresh memory is expensive when one thread
-  // touches it all; see uninitializedArray).
-  std::unique_ptr<double[]> r[2], z[2], p[2], q[2];
+// One connected component of the normal equations: rows [begin, end), whose columns all lie in
+// that range. Jacobi-preconditioned conjugate gradient for the u and the v right-hand side at
+// once (one pass over the matrix serves both); each stops on its own (squared residual below
+// 1e-24 of its right-hand side's, or a breakdown). Serial: the components are independent and
+// are solved side by side, each on one thread, so the result does not depend on the thread
+// count. (One solve over all rows split between threads, with barriers, scaled 1.0-1.2x on two
+// cores here: it shares every vector between the threads each iteration.)
+void solveComponent(const Sparse& A, const std::vector<double>& diag, const std::vector<double>* const b[2],
+                    std::vector<double>* const x[2], size_t begin, size_t end) {
+  const size_t m = end - begin;
+  std::vector<double> scratch(8 * m);
+  double* r[2] = {&scratch[0], &scratch[m]};
+  double* z[2] = {&scratch[2 * m], &scratch[3 * m]};
+  double* p[2] = {&scratch[4 * m], &scratch[5 * m]};
+  double* q[2] = {&scratch[6 * m], &scratch[7 * m]};
+  double tolerance[2], rzOld[2], rrNow[2];
+  bool running[2];
+  // r = b - A x, z = r / diag, p = z.
   for (int c = 0; c < 2; ++c) {
-    r[c] = uninitializedArray<double>(n);
-    z[c] = uninitializedArray<double>(n);
-    p[c] = uninitializedArray<double>(n);
-    q[c] = uninitializedArray<double>(n);
+    const std::vector<double>& bc = *b[c];
+    const std::vector<double>& xc = *x[c];
+    double bb = 0, rz = 0, rr = 0;
+    for (size_t i = 0; i < m; ++i) {
+      const size_t row = begin + i;
+      double ax = 0;
+      for (uint32_t e = A.start[row]; e < A.start[row + 1]; ++e) ax += A.val[e] * xc[A.col[e]];
+      const double ri = bc[row] - ax, zi = ri / diag[row];
+      r[c][i] = ri;
+      z[c][i] = zi;
+      p[c][i] = zi;
+      bb += bc[row] * bc[row];
+      rz += ri * zi;
+      rr += ri * ri;
+    }
+    tolerance[c] = 1e-24 * (bb == 0 ? 1.0 : bb);
+    rzOld[c] = rz;
+    rrNow[c] = rr;
+    running[c] = true;
   }
-  // Per block and component: p.q, r.z, r.r and b.b (separate arrays: one phase's sums are still
-  // being read while the next phase's are written).
-  std::vector<double> pq(2 * blocks), rz(2 * blocks), rr(2 * blocks), bb(2 * blocks);
-  auto total = [&](const std::vector<double>& part, int c) {
-    double s = 0;
-    for (size_t k = 0; k < blocks; ++k) s += part[2 * k + size_t(c)];
-    return s;
-  };
-  auto rowsOf = [&](size_t block) { return std::make_pair(block * kBlock, std::min(n, (block + 1) * kBlock)); };
-  SpinBarrier barrier(team);
-
-  auto run = [&](unsigned self) {
-    const size_t firstBlock = blocks * self / team, lastBlock = blocks * (self + 1) / team;
-    // r = b - A x, z = r / diag, p = z.
-    for (size_t k = firstBlock; k < lastBlock; ++k) {
-      const auto [begin, end] = rowsOf(k);
-      for (int c = 0; c < 2; ++c) {
-        const std::vector<double>& bc = *b[c];
-        const std::vector<double>& xc = *x[c];
-        double sbb = 0, srz = 0, srr = 0;
-        for (size_t i = begin; i < end; ++i) {
-          double ax = 0;
-          for (uint32_t e = A.start[i]; e < A.start[i + 1]; ++e) ax += A.val[e] * xc[A.col[e]];
-          const double ri = bc[i] - ax, zi = ri / diag[i];
-          r[c][i] = ri;
-          z[c][i] = zi;
-          p[c][i] = zi;
-          sbb += bc[i] * bc[i];
-          srz += ri * zi;
-          srr += ri * ri;
-        }
-        bb[2 * k + size_t(c)] = sbb;
-        rz[2 * k + size_t(c)] = srz;
-        rr[2 * k + size_t(c)] = srr;
+  for (int it = 0; it < 500; ++it) {
+    for (int c = 0; c < 2; ++c) running[c] = running[c] && !(rrNow[c] <= tolerance[c]);
+    if (!running[0] && !running[1]) break;
+    // q = A p (both components in one pass over the matrix), p.q.
+    double pq[2] = {0, 0};
+    for (size_t i = 0; i < m; ++i) {
+      const size_t row = begin + i;
+      double s0 = 0, s1 = 0;
+      for (uint32_t e = A.start[row]; e < A.start[row + 1]; ++e) {
+        const double v = A.val[e];
+        const size_t j = A.col[e] - begin;
+        s0 += v * p[0][j];
+        s1 += v * p[1][j];
       }
+      q[0][i] = s0;
+      q[1][i] = s1;
+      pq[0] += p[0][i] * s0;
+      pq[1] += p[1][i] * s1;
     }
-    barrier.wait();
-    // Every thread takes the same decisions from the same sums.
-    double tolerance[2], rzOld[2], rrNow[2];
-    bool running[2];
     for (int c = 0; c < 2; ++c) {
-      const double bnorm = total(bb, c);
-      tolerance[c] = 1e-24 * (bnorm == 0 ? 1.0 : bnorm);
-      rzOld[c] = total(rz, c);
-      rrNow[c] = total(rr, c);
-      running[c] = true;
+      if (!running[c]) continue;
+      if (!(pq[c] > 0)) { running[c] = false; continue; }  // breakdown: x stays as it is
+      const double alpha = rzOld[c] / pq[c];
+      // x += alpha p, r -= alpha q, z = r / diag; then p = z + beta p.
+      std::vector<double>& xc = *x[c];
+      double rz = 0, rr = 0;
+      for (size_t i = 0; i < m; ++i) {
+        xc[begin + i] += alpha * p[c][i];
+        r[c][i] -= alpha * q[c][i];
+        z[c][i] = r[c][i] / diag[begin + i];
+        rz += r[c][i] * z[c][i];
+        rr += r[c][i] * r[c][i];
+      }
+      const double beta = rz / rzOld[c];
+      rzOld[c] = rz;
+      rrNow[c] = rr;
+      for (size_t i = 0; i < m; ++i) p[c][i] = z[c][i] + beta * p[c][i];
     }
-    for (int it = 0; it < 500; ++it) {
-      bool active[2];
-      for (int c = 0; c < 2; ++c) active[c] = running[c] = running[c] && !(rrNow[c] <= tolerance[c]);
-      if (!active[0] && !active[1]) break;
-      // q = A p (both components in one pass over the matrix), p.q.
-      for (size_t k = firstBlock; k < lastBlock; ++k) {
-        const auto [begin, end] = rowsOf(k);
-        double spq[2] = {0, 0};
-        for (size_t i = begin; i < end; ++i) {
-          double s0 = 0, s1 = 0;
-          for (uint32_t e = A.start[i]; e < A.start[i + 1]; ++e) {
-            const double v = A.val[e];
-            const uint32_t j = A.col[e];
-            s0 += v * p[0][j];
-            s1 += v * p[1][j];
-          }
-          q[0][i] = s0;
-          q[1][i] = s1;
-          spq[0] += p[0][i] * s0;
-          spq[1] += p[1][i] * s1;
-        }
-        pq[2 * k] = spq[0];
-        pq[2 * k + 1] = spq[1];
-      }
-      barrier.wait();
-      double alpha[2] = {0, 0};
-      for (int c = 0; c < 2; ++c) {
-        if (!active[c]) continue;
-        const double d = total(pq, c);
-        if (!(d > 0)) active[c] = running[c] = false;  // breakdown: x stays as it is
-        else alpha[c] = rzOld[c] / d;
-      }
-      // x += alpha p, r -= alpha q, z = r / diag; r.z and r.r. (A stopped component's vectors
-      // are left alone: its p and q are computed above but never used.)
-      for (size_t k = firstBlock; k < lastBlock; ++k) {
-        const auto [begin, end] = rowsOf(k);
-        for (int c = 0; c < 2; ++c) {
-          if (!active[c]) continue;
-          std::vector<double>& xc = *x[c];
-          double srz = 0, srr = 0;
-          for (size_t i = begin; i < end; ++i) {
-            xc[i] += alpha[c] * p[c][i];
-            r[c][i] -= alpha[c] * q[c][i];
-            z[c][i] = r[c][i] / diag[i];
-            srz += r[c][i] * z[c][i];
-            srr += r[c][i] * r[c][i];
-          }
-          rz[2 * k + size_t(c)] = srz;
-          rr[2 * k + size_t(c)] = srr;
-        }
-      }
-      barrier.wait();
-      double beta[2] = {0, 0};
-      for (int c = 0; c < 2; ++c) {
-        if (!active[c]) continue;
-        const double rzNew = total(rz, c);
-        beta[c] = rzNew / rzOld[c];
-        rzOld[c] = rzNew;
-        rrNow[c] = total(rr, c);
-      }
-      // p = z + beta p.
-      for (size_t k = firstBlock; k < lastBlock; ++k) {
-        const auto [begin, end] = rowsOf(k);
-        for (int c = 0; c < 2; ++c)
-          if (active[c])
-            for (size_t i = begin; i < end; ++i) p[c][i] = z[c][i] + beta[c] * p[c][i];
-      }
-      barrier.wait();
-    }
-  };
-  std::vector<std::thread> helpers;
-  for (unsigned k = 1; k < team; ++k) helpers.emplace_back(run, k);
-  run(0);
-  for (std::thread& t : helpers) t.join();
+  }
 }
 
 }  // namespace
@@ -250,6 +161,47 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
     if (!exact) unknown[v] = int64_t(nu++);
   }
   if (nu == 0) return;
+  // The system falls apart into connected components (unknowns linked through triangles: the
+  // vertices are split per region, and exact vertices cut it further), each solved on its own.
+  // Unknowns are renumbered component by component (components by their first vertex, vertices
+  // in order inside), so component k is the rows componentStart[k] .. componentStart[k + 1].
+  std::vector<uint32_t> componentStart;
+  {
+    std::vector<uint32_t> parent(nu);
+    for (size_t i = 0; i < nu; ++i) parent[i] = uint32_t(i);
+    auto root = [&](uint32_t a) {
+      while (parent[a] != a) a = parent[a] = parent[parent[a]];
+      return a;
+    };
+    for (size_t t = 0; t < nt; ++t) {
+      int64_t first = -1;
+      for (int i = 0; i < 3; ++i) {
+        const int64_t u = unknown[out.indices[3 * t + size_t(i)]];
+        if (u < 0) continue;
+        if (first < 0) { first = u; continue; }
+        const uint32_t a = root(uint32_t(first)), b = root(uint32_t(u));
+        if (a != b) parent[std::max(a, b)] = std::min(a, b);  // a set's root is its first unknown
+      }
+    }
+    std::vector<uint32_t> slot(nu, 0);  // per root: its component's next free row
+    for (size_t i = 0; i < nu; ++i) slot[root(uint32_t(i))]++;
+    uint32_t next = 0;
+    for (size_t i = 0; i < nu; ++i)
+      if (parent[i] == i) {
+        componentStart.push_back(next);
+        const uint32_t size = slot[i];
+        slot[i] = next;
+        next += size;
+      }
+    componentStart.push_back(next);
+    for (size_t v = 0; v < nv; ++v)
+      if (unknown[v] >= 0) unknown[v] = int64_t(slot[root(uint32_t(unknown[v]))]++);
+  }
+  // Largest components first, so the threads run out of work together.
+  std::vector<uint32_t> byCost(componentStart.size() - 1);
+  for (uint32_t k = 0; k < byCost.size(); ++k) byCost[k] = k;
+  auto sizeOf = [&](uint32_t k) { return componentStart[k + 1] - componentStart[k]; };
+  std::stable_sort(byCost.begin(), byCost.end(), [&](uint32_t a, uint32_t b) { return sizeOf(a) > sizeOf(b); });
   const std::vector<glm::vec2> pointUVs = out.uvs;
 
   // The normal equations' sparsity does not change between reweightings, so it is built once:
@@ -361,7 +313,9 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
       if (unknown[v] >= 0) { xu[unknown[v]] = out.uvs[v].x; xv[unknown[v]] = out.uvs[v].y; }
     const std::vector<double>* const rhs[2] = {&bu, &bv};
     std::vector<double>* const solution[2] = {&xu, &xv};
-    solveCG(A, diagonal, rhs, solution, threadCount(ctx.options.threads));
+    parallelFor(byCost.size(), ctx.options.threads, [&](size_t k) {
+      solveComponent(A, diagonal, rhs, solution, componentStart[byCost[k]], componentStart[byCost[k] + 1]);
+    }, 1);
     for (size_t v = 0; v < nv; ++v)
       if (unknown[v] >= 0 && std::isfinite(xu[unknown[v]]) && std::isfinite(xv[unknown[v]]))
         out.uvs[v] = glm::vec2(float(xu[unknown[v]]), float(xv[unknown[v]]));

@@ -205,12 +205,49 @@ TEST_CASE("transfer is identical for one and two threads") {
   CHECK(a.positions == b.positions);
 }
 
-TEST_CASE("transfer: the L2 fit's solver gives the same UVs on 1, 2 and 3 threads for a large system") {
-  // 91 x 91 remesh vertices floating off the surface: over 8,000 unknowns, enough that the
-  // conjugate gradient splits its rows between threads (it stays on one below 4,096).
-  SourceSurface s = patch(60);
-  TargetMesh t = remeshPatch(s, 60, 90, 11);
-  for (auto& p : t.positions) p.z += 0.004f * std::sin(37 * p.x) * std::cos(23 * p.y);
+// The height field cut into blocks x blocks UV charts, packed into an atlas: chart (bx, by)
+// maps its square to the middle 80% of atlas cell (bx, by). Each chart has its own vertices,
+// so the charts meet along seams (same positions, different UVs).
+SourceSurface chartedPatch(int blocks, int perBlock) {
+  SourceSurface s;
+  const int n = blocks * perBlock;
+  for (int by = 0; by < blocks; ++by)
+    for (int bx = 0; bx < blocks; ++bx) {
+      const uint32_t base = uint32_t(s.positions.size());
+      for (int j = 0; j <= perBlock; ++j)
+        for (int i = 0; i <= perBlock; ++i) {
+          double x = double(bx * perBlock + i) / n, y = double(by * perBlock + j) / n;
+          s.positions.push_back(glm::vec3(float(x), float(y), float(height(x, y))));
+          s.uvs.push_back(glm::vec2(float((bx + 0.1 + 0.8 * i / perBlock) / blocks),
+                                    float((by + 0.1 + 0.8 * j / perBlock) / blocks)));
+        }
+      for (int j = 0; j < perBlock; ++j)
+        for (int i = 0; i < perBlock; ++i) {
+          uint32_t a = base + uint32_t(j * (perBlock + 1) + i), b = a + 1, c = a + uint32_t(perBlock) + 1, d = c + 1;
+          s.indices.insert(s.indices.end(), {a, b, d, a, d, c});
+        }
+    }
+  return s;
+}
+
+TEST_CASE("transfer: the L2 fit gives the same UVs on 1, 2 and 3 threads when its system falls into many parts") {
+  // 91 x 91 remesh vertices floating off a surface of 6 x 6 UV charts: the seams split the
+  // system into dozens of components (solved side by side), over 8,000 unknowns in all.
+  constexpr int kBlocks = 6;
+  SourceSurface s = chartedPatch(kBlocks, 10);
+  TargetMesh t;
+  const int m = 90;
+  for (int j = 0; j <= m; ++j)
+    for (int i = 0; i <= m; ++i) {
+      double x = double(i) / m, y = double(j) / m;
+      t.positions.push_back(glm::vec3(float(x), float(y),
+                                      float(height(x, y) + 0.004 * std::sin(37 * x) * std::cos(23 * y))));
+    }
+  for (int j = 0; j < m; ++j)
+    for (int i = 0; i < m; ++i) {
+      uint32_t a = uint32_t(j * (m + 1) + i), b = a + 1, c = a + uint32_t(m) + 1, d = c + 1;
+      t.indices.insert(t.indices.end(), {a, b, c, b, d, c});
+    }
   TransferResult r[3], point;
   for (int k = 0; k < 3; ++k) {
     TransferOptions o;
@@ -218,6 +255,7 @@ TEST_CASE("transfer: the L2 fit's solver gives the same UVs on 1, 2 and 3 thread
     REQUIRE(transferUVs(s, t, o, r[k]).ok());
   }
   REQUIRE(r[0].uvs.size() > 8000);
+  CHECK(r[0].stats.verticesAddedBySeams > 500);  // the seams were cut
   CHECK(r[1].uvs == r[0].uvs);
   CHECK(r[2].uvs == r[0].uvs);
   CHECK(r[1].indices == r[0].indices);
@@ -229,4 +267,23 @@ TEST_CASE("transfer: the L2 fit's solver gives the same UVs on 1, 2 and 3 thread
   size_t moved = 0;
   for (size_t i = 0; i < point.uvs.size(); ++i) moved += point.uvs[i] != r[0].uvs[i];
   CHECK(moved > point.uvs.size() / 10);
+  // Each component kept to its own chart: all corners of an output triangle lie in one chart's
+  // atlas cell, at about the UV their position has in that chart (the remesh floats up to 0.004 off
+  // a sloped surface, which moves closest points by a few thousandths).
+  size_t mixed = 0, far = 0;
+  for (size_t tri = 0; tri < r[0].indices.size() / 3; ++tri) {
+    const uint32_t* v = &r[0].indices[3 * tri];
+    const glm::ivec2 cell(glm::floor(glm::dvec2(r[0].uvs[v[0]]) * double(kBlocks)));
+    for (int k = 0; k < 3; ++k) {
+      const glm::dvec2 uv(r[0].uvs[v[k]]);
+      const glm::dvec2 inCell = uv * double(kBlocks) - glm::dvec2(cell);
+      // (A margin of 0.01 cell for extrapolation at the surface's border; the gap between two
+      // charts is 0.2 cell.)
+      mixed += !(inCell.x >= 0.09 && inCell.x <= 0.91 && inCell.y >= 0.09 && inCell.y <= 0.91);
+      const glm::dvec2 local = glm::clamp(glm::dvec2(r[0].positions[v[k]]) * double(kBlocks) - glm::dvec2(cell), 0.0, 1.0);
+      far += glm::length(uv - (glm::dvec2(cell) + 0.1 + 0.8 * local) / double(kBlocks)) > 5e-3;
+    }
+  }
+  CHECK(mixed == 0);
+  CHECK(far == 0);
 }
