@@ -8,7 +8,6 @@
 // remesh's own triangle).
 #include <algorithm>
 #include <array>
-#include <functional>
 #include <cmath>
 #include <cstring>
 #include <unordered_map>
@@ -428,20 +427,25 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
   // edge) triangulated without T-junctions: the strict corners are fanned, then every
   // boundary edge that carries extra points is fanned from its opposite vertex.
   struct Corner { uint32_t vertex; int edge; double s; };
-  auto triangulate = [&](const std::vector<Corner>& poly, int group, uint32_t region,
-                         const std::function<std::vector<std::pair<double, uint32_t>>(const Corner&, const Corner&)>& extra) {
-    std::vector<std::array<uint32_t, 3>> tris;
+  // extra(a, b, points) gives the points (parameter, vertex) to insert between boundary points
+  // a and b. Serial (it appends to the output), so its buffers are reused from call to call.
+  using EdgePoints = std::vector<std::pair<double, uint32_t>>;
+  std::vector<std::array<uint32_t, 3>> tris;
+  std::vector<uint32_t> chain;
+  EdgePoints points;
+  auto triangulate = [&](const std::vector<Corner>& poly, int group, uint32_t region, const auto& extra) {
+    tris.clear();
     for (size_t k = 1; k + 1 < poly.size(); ++k) tris.push_back({poly[0].vertex, poly[k].vertex, poly[k + 1].vertex});
     for (size_t i = 0; i < poly.size(); ++i) {
       const Corner &a = poly[i], &b = poly[(i + 1) % poly.size()];
-      auto points = extra(a, b);
+      extra(a, b, points);
       if (points.empty()) continue;
       for (size_t k = 0; k < tris.size(); ++k) {
         auto& tr = tris[k];
         for (int j = 0; j < 3; ++j) {
           if (tr[j] != a.vertex || tr[(j + 1) % 3] != b.vertex) continue;
           uint32_t w = tr[(j + 2) % 3];
-          std::vector<uint32_t> chain{a.vertex};
+          chain.assign(1, a.vertex);
           for (auto& [s, id] : points) chain.push_back(id);
           chain.push_back(b.vertex);
           tris.erase(tris.begin() + long(k));
@@ -487,19 +491,18 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
     }
     return g;
   };
-  // The points neighbours put on edge k strictly between local parameters s0 and s1: make(s)
-  // turns each into a vertex, called in the edge's canonical order; returned from s0 to s1.
-  auto extraFor = [&](const TriangleFrame& g, int k, double s0, double s1, const std::function<uint32_t(double)>& make) {
-    std::vector<std::pair<double, uint32_t>> pts;
+  // The points neighbours put on edge k strictly between local parameters s0 and s1, into pts:
+  // make(s) turns each into a vertex, called in the edge's canonical order; ordered from s0 to s1.
+  auto extraFor = [&](const TriangleFrame& g, int k, double s0, double s1, const auto& make, EdgePoints& pts) {
+    pts.clear();
     auto it = edgePoints.find(edgeKey(g.v[k], g.v[(k + 1) % 3]));
-    if (it == edgePoints.end()) return pts;
+    if (it == edgePoints.end()) return;
     for (double sc : it->second) {
       double s = g.local(k, sc);  // canonical -> local
       if (s > std::min(s0, s1) + 1e-7 && s < std::max(s0, s1) - 1e-7) pts.push_back({s, make(s)});
     }
     std::sort(pts.begin(), pts.end());
     if (s1 < s0) std::reverse(pts.begin(), pts.end());
-    return pts;
   };
 
   // Refined triangle t's pieces as polygons of output vertices, through three callbacks:
@@ -512,6 +515,7 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
     const float pieceMergeUV = mergeUVOf(t);
     const glm::dvec3 n = triangleNormal(g.P[0], g.P[1], g.P[2]);
     const glm::dvec3 e1 = glm::normalize(g.P[1] - g.P[0]), e2 = glm::cross(n, e1);
+    std::vector<Corner> poly;
     for (const Piece& piece : pieces[t]) {
       const uint32_t f = piece.face;
       const uint32_t region = f == UINT32_MAX ? triangleRegion[t] : regionOf[f];
@@ -531,7 +535,7 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
           return NewVertex{glm::vec3(x), glm::vec3(nrm), glm::vec2(uv), d};
         }, pieceMergeUV);
       };
-      std::vector<Corner> poly;
+      poly.clear();
       for (const PiecePoint& p : piece.pts) {
         const int edge = p.edge;
         const double s = p.s;
@@ -543,13 +547,12 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
         else id = vertexAt(g.P[0] + e1 * p.q.x + e2 * p.q.y);
         poly.push_back({id, edge, s});
       }
-      auto extra = [&](const Corner& a, const Corner& b) {
-        std::vector<std::pair<double, uint32_t>> none;
+      auto extra = [&](const Corner& a, const Corner& b, EdgePoints& pts) {
         // Both ends on one triangle edge: the neighbour's points between them belong here.
         int k;
         double sa, sb;
-        if (!commonEdge(a.edge, a.s, b.edge, b.s, k, sa, sb)) return none;
-        return extraFor(g, k, sa, sb, [&](double s) { return vertexAt(g.pointOnEdge(k, s)); });
+        if (!commonEdge(a.edge, a.s, b.edge, b.s, k, sa, sb)) { pts.clear(); return; }
+        extraFor(g, k, sa, sb, [&](double s) { return vertexAt(g.pointOnEdge(k, s)); }, pts);
       };
       polygon(poly, group, region, extra);
     }
@@ -567,7 +570,8 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
         t, [&](const auto& compute, float) { list.push_back(compute()); return 0u; },
         [](uint32_t, float) { return 0u; },
         [](const std::vector<Corner>& poly, int, uint32_t, const auto& extra) {
-          for (size_t i = 0; i < poly.size(); ++i) extra(poly[i], poly[(i + 1) % poly.size()]);  // as triangulate does
+          EdgePoints pts;
+          for (size_t i = 0; i < poly.size(); ++i) extra(poly[i], poly[(i + 1) % poly.size()], pts);  // as triangulate does
         });
   }, 16);
   for (size_t t = 0; t < nt; ++t) {
@@ -599,9 +603,9 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
     const float pieceMergeUV = mergeUVOf(t);
     std::vector<Corner> poly;
     for (int k = 0; k < 3; ++k) poly.push_back({keepVertex(v[k], kSameUV), k, 0.0});
-    auto extra = [&](const Corner& a, const Corner&) {
+    auto extra = [&](const Corner& a, const Corner&, EdgePoints& pts) {
       int k = a.edge;
-      return extraFor(g, k, 0.0, 1.0, [&](double s) {
+      extraFor(g, k, 0.0, 1.0, [&](double s) {
         glm::dvec2 uv = glm::dvec2(out.uvs[v[k]]) * (1 - s) + glm::dvec2(out.uvs[v[(k + 1) % 3]]) * s;
         float d = float(out.matchDistance[v[k]] * (1 - s) + out.matchDistance[v[(k + 1) % 3]] * s);
         // The refined neighbour (built first) already has a vertex here on the exact map; when
@@ -609,7 +613,7 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
         // sides share it instead of leaving a crack in the UV map.
         return addVertex({glm::vec3(g.pointOnEdge(k, s)), glm::vec3(g.normalOnEdge(k, s)), glm::vec2(uv), d}, UINT32_MAX,
                          pieceMergeUV);
-      });
+      }, pts);
     };
     triangulate(poly, out.group[t], triangleRegion[t], extra);
   }
