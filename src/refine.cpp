@@ -426,30 +426,35 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
   // A polygon (boundary points with their output vertices; each point may lie on a triangle
   // edge) triangulated without T-junctions: the strict corners are fanned, then every
   // boundary edge that carries extra points is fanned from its opposite vertex.
-  struct Corner { uint32_t vertex; int edge; double s; };
   // extra(a, b, points) gives the points (parameter, vertex) to insert between boundary points
-  // a and b. Serial (it appends to the output), so its buffers are reused from call to call.
+  // a and b. The triangles go to one block of the output, whose buffers are reused.
+  struct Corner { uint32_t vertex; int edge; double s; };
   using EdgePoints = std::vector<std::pair<double, uint32_t>>;
-  std::vector<std::array<uint32_t, 3>> tris;
-  std::vector<uint32_t> chain;
-  EdgePoints points;
-  auto triangulate = [&](const std::vector<Corner>& poly, int group, uint32_t region, const auto& extra) {
+  struct OutputBlock {
+    std::vector<uint32_t> indices, region;
+    std::vector<int> group;
+    std::vector<std::array<uint32_t, 3>> tris;
+    std::vector<uint32_t> chain;
+    EdgePoints points;
+  };
+  auto triangulate = [](OutputBlock& o, const std::vector<Corner>& poly, int group, uint32_t region, const auto& extra) {
+    auto& tris = o.tris;
     tris.clear();
     for (size_t k = 1; k + 1 < poly.size(); ++k) tris.push_back({poly[0].vertex, poly[k].vertex, poly[k + 1].vertex});
     for (size_t i = 0; i < poly.size(); ++i) {
       const Corner &a = poly[i], &b = poly[(i + 1) % poly.size()];
-      extra(a, b, points);
-      if (points.empty()) continue;
+      extra(a, b, o.points);
+      if (o.points.empty()) continue;
       for (size_t k = 0; k < tris.size(); ++k) {
         auto& tr = tris[k];
         for (int j = 0; j < 3; ++j) {
           if (tr[j] != a.vertex || tr[(j + 1) % 3] != b.vertex) continue;
           uint32_t w = tr[(j + 2) % 3];
-          chain.assign(1, a.vertex);
-          for (auto& [s, id] : points) chain.push_back(id);
-          chain.push_back(b.vertex);
+          o.chain.assign(1, a.vertex);
+          for (auto& [s, id] : o.points) o.chain.push_back(id);
+          o.chain.push_back(b.vertex);
           tris.erase(tris.begin() + long(k));
-          for (size_t c = 0; c + 1 < chain.size(); ++c) tris.push_back({w, chain[c], chain[c + 1]});
+          for (size_t c = 0; c + 1 < o.chain.size(); ++c) tris.push_back({w, o.chain[c], o.chain[c + 1]});
           k = tris.size();
           break;
         }
@@ -457,9 +462,9 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
     }
     for (auto& tr : tris) {
       if (tr[0] == tr[1] || tr[1] == tr[2] || tr[0] == tr[2]) continue;
-      next.indices.insert(next.indices.end(), tr.begin(), tr.end());
-      next.group.push_back(group);
-      nextRegion.push_back(region);
+      o.indices.insert(o.indices.end(), tr.begin(), tr.end());
+      o.group.push_back(group);
+      o.region.push_back(region);
     }
   };
 
@@ -558,64 +563,126 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
     }
   };
 
-  // Refined triangles first, so the unrefined ones find their vertices on shared edges. Their
-  // new vertices' attributes are computed in parallel, each triangle's in the order its rebuild
-  // asks for them; numbering (deduplicating) and connecting them stays one pass in triangle
-  // order, so the output is the one a serial rebuild makes, for any thread count.
-  std::vector<std::vector<NewVertex>> created(nt);
-  parallelFor(nt, ctx.options.threads, [&](size_t t) {
-    if (!needs[t]) return;
-    std::vector<NewVertex>& list = created[t];
-    refinedPieces(
-        t, [&](const auto& compute, float) { list.push_back(compute()); return 0u; },
-        [](uint32_t, float) { return 0u; },
-        [](const std::vector<Corner>& poly, int, uint32_t, const auto& extra) {
-          EdgePoints pts;
-          for (size_t i = 0; i < poly.size(); ++i) extra(poly[i], poly[(i + 1) % poly.size()], pts);  // as triangulate does
-        });
-  }, 16);
-  for (size_t t = 0; t < nt; ++t) {
-    if (!needs[t]) continue;
-    size_t used = 0;
-    refinedPieces(
-        t, [&](const auto&, float mergeUV) { return addVertex(created[t][used++], UINT32_MAX, mergeUV); }, keepVertex,
-        triangulate);
-    created[t] = {};
-  }
-  for (size_t t = 0; t < nt; ++t) {
-    if (needs[t]) continue;
+  // Unrefined triangle t through the same callbacks: its corners kept, and the points refined
+  // neighbours put on its edges inserted (on its own linear UVs, so its texture does not change).
+  auto unrefinedTriangle = [&](size_t t, const auto& vertex, const auto& keep, const auto& polygon) {
     const TriangleFrame g = frameOf(t);
     const uint32_t* v = g.v;
-    // Most triangles: unchanged, and no refined neighbour put points on their edges.
-    bool plain = true;
+    bool plain = true;  // most triangles: no refined neighbour put points on their edges
     for (int k = 0; k < 3 && plain; ++k) plain = edgePoints.find(edgeKey(v[k], v[(k + 1) % 3])) == edgePoints.end();
-    if (plain) {
-      const uint32_t a = keepVertex(v[0], kSameUV), b = keepVertex(v[1], kSameUV), c = keepVertex(v[2], kSameUV);
-      if (a != b && b != c && a != c) {
-        next.indices.insert(next.indices.end(), {a, b, c});
-        next.group.push_back(out.group[t]);
-        nextRegion.push_back(triangleRegion[t]);
-      }
-      continue;
-    }
-    // Unchanged, but the edge points of refined neighbours are inserted (linear UVs, so its
-    // texture does not change).
-    const float pieceMergeUV = mergeUVOf(t);
     std::vector<Corner> poly;
-    for (int k = 0; k < 3; ++k) poly.push_back({keepVertex(v[k], kSameUV), k, 0.0});
+    for (int k = 0; k < 3; ++k) poly.push_back({keep(v[k], kSameUV), k, 0.0});
+    if (plain) {
+      polygon(poly, out.group[t], triangleRegion[t], [](const Corner&, const Corner&, EdgePoints& pts) { pts.clear(); });
+      return;
+    }
+    const float pieceMergeUV = mergeUVOf(t);
     auto extra = [&](const Corner& a, const Corner&, EdgePoints& pts) {
-      int k = a.edge;
+      const int k = a.edge;
       extraFor(g, k, 0.0, 1.0, [&](double s) {
-        glm::dvec2 uv = glm::dvec2(out.uvs[v[k]]) * (1 - s) + glm::dvec2(out.uvs[v[(k + 1) % 3]]) * s;
-        float d = float(out.matchDistance[v[k]] * (1 - s) + out.matchDistance[v[(k + 1) % 3]] * s);
         // The refined neighbour (built first) already has a vertex here on the exact map; when
         // this triangle's linear UV agrees with it as closely as pieces must to merge, the two
         // sides share it instead of leaving a crack in the UV map.
-        return addVertex({glm::vec3(g.pointOnEdge(k, s)), glm::vec3(g.normalOnEdge(k, s)), glm::vec2(uv), d}, UINT32_MAX,
-                         pieceMergeUV);
+        return vertex([&] {
+          const glm::dvec2 uv = glm::dvec2(out.uvs[v[k]]) * (1 - s) + glm::dvec2(out.uvs[v[(k + 1) % 3]]) * s;
+          const float d = float(out.matchDistance[v[k]] * (1 - s) + out.matchDistance[v[(k + 1) % 3]] * s);
+          return NewVertex{glm::vec3(g.pointOnEdge(k, s)), glm::vec3(g.normalOnEdge(k, s)), glm::vec2(uv), d};
+        }, pieceMergeUV);
       }, pts);
     };
-    triangulate(poly, out.group[t], triangleRegion[t], extra);
+    polygon(poly, out.group[t], triangleRegion[t], extra);
+  };
+  auto rebuildTriangle = [&](size_t t, const auto& vertex, const auto& keep, const auto& polygon) {
+    if (needs[t]) refinedPieces(t, vertex, keep, polygon);
+    else unrefinedTriangle(t, vertex, keep, polygon);
+  };
+
+  // The rebuild in three passes over the triangles in output order (refined ones first, so the
+  // unrefined ones find their vertices on shared edges), in blocks:
+  //   a. in parallel, each triangle's requests to the vertex table, in the order it makes them:
+  //      a vertex to keep, or a new one with its attributes (the costly part: face maps and
+  //      closest points);
+  //   b. on one thread, in order, the requests become vertex ids (deduplicated by position and
+  //      UV, numbered in order of first request): the only step that needs the global order;
+  //   c. in parallel, each triangle again with those ids, making its triangles.
+  // A triangle's calls depend on its geometry only, never on the ids, so pass c repeats the
+  // calls of pass a, and the output is the one a serial rebuild makes, for any thread count.
+  std::vector<uint32_t> order;
+  order.reserve(nt);
+  for (size_t t = 0; t < nt; ++t)
+    if (needs[t]) order.push_back(uint32_t(t));
+  for (size_t t = 0; t < nt; ++t)
+    if (!needs[t]) order.push_back(uint32_t(t));
+  // A request: a kept vertex (kKept | its id) or a new one (its index in the block's `created`),
+  // and the UV tolerance it merges within; pass b replaces `ref` by the vertex id.
+  struct Request {
+    uint32_t ref;
+    float mergeUV;
+  };
+  constexpr uint32_t kKept = 0x80000000u;
+  struct Block {
+    std::vector<Request> requests;
+    std::vector<NewVertex> created;
+    OutputBlock output;
+  };
+  // Blocks of 16 refined triangles (each is many pieces) or 512 others, so the threads share
+  // the costly ones.
+  std::vector<size_t> blockStart;
+  const size_t refinedCount = size_t(std::count(needs.begin(), needs.end(), 1));
+  for (size_t i = 0; i < refinedCount; i += 16) blockStart.push_back(i);
+  for (size_t i = refinedCount; i < nt; i += 512) blockStart.push_back(i);
+  blockStart.push_back(nt);
+  std::vector<Block> blocks(blockStart.size() - 1);
+  auto trianglesOf = [&](size_t b) { return std::make_pair(blockStart[b], blockStart[b + 1]); };
+  parallelFor(blocks.size(), ctx.options.threads, [&](size_t b) {
+    Block& block = blocks[b];
+    EdgePoints pts;
+    const auto [first, last] = trianglesOf(b);
+    for (size_t i = first; i < last; ++i)
+      rebuildTriangle(
+          order[i],
+          [&](const auto& compute, float mergeUV) {
+            block.requests.push_back({uint32_t(block.created.size()), mergeUV});
+            block.created.push_back(compute());
+            return 0u;
+          },
+          [&](uint32_t v, float mergeUV) {
+            block.requests.push_back({kKept | v, mergeUV});
+            return 0u;
+          },
+          [&](const std::vector<Corner>& poly, int, uint32_t, const auto& extra) {
+            for (size_t k = 0; k < poly.size(); ++k) extra(poly[k], poly[(k + 1) % poly.size()], pts);  // as triangulate does
+          });
+  }, 1);
+  for (Block& block : blocks) {
+    for (Request& r : block.requests)
+      r.ref = (r.ref & kKept) ? keepVertex(r.ref & ~kKept, r.mergeUV) : addVertex(block.created[r.ref], UINT32_MAX, r.mergeUV);
+  }
+  parallelFor(blocks.size(), ctx.options.threads, [&](size_t b) {
+    Block& block = blocks[b];
+    block.created = {};
+    size_t used = 0;
+    auto nextId = [&] { return block.requests[used++].ref; };
+    const auto [first, last] = trianglesOf(b);
+    for (size_t i = first; i < last; ++i)
+      rebuildTriangle(
+          order[i], [&](const auto&, float) { return nextId(); }, [&](uint32_t, float) { return nextId(); },
+          [&](const std::vector<Corner>& poly, int group, uint32_t region, const auto& extra) {
+            triangulate(block.output, poly, group, region, extra);
+          });
+    block.requests = {};
+  }, 1);
+  size_t outputTriangles = 0;
+  for (const Block& block : blocks) outputTriangles += block.output.group.size();
+  next.indices.reserve(3 * outputTriangles);
+  next.group.reserve(outputTriangles);
+  nextRegion.reserve(outputTriangles);
+  for (Block& block : blocks) {
+    const OutputBlock& o = block.output;
+    next.indices.insert(next.indices.end(), o.indices.begin(), o.indices.end());
+    next.group.insert(next.group.end(), o.group.begin(), o.group.end());
+    nextRegion.insert(nextRegion.end(), o.region.begin(), o.region.end());
+    block.output = {};
   }
   next.stats.verticesAddedBySeams += next.positions.size() - out.positions.size();
   next.stats.trianglesAddedBySeams += next.indices.size() / 3 - nt;
