@@ -355,6 +355,26 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
   for (const auto& b : blockCrossings) crossings.insert(crossings.end(), b.begin(), b.end());
   blockCrossings = {};
 
+  // Corner k of the triangle at indices[t]: the face seen along the previous edge before it,
+  // and along edge k after it.
+  auto facesAtCorner = [&](size_t t, int k) {
+    const uint32_t a = target.indices[t + size_t(k)];
+    const uint32_t e = triEdges[t + size_t(k)], ePrev = triEdges[t + size_t(k + 2) % 3];
+    const bool forward = edges.lo[e] == a, prevForward = edges.hi[ePrev] == a;  // previous edge runs (k-1) -> k
+    uint32_t before = prevForward ? edgeEnds[ePrev].second : edgeEnds[ePrev].first;
+    uint32_t after = forward ? edgeEnds[e].first : edgeEnds[e].second;
+    if (before == UINT32_MAX || after == UINT32_MAX) {
+      const uint32_t own = ctx.vertexMatches[a].valid() ? ctx.vertexMatches[a].triangle : UINT32_MAX;
+      if (before == UINT32_MAX) before = own;
+      if (after == UINT32_MAX) after = own;
+    }
+    return std::make_pair(before, after);
+  };
+  // Whether a corner keeps its own UV on the piece after it (else a copy on the piece's map).
+  auto keepsOwnUV = [&](uint32_t corner, uint32_t face, const glm::dvec3& p) {
+    const Match& own = ctx.vertexMatches[corner];
+    return face == UINT32_MAX || !own.valid() || continuous(face, own.triangle, p);
+  };
   OutputBuilder builder(ctx, out);
   struct LoopPoint {
     glm::dvec3 p, n;
@@ -372,8 +392,7 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
       // The corner's own UV, unless the piece lies across a seam from the corner's own match
       // (the corner sits on the seam): then a copy on the piece's face map.
       uint32_t face = afterSide ? lp.after : lp.before;
-      const Match& own = ctx.vertexMatches[lp.corner];
-      if (face == UINT32_MAX || !own.valid() || continuous(face, own.triangle, lp.p)) {
+      if (keepsOwnUV(lp.corner, face, lp.p)) {
         glm::dvec2 uv = vertexUV(ctx, lp.corner);
         return builder.add({0, lp.corner, 0}, lp.p, lp.n, lp.corner, &uv, vertexDistance(ctx, lp.corner), false);
       }
@@ -383,6 +402,9 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
     uint32_t face = afterSide ? lp.after : lp.before;
     return builder.add({1, lp.crossingId, side}, lp.p, lp.n, UINT32_MAX, nullptr, -1.0f, true, face);
   };
+  // Output vertices are numbered in creation order, so a triangle's corners are always looked up
+  // in one fixed order, last corner first (the order earlier versions got from GCC's argument
+  // evaluation; spelled out, the output no longer depends on the compiler).
   auto emit = [&](uint32_t a, uint32_t b, uint32_t c, uint32_t face) {
     out.indices.push_back(a);
     out.indices.push_back(b);
@@ -392,8 +414,39 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
     triangleRegion.push_back(region);
   };
 
+  // Most triangles cross no seam and keep their corners' own UVs. Found in parallel (the tests
+  // evaluate face maps), so the serial loop below only numbers their corners.
+  std::vector<char> plainTriangle(target.indices.size() / 3, 0);
+  parallelFor(plainTriangle.size(), ctx.options.threads, [&](size_t tri) {
+    const size_t t = 3 * tri;
+    for (int k = 0; k < 3; ++k) {
+      const uint32_t e = triEdges[t + size_t(k)];
+      if (crossingStart[e + 1] != crossingStart[e]) return;
+    }
+    for (int k = 0; k < 3; ++k) {
+      const uint32_t a = target.indices[t + size_t(k)];
+      const glm::dvec3 pa(target.positions[a]);
+      const auto [before, after] = facesAtCorner(t, k);
+      if (before != UINT32_MAX && after != UINT32_MAX && !continuous(before, after, pa)) return;  // cut at the corner
+      if (!keepsOwnUV(a, after, pa)) return;
+    }
+    plainTriangle[tri] = 1;
+  });
+
   for (size_t t = 0; t + 2 < target.indices.size(); t += 3) {
     const uint32_t* v = &target.indices[t];
+    if (plainTriangle[t / 3]) {
+      uint32_t id[3];
+      for (int k = 2; k >= 0; --k) {  // last corner first, as everywhere below
+        const uint32_t a = v[k];
+        const glm::dvec2 uv = vertexUV(ctx, a);
+        id[k] = builder.add({0, a, 0}, glm::dvec3(target.positions[a]),
+                            withNormals ? glm::dvec3(target.normals[a]) : glm::dvec3(0.0), a, &uv,
+                            vertexDistance(ctx, a), false);
+      }
+      emit(id[0], id[1], id[2], facesAtCorner(t, 0).second);
+      continue;
+    }
     loop.clear();
     cuts.clear();
     for (int k = 0; k < 3; ++k) {
@@ -401,18 +454,9 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
       glm::dvec3 pa(target.positions[a]), pb(target.positions[b]);
       glm::dvec3 na = withNormals ? glm::dvec3(target.normals[a]) : glm::dvec3(0.0);
       glm::dvec3 nb = withNormals ? glm::dvec3(target.normals[b]) : glm::dvec3(0.0);
-      // Corner k: the face seen along the previous edge before it, along edge k after it.
-      uint32_t e = triEdges[t + k];
+      const uint32_t e = triEdges[t + k];
       const bool forward = edges.lo[e] == a;
-      uint32_t ePrev = triEdges[t + (k + 2) % 3];
-      const bool prevForward = edges.hi[ePrev] == a;  // previous edge runs (k-1) -> k
-      uint32_t before = prevForward ? edgeEnds[ePrev].second : edgeEnds[ePrev].first;
-      uint32_t after = forward ? edgeEnds[e].first : edgeEnds[e].second;
-      if (before == UINT32_MAX || after == UINT32_MAX) {
-        uint32_t own = ctx.vertexMatches[a].valid() ? ctx.vertexMatches[a].triangle : UINT32_MAX;
-        if (before == UINT32_MAX) before = own;
-        if (after == UINT32_MAX) after = own;
-      }
+      const auto [before, after] = facesAtCorner(t, k);
       if (before != UINT32_MAX && after != UINT32_MAX && !continuous(before, after, pa)) cuts.push_back(loop.size());
       loop.push_back({pa, na, a, 0, before, after, 0, 0, (1u << k) | (1u << ((k + 2) % 3))});
       const Crossing* list = crossings.data() + crossingStart[e];
@@ -432,7 +476,8 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
     }
 
     if (cuts.empty()) {
-      emit(vertexFor(loop[0], true), vertexFor(loop[1], true), vertexFor(loop[2], true), loop[0].after);
+      const uint32_t c2 = vertexFor(loop[2], true), c1 = vertexFor(loop[1], true), c0 = vertexFor(loop[0], true);
+      emit(c0, c1, c2, loop[0].after);
       continue;
     }
     if (cuts.size() == 2) {
@@ -448,7 +493,8 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
         for (size_t k = 1; k + 1 < poly.size(); ++k) {
           const LoopPoint &p0 = loop[poly[0]], &p1 = loop[poly[k]], &p2 = loop[poly[k + 1]];
           if (p0.edgeMask & p1.edgeMask & p2.edgeMask) continue;  // collinear on one edge
-          emit(vertexFor(p0, true), vertexFor(p1, poly[k] != to), vertexFor(p2, poly[k + 1] != to), face);
+          const uint32_t c2 = vertexFor(p2, poly[k + 1] != to), c1 = vertexFor(p1, poly[k] != to), c0 = vertexFor(p0, true);
+          emit(c0, c1, c2, face);
         }
       }
       continue;
@@ -469,7 +515,8 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
       uint32_t face = p1.after;
       uint32_t c = builder.add({2, uint64_t(t / 3) * 64 + (run % cuts.size()), 0}, centre, centreNormal,
                                UINT32_MAX, nullptr, -1.0f, true, face);
-      emit(c, vertexFor(p1, true), vertexFor(p2, false), face);
+      const uint32_t c2 = vertexFor(p2, false), c1 = vertexFor(p1, true);
+      emit(c, c1, c2, face);
     }
   }
   builder.resolvePending();
