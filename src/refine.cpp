@@ -563,19 +563,22 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
     }
   };
 
-  // Unrefined triangle t through the same callbacks: its corners kept, and the points refined
-  // neighbours put on its edges inserted (on its own linear UVs, so its texture does not change).
+  // Most triangles are unchanged: not refined, and no refined neighbour put points on their edges.
+  auto unchanged = [&](size_t t) {
+    if (needs[t]) return false;
+    const uint32_t* v = &out.indices[3 * t];
+    for (int k = 0; k < 3; ++k)
+      if (edgePoints.find(edgeKey(v[k], v[(k + 1) % 3])) != edgePoints.end()) return false;
+    return true;
+  };
+  // Other unrefined triangle t through the same callbacks: its corners kept, and the points
+  // refined neighbours put on its edges inserted (on its own linear UVs, so its texture does not
+  // change).
   auto unrefinedTriangle = [&](size_t t, const auto& vertex, const auto& keep, const auto& polygon) {
     const TriangleFrame g = frameOf(t);
     const uint32_t* v = g.v;
-    bool plain = true;  // most triangles: no refined neighbour put points on their edges
-    for (int k = 0; k < 3 && plain; ++k) plain = edgePoints.find(edgeKey(v[k], v[(k + 1) % 3])) == edgePoints.end();
     std::vector<Corner> poly;
     for (int k = 0; k < 3; ++k) poly.push_back({keep(v[k], kSameUV), k, 0.0});
-    if (plain) {
-      polygon(poly, out.group[t], triangleRegion[t], [](const Corner&, const Corner&, EdgePoints& pts) { pts.clear(); });
-      return;
-    }
     const float pieceMergeUV = mergeUVOf(t);
     auto extra = [&](const Corner& a, const Corner&, EdgePoints& pts) {
       const int k = a.edge;
@@ -613,13 +616,15 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
     if (needs[t]) order.push_back(uint32_t(t));
   for (size_t t = 0; t < nt; ++t)
     if (!needs[t]) order.push_back(uint32_t(t));
-  // A request: a kept vertex (kKept | its id) or a new one (its index in the block's `created`),
-  // and the UV tolerance it merges within; pass b replaces `ref` by the vertex id.
+  // A request: a kept vertex (kKept | its id), a new one (its index in the block's `created`),
+  // or all three corners of an unchanged triangle (kUnchanged | the triangle), with the UV
+  // tolerance it merges within; pass b replaces `ref` by the vertex id (unchanged triangles find
+  // their corners' ids in `copied`). Ids and counts stay below 2^30.
   struct Request {
     uint32_t ref;
     float mergeUV;
   };
-  constexpr uint32_t kKept = 0x80000000u;
+  constexpr uint32_t kKept = 0x80000000u, kUnchanged = 0x40000000u;
   struct Block {
     std::vector<Request> requests;
     std::vector<NewVertex> created;
@@ -638,7 +643,11 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
     Block& block = blocks[b];
     EdgePoints pts;
     const auto [first, last] = trianglesOf(b);
-    for (size_t i = first; i < last; ++i)
+    for (size_t i = first; i < last; ++i) {
+      if (unchanged(order[i])) {
+        block.requests.push_back({kUnchanged | order[i], kSameUV});
+        continue;
+      }
       rebuildTriangle(
           order[i],
           [&](const auto& compute, float mergeUV) {
@@ -653,23 +662,43 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
           [&](const std::vector<Corner>& poly, int, uint32_t, const auto& extra) {
             for (size_t k = 0; k < poly.size(); ++k) extra(poly[k], poly[(k + 1) % poly.size()], pts);  // as triangulate does
           });
+    }
   }, 1);
   for (Block& block : blocks) {
-    for (Request& r : block.requests)
-      r.ref = (r.ref & kKept) ? keepVertex(r.ref & ~kKept, r.mergeUV) : addVertex(block.created[r.ref], UINT32_MAX, r.mergeUV);
+    for (Request& r : block.requests) {
+      if (r.ref & kUnchanged) {
+        const uint32_t* v = &out.indices[3 * size_t(r.ref & ~kUnchanged)];
+        for (int k = 0; k < 3; ++k) keepVertex(v[k], r.mergeUV);
+      } else {
+        r.ref = (r.ref & kKept) ? keepVertex(r.ref & ~kKept, r.mergeUV) : addVertex(block.created[r.ref], UINT32_MAX, r.mergeUV);
+      }
+    }
+    block.created = {};  // copied into the output: freed at once, so pass c's output reuses it
   }
   parallelFor(blocks.size(), ctx.options.threads, [&](size_t b) {
     Block& block = blocks[b];
-    block.created = {};
     size_t used = 0;
     auto nextId = [&] { return block.requests[used++].ref; };
     const auto [first, last] = trianglesOf(b);
-    for (size_t i = first; i < last; ++i)
+    for (size_t i = first; i < last; ++i) {
+      const uint32_t t = order[i];
+      if (!needs[t] && block.requests[used].ref == (kUnchanged | t)) {  // (unrefined ones always made a request)
+        ++used;
+        const uint32_t* v = &out.indices[3 * size_t(t)];
+        const uint32_t a = copied[v[0]], b = copied[v[1]], c = copied[v[2]];
+        if (a != b && b != c && a != c) {
+          block.output.indices.insert(block.output.indices.end(), {a, b, c});
+          block.output.group.push_back(out.group[t]);
+          block.output.region.push_back(triangleRegion[t]);
+        }
+        continue;
+      }
       rebuildTriangle(
-          order[i], [&](const auto&, float) { return nextId(); }, [&](uint32_t, float) { return nextId(); },
+          t, [&](const auto&, float) { return nextId(); }, [&](uint32_t, float) { return nextId(); },
           [&](const std::vector<Corner>& poly, int group, uint32_t region, const auto& extra) {
             triangulate(block.output, poly, group, region, extra);
           });
+    }
     block.requests = {};
   }, 1);
   size_t outputTriangles = 0;
