@@ -41,14 +41,14 @@ struct Sparse {
 // are solved side by side, each on one thread, so the result does not depend on the thread
 // count. (One solve over all rows split between threads, with barriers, scaled 1.0-1.2x on two
 // cores here: it shares every vector between the threads each iteration.)
+// work: room for 8 * (end - begin) doubles.
 void solveComponent(const Sparse& A, const std::vector<double>& diag, const std::vector<double>* const b[2],
-                    std::vector<double>* const x[2], size_t begin, size_t end) {
+                    std::vector<double>* const x[2], size_t begin, size_t end, double* work) {
   const size_t m = end - begin;
-  std::vector<double> scratch(8 * m);
-  double* r[2] = {&scratch[0], &scratch[m]};
-  double* z[2] = {&scratch[2 * m], &scratch[3 * m]};
-  double* p[2] = {&scratch[4 * m], &scratch[5 * m]};
-  double* q[2] = {&scratch[6 * m], &scratch[7 * m]};
+  double* r[2] = {work, work + m};
+  double* z[2] = {work + 2 * m, work + 3 * m};
+  double* p[2] = {work + 4 * m, work + 5 * m};
+  double* q[2] = {work + 6 * m, work + 7 * m};
   double tolerance[2], rzOld[2], rrNow[2];
   bool running[2];
   // r = b - A x, z = r / diag, p = z.
@@ -267,6 +267,9 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
   for (size_t v = 0; v < nv; ++v)
     if (unknown[v] >= 0) rowVertex[size_t(unknown[v])] = uint32_t(v);
   std::vector<double> bu(nu), bv(nu), diagonal(nu);
+  // The solver's vectors, component k's at 8 * componentStart[k]: allocated once for the four
+  // solves (fresh memory costs page faults, which threads take in turn, not side by side).
+  const auto solverWork = uninitializedArray<double>(8 * nu);
   for (int iteration = 0; iteration < 4; ++iteration) {
     parallelFor(nu, ctx.options.threads, [&](size_t r) {
       std::fill(&A.val[0] + A.start[r], &A.val[0] + A.start[r + 1], 0.0);
@@ -314,7 +317,8 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
     const std::vector<double>* const rhs[2] = {&bu, &bv};
     std::vector<double>* const solution[2] = {&xu, &xv};
     parallelFor(byCost.size(), ctx.options.threads, [&](size_t k) {
-      solveComponent(A, diagonal, rhs, solution, componentStart[byCost[k]], componentStart[byCost[k] + 1]);
+      const uint32_t first = componentStart[byCost[k]], last = componentStart[byCost[k] + 1];
+      solveComponent(A, diagonal, rhs, solution, first, last, &solverWork[8 * size_t(first)]);
     }, 1);
     for (size_t v = 0; v < nv; ++v)
       if (unknown[v] >= 0 && std::isfinite(xu[unknown[v]]) && std::isfinite(xv[unknown[v]]))

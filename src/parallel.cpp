@@ -21,8 +21,10 @@ void parallelFor(size_t n, int threads, const std::function<void(size_t)>& body,
     for (size_t i = 0; i < n; ++i) body(i);
     return;
   }
-  // Dynamic chunks balance uneven query costs; the result per index is unaffected.
-  const size_t chunk = std::max<size_t>(minChunk, n / (t * 16));
+  // Dynamic chunks balance uneven query costs; the result per index is unaffected. Bodies that
+  // are blocks of work (minChunk 1) are taken one at a time: a chunk of the costliest blocks
+  // (callers may order them costliest first) would leave the other threads idle at the end.
+  const size_t chunk = minChunk == 1 ? 1 : std::max<size_t>(minChunk, n / (t * 16));
   std::atomic<size_t> next{0};
   auto worker = [&] {
     for (;;) {

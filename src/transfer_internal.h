@@ -18,7 +18,8 @@ namespace detail {
 // Runs body(i) for i in [0, n) on `threads` threads (0 = hardware). Each index is processed
 // exactly once, independently, so results never depend on the thread count.
 // minChunk: the fewest indices a thread takes at a time (and below 4 chunks' worth everything
-// runs on the calling thread); 1 for bodies that are each a block of work.
+// runs on the calling thread); 1 for bodies that are each a block of work, which are then taken
+// one at a time.
 void parallelFor(size_t n, int threads, const std::function<void(size_t)>& body, size_t minChunk = 64);
 
 // The thread count a `threads` option means: itself when positive, else all hardware threads
