@@ -719,7 +719,7 @@ int runCase(const Options& opt) {
   const fs::path outDir = fs::path(opt.tmp) / (name + "_out");
   fs::create_directories(outDir);
   const std::string outFloor = (outDir / "floor.glb").string(), outWrite = (outDir / "write.glb").string(),
-                    outConvert = (outDir / "convert.glb").string(), outCli = (outDir / "cli.glb").string();
+                    outConvert = (outDir / "convert.glb").string();
   progress("load / write / floor");
   {
     LoadedScene o, r;
@@ -782,19 +782,6 @@ int runCase(const Options& opt) {
   }
   std::fflush(stdout);
 
-  if (!opt.cli.empty()) {
-    progress("CLI process");
-    std::vector<double> wall;
-    long rss = 0;
-    for (int r = 0; r < std::max(1, std::min(reps, 3)); ++r) {
-      ProcessResult p = runProcess({opt.cli, scenePath, remeshPath, "-o", outCli, "-q"}, false, false);
-      if (p.status != 0) die(name + ": CLI exited with " + std::to_string(p.status));
-      wall.push_back(p.wall);
-      rss = std::max(rss, p.maxRssKb);
-    }
-    e.put("cliWall", median(wall));
-    e.put("cliRss", double(rss));
-  }
   e.put("childRss", double(peakRssKb()));
   std::fflush(stdout);
   return 0;
@@ -804,6 +791,24 @@ int runCase(const Options& opt) {
 // Parent: runs the cases, prints the tables.
 // ---------------------------------------------------------------------------------------------
 using Record = std::map<std::string, std::string>;
+
+// The CLI as its own process on one case, up to 3 times: median wall time, largest peak RSS.
+// Run from the top-level process, which stays small: a forked child's ru_maxrss counts the
+// pages of the process it was forked from (Linux keeps the high-water mark across exec), so
+// spawned from a case's child, which holds the generated surfaces and results, the CLI's figure
+// would be that child's size.
+std::pair<double, long> measureCli(const std::string& cli, const std::string& scene, const std::string& remesh,
+                                   const std::string& out, int reps) {
+  std::vector<double> wall;
+  long rss = 0;
+  for (int r = 0; r < std::max(1, std::min(reps, 3)); ++r) {
+    ProcessResult p = runProcess({cli, scene, remesh, "-o", out, "-q"}, false, false);
+    if (p.status != 0) return {std::nan(""), 0};
+    wall.push_back(p.wall);
+    rss = std::max(rss, p.maxRssKb);
+  }
+  return {median(wall), rss};
+}
 
 struct CaseRun {
   std::string name;
@@ -961,7 +966,7 @@ int runParent(const Options& opt) {
   for (const std::string& n : names) {
     std::fprintf(stderr, "uvp-perf: case %s (%.0f s so far)\n", n.c_str(), seconds(start, Clock::now()));
     std::vector<std::string> argv = {self, "--case", n, "--tmp", tmp, "--reps", std::to_string(opt.reps),
-                                     "--cases", opt.cases, "--cli", opt.cli.empty() ? "-" : opt.cli};
+                                     "--cases", opt.cases, "--cli", "-"};  // the CLI runs from here, below
     if (opt.quick) argv.push_back("--quick");
     ProcessResult p = runProcess(argv, true, false);
     CaseRun run;
@@ -971,6 +976,19 @@ int runParent(const Options& opt) {
     run.wall = p.wall;
     run.ok = p.status == 0;
     if (!run.ok) std::fprintf(stderr, "uvp-perf: case %s failed (exit %d)\n", n.c_str(), p.status);
+    if (run.ok && !opt.cli.empty()) {
+      std::fprintf(stderr, "  [%s] CLI process\n", n.c_str());
+      const bool generated = n.rfind("gen_", 0) == 0;  // the child left its generated inputs in tmp/<case>
+      const fs::path in = generated ? fs::path(tmp) / n : fs::path(opt.cases) / n;
+      const auto [wall, rss] = measureCli(opt.cli, (in / "scene.glb").string(), (in / "remesh.glb").string(),
+                                          (fs::path(tmp) / (n + "_out") / "cli.glb").string(), opt.reps);
+      if (std::isnan(wall)) {
+        std::fprintf(stderr, "uvp-perf: case %s: the CLI failed\n", n.c_str());
+        run.ok = false;
+      }
+      run.rec["cliWall"] = std::to_string(wall);
+      run.rec["cliRss"] = std::to_string(rss);
+    }
     runs.push_back(std::move(run));
     std::error_code ec;
     fs::remove_all(fs::path(tmp) / n, ec);  // generated inputs: can be large
