@@ -160,6 +160,9 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
                      std::vector<uint32_t>& triangleRegion) {
   const size_t nt = out.indices.size() / 3;
   if (nt == 0 || toleranceTexels <= 0) return;
+  // The rebuild's requests carry vertex and triangle ids with two flag bits (see Request below).
+  // Beyond 2^30 (tens of gigabytes of output) the triangles are left as they are.
+  if (nt >= (size_t(1) << 30) || out.positions.size() >= (size_t(1) << 30)) return;
   const SurfaceIndex& idx = ctx.index;
   const auto& regionOf = ctx.regions.ofTriangle;
   const bool withNormals = out.normals.size() == out.positions.size();
