@@ -167,27 +167,21 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
   // in order inside), so component k is the rows componentStart[k] .. componentStart[k + 1].
   std::vector<uint32_t> componentStart;
   {
-    std::vector<uint32_t> parent(nu);
-    for (size_t i = 0; i < nu; ++i) parent[i] = uint32_t(i);
-    auto root = [&](uint32_t a) {
-      while (parent[a] != a) a = parent[a] = parent[parent[a]];
-      return a;
-    };
+    UnionFind sets(nu);  // a set's root is its first unknown
     for (size_t t = 0; t < nt; ++t) {
       int64_t first = -1;
       for (int i = 0; i < 3; ++i) {
         const int64_t u = unknown[out.indices[3 * t + size_t(i)]];
         if (u < 0) continue;
-        if (first < 0) { first = u; continue; }
-        const uint32_t a = root(uint32_t(first)), b = root(uint32_t(u));
-        if (a != b) parent[std::max(a, b)] = std::min(a, b);  // a set's root is its first unknown
+        if (first < 0) first = u;
+        else sets.unite(uint32_t(first), uint32_t(u));
       }
     }
     std::vector<uint32_t> slot(nu, 0);  // per root: its component's next free row
-    for (size_t i = 0; i < nu; ++i) slot[root(uint32_t(i))]++;
+    for (size_t i = 0; i < nu; ++i) slot[sets.find(uint32_t(i))]++;
     uint32_t next = 0;
     for (size_t i = 0; i < nu; ++i)
-      if (parent[i] == i) {
+      if (sets.parent[i] == i) {
         componentStart.push_back(next);
         const uint32_t size = slot[i];
         slot[i] = next;
@@ -195,7 +189,7 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
       }
     componentStart.push_back(next);
     for (size_t v = 0; v < nv; ++v)
-      if (unknown[v] >= 0) unknown[v] = int64_t(slot[root(uint32_t(unknown[v]))]++);
+      if (unknown[v] >= 0) unknown[v] = int64_t(slot[sets.find(uint32_t(unknown[v]))]++);
   }
   // Largest components first, so the threads run out of work together.
   std::vector<uint32_t> byCost(componentStart.size() - 1);

@@ -440,14 +440,18 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
     std::vector<uint32_t> chain;
     EdgePoints points;
   };
-  auto triangulate = [](OutputBlock& o, const std::vector<Corner>& poly, int group, uint32_t region, const auto& extra) {
+  // The polygon's boundary edges in order, as triangulate asks for their extra points (pass a
+  // of the rebuild below asks in the same order).
+  auto forEachEdge = [](const std::vector<Corner>& poly, const auto& body) {
+    for (size_t i = 0; i < poly.size(); ++i) body(poly[i], poly[(i + 1) % poly.size()]);
+  };
+  auto triangulate = [&](OutputBlock& o, const std::vector<Corner>& poly, int group, uint32_t region, const auto& extra) {
     auto& tris = o.tris;
     tris.clear();
     for (size_t k = 1; k + 1 < poly.size(); ++k) tris.push_back({poly[0].vertex, poly[k].vertex, poly[k + 1].vertex});
-    for (size_t i = 0; i < poly.size(); ++i) {
-      const Corner &a = poly[i], &b = poly[(i + 1) % poly.size()];
+    forEachEdge(poly, [&](const Corner& a, const Corner& b) {
       extra(a, b, o.points);
-      if (o.points.empty()) continue;
+      if (o.points.empty()) return;
       for (size_t k = 0; k < tris.size(); ++k) {
         auto& tr = tris[k];
         for (int j = 0; j < 3; ++j) {
@@ -462,7 +466,7 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
           break;
         }
       }
-    }
+    });
     for (auto& tr : tris) {
       if (tr[0] == tr[1] || tr[1] == tr[2] || tr[0] == tr[2]) continue;
       o.indices.insert(o.indices.end(), tr.begin(), tr.end());
@@ -663,7 +667,7 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
             return 0u;
           },
           [&](const std::vector<Corner>& poly, int, uint32_t, const auto& extra) {
-            for (size_t k = 0; k < poly.size(); ++k) extra(poly[k], poly[(k + 1) % poly.size()], pts);  // as triangulate does
+            forEachEdge(poly, [&](const Corner& a, const Corner& b) { extra(a, b, pts); });
           });
     }
   }, 1);

@@ -6,7 +6,6 @@
 //   cut:   split remesh triangles along the original's seams so each piece lies in one region.
 #include <algorithm>
 #include <cmath>
-#include <numeric>
 #include <tuple>
 #include <unordered_map>
 
@@ -19,20 +18,6 @@ namespace detail {
 namespace {
 
 constexpr uint32_t kNoRegion = UINT32_MAX;
-
-struct UnionFind {
-  std::vector<uint32_t> parent;
-  explicit UnionFind(size_t n) : parent(n) { std::iota(parent.begin(), parent.end(), 0u); }
-  uint32_t find(uint32_t x) {
-    while (parent[x] != x) x = parent[x] = parent[parent[x]];
-    return x;
-  }
-  void unite(uint32_t a, uint32_t b) {
-    a = find(a);
-    b = find(b);
-    if (a != b) parent[std::max(a, b)] = std::min(a, b);
-  }
-};
 
 bool sameUV(const glm::vec2& a, const glm::vec2& b) {
   return std::abs(a.x - b.x) <= 1e-6f * (1 + std::abs(a.x)) && std::abs(a.y - b.y) <= 1e-6f * (1 + std::abs(a.y));
@@ -370,12 +355,21 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
     }
     return std::make_pair(before, after);
   };
+  // Whether the faces before and after a corner lie across a seam from each other.
+  auto cutAtCorner = [&](uint32_t before, uint32_t after, const glm::dvec3& p) {
+    return before != UINT32_MAX && after != UINT32_MAX && !continuous(before, after, p);
+  };
   // Whether a corner keeps its own UV on the piece after it (else a copy on the piece's map).
   auto keepsOwnUV = [&](uint32_t corner, uint32_t face, const glm::dvec3& p) {
     const Match& own = ctx.vertexMatches[corner];
     return face == UINT32_MAX || !own.valid() || continuous(face, own.triangle, p);
   };
   OutputBuilder builder(ctx, out);
+  // A remesh corner as an output vertex with its own UV.
+  auto ownCorner = [&](uint32_t corner, const glm::dvec3& p, const glm::dvec3& n) {
+    const glm::dvec2 uv = vertexUV(ctx, corner);
+    return builder.add({0, corner, 0}, p, n, corner, &uv, vertexDistance(ctx, corner), false);
+  };
   struct LoopPoint {
     glm::dvec3 p, n;
     uint32_t corner;             // target vertex, or UINT32_MAX for a crossing
@@ -392,10 +386,7 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
       // The corner's own UV, unless the piece lies across a seam from the corner's own match
       // (the corner sits on the seam): then a copy on the piece's face map.
       uint32_t face = afterSide ? lp.after : lp.before;
-      if (keepsOwnUV(lp.corner, face, lp.p)) {
-        glm::dvec2 uv = vertexUV(ctx, lp.corner);
-        return builder.add({0, lp.corner, 0}, lp.p, lp.n, lp.corner, &uv, vertexDistance(ctx, lp.corner), false);
-      }
+      if (keepsOwnUV(lp.corner, face, lp.p)) return ownCorner(lp.corner, lp.p, lp.n);
       return builder.add({3, lp.corner, face}, lp.p, lp.n, lp.corner, nullptr, -1.0f, true, face);
     }
     uint8_t side = afterSide ? lp.sideAfter : lp.sideBefore;
@@ -427,8 +418,7 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
       const uint32_t a = target.indices[t + size_t(k)];
       const glm::dvec3 pa(target.positions[a]);
       const auto [before, after] = facesAtCorner(t, k);
-      if (before != UINT32_MAX && after != UINT32_MAX && !continuous(before, after, pa)) return;  // cut at the corner
-      if (!keepsOwnUV(a, after, pa)) return;
+      if (cutAtCorner(before, after, pa) || !keepsOwnUV(a, after, pa)) return;
     }
     plainTriangle[tri] = 1;
   });
@@ -439,10 +429,7 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
       uint32_t id[3];
       for (int k = 2; k >= 0; --k) {  // last corner first, as everywhere below
         const uint32_t a = v[k];
-        const glm::dvec2 uv = vertexUV(ctx, a);
-        id[k] = builder.add({0, a, 0}, glm::dvec3(target.positions[a]),
-                            withNormals ? glm::dvec3(target.normals[a]) : glm::dvec3(0.0), a, &uv,
-                            vertexDistance(ctx, a), false);
+        id[k] = ownCorner(a, glm::dvec3(target.positions[a]), withNormals ? glm::dvec3(target.normals[a]) : glm::dvec3(0.0));
       }
       emit(id[0], id[1], id[2], facesAtCorner(t, 0).second);
       continue;
@@ -457,7 +444,7 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
       const uint32_t e = triEdges[t + k];
       const bool forward = edges.lo[e] == a;
       const auto [before, after] = facesAtCorner(t, k);
-      if (before != UINT32_MAX && after != UINT32_MAX && !continuous(before, after, pa)) cuts.push_back(loop.size());
+      if (cutAtCorner(before, after, pa)) cuts.push_back(loop.size());
       loop.push_back({pa, na, a, 0, before, after, 0, 0, (1u << k) | (1u << ((k + 2) % 3))});
       const Crossing* list = crossings.data() + crossingStart[e];
       const size_t listSize = crossingStart[e + 1] - crossingStart[e];
