@@ -18,14 +18,10 @@ namespace detail {
 
 namespace {
 
-// Interior and edge sample points (barycentric) with their weights.
-struct Sample { glm::dvec3 b; double w; };
-const Sample kSamples[] = {
-    {{1.0 / 3, 1.0 / 3, 1.0 / 3}, 1.0}, {{0.6, 0.2, 0.2}, 1.0}, {{0.2, 0.6, 0.2}, 1.0},
-    {{0.2, 0.2, 0.6}, 1.0},             {{0.5, 0.5, 0.0}, 0.5}, {{0.0, 0.5, 0.5}, 0.5},
-    {{0.5, 0.0, 0.5}, 0.5},
-};
-constexpr int kSampleCount = sizeof(kSamples) / sizeof(kSamples[0]);
+// The sample points are kTriangleSamples (shared with refinement); the interior ones weigh 1,
+// the edge midpoints (each shared by two triangles) 0.5.
+constexpr int kSampleCount = kTriangleSampleCount;
+const double kSampleWeight[kSampleCount] = {1.0, 1.0, 1.0, 1.0, 0.5, 0.5, 0.5};
 
 // Symmetric sparse matrix in CSR form.
 struct Sparse {
@@ -117,7 +113,7 @@ void solveComponent(const Sparse& A, const std::vector<double>& diag, const std:
 }  // namespace
 
 void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triangleRegion,
-                     TransferResult& out) {
+                     TransferResult& out, FitTargets* known) {
   const size_t nv = out.positions.size(), nt = out.indices.size() / 3;
   if (nv == 0 || nt == 0) return;
   const auto& regionOf = ctx.regions.ofTriangle;
@@ -131,25 +127,57 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
 
   // Targets at every sample, computed in parallel (each independent). Stored as float UVs (the
   // original's UVs are float: at 4096 texels the rounding is 1e-4 texel), NaN where a sample has
-  // none: 8 bytes a sample instead of 17, and this is the largest array of the transfer.
-  const auto target = uninitializedArray<glm::vec2>(nt * kSampleCount);
+  // none: 8 bytes a sample instead of 17, and this is the largest array of the transfer. Rows
+  // refinement already found (the same closest points: same triangles, same sample points) are
+  // used as they are; only their samples whose closest face lies in another region are searched
+  // again, within the region. The other triangles get fresh rows after them.
+  const bool reuse = known && known->rows && known->rowOf.size() == nt;
+  std::vector<uint32_t> rowOf(nt);
+  size_t knownRows = 0, freshRows = 0;
+  if (reuse)
+    for (uint32_t r : known->rowOf)
+      if (r != UINT32_MAX) knownRows = std::max<size_t>(knownRows, size_t(r) + 1);
+  for (size_t t = 0; t < nt; ++t)
+    rowOf[t] = reuse && known->rowOf[t] != UINT32_MAX ? known->rowOf[t] : uint32_t(knownRows + freshRows++);
+  std::unique_ptr<glm::vec2[]> knownTargets;
+  if (reuse) {
+    knownTargets = std::move(known->rows);
+    known->rowOf = {};
+  }
+  const auto freshTargets = uninitializedArray<glm::vec2>(freshRows * kSampleCount);
+  auto targetsOf = [&](size_t t) {
+    const size_t r = rowOf[t];
+    return r < knownRows ? &knownTargets[r * kSampleCount] : &freshTargets[(r - knownRows) * kSampleCount];
+  };
   parallelFor(nt, ctx.options.threads, [&](size_t t) {
-    std::fill(&target[t * kSampleCount], &target[t * kSampleCount] + kSampleCount,
-              glm::vec2(std::numeric_limits<float>::quiet_NaN()));
+    glm::vec2* target = targetsOf(t);
+    const bool fresh = rowOf[t] >= knownRows;
     const uint32_t* v = &out.indices[3 * t];
     glm::dvec3 P[3] = {glm::dvec3(out.positions[v[0]]), glm::dvec3(out.positions[v[1]]),
                        glm::dvec3(out.positions[v[2]])};
-    glm::dvec3 n = triangleNormal(P[0], P[1], P[2]);
     const uint32_t region = triangleRegion[t];
+    auto inRegion = [&](uint32_t tri) { return regionOf[tri] == region; };
+    if (!fresh) {
+      for (int s = 0; s < kSampleCount; ++s) {
+        if (!std::isinf(target[s].x)) continue;
+        const glm::dvec3& b = kTriangleSamples[s];
+        const Match m = ctx.matcher.matchIf(P[0] * b.x + P[1] * b.y + P[2] * b.z, inRegion);
+        target[s] = m.valid() ? glm::vec2(interpolateUV(ctx.source, m.triangle, m.barycentric))
+                              : glm::vec2(std::numeric_limits<float>::quiet_NaN());
+      }
+      return;
+    }
+    std::fill(target, target + kSampleCount, glm::vec2(std::numeric_limits<float>::quiet_NaN()));
+    glm::dvec3 n = triangleNormal(P[0], P[1], P[2]);
     if (region == UINT32_MAX) return;
     for (int s = 0; s < kSampleCount; ++s) {
-      glm::dvec3 p = P[0] * kSamples[s].b.x + P[1] * kSamples[s].b.y + P[2] * kSamples[s].b.z;
+      const glm::dvec3& b = kTriangleSamples[s];
+      glm::dvec3 p = P[0] * b.x + P[1] * b.y + P[2] * b.z;
       Match m = ctx.matcher.match(p, n);
       if (!m.valid()) continue;
-      if (regionOf[m.triangle] != region)
-        m = ctx.matcher.matchIf(p, [&](uint32_t tri) { return regionOf[tri] == region; });
+      if (regionOf[m.triangle] != region) m = ctx.matcher.matchIf(p, inRegion);
       if (!m.valid()) continue;
-      target[t * kSampleCount + s] = glm::vec2(interpolateUV(ctx.source, m.triangle, m.barycentric));
+      target[s] = glm::vec2(interpolateUV(ctx.source, m.triangle, m.barycentric));
     }
   });
 
@@ -274,18 +302,18 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
         const uint32_t* v = &out.indices[3 * t];
         double m[3] = {0.0, 0.0, 0.0};
         glm::dvec2 cornerRhs(0.0);
+        const glm::vec2* target = targetsOf(t);
         for (int s = 0; s < kSampleCount; ++s) {
-          const size_t k = t * kSampleCount + s;
-          if (std::isnan(target[k].x)) continue;  // no target
-          const glm::dvec3& b = kSamples[s].b;
+          if (std::isnan(target[s].x)) continue;  // no target
+          const glm::dvec3& b = kTriangleSamples[s];
           const double w[3] = {b.x, b.y, b.z};
           // Residual of the current UVs, in texels, sets this sample's weight.
           const glm::dvec2 uv = glm::dvec2(out.uvs[v[0]]) * w[0] + glm::dvec2(out.uvs[v[1]]) * w[1] + glm::dvec2(out.uvs[v[2]]) * w[2];
-          const glm::dvec2 goal(target[k]);
+          const glm::dvec2 goal(target[s]);
           const double residual = glm::length((uv - goal) * scale);
           const double sampleWeight = residual > 32.0 ? 0.0 : (residual <= 1.0 ? 1.0 : 1.0 / residual);
           if (sampleWeight == 0.0) continue;
-          const double weight = kSamples[s].w * sampleWeight;
+          const double weight = kSampleWeight[s] * sampleWeight;
           glm::dvec2 rhs = goal;
           for (int a = 0; a < 3; ++a)
             if (unknown[v[a]] < 0) rhs -= w[a] * glm::dvec2(out.uvs[v[a]]);

@@ -10,6 +10,7 @@
 #include <array>
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <unordered_map>
 
 #include "uvpreserve/closest_point.h"
@@ -20,8 +21,6 @@ namespace detail {
 
 namespace {
 
-const glm::dvec3 kProbe[7] = {{1.0 / 3, 1.0 / 3, 1.0 / 3}, {0.6, 0.2, 0.2}, {0.2, 0.6, 0.2}, {0.2, 0.2, 0.6},
-                              {0.5, 0.5, 0.0},             {0.0, 0.5, 0.5}, {0.5, 0.0, 0.5}};
 constexpr size_t kMaxPieces = 32;
 
 struct PositionKey {
@@ -157,7 +156,7 @@ bool splitPolygon(const Piece& in, const glm::dvec2& a, const glm::dvec2& d, dou
 }  // namespace
 
 void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferResult& out,
-                     std::vector<uint32_t>& triangleRegion) {
+                     std::vector<uint32_t>& triangleRegion, FitTargets* keepTargets) {
   const size_t nt = out.indices.size() / 3;
   if (nt == 0 || toleranceTexels <= 0) return;
   // The rebuild's requests carry vertex and triangle ids with two flag bits (see Request below).
@@ -194,23 +193,50 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
     return interpolateUV(ctx.source, f, b);
   };
 
-  // 1. Which triangles need it: the worst sampled error against the closest point.
-  std::vector<char> needs(nt, 0);
+  // 1. Which triangles need it: the worst sampled error against the closest point. The probes
+  //    are the fit's sample points, so on a triangle that passes them all, what the fit will
+  //    look up is known here: its targets are kept (keepTargets->rows, row t for triangle t;
+  //    `probed` says which rows are complete).
+  std::vector<char> needs(nt, 0), probed;
+  glm::vec2* keptRows = nullptr;
+  if (keepTargets) {
+    keepTargets->rows = uninitializedArray<glm::vec2>(nt * kTriangleSampleCount);
+    keepTargets->rowOf.clear();
+    keptRows = keepTargets->rows.get();
+    probed.assign(nt, 0);
+  }
   parallelFor(nt, ctx.options.threads, [&](size_t t) {
     const uint32_t* v = &out.indices[3 * t];
     glm::dvec3 P[3] = {glm::dvec3(out.positions[v[0]]), glm::dvec3(out.positions[v[1]]), glm::dvec3(out.positions[v[2]])};
     glm::dvec3 n = triangleNormal(P[0], P[1], P[2]);
     if (glm::dot(n, n) == 0) return;
-    for (const glm::dvec3& b : kProbe) {
+    const uint32_t region = triangleRegion[t];
+    for (int s = 0; s < kTriangleSampleCount; ++s) {
+      const glm::dvec3& b = kTriangleSamples[s];
       Match m = ctx.matcher.match(P[0] * b.x + P[1] * b.y + P[2] * b.z, n);
+      if (keptRows) {
+        // As the fit would store it (see FitTargets).
+        glm::vec2& kept = keptRows[t * kTriangleSampleCount + size_t(s)];
+        kept = glm::vec2(std::numeric_limits<float>::quiet_NaN());
+        if (m.valid() && region != UINT32_MAX)
+          kept = regionOf[m.triangle] == region ? glm::vec2(interpolateUV(ctx.source, m.triangle, m.barycentric))
+                                                : glm::vec2(std::numeric_limits<float>::infinity(), 0.0f);
+      }
       if (!m.valid()) continue;
       glm::dvec2 truth = interpolateUV(ctx.source, m.triangle, m.barycentric);
       glm::dvec2 uv = glm::dvec2(out.uvs[v[0]]) * b.x + glm::dvec2(out.uvs[v[1]]) * b.y + glm::dvec2(out.uvs[v[2]]) * b.z;
       int g = int(groupOfRegion[regionOf[m.triangle]]);
       if (glm::length((uv - truth) * texels(g)) > toleranceTexels) { needs[t] = 1; return; }
     }
+    if (keptRows) probed[t] = 1;
   });
-  if (std::find(needs.begin(), needs.end(), 1) == needs.end()) return;
+  if (std::find(needs.begin(), needs.end(), 1) == needs.end()) {
+    if (keepTargets) {  // every triangle stays as it is, in place
+      keepTargets->rowOf.resize(nt);
+      for (size_t t = 0; t < nt; ++t) keepTargets->rowOf[t] = probed[t] ? uint32_t(t) : UINT32_MAX;
+    }
+    return;
+  }
 
   // 2. Pieces of every such triangle, by an error-driven binary partition: a piece whose
   //    probes all agree (to the tolerance) with the affine map of the feature its centre lands
@@ -636,6 +662,7 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
     std::vector<Request> requests;
     std::vector<NewVertex> created;
     OutputBlock output;
+    std::vector<std::pair<uint32_t, uint32_t>> kept;  // (output triangle in the block, triangle) of unchanged ones
   };
   // Blocks of 16 refined triangles (each is many pieces) or 512 others, so the threads share
   // the costly ones.
@@ -694,6 +721,7 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
         const uint32_t* v = &out.indices[3 * size_t(t)];
         const uint32_t a = copied[v[0]], b = copied[v[1]], c = copied[v[2]];
         if (a != b && b != c && a != c) {
+          if (keepTargets && probed[t]) block.kept.push_back({uint32_t(block.output.group.size()), t});
           block.output.indices.insert(block.output.indices.end(), {a, b, c});
           block.output.group.push_back(out.group[t]);
           block.output.region.push_back(triangleRegion[t]);
@@ -713,8 +741,11 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
   next.indices.reserve(3 * outputTriangles);
   next.group.reserve(outputTriangles);
   nextRegion.reserve(outputTriangles);
+  // An unchanged triangle (same corners, same positions) has the fit's targets refinement found.
+  if (keepTargets) keepTargets->rowOf.assign(outputTriangles, UINT32_MAX);
   for (Block& block : blocks) {
     const OutputBlock& o = block.output;
+    for (const auto& [local, t] : block.kept) keepTargets->rowOf[next.group.size() + local] = t;
     next.indices.insert(next.indices.end(), o.indices.begin(), o.indices.end());
     next.group.insert(next.group.end(), o.group.begin(), o.group.end());
     nextRegion.insert(nextRegion.end(), o.region.begin(), o.region.end());

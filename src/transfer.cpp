@@ -152,6 +152,8 @@ Status transferUVs(const SourceSurface& source, const TargetMesh& target,
   // 2. Seams. The paper's method is the per-vertex baseline: it never splits.
   const Seams seams = paper ? Seams::Off : options.seams;
   std::vector<uint32_t> triangleRegion;
+  const bool fitL2 = !paper && options.fit == Fit::L2;
+  detail::FitTargets fitTargets;  // refinement's closest points, which the fit reuses
   if (seams == Seams::Off) {
     result.positions = target.positions;
     if (target.normals.size() == target.positions.size()) result.normals = target.normals;
@@ -190,11 +192,11 @@ Status transferUVs(const SourceSurface& source, const TargetMesh& target,
     detail::buildSplit(ctx, result, triangleRegion);
   } else {
     detail::buildCut(ctx, result, triangleRegion);
-    detail::refineByOverlay(ctx, options.refineTexels, result, triangleRegion);
+    detail::refineByOverlay(ctx, options.refineTexels, result, triangleRegion, fitL2 ? &fitTargets : nullptr);
   }
 
   // 3. Fit.
-  if (!paper && options.fit == Fit::L2) detail::fitLeastSquares(ctx, triangleRegion, result);
+  if (fitL2) detail::fitLeastSquares(ctx, triangleRegion, result, &fitTargets);
 
   // Seam cutting can leave zero-area slivers where a remesh vertex lies exactly on a seam; they
   // draw nothing and only confuse later tools.

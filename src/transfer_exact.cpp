@@ -10,6 +10,10 @@
 namespace uvp {
 namespace detail {
 
+const glm::dvec3 kTriangleSamples[kTriangleSampleCount] = {
+    {1.0 / 3, 1.0 / 3, 1.0 / 3}, {0.6, 0.2, 0.2}, {0.2, 0.6, 0.2}, {0.2, 0.2, 0.6},
+    {0.5, 0.5, 0.0},             {0.0, 0.5, 0.5}, {0.5, 0.0, 0.5}};
+
 glm::dvec2 interpolateUV(const SourceSurface& s, uint32_t triangle, const glm::dvec3& bary) {
   const uint32_t* t = &s.indices[3 * size_t(triangle)];
   return glm::dvec2(s.uvs[t[0]]) * bary.x + glm::dvec2(s.uvs[t[1]]) * bary.y +

@@ -165,15 +165,36 @@ struct SeamContext {
 void buildSplit(const SeamContext& ctx, TransferResult& result, std::vector<uint32_t>& triangleRegion);
 void buildCut(const SeamContext& ctx, TransferResult& result, std::vector<uint32_t>& triangleRegion);
 
+// Seven points of a triangle (barycentric): its centre, three points between the centre and
+// the corners, and its edge midpoints. Refinement probes a triangle's error there and the L2 fit
+// samples it there: on a triangle refinement leaves as it is, the fit's closest points are the
+// ones refinement found.
+constexpr int kTriangleSampleCount = 7;
+extern const glm::dvec3 kTriangleSamples[kTriangleSampleCount];
+
+// The L2 fit's targets found before it runs: per triangle, the original's UV at the closest
+// point of each sample point, within the triangle's region. Refinement keeps them for the
+// triangles it leaves as they are (most of them); the fit finds the others.
+struct FitTargets {
+  // kTriangleSampleCount per row. NaN: no target (nothing within reach); x = +infinity: the
+  // closest face lies in another region, so the fit searches again within the triangle's own.
+  std::unique_ptr<glm::vec2[]> rows;
+  // Per triangle of the current output: its row, or UINT32_MAX when the fit has to find them.
+  // Empty: none known. Each row belongs to one triangle at most.
+  std::vector<uint32_t> rowOf;
+};
+
 // --fit l2: least-squares corner UVs per region against the original's UVs at sample points.
-// Vertices lying on the original (match distance ~0) keep their exact UVs.
+// Vertices lying on the original (match distance ~0) keep their exact UVs. known: targets found
+// earlier (consumed), or null.
 void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triangleRegion,
-                     TransferResult& result);
+                     TransferResult& result, FitTargets* known = nullptr);
 
 // Splits output triangles whose sampled texel error exceeds the tolerance along the original's
-// edges projected onto them, conforming the neighbours (see refine.cpp).
+// edges projected onto them, conforming the neighbours (see refine.cpp). keepTargets: where to
+// keep the fit's targets of the triangles it leaves unchanged (null: not wanted).
 void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferResult& result,
-                     std::vector<uint32_t>& triangleRegion);
+                     std::vector<uint32_t>& triangleRegion, FitTargets* keepTargets = nullptr);
 
 }  // namespace detail
 }  // namespace uvp

@@ -287,3 +287,106 @@ TEST_CASE("transfer: the L2 fit gives the same UVs on 1, 2 and 3 threads when it
   CHECK(mixed == 0);
   CHECK(far == 0);
 }
+
+TEST_CASE("transfer: the fit reuses refinement's closest points on the triangles it leaves, and gets the UVs it gets without them") {
+  // A remesh floating off a surface of 4 x 4 UV charts: refinement splits the triangles whose
+  // linear UVs drift from the texture and leaves the others; the fit's sample points are
+  // refinement's probes, so on the triangles left as they are it takes refinement's matches.
+  // One more sheet lies beside the charts, a hair away, its UVs continuing theirs: a region of
+  // its own with no UV seam in between, so remesh triangles across the gap stay uncut, and some
+  // of their sample points find their closest face in the other region.
+  SourceSurface s = chartedPatch(4, 8);
+  {
+    const uint32_t base = uint32_t(s.positions.size());
+    const int n = 8;
+    for (int j = 0; j <= 4 * n; ++j)
+      for (int i = 0; i <= n; ++i) {
+        const double x = 1.0 + 1e-4 + 0.25 * i / n, y = double(j) / (4 * n);
+        s.positions.push_back(glm::vec3(float(x), float(y), float(height(x, y))));
+        // Chart (3, by) ends at U = (3.9) / 4 for x = 1, and its V is 0.1 + 0.8 of its cell.
+        const int by = std::min(3, int(y * 4));
+        s.uvs.push_back(glm::vec2(float((3.9 + 0.8 * (x - 1.0) * 4) / 4),
+                                  float((by + 0.1 + 0.8 * (y * 4 - by)) / 4)));
+      }
+    for (int j = 0; j < 4 * n; ++j)
+      for (int i = 0; i < n; ++i) {
+        uint32_t a = base + uint32_t(j * (n + 1) + i), b = a + 1, c = a + uint32_t(n) + 1, d = c + 1;
+        s.indices.insert(s.indices.end(), {a, b, d, a, d, c});
+      }
+  }
+  TargetMesh t;
+  const int m = 37;
+  for (int j = 0; j <= m; ++j)
+    for (int i = 0; i <= m; ++i) {
+      double x = 1.25 * i / m, y = double(j) / m;
+      t.positions.push_back(glm::vec3(float(x), float(y),
+                                      float(height(x, y) + 0.01 * std::sin(29 * x) * std::cos(17 * y))));
+    }
+  for (int j = 0; j < m; ++j)
+    for (int i = 0; i < m; ++i) {
+      uint32_t a = uint32_t(j * (m + 1) + i), b = a + 1, c = a + uint32_t(m) + 1, d = c + 1;
+      t.indices.insert(t.indices.end(), {a, b, c, b, d, c});
+    }
+  // The transfer's own stages, by hand (as transferUVs runs them for --seams cut --fit l2).
+  TransferOptions o;
+  o.threads = 2;
+  const SurfaceIndex index(s.positions, s.indices);
+  const detail::Regions regions = detail::computeRegions(s);
+  const std::vector<glm::dvec3> normals = detail::vertexNormals(t.positions, t.indices);
+  const double maxDistance = 0.05 * glm::length(index.boundsMax() - index.boundsMin());
+  const detail::Matcher matcher(index, maxDistance);
+  const std::vector<glm::dvec3> points(t.positions.begin(), t.positions.end());
+  std::vector<detail::Match> matches;
+  detail::matchExact(s, index, points, normals, maxDistance, 1, matches);
+  const detail::SeamContext ctx{s, index, regions, t, normals, matches, o, matcher};
+  TransferResult cut;
+  std::vector<uint32_t> cutRegion;
+  detail::buildCut(ctx, cut, cutRegion);
+  TransferResult kept = cut, afresh = cut;
+  std::vector<uint32_t> keptRegion = cutRegion, afreshRegion = cutRegion;
+  detail::FitTargets targets;
+  detail::refineByOverlay(ctx, o.refineTexels, kept, keptRegion, &targets);
+  detail::refineByOverlay(ctx, o.refineTexels, afresh, afreshRegion, nullptr);
+  REQUIRE(kept.indices == afresh.indices);  // keeping them changes nothing in the refinement
+  const size_t nt = kept.indices.size() / 3;
+  REQUIRE(targets.rowOf.size() == nt);
+  REQUIRE(nt > cut.indices.size() / 3);  // it refined
+  // Every kept row holds what the fit looks up on its triangle: the UV at each sample point's
+  // closest point, +infinity where that point lies in another region (searched again by the
+  // fit), NaN where there is none.
+  size_t reused = 0, otherRegion = 0, wrong = 0;
+  for (size_t tri = 0; tri < nt; ++tri) {
+    const uint32_t row = targets.rowOf[tri];
+    if (row == UINT32_MAX) continue;
+    ++reused;
+    const uint32_t* v = &kept.indices[3 * tri];
+    const glm::dvec3 P[3] = {glm::dvec3(kept.positions[v[0]]), glm::dvec3(kept.positions[v[1]]),
+                             glm::dvec3(kept.positions[v[2]])};
+    const glm::dvec3 n = detail::triangleNormal(P[0], P[1], P[2]);
+    for (int k = 0; k < detail::kTriangleSampleCount; ++k) {
+      const glm::dvec3& b = detail::kTriangleSamples[k];
+      const detail::Match hit = matcher.match(P[0] * b.x + P[1] * b.y + P[2] * b.z, n);
+      const glm::vec2 got = targets.rows[size_t(row) * detail::kTriangleSampleCount + size_t(k)];
+      if (!hit.valid()) { wrong += !std::isnan(got.x); continue; }
+      if (regions.ofTriangle[hit.triangle] != keptRegion[tri]) {
+        ++otherRegion;
+        wrong += !std::isinf(got.x);
+        continue;
+      }
+      wrong += got != glm::vec2(detail::interpolateUV(s, hit.triangle, hit.barycentric));
+    }
+  }
+  CHECK(wrong == 0);
+  CHECK(reused > nt / 2);  // most triangles stay as they are
+  CHECK(reused < nt);      // not all: the refined ones are new
+  CHECK(otherRegion > 0);  // samples on a seam, whose closest face is across it
+  // The fit with the kept rows gives bit for bit the UVs it gives finding every target itself,
+  // and it did move them.
+  const std::vector<glm::vec2> before = kept.uvs;
+  detail::fitLeastSquares(ctx, keptRegion, kept, &targets);
+  detail::fitLeastSquares(ctx, afreshRegion, afresh, nullptr);
+  CHECK(kept.uvs == afresh.uvs);
+  size_t moved = 0;
+  for (size_t i = 0; i < before.size(); ++i) moved += before[i] != kept.uvs[i];
+  CHECK(moved > before.size() / 10);
+}
