@@ -149,37 +149,55 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
     const size_t r = rowOf[t];
     return r < knownRows ? &knownTargets[r * kSampleCount] : &freshTargets[(r - knownRows) * kSampleCount];
   };
-  parallelFor(nt, ctx.options.threads, [&](size_t t) {
-    glm::vec2* target = targetsOf(t);
-    const bool fresh = rowOf[t] >= knownRows;
+  auto corners = [&](size_t t, glm::dvec3 P[3]) {
     const uint32_t* v = &out.indices[3 * t];
-    glm::dvec3 P[3] = {glm::dvec3(out.positions[v[0]]), glm::dvec3(out.positions[v[1]]),
-                       glm::dvec3(out.positions[v[2]])};
-    const uint32_t region = triangleRegion[t];
-    auto inRegion = [&](uint32_t tri) { return regionOf[tri] == region; };
-    if (!fresh) {
-      for (int s = 0; s < kSampleCount; ++s) {
-        if (!std::isinf(target[s].x)) continue;
-        const glm::dvec3& b = kTriangleSamples[s];
-        const Match m = ctx.matcher.matchIf(P[0] * b.x + P[1] * b.y + P[2] * b.z, inRegion);
-        target[s] = m.valid() ? glm::vec2(interpolateUV(ctx.source, m.triangle, m.barycentric))
-                              : glm::vec2(std::numeric_limits<float>::quiet_NaN());
-      }
-      return;
-    }
+    for (int k = 0; k < 3; ++k) P[k] = glm::dvec3(out.positions[v[k]]);
+  };
+  auto sample = [](const glm::dvec3 P[3], int s) {
+    const glm::dvec3& b = kTriangleSamples[s];
+    return P[0] * b.x + P[1] * b.y + P[2] * b.z;
+  };
+  // A fresh row: seven searches.
+  auto findTargets = [&](size_t t) {
+    glm::vec2* target = targetsOf(t);
     std::fill(target, target + kSampleCount, glm::vec2(std::numeric_limits<float>::quiet_NaN()));
-    glm::dvec3 n = triangleNormal(P[0], P[1], P[2]);
+    glm::dvec3 P[3];
+    corners(t, P);
+    const glm::dvec3 n = triangleNormal(P[0], P[1], P[2]);
+    const uint32_t region = triangleRegion[t];
     if (region == UINT32_MAX) return;
     for (int s = 0; s < kSampleCount; ++s) {
-      const glm::dvec3& b = kTriangleSamples[s];
-      glm::dvec3 p = P[0] * b.x + P[1] * b.y + P[2] * b.z;
+      const glm::dvec3 p = sample(P, s);
       Match m = ctx.matcher.match(p, n);
       if (!m.valid()) continue;
-      if (regionOf[m.triangle] != region) m = ctx.matcher.matchIf(p, inRegion);
+      if (regionOf[m.triangle] != region) m = ctx.matcher.matchIf(p, [&](uint32_t tri) { return regionOf[tri] == region; });
       if (!m.valid()) continue;
       target[s] = glm::vec2(interpolateUV(ctx.source, m.triangle, m.barycentric));
     }
-  });
+  };
+  // A known row: only its samples whose closest face lies in another region are searched again.
+  auto completeTargets = [&](size_t t) {
+    glm::vec2* target = targetsOf(t);
+    const uint32_t region = triangleRegion[t];
+    for (int s = 0; s < kSampleCount; ++s) {
+      if (!std::isinf(target[s].x)) continue;
+      glm::dvec3 P[3];
+      corners(t, P);
+      const Match m = ctx.matcher.matchIf(sample(P, s), [&](uint32_t tri) { return regionOf[tri] == region; });
+      target[s] = m.valid() ? glm::vec2(interpolateUV(ctx.source, m.triangle, m.barycentric))
+                            : glm::vec2(std::numeric_limits<float>::quiet_NaN());
+    }
+  };
+  // The fresh rows in a loop of their own: they are the costly ones and lie together (refined
+  // triangles come first), so in one loop over all triangles they would fall in the first few
+  // chunks and keep one thread busy while the other ran out of work.
+  std::vector<uint32_t> fresh;
+  fresh.reserve(freshRows);
+  for (size_t t = 0; t < nt; ++t)
+    if (rowOf[t] >= knownRows) fresh.push_back(uint32_t(t));
+  parallelFor(fresh.size(), ctx.options.threads, [&](size_t i) { findTargets(fresh[i]); });
+  if (knownRows > 0)
+    parallelFor(nt, ctx.options.threads, [&](size_t t) { if (rowOf[t] < knownRows) completeTargets(t); });
 
   // Unknowns: vertices not lying on the original. Exact ones are constants.
   std::vector<int64_t> unknown(nv, -1);
