@@ -1,6 +1,9 @@
 // Bounding-volume hierarchy over triangles for exact closest-point queries.
-// Median split on the longest centroid axis; queries descend the nearer child first and prune
-// boxes farther than the best hit so far. Small leaves keep the per-query cost logarithmic.
+// Splits along the longest centroid axis where the surface area heuristic puts them (binned), so
+// the boxes of uneven meshes (large and small triangles side by side) stay tight; queries descend
+// the nearer child first and prune boxes farther than the best hit so far. Small leaves keep the
+// per-query cost logarithmic. The tree's shape never decides an answer beyond rounding: ties go to
+// the lowest triangle index.
 #include "uvpreserve/surface_index.h"
 
 #include <algorithm>
@@ -14,6 +17,10 @@ namespace uvp {
 
 namespace {
 constexpr uint32_t kLeafSize = 4;
+// Splits follow the surface area heuristic down to this depth, the median below it: a lopsided
+// split (one triangle off a large node) may repeat on odd inputs, and the depth must stay within
+// the query's stack of 128 entries (48 + log2 of 2^32 triangles, plus one).
+constexpr int kMaxHeuristicDepth = 48;
 
 double boxDistanceSquared(const glm::dvec3& p, const glm::vec3& boxLo, const glm::vec3& boxHi) {
   const glm::dvec3 lo(boxLo), hi(boxHi);
@@ -38,7 +45,8 @@ struct SurfaceIndex::Build {
   const std::vector<glm::vec3>& centroids;  // by triangle index
   std::vector<uint32_t>& order;
 
-  uint32_t node(std::vector<Node>& nodes, uint32_t base, uint32_t first, uint32_t count, int spareThreads) const {
+  uint32_t node(std::vector<Node>& nodes, uint32_t base, uint32_t first, uint32_t count, int spareThreads,
+                int depth) const {
     const uint32_t local = uint32_t(nodes.size());
     nodes.emplace_back();
     glm::vec3 lo(std::numeric_limits<float>::infinity()), hi(-std::numeric_limits<float>::infinity());
@@ -61,20 +69,61 @@ struct SurfaceIndex::Build {
     }
     const glm::vec3 ext = chi - clo;
     const int axis = (ext.x >= ext.y && ext.x >= ext.z) ? 0 : (ext.y >= ext.z ? 1 : 2);
-    const uint32_t half = count / 2;
     auto begin = order.begin() + first;
-    std::nth_element(begin, begin + half, begin + count, [&](uint32_t a, uint32_t b) {
+    auto byAxis = [&](uint32_t a, uint32_t b) {
       const float ca = centroids[a][axis], cb = centroids[b][axis];
       return ca < cb || (ca == cb && a < b);
-    });
+    };
+    // Surface area heuristic over binned centroids along the axis: the split whose two boxes
+    // have the least (area x triangle count); the median when the bins cannot tell.
+    uint32_t half = count / 2;
+    if (ext[axis] > 0 && depth < kMaxHeuristicDepth) {
+      constexpr int kBins = 16;
+      struct Bin { glm::vec3 lo{std::numeric_limits<float>::infinity()}, hi{-std::numeric_limits<float>::infinity()}; uint32_t n = 0; };
+      Bin bins[kBins];
+      auto binOf = [&](uint32_t t) {
+        int b = int((centroids[t][axis] - clo[axis]) / ext[axis] * kBins);
+        return std::clamp(b, 0, kBins - 1);
+      };
+      for (uint32_t i = first; i < first + count; ++i) {
+        const uint32_t* corner = &indices[3 * size_t(order[i])];
+        Bin& b = bins[binOf(order[i])];
+        for (int k = 0; k < 3; ++k) { b.lo = glm::min(b.lo, positions[corner[k]]); b.hi = glm::max(b.hi, positions[corner[k]]); }
+        b.n++;
+      }
+      auto area = [](const glm::vec3& lo, const glm::vec3& hi) {
+        const glm::vec3 d = glm::max(hi - lo, glm::vec3(0.0f));
+        return double(d.x) * d.y + double(d.y) * d.z + double(d.z) * d.x;
+      };
+      double rightCost[kBins];
+      {
+        glm::vec3 lo(std::numeric_limits<float>::infinity()), hi(-std::numeric_limits<float>::infinity());
+        uint32_t n = 0;
+        for (int b = kBins - 1; b > 0; --b) {
+          lo = glm::min(lo, bins[b].lo); hi = glm::max(hi, bins[b].hi); n += bins[b].n;
+          rightCost[b] = n ? area(lo, hi) * n : 0.0;
+        }
+      }
+      glm::vec3 lo(std::numeric_limits<float>::infinity()), hi(-std::numeric_limits<float>::infinity());
+      uint32_t n = 0, bestLeft = 0;
+      double bestCost = std::numeric_limits<double>::infinity();
+      for (int b = 0; b + 1 < kBins; ++b) {
+        lo = glm::min(lo, bins[b].lo); hi = glm::max(hi, bins[b].hi); n += bins[b].n;
+        if (n == 0 || n == count) continue;
+        const double cost = area(lo, hi) * n + rightCost[b + 1];
+        if (cost < bestCost) { bestCost = cost; bestLeft = n; }
+      }
+      if (bestLeft > 0) half = bestLeft;
+    }
+    std::nth_element(begin, begin + half, begin + count, byAxis);
     uint32_t left, right;
     if (spareThreads > 0 && count >= 4096) {
       // The right half on a thread of its own; its nodes follow the left subtree's.
       std::vector<Node> rightNodes;
       rightNodes.reserve(2 * size_t(count - half) / kLeafSize + 2);
       uint32_t rightLocal = 0;
-      std::thread worker([&] { rightLocal = node(rightNodes, 0, first + half, count - half, (spareThreads - 1) / 2); });
-      left = node(nodes, base, first, half, (spareThreads - 1) - (spareThreads - 1) / 2);
+      std::thread worker([&] { rightLocal = node(rightNodes, 0, first + half, count - half, (spareThreads - 1) / 2, depth + 1); });
+      left = node(nodes, base, first, half, (spareThreads - 1) - (spareThreads - 1) / 2, depth + 1);
       worker.join();
       const uint32_t offset = base + uint32_t(nodes.size());
       for (Node& n : rightNodes)
@@ -85,8 +134,8 @@ struct SurfaceIndex::Build {
       right = offset + rightLocal;
       nodes.insert(nodes.end(), rightNodes.begin(), rightNodes.end());
     } else {
-      left = node(nodes, base, first, half, 0);
-      right = node(nodes, base, first + half, count - half, 0);
+      left = node(nodes, base, first, half, 0, depth + 1);
+      right = node(nodes, base, first + half, count - half, 0, depth + 1);
     }
     nodes[local].left = left;
     nodes[local].right = right;
@@ -111,7 +160,7 @@ SurfaceIndex::SurfaceIndex(const std::vector<glm::vec3>& positions, const std::v
   for (size_t t = 0; t < n; ++t) order_[t] = uint32_t(t);
   nodes_.reserve(2 * n / kLeafSize + 2);
   const Build build{positions, indices, centroids, order_};
-  build.node(nodes_, 0, 0, uint32_t(n), int(detail::threadCount(threads)) - 1);
+  build.node(nodes_, 0, 0, uint32_t(n), int(detail::threadCount(threads)) - 1, 0);
   leafTriangles_.resize(n);
   slot_.resize(n);
   for (size_t i = 0; i < n; ++i) {
