@@ -366,9 +366,14 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
   };
   OutputBuilder builder(ctx, out);
   // A remesh corner as an output vertex with its own UV.
-  auto ownCorner = [&](uint32_t corner, const glm::dvec3& p, const glm::dvec3& n) {
+  // Most corners are seen again by the triangles around them: the vertex is looked up first, its
+  // attributes gathered only when it is new.
+  auto ownCorner = [&](uint32_t corner) {
+    if (const uint32_t id = builder.plainCorner[corner]; id != UINT32_MAX) return id;
     const glm::dvec2 uv = vertexUV(ctx, corner);
-    return builder.add({0, corner, 0}, p, n, corner, &uv, vertexDistance(ctx, corner), false);
+    const glm::dvec3 n = withNormals ? glm::dvec3(target.normals[corner]) : glm::dvec3(0.0);
+    return builder.add({0, corner, 0}, glm::dvec3(target.positions[corner]), n, corner, &uv,
+                       vertexDistance(ctx, corner), false);
   };
   struct LoopPoint {
     glm::dvec3 p, n;
@@ -386,7 +391,7 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
       // The corner's own UV, unless the piece lies across a seam from the corner's own match
       // (the corner sits on the seam): then a copy on the piece's face map.
       uint32_t face = afterSide ? lp.after : lp.before;
-      if (keepsOwnUV(lp.corner, face, lp.p)) return ownCorner(lp.corner, lp.p, lp.n);
+      if (keepsOwnUV(lp.corner, face, lp.p)) return ownCorner(lp.corner);  // (lp.p, lp.n: the corner's own)
       return builder.add({3, lp.corner, face}, lp.p, lp.n, lp.corner, nullptr, -1.0f, true, face);
     }
     uint8_t side = afterSide ? lp.sideAfter : lp.sideBefore;
@@ -427,10 +432,7 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
     const uint32_t* v = &target.indices[t];
     if (plainTriangle[t / 3]) {
       uint32_t id[3];
-      for (int k = 2; k >= 0; --k) {  // last corner first, as everywhere below
-        const uint32_t a = v[k];
-        id[k] = ownCorner(a, glm::dvec3(target.positions[a]), withNormals ? glm::dvec3(target.normals[a]) : glm::dvec3(0.0));
-      }
+      for (int k = 2; k >= 0; --k) id[k] = ownCorner(v[k]);  // last corner first, as everywhere below
       emit(id[0], id[1], id[2], facesAtCorner(t, 0).second);
       continue;
     }

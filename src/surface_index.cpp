@@ -7,6 +7,7 @@
 #include "uvpreserve/surface_index.h"
 
 #include <algorithm>
+#include <cmath>
 #include <limits>
 #include <thread>
 
@@ -16,7 +17,7 @@
 namespace uvp {
 
 namespace {
-constexpr uint32_t kLeafSize = 4;
+constexpr uint32_t kLeafSize = 2;  // 2 measured 2-3% faster than 4, 8 was 6-17% slower
 // Splits follow the surface area heuristic down to this depth, the median below it: a lopsided
 // split (one triangle off a large node) may repeat on odd inputs, and the depth must stay within
 // the query's stack of 128 entries (48 + log2 of 2^32 triangles, plus one).
@@ -170,6 +171,8 @@ SurfaceIndex::SurfaceIndex(const std::vector<glm::vec3>& positions, const std::v
   }
   boundsMin_ = glm::dvec3(nodes_[0].lo);
   boundsMax_ = glm::dvec3(nodes_[0].hi);
+  boundsScale_ = std::max({std::abs(boundsMin_.x), std::abs(boundsMin_.y), std::abs(boundsMin_.z),
+                           std::abs(boundsMax_.x), std::abs(boundsMax_.y), std::abs(boundsMax_.z)});
 }
 
 SurfaceHit SurfaceIndex::closest(const glm::dvec3& p) const {
@@ -188,14 +191,35 @@ SurfaceHit SurfaceIndex::closestWithin(const glm::dvec3& p, double radius,
   // counts (best.triangle is UINT32_MAX, so `better` takes it).
   best.distanceSquared = radius >= 0 ? radius * radius : -1.0;
   if (nodes_.empty()) return best;
-  // Explicit stack of (node, box distance); depth is O(log n) for a median-split tree.
-  struct Entry { uint32_t node; double d2; };
+  // Boxes are tested in single precision (their bounds are floats; p rounded to float once).
+  // A box is pruned only when its float distance exceeds the best distance by more than that
+  // rounding and the triangle test's own can account for (slack: about 5 times the worst case),
+  // so every triangle that could tie or beat the best is tested, and the answer is the least
+  // (distance, triangle) over all triangles, whatever the tree's shape.
+  const glm::vec3 pf(p);
+  const double scale = std::max({std::abs(p.x), std::abs(p.y), std::abs(p.z), boundsScale_});
+  const double slack = 1e-6 * scale;
+  auto pruneAbove = [&](double d2) {
+    if (!(d2 >= 0)) return -1.0f;  // negative radius: nothing qualifies
+    if (!std::isfinite(d2)) return std::numeric_limits<float>::infinity();
+    const double r = std::sqrt(d2) + slack;
+    return float(r * r * (1 + 1e-6));
+  };
+  float limit = pruneAbove(best.distanceSquared);
+  auto boxDistance = [&](const glm::vec3& lo, const glm::vec3& hi) {
+    const float dx = std::max(std::max(lo.x - pf.x, pf.x - hi.x), 0.0f);
+    const float dy = std::max(std::max(lo.y - pf.y, pf.y - hi.y), 0.0f);
+    const float dz = std::max(std::max(lo.z - pf.z, pf.z - hi.z), 0.0f);
+    return dx * dx + dy * dy + dz * dz;
+  };
+  // Explicit stack of (node, box distance); the tree is at most 48 + log2(n) deep (see the build).
+  struct Entry { uint32_t node; float d2; };
   Entry stack[128];
   int top = 0;
-  stack[top++] = {0, boxDistanceSquared(p, nodes_[0].lo, nodes_[0].hi)};
+  stack[top++] = {0, boxDistance(nodes_[0].lo, nodes_[0].hi)};
   while (top > 0) {
     Entry e = stack[--top];
-    if (e.d2 > best.distanceSquared) continue;
+    if (e.d2 > limit) continue;
     const Node& node = nodes_[e.node];
     if (node.count > 0) {
       for (uint32_t i = node.first; i < node.first + node.count; ++i) {
@@ -208,12 +232,13 @@ SurfaceHit SurfaceIndex::closestWithin(const glm::dvec3& p, double radius,
           best.distanceSquared = cp.distanceSquared;
           best.barycentric = cp.barycentric;
           best.point = cp.point;
+          limit = pruneAbove(best.distanceSquared);
         }
       }
       continue;
     }
-    double dl = boxDistanceSquared(p, nodes_[node.left].lo, nodes_[node.left].hi);
-    double dr = boxDistanceSquared(p, nodes_[node.right].lo, nodes_[node.right].hi);
+    float dl = boxDistance(nodes_[node.left].lo, nodes_[node.left].hi);
+    float dr = boxDistance(nodes_[node.right].lo, nodes_[node.right].hi);
     // Push the farther child first so the nearer one is visited next.
     if (dl <= dr) {
       stack[top++] = {node.right, dr};

@@ -1,6 +1,7 @@
 // The BVH's closest point against a brute-force scan on random meshes.
 #include <doctest/doctest.h>
 
+#include <cmath>
 #include <limits>
 
 #include "uvpreserve/closest_point.h"
@@ -112,4 +113,68 @@ TEST_CASE("surface index: built on several threads it answers exactly as built o
     }
   }
   CHECK(compared == 40);
+}
+
+TEST_CASE("surface index: bit for bit the brute-force answer, ties on shared edges included, far from the origin") {
+  // A height-field grid of 0.01 cells placed 10^3 - 10^4 units from the origin (CAD scenes in
+  // millimetres): its edges are shared, so points on them tie between faces up to rounding, and
+  // float rounding of the query point is a thousand times the cell's rounding noise.
+  for (const glm::dvec3 offset : {glm::dvec3(0.0), glm::dvec3(1000.0, -2000.0, 500.0), glm::dvec3(-8000.0, 3000.0, 9000.0)}) {
+    std::vector<glm::vec3> pos;
+    std::vector<uint32_t> idx;
+    const int n = 40;
+    for (int j = 0; j <= n; ++j)
+      for (int i = 0; i <= n; ++i)
+        pos.push_back(glm::vec3(offset + glm::dvec3(0.01 * i, 0.01 * j, 0.002 * std::sin(0.7 * i) * std::cos(0.5 * j))));
+    for (int j = 0; j < n; ++j)
+      for (int i = 0; i < n; ++i) {
+        uint32_t a = uint32_t(j * (n + 1) + i), b = a + 1, c = a + uint32_t(n) + 1, d = c + 1;
+        idx.insert(idx.end(), {a, b, d, a, d, c});
+      }
+    // A second sheet one float step above the first, facing the other way (a double-sided
+    // surface stored twice): the two compete within rounding everywhere.
+    const uint32_t sheet = uint32_t(pos.size());
+    for (uint32_t v = 0; v < sheet; ++v) {
+      glm::vec3 q = pos[v];
+      q.z = std::nextafter(q.z, std::numeric_limits<float>::infinity());
+      pos.push_back(q);
+    }
+    for (size_t k = 0, m = idx.size(); k < m; k += 3) idx.insert(idx.end(), {sheet + idx[k], sheet + idx[k + 2], sheet + idx[k + 1]});
+    const size_t tris = idx.size() / 3;
+    SurfaceIndex index(pos, idx);
+    Lcg rng{99};
+    size_t onEdges = 0;
+    for (int q = 0; q < 400; ++q) {
+      // Points on vertices, on edges (shared by two faces) and just off the surface.
+      const int i = int(rng.next() * n), j = int(rng.next() * n);
+      const glm::dvec3 a(pos[size_t(j * (n + 1) + i)]), b(pos[size_t(j * (n + 1) + i + 1)]),
+          d(pos[size_t((j + 1) * (n + 1) + i + 1)]);
+      glm::dvec3 p;
+      switch (q % 4) {
+        case 0: p = a; break;
+        case 1: p = a + (d - a) * rng.next(); break;  // the diagonal: shared by two faces
+        case 2: p = a + (b - a) * rng.next(); break;
+        default: p = a + (d - a) * rng.next() + glm::dvec3(0, 0, 1e-4 * (rng.next() - 0.5)); break;
+      }
+      // Between and around the two sheets, by fractions of a float step.
+      if (q % 8 >= 4) p.z += (rng.next() - 0.3) * 3 * (double(std::nextafter(float(p.z), 1e30f)) - double(float(p.z)));
+      onEdges += q % 4 != 3;
+      SurfaceHit brute;
+      brute.distanceSquared = std::numeric_limits<double>::infinity();
+      for (size_t t = 0; t < tris; ++t) {
+        TrianglePoint cp = closestPointOnTriangle(p, glm::dvec3(pos[idx[3 * t]]), glm::dvec3(pos[idx[3 * t + 1]]),
+                                                  glm::dvec3(pos[idx[3 * t + 2]]));
+        if (cp.distanceSquared < brute.distanceSquared) {  // ascending scan: ties keep the lowest
+          brute.distanceSquared = cp.distanceSquared;
+          brute.triangle = uint32_t(t);
+        }
+      }
+      const SurfaceHit hit = index.closest(p);
+      CHECK(hit.triangle == brute.triangle);
+      CHECK(hit.distanceSquared == brute.distanceSquared);
+      const SurfaceHit within = index.closestWithin(p, 0.05);
+      CHECK(within.triangle == brute.triangle);
+    }
+    CHECK(onEdges == 300);
+  }
 }

@@ -62,6 +62,7 @@ class SurfaceIndex {
   std::vector<uint32_t> slot_;      // triangle index -> leaf slot
   std::vector<Node> nodes_;         // depth first, left subtree before right
   glm::dvec3 boundsMin_{0.0}, boundsMax_{0.0};
+  double boundsScale_ = 0.0;  // largest coordinate magnitude of the bounds
   struct Build;  // the tree builder (surface_index.cpp)
 };
 
