@@ -46,51 +46,65 @@ struct SurfaceIndex::Build {
   const std::vector<glm::vec3>& centroids;  // by triangle index
   std::vector<uint32_t>& order;
 
+  // A node's box and the box of its triangles' centroids.
+  struct Bounds {
+    glm::vec3 lo{std::numeric_limits<float>::infinity()}, hi{-std::numeric_limits<float>::infinity()};
+    glm::vec3 clo{std::numeric_limits<float>::infinity()}, chi{-std::numeric_limits<float>::infinity()};
+    void add(const Bounds& o) {
+      lo = glm::min(lo, o.lo);
+      hi = glm::max(hi, o.hi);
+      clo = glm::min(clo, o.clo);
+      chi = glm::max(chi, o.chi);
+    }
+  };
+  void addTriangle(Bounds& b, uint32_t t) const {
+    const uint32_t* corner = &indices[3 * size_t(t)];
+    for (int k = 0; k < 3; ++k) {
+      b.lo = glm::min(b.lo, positions[corner[k]]);
+      b.hi = glm::max(b.hi, positions[corner[k]]);
+    }
+    b.clo = glm::min(b.clo, centroids[t]);
+    b.chi = glm::max(b.chi, centroids[t]);
+  }
+
+  // known: the node's bounds when the parent's bins already hold them (the same min and max
+  // over the same triangles), which saves a pass over the triangles per node.
   uint32_t node(std::vector<Node>& nodes, uint32_t base, uint32_t first, uint32_t count, int spareThreads,
-                int depth) const {
+                int depth, const Bounds* known = nullptr) const {
     const uint32_t local = uint32_t(nodes.size());
     nodes.emplace_back();
-    glm::vec3 lo(std::numeric_limits<float>::infinity()), hi(-std::numeric_limits<float>::infinity());
-    glm::vec3 clo = lo, chi = hi;
-    for (uint32_t i = first; i < first + count; ++i) {
-      const uint32_t* corner = &indices[3 * size_t(order[i])];
-      for (int k = 0; k < 3; ++k) {
-        lo = glm::min(lo, positions[corner[k]]);
-        hi = glm::max(hi, positions[corner[k]]);
-      }
-      clo = glm::min(clo, centroids[order[i]]);
-      chi = glm::max(chi, centroids[order[i]]);
-    }
-    nodes[local].lo = lo;
-    nodes[local].hi = hi;
+    Bounds box;
+    if (known) box = *known;
+    else
+      for (uint32_t i = first; i < first + count; ++i) addTriangle(box, order[i]);
+    nodes[local].lo = box.lo;
+    nodes[local].hi = box.hi;
     if (count <= kLeafSize) {
       nodes[local].first = first;
       nodes[local].count = count;
       return base + local;
     }
-    const glm::vec3 ext = chi - clo;
+    const glm::vec3 ext = box.chi - box.clo;
     const int axis = (ext.x >= ext.y && ext.x >= ext.z) ? 0 : (ext.y >= ext.z ? 1 : 2);
     auto begin = order.begin() + first;
-    auto byAxis = [&](uint32_t a, uint32_t b) {
-      const float ca = centroids[a][axis], cb = centroids[b][axis];
-      return ca < cb || (ca == cb && a < b);
-    };
     // Surface area heuristic over binned centroids along the axis: the split whose two boxes
     // have the least (area x triangle count); the median when the bins cannot tell.
     uint32_t half = count / 2;
+    Bounds sides[2];
+    bool binned = false;
     if (ext[axis] > 0 && depth < kMaxHeuristicDepth) {
       constexpr int kBins = 16;
-      struct Bin { glm::vec3 lo{std::numeric_limits<float>::infinity()}, hi{-std::numeric_limits<float>::infinity()}; uint32_t n = 0; };
-      Bin bins[kBins];
+      Bounds bins[kBins];
+      uint32_t binCount[kBins] = {};
+      // Monotone in the centroid, so the bins' order is the centroids' order.
       auto binOf = [&](uint32_t t) {
-        int b = int((centroids[t][axis] - clo[axis]) / ext[axis] * kBins);
+        int b = int((centroids[t][axis] - box.clo[axis]) / ext[axis] * kBins);
         return std::clamp(b, 0, kBins - 1);
       };
       for (uint32_t i = first; i < first + count; ++i) {
-        const uint32_t* corner = &indices[3 * size_t(order[i])];
-        Bin& b = bins[binOf(order[i])];
-        for (int k = 0; k < 3; ++k) { b.lo = glm::min(b.lo, positions[corner[k]]); b.hi = glm::max(b.hi, positions[corner[k]]); }
-        b.n++;
+        const int b = binOf(order[i]);
+        addTriangle(bins[b], order[i]);
+        binCount[b]++;
       }
       auto area = [](const glm::vec3& lo, const glm::vec3& hi) {
         const glm::vec3 d = glm::max(hi - lo, glm::vec3(0.0f));
@@ -98,33 +112,49 @@ struct SurfaceIndex::Build {
       };
       double rightCost[kBins];
       {
-        glm::vec3 lo(std::numeric_limits<float>::infinity()), hi(-std::numeric_limits<float>::infinity());
+        Bounds right;
         uint32_t n = 0;
         for (int b = kBins - 1; b > 0; --b) {
-          lo = glm::min(lo, bins[b].lo); hi = glm::max(hi, bins[b].hi); n += bins[b].n;
-          rightCost[b] = n ? area(lo, hi) * n : 0.0;
+          right.add(bins[b]);
+          n += binCount[b];
+          rightCost[b] = n ? area(right.lo, right.hi) * n : 0.0;
         }
       }
-      glm::vec3 lo(std::numeric_limits<float>::infinity()), hi(-std::numeric_limits<float>::infinity());
+      Bounds left;
       uint32_t n = 0, bestLeft = 0;
+      int lastLeftBin = -1;
       double bestCost = std::numeric_limits<double>::infinity();
       for (int b = 0; b + 1 < kBins; ++b) {
-        lo = glm::min(lo, bins[b].lo); hi = glm::max(hi, bins[b].hi); n += bins[b].n;
+        left.add(bins[b]);
+        n += binCount[b];
         if (n == 0 || n == count) continue;
-        const double cost = area(lo, hi) * n + rightCost[b + 1];
-        if (cost < bestCost) { bestCost = cost; bestLeft = n; }
+        const double cost = area(left.lo, left.hi) * n + rightCost[b + 1];
+        if (cost < bestCost) { bestCost = cost; bestLeft = n; lastLeftBin = b; }
       }
-      if (bestLeft > 0) half = bestLeft;
+      if (bestLeft > 0) {
+        half = bestLeft;
+        binned = true;
+        for (int b = 0; b < kBins; ++b) sides[b <= lastLeftBin ? 0 : 1].add(bins[b]);
+        std::partition(begin, begin + count, [&](uint32_t t) { return binOf(t) <= lastLeftBin; });
+      }
     }
-    std::nth_element(begin, begin + half, begin + count, byAxis);
+    if (!binned)
+      std::nth_element(begin, begin + half, begin + count, [&](uint32_t a, uint32_t b) {
+        const float ca = centroids[a][axis], cb = centroids[b][axis];
+        return ca < cb || (ca == cb && a < b);
+      });
+    const Bounds* leftBounds = binned ? &sides[0] : nullptr;
+    const Bounds* rightBounds = binned ? &sides[1] : nullptr;
     uint32_t left, right;
     if (spareThreads > 0 && count >= 4096) {
       // The right half on a thread of its own; its nodes follow the left subtree's.
       std::vector<Node> rightNodes;
       rightNodes.reserve(2 * size_t(count - half) / kLeafSize + 2);
       uint32_t rightLocal = 0;
-      std::thread worker([&] { rightLocal = node(rightNodes, 0, first + half, count - half, (spareThreads - 1) / 2, depth + 1); });
-      left = node(nodes, base, first, half, (spareThreads - 1) - (spareThreads - 1) / 2, depth + 1);
+      std::thread worker([&] {
+        rightLocal = node(rightNodes, 0, first + half, count - half, (spareThreads - 1) / 2, depth + 1, rightBounds);
+      });
+      left = node(nodes, base, first, half, (spareThreads - 1) - (spareThreads - 1) / 2, depth + 1, leftBounds);
       worker.join();
       const uint32_t offset = base + uint32_t(nodes.size());
       for (Node& n : rightNodes)
@@ -135,8 +165,8 @@ struct SurfaceIndex::Build {
       right = offset + rightLocal;
       nodes.insert(nodes.end(), rightNodes.begin(), rightNodes.end());
     } else {
-      left = node(nodes, base, first, half, 0, depth + 1);
-      right = node(nodes, base, first + half, count - half, 0, depth + 1);
+      left = node(nodes, base, first, half, 0, depth + 1, leftBounds);
+      right = node(nodes, base, first + half, count - half, 0, depth + 1, rightBounds);
     }
     nodes[local].left = left;
     nodes[local].right = right;
