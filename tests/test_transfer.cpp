@@ -230,24 +230,30 @@ SourceSurface chartedPatch(int blocks, int perBlock) {
   return s;
 }
 
-TEST_CASE("transfer: the L2 fit gives the same UVs on 1, 2 and 3 threads when its system falls into many parts") {
-  // 91 x 91 remesh vertices floating off a surface of 6 x 6 UV charts: the seams split the
-  // system into dozens of components (solved side by side), over 8,000 unknowns in all.
-  constexpr int kBlocks = 6;
-  SourceSurface s = chartedPatch(kBlocks, 10);
+// An m x m grid over [0, width] x [0, 1] floating off the height field by a bump of the given
+// amplitude and frequencies: its closest-point UVs are not linear over its triangles.
+TargetMesh floatingGrid(int m, double width, double amplitude, double fx, double fy) {
   TargetMesh t;
-  const int m = 90;
   for (int j = 0; j <= m; ++j)
     for (int i = 0; i <= m; ++i) {
-      double x = double(i) / m, y = double(j) / m;
+      double x = width * i / m, y = double(j) / m;
       t.positions.push_back(glm::vec3(float(x), float(y),
-                                      float(height(x, y) + 0.004 * std::sin(37 * x) * std::cos(23 * y))));
+                                      float(height(x, y) + amplitude * std::sin(fx * x) * std::cos(fy * y))));
     }
   for (int j = 0; j < m; ++j)
     for (int i = 0; i < m; ++i) {
       uint32_t a = uint32_t(j * (m + 1) + i), b = a + 1, c = a + uint32_t(m) + 1, d = c + 1;
       t.indices.insert(t.indices.end(), {a, b, c, b, d, c});
     }
+  return t;
+}
+
+TEST_CASE("transfer: the L2 fit gives the same UVs on 1, 2 and 3 threads when its system falls into many parts") {
+  // 91 x 91 remesh vertices floating off a surface of 6 x 6 UV charts: the seams split the
+  // system into dozens of components (solved side by side), over 8,000 unknowns in all.
+  constexpr int kBlocks = 6;
+  SourceSurface s = chartedPatch(kBlocks, 10);
+  const TargetMesh t = floatingGrid(90, 1.0, 0.004, 37, 23);
   TransferResult r[3], point;
   for (int k = 0; k < 3; ++k) {
     TransferOptions o;
@@ -314,19 +320,7 @@ TEST_CASE("transfer: the fit reuses refinement's closest points on the triangles
         s.indices.insert(s.indices.end(), {a, b, d, a, d, c});
       }
   }
-  TargetMesh t;
-  const int m = 37;
-  for (int j = 0; j <= m; ++j)
-    for (int i = 0; i <= m; ++i) {
-      double x = 1.25 * i / m, y = double(j) / m;
-      t.positions.push_back(glm::vec3(float(x), float(y),
-                                      float(height(x, y) + 0.01 * std::sin(29 * x) * std::cos(17 * y))));
-    }
-  for (int j = 0; j < m; ++j)
-    for (int i = 0; i < m; ++i) {
-      uint32_t a = uint32_t(j * (m + 1) + i), b = a + 1, c = a + uint32_t(m) + 1, d = c + 1;
-      t.indices.insert(t.indices.end(), {a, b, c, b, d, c});
-    }
+  const TargetMesh t = floatingGrid(37, 1.25, 0.01, 29, 17);
   // The transfer's own stages, by hand (as transferUVs runs them for --seams cut --fit l2).
   TransferOptions o;
   o.threads = 2;
