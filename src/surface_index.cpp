@@ -149,7 +149,7 @@ struct SurfaceIndex::Build {
     if (spareThreads > 0 && count >= 4096) {
       // The right half on a thread of its own; its nodes follow the left subtree's.
       std::vector<Node> rightNodes;
-      rightNodes.reserve(2 * size_t(count - half) / kLeafSize + 2);
+      rightNodes.reserve(2 * size_t(count - half));  // at most 2m - 1 nodes over m triangles
       uint32_t rightLocal = 0;
       std::thread worker([&] {
         rightLocal = node(rightNodes, 0, first + half, count - half, (spareThreads - 1) / 2, depth + 1, rightBounds);
@@ -189,7 +189,7 @@ SurfaceIndex::SurfaceIndex(const std::vector<glm::vec3>& positions, const std::v
   }
   order_.resize(n);
   for (size_t t = 0; t < n; ++t) order_[t] = uint32_t(t);
-  nodes_.reserve(2 * n / kLeafSize + 2);
+  nodes_.reserve(2 * n);  // at most 2n - 1 nodes (leaves of one triangle): never reallocated
   const Build build{positions, indices, centroids, order_};
   build.node(nodes_, 0, 0, uint32_t(n), int(detail::threadCount(threads)) - 1, 0);
   leafTriangles_.resize(n);
