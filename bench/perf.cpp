@@ -617,6 +617,7 @@ int runCase(const Options& opt) {
     double cpu = 0;
     e.put("bvh", timeIt(reps, [&] { SurfaceIndex index(source.positions, source.indices); }, nullptr, &cpu));
     e.put("bvhCpu", cpu);
+    e.put("bvh2", timeIt(reps, [&] { SurfaceIndex index(source.positions, source.indices, 2); }));
   }
 
   TransferResult result;
@@ -1044,7 +1045,7 @@ int runParent(const Options& opt) {
     std::printf("## Core: spatial index + transferUVs (ms, threads = 1)\n\n");
     std::printf("Every transferUVs call builds its own index; `BVH build` is the SurfaceIndex constructor alone. "
                 "`paper scan` is Method::PaperLinearScan, run ONCE (not repeated) where marked `(1 run)`.\n\n");
-    Table t{{"case", "BVH build", "paper scan", "paper kd-tree", "exact off+point", "exact cut+point (no refine)",
+    Table t{{"case", "BVH build", "BVH build, 2 threads", "paper scan", "paper kd-tree", "exact off+point", "exact cut+point (no refine)",
              "exact cut+refine+point", "default (cut+refine+l2)", "default, 2 threads", "reps",
              "CPU/wall 1 thread", "CPU/wall 2 threads", "threads 1 vs 2 identical"}};
     for (const CaseRun& r : runs) {
@@ -1053,7 +1054,7 @@ int runParent(const Options& opt) {
       if (std::isfinite(r.num("linearCpu")) && r.num("linear") > 1.0)
         scan += ", CPU/wall " + cpuWall(r.num("linearCpu"), r.num("linear"));
       if (r.num("linearReps") == 0) scan = "skipped (--quick)";
-      t.rows.push_back({label(r), ms(r.num("bvh")), scan, ms(r.num("paper")), ms(r.num("offpoint")),
+      t.rows.push_back({label(r), ms(r.num("bvh")), ms(r.num("bvh2")), scan, ms(r.num("paper")), ms(r.num("offpoint")),
                         ms(r.num("cutpoint0")), ms(r.num("cutpoint")), ms(r.num("default1")), ms(r.num("default2")),
                         count(r.num("reps")), cpuWall(r.num("default1Cpu"), r.num("default1")),
                         cpuWall(r.num("default2Cpu"), r.num("default2")),
