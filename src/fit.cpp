@@ -132,19 +132,19 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
   // used as they are; only their samples whose closest face lies in another region are searched
   // again, within the region. The other triangles get fresh rows after them.
   const bool reuse = known && known->rows && known->rowOf.size() == nt;
-  std::vector<uint32_t> rowOf(nt);
-  size_t knownRows = 0, freshRows = 0;
-  if (reuse)
-    for (uint32_t r : known->rowOf)
-      if (r != UINT32_MAX) knownRows = std::max<size_t>(knownRows, size_t(r) + 1);
-  for (size_t t = 0; t < nt; ++t)
-    rowOf[t] = reuse && known->rowOf[t] != UINT32_MAX ? known->rowOf[t] : uint32_t(knownRows + freshRows++);
+  const size_t knownRows = reuse ? known->rowCount : 0;
+  std::vector<uint32_t> rowOf(nt), fresh;  // fresh: the triangles whose targets are found here
+  for (size_t t = 0; t < nt; ++t) {
+    const bool kept = reuse && known->rowOf[t] != UINT32_MAX;
+    rowOf[t] = kept ? known->rowOf[t] : uint32_t(knownRows + fresh.size());
+    if (!kept) fresh.push_back(uint32_t(t));
+  }
   std::unique_ptr<glm::vec2[]> knownTargets;
   if (reuse) {
     knownTargets = std::move(known->rows);
     known->rowOf = {};
   }
-  const auto freshTargets = uninitializedArray<glm::vec2>(freshRows * kSampleCount);
+  const auto freshTargets = uninitializedArray<glm::vec2>(fresh.size() * kSampleCount);
   auto targetsOf = [&](size_t t) {
     const size_t r = rowOf[t];
     return r < knownRows ? &knownTargets[r * kSampleCount] : &freshTargets[(r - knownRows) * kSampleCount];
@@ -179,10 +179,11 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
   auto completeTargets = [&](size_t t) {
     glm::vec2* target = targetsOf(t);
     const uint32_t region = triangleRegion[t];
+    glm::dvec3 P[3];
+    bool cornersRead = false;
     for (int s = 0; s < kSampleCount; ++s) {
       if (!std::isinf(target[s].x)) continue;
-      glm::dvec3 P[3];
-      corners(t, P);
+      if (!cornersRead) corners(t, P), cornersRead = true;
       const Match m = ctx.matcher.matchIf(sample(P, s), [&](uint32_t tri) { return regionOf[tri] == region; });
       target[s] = m.valid() ? glm::vec2(interpolateUV(ctx.source, m.triangle, m.barycentric))
                             : glm::vec2(std::numeric_limits<float>::quiet_NaN());
@@ -191,10 +192,6 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
   // The fresh rows in a loop of their own: they are the costly ones and lie together (refined
   // triangles come first), so in one loop over all triangles they would fall in the first few
   // chunks and keep one thread busy while the other ran out of work.
-  std::vector<uint32_t> fresh;
-  fresh.reserve(freshRows);
-  for (size_t t = 0; t < nt; ++t)
-    if (rowOf[t] >= knownRows) fresh.push_back(uint32_t(t));
   parallelFor(fresh.size(), ctx.options.threads, [&](size_t i) { findTargets(fresh[i]); });
   if (knownRows > 0)
     parallelFor(nt, ctx.options.threads, [&](size_t t) { if (rowOf[t] < knownRows) completeTargets(t); });

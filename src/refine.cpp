@@ -201,6 +201,7 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
   glm::vec2* keptRows = nullptr;
   if (keepTargets) {
     keepTargets->rows = uninitializedArray<glm::vec2>(nt * kTriangleSampleCount);
+    keepTargets->rowCount = nt;
     keepTargets->rowOf.clear();
     keptRows = keepTargets->rows.get();
     probed.assign(nt, 0);
@@ -214,16 +215,15 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
     for (int s = 0; s < kTriangleSampleCount; ++s) {
       const glm::dvec3& b = kTriangleSamples[s];
       Match m = ctx.matcher.match(P[0] * b.x + P[1] * b.y + P[2] * b.z, n);
+      const glm::dvec2 truth = m.valid() ? interpolateUV(ctx.source, m.triangle, m.barycentric) : glm::dvec2(0.0);
       if (keptRows) {
         // As the fit would store it (see FitTargets).
         glm::vec2& kept = keptRows[t * kTriangleSampleCount + size_t(s)];
         kept = glm::vec2(std::numeric_limits<float>::quiet_NaN());
         if (m.valid() && region != UINT32_MAX)
-          kept = regionOf[m.triangle] == region ? glm::vec2(interpolateUV(ctx.source, m.triangle, m.barycentric))
-                                                : glm::vec2(std::numeric_limits<float>::infinity(), 0.0f);
+          kept = regionOf[m.triangle] == region ? glm::vec2(truth) : glm::vec2(std::numeric_limits<float>::infinity(), 0.0f);
       }
       if (!m.valid()) continue;
-      glm::dvec2 truth = interpolateUV(ctx.source, m.triangle, m.barycentric);
       glm::dvec2 uv = glm::dvec2(out.uvs[v[0]]) * b.x + glm::dvec2(out.uvs[v[1]]) * b.y + glm::dvec2(out.uvs[v[2]]) * b.z;
       int g = int(groupOfRegion[regionOf[m.triangle]]);
       if (glm::length((uv - truth) * texels(g)) > toleranceTexels) { needs[t] = 1; return; }

@@ -2,8 +2,8 @@
 // Splits along the longest centroid axis where the surface area heuristic puts them (binned), so
 // the boxes of uneven meshes (large and small triangles side by side) stay tight; queries descend
 // the nearer child first and prune boxes farther than the best hit so far. Small leaves keep the
-// per-query cost logarithmic. The tree's shape never decides an answer beyond rounding: ties go to
-// the lowest triangle index.
+// per-query cost logarithmic. The tree's shape never decides an answer: ties go to the lowest
+// triangle index, and no box that could hold one is pruned (BoxTest).
 #include "uvpreserve/surface_index.h"
 
 #include <algorithm>
@@ -23,11 +23,30 @@ constexpr uint32_t kLeafSize = 2;  // 2 measured 2-3% faster than 4, 8 was 6-17%
 // the query's stack of 128 entries (48 + log2 of 2^32 triangles, plus one).
 constexpr int kMaxHeuristicDepth = 48;
 
-double boxDistanceSquared(const glm::dvec3& p, const glm::vec3& boxLo, const glm::vec3& boxHi) {
-  const glm::dvec3 lo(boxLo), hi(boxHi);
-  glm::dvec3 d = glm::max(glm::max(lo - p, p - hi), glm::dvec3(0.0));
-  return glm::dot(d, d);
-}
+// Box distances in single precision (box bounds are floats; the query point is rounded to float
+// once): half the work of double. A box is pruned only when its float distance exceeds the
+// distance it is compared with by more than that rounding and the triangle test's own can account
+// for (slack: about 5 times the worst case), so no triangle that could reach the distance is
+// skipped, and answers do not depend on the tree's shape.
+struct BoxTest {
+  glm::vec3 p;
+  double slack;
+  BoxTest(const glm::dvec3& point, double boundsScale)
+      : p(point), slack(1e-6 * std::max({std::abs(point.x), std::abs(point.y), std::abs(point.z), boundsScale})) {}
+  float distanceSquared(const glm::vec3& lo, const glm::vec3& hi) const {
+    const float dx = std::max(std::max(lo.x - p.x, p.x - hi.x), 0.0f);
+    const float dy = std::max(std::max(lo.y - p.y, p.y - hi.y), 0.0f);
+    const float dz = std::max(std::max(lo.z - p.z, p.z - hi.z), 0.0f);
+    return dx * dx + dy * dy + dz * dz;
+  }
+  // Boxes whose distanceSquared exceeds this hold nothing within sqrt(d2).
+  float pruneAbove(double d2) const {
+    if (!(d2 >= 0)) return -1.0f;  // negative radius: nothing qualifies
+    if (!std::isfinite(d2)) return std::numeric_limits<float>::infinity();
+    const double r = std::sqrt(d2) + slack;
+    return float(r * r * (1 + 1e-6));
+  }
+};
 
 // Better = closer, and on an exact tie the lower triangle index, so results never depend on
 // traversal order.
@@ -221,32 +240,15 @@ SurfaceHit SurfaceIndex::closestWithin(const glm::dvec3& p, double radius,
   // counts (best.triangle is UINT32_MAX, so `better` takes it).
   best.distanceSquared = radius >= 0 ? radius * radius : -1.0;
   if (nodes_.empty()) return best;
-  // Boxes are tested in single precision (their bounds are floats; p rounded to float once).
-  // A box is pruned only when its float distance exceeds the best distance by more than that
-  // rounding and the triangle test's own can account for (slack: about 5 times the worst case),
-  // so every triangle that could tie or beat the best is tested, and the answer is the least
-  // (distance, triangle) over all triangles, whatever the tree's shape.
-  const glm::vec3 pf(p);
-  const double scale = std::max({std::abs(p.x), std::abs(p.y), std::abs(p.z), boundsScale_});
-  const double slack = 1e-6 * scale;
-  auto pruneAbove = [&](double d2) {
-    if (!(d2 >= 0)) return -1.0f;  // negative radius: nothing qualifies
-    if (!std::isfinite(d2)) return std::numeric_limits<float>::infinity();
-    const double r = std::sqrt(d2) + slack;
-    return float(r * r * (1 + 1e-6));
-  };
-  float limit = pruneAbove(best.distanceSquared);
-  auto boxDistance = [&](const glm::vec3& lo, const glm::vec3& hi) {
-    const float dx = std::max(std::max(lo.x - pf.x, pf.x - hi.x), 0.0f);
-    const float dy = std::max(std::max(lo.y - pf.y, pf.y - hi.y), 0.0f);
-    const float dz = std::max(std::max(lo.z - pf.z, pf.z - hi.z), 0.0f);
-    return dx * dx + dy * dy + dz * dz;
-  };
+  // Every triangle that could tie or beat the best is tested (see BoxTest), so the answer is the
+  // least (distance, triangle) over all triangles.
+  const BoxTest box(p, boundsScale_);
+  float limit = box.pruneAbove(best.distanceSquared);
   // Explicit stack of (node, box distance); the tree is at most 48 + log2(n) deep (see the build).
   struct Entry { uint32_t node; float d2; };
   Entry stack[128];
   int top = 0;
-  stack[top++] = {0, boxDistance(nodes_[0].lo, nodes_[0].hi)};
+  stack[top++] = {0, box.distanceSquared(nodes_[0].lo, nodes_[0].hi)};
   while (top > 0) {
     Entry e = stack[--top];
     if (e.d2 > limit) continue;
@@ -262,13 +264,13 @@ SurfaceHit SurfaceIndex::closestWithin(const glm::dvec3& p, double radius,
           best.distanceSquared = cp.distanceSquared;
           best.barycentric = cp.barycentric;
           best.point = cp.point;
-          limit = pruneAbove(best.distanceSquared);
+          limit = box.pruneAbove(best.distanceSquared);
         }
       }
       continue;
     }
-    float dl = boxDistance(nodes_[node.left].lo, nodes_[node.left].hi);
-    float dr = boxDistance(nodes_[node.right].lo, nodes_[node.right].hi);
+    float dl = box.distanceSquared(nodes_[node.left].lo, nodes_[node.left].hi);
+    float dr = box.distanceSquared(nodes_[node.right].lo, nodes_[node.right].hi);
     // Push the farther child first so the nearer one is visited next.
     if (dl <= dr) {
       stack[top++] = {node.right, dr};
@@ -285,12 +287,14 @@ void SurfaceIndex::forEachWithin(const glm::dvec3& p, double radius,
                                  const std::function<void(const SurfaceHit&)>& visit) const {
   if (nodes_.empty()) return;
   const double r2 = radius * radius;
+  const BoxTest box(p, boundsScale_);
+  const float limit = box.pruneAbove(r2);
   uint32_t stack[128];
   int top = 0;
   stack[top++] = 0;
   while (top > 0) {
     const Node& node = nodes_[stack[--top]];
-    if (boxDistanceSquared(p, node.lo, node.hi) > r2) continue;
+    if (box.distanceSquared(node.lo, node.hi) > limit) continue;
     if (node.count > 0) {
       for (uint32_t i = node.first; i < node.first + node.count; ++i) {
         uint32_t tri = order_[i];

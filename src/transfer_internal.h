@@ -179,6 +179,7 @@ struct FitTargets {
   // kTriangleSampleCount per row. NaN: no target (nothing within reach); x = +infinity: the
   // closest face lies in another region, so the fit searches again within the triangle's own.
   std::unique_ptr<glm::vec2[]> rows;
+  size_t rowCount = 0;
   // Per triangle of the current output: its row, or UINT32_MAX when the fit has to find them.
   // Empty: none known. Each row belongs to one triangle at most.
   std::vector<uint32_t> rowOf;
