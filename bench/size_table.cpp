@@ -18,6 +18,12 @@
 // the largest stored code is 2^bits - 1). The goals count those two. A last column shows ours
 // with --overdraw 0 (the vertex-cache order alone, as gltfpack orders), to separate what the
 // overdraw pass costs from the rest.
+//
+// Our -c stores normals through the octahedral filter at bits as precise as x/y/z normals at -vn
+// (9 for 8); gltfpack does that only at -cc (at the -vn bits themselves, so coarser: 8-bit
+// octahedral is off by up to 0.72 degrees, 8-bit x/y/z by 0.38, 9-bit octahedral by 0.31), where it
+// also orders triangles for the index codec rather than the vertex cache. The last two columns
+// set ours -c -vt 12 against gltfpack -cc (12): beyond the goal, which is -c against -c.
 #include <sys/wait.h>
 
 #include <algorithm>
@@ -127,10 +133,11 @@ int main(int argc, char** argv) {
     std::string ours12, theirs12, oursB, theirsB;
     Efficiency acmrOurs12, acmrTheirs12, acmrOursB, acmrTheirsB, acmrOff12;
     std::string off12;  // ours -c -vt 12 --overdraw 0
+    std::string theirsCc12;  // gltfpack -cc
     bool smaller12 = false, smallerB = false;
   };
   std::vector<Matched> matched;
-  size_t cNotLarger = 0, acmrNotWorse = 0, acmrMatched = 0, counted = 0;
+  size_t cNotLarger = 0, acmrNotWorse = 0, acmrMatched = 0, counted = 0, ccNotLarger = 0;
   for (const std::string& name : names) {
     const fs::path dir = cases / name;
     const std::string in = quote((dir / "scene.glb").string()) + " " + quote((dir / "remesh.glb").string());
@@ -149,7 +156,7 @@ int main(int argc, char** argv) {
       run("node " + quote(gltfpack.string()) + " -i " + quote(raw.string()) + " -o " + quote(o.string()) + " " + flags);
       return o;
     };
-    const fs::path gq = pack("q", ""), gnoq = pack("noq", "-noq"), gc = pack("c", "-c");
+    const fs::path gq = pack("q", ""), gnoq = pack("noq", "-noq"), gc = pack("c", "-c"), gcc = pack("cc", "-cc");
     const int bits = uvBitsOf(q.string());
     const fs::path gcB = bits > 0 ? pack("c_vt" + std::to_string(bits), "-c -vt " + std::to_string(bits)) : fs::path();
     const Efficiency before = measure(raw.string()), after = measure(q.string()), theirs = measure(gq.string());
@@ -169,6 +176,7 @@ int main(int argc, char** argv) {
     m.theirsB = bits > 0 ? size(gcB) : "-";
     m.acmrOurs12 = measure(c12.string());
     m.off12 = size(c12off);
+    m.theirsCc12 = size(gcc);
     m.acmrOff12 = measure(c12off.string());
     m.acmrTheirs12 = measure(gc.string());
     m.acmrOursB = measure(c.string());
@@ -178,13 +186,14 @@ int main(int argc, char** argv) {
       m.smaller12 = fs::file_size(c12, ec) <= fs::file_size(gc, ec);
       m.smallerB = bits > 0 && fs::file_size(c, ec) <= fs::file_size(gcB, ec);
       cNotLarger += m.smaller12 && m.smallerB;
+      ccNotLarger += fs::exists(gcc) && fs::file_size(c12, ec) <= fs::file_size(gcc, ec);
       acmrNotWorse += after.acmr <= theirs.acmr + 1e-9;
       acmrMatched += m.acmrOurs12.acmr <= m.acmrTheirs12.acmr + 1e-9 && m.acmrOursB.acmr <= m.acmrTheirsB.acmr + 1e-9;
     }
     matched.push_back(m);
   }
-  std::printf("\n| case | ours -c -vt 12 | gltfpack -c (12) | ours / gltfpack | ACMR ours / gltfpack (12) | our UV bits B | ours -c (B) | gltfpack -c -vt B | ours / gltfpack | ACMR ours / gltfpack (B) | ours -c -vt 12 --overdraw 0 | / gltfpack -c | its ACMR |\n");
-  std::printf("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+  std::printf("\n| case | ours -c -vt 12 | gltfpack -c (12) | ours / gltfpack | ACMR ours / gltfpack (12) | our UV bits B | ours -c (B) | gltfpack -c -vt B | ours / gltfpack | ACMR ours / gltfpack (B) | ours -c -vt 12 --overdraw 0 | / gltfpack -c | its ACMR | gltfpack -cc (12) | ours -c -vt 12 / gltfpack -cc |\n");
+  std::printf("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
   for (const Matched& m : matched) {
     auto ratio = [](const std::string& a, const std::string& b) {
       if (a == "-" || b == "-") return std::string("-");
@@ -194,13 +203,15 @@ int main(int argc, char** argv) {
     };
     const std::string acmr12 = fmt(m.acmrOurs12.acmr, m.acmrOurs12.ok) + " / " + fmt(m.acmrTheirs12.acmr, m.acmrTheirs12.ok);
     const std::string acmrB = fmt(m.acmrOursB.acmr, m.acmrOursB.ok) + " / " + fmt(m.acmrTheirsB.acmr, m.acmrTheirsB.ok);
-    std::printf("| %s | %s | %s | %s | %s | %d | %s | %s | %s | %s | %s | %s | %s |\n", m.name.c_str(), m.ours12.c_str(),
+    std::printf("| %s | %s | %s | %s | %s | %d | %s | %s | %s | %s | %s | %s | %s | %s | %s |\n", m.name.c_str(), m.ours12.c_str(),
                 m.theirs12.c_str(), ratio(m.ours12, m.theirs12).c_str(), acmr12.c_str(), m.bits, m.oursB.c_str(),
                 m.theirsB.c_str(), ratio(m.oursB, m.theirsB).c_str(), acmrB.c_str(), m.off12.c_str(),
-                ratio(m.off12, m.theirs12).c_str(), fmt(m.acmrOff12.acmr, m.acmrOff12.ok).c_str());
+                ratio(m.off12, m.theirs12).c_str(), fmt(m.acmrOff12.acmr, m.acmrOff12.ok).c_str(), m.theirsCc12.c_str(),
+                ratio(m.ours12, m.theirsCc12).c_str());
   }
   std::printf("\n-c no larger than gltfpack -c at matching UV bits (both ways): %zu of %zu; ACMR no worse than gltfpack: "
-              "%zu of %zu at each one's defaults, %zu of %zu at matching UV bits (both ways)\n",
-              cNotLarger, counted, acmrNotWorse, counted, acmrMatched, counted);
+              "%zu of %zu at each one's defaults, %zu of %zu at matching UV bits (both ways); beyond the goal, "
+              "-c -vt 12 no larger than gltfpack -cc: %zu of %zu\n",
+              cNotLarger, counted, acmrNotWorse, counted, acmrMatched, counted, ccNotLarger, counted);
   return 0;
 }

@@ -70,6 +70,9 @@ struct BuiltScene {
     bool triangles = false;
     std::vector<uint32_t> indices;  // triangles: the indices to encode
     size_t vertexCount = 0;
+    std::vector<unsigned char> filtered;  // attributes through a filter: the bytes to encode
+    std::string filter;                   // "OCTAHEDRAL" then
+
     size_t byteOffset = 0, byteLength = 0;  // of the encoded bytes in buffer 0
   };
   std::vector<CompressedView> compressed;
@@ -121,9 +124,11 @@ static bool allFinite(const glm::dvec3& v) {
 
 // A vertex attribute or index bufferView: into buffer 0, or with compression into the fallback
 // buffer 1, recorded for encoding once the whole buffer is known. `stride` is the element size.
+// `filtered` (compression only) is the attribute as a meshopt filter stores it, `data` as decoded.
 static int appendGeometryView(GeometrySink& sink, const void* data, size_t size, size_t count,
                               size_t stride, int target, const std::vector<uint32_t>* triangles,
-                              size_t vertexCount) {
+                              size_t vertexCount, const std::vector<unsigned char>* filtered,
+                              const std::string& filter) {
   BuiltScene& b = *sink.built;
   tinygltf::Model& model = b.model;
   int view = -1;
@@ -147,6 +152,10 @@ static int appendGeometryView(GeometrySink& sink, const void* data, size_t size,
     c.triangles = triangles != nullptr;
     if (triangles) c.indices = *triangles;
     c.vertexCount = vertexCount;
+    if (filtered && !filter.empty()) {
+      c.filtered = *filtered;
+      c.filter = filter;
+    }
     b.compressed.push_back(std::move(c));
   }
   // Attribute elements are 4-byte aligned; a padded element (quantized VEC3) needs the stride.
@@ -159,11 +168,12 @@ template <typename T>
 static int appendGeometryAccessor(GeometrySink& sink, const std::vector<T>& values, size_t count,
                                   size_t components, int componentType, int type, bool normalized,
                                   int target, const std::vector<uint32_t>* triangles = nullptr,
-                                  size_t vertexCount = 0) {
+                                  size_t vertexCount = 0, const std::vector<unsigned char>* filtered = nullptr,
+                                  const std::string& filter = "") {
   tinygltf::Model& model = sink.built->model;
   tinygltf::Accessor accessor;
   accessor.bufferView = appendGeometryView(sink, values.data(), values.size() * sizeof(T), count,
-                                           components * sizeof(T), target, triangles, vertexCount);
+                                           components * sizeof(T), target, triangles, vertexCount, filtered, filter);
   accessor.componentType = componentType;
   accessor.count = count;
   accessor.type = type;
@@ -180,6 +190,9 @@ struct StoredAttribute {
   size_t components = 0;  // of the accessor type
   int componentType = 0, type = 0;
   bool normalized = false;
+  // Compressed through a meshopt filter: what the file stores (`bytes` is what a reader decodes).
+  std::vector<unsigned char> filtered;
+  std::string filter;
 };
 
 template <typename T>
@@ -212,6 +225,10 @@ static void weldStoredVertices(std::vector<StoredAttribute>& attributes, const s
       std::vector<unsigned char> out(count * a.size);
       meshopt_remapVertexBuffer(out.data(), a.bytes.data(), vertexCount, a.size, remap.data());
       a.bytes.swap(out);
+      if (!a.filtered.empty()) {
+        meshopt_remapVertexBuffer(out.data(), a.filtered.data(), vertexCount, a.size, remap.data());
+        a.filtered.swap(out);
+      }
     }
     std::vector<glm::vec3> moved(count);
     meshopt_remapVertexBuffer(moved.data(), positions.data(), vertexCount, sizeof(glm::vec3), remap.data());
@@ -320,7 +337,22 @@ static bool appendPrimitive(const OutputPrimitive& p, size_t index, GeometrySink
                                          TINYGLTF_TYPE_VEC3, false));
   }
 
-  if (!p.normals.empty() && options.quantize) {  // normalized i8 x 4 or i16 x 4 (padded)
+  const int octahedralBits = options.quantize && options.compress ? detail::octahedralBitsFor(options.normalBits) : 0;
+  if (!p.normals.empty() && octahedralBits > 0) {
+    // Compressed: through the octahedral filter, at bits as precise as x/y/z at normalBits; the
+    // reader decodes normalized i8 x 4 or i16 x 4, the weld below compares those.
+    std::vector<glm::dvec3> localNormals(vertexCount);
+    for (size_t v = 0; v < vertexCount; ++v) localNormals[v] = normalToLocal * glm::dvec3(p.normals[v]);
+    StoredAttribute a;
+    a.name = "NORMAL";
+    a.size = detail::encodeOctahedralNormals(localNormals, octahedralBits, a.filtered, a.bytes);
+    a.filter = "OCTAHEDRAL";
+    a.components = 3;
+    a.componentType = a.size == 4 ? TINYGLTF_COMPONENT_TYPE_BYTE : TINYGLTF_COMPONENT_TYPE_SHORT;
+    a.type = TINYGLTF_TYPE_VEC3;
+    a.normalized = true;
+    attributes.push_back(std::move(a));
+  } else if (!p.normals.empty() && options.quantize) {  // normalized i8 x 4 or i16 x 4 (padded)
     std::vector<int16_t> q(vertexCount * 4, 0);
     for (size_t v = 0; v < vertexCount; ++v)
       detail::quantizeNormal(normalToLocal * glm::dvec3(p.normals[v]), options.normalBits, &q[4 * v]);
@@ -380,7 +412,8 @@ static bool appendPrimitive(const OutputPrimitive& p, size_t index, GeometrySink
   for (const StoredAttribute& a : attributes) {
     // The bytes go in as they are: `a.size` bytes per vertex is the view's stride.
     const int accessor = appendGeometryAccessor(sink, a.bytes, vertexCount, a.size, a.componentType, a.type,
-                                                a.normalized, TINYGLTF_TARGET_ARRAY_BUFFER);
+                                                a.normalized, TINYGLTF_TARGET_ARRAY_BUFFER, nullptr, 0,
+                                                &a.filtered, a.filter);
     if (a.name == "POSITION") {
       // min/max must match the stored values exactly (validators compare them).
       std::vector<double> lo, hi;
@@ -730,13 +763,15 @@ static bool buildScene(const LoadedScene& original, const LoadedScene& remesh,
   for (BuiltScene::CompressedView& c : built.compressed) {
     const tinygltf::BufferView& view = m.bufferViews[size_t(c.view)];
     const Bytes encoded =
-        c.triangles ? detail::encodeTriangles(c.indices, c.vertexCount)
-                    : detail::encodeAttributes(built.fallback.data() + view.byteOffset, c.count, c.stride);
+        c.triangles          ? detail::encodeTriangles(c.indices, c.vertexCount)
+        : c.filtered.empty() ? detail::encodeAttributes(built.fallback.data() + view.byteOffset, c.count, c.stride)
+                             : detail::encodeAttributes(c.filtered.data(), c.count, c.stride);
     built.bin.resize(alignUp4(built.bin.size()), 0);
     c.byteOffset = built.bin.size();
     c.byteLength = encoded.size();
     built.bin.insert(built.bin.end(), encoded.begin(), encoded.end());
     c.indices = {};
+    c.filtered = {};
   }
   built.bin.resize(alignUp4(built.bin.size()), 0);
   built.fallback.resize(alignUp4(built.fallback.size()), 0);
@@ -866,6 +901,7 @@ static bool serializeJson(const BuiltScene& built, const std::string& binUri, Js
       ext["byteStride"] = c.stride;
       ext["count"] = c.count;
       ext["mode"] = c.triangles ? "TRIANGLES" : "ATTRIBUTES";
+      if (!c.filter.empty()) ext["filter"] = c.filter;
       j["bufferViews"][size_t(c.view)]["extensions"]["EXT_meshopt_compression"] = ext;
     }
   }

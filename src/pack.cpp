@@ -66,6 +66,59 @@ void quantizeNormal(const glm::dvec3& nIn, int bits, int16_t out[3]) {
   for (int k = 0; k < 3; ++k) out[k] = int16_t(bestC[k]);
 }
 
+int octahedralBitsFor(int normalBits) {
+  if (normalBits < 1 || normalBits >= 15) return 0;
+  return normalBits <= 8 ? normalBits + 1 : normalBits + 2;
+}
+
+template <typename T>
+static void encodeOctahedral(const std::vector<glm::dvec3>& normals, int bits, T* filtered) {
+  const size_t stride = 4 * sizeof(T);
+  const double storage = double(std::numeric_limits<T>::max());
+  const int limit = (1 << (bits - 1)) - 1;
+  for (size_t v = 0; v < normals.size(); ++v) {
+    glm::dvec3 n = normals[v];
+    const double len = glm::length(n);
+    n = (std::isfinite(len) && len > 1e-300) ? n / len : glm::dvec3(0.0, 0.0, 1.0);
+    const float in[4] = {float(n.x), float(n.y), float(n.z), 0.0f};
+    T code[4];
+    meshopt_encodeFilterOct(code, 1, stride, bits, in);
+    // The encoder rounds each octahedral coordinate on its own; a neighbouring code can decode
+    // closer (the largest error at 8 bits drops from 1.2 to 0.73 degrees).
+    T best[4] = {code[0], code[1], code[2], code[3]};
+    double bestDot = -2.0;
+    for (int dy = -1; dy <= 1; ++dy)
+      for (int dx = -1; dx <= 1; ++dx) {
+        const int x = int(code[0]) + dx, y = int(code[1]) + dy;
+        if (x < -limit || x > limit || y < -limit || y > limit) continue;
+        T candidate[4] = {T(x), T(y), code[2], code[3]};
+        meshopt_decodeFilterOct(candidate, 1, stride);
+        const glm::dvec3 d(candidate[0] / storage, candidate[1] / storage, candidate[2] / storage);
+        const double dl = glm::length(d);
+        if (!(dl > 0.0)) continue;
+        const double dot = glm::dot(d / dl, n);
+        if (dot > bestDot) {
+          bestDot = dot;
+          best[0] = T(x);
+          best[1] = T(y);
+        }
+      }
+    std::memcpy(filtered + 4 * v, best, sizeof(best));
+  }
+}
+
+size_t encodeOctahedralNormals(const std::vector<glm::dvec3>& normals, int bits, std::vector<unsigned char>& filtered,
+                               std::vector<unsigned char>& decoded) {
+  bits = std::clamp(bits, 1, 16);
+  const size_t stride = bits <= 8 ? 4 : 8;
+  filtered.assign(normals.size() * stride, 0);
+  if (stride == 4) encodeOctahedral(normals, bits, reinterpret_cast<int8_t*>(filtered.data()));
+  else encodeOctahedral(normals, bits, reinterpret_cast<int16_t*>(filtered.data()));
+  decoded = filtered;
+  if (!normals.empty()) meshopt_decodeFilterOct(decoded.data(), normals.size(), stride);
+  return stride;
+}
+
 int uvBitsFor(const glm::dvec2& range, const glm::dvec2& texels) {
   int bits = 1;
   for (int a = 0; a < 2; ++a) {

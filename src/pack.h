@@ -25,6 +25,19 @@ uint16_t quantizePosition(double value, double offset, const PositionQuantizatio
 // int16 components, the stored vector's length kept within the validator's unit tolerance.
 void quantizeNormal(const glm::dvec3& n, int bits, int16_t out[3]);
 
+// EXT_meshopt_compression's octahedral filter, for the normals of a compressed quantized output:
+// two varying components per normal instead of three, which the attribute codec packs much tighter.
+// octahedralBitsFor gives the filter's bits whose largest angular error is no larger than that of
+// `normalBits`-bit x/y/z normals (quantizeNormal): normalBits + 1 up to 8 bits, + 2 above (the
+// x/y/z lattice gains from 16-bit storage there); 0 when no filter bits are that precise (15, 16).
+int octahedralBitsFor(int normalBits);
+// Unit normals through the filter at `bits` (1..16; stride 4 up to 8 bits, else 8): for each one the
+// code, among the encoder's and its 8 neighbours, whose decoded direction is closest. `filtered` is
+// what the file stores, `decoded` what a reader gets back (meshopt_decodeFilterOct of it): signed
+// normalized 8-bit (stride 4) or 16-bit (stride 8) x, y, z, then 0. Returns the stride.
+size_t encodeOctahedralNormals(const std::vector<glm::dvec3>& normals, int bits, std::vector<unsigned char>& filtered,
+                               std::vector<unsigned char>& decoded);
+
 // UVs of one material become normalized unsigned 16-bit integers: uv = offset + scale * (q / 65535).
 struct UvQuantization {
   bool quantized = false;

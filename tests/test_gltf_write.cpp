@@ -806,6 +806,22 @@ TEST_CASE("write: quantized and compressed outputs load back with the same world
     auto has = [&](const char* e) { return std::find(required.begin(), required.end(), e) != required.end(); };
     CHECK(has("KHR_mesh_quantization") == quantize);
     CHECK(has("EXT_meshopt_compression") == compress);
+    // Compressed quantized normals go through the octahedral filter (9 bits for -vn 8, decoded
+    // as 16-bit x, y, z); nothing else does.
+    for (const auto& mesh : j["meshes"])
+      for (const auto& primitive : mesh["primitives"])
+        for (const auto& [name, index] : primitive["attributes"].items()) {
+          CAPTURE(name);
+          const auto& accessor = j["accessors"][index.get<size_t>()];
+          const auto& view = j["bufferViews"][accessor["bufferView"].get<size_t>()];
+          const bool octahedral = quantize && compress && name == "NORMAL";
+          CHECK((view.contains("extensions") ? view["extensions"]["EXT_meshopt_compression"].value("filter", "NONE")
+                                             : std::string("NONE")) == (octahedral ? "OCTAHEDRAL" : "NONE"));
+          if (octahedral) {
+            CHECK(accessor["componentType"] == TINYGLTF_COMPONENT_TYPE_SHORT);
+            CHECK(view["byteStride"] == 8);
+          }
+        }
     if (quantize) {
       // The mesh of the node with children moved to a new child node; the other node kept it.
       CHECK(j["nodes"].size() == referenceJson["nodes"].size() + 1);

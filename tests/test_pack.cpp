@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <map>
 #include <set>
@@ -140,6 +141,63 @@ TEST_CASE("pack: quantized normals stay unit length and close in direction") {
   }
 }
 
+TEST_CASE("pack: octahedral normals are as precise as x/y/z ones at the same -vn, and decode as the reader decodes") {
+  // The largest angle to the true direction over a dense spiral of directions, for the x/y/z
+  // quantization at N bits and the octahedral filter at octahedralBitsFor(N).
+  CHECK(detail::octahedralBitsFor(8) == 9);
+  CHECK(detail::octahedralBitsFor(15) == 0);
+  CHECK(detail::octahedralBitsFor(16) == 0);
+  std::vector<glm::dvec3> directions;
+  const int count = 40000;
+  for (int i = 0; i < count; ++i) {
+    const double z = -1.0 + 2.0 * (i + 0.5) / count, phi = i * 2.399963229728653;
+    directions.emplace_back(std::sqrt(1 - z * z) * std::cos(phi), std::sqrt(1 - z * z) * std::sin(phi), z);
+  }
+  directions.push_back({0, 0, -1});  // the octahedron's folded corner
+  directions.push_back({1, 0, 0});
+  auto angle = [](const glm::dvec3& a, const glm::dvec3& b) {
+    return std::acos(std::min(1.0, glm::dot(glm::normalize(a), b))) * 180.0 / M_PI;
+  };
+  for (int bits = 1; bits <= 16; ++bits) {
+    CAPTURE(bits);
+    const int octahedral = detail::octahedralBitsFor(bits);
+    if (octahedral == 0) continue;
+    double worstXyz = 0, worstOctahedral = 0;
+    for (const glm::dvec3& n : directions) {
+      int16_t q[3];
+      detail::quantizeNormal(n, bits, q);
+      const double s = bits <= 8 ? 127.0 : 32767.0;
+      worstXyz = std::max(worstXyz, angle(glm::dvec3(q[0] / s, q[1] / s, q[2] / s), n));
+    }
+    std::vector<unsigned char> filtered, decoded;
+    const size_t stride = detail::encodeOctahedralNormals(directions, octahedral, filtered, decoded);
+    CHECK(stride == (octahedral <= 8 ? 4u : 8u));
+    REQUIRE(decoded.size() == directions.size() * stride);
+    // What a reader gets: our loader's decoding of the stored stream.
+    const std::vector<unsigned char> encoded = detail::encodeAttributes(filtered.data(), directions.size(), stride);
+    std::vector<unsigned char> read(decoded.size());
+    REQUIRE(detail::decodeMeshopt(encoded.data(), encoded.size(), directions.size(), stride, "ATTRIBUTES", "OCTAHEDRAL",
+                                  read.data()) == "");
+    CHECK(read == decoded);
+    for (size_t v = 0; v < directions.size(); ++v) {
+      glm::dvec3 d;
+      for (int k = 0; k < 3; ++k) {
+        if (stride == 4) {
+          d[k] = double(int8_t(decoded[v * 4 + size_t(k)])) / 127.0;
+        } else {
+          int16_t c;
+          std::memcpy(&c, decoded.data() + v * 8 + size_t(k) * 2, 2);
+          d[k] = double(c) / 32767.0;
+        }
+      }
+      worstOctahedral = std::max(worstOctahedral, angle(d, directions[v]));
+    }
+    MESSAGE("normals at " << bits << " bits: x/y/z worst " << worstXyz << " degrees, octahedral at " << octahedral
+                          << " bits worst " << worstOctahedral);
+    CHECK(worstOctahedral <= worstXyz);
+  }
+}
+
 TEST_CASE("pack: UV bits follow the texture and the dequantization composes with a texture transform") {
   // levels = 2^bits - 1 >= 8 * texels * range
   CHECK(detail::uvBitsFor({1, 1}, {512, 512}) == 13);  // 4096 steps need 8191 levels
@@ -256,7 +314,13 @@ TEST_CASE("pack: on the shared cases compressed outputs decode to the uncompress
       MESSAGE(name << " primitive " << i << ": " << a.positions.size() << " -> " << b.positions.size()
                    << " vertices after the stored weld");
     }
-    // Compression is lossless: -c decodes to exactly what the uncompressed file holds.
+    // Compression is lossless: -c decodes to exactly what the uncompressed file holds, but for
+    // the quantized normals, which -c stores through the octahedral filter (at 9 bits, for 8-bit
+    // x/y/z): no farther from the float normals than the x/y/z ones can be.
+    double worstXyz = 0, worstOctahedral = 0;
+    auto angle = [](const glm::vec3& a, const glm::vec3& b) {
+      return std::acos(std::min(1.0, double(glm::dot(glm::normalize(glm::dvec3(a)), glm::normalize(glm::dvec3(b)))))) * 180.0 / M_PI;
+    };
     for (int k = 0; k < 2; ++k) {
       REQUIRE(loaded[k + 2].primitives.size() == loaded[k].primitives.size());
       for (size_t i = 0; i < loaded[k].primitives.size(); ++i) {
@@ -273,11 +337,24 @@ TEST_CASE("pack: on the shared cases compressed outputs decode to the uncompress
         }
         CHECK(rotatedWrong == 0);
         CHECK(a.positions == b.positions);
-        CHECK(a.normals == b.normals);
+        if (k == 0) {
+          CHECK(a.normals == b.normals);
+        } else {
+          const MeshPrimitive& f = loaded[0].primitives[i];
+          REQUIRE(f.normals.size() == a.normals.size());
+          REQUIRE(b.normals.size() == a.normals.size());
+          for (size_t v = 0; v < f.normals.size(); ++v) {
+            worstXyz = std::max(worstXyz, angle(a.normals[v], f.normals[v]));
+            worstOctahedral = std::max(worstOctahedral, angle(b.normals[v], f.normals[v]));
+          }
+        }
         CHECK(a.uvs == b.uvs);
         CHECK(a.material == b.material);
       }
     }
+    MESSAGE(name << ": worst normal angle, 8-bit x/y/z " << worstXyz << " degrees, -c (9-bit octahedral) " << worstOctahedral);
+    CHECK(worstOctahedral > 0.0);      // the filter is in use
+    CHECK(worstOctahedral <= 0.3851);  // the most 8-bit x/y/z can be off (see the octahedral test)
     // Quantized vs float geometry: positions within the 14-bit grid.
     // The grid is per mesh (one per node), so the bound is the node's extent.
     REQUIRE(loaded[1].primitives.size() == loaded[0].primitives.size());

@@ -68,6 +68,9 @@ struct WriteOptions {
   int uvBits = 0;         // 1..16; 0: the fewest bits whose step is <= 1/8 texel of the largest
                           // texture the material samples (at least 12 without a texture)
   // EXT_meshopt_compression of vertex and index buffers (the CLI's -c), with a fallback buffer.
+  // With quantize, normals go through its OCTAHEDRAL filter at bits whose largest angular error
+  // is no larger than normalBits-bit x/y/z normals' (normalBits + 1 up to 8, + 2 above; x/y/z
+  // at 15 and 16), read back as normalized 8-bit (up to 8 filter bits) or 16-bit integers.
   bool compress = false;
   // Vertices whose stored attributes are byte-for-byte equal (after quantization) become one, and
   // triangles that collapse with them are dropped; the ConvertOptions::optimize switch (the CLI's

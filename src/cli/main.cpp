@@ -84,7 +84,8 @@ Options:
                            at most 1/8 texel of the material's largest texture; floats when
                            that needs more than 16)
   -vn N                  normal bits, an integer from 1 to 16 (default: 8)
-  -c                     compress vertex and index buffers (EXT_meshopt_compression)
+  -c                     compress vertex and index buffers (EXT_meshopt_compression;
+                           normals through its octahedral filter, as precise as -vn)
   -v, --verbose          also print the pairing, stage timings and seam statistics
   -q, --quiet            print nothing but errors (no warnings, no summary, no progress)
   -h, --help             print this help and exit
