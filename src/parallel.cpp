@@ -1,7 +1,15 @@
-// A minimal parallel-for over independent indices (std::thread; no work stealing needed since
-// per-index costs are similar). Contiguous chunks keep each thread's writes on its own cache lines.
+// A minimal parallel-for over independent indices, with dynamic chunks (per-index costs vary:
+// some closest-point queries walk much more of the tree than others). The extra threads are kept
+// between calls: a transfer makes some twenty-five parallel loops, and starting and joining a
+// thread for each cost about 50 microseconds a loop on the 2-core machine here, a few percent of
+// a small transfer at 2 threads. Which index a thread takes never changes a result.
+#include <unistd.h>
+
 #include <algorithm>
 #include <atomic>
+#include <condition_variable>
+#include <exception>
+#include <mutex>
 #include <thread>
 #include <vector>
 
@@ -13,6 +21,98 @@ namespace detail {
 unsigned threadCount(int threads) {
   return threads > 0 ? unsigned(threads) : std::max(1u, std::thread::hardware_concurrency());
 }
+
+namespace {
+
+// Sleeping threads that run one loop at a time. A loop that finds the pool in use (a loop
+// started inside another loop's body, or from a second thread of the caller's) starts threads of
+// its own instead, as does a forked child (the pool's threads are not in it).
+class WorkerPool {
+ public:
+  static WorkerPool& instance() {
+    static WorkerPool pool;
+    return pool;
+  }
+
+  // Claims the pool for one loop; false when it is in use or not this process's.
+  bool acquire() {
+    if (getpid() != owner_) return false;
+    bool expected = false;
+    return inUse_.compare_exchange_strong(expected, true, std::memory_order_acquire);
+  }
+
+  // Runs `work` on `helpers` pool threads and the caller, and returns when all are done.
+  // Call only between acquire() and its release (which this does).
+  void run(unsigned helpers, const std::function<void()>& work) {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      while (threads_.size() < helpers) {
+        const unsigned id = unsigned(threads_.size());
+        threads_.emplace_back([this, id] { serve(id); });
+      }
+      work_ = &work;
+      helpers_ = helpers;
+      finished_ = 0;
+      ++generation_;
+    }
+    wake_.notify_all();
+    // The helpers use the caller's frame: they must be done before it unwinds.
+    std::exception_ptr failure;
+    try {
+      work();
+    } catch (...) {
+      failure = std::current_exception();
+    }
+    {
+      std::unique_lock<std::mutex> lock(mutex_);
+      done_.wait(lock, [&] { return finished_ == helpers_; });
+      work_ = nullptr;
+    }
+    inUse_.store(false, std::memory_order_release);
+    if (failure) std::rethrow_exception(failure);
+  }
+
+  ~WorkerPool() {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      stop_ = true;
+    }
+    wake_.notify_all();
+    for (std::thread& t : threads_)
+      if (t.joinable()) t.join();
+  }
+
+ private:
+  WorkerPool() : owner_(getpid()) {}
+
+  void serve(unsigned id) {
+    uint64_t seen = 0;
+    std::unique_lock<std::mutex> lock(mutex_);
+    for (;;) {
+      wake_.wait(lock, [&] { return stop_ || generation_ != seen; });
+      if (stop_) return;
+      seen = generation_;
+      if (id >= helpers_) continue;  // this loop wants fewer threads
+      const std::function<void()>* work = work_;
+      lock.unlock();
+      (*work)();
+      lock.lock();
+      if (++finished_ == helpers_) done_.notify_one();
+    }
+  }
+
+  const pid_t owner_;
+  std::atomic<bool> inUse_{false};
+  std::mutex mutex_;
+  std::condition_variable wake_, done_;
+  std::vector<std::thread> threads_;
+  const std::function<void()>* work_ = nullptr;
+  unsigned helpers_ = 0, finished_ = 0;
+  uint64_t generation_ = 0;
+  bool stop_ = false;
+};
+
+}  // namespace
 
 void parallelFor(size_t n, int threads, const std::function<void(size_t)>& body, size_t minChunk) {
   const unsigned t = threadCount(threads);
@@ -26,7 +126,7 @@ void parallelFor(size_t n, int threads, const std::function<void(size_t)>& body,
   // (callers may order them costliest first) would leave the other threads idle at the end.
   const size_t chunk = minChunk == 1 ? 1 : std::max<size_t>(minChunk, n / (t * 16));
   std::atomic<size_t> next{0};
-  auto worker = [&] {
+  const std::function<void()> worker = [&] {
     for (;;) {
       size_t begin = next.fetch_add(chunk);
       if (begin >= n) return;
@@ -34,10 +134,15 @@ void parallelFor(size_t n, int threads, const std::function<void(size_t)>& body,
       for (size_t i = begin; i < end; ++i) body(i);
     }
   };
-  std::vector<std::thread> pool;
-  for (unsigned k = 1; k < t; ++k) pool.emplace_back(worker);
+  WorkerPool& pool = WorkerPool::instance();
+  if (pool.acquire()) {
+    pool.run(t - 1, worker);
+    return;
+  }
+  std::vector<std::thread> own;
+  for (unsigned k = 1; k < t; ++k) own.emplace_back(worker);
   worker();
-  for (auto& th : pool) th.join();
+  for (auto& th : own) th.join();
 }
 
 }  // namespace detail

@@ -6,6 +6,7 @@
 #include <chrono>
 #include <thread>
 #include <memory>
+#include <stdexcept>
 #include <vector>
 
 #include "transfer_internal.h"
@@ -46,4 +47,56 @@ TEST_CASE("parallel: blocks of work (minChunk 1) are taken one at a time, so two
   }, 1);
   CHECK(started.load() == 2);
   CHECK_FALSE(timedOut.load());
+}
+
+TEST_CASE("parallel: loops inside loops, loops from two threads at once, and a throwing body") {
+  // The kept threads serve one loop at a time; a loop that finds them busy starts threads of its
+  // own. Each case must still visit every index exactly once, and nothing may hang (each wait is
+  // bounded by the loops finishing).
+  constexpr size_t outer = 64, inner = 512;
+  std::vector<std::atomic<int>> visits(outer * inner);
+  for (auto& v : visits) v = 0;
+  parallelFor(outer, 2, [&](size_t i) {
+    parallelFor(inner, 2, [&](size_t j) { visits[i * inner + j].fetch_add(1); }, 16);
+  }, 1);
+  size_t wrong = 0;
+  for (auto& v : visits) wrong += v.load() != 1;
+  CHECK(wrong == 0);
+
+  // Two callers at once, many loops each, varying thread counts (the pool grows to 7 helpers).
+  std::vector<std::atomic<long>> sums(2);
+  for (auto& s : sums) s = 0;
+  auto caller = [&](int who) {
+    for (int round = 0; round < 200; ++round)
+      parallelFor(1000, 2 + (round % 7), [&](size_t k) { sums[size_t(who)].fetch_add(long(k)); }, 16);
+  };
+  std::thread other(caller, 1);
+  caller(0);
+  other.join();
+  CHECK(sums[0].load() == 200L * 999 * 1000 / 2);
+  CHECK(sums[1].load() == 200L * 999 * 1000 / 2);
+
+  // A body that throws on the calling thread: the exception reaches the caller once the other
+  // threads are done with the loop, and the next loop runs normally. The other thread waits
+  // (bounded) until the caller has run a body, so the caller surely gets one.
+  std::atomic<bool> callerStarted{false}, timedOut{false};
+  std::atomic<size_t> helped{0};
+  const std::thread::id me = std::this_thread::get_id();
+  CHECK_THROWS_AS(parallelFor(4096, 2, [&](size_t) {
+    if (std::this_thread::get_id() == me) {
+      if (!callerStarted.exchange(true)) throw std::runtime_error("body failed");
+      return;
+    }
+    const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+    while (!callerStarted.load()) {
+      if (std::chrono::steady_clock::now() > give_up) { timedOut = true; break; }
+      std::this_thread::yield();
+    }
+    helped.fetch_add(1);
+  }, 16), std::runtime_error);
+  CHECK_FALSE(timedOut.load());
+  CHECK(helped.load() > 0);
+  std::atomic<size_t> after{0};
+  parallelFor(4096, 2, [&](size_t) { after.fetch_add(1); }, 16);
+  CHECK(after.load() == 4096);
 }
