@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <stdexcept>
 #include <thread>
 
 #include "uvpreserve/closest_point.h"
@@ -18,6 +19,7 @@ namespace uvp {
 
 namespace {
 constexpr uint32_t kLeafSize = 2;  // 2 measured 2-3% faster than 4, 8 was 6-17% slower
+static_assert(kLeafSize <= 2, "a leaf reference has one bit for its count");
 // Splits follow the surface area heuristic down to this depth, the median below it: a lopsided
 // split (one triangle off a large node) may repeat on odd inputs, and the depth must stay within
 // the query's stack of 128 entries (48 + log2 of 2^32 triangles, plus one).
@@ -46,6 +48,14 @@ struct BoxTest {
     const double r = std::sqrt(d2) + slack;
     return float(r * r * (1 + 1e-6));
   }
+};
+
+// The builder's node (one per box, leaves included); the finished tree keeps inner nodes only,
+// each with its children's boxes (SurfaceIndex::Node).
+struct BuildNode {
+  glm::vec3 lo, hi;
+  uint32_t first = 0, count = 0;  // leaf: range in leafTriangles_/order_; inner: count == 0
+  uint32_t left = 0, right = 0;   // inner: children
 };
 
 // Better = closer, and on an exact tie the lower triangle index, so results never depend on
@@ -88,7 +98,7 @@ struct SurfaceIndex::Build {
 
   // known: the node's bounds when the parent's bins already hold them (the same min and max
   // over the same triangles), which saves a pass over the triangles per node.
-  uint32_t node(std::vector<Node>& nodes, uint32_t base, uint32_t first, uint32_t count, int spareThreads,
+  uint32_t node(std::vector<BuildNode>& nodes, uint32_t base, uint32_t first, uint32_t count, int spareThreads,
                 int depth, const Bounds* known = nullptr) const {
     const uint32_t local = uint32_t(nodes.size());
     nodes.emplace_back();
@@ -167,7 +177,7 @@ struct SurfaceIndex::Build {
     uint32_t left, right;
     if (spareThreads > 0 && count >= 4096) {
       // The right half on a thread of its own; its nodes follow the left subtree's.
-      std::vector<Node> rightNodes;
+      std::vector<BuildNode> rightNodes;
       rightNodes.reserve(2 * size_t(count - half));  // at most 2m - 1 nodes over m triangles
       uint32_t rightLocal = 0;
       std::thread worker([&] {
@@ -176,7 +186,7 @@ struct SurfaceIndex::Build {
       left = node(nodes, base, first, half, (spareThreads - 1) - (spareThreads - 1) / 2, depth + 1, leftBounds);
       worker.join();
       const uint32_t offset = base + uint32_t(nodes.size());
-      for (Node& n : rightNodes)
+      for (BuildNode& n : rightNodes)
         if (n.count == 0) {
           n.left += offset;
           n.right += offset;
@@ -198,6 +208,8 @@ SurfaceIndex::SurfaceIndex(const std::vector<glm::vec3>& positions, const std::v
                            int threads) {
   const size_t n = indices.size() / 3;
   if (n == 0) return;
+  // A leaf reference has 30 bits for its first slot.
+  if (n >= (size_t(1) << 30)) throw std::length_error("SurfaceIndex: more than 2^30 - 1 triangles");
   // The tree is built from the caller's arrays; the copy in leaf order is made once at the end.
   std::vector<glm::vec3> centroids(n);
   for (size_t t = 0; t < n; ++t) {
@@ -208,9 +220,33 @@ SurfaceIndex::SurfaceIndex(const std::vector<glm::vec3>& positions, const std::v
   }
   order_.resize(n);
   for (size_t t = 0; t < n; ++t) order_[t] = uint32_t(t);
-  nodes_.reserve(2 * n);  // at most 2n - 1 nodes (leaves of one triangle): never reallocated
+  std::vector<BuildNode> built;
+  built.reserve(2 * n);  // at most 2n - 1 nodes (leaves of one triangle): never reallocated
   const Build build{positions, indices, centroids, order_};
-  build.node(nodes_, 0, 0, uint32_t(n), int(detail::threadCount(threads)) - 1, 0);
+  build.node(built, 0, 0, uint32_t(n), int(detail::threadCount(threads)) - 1, 0);
+  // Inner nodes in the same depth-first order, each with its children's boxes.
+  std::vector<uint32_t> innerIndex(built.size(), 0);
+  size_t inner = 0;
+  for (size_t i = 0; i < built.size(); ++i)
+    if (built[i].count == 0) innerIndex[i] = uint32_t(inner++);
+  auto reference = [&](uint32_t b) {
+    const BuildNode& c = built[b];
+    return c.count > 0 ? kLeaf | (c.count - 1) << 30 | c.first : innerIndex[b];
+  };
+  nodes_.resize(inner);
+  for (size_t i = 0; i < built.size(); ++i) {
+    if (built[i].count > 0) continue;
+    Node& node = nodes_[innerIndex[i]];
+    const uint32_t children[2] = {built[i].left, built[i].right};
+    for (int k = 0; k < 2; ++k) {
+      node.lo[k] = built[children[k]].lo;
+      node.hi[k] = built[children[k]].hi;
+      node.child[k] = reference(children[k]);
+    }
+  }
+  root_ = reference(0);
+  const glm::vec3 rootLo = built[0].lo, rootHi = built[0].hi;
+  built = {};
   leafTriangles_.resize(n);
   slot_.resize(n);
   for (size_t i = 0; i < n; ++i) {
@@ -218,8 +254,8 @@ SurfaceIndex::SurfaceIndex(const std::vector<glm::vec3>& positions, const std::v
     for (int k = 0; k < 3; ++k) leafTriangles_[i].v[k] = positions[corner[k]];
     slot_[order_[i]] = uint32_t(i);
   }
-  boundsMin_ = glm::dvec3(nodes_[0].lo);
-  boundsMax_ = glm::dvec3(nodes_[0].hi);
+  boundsMin_ = glm::dvec3(rootLo);
+  boundsMax_ = glm::dvec3(rootHi);
   boundsScale_ = std::max({std::abs(boundsMin_.x), std::abs(boundsMin_.y), std::abs(boundsMin_.z),
                            std::abs(boundsMax_.x), std::abs(boundsMax_.y), std::abs(boundsMax_.z)});
 }
@@ -239,7 +275,7 @@ SurfaceHit SurfaceIndex::closestWithin(const glm::dvec3& p, double radius,
   // Starting from radius^2 prunes every box beyond the radius; a hit at exactly the radius still
   // counts (best.triangle is UINT32_MAX, so `better` takes it).
   best.distanceSquared = radius >= 0 ? radius * radius : -1.0;
-  if (nodes_.empty()) return best;
+  if (leafTriangles_.empty()) return best;
   // Every triangle that could tie or beat the best is tested (see BoxTest), so the answer is the
   // least (distance, triangle) over all triangles.
   const BoxTest box(p, boundsScale_);
@@ -248,13 +284,13 @@ SurfaceHit SurfaceIndex::closestWithin(const glm::dvec3& p, double radius,
   struct Entry { uint32_t node; float d2; };
   Entry stack[128];
   int top = 0;
-  stack[top++] = {0, box.distanceSquared(nodes_[0].lo, nodes_[0].hi)};
+  stack[top++] = {root_, box.distanceSquared(glm::vec3(boundsMin_), glm::vec3(boundsMax_))};
   while (top > 0) {
     Entry e = stack[--top];
     if (e.d2 > limit) continue;
-    const Node& node = nodes_[e.node];
-    if (node.count > 0) {
-      for (uint32_t i = node.first; i < node.first + node.count; ++i) {
+    if (e.node & kLeaf) {
+      const uint32_t first = e.node & 0x3fffffffu, count = ((e.node >> 30) & 1u) + 1;
+      for (uint32_t i = first; i < first + count; ++i) {
         uint32_t tri = order_[i];
         if (accept && !accept(tri)) continue;
         const Tri& t = leafTriangles_[i];
@@ -269,15 +305,16 @@ SurfaceHit SurfaceIndex::closestWithin(const glm::dvec3& p, double radius,
       }
       continue;
     }
-    float dl = box.distanceSquared(nodes_[node.left].lo, nodes_[node.left].hi);
-    float dr = box.distanceSquared(nodes_[node.right].lo, nodes_[node.right].hi);
+    const Node& node = nodes_[e.node];
+    float dl = box.distanceSquared(node.lo[0], node.hi[0]);
+    float dr = box.distanceSquared(node.lo[1], node.hi[1]);
     // Push the farther child first so the nearer one is visited next.
     if (dl <= dr) {
-      stack[top++] = {node.right, dr};
-      stack[top++] = {node.left, dl};
+      stack[top++] = {node.child[1], dr};
+      stack[top++] = {node.child[0], dl};
     } else {
-      stack[top++] = {node.left, dl};
-      stack[top++] = {node.right, dr};
+      stack[top++] = {node.child[0], dl};
+      stack[top++] = {node.child[1], dr};
     }
   }
   return best;
@@ -285,18 +322,19 @@ SurfaceHit SurfaceIndex::closestWithin(const glm::dvec3& p, double radius,
 
 void SurfaceIndex::forEachWithin(const glm::dvec3& p, double radius,
                                  const std::function<void(const SurfaceHit&)>& visit) const {
-  if (nodes_.empty()) return;
+  if (leafTriangles_.empty()) return;
   const double r2 = radius * radius;
   const BoxTest box(p, boundsScale_);
   const float limit = box.pruneAbove(r2);
+  // Children are tested before they are pushed (the parent holds their boxes).
   uint32_t stack[128];
   int top = 0;
-  stack[top++] = 0;
+  if (box.distanceSquared(glm::vec3(boundsMin_), glm::vec3(boundsMax_)) <= limit) stack[top++] = root_;
   while (top > 0) {
-    const Node& node = nodes_[stack[--top]];
-    if (box.distanceSquared(node.lo, node.hi) > limit) continue;
-    if (node.count > 0) {
-      for (uint32_t i = node.first; i < node.first + node.count; ++i) {
+    const uint32_t ref = stack[--top];
+    if (ref & kLeaf) {
+      const uint32_t first = ref & 0x3fffffffu, count = ((ref >> 30) & 1u) + 1;
+      for (uint32_t i = first; i < first + count; ++i) {
         uint32_t tri = order_[i];
         const Tri& t = leafTriangles_[i];
         TrianglePoint cp = closestPointOnTriangle(p, glm::dvec3(t.v[0]), glm::dvec3(t.v[1]), glm::dvec3(t.v[2]));
@@ -311,8 +349,9 @@ void SurfaceIndex::forEachWithin(const glm::dvec3& p, double radius,
       }
       continue;
     }
-    stack[top++] = node.right;
-    stack[top++] = node.left;
+    const Node& node = nodes_[ref];
+    if (box.distanceSquared(node.lo[1], node.hi[1]) <= limit) stack[top++] = node.child[1];
+    if (box.distanceSquared(node.lo[0], node.hi[0]) <= limit) stack[top++] = node.child[0];
   }
 }
 

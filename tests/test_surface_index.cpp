@@ -1,6 +1,7 @@
 // The BVH's closest point against a brute-force scan on random meshes.
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -46,6 +47,48 @@ TEST_CASE("surface index finds the same closest triangle as a brute-force scan")
       REQUIRE(hit.valid());
       CHECK(hit.distanceSquared == doctest::Approx(best).epsilon(1e-12));
       if (hit.triangle != bestTri) CHECK(hit.distanceSquared == doctest::Approx(best).epsilon(1e-12));  // a tie
+    }
+  }
+}
+
+TEST_CASE("surface index: every small size, the root a leaf of one or two triangles included, answers as a scan") {
+  // Leaves hold one or two triangles and inner nodes their children's boxes; each tree from 1
+  // to 40 triangles must give the scan's nearest distance and visit exactly the triangles
+  // within a radius.
+  Lcg rng{777};
+  for (int tris = 1; tris <= 40; ++tris) {
+    CAPTURE(tris);
+    std::vector<glm::vec3> pos;
+    std::vector<uint32_t> idx;
+    for (int t = 0; t < tris; ++t) {
+      const glm::vec3 c(rng.next(), rng.next(), rng.next());
+      for (int k = 0; k < 3; ++k) {
+        pos.push_back(c + 0.2f * glm::vec3(rng.next() - 0.5, rng.next() - 0.5, rng.next() - 0.5));
+        idx.push_back(uint32_t(pos.size() - 1));
+      }
+    }
+    const SurfaceIndex index(pos, idx);
+    CHECK(index.triangleCount() == size_t(tris));
+    for (int q = 0; q < 40; ++q) {
+      const glm::dvec3 p(rng.next() * 1.4 - 0.2, rng.next() * 1.4 - 0.2, rng.next() * 1.4 - 0.2);
+      const double radius = 0.1 + 0.4 * rng.next();
+      double best = std::numeric_limits<double>::infinity();
+      std::vector<uint32_t> within;
+      for (int t = 0; t < tris; ++t) {
+        const TrianglePoint cp = closestPointOnTriangle(p, glm::dvec3(pos[idx[3 * t]]), glm::dvec3(pos[idx[3 * t + 1]]),
+                                                        glm::dvec3(pos[idx[3 * t + 2]]));
+        best = std::min(best, cp.distanceSquared);
+        if (cp.distanceSquared <= radius * radius) within.push_back(uint32_t(t));
+      }
+      const SurfaceHit hit = index.closest(p);
+      REQUIRE(hit.valid());
+      CHECK(hit.distanceSquared == best);
+      std::vector<uint32_t> visited;
+      index.forEachWithin(p, radius, [&](const SurfaceHit& h) { visited.push_back(h.triangle); });
+      std::sort(visited.begin(), visited.end());
+      CHECK(visited == within);
+      const SurfaceHit near = index.closestWithin(p, radius);
+      CHECK(near.valid() == !within.empty());
     }
   }
 }

@@ -52,15 +52,19 @@ class SurfaceIndex {
   // bound, a min or max of them) is exact in float; queries compute in double. Half the
   // memory of double corners, and a leaf's triangles sit side by side.
   struct Tri { glm::vec3 v[3]; };
-  struct Node {
-    glm::vec3 lo, hi;
-    uint32_t first = 0, count = 0;  // leaf: range in leafTriangles_/order_; inner: count == 0
-    uint32_t left = 0, right = 0;   // inner: children
+  // An inner node holds its two children's boxes, so a query decides where to go next from one
+  // cache line. A child is a leaf (kLeaf | (count - 1) << 30 | its first slot; at most 2
+  // triangles) or the index of an inner node.
+  struct alignas(64) Node {
+    glm::vec3 lo[2], hi[2];
+    uint32_t child[2] = {0, 0};
   };
+  static constexpr uint32_t kLeaf = 0x80000000u;
   std::vector<Tri> leafTriangles_;  // in leaf order
   std::vector<uint32_t> order_;     // leaf slot -> triangle index
   std::vector<uint32_t> slot_;      // triangle index -> leaf slot
-  std::vector<Node> nodes_;         // depth first, left subtree before right
+  std::vector<Node> nodes_;         // inner nodes, depth first, left subtree before right
+  uint32_t root_ = 0;               // a child reference (a leaf when there are 1 or 2 triangles)
   glm::dvec3 boundsMin_{0.0}, boundsMax_{0.0};
   double boundsScale_ = 0.0;  // largest coordinate magnitude of the bounds
   struct Build;  // the tree builder (surface_index.cpp)
