@@ -68,15 +68,23 @@ TexelErrorStats summarizeTexelErrors(std::vector<double> errors) {
   TexelErrorStats st;
   st.samples = errors.size();
   if (errors.empty()) return st;
-  std::sort(errors.begin(), errors.end());
-  auto rank = [&](double q) {
-    size_t k = size_t(std::ceil(q * double(errors.size())));
-    return errors[std::min(errors.size() - 1, k == 0 ? 0 : k - 1)];
+  // Nearest-rank order statistics, each selected from what lies above the previous one: linear
+  // time, the same values a full sort gives (a sort of the millions of samples of a large output
+  // took a quarter of the whole CLI job).
+  auto rankIndex = [&](double q) {
+    const size_t k = size_t(std::ceil(q * double(errors.size())));
+    return std::min(errors.size() - 1, k == 0 ? 0 : k - 1);
   };
-  st.median = rank(0.5);
-  st.p90 = rank(0.9);
-  st.p99 = rank(0.99);
-  st.max = errors.back();
+  size_t from = 0;
+  auto select = [&](size_t k) {
+    std::nth_element(errors.begin() + long(from), errors.begin() + long(k), errors.end());
+    from = k;
+    return errors[k];
+  };
+  st.median = select(rankIndex(0.5));
+  st.p90 = select(rankIndex(0.9));
+  st.p99 = select(rankIndex(0.99));
+  st.max = *std::max_element(errors.begin() + long(from), errors.end());
   size_t over1 = 0, over10 = 0;
   for (double e : errors) {
     over1 += e > 1.0;

@@ -2,7 +2,10 @@
 // Blender's Data Transfer figures from the cases README (the anchor we must beat).
 #include <doctest/doctest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
+#include <vector>
 
 #include "cases_readme.h"
 #include "uvpreserve/convert.h"
@@ -62,4 +65,37 @@ TEST_CASE("quality: every shared case beats half of Blender's share over 1 texel
     ++checked;
   }
   CHECK(checked == 15);
+}
+
+TEST_CASE("quality: the percentiles are the nearest-rank order statistics of a full sort") {
+  // Against the definition on a sorted copy: sizes around the ranks' rounding, duplicates and
+  // runs of equal values, and a large shuffled set.
+  uint64_t state = 99;
+  auto next = [&] {
+    state = state * 6364136223846793005ull + 1442695040888963407ull;
+    return double(state >> 11) / double(1ull << 53);
+  };
+  for (size_t n : {size_t(1), size_t(2), size_t(3), size_t(9), size_t(10), size_t(11), size_t(99), size_t(100),
+                   size_t(101), size_t(1000), size_t(123457)}) {
+    for (int kind = 0; kind < 3; ++kind) {
+      CAPTURE(n);
+      CAPTURE(kind);
+      std::vector<double> errors(n);
+      for (double& e : errors) e = kind == 0 ? 50.0 * next() : kind == 1 ? std::floor(4.0 * next()) * 5.0 : 2.0;
+      std::vector<double> sorted = errors;
+      std::sort(sorted.begin(), sorted.end());
+      auto rank = [&](double q) {
+        const size_t k = size_t(std::ceil(q * double(n)));
+        return sorted[std::min(n - 1, k == 0 ? 0 : k - 1)];
+      };
+      const uvp::TexelErrorStats st = uvp::summarizeTexelErrors(errors);
+      CHECK(st.samples == n);
+      CHECK(st.median == rank(0.5));
+      CHECK(st.p90 == rank(0.9));
+      CHECK(st.p99 == rank(0.99));
+      CHECK(st.max == sorted.back());
+      CHECK(st.shareOver1 == double(std::count_if(sorted.begin(), sorted.end(), [](double e) { return e > 1.0; })) / double(n));
+      CHECK(st.shareOver10 == double(std::count_if(sorted.begin(), sorted.end(), [](double e) { return e > 10.0; })) / double(n));
+    }
+  }
 }
