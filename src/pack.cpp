@@ -40,19 +40,26 @@ void quantizeNormal(const glm::dvec3& nIn, int bits, int16_t out[3]) {
   // Search the lattice around n * levels for the closest direction whose stored length is unit
   // within the validator's tolerance (the plain rounding can be 0.7% off at 8 bits).
   const glm::dvec3 base = glm::floor(n * double(levels));
+  // Each component's stored code and decoded value depend on its own offset only: computed once
+  // per axis and offset (4 x 3) instead of per candidate (64 x 3).
+  int code[3][4];
+  double value[3][4];
+  bool inRange[3][4];
+  for (int k = 0; k < 3; ++k)
+    for (int d = 0; d < 4; ++d) {
+      const double q = base[k] + double(d - 1);
+      inRange[k][d] = !(std::abs(q) > double(levels));
+      code[k][d] = int(std::lround(q * storage / levels));
+      value[k][d] = std::max(double(code[k][d]) / storage, -1.0);
+    }
   double best = std::numeric_limits<double>::max();
   int bestC[3] = {0, 0, storage};
-  for (int dx = -1; dx <= 2; ++dx)
-    for (int dy = -1; dy <= 2; ++dy)
-      for (int dz = -1; dz <= 2; ++dz) {
-        const glm::dvec3 qv = base + glm::dvec3(dx, dy, dz);
-        if (glm::any(glm::greaterThan(glm::abs(qv), glm::dvec3(levels)))) continue;
-        int c[3];
-        glm::dvec3 decoded;
-        for (int k = 0; k < 3; ++k) {
-          c[k] = int(std::lround(qv[k] * storage / levels));
-          decoded[k] = std::max(double(c[k]) / storage, -1.0);
-        }
+  for (int dx = 0; dx < 4; ++dx)
+    for (int dy = 0; dy < 4; ++dy)
+      for (int dz = 0; dz < 4; ++dz) {
+        if (!inRange[0][dx] || !inRange[1][dy] || !inRange[2][dz]) continue;
+        const int c[3] = {code[0][dx], code[1][dy], code[2][dz]};
+        const glm::dvec3 decoded(value[0][dx], value[1][dy], value[2][dz]);
         const double dl = glm::length(decoded);
         if (dl <= 0.0) continue;
         const double angle = 1.0 - glm::dot(decoded / dl, n);
