@@ -161,7 +161,9 @@ Status convertLoaded(const ConvertOptions& options, ConvertResult& result, Clock
   // 2. Pair.
   notify(options, "pair", kLoadEnd);
   stage = Clock::now();
-  const std::vector<Pairing> pairings = pairPrimitives(original.primitives, remesh.primitives, options.pairing);
+  PairingOptions pairingOptions = options.pairing;
+  pairingOptions.threads = options.transfer.threads;  // the indices it builds use the transfer's threads
+  const std::vector<Pairing> pairings = pairPrimitives(original.primitives, remesh.primitives, pairingOptions);
   report.times.pair = secondsSince(stage);
   for (const Pairing& p : pairings)
     for (size_t oi : p.originals) {

@@ -50,12 +50,13 @@ Box boxOf(const MeshPrimitive& m) {
 // Up to `count` vertices of the triangles, evenly strided over the used vertices in index order
 // (so unused vertices never vote, and the choice is the same on every run).
 std::vector<glm::dvec3> samplesOf(const MeshPrimitive& m, size_t count) {
-  std::vector<uint32_t> used;
-  used.reserve(m.indices.size());
+  // The used vertices in increasing order, marked rather than sorted (linear in the indices).
+  std::vector<char> isUsed(m.positions.size(), 0);
   for (uint32_t i : m.indices)
-    if (i < m.positions.size()) used.push_back(i);
-  std::sort(used.begin(), used.end());
-  used.erase(std::unique(used.begin(), used.end()), used.end());
+    if (i < m.positions.size()) isUsed[i] = 1;
+  std::vector<uint32_t> used;
+  for (size_t v = 0; v < isUsed.size(); ++v)
+    if (isUsed[v]) used.push_back(uint32_t(v));
   std::vector<glm::dvec3> out;
   if (used.empty() || count == 0) return out;
   const size_t n = std::min(count, used.size());
@@ -67,7 +68,7 @@ std::vector<glm::dvec3> samplesOf(const MeshPrimitive& m, size_t count) {
 // Spatial indices over the original primitives, built the first time they are needed.
 class Originals {
  public:
-  explicit Originals(const std::vector<MeshPrimitive>& prims) : prims_(prims), index_(prims.size()) {
+  Originals(const std::vector<MeshPrimitive>& prims, int threads) : prims_(prims), index_(prims.size()), threads_(threads) {
     boxes_.reserve(prims.size());
     for (const auto& p : prims) {
       boxes_.push_back(boxOf(p));
@@ -78,7 +79,7 @@ class Originals {
   const Box& box(size_t i) const { return boxes_[i]; }
   const Box& all() const { return all_; }
   const SurfaceIndex& index(size_t i) {
-    if (!index_[i]) index_[i] = std::make_unique<SurfaceIndex>(prims_[i].positions, validIndices(prims_[i]));
+    if (!index_[i]) index_[i] = std::make_unique<SurfaceIndex>(prims_[i].positions, validIndices(prims_[i]), threads_);
     return *index_[i];
   }
   // Distance from p to original i, or +inf when it has no triangles.
@@ -115,6 +116,7 @@ class Originals {
   }
   const std::vector<MeshPrimitive>& prims_;
   std::vector<std::unique_ptr<SurfaceIndex>> index_;
+  const int threads_;
   std::vector<Box> boxes_;
   Box all_;
 };
@@ -147,7 +149,7 @@ double meanDistance(Originals& originals, const std::vector<glm::dvec3>& samples
 std::vector<Pairing> pairPrimitives(const std::vector<MeshPrimitive>& originals,
                                     const std::vector<MeshPrimitive>& remeshed,
                                     const PairingOptions& options) {
-  Originals orig(originals);
+  Originals orig(originals, options.threads);
   const size_t sampleCount = std::max<size_t>(options.geometrySamples, 1);
   const bool sameCount = originals.size() == remeshed.size();
   std::vector<Pairing> out;

@@ -450,6 +450,19 @@ TEST_CASE("pairing: by order when counts match and the pair is plausible or else
   CHECK(pairs[0].originals == std::vector<size_t>{1});
   CHECK(pairs[1].rule == uvp::PairingRule::ByGeometry);
   CHECK(pairs[1].originals == std::vector<size_t>{0});
+  // The originals' indices built on more threads give the same pairs and distances.
+  for (int threads : {0, 2, 3}) {
+    CAPTURE(threads);
+    uvp::PairingOptions opt;
+    opt.threads = threads;
+    const auto again = uvp::pairPrimitives(originals, remeshed, opt);
+    REQUIRE(again.size() == pairs.size());
+    for (size_t i = 0; i < pairs.size(); ++i) {
+      CHECK(again[i].rule == pairs[i].rule);
+      CHECK(again[i].originals == pairs[i].originals);
+      CHECK(again[i].meanDistance == pairs[i].meanDistance);
+    }
+  }
 }
 
 TEST_CASE("pairing: by geometry a merged remesh over two originals pairs with both") {

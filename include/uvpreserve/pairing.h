@@ -21,6 +21,7 @@ struct PairingOptions {
   // --pair REMESH_NAME=ORIGINAL_NAME: names are node or mesh names.
   std::vector<std::pair<std::string, std::string>> explicitPairs;
   size_t geometrySamples = 256;      // remesh vertices sampled for ByGeometry
+  int threads = 1;                   // for building the originals' spatial indices; 0: all hardware threads
 };
 
 // Rules, in order: explicit pairs; same node or mesh name; same order when the primitive counts
