@@ -13,7 +13,9 @@
 // Never prints, never exits, never throws for bad input: every failure comes back as a Status
 // (status.h) whose kind matches the CLI's exit codes and whose message is one line naming the
 // input and the reason. Thread-safe in the sense that independent calls may run concurrently;
-// one call uses up to TransferOptions::threads worker threads internally.
+// one call uses up to TransferOptions::threads worker threads internally. Those threads are kept,
+// asleep, between calls (one set per process, serving one parallel loop at a time; a loop that
+// finds them busy, as a concurrent call's would, starts threads of its own for its duration).
 //
 // Link: gltf_uvpreserve::uvpreserve (CMake) or `pkg-config --libs uvpreserve`.
 #pragma once
