@@ -72,7 +72,6 @@ struct BuiltScene {
     size_t vertexCount = 0;
     std::vector<unsigned char> filtered;  // attributes through a filter: the bytes to encode
     std::string filter;                   // "OCTAHEDRAL" then
-
     size_t byteOffset = 0, byteLength = 0;  // of the encoded bytes in buffer 0
   };
   std::vector<CompressedView> compressed;
@@ -124,11 +123,9 @@ static bool allFinite(const glm::dvec3& v) {
 
 // A vertex attribute or index bufferView: into buffer 0, or with compression into the fallback
 // buffer 1, recorded for encoding once the whole buffer is known. `stride` is the element size.
-// `filtered` (compression only) is the attribute as a meshopt filter stores it, `data` as decoded.
 static int appendGeometryView(GeometrySink& sink, const void* data, size_t size, size_t count,
                               size_t stride, int target, const std::vector<uint32_t>* triangles,
-                              size_t vertexCount, const std::vector<unsigned char>* filtered,
-                              const std::string& filter) {
+                              size_t vertexCount) {
   BuiltScene& b = *sink.built;
   tinygltf::Model& model = b.model;
   int view = -1;
@@ -152,10 +149,6 @@ static int appendGeometryView(GeometrySink& sink, const void* data, size_t size,
     c.triangles = triangles != nullptr;
     if (triangles) c.indices = *triangles;
     c.vertexCount = vertexCount;
-    if (filtered && !filter.empty()) {
-      c.filtered = *filtered;
-      c.filter = filter;
-    }
     b.compressed.push_back(std::move(c));
   }
   // Attribute elements are 4-byte aligned; a padded element (quantized VEC3) needs the stride.
@@ -168,12 +161,11 @@ template <typename T>
 static int appendGeometryAccessor(GeometrySink& sink, const std::vector<T>& values, size_t count,
                                   size_t components, int componentType, int type, bool normalized,
                                   int target, const std::vector<uint32_t>* triangles = nullptr,
-                                  size_t vertexCount = 0, const std::vector<unsigned char>* filtered = nullptr,
-                                  const std::string& filter = "") {
+                                  size_t vertexCount = 0) {
   tinygltf::Model& model = sink.built->model;
   tinygltf::Accessor accessor;
   accessor.bufferView = appendGeometryView(sink, values.data(), values.size() * sizeof(T), count,
-                                           components * sizeof(T), target, triangles, vertexCount, filtered, filter);
+                                           components * sizeof(T), target, triangles, vertexCount);
   accessor.componentType = componentType;
   accessor.count = count;
   accessor.type = type;
@@ -409,11 +401,16 @@ static bool appendPrimitive(const OutputPrimitive& p, size_t index, GeometrySink
   if (options.weldStored) weldStoredVertices(attributes, local, indices, vertexCount, options.overdrawThreshold);
 
   // 3. The accessors, in the order POSITION, NORMAL, TEXCOORD_0, indices.
-  for (const StoredAttribute& a : attributes) {
+  for (StoredAttribute& a : attributes) {
     // The bytes go in as they are: `a.size` bytes per vertex is the view's stride.
     const int accessor = appendGeometryAccessor(sink, a.bytes, vertexCount, a.size, a.componentType, a.type,
-                                                a.normalized, TINYGLTF_TARGET_ARRAY_BUFFER, nullptr, 0,
-                                                &a.filtered, a.filter);
+                                                a.normalized, TINYGLTF_TARGET_ARRAY_BUFFER);
+    if (!a.filtered.empty()) {
+      // Filtered (compression only): the view just recorded is encoded from the filter's bytes.
+      BuiltScene::CompressedView& c = sink.built->compressed.back();
+      c.filtered = std::move(a.filtered);
+      c.filter = a.filter;
+    }
     if (a.name == "POSITION") {
       // min/max must match the stored values exactly (validators compare them).
       std::vector<double> lo, hi;

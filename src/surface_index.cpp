@@ -50,6 +50,12 @@ struct BoxTest {
   }
 };
 
+// A leaf as a child reference (SurfaceIndex::Node): the high bit | (count - 1) << 30 | first slot.
+constexpr uint32_t kLeafBit = 0x80000000u;
+uint32_t leafReference(uint32_t first, uint32_t count) { return kLeafBit | (count - 1) << 30 | first; }
+uint32_t leafFirst(uint32_t ref) { return ref & 0x3fffffffu; }
+uint32_t leafCount(uint32_t ref) { return ((ref >> 30) & 1u) + 1; }
+
 // The builder's node (one per box, leaves included); the finished tree keeps inner nodes only,
 // each with its children's boxes (SurfaceIndex::Node).
 struct BuildNode {
@@ -231,7 +237,7 @@ SurfaceIndex::SurfaceIndex(const std::vector<glm::vec3>& positions, const std::v
     if (built[i].count == 0) innerIndex[i] = uint32_t(inner++);
   auto reference = [&](uint32_t b) {
     const BuildNode& c = built[b];
-    return c.count > 0 ? kLeaf | (c.count - 1) << 30 | c.first : innerIndex[b];
+    return c.count > 0 ? leafReference(c.first, c.count) : innerIndex[b];
   };
   nodes_.resize(inner);
   for (size_t i = 0; i < built.size(); ++i) {
@@ -288,8 +294,8 @@ SurfaceHit SurfaceIndex::closestWithin(const glm::dvec3& p, double radius,
   while (top > 0) {
     Entry e = stack[--top];
     if (e.d2 > limit) continue;
-    if (e.node & kLeaf) {
-      const uint32_t first = e.node & 0x3fffffffu, count = ((e.node >> 30) & 1u) + 1;
+    if (e.node & kLeafBit) {
+      const uint32_t first = leafFirst(e.node), count = leafCount(e.node);
       for (uint32_t i = first; i < first + count; ++i) {
         uint32_t tri = order_[i];
         if (accept && !accept(tri)) continue;
@@ -332,8 +338,8 @@ void SurfaceIndex::forEachWithin(const glm::dvec3& p, double radius,
   if (box.distanceSquared(glm::vec3(boundsMin_), glm::vec3(boundsMax_)) <= limit) stack[top++] = root_;
   while (top > 0) {
     const uint32_t ref = stack[--top];
-    if (ref & kLeaf) {
-      const uint32_t first = ref & 0x3fffffffu, count = ((ref >> 30) & 1u) + 1;
+    if (ref & kLeafBit) {
+      const uint32_t first = leafFirst(ref), count = leafCount(ref);
       for (uint32_t i = first; i < first + count; ++i) {
         uint32_t tri = order_[i];
         const Tri& t = leafTriangles_[i];

@@ -53,13 +53,12 @@ class SurfaceIndex {
   // memory of double corners, and a leaf's triangles sit side by side.
   struct Tri { glm::vec3 v[3]; };
   // An inner node holds its two children's boxes, so a query decides where to go next from one
-  // cache line. A child is a leaf (kLeaf | (count - 1) << 30 | its first slot; at most 2
-  // triangles) or the index of an inner node.
+  // cache line. A child is a leaf (high bit set, with its first slot and count of at most 2
+  // triangles; surface_index.cpp) or the index of an inner node.
   struct alignas(64) Node {
     glm::vec3 lo[2], hi[2];
     uint32_t child[2] = {0, 0};
   };
-  static constexpr uint32_t kLeaf = 0x80000000u;
   std::vector<Tri> leafTriangles_;  // in leaf order
   std::vector<uint32_t> order_;     // leaf slot -> triangle index
   std::vector<uint32_t> slot_;      // triangle index -> leaf slot
