@@ -23,24 +23,24 @@ namespace {
 constexpr int kSampleCount = kTriangleSampleCount;
 const double kSampleWeight[kSampleCount] = {1.0, 1.0, 1.0, 1.0, 0.5, 0.5, 0.5};
 
-// Symmetric sparse matrix in CSR form.
-struct Sparse {
-  std::vector<uint32_t> start;
-  std::unique_ptr<uint32_t[]> col;
-  std::unique_ptr<double[]> val;
+// One connected component of the normal equations, in its own numbering: row i is the
+// component's i-th unknown, and its columns are all in the component. Symmetric, CSR.
+struct ComponentSystem {
+  std::vector<uint32_t> start, col, diagonalSlot;
+  std::vector<double> val, diag, b[2], x[2];
+  std::vector<double> work;  // the solver's vectors, 8 per row
 };
 
-// One connected component of the normal equations: rows [begin, end), whose columns all lie in
-// that range. Jacobi-preconditioned conjugate gradient for the u and the v right-hand side at
-// once (one pass over the matrix serves both); each stops on its own (squared residual below
-// 1e-24 of its right-hand side's, or a breakdown). Serial: the components are independent and
-// are solved side by side, each on one thread, so the result does not depend on the thread
-// count. (One solve over all rows split between threads, with barriers, scaled 1.0-1.2x on two
-// cores here: it shares every vector between the threads each iteration.)
-// work: room for 8 * (end - begin) doubles.
-void solveComponent(const Sparse& A, const std::vector<double>& diag, const std::vector<double>* const b[2],
-                    std::vector<double>* const x[2], size_t begin, size_t end, double* work) {
-  const size_t m = end - begin;
+// Jacobi-preconditioned conjugate gradient for the u and the v right-hand side at once (one
+// pass over the matrix serves both); each stops on its own (squared residual below 1e-24 of its
+// right-hand side's, or a breakdown). Serial: the components are independent and are solved
+// side by side, each on one thread, so the result does not depend on the thread count. (One
+// solve over all rows split between threads, with barriers, scaled 1.0-1.2x on two cores here:
+// it shares every vector between the threads each iteration.)
+void solveComponent(ComponentSystem& A) {
+  const size_t m = A.diag.size();
+  A.work.resize(8 * m);
+  double* const work = A.work.data();
   double* r[2] = {work, work + m};
   double* z[2] = {work + 2 * m, work + 3 * m};
   double* p[2] = {work + 4 * m, work + 5 * m};
@@ -49,18 +49,17 @@ void solveComponent(const Sparse& A, const std::vector<double>& diag, const std:
   bool running[2];
   // r = b - A x, z = r / diag, p = z.
   for (int c = 0; c < 2; ++c) {
-    const std::vector<double>& bc = *b[c];
-    const std::vector<double>& xc = *x[c];
+    const std::vector<double>& bc = A.b[c];
+    const std::vector<double>& xc = A.x[c];
     double bb = 0, rz = 0, rr = 0;
     for (size_t i = 0; i < m; ++i) {
-      const size_t row = begin + i;
       double ax = 0;
-      for (uint32_t e = A.start[row]; e < A.start[row + 1]; ++e) ax += A.val[e] * xc[A.col[e]];
-      const double ri = bc[row] - ax, zi = ri / diag[row];
+      for (uint32_t e = A.start[i]; e < A.start[i + 1]; ++e) ax += A.val[e] * xc[A.col[e]];
+      const double ri = bc[i] - ax, zi = ri / A.diag[i];
       r[c][i] = ri;
       z[c][i] = zi;
       p[c][i] = zi;
-      bb += bc[row] * bc[row];
+      bb += bc[i] * bc[i];
       rz += ri * zi;
       rr += ri * ri;
     }
@@ -75,11 +74,10 @@ void solveComponent(const Sparse& A, const std::vector<double>& diag, const std:
     // q = A p (both components in one pass over the matrix), p.q.
     double pq[2] = {0, 0};
     for (size_t i = 0; i < m; ++i) {
-      const size_t row = begin + i;
       double s0 = 0, s1 = 0;
-      for (uint32_t e = A.start[row]; e < A.start[row + 1]; ++e) {
+      for (uint32_t e = A.start[i]; e < A.start[i + 1]; ++e) {
         const double v = A.val[e];
-        const size_t j = A.col[e] - begin;
+        const size_t j = A.col[e];
         s0 += v * p[0][j];
         s1 += v * p[1][j];
       }
@@ -93,12 +91,12 @@ void solveComponent(const Sparse& A, const std::vector<double>& diag, const std:
       if (!(pq[c] > 0)) { running[c] = false; continue; }  // breakdown: x stays as it is
       const double alpha = rzOld[c] / pq[c];
       // x += alpha p, r -= alpha q, z = r / diag; then p = z + beta p.
-      std::vector<double>& xc = *x[c];
+      std::vector<double>& xc = A.x[c];
       double rz = 0, rr = 0;
       for (size_t i = 0; i < m; ++i) {
-        xc[begin + i] += alpha * p[c][i];
+        xc[i] += alpha * p[c][i];
         r[c][i] -= alpha * q[c][i];
-        z[c][i] = r[c][i] / diag[begin + i];
+        z[c][i] = r[c][i] / A.diag[i];
         rz += r[c][i] * z[c][i];
         rr += r[c][i] * r[c][i];
       }
@@ -239,11 +237,10 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
   for (uint32_t k = 0; k < byCost.size(); ++k) byCost[k] = k;
   auto sizeOf = [&](uint32_t k) { return componentStart[k + 1] - componentStart[k]; };
   std::stable_sort(byCost.begin(), byCost.end(), [&](uint32_t a, uint32_t b) { return sizeOf(a) > sizeOf(b); });
-  const std::vector<glm::vec2> pointUVs = out.uvs;
 
-  // The normal equations' sparsity does not change between reweightings, so it is built once:
-  // row r couples unknown r with every unknown it shares a triangle with. `incidence` lists, per
-  // row, the (triangle, corner) pairs that contribute to it, in triangle order (deterministic).
+  // Row r of the normal equations couples unknown r with every unknown it shares a triangle
+  // with. `incidence` lists, per row, the (triangle, corner) pairs that contribute to it, in
+  // triangle order (deterministic).
   std::vector<uint32_t> incidenceStart(nu + 1, 0), incidence;
   for (size_t t = 0; t < nt; ++t)
     for (int i = 0; i < 3; ++i)
@@ -256,111 +253,118 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
       for (int i = 0; i < 3; ++i)
         if (int64_t u = unknown[out.indices[3 * t + size_t(i)]]; u >= 0) incidence[fill[size_t(u)]++] = uint32_t(3 * t + size_t(i));
   }
-  Sparse A;
-  A.start.assign(nu + 1, 0);
-  std::vector<uint32_t> diagonalSlot(nu);
-  // Row r's columns, ascending: r and every unknown it shares a triangle with. Counted, then
-  // written, both in parallel (each row on its own).
-  auto rowColumns = [&](size_t r, std::vector<uint32_t>& cols) {
-    cols.assign(1, uint32_t(r));
-    for (uint32_t k = incidenceStart[r]; k < incidenceStart[r + 1]; ++k) {
-      const size_t t = incidence[k] / 3;
-      for (int j = 0; j < 3; ++j)
-        if (int64_t u = unknown[out.indices[3 * t + size_t(j)]]; u >= 0) cols.push_back(uint32_t(u));
-    }
-    std::sort(cols.begin(), cols.end());
-    cols.erase(std::unique(cols.begin(), cols.end()), cols.end());
-  };
-  parallelFor(nu, ctx.options.threads, [&](size_t r) {
-    thread_local std::vector<uint32_t> cols;
-    rowColumns(r, cols);
-    A.start[r + 1] = uint32_t(cols.size());
-  });
-  for (size_t r = 0; r < nu; ++r) A.start[r + 1] += A.start[r];
-  A.col = uninitializedArray<uint32_t>(A.start[nu]);
-  A.val = uninitializedArray<double>(A.start[nu]);  // each row is zeroed before it is summed
-  parallelFor(nu, ctx.options.threads, [&](size_t r) {
-    thread_local std::vector<uint32_t> cols;
-    rowColumns(r, cols);
-    std::copy(cols.begin(), cols.end(), &A.col[A.start[r]]);
-    diagonalSlot[r] = A.start[r] + uint32_t(std::lower_bound(cols.begin(), cols.end(), uint32_t(r)) - cols.begin());
-  });
-  auto slotOf = [&](size_t row, uint32_t column) {
-    const uint32_t* first = &A.col[0] + A.start[row];
-    const uint32_t* last = &A.col[0] + A.start[row + 1];
-    return uint32_t(std::lower_bound(first, last, column) - &A.col[0]);
-  };
-
-  // Iteratively reweighted least squares. Plain least squares lets a few samples whose closest
-  // point jumps to another part of the surface (a thin feature's far side) drag whole patches
-  // off; Huber weights with a 1-texel knee keep the fit on the bulk of the samples, and samples
-  // tens of texels off (another sheet, not a drift) are dropped.
-  // Per reweighting, row by row in parallel: each (triangle, corner) incident to the row adds its
-  // samples' normal-equation terms. A triangle is visited once per unknown corner (its residuals
-  // recomputed each time) rather than storing a 3x3 block per triangle between two passes: the
-  // blocks were the largest allocation of the whole run, and memory traffic scales worse over
-  // threads than arithmetic. The sums are taken in the same order either way.
   std::vector<uint32_t> rowVertex(nu);
   for (size_t v = 0; v < nv; ++v)
     if (unknown[v] >= 0) rowVertex[size_t(unknown[v])] = uint32_t(v);
-  std::vector<double> bu(nu), bv(nu), diagonal(nu);
-  // The solver's vectors, component k's at 8 * componentStart[k]: allocated once for the four
-  // solves (fresh memory costs page faults, which threads take in turn, not side by side).
-  const auto solverWork = uninitializedArray<double>(8 * nu);
-  for (int iteration = 0; iteration < 4; ++iteration) {
-    parallelFor(nu, ctx.options.threads, [&](size_t r) {
-      std::fill(&A.val[0] + A.start[r], &A.val[0] + A.start[r + 1], 0.0);
-      glm::dvec2 rowRhs(0.0);
-      for (uint32_t c = incidenceStart[r]; c < incidenceStart[r + 1]; ++c) {
-        const size_t t = incidence[c] / 3, i = incidence[c] % 3;
-        const glm::dvec2 scale = texels(t);
-        const uint32_t* v = &out.indices[3 * t];
-        double m[3] = {0.0, 0.0, 0.0};
-        glm::dvec2 cornerRhs(0.0);
-        const glm::vec2* target = targetsOf(t);
-        for (int s = 0; s < kSampleCount; ++s) {
-          if (std::isnan(target[s].x)) continue;  // no target
-          const glm::dvec3& b = kTriangleSamples[s];
-          const double w[3] = {b.x, b.y, b.z};
-          // Residual of the current UVs, in texels, sets this sample's weight.
-          const glm::dvec2 uv = glm::dvec2(out.uvs[v[0]]) * w[0] + glm::dvec2(out.uvs[v[1]]) * w[1] + glm::dvec2(out.uvs[v[2]]) * w[2];
-          const glm::dvec2 goal(target[s]);
-          const double residual = glm::length((uv - goal) * scale);
-          const double sampleWeight = residual > 32.0 ? 0.0 : (residual <= 1.0 ? 1.0 : 1.0 / residual);
-          if (sampleWeight == 0.0) continue;
-          const double weight = kSampleWeight[s] * sampleWeight;
-          glm::dvec2 rhs = goal;
-          for (int a = 0; a < 3; ++a)
-            if (unknown[v[a]] < 0) rhs -= w[a] * glm::dvec2(out.uvs[v[a]]);
-          cornerRhs += weight * w[i] * rhs;
-          for (int j = 0; j < 3; ++j)
-            if (unknown[v[j]] >= 0) m[j] += weight * w[i] * w[j];
-        }
-        rowRhs += cornerRhs;
-        for (int j = 0; j < 3; ++j)
-          if (int64_t u = unknown[v[j]]; u >= 0) A.val[slotOf(r, uint32_t(u))] += m[j];
+
+  // Each component is fitted from start to end by one thread, its system (sparsity, values,
+  // solver vectors) held only while it is worked on: the whole mesh's system at once was the
+  // largest allocation of the transfer, and a component's is small enough to stay in cache
+  // through its reweightings. Its rows read the UVs of its own vertices and of exact vertices
+  // (constants) only, so the components do not see each other's updates: the same numbers as
+  // reweighting every component in step.
+  auto fitComponent = [&](size_t first, size_t last) {
+    const size_t m = last - first;
+    ComponentSystem A;
+    A.start.assign(m + 1, 0);
+    A.diagonalSlot.resize(m);
+    // Row i's columns, ascending: i and every unknown it shares a triangle with.
+    std::vector<uint32_t> cols;
+    for (int pass = 0; pass < 2; ++pass) {
+      if (pass == 1) {
+        for (size_t i = 0; i < m; ++i) A.start[i + 1] += A.start[i];
+        A.col.resize(A.start[m]);
       }
-      // The vertex's own closest-point UV enters as one more (light) sample: it keeps the
-      // system well posed where a vertex has no usable samples.
-      const uint32_t vertex = rowVertex[r];
-      A.val[diagonalSlot[r]] += 0.25;
-      bu[r] = rowRhs.x + 0.25 * double(pointUVs[vertex].x);
-      bv[r] = rowRhs.y + 0.25 * double(pointUVs[vertex].y);
-      diagonal[r] = A.val[diagonalSlot[r]];
-    });
-    std::vector<double> xu(nu), xv(nu);
-    for (size_t v = 0; v < nv; ++v)
-      if (unknown[v] >= 0) { xu[unknown[v]] = out.uvs[v].x; xv[unknown[v]] = out.uvs[v].y; }
-    const std::vector<double>* const rhs[2] = {&bu, &bv};
-    std::vector<double>* const solution[2] = {&xu, &xv};
-    parallelFor(byCost.size(), ctx.options.threads, [&](size_t k) {
-      const uint32_t first = componentStart[byCost[k]], last = componentStart[byCost[k] + 1];
-      solveComponent(A, diagonal, rhs, solution, first, last, &solverWork[8 * size_t(first)]);
-    }, 1);
-    for (size_t v = 0; v < nv; ++v)
-      if (unknown[v] >= 0 && std::isfinite(xu[unknown[v]]) && std::isfinite(xv[unknown[v]]))
-        out.uvs[v] = glm::vec2(float(xu[unknown[v]]), float(xv[unknown[v]]));
-  }
+      for (size_t i = 0; i < m; ++i) {
+        const size_t r = first + i;
+        cols.assign(1, uint32_t(i));
+        for (uint32_t k = incidenceStart[r]; k < incidenceStart[r + 1]; ++k) {
+          const size_t t = incidence[k] / 3;
+          for (int j = 0; j < 3; ++j)
+            if (int64_t u = unknown[out.indices[3 * t + size_t(j)]]; u >= 0) cols.push_back(uint32_t(size_t(u) - first));
+        }
+        std::sort(cols.begin(), cols.end());
+        cols.erase(std::unique(cols.begin(), cols.end()), cols.end());
+        if (pass == 0) {
+          A.start[i + 1] = uint32_t(cols.size());
+        } else {
+          std::copy(cols.begin(), cols.end(), A.col.begin() + A.start[i]);
+          A.diagonalSlot[i] = A.start[i] + uint32_t(std::lower_bound(cols.begin(), cols.end(), uint32_t(i)) - cols.begin());
+        }
+      }
+    }
+    auto slotOf = [&](size_t row, uint32_t column) {
+      const auto first = A.col.begin() + A.start[row], last = A.col.begin() + A.start[row + 1];
+      return size_t(std::lower_bound(first, last, column) - A.col.begin());
+    };
+    A.val.resize(A.start[m]);
+    A.diag.resize(m);
+    for (int c = 0; c < 2; ++c) A.b[c].resize(m), A.x[c].resize(m);
+    // The vertices' own closest-point UVs, before the reweightings move them.
+    std::vector<glm::vec2> pointUVs(m);
+    for (size_t i = 0; i < m; ++i) pointUVs[i] = out.uvs[rowVertex[first + i]];
+
+    // Iteratively reweighted least squares. Plain least squares lets a few samples whose closest
+    // point jumps to another part of the surface (a thin feature's far side) drag whole patches
+    // off; Huber weights with a 1-texel knee keep the fit on the bulk of the samples, and samples
+    // tens of texels off (another sheet, not a drift) are dropped.
+    // Per reweighting, row by row: each (triangle, corner) incident to the row adds its samples'
+    // normal-equation terms. A triangle is visited once per unknown corner (its residuals
+    // recomputed each time) rather than storing a 3x3 block per triangle between two passes.
+    for (int iteration = 0; iteration < 4; ++iteration) {
+      std::fill(A.val.begin(), A.val.end(), 0.0);
+      for (size_t i = 0; i < m; ++i) {
+        const size_t r = first + i;
+        glm::dvec2 rowRhs(0.0);
+        for (uint32_t c = incidenceStart[r]; c < incidenceStart[r + 1]; ++c) {
+          const size_t t = incidence[c] / 3, corner = incidence[c] % 3;
+          const glm::dvec2 scale = texels(t);
+          const uint32_t* v = &out.indices[3 * t];
+          double mass[3] = {0.0, 0.0, 0.0};
+          glm::dvec2 cornerRhs(0.0);
+          const glm::vec2* target = targetsOf(t);
+          for (int s = 0; s < kSampleCount; ++s) {
+            if (std::isnan(target[s].x)) continue;  // no target
+            const glm::dvec3& b = kTriangleSamples[s];
+            const double w[3] = {b.x, b.y, b.z};
+            // Residual of the current UVs, in texels, sets this sample's weight.
+            const glm::dvec2 uv = glm::dvec2(out.uvs[v[0]]) * w[0] + glm::dvec2(out.uvs[v[1]]) * w[1] + glm::dvec2(out.uvs[v[2]]) * w[2];
+            const glm::dvec2 goal(target[s]);
+            const double residual = glm::length((uv - goal) * scale);
+            const double sampleWeight = residual > 32.0 ? 0.0 : (residual <= 1.0 ? 1.0 : 1.0 / residual);
+            if (sampleWeight == 0.0) continue;
+            const double weight = kSampleWeight[s] * sampleWeight;
+            glm::dvec2 rhs = goal;
+            for (int a = 0; a < 3; ++a)
+              if (unknown[v[a]] < 0) rhs -= w[a] * glm::dvec2(out.uvs[v[a]]);
+            cornerRhs += weight * w[corner] * rhs;
+            for (int j = 0; j < 3; ++j)
+              if (unknown[v[j]] >= 0) mass[j] += weight * w[corner] * w[j];
+          }
+          rowRhs += cornerRhs;
+          for (int j = 0; j < 3; ++j)
+            if (int64_t u = unknown[v[j]]; u >= 0) A.val[slotOf(i, uint32_t(size_t(u) - first))] += mass[j];
+        }
+        // The vertex's own closest-point UV enters as one more (light) sample: it keeps the
+        // system well posed where a vertex has no usable samples.
+        A.val[A.diagonalSlot[i]] += 0.25;
+        A.b[0][i] = rowRhs.x + 0.25 * double(pointUVs[i].x);
+        A.b[1][i] = rowRhs.y + 0.25 * double(pointUVs[i].y);
+        A.diag[i] = A.val[A.diagonalSlot[i]];
+      }
+      for (size_t i = 0; i < m; ++i) {
+        A.x[0][i] = out.uvs[rowVertex[first + i]].x;
+        A.x[1][i] = out.uvs[rowVertex[first + i]].y;
+      }
+      solveComponent(A);
+      for (size_t i = 0; i < m; ++i)
+        if (std::isfinite(A.x[0][i]) && std::isfinite(A.x[1][i]))
+          out.uvs[rowVertex[first + i]] = glm::vec2(float(A.x[0][i]), float(A.x[1][i]));
+    }
+  };
+  parallelFor(byCost.size(), ctx.options.threads, [&](size_t k) {
+    fitComponent(componentStart[byCost[k]], componentStart[byCost[k] + 1]);
+  }, 1);
 }
 
 }  // namespace detail
