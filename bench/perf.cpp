@@ -540,7 +540,7 @@ int runProfile(const Options& opt, const SourceSurface& source, const TargetMesh
   else if (c == "cutpoint") o.fit = Fit::Point;
   else if (c == "default1") {}
   else if (c == "default2") o.threads = 2;
-  else if (c != "convert") die("--profile: unknown configuration " + c);
+  else if (c != "convert" && c != "bvh1" && c != "bvh2") die("--profile: unknown configuration " + c);
   std::vector<double> t;
   for (int r = 0; r < opt.reps; ++r) {
     const auto a = Clock::now();
@@ -548,6 +548,8 @@ int runProfile(const Options& opt, const SourceSurface& source, const TargetMesh
       ConvertReport rep;
       const std::string out = (fs::path(opt.tmp) / "profile_out.glb").string();
       if (Status s = convertFiles(scenePath, remeshPath, out, ConvertOptions{}, rep); !s) die(s.message);
+    } else if (c == "bvh1" || c == "bvh2") {
+      const SurfaceIndex index(source.positions, source.indices, c == "bvh1" ? 1 : 2);
     } else {
       TransferResult result;
       if (Status s = transferUVs(source, target, o, result); !s) die(s.message);

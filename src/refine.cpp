@@ -247,10 +247,18 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
   auto mapUV = [&](uint32_t f, unsigned feature, const glm::dvec3& x) {
     return feature == 7 ? faceUV(f, x) : featureUV(f, feature, x);
   };
-  std::vector<std::vector<Piece>> pieces(nt);
+  // Pieces are kept for the refined triangles only (refined[i]'s are pieces[i]): a list per
+  // output triangle cost 24 bytes a triangle, most of them empty.
+  std::vector<uint32_t> refined;
+  for (size_t t = 0; t < nt; ++t)
+    if (needs[t]) refined.push_back(uint32_t(t));
+  std::vector<std::vector<Piece>> pieces(refined.size());
+  auto piecesOf = [&](size_t t) -> const std::vector<Piece>& {
+    return pieces[size_t(std::lower_bound(refined.begin(), refined.end(), uint32_t(t)) - refined.begin())];
+  };
   const double ambiguity = 1e-3 * glm::length(idx.boundsMax() - idx.boundsMin());
-  parallelFor(nt, ctx.options.threads, [&](size_t t) {
-    if (!needs[t]) return;
+  parallelFor(refined.size(), ctx.options.threads, [&](size_t refinedIndex) {
+    const size_t t = refined[refinedIndex];
     const uint32_t* v = &out.indices[3 * t];
     glm::dvec3 P[3] = {glm::dvec3(out.positions[v[0]]), glm::dvec3(out.positions[v[1]]), glm::dvec3(out.positions[v[2]])};
     glm::dvec3 n = triangleNormal(P[0], P[1], P[2]);
@@ -363,7 +371,7 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
       todo.push_back(left);
       todo.push_back(right);
     }
-    pieces[t] = std::move(done);
+    pieces[refinedIndex] = std::move(done);
   });
 
   // 3. Edge points, shared by both triangles on an edge (edges keyed by welded positions).
@@ -374,14 +382,16 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
     uint32_t wa = weld[a], wb = weld[b];
     return (uint64_t(std::min(wa, wb)) << 32) | std::max(wa, wb);
   };
-  for (size_t t = 0; t < nt; ++t)
-    for (const Piece& piece : pieces[t])
+  for (size_t i = 0; i < refined.size(); ++i) {
+    const size_t t = refined[i];
+    for (const Piece& piece : pieces[i])
       for (const PiecePoint& p : piece.pts) {
         if (p.edge < 0 || p.s <= 1e-9 || p.s >= 1 - 1e-9) continue;
         uint32_t a = out.indices[3 * t + p.edge], b = out.indices[3 * t + (p.edge + 1) % 3];
         double s = weld[a] < weld[b] ? p.s : 1 - p.s;
         edgePoints[edgeKey(a, b)].push_back(s);
       }
+  }
   for (auto& [key, list] : edgePoints) {
     std::sort(list.begin(), list.end());
     std::vector<double> merged;
@@ -554,7 +564,7 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
     const glm::dvec3 n = triangleNormal(g.P[0], g.P[1], g.P[2]);
     const glm::dvec3 e1 = glm::normalize(g.P[1] - g.P[0]), e2 = glm::cross(n, e1);
     std::vector<Corner> poly;
-    for (const Piece& piece : pieces[t]) {
+    for (const Piece& piece : piecesOf(t)) {
       const uint32_t f = piece.face;
       const uint32_t region = f == UINT32_MAX ? triangleRegion[t] : regionOf[f];
       const int group = f == UINT32_MAX ? out.group[t] : int(groupOfRegion[region]);
@@ -643,10 +653,8 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
   //   c. in parallel, each triangle again with those ids, making its triangles.
   // A triangle's calls depend on its geometry only, never on the ids, so pass c repeats the
   // calls of pass a, and the output is the one a serial rebuild makes, for any thread count.
-  std::vector<uint32_t> order;
+  std::vector<uint32_t> order = refined;
   order.reserve(nt);
-  for (size_t t = 0; t < nt; ++t)
-    if (needs[t]) order.push_back(uint32_t(t));
   for (size_t t = 0; t < nt; ++t)
     if (!needs[t]) order.push_back(uint32_t(t));
   // A request: a kept vertex (kKept | its id), a new one (its index in the block's `created`),
@@ -667,7 +675,7 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
   // Blocks of 16 refined triangles (each is many pieces) or 512 others, so the threads share
   // the costly ones.
   std::vector<size_t> blockStart;
-  const size_t refinedCount = size_t(std::count(needs.begin(), needs.end(), 1));
+  const size_t refinedCount = refined.size();
   for (size_t i = 0; i < refinedCount; i += 16) blockStart.push_back(i);
   for (size_t i = refinedCount; i < nt; i += 512) blockStart.push_back(i);
   blockStart.push_back(nt);

@@ -118,10 +118,12 @@ Status transferUVs(const SourceSurface& source, const TargetMesh& target,
       if (matches[i].valid()) uvs[i] = detail::interpolateUV(source, matches[i].triangle, matches[i].barycentric);
     });
   }
-  std::vector<bool> known(points.size());
+  points = {};  // the matches are what the rest reads
+  const size_t vertexCount = matches.size();
+  std::vector<bool> known(vertexCount);
   double sumDistance = 0, maxSeen = 0;
   size_t matchedCount = 0;
-  for (size_t i = 0; i < points.size(); ++i) {
+  for (size_t i = 0; i < vertexCount; ++i) {
     known[i] = matches[i].valid();
     if (known[i]) {
       sumDistance += matches[i].distance;
@@ -129,7 +131,10 @@ Status transferUVs(const SourceSurface& source, const TargetMesh& target,
       ++matchedCount;
     }
   }
-  std::vector<detail::Match> filledMatches = matches;
+  // Unmatched vertices borrow a neighbour's face from here on (for the material and region
+  // votes); `matched` remembers which ones had a match of their own.
+  const std::vector<bool> matched = known;
+  std::vector<detail::Match>& filledMatches = matches;
   result.stats.unmatchedCorners = fillUnmatched(target, filledMatches, uvs, known);
   result.stats.meanDistance = matchedCount ? sumDistance / double(matchedCount) : 0.0;
   result.stats.maxDistance = maxSeen;
@@ -166,7 +171,7 @@ Status transferUVs(const SourceSurface& source, const TargetMesh& target,
     result.matchDistance.resize(target.positions.size());
     for (size_t i = 0; i < target.positions.size(); ++i) {
       result.sourceVertex[i] = uint32_t(i);
-      result.matchDistance[i] = matches[i].valid() ? float(matches[i].distance) : -1.0f;
+      result.matchDistance[i] = matched[i] ? float(matches[i].distance) : -1.0f;
     }
     // Each triangle lies on the group its centre lands on (not a vote of its corners: a corner on
     // the line between two materials would otherwise decide for the lower-numbered one).
@@ -191,8 +196,10 @@ Status transferUVs(const SourceSurface& source, const TargetMesh& target,
       triangleRegion[t] = (r[1] == r[2]) ? r[1] : r[0];
     }
   } else if (seams == Seams::Split) {
+    uvs = {};  // the seam treatments interpolate from the matches
     detail::buildSplit(ctx, result, triangleRegion);
   } else {
+    uvs = {};
     detail::buildCut(ctx, result, triangleRegion);
     detail::refineByOverlay(ctx, options.refineTexels, result, triangleRegion, fitL2 ? &fitTargets : nullptr);
   }
