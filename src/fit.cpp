@@ -140,7 +140,7 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
   std::unique_ptr<glm::vec2[]> knownTargets;
   if (reuse) {
     knownTargets = std::move(known->rows);
-    known->rowOf = {};
+    release(known->rowOf);
   }
   const auto freshTargets = uninitializedArray<glm::vec2>(fresh.size() * kSampleCount);
   auto targetsOf = [&](size_t t) {

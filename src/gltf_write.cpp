@@ -36,6 +36,7 @@
 #include "document.h"
 #include "optimize.h"
 #include "pack.h"
+#include "release.h"
 #include "uvpreserve/gltf.h"
 
 namespace uvp {
@@ -767,8 +768,8 @@ static bool buildScene(const LoadedScene& original, const LoadedScene& remesh,
     c.byteOffset = built.bin.size();
     c.byteLength = encoded.size();
     built.bin.insert(built.bin.end(), encoded.begin(), encoded.end());
-    c.indices = {};
-    c.filtered = {};
+    detail::release(c.indices);
+    detail::release(c.filtered);
   }
   built.bin.resize(alignUp4(built.bin.size()), 0);
   built.fallback.resize(alignUp4(built.fallback.size()), 0);

@@ -715,7 +715,7 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
         r.ref = (r.ref & kKept) ? keepVertex(r.ref & ~kKept, r.mergeUV) : addVertex(block.created[r.ref], UINT32_MAX, r.mergeUV);
       }
     }
-    block.created = {};  // copied into the output: freed at once, so pass c's output reuses it
+    release(block.created);  // copied into the output: freed at once, so pass c's output reuses it
   }
   parallelFor(blocks.size(), ctx.options.threads, [&](size_t b) {
     Block& block = blocks[b];
@@ -742,7 +742,7 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
             triangulate(block.output, poly, group, region, extra);
           });
     }
-    block.requests = {};
+    release(block.requests);
   }, 1);
   size_t outputTriangles = 0;
   for (const Block& block : blocks) outputTriangles += block.output.group.size();

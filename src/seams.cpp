@@ -338,7 +338,7 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
   std::vector<Crossing> crossings;
   crossings.reserve(crossingStart.back());
   for (const auto& b : blockCrossings) crossings.insert(crossings.end(), b.begin(), b.end());
-  blockCrossings = {};
+  release(blockCrossings);
 
   // Corner k of the triangle at indices[t]: the face seen along the previous edge before it,
   // and along edge k after it.

@@ -252,7 +252,7 @@ SurfaceIndex::SurfaceIndex(const std::vector<glm::vec3>& positions, const std::v
   }
   root_ = reference(0);
   const glm::vec3 rootLo = built[0].lo, rootHi = built[0].hi;
-  built = {};
+  detail::release(built);
   leafTriangles_.resize(n);
   slot_.resize(n);
   for (size_t i = 0; i < n; ++i) {

@@ -118,7 +118,7 @@ Status transferUVs(const SourceSurface& source, const TargetMesh& target,
       if (matches[i].valid()) uvs[i] = detail::interpolateUV(source, matches[i].triangle, matches[i].barycentric);
     });
   }
-  points = {};  // the matches are what the rest reads
+  detail::release(points);  // the matches are what the rest reads
   const size_t vertexCount = matches.size();
   std::vector<bool> known(vertexCount);
   double sumDistance = 0, maxSeen = 0;
@@ -196,10 +196,10 @@ Status transferUVs(const SourceSurface& source, const TargetMesh& target,
       triangleRegion[t] = (r[1] == r[2]) ? r[1] : r[0];
     }
   } else if (seams == Seams::Split) {
-    uvs = {};  // the seam treatments interpolate from the matches
+    detail::release(uvs);  // the seam treatments interpolate from the matches
     detail::buildSplit(ctx, result, triangleRegion);
   } else {
-    uvs = {};
+    detail::release(uvs);
     detail::buildCut(ctx, result, triangleRegion);
     detail::refineByOverlay(ctx, options.refineTexels, result, triangleRegion, fitL2 ? &fitTargets : nullptr);
   }

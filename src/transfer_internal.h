@@ -10,6 +10,7 @@
 #include <type_traits>
 #include <vector>
 
+#include "release.h"
 #include "uvpreserve/surface_index.h"
 #include "uvpreserve/transfer.h"
 

@@ -384,3 +384,15 @@ TEST_CASE("transfer: the fit reuses refinement's closest points on the triangles
   for (size_t i = 0; i < before.size(); ++i) moved += before[i] != kept.uvs[i];
   CHECK(moved > before.size() / 10);
 }
+
+TEST_CASE("release: a stage's large arrays are freed, not only emptied") {
+  // `v = {}` empties v and, in libstdc++, keeps its capacity (the initializer_list assignment);
+  // the stages free their large arrays with release before the next stage allocates.
+  std::vector<double> released(100000, 1.0);
+  uvp::detail::release(released);
+  CHECK(released.empty());
+  CHECK(released.capacity() == 0);
+  std::vector<std::vector<int>> nested(3, std::vector<int>(10));
+  uvp::detail::release(nested);
+  CHECK(nested.capacity() == 0);
+}
