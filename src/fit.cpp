@@ -6,7 +6,7 @@
 // region, so no sample pulls across a seam). Each vertex's own closest-point UV enters as one
 // more sample, which keeps the system well posed; vertices lying on the original stay fixed.
 // Vertices are already split per region, so the system falls apart into independent connected
-// components, each solved on its own (side by side on the threads).
+// components, each built and solved on its own (side by side on the threads).
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -270,32 +270,23 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
     A.diagonalSlot.resize(m);
     // Row i's columns, ascending: i and every unknown it shares a triangle with.
     std::vector<uint32_t> cols;
-    for (int pass = 0; pass < 2; ++pass) {
-      if (pass == 1) {
-        for (size_t i = 0; i < m; ++i) A.start[i + 1] += A.start[i];
-        A.col.resize(A.start[m]);
+    for (size_t i = 0; i < m; ++i) {
+      const size_t r = first + i;
+      cols.assign(1, uint32_t(i));
+      for (uint32_t k = incidenceStart[r]; k < incidenceStart[r + 1]; ++k) {
+        const size_t t = incidence[k] / 3;
+        for (int j = 0; j < 3; ++j)
+          if (int64_t u = unknown[out.indices[3 * t + size_t(j)]]; u >= 0) cols.push_back(uint32_t(size_t(u) - first));
       }
-      for (size_t i = 0; i < m; ++i) {
-        const size_t r = first + i;
-        cols.assign(1, uint32_t(i));
-        for (uint32_t k = incidenceStart[r]; k < incidenceStart[r + 1]; ++k) {
-          const size_t t = incidence[k] / 3;
-          for (int j = 0; j < 3; ++j)
-            if (int64_t u = unknown[out.indices[3 * t + size_t(j)]]; u >= 0) cols.push_back(uint32_t(size_t(u) - first));
-        }
-        std::sort(cols.begin(), cols.end());
-        cols.erase(std::unique(cols.begin(), cols.end()), cols.end());
-        if (pass == 0) {
-          A.start[i + 1] = uint32_t(cols.size());
-        } else {
-          std::copy(cols.begin(), cols.end(), A.col.begin() + A.start[i]);
-          A.diagonalSlot[i] = A.start[i] + uint32_t(std::lower_bound(cols.begin(), cols.end(), uint32_t(i)) - cols.begin());
-        }
-      }
+      std::sort(cols.begin(), cols.end());
+      cols.erase(std::unique(cols.begin(), cols.end()), cols.end());
+      A.diagonalSlot[i] = A.start[i] + uint32_t(std::lower_bound(cols.begin(), cols.end(), uint32_t(i)) - cols.begin());
+      A.col.insert(A.col.end(), cols.begin(), cols.end());
+      A.start[i + 1] = uint32_t(A.col.size());
     }
     auto slotOf = [&](size_t row, uint32_t column) {
-      const auto first = A.col.begin() + A.start[row], last = A.col.begin() + A.start[row + 1];
-      return size_t(std::lower_bound(first, last, column) - A.col.begin());
+      const auto rowBegin = A.col.begin() + A.start[row], rowEnd = A.col.begin() + A.start[row + 1];
+      return size_t(std::lower_bound(rowBegin, rowEnd, column) - A.col.begin());
     };
     A.val.resize(A.start[m]);
     A.diag.resize(m);
