@@ -7,6 +7,7 @@
 #include "uvpreserve/surface_index.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -73,13 +74,23 @@ bool better(double d2, uint32_t tri, const SurfaceHit& best) {
 
 // Builds the subtree over order[first, first + count) into `nodes` (its root first), with node
 // ids offset by `base` (where `nodes` will start in the final array). The two halves of a split
-// are independent: below the root they may be built on a second thread into a vector of their
-// own and appended, which gives exactly the serial layout.
+// are independent: the right one may be built on another thread into a vector of its own and
+// appended, which gives exactly the serial layout, whichever splits get a thread.
 struct SurfaceIndex::Build {
   const std::vector<glm::vec3>& positions;
   const std::vector<uint32_t>& indices;
   const std::vector<glm::vec3>& centroids;  // by triangle index
   std::vector<uint32_t>& order;
+  // Threads the build may still start (one less than it may use); taken by a split that hands
+  // its right half to a thread, given back when that thread is done.
+  mutable std::atomic<int> spareThreads;
+
+  bool takeThread() const {
+    int spare = spareThreads.load();
+    while (spare > 0)
+      if (spareThreads.compare_exchange_weak(spare, spare - 1)) return true;
+    return false;
+  }
 
   // A node's box and the box of its triangles' centroids.
   struct Bounds {
@@ -104,7 +115,7 @@ struct SurfaceIndex::Build {
 
   // known: the node's bounds when the parent's bins already hold them (the same min and max
   // over the same triangles), which saves a pass over the triangles per node.
-  uint32_t node(std::vector<BuildNode>& nodes, uint32_t base, uint32_t first, uint32_t count, int spareThreads,
+  uint32_t node(std::vector<BuildNode>& nodes, uint32_t base, uint32_t first, uint32_t count,
                 int depth, const Bounds* known = nullptr) const {
     const uint32_t local = uint32_t(nodes.size());
     nodes.emplace_back();
@@ -181,15 +192,19 @@ struct SurfaceIndex::Build {
     const Bounds* leftBounds = binned ? &sides[0] : nullptr;
     const Bounds* rightBounds = binned ? &sides[1] : nullptr;
     uint32_t left, right;
-    if (spareThreads > 0 && count >= 4096) {
-      // The right half on a thread of its own; its nodes follow the left subtree's.
+    if (count >= 4096 && takeThread()) {
+      // The right half on a thread of its own; its nodes follow the left subtree's. The thread
+      // hands its turn back when it is done, so a large split still running below can pass
+      // on half of its work again (a split is rarely even: one thread per half of the root
+      // left one core idle for a third of the build).
       std::vector<BuildNode> rightNodes;
       rightNodes.reserve(2 * size_t(count - half));  // at most 2m - 1 nodes over m triangles
       uint32_t rightLocal = 0;
       std::thread worker([&] {
-        rightLocal = node(rightNodes, 0, first + half, count - half, (spareThreads - 1) / 2, depth + 1, rightBounds);
+        rightLocal = node(rightNodes, 0, first + half, count - half, depth + 1, rightBounds);
+        spareThreads.fetch_add(1);
       });
-      left = node(nodes, base, first, half, (spareThreads - 1) - (spareThreads - 1) / 2, depth + 1, leftBounds);
+      left = node(nodes, base, first, half, depth + 1, leftBounds);
       worker.join();
       const uint32_t offset = base + uint32_t(nodes.size());
       for (BuildNode& n : rightNodes)
@@ -200,8 +215,8 @@ struct SurfaceIndex::Build {
       right = offset + rightLocal;
       nodes.insert(nodes.end(), rightNodes.begin(), rightNodes.end());
     } else {
-      left = node(nodes, base, first, half, 0, depth + 1, leftBounds);
-      right = node(nodes, base, first + half, count - half, 0, depth + 1, rightBounds);
+      left = node(nodes, base, first, half, depth + 1, leftBounds);
+      right = node(nodes, base, first + half, count - half, depth + 1, rightBounds);
     }
     nodes[local].left = left;
     nodes[local].right = right;
@@ -228,8 +243,8 @@ SurfaceIndex::SurfaceIndex(const std::vector<glm::vec3>& positions, const std::v
   for (size_t t = 0; t < n; ++t) order_[t] = uint32_t(t);
   std::vector<BuildNode> built;
   built.reserve(2 * n);  // at most 2n - 1 nodes (leaves of one triangle): never reallocated
-  const Build build{positions, indices, centroids, order_};
-  build.node(built, 0, 0, uint32_t(n), int(detail::threadCount(threads)) - 1, 0);
+  const Build build{positions, indices, centroids, order_, int(detail::threadCount(threads)) - 1};
+  build.node(built, 0, 0, uint32_t(n), 0);
   // Inner nodes in the same depth-first order, each with its children's boxes.
   std::vector<uint32_t> innerIndex(built.size(), 0);
   size_t inner = 0;
@@ -240,8 +255,9 @@ SurfaceIndex::SurfaceIndex(const std::vector<glm::vec3>& positions, const std::v
     return c.count > 0 ? leafReference(c.first, c.count) : innerIndex[b];
   };
   nodes_.resize(inner);
-  for (size_t i = 0; i < built.size(); ++i) {
-    if (built[i].count > 0) continue;
+  const int buildThreads = int(detail::threadCount(threads));
+  detail::parallelFor(built.size(), buildThreads, [&](size_t i) {
+    if (built[i].count > 0) return;
     Node& node = nodes_[innerIndex[i]];
     const uint32_t children[2] = {built[i].left, built[i].right};
     for (int k = 0; k < 2; ++k) {
@@ -249,17 +265,17 @@ SurfaceIndex::SurfaceIndex(const std::vector<glm::vec3>& positions, const std::v
       node.hi[k] = built[children[k]].hi;
       node.child[k] = reference(children[k]);
     }
-  }
+  });
   root_ = reference(0);
   const glm::vec3 rootLo = built[0].lo, rootHi = built[0].hi;
   detail::release(built);
   leafTriangles_.resize(n);
   slot_.resize(n);
-  for (size_t i = 0; i < n; ++i) {
+  detail::parallelFor(n, buildThreads, [&](size_t i) {
     const uint32_t* corner = &indices[3 * size_t(order_[i])];
     for (int k = 0; k < 3; ++k) leafTriangles_[i].v[k] = positions[corner[k]];
     slot_[order_[i]] = uint32_t(i);
-  }
+  });
   boundsMin_ = glm::dvec3(rootLo);
   boundsMax_ = glm::dvec3(rootHi);
   boundsScale_ = std::max({std::abs(boundsMin_.x), std::abs(boundsMin_.y), std::abs(boundsMin_.z),
