@@ -61,13 +61,30 @@ void mergeOriginals(const LoadedScene& original, const std::vector<size_t>& pair
   }
 }
 
-TargetMesh targetOf(const MeshPrimitive& r) {
-  TargetMesh t;
-  t.positions = r.positions;
-  t.indices = r.indices;
-  if (r.normals.size() == r.positions.size()) t.normals = r.normals;
-  return t;
-}
+// A remesh primitive's arrays lent to the transfer as its target, moved rather than copied (on a
+// large remesh they are the largest input arrays), and given back when the lender goes, on
+// every path: the caller's scene holds them again once the transfer returns.
+class LentTarget {
+ public:
+  explicit LentTarget(MeshPrimitive& r) : r_(r), withNormals_(r.normals.size() == r.positions.size()) {
+    target_.positions = std::move(r.positions);
+    target_.indices = std::move(r.indices);
+    if (withNormals_) target_.normals = std::move(r.normals);
+  }
+  ~LentTarget() {
+    r_.positions = std::move(target_.positions);
+    r_.indices = std::move(target_.indices);
+    if (withNormals_) r_.normals = std::move(target_.normals);
+  }
+  LentTarget(const LentTarget&) = delete;
+  LentTarget& operator=(const LentTarget&) = delete;
+  const TargetMesh& target() const { return target_; }
+
+ private:
+  MeshPrimitive& r_;
+  const bool withNormals_;
+  TargetMesh target_;
+};
 
 OutputPrimitive outputShell(const MeshPrimitive& r) {
   OutputPrimitive p;
@@ -223,8 +240,12 @@ Status convertLoaded(const ConvertOptions& options, ConvertResult& result, Clock
         transfer.groupTextureSize.push_back(size);
       }
       TransferResult tr;
-      if (Status s = transferUVs(surface, targetOf(r), transfer, tr); !s)
-        return Status::error(s.kind, remesh.path + ": " + r.label() + ": " + s.message);
+      Status transferred;
+      {
+        const LentTarget lent(remesh.primitives[pairing.remesh]);
+        transferred = transferUVs(surface, lent.target(), transfer, tr);
+      }
+      if (!transferred) return Status::error(transferred.kind, remesh.path + ": " + r.label() + ": " + transferred.message);
       if (tr.stats.targetVertices > 0 && tr.stats.unmatchedCorners == tr.stats.targetVertices) {
         // Paired (by --pair, name or order) but nowhere near: no transferred UV would mean anything.
         report.warnings.push_back(remesh.path + ": " + r.label() + " has no vertex within --max-distance of " +

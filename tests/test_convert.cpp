@@ -538,6 +538,17 @@ TEST_CASE("convert: a merged remesh over two materials is split per material wit
   uvp::ConvertResult result;
   uvp::Status s = uvp::convertScenes((dir / "scene.glb").string(), (dir / "remesh.glb").string(), {}, result);
   REQUIRE_MESSAGE(s.ok(), s.message);
+  // The scenes in the result are the files as loaded: the remesh's arrays lent to the transfer
+  // came back.
+  uvp::LoadedScene again;
+  REQUIRE(uvp::loadScene((dir / "remesh.glb").string(), {}, again).ok());
+  REQUIRE(result.remesh.primitives.size() == again.primitives.size());
+  for (size_t i = 0; i < again.primitives.size(); ++i) {
+    CHECK(!result.remesh.primitives[i].positions.empty());
+    CHECK(result.remesh.primitives[i].positions == again.primitives[i].positions);
+    CHECK(result.remesh.primitives[i].indices == again.primitives[i].indices);
+    CHECK(result.remesh.primitives[i].normals == again.primitives[i].normals);
+  }
   REQUIRE(result.report.primitives.size() == 1);
   CHECK(result.report.primitives[0].rule == uvp::PairingRule::ByGeometry);
   CHECK(result.report.primitives[0].originals.size() == 2);
