@@ -44,22 +44,50 @@ Status checkExplicitPairs(const ConvertOptions& options, const LoadedScene& orig
 
 // The paired originals as one surface; group g of a triangle is the g-th distinct original
 // material (in order of the originals), so the split afterwards is one primitive per material.
-void mergeOriginals(const LoadedScene& original, const std::vector<size_t>& paired, SourceSurface& surface,
-                    std::vector<int>& groupMaterial) {
-  surface = SourceSurface{};
-  groupMaterial.clear();
-  for (size_t oi : paired) {
-    const MeshPrimitive& o = original.primitives[oi];
-    auto found = std::find(groupMaterial.begin(), groupMaterial.end(), o.material);
-    const int group = int(found - groupMaterial.begin());
-    if (found == groupMaterial.end()) groupMaterial.push_back(o.material);
-    const uint32_t base = uint32_t(surface.positions.size());
-    surface.positions.insert(surface.positions.end(), o.positions.begin(), o.positions.end());
-    surface.uvs.insert(surface.uvs.end(), o.uvs.begin(), o.uvs.end());
-    for (uint32_t i : o.indices) surface.indices.push_back(base + i);
-    surface.group.insert(surface.group.end(), o.indices.size() / 3, group);
+// A single original (the usual case) is lent rather than copied, like the target below, and
+// given back when the surface goes.
+class PairedSurface {
+ public:
+  PairedSurface(LoadedScene& original, const std::vector<size_t>& paired) {
+    for (size_t oi : paired) {
+      const MeshPrimitive& o = original.primitives[oi];
+      auto found = std::find(groupMaterial_.begin(), groupMaterial_.end(), o.material);
+      if (found == groupMaterial_.end()) groupMaterial_.push_back(o.material);
+    }
+    if (paired.size() == 1) {
+      lent_ = &original.primitives[paired[0]];
+      surface_.positions = std::move(lent_->positions);
+      surface_.uvs = std::move(lent_->uvs);
+      surface_.indices = std::move(lent_->indices);
+      surface_.group.assign(surface_.indices.size() / 3, 0);
+      return;
+    }
+    for (size_t oi : paired) {
+      const MeshPrimitive& o = original.primitives[oi];
+      const int group = int(std::find(groupMaterial_.begin(), groupMaterial_.end(), o.material) - groupMaterial_.begin());
+      const uint32_t base = uint32_t(surface_.positions.size());
+      surface_.positions.insert(surface_.positions.end(), o.positions.begin(), o.positions.end());
+      surface_.uvs.insert(surface_.uvs.end(), o.uvs.begin(), o.uvs.end());
+      for (uint32_t i : o.indices) surface_.indices.push_back(base + i);
+      surface_.group.insert(surface_.group.end(), o.indices.size() / 3, group);
+    }
   }
-}
+  ~PairedSurface() {
+    if (!lent_) return;
+    lent_->positions = std::move(surface_.positions);
+    lent_->uvs = std::move(surface_.uvs);
+    lent_->indices = std::move(surface_.indices);
+  }
+  PairedSurface(const PairedSurface&) = delete;
+  PairedSurface& operator=(const PairedSurface&) = delete;
+  const SourceSurface& surface() const { return surface_; }
+  const std::vector<int>& groupMaterial() const { return groupMaterial_; }
+
+ private:
+  MeshPrimitive* lent_ = nullptr;
+  SourceSurface surface_;
+  std::vector<int> groupMaterial_;
+};
 
 // A remesh primitive's arrays lent to the transfer as its target, moved rather than copied (on a
 // large remesh they are the largest input arrays), and given back when the lender goes, on
@@ -191,8 +219,6 @@ Status convertLoaded(const ConvertOptions& options, ConvertResult& result, Clock
 
   // 3. Transfer, one remeshed primitive after the other (the transfer itself is parallel).
   stage = Clock::now();
-  SourceSurface surface;
-  std::vector<int> groupMaterial;
   size_t trianglesTotal = 0, trianglesDone = 0;
   for (const Pairing& pairing : pairings) trianglesTotal += remesh.primitives[pairing.remesh].indices.size() / 3;
   for (const Pairing& pairing : pairings) {
@@ -228,9 +254,10 @@ Status convertLoaded(const ConvertOptions& options, ConvertResult& result, Clock
       pr.stats.targetVertices = pr.stats.outputVertices = r.positions.size();
       pr.stats.targetTriangles = pr.stats.outputTriangles = r.indices.size() / 3;
     } else {
-      mergeOriginals(original, pairing.originals, surface, groupMaterial);
       // The fit and the refinement weigh errors in texels of each group's base-colour texture
       // (2048 x 2048 without one, as the quality definition says).
+      const PairedSurface paired(original, pairing.originals);
+      const std::vector<int>& groupMaterial = paired.groupMaterial();
       TransferOptions transfer = options.transfer;
       transfer.groupTextureSize.clear();
       for (int m : groupMaterial) {
@@ -243,7 +270,7 @@ Status convertLoaded(const ConvertOptions& options, ConvertResult& result, Clock
       Status transferred;
       {
         const LentTarget lent(remesh.primitives[pairing.remesh]);
-        transferred = transferUVs(surface, lent.target(), transfer, tr);
+        transferred = transferUVs(paired.surface(), lent.target(), transfer, tr);
       }
       if (!transferred) return Status::error(transferred.kind, remesh.path + ": " + r.label() + ": " + transferred.message);
       if (tr.stats.targetVertices > 0 && tr.stats.unmatchedCorners == tr.stats.targetVertices) {

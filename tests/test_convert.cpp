@@ -522,6 +522,24 @@ TEST_CASE("pairing: deterministic and sampling is bounded") {
 // =============================================================================================
 // Convert on hand-built files.
 
+// The scenes in a convert's result are the files as loaded: the arrays lent to the transfer
+// (the remesh primitive's, and a single paired original's) came back.
+void checkScenesAsLoaded(const uvp::ConvertResult& result, const fs::path& dir) {
+  for (const auto& [file, scene] : {std::make_pair("scene.glb", &result.original), std::make_pair("remesh.glb", &result.remesh)}) {
+    CAPTURE(file);
+    uvp::LoadedScene again;
+    REQUIRE(uvp::loadScene((dir / file).string(), {}, again).ok());
+    REQUIRE(scene->primitives.size() == again.primitives.size());
+    for (size_t i = 0; i < again.primitives.size(); ++i) {
+      CHECK(!scene->primitives[i].positions.empty());
+      CHECK(scene->primitives[i].positions == again.primitives[i].positions);
+      CHECK(scene->primitives[i].indices == again.primitives[i].indices);
+      CHECK(scene->primitives[i].normals == again.primitives[i].normals);
+      CHECK(scene->primitives[i].uvs == again.primitives[i].uvs);
+    }
+  }
+}
+
 TEST_CASE("convert: a merged remesh over two materials is split per material with exact UVs") {
   const fs::path dir = tempDir("convert-two-materials");
   TScene orig;
@@ -538,17 +556,7 @@ TEST_CASE("convert: a merged remesh over two materials is split per material wit
   uvp::ConvertResult result;
   uvp::Status s = uvp::convertScenes((dir / "scene.glb").string(), (dir / "remesh.glb").string(), {}, result);
   REQUIRE_MESSAGE(s.ok(), s.message);
-  // The scenes in the result are the files as loaded: the remesh's arrays lent to the transfer
-  // came back.
-  uvp::LoadedScene again;
-  REQUIRE(uvp::loadScene((dir / "remesh.glb").string(), {}, again).ok());
-  REQUIRE(result.remesh.primitives.size() == again.primitives.size());
-  for (size_t i = 0; i < again.primitives.size(); ++i) {
-    CHECK(!result.remesh.primitives[i].positions.empty());
-    CHECK(result.remesh.primitives[i].positions == again.primitives[i].positions);
-    CHECK(result.remesh.primitives[i].indices == again.primitives[i].indices);
-    CHECK(result.remesh.primitives[i].normals == again.primitives[i].normals);
-  }
+  checkScenesAsLoaded(result, dir);
   REQUIRE(result.report.primitives.size() == 1);
   CHECK(result.report.primitives[0].rule == uvp::PairingRule::ByGeometry);
   CHECK(result.report.primitives[0].originals.size() == 2);
@@ -599,6 +607,29 @@ TEST_CASE("convert: a merged remesh over two materials is split per material wit
   CHECK(outMaterials.size() == 2);
   REQUIRE(out.images.size() == in.images.size());
   for (size_t i = 0; i < in.images.size(); ++i) CHECK(imageBytes(out, out.images[i]) == imageBytes(in, in.images[i]));
+}
+
+TEST_CASE("convert: one original and one remesh: the arrays lent to the transfer come back") {
+  const fs::path dir = tempDir("convert-lent");
+  TScene orig;
+  orig.materials = 1;
+  orig.meshes = {{"Mesh_0", {toPrim(uvPlane(6, 6, 0, 0, 1, 1), true, 0)}}};
+  orig.nodes = {{"part", 0}};
+  writeScene(orig, (dir / "scene.glb").string());
+  TScene rem;
+  rem.meshes = {{"part_remesh", {toPrim(grid(9, 7, 0, 0, 1, 1), false)}}};
+  rem.nodes = {{"part_remesh", 0}};
+  writeScene(rem, (dir / "remesh.glb").string());
+  uvp::ConvertResult result;
+  const uvp::Status s = uvp::convertScenes((dir / "scene.glb").string(), (dir / "remesh.glb").string(), {}, result);
+  REQUIRE_MESSAGE(s.ok(), s.message);
+  REQUIRE(result.report.primitives.size() == 1);
+  CHECK(result.report.primitives[0].originals.size() == 1);
+  checkScenesAsLoaded(result, dir);
+  // The quality meter reads the original after the transfer: it saw the whole surface.
+  REQUIRE(result.report.primitives[0].outputs.size() == 1);
+  CHECK(result.report.primitives[0].outputs[0].quality.samples > 0);
+  CHECK(result.report.primitives[0].outputs[0].quality.p99 < 0.01);
 }
 
 TEST_CASE("convert: UVs stay right when the remesh node has another transform than the original") {
