@@ -522,6 +522,21 @@ TEST_CASE("pairing: deterministic and sampling is bounded") {
 // =============================================================================================
 // Convert on hand-built files.
 
+// scene.glb: one textured uvPlane(n, n) of [0, 1]^2 under node `originalNode`; remesh.glb: a
+// grid(gx, gy) over the same square, mesh `remeshMesh` under node `remeshNode`.
+void writePlaneAndGrid(const fs::path& dir, int n, int gx, int gy, const std::string& originalNode,
+                       const std::string& remeshMesh, const std::string& remeshNode) {
+  TScene orig;
+  orig.materials = 1;
+  orig.meshes = {{"Mesh_0", {toPrim(uvPlane(n, n, 0, 0, 1, 1), true, 0)}}};
+  orig.nodes = {{originalNode, 0}};
+  writeScene(orig, (dir / "scene.glb").string());
+  TScene rem;
+  rem.meshes = {{remeshMesh, {toPrim(grid(gx, gy, 0, 0, 1, 1), false)}}};
+  rem.nodes = {{remeshNode, 0}};
+  writeScene(rem, (dir / "remesh.glb").string());
+}
+
 // The scenes in a convert's result are the files as loaded: the arrays lent to the transfer
 // (the remesh primitive's, and a single paired original's) came back.
 void checkScenesAsLoaded(const uvp::ConvertResult& result, const fs::path& dir) {
@@ -611,15 +626,7 @@ TEST_CASE("convert: a merged remesh over two materials is split per material wit
 
 TEST_CASE("convert: one original and one remesh: the arrays lent to the transfer come back") {
   const fs::path dir = tempDir("convert-lent");
-  TScene orig;
-  orig.materials = 1;
-  orig.meshes = {{"Mesh_0", {toPrim(uvPlane(6, 6, 0, 0, 1, 1), true, 0)}}};
-  orig.nodes = {{"part", 0}};
-  writeScene(orig, (dir / "scene.glb").string());
-  TScene rem;
-  rem.meshes = {{"part_remesh", {toPrim(grid(9, 7, 0, 0, 1, 1), false)}}};
-  rem.nodes = {{"part_remesh", 0}};
-  writeScene(rem, (dir / "remesh.glb").string());
+  writePlaneAndGrid(dir, 6, 9, 7, "part", "part_remesh", "part_remesh");
   uvp::ConvertResult result;
   const uvp::Status s = uvp::convertScenes((dir / "scene.glb").string(), (dir / "remesh.glb").string(), {}, result);
   REQUIRE_MESSAGE(s.ok(), s.message);
@@ -843,15 +850,7 @@ TEST_CASE("convert: an original primitive without TEXCOORD_0 is invalid input") 
 
 TEST_CASE("cli: exit codes and one-line errors and no output left behind on failure") {
   const fs::path dir = tempDir("cli-exit-codes");
-  TScene orig;
-  orig.materials = 1;
-  orig.meshes = {{"Mesh_0", {toPrim(uvPlane(4, 4, 0, 0, 1, 1), true, 0)}}};
-  orig.nodes = {{"<MS3DRoot>", 0}};
-  writeScene(orig, (dir / "scene.glb").string());
-  TScene rem;
-  rem.meshes = {{"src", {toPrim(grid(5, 5, 0, 0, 1, 1), false)}}};
-  rem.nodes = {{"remesh", 0}};
-  writeScene(rem, (dir / "remesh.glb").string());
+  writePlaneAndGrid(dir, 4, 5, 5, "<MS3DRoot>", "src", "remesh");
   { std::ofstream(dir / "garbage.glb") << "this is not a glTF file at all"; }
   const std::string scene = uvp_test::shellQuote((dir / "scene.glb").string()), remesh = uvp_test::shellQuote((dir / "remesh.glb").string());
   const std::string out = uvp_test::shellQuote((dir / "out.glb").string());
