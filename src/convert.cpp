@@ -49,13 +49,9 @@ Status checkExplicitPairs(const ConvertOptions& options, const LoadedScene& orig
 class PairedSurface {
  public:
   PairedSurface(LoadedScene& original, const std::vector<size_t>& paired) {
-    for (size_t oi : paired) {
-      const MeshPrimitive& o = original.primitives[oi];
-      auto found = std::find(groupMaterial_.begin(), groupMaterial_.end(), o.material);
-      if (found == groupMaterial_.end()) groupMaterial_.push_back(o.material);
-    }
     if (paired.size() == 1) {
       lent_ = &original.primitives[paired[0]];
+      groupMaterial_.push_back(lent_->material);
       surface_.positions = std::move(lent_->positions);
       surface_.uvs = std::move(lent_->uvs);
       surface_.indices = std::move(lent_->indices);
@@ -64,7 +60,9 @@ class PairedSurface {
     }
     for (size_t oi : paired) {
       const MeshPrimitive& o = original.primitives[oi];
-      const int group = int(std::find(groupMaterial_.begin(), groupMaterial_.end(), o.material) - groupMaterial_.begin());
+      auto found = std::find(groupMaterial_.begin(), groupMaterial_.end(), o.material);
+      const int group = int(found - groupMaterial_.begin());
+      if (found == groupMaterial_.end()) groupMaterial_.push_back(o.material);
       const uint32_t base = uint32_t(surface_.positions.size());
       surface_.positions.insert(surface_.positions.end(), o.positions.begin(), o.positions.end());
       surface_.uvs.insert(surface_.uvs.end(), o.uvs.begin(), o.uvs.end());
