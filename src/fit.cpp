@@ -164,9 +164,13 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
     const glm::dvec3 n = triangleNormal(P[0], P[1], P[2]);
     const uint32_t region = triangleRegion[t];
     if (region == UINT32_MAX) return;
+    glm::dvec3 points[kSampleCount];
+    Match nearest[kSampleCount];
+    for (int s = 0; s < kSampleCount; ++s) points[s] = sample(P, s);
+    ctx.matcher.matchBatch(points, kSampleCount, n, nearest);
     for (int s = 0; s < kSampleCount; ++s) {
-      const glm::dvec3 p = sample(P, s);
-      Match m = ctx.matcher.match(p, n);
+      const glm::dvec3& p = points[s];
+      Match m = nearest[s];
       if (!m.valid()) continue;
       if (regionOf[m.triangle] != region) m = ctx.matcher.matchIf(p, [&](uint32_t tri) { return regionOf[tri] == region; });
       if (!m.valid()) continue;

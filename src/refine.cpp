@@ -212,9 +212,16 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
     glm::dvec3 n = triangleNormal(P[0], P[1], P[2]);
     if (glm::dot(n, n) == 0) return;
     const uint32_t region = triangleRegion[t];
+    glm::dvec3 samples[kTriangleSampleCount];
     for (int s = 0; s < kTriangleSampleCount; ++s) {
       const glm::dvec3& b = kTriangleSamples[s];
-      Match m = ctx.matcher.match(P[0] * b.x + P[1] * b.y + P[2] * b.z, n);
+      samples[s] = P[0] * b.x + P[1] * b.y + P[2] * b.z;
+    }
+    Match matches[kTriangleSampleCount];
+    ctx.matcher.matchBatch(samples, kTriangleSampleCount, n, matches);
+    for (int s = 0; s < kTriangleSampleCount; ++s) {
+      const glm::dvec3& b = kTriangleSamples[s];
+      const Match& m = matches[s];
       const glm::dvec2 truth = m.valid() ? interpolateUV(ctx.source, m.triangle, m.barycentric) : glm::dvec2(0.0);
       if (keptRows) {
         // As the fit would store it (see FitTargets).

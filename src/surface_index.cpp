@@ -12,6 +12,9 @@
 #include <limits>
 #include <stdexcept>
 #include <thread>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 #include "uvpreserve/closest_point.h"
 #include "transfer_internal.h"
@@ -32,8 +35,9 @@ constexpr int kMaxHeuristicDepth = 48;
 // for (slack: about 5 times the worst case), so no triangle that could reach the distance is
 // skipped, and answers do not depend on the tree's shape.
 struct BoxTest {
-  glm::vec3 p;
-  double slack;
+  glm::vec3 p{0.0f};
+  double slack = 0.0;
+  BoxTest() = default;
   BoxTest(const glm::dvec3& point, double boundsScale)
       : p(point), slack(1e-6 * std::max({std::abs(point.x), std::abs(point.y), std::abs(point.z), boundsScale})) {}
   float distanceSquared(const glm::vec3& lo, const glm::vec3& hi) const {
@@ -340,6 +344,137 @@ SurfaceHit SurfaceIndex::closestWithin(const glm::dvec3& p, double radius,
     }
   }
   return best;
+}
+
+namespace {
+// Eight points' float coordinates (or distances, or limits) side by side: the batched walk's
+// box tests, four lanes to an SSE register (plain loops elsewhere).
+struct Lanes8 {
+#if defined(__SSE2__)
+  __m128 v[2];
+  static Lanes8 all(float x) { return {{_mm_set1_ps(x), _mm_set1_ps(x)}}; }
+  static Lanes8 load(const float* x) { return {{_mm_loadu_ps(x), _mm_loadu_ps(x + 4)}}; }
+  void store(float* x) const { _mm_storeu_ps(x, v[0]), _mm_storeu_ps(x + 4, v[1]); }
+  // Per lane: the squared distance from the lane's point (x, y, z) to the box [lo, hi].
+  static Lanes8 boxDistance(const Lanes8& x, const Lanes8& y, const Lanes8& z, const glm::vec3& lo, const glm::vec3& hi) {
+    Lanes8 d;
+    const __m128 zero = _mm_setzero_ps();
+    const __m128 lx = _mm_set1_ps(lo.x), ly = _mm_set1_ps(lo.y), lz = _mm_set1_ps(lo.z);
+    const __m128 hx = _mm_set1_ps(hi.x), hy = _mm_set1_ps(hi.y), hz = _mm_set1_ps(hi.z);
+    for (int k = 0; k < 2; ++k) {
+      const __m128 dx = _mm_max_ps(_mm_max_ps(_mm_sub_ps(lx, x.v[k]), _mm_sub_ps(x.v[k], hx)), zero);
+      const __m128 dy = _mm_max_ps(_mm_max_ps(_mm_sub_ps(ly, y.v[k]), _mm_sub_ps(y.v[k], hy)), zero);
+      const __m128 dz = _mm_max_ps(_mm_max_ps(_mm_sub_ps(lz, z.v[k]), _mm_sub_ps(z.v[k], hz)), zero);
+      d.v[k] = _mm_add_ps(_mm_add_ps(_mm_mul_ps(dx, dx), _mm_mul_ps(dy, dy)), _mm_mul_ps(dz, dz));
+    }
+    return d;
+  }
+  // Bit j set when lane j of a <= lane j of b.
+  static unsigned lessEqual(const Lanes8& a, const Lanes8& b) {
+    return unsigned(_mm_movemask_ps(_mm_cmple_ps(a.v[0], b.v[0]))) |
+           unsigned(_mm_movemask_ps(_mm_cmple_ps(a.v[1], b.v[1]))) << 4;
+  }
+  float sum() const {
+    __m128 s = _mm_add_ps(v[0], v[1]);
+    s = _mm_add_ps(s, _mm_movehl_ps(s, s));
+    s = _mm_add_ss(s, _mm_shuffle_ps(s, s, 1));
+    return _mm_cvtss_f32(s);
+  }
+#else
+  float v[8];
+  static Lanes8 all(float x) { Lanes8 l; std::fill(l.v, l.v + 8, x); return l; }
+  static Lanes8 load(const float* x) { Lanes8 l; std::copy(x, x + 8, l.v); return l; }
+  void store(float* x) const { std::copy(v, v + 8, x); }
+  static Lanes8 boxDistance(const Lanes8& x, const Lanes8& y, const Lanes8& z, const glm::vec3& lo, const glm::vec3& hi) {
+    Lanes8 d;
+    for (int j = 0; j < 8; ++j) {
+      const float dx = std::max(std::max(lo.x - x.v[j], x.v[j] - hi.x), 0.0f);
+      const float dy = std::max(std::max(lo.y - y.v[j], y.v[j] - hi.y), 0.0f);
+      const float dz = std::max(std::max(lo.z - z.v[j], z.v[j] - hi.z), 0.0f);
+      d.v[j] = dx * dx + dy * dy + dz * dz;
+    }
+    return d;
+  }
+  static unsigned lessEqual(const Lanes8& a, const Lanes8& b) {
+    unsigned m = 0;
+    for (int j = 0; j < 8; ++j) m |= unsigned(a.v[j] <= b.v[j]) << j;
+    return m;
+  }
+  float sum() const { float s = 0; for (float x : v) s += x; return s; }
+#endif
+};
+}  // namespace
+
+void SurfaceIndex::closestWithinBatch(const glm::dvec3* points, size_t count, double radius,
+                                      SurfaceHit* hits) const {
+  static_assert(kBatch == 8, "one Lanes8 per batch");
+  for (; count > kBatch; points += kBatch, hits += kBatch, count -= kBatch) closestWithinBatch(points, kBatch, radius, hits);
+  for (size_t j = 0; j < count; ++j) {
+    hits[j] = SurfaceHit{};
+    hits[j].distanceSquared = radius >= 0 ? radius * radius : -1.0;
+  }
+  if (leafTriangles_.empty() || count == 0) return;
+  // Each point is pruned as its own query would be (its own BoxTest and limit), and `better`
+  // keeps the least (distance, triangle): visiting a node for one point's sake only gives the
+  // others more candidates, never a different answer. Lanes past `count` repeat the first point
+  // and never take part (limit -1).
+  BoxTest test[kBatch];
+  float x[kBatch], y[kBatch], z[kBatch], limitOf[kBatch];
+  for (size_t j = 0; j < kBatch; ++j) {
+    test[j] = BoxTest(points[j < count ? j : 0], boundsScale_);
+    x[j] = test[j].p.x, y[j] = test[j].p.y, z[j] = test[j].p.z;
+    limitOf[j] = j < count ? test[j].pruneAbove(hits[j].distanceSquared) : -1.0f;
+  }
+  const Lanes8 px = Lanes8::load(x), py = Lanes8::load(y), pz = Lanes8::load(z);
+  Lanes8 limit = Lanes8::load(limitOf);
+  // Explicit stack of (node, box distance per point), as in closestWithin.
+  struct Entry { uint32_t node; Lanes8 d2; };
+  Entry stack[128];
+  int top = 0;
+  stack[top++] = {root_, Lanes8::boxDistance(px, py, pz, glm::vec3(boundsMin_), glm::vec3(boundsMax_))};
+  while (top > 0) {
+    const Entry e = stack[--top];
+    const unsigned active = Lanes8::lessEqual(e.d2, limit);
+    if (!active) continue;
+    if (e.node & kLeafBit) {
+      const uint32_t first = leafFirst(e.node), n = leafCount(e.node);
+      bool improved = false;
+      for (uint32_t i = first; i < first + n; ++i) {
+        const uint32_t tri = order_[i];
+        const Tri& t = leafTriangles_[i];
+        const glm::dvec3 a(t.v[0]), b(t.v[1]), c(t.v[2]);
+        // The lanes within reach of the leaf's box when it was popped; a lane that improves on
+        // the first triangle still tests the second, as a query of its own would.
+        for (unsigned m = active; m; m &= m - 1) {
+          const unsigned j = unsigned(__builtin_ctz(m));
+          const TrianglePoint cp = closestPointOnTriangle(points[j], a, b, c);
+          SurfaceHit& best = hits[j];
+          if (better(cp.distanceSquared, tri, best)) {
+            best.triangle = tri;
+            best.distanceSquared = cp.distanceSquared;
+            best.barycentric = cp.barycentric;
+            best.point = cp.point;
+            limitOf[j] = test[j].pruneAbove(best.distanceSquared);
+            improved = true;
+          }
+        }
+      }
+      if (improved) limit = Lanes8::load(limitOf);
+      continue;
+    }
+    const Node& node = nodes_[e.node];
+    const Lanes8 dl = Lanes8::boxDistance(px, py, pz, node.lo[0], node.hi[0]);
+    const Lanes8 dr = Lanes8::boxDistance(px, py, pz, node.lo[1], node.hi[1]);
+    const bool left = Lanes8::lessEqual(dl, limit) != 0, right = Lanes8::lessEqual(dr, limit) != 0;
+    // The nearer child (summed over the points) is visited next.
+    if (dl.sum() <= dr.sum()) {
+      if (right) stack[top++] = {node.child[1], dr};
+      if (left) stack[top++] = {node.child[0], dl};
+    } else {
+      if (left) stack[top++] = {node.child[0], dl};
+      if (right) stack[top++] = {node.child[1], dr};
+    }
+  }
 }
 
 void SurfaceIndex::forEachWithin(const glm::dvec3& p, double radius,

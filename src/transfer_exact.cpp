@@ -76,7 +76,19 @@ Match Matcher::matchIf(const glm::dvec3& p, const std::function<bool(uint32_t)>&
 Match Matcher::match(const glm::dvec3& p, const glm::dvec3& n) const {
   // Bounded by maxDistance: a point far from the original (a remesh edge spanning empty space)
   // is rejected after one box test instead of a walk over the whole tree.
-  SurfaceHit nearest = index_.closestWithin(p, maxDistance_);
+  return fromNearest(p, n, index_.closestWithin(p, maxDistance_));
+}
+
+void Matcher::matchBatch(const glm::dvec3* points, size_t count, const glm::dvec3& n, Match* matches) const {
+  SurfaceHit nearest[SurfaceIndex::kBatch];
+  for (size_t first = 0; first < count; first += SurfaceIndex::kBatch) {
+    const size_t k = std::min(SurfaceIndex::kBatch, count - first);
+    index_.closestWithinBatch(points + first, k, maxDistance_, nearest);
+    for (size_t j = 0; j < k; ++j) matches[first + j] = fromNearest(points[first + j], n, nearest[j]);
+  }
+}
+
+Match Matcher::fromNearest(const glm::dvec3& p, const glm::dvec3& n, const SurfaceHit& nearest) const {
   if (!nearest.valid()) return {};
   const double d = std::sqrt(nearest.distanceSquared);
   if (d > maxDistance_) return {};

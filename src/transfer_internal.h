@@ -109,12 +109,19 @@ class Matcher {
   Matcher(const SurfaceIndex& index, double maxDistance, int threads = 1);
   // normal may be zero (no preference). Unmatched when nothing lies within maxDistance.
   Match match(const glm::dvec3& p, const glm::dvec3& normal) const;
+  // match(points[i], normal) for `count` points that share one normal (a triangle's sample
+  // points, points along an edge), the same answers from one walk of the index per
+  // SurfaceIndex::kBatch points: points close together share most of the nodes they visit.
+  void matchBatch(const glm::dvec3* points, size_t count, const glm::dvec3& normal, Match* matches) const;
   // The closest point among triangles accepted by `accept`, within maxDistance (else unmatched).
   Match matchIf(const glm::dvec3& p, const std::function<bool(uint32_t)>& accept) const;
   const glm::dvec3& faceNormal(uint32_t tri) const { return faceNormals_[tri]; }
   const SurfaceIndex& index() const { return index_; }
 
  private:
+  // The rest of match() once the nearest hit within maxDistance is known.
+  Match fromNearest(const glm::dvec3& p, const glm::dvec3& normal, const SurfaceHit& nearest) const;
+
   const SurfaceIndex& index_;
   double maxDistance_;
   double absoluteSlack_;

@@ -221,3 +221,68 @@ TEST_CASE("surface index: bit for bit the brute-force answer, ties on shared edg
     CHECK(onEdges == 300);
   }
 }
+
+TEST_CASE("surface index: a batch of points gets, bit for bit, the answers of one query at a time") {
+  // Random soups (overlapping triangles) and a tie-heavy grid far from the origin; batches of 0
+  // to 20 points (more than one walk's worth), clustered as a triangle's sample points are, or
+  // spread; radii that keep everything, some, nothing, or are negative.
+  auto same = [](const SurfaceHit& a, const SurfaceHit& b) {
+    return a.triangle == b.triangle && a.distanceSquared == b.distanceSquared && a.barycentric == b.barycentric &&
+           a.point == b.point;
+  };
+  Lcg rng{2024};
+  std::vector<std::pair<std::vector<glm::vec3>, std::vector<uint32_t>>> meshes;
+  for (int m = 0; m < 3; ++m) {
+    std::vector<glm::vec3> pos;
+    std::vector<uint32_t> idx;
+    for (int t = 0; t < 150 + 400 * m; ++t) {
+      glm::vec3 c(rng.next(), rng.next(), rng.next());
+      for (int k = 0; k < 3; ++k) {
+        pos.push_back(c + 0.1f * glm::vec3(rng.next() - 0.5, rng.next() - 0.5, rng.next() - 0.5));
+        idx.push_back(uint32_t(pos.size() - 1));
+      }
+    }
+    meshes.push_back({pos, idx});
+  }
+  {
+    std::vector<glm::vec3> pos;
+    std::vector<uint32_t> idx;
+    const int n = 30;
+    for (int j = 0; j <= n; ++j)
+      for (int i = 0; i <= n; ++i) pos.push_back(glm::vec3(1000.0 + 0.01 * i, -2000.0 + 0.01 * j, 0.002 * std::sin(0.7 * i)));
+    for (int j = 0; j < n; ++j)
+      for (int i = 0; i < n; ++i) {
+        uint32_t a = uint32_t(j * (n + 1) + i), b = a + 1, c = a + uint32_t(n) + 1, d = c + 1;
+        idx.insert(idx.end(), {a, b, d, a, d, c});
+      }
+    meshes.push_back({pos, idx});
+  }
+  size_t compared = 0, found = 0, missed = 0;
+  for (const auto& [pos, idx] : meshes) {
+    const SurfaceIndex index(pos, idx);
+    const glm::dvec3 lo = index.boundsMin(), span = index.boundsMax() - index.boundsMin();
+    for (int batch = 0; batch < 120; ++batch) {
+      const size_t count = size_t(batch % 21);
+      const double spread = batch % 3 == 0 ? 0.5 : 0.01;
+      const glm::dvec3 centre = lo + span * glm::dvec3(rng.next(), rng.next(), rng.next());
+      std::vector<glm::dvec3> points;
+      for (size_t k = 0; k < count; ++k)
+        points.push_back(centre + spread * glm::length(span) * glm::dvec3(rng.next() - 0.5, rng.next() - 0.5, rng.next() - 0.5));
+      if (count > 2) points[1] = points[0];  // a repeated point
+      const double radius[] = {std::numeric_limits<double>::infinity(), 0.02 * glm::length(span), 1e-9, -1.0};
+      for (double r : radius) {
+        std::vector<SurfaceHit> hits(count);
+        index.closestWithinBatch(points.data(), count, r, hits.data());
+        for (size_t k = 0; k < count; ++k) {
+          const SurfaceHit one = index.closestWithin(points[k], r);
+          CHECK(same(hits[k], one));
+          ++compared;
+          (one.valid() ? found : missed) += 1;
+        }
+      }
+    }
+  }
+  CHECK(compared == 4 * 4 * (120 / 21 * 210 + (0 + 1 + 2 + 3 + 4 + 5 + 6 + 7 + 8 + 9 + 10 + 11 + 12 + 13 + 14)));
+  CHECK(found > compared / 4);  // the radii kept some and not others
+  CHECK(missed > compared / 4);
+}

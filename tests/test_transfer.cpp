@@ -396,3 +396,55 @@ TEST_CASE("release: a stage's large arrays are freed, not only emptied") {
   uvp::detail::release(nested);
   CHECK(nested.capacity() == 0);
 }
+
+TEST_CASE("matcher: a batch of points sharing a normal is matched as one point at a time, folds included") {
+  // A thin shell: a sheet facing +z and one 1e-3 above it facing -z, so a point's nearest face
+  // often opposes its normal and the matcher looks again for an agreeing one; maxDistance cuts
+  // off the points far above.
+  SourceSurface s;
+  const int n = 12;
+  for (int sheet = 0; sheet < 2; ++sheet) {
+    const uint32_t base = uint32_t(s.positions.size());
+    for (int j = 0; j <= n; ++j)
+      for (int i = 0; i <= n; ++i) {
+        s.positions.push_back(glm::vec3(float(i) / n, float(j) / n, sheet ? 1e-3f : 0.0f));
+        s.uvs.push_back(glm::vec2(float(i) / n, float(j) / n));
+      }
+    for (int j = 0; j < n; ++j)
+      for (int i = 0; i < n; ++i) {
+        uint32_t a = base + uint32_t(j * (n + 1) + i), b = a + 1, c = a + uint32_t(n) + 1, d = c + 1;
+        if (sheet) s.indices.insert(s.indices.end(), {a, d, b, a, c, d});
+        else s.indices.insert(s.indices.end(), {a, b, d, a, d, c});
+      }
+  }
+  const SurfaceIndex index(s.positions, s.indices);
+  const detail::Matcher matcher(index, 0.05);
+  uint64_t state = 7;
+  auto next = [&] { state = state * 6364136223846793005ull + 1442695040888963407ull; return double(state >> 11) / double(1ull << 53); };
+  auto same = [](const detail::Match& a, const detail::Match& b) {
+    return a.triangle == b.triangle && a.barycentric == b.barycentric && a.distance == b.distance;
+  };
+  size_t compared = 0, unmatched = 0, upperSheet = 0;
+  const size_t upperFirst = s.indices.size() / 6;
+  for (int batch = 0; batch < 60; ++batch) {
+    const size_t count = size_t(1 + batch % 19);
+    const glm::dvec3 normal = batch % 3 == 0 ? glm::dvec3(0, 0, 1) : batch % 3 == 1 ? glm::dvec3(0, 0, -1) : glm::dvec3(0.0);
+    const glm::dvec3 centre(next(), next(), 0.0);
+    std::vector<glm::dvec3> points;
+    for (size_t k = 0; k < count; ++k)
+      points.push_back(centre + glm::dvec3(0.05 * (next() - 0.5), 0.05 * (next() - 0.5), 0.003 * (next() - 0.4) + (k % 7 == 6 ? 0.1 : 0.0)));
+    std::vector<detail::Match> batched(count);
+    matcher.matchBatch(points.data(), count, normal, batched.data());
+    for (size_t k = 0; k < count; ++k) {
+      const detail::Match one = matcher.match(points[k], normal);
+      CHECK(same(batched[k], one));
+      ++compared;
+      unmatched += !one.valid();
+      upperSheet += one.valid() && one.triangle >= upperFirst;
+    }
+  }
+  CHECK(compared == 60 / 19 * 190 + (1 + 2 + 3));
+  CHECK(unmatched > 0);  // the points 0.1 above are beyond maxDistance
+  CHECK(upperSheet > compared / 5);  // both sheets were chosen
+  CHECK(upperSheet < compared * 4 / 5);
+}

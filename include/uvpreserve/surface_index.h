@@ -37,6 +37,13 @@ class SurfaceIndex {
   SurfaceHit closestWithin(const glm::dvec3& p, double radius,
                            const std::function<bool(uint32_t)>& accept = nullptr) const;
 
+  // closestWithin(points[i], radius) for each of `count` points, in one walk of the tree per
+  // kBatch of them: the answers are those of one query at a time, bit for bit. Meant for points
+  // that lie close together (a triangle's sample points), whose walks share most of their nodes:
+  // a node is read once for all of them.
+  static constexpr size_t kBatch = 8;
+  void closestWithinBatch(const glm::dvec3* points, size_t count, double radius, SurfaceHit* hits) const;
+
   // Calls visit(hit) for every triangle whose closest point to p is within `radius`.
   void forEachWithin(const glm::dvec3& p, double radius,
                      const std::function<void(const SurfaceHit&)>& visit) const;
