@@ -35,22 +35,34 @@ std::vector<double> sampleWithIndex(const SourceSurface& source, const SurfaceIn
   std::vector<double> errors(nt * 4, std::numeric_limits<double>::infinity());
   if (uvs.size() != positions.size() || source.indices.empty()) return errors;
   const TextureSpace fallback;
-  detail::parallelFor(nt, threads, [&](size_t t) {
-    const uint32_t* v = &indices[3 * t];
-    for (int s = 0; s < 4; ++s) {
-      const glm::dvec3& b = kSamples[s];
-      glm::dvec3 p = glm::dvec3(positions[v[0]]) * b.x + glm::dvec3(positions[v[1]]) * b.y +
-                     glm::dvec3(positions[v[2]]) * b.z;
-      glm::dvec2 uv = glm::dvec2(uvs[v[0]]) * b.x + glm::dvec2(uvs[v[1]]) * b.y + glm::dvec2(uvs[v[2]]) * b.z;
-      SurfaceHit hit = index.closest(p);
+  // Two triangles' samples per walk of the index (SurfaceIndex::closestWithinBatch): neighbours
+  // in the output's order (vertex-cache order) lie side by side and share most of their walks.
+  static_assert(2 * 4 <= SurfaceIndex::kBatch, "two triangles per batch");
+  detail::parallelFor((nt + 1) / 2, threads, [&](size_t pair) {
+    const size_t first = 2 * pair, count = std::min<size_t>(2, nt - first);
+    glm::dvec3 points[8];
+    glm::dvec2 uvAt[8];
+    for (size_t k = 0; k < count; ++k) {
+      const uint32_t* v = &indices[3 * (first + k)];
+      for (int s = 0; s < 4; ++s) {
+        const glm::dvec3& b = kSamples[s];
+        points[4 * k + size_t(s)] = glm::dvec3(positions[v[0]]) * b.x + glm::dvec3(positions[v[1]]) * b.y +
+                                    glm::dvec3(positions[v[2]]) * b.z;
+        uvAt[4 * k + size_t(s)] = glm::dvec2(uvs[v[0]]) * b.x + glm::dvec2(uvs[v[1]]) * b.y + glm::dvec2(uvs[v[2]]) * b.z;
+      }
+    }
+    SurfaceHit hits[8];
+    index.closestWithinBatch(points, 4 * count, std::numeric_limits<double>::infinity(), hits);
+    for (size_t i = 0; i < 4 * count; ++i) {
+      const SurfaceHit& hit = hits[i];
       if (!hit.valid()) continue;
       glm::dvec2 truth = detail::interpolateUV(source, hit.triangle, hit.barycentric);
       int g = source.group.empty() ? 0 : source.group[hit.triangle];
       const TextureSpace& ts = (g >= 0 && size_t(g) < groupSpaces.size()) ? groupSpaces[g] : fallback;
-      glm::dvec2 a = applyTransform(ts, uv), e = applyTransform(ts, truth);
+      glm::dvec2 a = applyTransform(ts, uvAt[i]), e = applyTransform(ts, truth);
       double du = wrapDelta(a.x - e.x, ts.repeatU) * ts.width;
       double dv = wrapDelta(a.y - e.y, ts.repeatV) * ts.height;
-      errors[t * 4 + s] = std::sqrt(du * du + dv * dv);
+      errors[first * 4 + i] = std::sqrt(du * du + dv * dv);
     }
   });
   return errors;
