@@ -267,6 +267,7 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
   // through its reweightings. Its rows read the UVs of its own vertices and of exact vertices
   // (constants) only, so the components do not see each other's updates: the same numbers as
   // reweighting every component in step.
+  std::vector<uint32_t> slotOfTriangle(nt, UINT32_MAX);  // within its component (fitComponent)
   auto fitComponent = [&](size_t first, size_t last) {
     const size_t m = last - first;
     ComponentSystem A;
@@ -274,11 +275,19 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
     A.diagonalSlot.resize(m);
     // Row i's columns, ascending: i and every unknown it shares a triangle with.
     std::vector<uint32_t> cols;
+    // The component's triangles (every triangle with an unknown corner belongs to exactly one
+    // component), numbered in order of first incidence: `slotOfTriangle` entries of one
+    // component are written by its thread only.
+    std::vector<uint32_t> triangles;
     for (size_t i = 0; i < m; ++i) {
       const size_t r = first + i;
       cols.assign(1, uint32_t(i));
       for (uint32_t k = incidenceStart[r]; k < incidenceStart[r + 1]; ++k) {
         const size_t t = incidence[k] / 3;
+        if (slotOfTriangle[t] == UINT32_MAX) {
+          slotOfTriangle[t] = uint32_t(triangles.size());
+          triangles.push_back(uint32_t(t));
+        }
         for (int j = 0; j < 3; ++j)
           if (int64_t u = unknown[out.indices[3 * t + size_t(j)]]; u >= 0) cols.push_back(uint32_t(size_t(u) - first));
       }
@@ -306,29 +315,44 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
     // Per reweighting, row by row: each (triangle, corner) incident to the row adds its samples'
     // normal-equation terms. A triangle is visited once per unknown corner (its residuals
     // recomputed each time) rather than storing a 3x3 block per triangle between two passes.
+    // A sample's weight depends on the UVs of this reweighting only: computed once per triangle
+    // (0: no target, or dropped), not once per unknown corner of it.
+    std::vector<double> sampleWeights(triangles.size() * kSampleCount);
     for (int iteration = 0; iteration < 4; ++iteration) {
+      for (size_t k = 0; k < triangles.size(); ++k) {
+        const size_t t = triangles[k];
+        const glm::dvec2 scale = texels(t);
+        const uint32_t* v = &out.indices[3 * t];
+        const glm::vec2* target = targetsOf(t);
+        for (int s = 0; s < kSampleCount; ++s) {
+          double& weight = sampleWeights[k * kSampleCount + size_t(s)];
+          weight = 0.0;
+          if (std::isnan(target[s].x)) continue;  // no target
+          const glm::dvec3& b = kTriangleSamples[s];
+          // Residual of the current UVs, in texels, sets this sample's weight.
+          const glm::dvec2 uv = glm::dvec2(out.uvs[v[0]]) * b.x + glm::dvec2(out.uvs[v[1]]) * b.y + glm::dvec2(out.uvs[v[2]]) * b.z;
+          const double residual = glm::length((uv - glm::dvec2(target[s])) * scale);
+          const double sampleWeight = residual > 32.0 ? 0.0 : (residual <= 1.0 ? 1.0 : 1.0 / residual);
+          if (sampleWeight != 0.0) weight = kSampleWeight[s] * sampleWeight;
+        }
+      }
       std::fill(A.val.begin(), A.val.end(), 0.0);
       for (size_t i = 0; i < m; ++i) {
         const size_t r = first + i;
         glm::dvec2 rowRhs(0.0);
         for (uint32_t c = incidenceStart[r]; c < incidenceStart[r + 1]; ++c) {
           const size_t t = incidence[c] / 3, corner = incidence[c] % 3;
-          const glm::dvec2 scale = texels(t);
           const uint32_t* v = &out.indices[3 * t];
           double mass[3] = {0.0, 0.0, 0.0};
           glm::dvec2 cornerRhs(0.0);
           const glm::vec2* target = targetsOf(t);
+          const double* weights = &sampleWeights[size_t(slotOfTriangle[t]) * kSampleCount];
           for (int s = 0; s < kSampleCount; ++s) {
-            if (std::isnan(target[s].x)) continue;  // no target
+            const double weight = weights[s];
+            if (weight == 0.0) continue;
             const glm::dvec3& b = kTriangleSamples[s];
             const double w[3] = {b.x, b.y, b.z};
-            // Residual of the current UVs, in texels, sets this sample's weight.
-            const glm::dvec2 uv = glm::dvec2(out.uvs[v[0]]) * w[0] + glm::dvec2(out.uvs[v[1]]) * w[1] + glm::dvec2(out.uvs[v[2]]) * w[2];
             const glm::dvec2 goal(target[s]);
-            const double residual = glm::length((uv - goal) * scale);
-            const double sampleWeight = residual > 32.0 ? 0.0 : (residual <= 1.0 ? 1.0 : 1.0 / residual);
-            if (sampleWeight == 0.0) continue;
-            const double weight = kSampleWeight[s] * sampleWeight;
             glm::dvec2 rhs = goal;
             for (int a = 0; a < 3; ++a)
               if (unknown[v[a]] < 0) rhs -= w[a] * glm::dvec2(out.uvs[v[a]]);
