@@ -273,23 +273,69 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
   // every discontinuity down to a tiny fraction of the edge.
   struct Crossing { double t; uint32_t before, after; };  // faces on either side
   std::vector<std::pair<uint32_t, uint32_t>> edgeEnds(edges.edgeCount(), {UINT32_MAX, UINT32_MAX});
+  // An edge's sample points lie along it, and only their closest faces are wanted.
+  const double inset = 1e-4;
+  auto sampleLine = [&](size_t e, glm::dvec3& a, glm::dvec3& b, glm::dvec3& n) {
+    const uint32_t lo = edges.lo[e], hi = edges.hi[e];
+    if (!ctx.vertexMatches[lo].valid() || !ctx.vertexMatches[hi].valid()) return false;
+    a = glm::dvec3(target.positions[lo]), b = glm::dvec3(target.positions[hi]);
+    n = ctx.targetNormals[lo] + ctx.targetNormals[hi];
+    if (glm::dot(n, n) > 0) n = glm::normalize(n);
+    return true;
+  };
+  // The faces just inside the edges' ends (at `inset` from each end: a vertex lying on a seam
+  // belongs to both sides, and each edge sees its own side), found vertex by vertex: the points
+  // just inside the ends of a vertex's edges lie together, and one walk of the index (a batch)
+  // serves them all. insetFace[2e] is edge e's face near its lo end, [2e + 1] near hi.
+  std::vector<uint32_t> insetFace(2 * edges.edgeCount(), UINT32_MAX);
+  {
+    const size_t nv = target.positions.size();
+    std::vector<uint32_t> endStart(nv + 1, 0), endsAt(2 * edges.edgeCount());
+    for (size_t e = 0; e < edges.edgeCount(); ++e) ++endStart[edges.lo[e] + 1], ++endStart[edges.hi[e] + 1];
+    for (size_t v = 0; v < nv; ++v) endStart[v + 1] += endStart[v];
+    {
+      std::vector<uint32_t> fill(endStart.begin(), endStart.end() - 1);
+      for (size_t e = 0; e < edges.edgeCount(); ++e) {
+        endsAt[fill[edges.lo[e]]++] = uint32_t(2 * e);
+        endsAt[fill[edges.hi[e]]++] = uint32_t(2 * e + 1);
+      }
+    }
+    parallelFor(nv, ctx.options.threads, [&](size_t v) {
+      constexpr size_t kBatch = SurfaceIndex::kBatch;
+      glm::dvec3 points[kBatch], normals[kBatch];
+      uint32_t which[kBatch];
+      size_t count = 0;
+      auto flush = [&] {
+        Match found[kBatch];
+        ctx.matcher.matchBatch(points, normals, count, found);
+        for (size_t i = 0; i < count; ++i)
+          if (found[i].valid()) insetFace[which[i]] = found[i].triangle;
+        count = 0;
+      };
+      for (uint32_t i = endStart[v]; i < endStart[v + 1]; ++i) {
+        const uint32_t end = endsAt[i];
+        glm::dvec3 a, b, n;
+        if (!sampleLine(end / 2, a, b, n)) continue;
+        points[count] = a + (b - a) * ((end & 1) ? 1 - inset : inset);
+        normals[count] = n;
+        which[count++] = end;
+        if (count == kBatch) flush();
+      }
+      if (count > 0) flush();
+    });
+  }
   auto sampleEdge = [&](size_t e, std::vector<Crossing>& list) {
     const uint32_t lo = edges.lo[e], hi = edges.hi[e];
     const Match &ma = ctx.vertexMatches[lo], &mb = ctx.vertexMatches[hi];
-    if (!ma.valid() || !mb.valid()) return;
-    glm::dvec3 a(target.positions[lo]), b(target.positions[hi]);
-    glm::dvec3 n = ctx.targetNormals[lo] + ctx.targetNormals[hi];
-    if (glm::dot(n, n) > 0) n = glm::normalize(n);
+    glm::dvec3 a, b, n;
+    if (!sampleLine(e, a, b, n)) return;
     auto at = [&](double t) { return a + (b - a) * t; };
     auto faceAt = [&](double t) {
       Match m = ctx.matcher.match(at(t), n);
       return m.valid() ? m.triangle : UINT32_MAX;
     };
     const int steps = int(std::clamp(std::ceil(glm::length(b - a) / spacing), 1.0, 32.0));
-    // The faces just inside the edge's ends, not the ends' own: a vertex lying on a seam (a
-    // remesh vertex on a cube edge) belongs to both sides, and each edge sees its own side.
-    const double inset = 1e-4;
-    uint32_t fa = faceAt(inset), fb = faceAt(1 - inset);
+    const uint32_t fa = insetFace[2 * e], fb = insetFace[2 * e + 1];
     edgeEnds[e] = {fa != UINT32_MAX ? fa : ma.triangle, fb != UINT32_MAX ? fb : mb.triangle};
     std::vector<std::pair<double, uint32_t>> seq;
     seq.push_back({0.0, edgeEnds[e].first});

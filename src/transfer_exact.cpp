@@ -88,6 +88,15 @@ void Matcher::matchBatch(const glm::dvec3* points, size_t count, const glm::dvec
   }
 }
 
+void Matcher::matchBatch(const glm::dvec3* points, const glm::dvec3* normals, size_t count, Match* matches) const {
+  SurfaceHit nearest[SurfaceIndex::kBatch];
+  for (size_t first = 0; first < count; first += SurfaceIndex::kBatch) {
+    const size_t k = std::min(SurfaceIndex::kBatch, count - first);
+    index_.closestWithinBatch(points + first, k, maxDistance_, nearest);
+    for (size_t j = 0; j < k; ++j) matches[first + j] = fromNearest(points[first + j], normals[first + j], nearest[j]);
+  }
+}
+
 Match Matcher::fromNearest(const glm::dvec3& p, const glm::dvec3& n, const SurfaceHit& nearest) const {
   if (!nearest.valid()) return {};
   const double d = std::sqrt(nearest.distanceSquared);

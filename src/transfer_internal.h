@@ -113,6 +113,8 @@ class Matcher {
   // points, points along an edge), the same answers from one walk of the index per
   // SurfaceIndex::kBatch points: points close together share most of the nodes they visit.
   void matchBatch(const glm::dvec3* points, size_t count, const glm::dvec3& normal, Match* matches) const;
+  // The same with a normal per point.
+  void matchBatch(const glm::dvec3* points, const glm::dvec3* normals, size_t count, Match* matches) const;
   // The closest point among triangles accepted by `accept`, within maxDistance (else unmatched).
   Match matchIf(const glm::dvec3& p, const std::function<bool(uint32_t)>& accept) const;
   const glm::dvec3& faceNormal(uint32_t tri) const { return faceNormals_[tri]; }
