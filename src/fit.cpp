@@ -301,6 +301,20 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
       const auto rowBegin = A.col.begin() + A.start[row], rowEnd = A.col.begin() + A.start[row + 1];
       return size_t(std::lower_bound(rowBegin, rowEnd, column) - A.col.begin());
     };
+    // Where each incidence's triangle adds to its row: the slot of each unknown corner's column
+    // (UINT32_MAX for exact corners), found once rather than once per reweighting.
+    const size_t incidenceBase = incidenceStart[first];
+    std::vector<uint32_t> incidenceSlots(3 * size_t(incidenceStart[last] - incidenceBase));
+    for (size_t i = 0; i < m; ++i) {
+      const size_t r = first + i;
+      for (uint32_t c = incidenceStart[r]; c < incidenceStart[r + 1]; ++c) {
+        const uint32_t* v = &out.indices[3 * size_t(incidence[c] / 3)];
+        for (int j = 0; j < 3; ++j) {
+          const int64_t u = unknown[v[j]];
+          incidenceSlots[3 * (c - incidenceBase) + size_t(j)] = u >= 0 ? uint32_t(slotOf(i, uint32_t(size_t(u) - first))) : UINT32_MAX;
+        }
+      }
+    }
     A.val.resize(A.start[m]);
     A.diag.resize(m);
     for (int c = 0; c < 2; ++c) A.b[c].resize(m), A.x[c].resize(m);
@@ -347,6 +361,7 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
           glm::dvec2 cornerRhs(0.0);
           const glm::vec2* target = targetsOf(t);
           const double* weights = &sampleWeights[size_t(slotOfTriangle[t]) * kSampleCount];
+          const uint32_t* slots = &incidenceSlots[3 * (c - incidenceBase)];  // UINT32_MAX: an exact corner
           for (int s = 0; s < kSampleCount; ++s) {
             const double weight = weights[s];
             if (weight == 0.0) continue;
@@ -355,14 +370,14 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
             const glm::dvec2 goal(target[s]);
             glm::dvec2 rhs = goal;
             for (int a = 0; a < 3; ++a)
-              if (unknown[v[a]] < 0) rhs -= w[a] * glm::dvec2(out.uvs[v[a]]);
+              if (slots[a] == UINT32_MAX) rhs -= w[a] * glm::dvec2(out.uvs[v[a]]);
             cornerRhs += weight * w[corner] * rhs;
             for (int j = 0; j < 3; ++j)
-              if (unknown[v[j]] >= 0) mass[j] += weight * w[corner] * w[j];
+              if (slots[j] != UINT32_MAX) mass[j] += weight * w[corner] * w[j];
           }
           rowRhs += cornerRhs;
           for (int j = 0; j < 3; ++j)
-            if (int64_t u = unknown[v[j]]; u >= 0) A.val[slotOf(i, uint32_t(size_t(u) - first))] += mass[j];
+            if (slots[j] != UINT32_MAX) A.val[slots[j]] += mass[j];
         }
         // The vertex's own closest-point UV enters as one more (light) sample: it keeps the
         // system well posed where a vertex has no usable samples.
