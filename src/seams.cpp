@@ -300,29 +300,33 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
         endsAt[fill[edges.hi[e]]++] = uint32_t(2 * e + 1);
       }
     }
-    parallelFor(nv, ctx.options.threads, [&](size_t v) {
-      constexpr size_t kBatch = SurfaceIndex::kBatch;
-      glm::dvec3 points[kBatch], normals[kBatch];
-      uint32_t which[kBatch];
-      size_t count = 0;
-      auto flush = [&] {
-        Match found[kBatch];
-        ctx.matcher.matchBatch(points, normals, count, found);
-        for (size_t i = 0; i < count; ++i)
+    // Blocks of vertices, so the scratch arrays serve many.
+    constexpr size_t kBlock = 256;
+    parallelFor((nv + kBlock - 1) / kBlock, ctx.options.threads, [&](size_t block) {
+      std::vector<glm::dvec3> points, normals;
+      std::vector<uint32_t> which;
+      std::vector<Match> found;
+      for (size_t v = block * kBlock; v < std::min(nv, (block + 1) * kBlock); ++v) {
+        points.clear(), normals.clear(), which.clear();
+        const glm::dvec3 centre(target.positions[v]);
+        double radius = 0;
+        for (uint32_t i = endStart[v]; i < endStart[v + 1]; ++i) {
+          const uint32_t end = endsAt[i];
+          glm::dvec3 a, b, n;
+          if (!sampleLine(end / 2, a, b, n)) continue;
+          points.push_back(a + (b - a) * ((end & 1) ? 1 - inset : inset));
+          normals.push_back(n);
+          which.push_back(end);
+          radius = std::max(radius, glm::length(points.back() - centre));
+        }
+        found.resize(points.size());
+        const Match& own = ctx.vertexMatches[v];
+        ctx.matcher.matchAround(centre, radius, own.valid() ? own.triangle : UINT32_MAX, points.data(), normals.data(),
+                                points.size(), found.data());
+        for (size_t i = 0; i < found.size(); ++i)
           if (found[i].valid()) insetFace[which[i]] = found[i].triangle;
-        count = 0;
-      };
-      for (uint32_t i = endStart[v]; i < endStart[v + 1]; ++i) {
-        const uint32_t end = endsAt[i];
-        glm::dvec3 a, b, n;
-        if (!sampleLine(end / 2, a, b, n)) continue;
-        points[count] = a + (b - a) * ((end & 1) ? 1 - inset : inset);
-        normals[count] = n;
-        which[count++] = end;
-        if (count == kBatch) flush();
       }
-      if (count > 0) flush();
-    });
+    }, 1);
   }
   auto sampleEdge = [&](size_t e, std::vector<Crossing>& list) {
     const uint32_t lo = edges.lo[e], hi = edges.hi[e];

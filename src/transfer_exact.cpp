@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include "transfer_internal.h"
+#include "uvpreserve/closest_point.h"
 
 namespace uvp {
 namespace detail {
@@ -95,6 +96,41 @@ void Matcher::matchBatch(const glm::dvec3* points, const glm::dvec3* normals, si
     index_.closestWithinBatch(points + first, k, maxDistance_, nearest);
     for (size_t j = 0; j < k; ++j) matches[first + j] = fromNearest(points[first + j], normals[first + j], nearest[j]);
   }
+}
+
+void Matcher::matchAround(const glm::dvec3& centre, double radius, uint32_t hint, const glm::dvec3* points,
+                          const glm::dvec3* normals, size_t count, Match* matches) const {
+  if (count == 0) return;
+  // Face f at distance d from the centre, and no other face within d + 2 radius (+ a margin far
+  // above double rounding): then for a point p within radius of the centre, |p f| <= d + radius
+  // < |p g| for every other face g, so closestWithin(p, maxDistance) is f, with f's own
+  // distance, or nothing when that exceeds maxDistance (every other face is farther still).
+  if (hint < index_.triangleCount()) {
+    const glm::dvec3 a = index_.corner(hint, 0), b = index_.corner(hint, 1), c = index_.corner(hint, 2);
+    const glm::dvec3 lo = index_.boundsMin(), hi = index_.boundsMax();
+    const double scale = std::max({std::abs(centre.x), std::abs(centre.y), std::abs(centre.z), std::abs(lo.x), std::abs(lo.y),
+                                   std::abs(lo.z), std::abs(hi.x), std::abs(hi.y), std::abs(hi.z)});
+    const double reach = std::sqrt(closestPointOnTriangle(centre, a, b, c).distanceSquared) + 2 * radius;
+    const SurfaceHit other = index_.closestWithin(centre, reach * (1 + 1e-9) + 1e-9 * scale,
+                                                  [hint](uint32_t tri) { return tri != hint; });
+    if (!other.valid()) {
+      const double limit = maxDistance_ * maxDistance_;
+      for (size_t i = 0; i < count; ++i) {
+        // As closestWithin(points[i], maxDistance) finds it: the same triangle test.
+        const TrianglePoint cp = closestPointOnTriangle(points[i], a, b, c);
+        SurfaceHit hit;
+        if (cp.distanceSquared <= limit) {
+          hit.triangle = hint;
+          hit.distanceSquared = cp.distanceSquared;
+          hit.barycentric = cp.barycentric;
+          hit.point = cp.point;
+        }
+        matches[i] = fromNearest(points[i], normals[i], hit);
+      }
+      return;
+    }
+  }
+  matchBatch(points, normals, count, matches);
 }
 
 Match Matcher::fromNearest(const glm::dvec3& p, const glm::dvec3& n, const SurfaceHit& nearest) const {

@@ -115,6 +115,13 @@ class Matcher {
   void matchBatch(const glm::dvec3* points, size_t count, const glm::dvec3& normal, Match* matches) const;
   // The same with a normal per point.
   void matchBatch(const glm::dvec3* points, const glm::dvec3* normals, size_t count, Match* matches) const;
+  // The same for points that all lie within `radius` of `centre` (the points just inside the
+  // ends of one vertex's edges). When face `hint` (the centre's own match, say) is nearer to the
+  // centre than any other face by more than 2 * radius, it is the nearest face of every such
+  // point, so each point costs one triangle test instead of a walk of the index; otherwise (or
+  // with no hint, UINT32_MAX) they are matched as above.
+  void matchAround(const glm::dvec3& centre, double radius, uint32_t hint, const glm::dvec3* points,
+                   const glm::dvec3* normals, size_t count, Match* matches) const;
   // The closest point among triangles accepted by `accept`, within maxDistance (else unmatched).
   Match matchIf(const glm::dvec3& p, const std::function<bool(uint32_t)>& accept) const;
   const glm::dvec3& faceNormal(uint32_t tri) const { return faceNormals_[tri]; }

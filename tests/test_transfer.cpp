@@ -448,3 +448,69 @@ TEST_CASE("matcher: a batch of points sharing a normal is matched as one point a
   CHECK(upperSheet > compared / 5);  // both sheets were chosen
   CHECK(upperSheet < compared * 4 / 5);
 }
+
+TEST_CASE("matcher: points around a centre are matched as one point at a time, whatever the hint") {
+  // A folded height field (sheets a few steps apart, faces both ways) with points just around
+  // centres on its vertices, edges and faces, and above it beyond maxDistance; hints that are the
+  // centre's nearest face, a face far away, a face of the other sheet, or none. Where the hint
+  // cannot be shown to be every point's nearest face the matcher walks the index as usual; the
+  // answers are the same either way.
+  SourceSurface s;
+  const int n = 10;
+  for (int sheet = 0; sheet < 2; ++sheet) {
+    const uint32_t base = uint32_t(s.positions.size());
+    for (int j = 0; j <= n; ++j)
+      for (int i = 0; i <= n; ++i) {
+        const double x = double(i) / n, y = double(j) / n;
+        s.positions.push_back(glm::vec3(float(x), float(y), float(0.05 * std::sin(3 * x) + (sheet ? 2e-3 : 0.0))));
+        s.uvs.push_back(glm::vec2(float(x), float(y)));
+      }
+    for (int j = 0; j < n; ++j)
+      for (int i = 0; i < n; ++i) {
+        uint32_t a = base + uint32_t(j * (n + 1) + i), b = a + 1, c = a + uint32_t(n) + 1, d = c + 1;
+        if (sheet) s.indices.insert(s.indices.end(), {a, d, b, a, c, d});
+        else s.indices.insert(s.indices.end(), {a, b, d, a, d, c});
+      }
+  }
+  const SurfaceIndex index(s.positions, s.indices);
+  const detail::Matcher matcher(index, 0.05);
+  const uint32_t faces = uint32_t(s.indices.size() / 3);
+  uint64_t state = 11;
+  auto next = [&] { state = state * 6364136223846793005ull + 1442695040888963407ull; return double(state >> 11) / double(1ull << 53); };
+  auto same = [](const detail::Match& a, const detail::Match& b) {
+    return a.triangle == b.triangle && a.barycentric == b.barycentric && a.distance == b.distance;
+  };
+  size_t compared = 0, unmatched = 0;
+  for (int round = 0; round < 200; ++round) {
+    glm::dvec3 centre;
+    const int kind = round % 4;
+    const int i = int(next() * n), j = int(next() * n);
+    const glm::dvec3 v(s.positions[size_t(j * (n + 1) + i)]), w(s.positions[size_t(j * (n + 1) + i + 1)]);
+    if (kind == 0) centre = v;                              // on a vertex: many faces at distance 0
+    else if (kind == 1) centre = v + (w - v) * next();      // on an edge
+    else if (kind == 2) centre = glm::dvec3(next(), next(), 0.05 * std::sin(3 * next()) + 1e-3 * next());
+    else centre = glm::dvec3(next(), next(), 0.2);          // beyond maxDistance
+    const double radius = 1e-4 * (1 + 9 * next());
+    std::vector<glm::dvec3> points, normals;
+    for (int k = 0; k < 1 + round % 12; ++k) {
+      const glm::dvec3 d(next() - 0.5, next() - 0.5, next() - 0.5);
+      points.push_back(centre + radius * d / std::max(1e-9, glm::length(d)) * next());
+      normals.push_back(k % 3 == 0 ? glm::dvec3(0, 0, 1) : k % 3 == 1 ? glm::dvec3(0, 0, -1) : glm::dvec3(0.0));
+    }
+    const SurfaceHit own = index.closest(centre);
+    const uint32_t hints[] = {own.triangle, uint32_t(next() * faces), (own.triangle + faces / 2) % faces, UINT32_MAX};
+    for (uint32_t hint : hints) {
+      std::vector<detail::Match> around(points.size());
+      matcher.matchAround(centre, radius, hint, points.data(), normals.data(), points.size(), around.data());
+      for (size_t k = 0; k < points.size(); ++k) {
+        const detail::Match one = matcher.match(points[k], normals[k]);
+        CHECK(same(around[k], one));
+        ++compared;
+        unmatched += !one.valid();
+      }
+    }
+  }
+  CHECK(compared > 4000);
+  CHECK(unmatched > compared / 8);  // the points above the surface
+  CHECK(unmatched < compared / 2);
+}
