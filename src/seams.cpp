@@ -341,19 +341,22 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
     const int steps = int(std::clamp(std::ceil(glm::length(b - a) / spacing), 1.0, 32.0));
     const uint32_t fa = insetFace[2 * e], fb = insetFace[2 * e + 1];
     edgeEnds[e] = {fa != UINT32_MAX ? fa : ma.triangle, fb != UINT32_MAX ? fb : mb.triangle};
-    std::vector<std::pair<double, uint32_t>> seq;
-    seq.push_back({0.0, edgeEnds[e].first});
+    // (At most 33 entries: steps <= 32. On the stack: an allocation per edge was a measurable
+    // part of the sampling.)
+    struct { double t; uint32_t face; } seq[34];
+    size_t seqSize = 0;
+    seq[seqSize++] = {0.0, edgeEnds[e].first};
     for (int i = 1; i < steps; ++i) {
       double t = double(i) / steps;
       uint32_t f = faceAt(t);
-      if (f != UINT32_MAX) seq.push_back({t, f});
+      if (f != UINT32_MAX) seq[seqSize++] = {t, f};
     }
-    seq.push_back({1.0, edgeEnds[e].second});
-    for (size_t i = 0; i + 1 < seq.size() && list.size() < 32; ++i) {
-      double tl = seq[i].first;
-      uint32_t fl = seq[i].second;
-      const double tEnd = seq[i + 1].first;
-      const uint32_t fEnd = seq[i + 1].second;
+    seq[seqSize++] = {1.0, edgeEnds[e].second};
+    for (size_t i = 0; i + 1 < seqSize && list.size() < 32; ++i) {
+      double tl = seq[i].t;
+      uint32_t fl = seq[i].face;
+      const double tEnd = seq[i + 1].t;
+      const uint32_t fEnd = seq[i + 1].face;
       while (!continuous(fl, fEnd, at(tEnd)) && list.size() < 32) {
         double th = tEnd;
         uint32_t fh = fEnd;
