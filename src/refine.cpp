@@ -320,6 +320,9 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
     for (int k = 0; k < 3; ++k) todo[0].pts.push_back({Q[k], k, 0.0});
     std::vector<std::pair<glm::dvec2, glm::dvec2>> lines;
     Piece left, right;
+    std::vector<glm::dvec2> probeQ;
+    std::vector<glm::dvec3> probeX;
+    std::vector<Match> probeMatch;
     while (!todo.empty()) {
       Piece piece = std::move(todo.back());
       todo.pop_back();
@@ -335,11 +338,22 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
       glm::dvec2 worstQ(0.0);
       uint32_t worstFace = UINT32_MAX;
       const size_t np = piece.pts.size();
+      // The probes lie together across the piece: matched in batches (one walk of the index for
+      // each). (Not matchAround: a piece usually borders a cell boundary, so its centre's face is
+      // seldom the nearest across the whole piece; on jeep_dec35 it was in 339 of 21,356.)
+      probeQ.clear(), probeX.clear();
       for (size_t i = 0; i < 2 * np; ++i) {
         glm::dvec2 q = i < np ? piece.pts[i].q : 0.5 * (piece.pts[i - np].q + piece.pts[(i - np + 1) % np].q);
         q = c + (q - c) * 0.85;
-        glm::dvec3 x = lift(q);
-        Match m = ctx.matcher.match(x, n);
+        probeQ.push_back(q);
+        probeX.push_back(lift(q));
+      }
+      probeMatch.resize(probeX.size());
+      ctx.matcher.matchBatch(probeX.data(), probeX.size(), n, probeMatch.data());
+      for (size_t i = 0; i < 2 * np; ++i) {
+        const glm::dvec2 q = probeQ[i];
+        const glm::dvec3& x = probeX[i];
+        const Match& m = probeMatch[i];
         if (!m.valid()) continue;
         // Where another sheet lies within a hair of the piece's own face (double-sided or
         // coincident geometry), which one is nearest flips arbitrarily: splitting there only
