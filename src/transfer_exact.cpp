@@ -81,20 +81,21 @@ Match Matcher::match(const glm::dvec3& p, const glm::dvec3& n) const {
 }
 
 void Matcher::matchBatch(const glm::dvec3* points, size_t count, const glm::dvec3& n, Match* matches) const {
-  SurfaceHit nearest[SurfaceIndex::kBatch];
-  for (size_t first = 0; first < count; first += SurfaceIndex::kBatch) {
-    const size_t k = std::min(SurfaceIndex::kBatch, count - first);
-    index_.closestWithinBatch(points + first, k, maxDistance_, nearest);
-    for (size_t j = 0; j < k; ++j) matches[first + j] = fromNearest(points[first + j], n, nearest[j]);
-  }
+  matchBatch(points, &n, 0, count, matches);
 }
 
 void Matcher::matchBatch(const glm::dvec3* points, const glm::dvec3* normals, size_t count, Match* matches) const {
+  matchBatch(points, normals, 1, count, matches);
+}
+
+void Matcher::matchBatch(const glm::dvec3* points, const glm::dvec3* normals, size_t normalStride, size_t count,
+                         Match* matches) const {
   SurfaceHit nearest[SurfaceIndex::kBatch];
   for (size_t first = 0; first < count; first += SurfaceIndex::kBatch) {
     const size_t k = std::min(SurfaceIndex::kBatch, count - first);
     index_.closestWithinBatch(points + first, k, maxDistance_, nearest);
-    for (size_t j = 0; j < k; ++j) matches[first + j] = fromNearest(points[first + j], normals[first + j], nearest[j]);
+    for (size_t j = 0; j < k; ++j)
+      matches[first + j] = fromNearest(points[first + j], normals[(first + j) * normalStride], nearest[j]);
   }
 }
 

@@ -128,6 +128,9 @@ class Matcher {
   const SurfaceIndex& index() const { return index_; }
 
  private:
+  // matchBatch with point i's normal at normals[i * normalStride] (stride 0: one for all).
+  void matchBatch(const glm::dvec3* points, const glm::dvec3* normals, size_t normalStride, size_t count,
+                  Match* matches) const;
   // The rest of match() once the nearest hit within maxDistance is known.
   Match fromNearest(const glm::dvec3& p, const glm::dvec3& normal, const SurfaceHit& nearest) const;
 

@@ -4,6 +4,7 @@
 
 #include <cmath>
 
+#include "test_surfaces.h"
 #include "transfer_internal.h"
 #include "uvpreserve/closest_point.h"
 #include "uvpreserve/transfer.h"
@@ -397,33 +398,42 @@ TEST_CASE("release: a stage's large arrays are freed, not only emptied") {
   CHECK(nested.capacity() == 0);
 }
 
-TEST_CASE("matcher: a batch of points sharing a normal is matched as one point at a time, folds included") {
-  // A thin shell: a sheet facing +z and one 1e-3 above it facing -z, so a point's nearest face
-  // often opposes its normal and the matcher looks again for an agreeing one; maxDistance cuts
-  // off the points far above.
+namespace {
+
+// Two (n + 1) x (n + 1) grids over the unit square, z = height(x) and height(x) + gap, the upper
+// one facing down (a thin shell or a fold); UVs = (x, y). The upper sheet's faces come second.
+SourceSurface twoSheets(int n, double gap, double (*height)(double)) {
   SourceSurface s;
-  const int n = 12;
   for (int sheet = 0; sheet < 2; ++sheet) {
     const uint32_t base = uint32_t(s.positions.size());
     for (int j = 0; j <= n; ++j)
       for (int i = 0; i <= n; ++i) {
-        s.positions.push_back(glm::vec3(float(i) / n, float(j) / n, sheet ? 1e-3f : 0.0f));
-        s.uvs.push_back(glm::vec2(float(i) / n, float(j) / n));
+        const double x = double(i) / n, y = double(j) / n;
+        s.positions.push_back(glm::vec3(float(x), float(y), float(height(x) + (sheet ? gap : 0.0))));
+        s.uvs.push_back(glm::vec2(float(x), float(y)));
       }
-    for (int j = 0; j < n; ++j)
-      for (int i = 0; i < n; ++i) {
-        uint32_t a = base + uint32_t(j * (n + 1) + i), b = a + 1, c = a + uint32_t(n) + 1, d = c + 1;
-        if (sheet) s.indices.insert(s.indices.end(), {a, d, b, a, c, d});
-        else s.indices.insert(s.indices.end(), {a, b, d, a, d, c});
-      }
+    const size_t firstIndex = s.indices.size();
+    testsurf::detail::gridTriangles(s.indices, base, n, n, false);
+    if (sheet) testsurf::detail::flipWinding(s.indices, firstIndex);
   }
+  return s;
+}
+
+bool sameMatch(const detail::Match& a, const detail::Match& b) {
+  return a.triangle == b.triangle && a.barycentric == b.barycentric && a.distance == b.distance;
+}
+
+}  // namespace
+
+TEST_CASE("matcher: a batch of points sharing a normal is matched as one point at a time, folds included") {
+  // A thin shell: a sheet facing +z and one 1e-3 above it facing -z, so a point's nearest face
+  // often opposes its normal and the matcher looks again for an agreeing one; maxDistance cuts
+  // off the points far above.
+  const SourceSurface s = twoSheets(12, 1e-3, [](double) { return 0.0; });
   const SurfaceIndex index(s.positions, s.indices);
   const detail::Matcher matcher(index, 0.05);
   uint64_t state = 7;
   auto next = [&] { state = state * 6364136223846793005ull + 1442695040888963407ull; return double(state >> 11) / double(1ull << 53); };
-  auto same = [](const detail::Match& a, const detail::Match& b) {
-    return a.triangle == b.triangle && a.barycentric == b.barycentric && a.distance == b.distance;
-  };
   size_t compared = 0, unmatched = 0, upperSheet = 0;
   const size_t upperFirst = s.indices.size() / 6;
   for (int batch = 0; batch < 60; ++batch) {
@@ -437,7 +447,7 @@ TEST_CASE("matcher: a batch of points sharing a normal is matched as one point a
     matcher.matchBatch(points.data(), count, normal, batched.data());
     for (size_t k = 0; k < count; ++k) {
       const detail::Match one = matcher.match(points[k], normal);
-      CHECK(same(batched[k], one));
+      CHECK(sameMatch(batched[k], one));
       ++compared;
       unmatched += !one.valid();
       upperSheet += one.valid() && one.triangle >= upperFirst;
@@ -455,31 +465,13 @@ TEST_CASE("matcher: points around a centre are matched as one point at a time, w
   // centre's nearest face, a face far away, a face of the other sheet, or none. Where the hint
   // cannot be shown to be every point's nearest face the matcher walks the index as usual; the
   // answers are the same either way.
-  SourceSurface s;
   const int n = 10;
-  for (int sheet = 0; sheet < 2; ++sheet) {
-    const uint32_t base = uint32_t(s.positions.size());
-    for (int j = 0; j <= n; ++j)
-      for (int i = 0; i <= n; ++i) {
-        const double x = double(i) / n, y = double(j) / n;
-        s.positions.push_back(glm::vec3(float(x), float(y), float(0.05 * std::sin(3 * x) + (sheet ? 2e-3 : 0.0))));
-        s.uvs.push_back(glm::vec2(float(x), float(y)));
-      }
-    for (int j = 0; j < n; ++j)
-      for (int i = 0; i < n; ++i) {
-        uint32_t a = base + uint32_t(j * (n + 1) + i), b = a + 1, c = a + uint32_t(n) + 1, d = c + 1;
-        if (sheet) s.indices.insert(s.indices.end(), {a, d, b, a, c, d});
-        else s.indices.insert(s.indices.end(), {a, b, d, a, d, c});
-      }
-  }
+  const SourceSurface s = twoSheets(n, 2e-3, [](double x) { return 0.05 * std::sin(3 * x); });
   const SurfaceIndex index(s.positions, s.indices);
   const detail::Matcher matcher(index, 0.05);
   const uint32_t faces = uint32_t(s.indices.size() / 3);
   uint64_t state = 11;
   auto next = [&] { state = state * 6364136223846793005ull + 1442695040888963407ull; return double(state >> 11) / double(1ull << 53); };
-  auto same = [](const detail::Match& a, const detail::Match& b) {
-    return a.triangle == b.triangle && a.barycentric == b.barycentric && a.distance == b.distance;
-  };
   size_t compared = 0, unmatched = 0;
   for (int round = 0; round < 200; ++round) {
     glm::dvec3 centre;
@@ -504,7 +496,7 @@ TEST_CASE("matcher: points around a centre are matched as one point at a time, w
       matcher.matchAround(centre, radius, hint, points.data(), normals.data(), points.size(), around.data());
       for (size_t k = 0; k < points.size(); ++k) {
         const detail::Match one = matcher.match(points[k], normals[k]);
-        CHECK(same(around[k], one));
+        CHECK(sameMatch(around[k], one));
         ++compared;
         unmatched += !one.valid();
       }
