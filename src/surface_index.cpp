@@ -76,15 +76,19 @@ bool better(double d2, uint32_t tri, const SurfaceHit& best) {
 }
 }  // namespace
 
-// Builds the subtree over order[first, first + count) into `nodes` (its root first), with node
+// Builds the subtree over items[first, first + count) into `nodes` (its root first), with node
 // ids offset by `base` (where `nodes` will start in the final array). The two halves of a split
 // are independent: the right one may be built on another thread into a vector of its own and
 // appended, which gives exactly the serial layout, whichever splits get a thread.
 struct SurfaceIndex::Build {
-  const std::vector<glm::vec3>& positions;
-  const std::vector<uint32_t>& indices;
-  const std::vector<glm::vec3>& centroids;  // by triangle index
-  std::vector<uint32_t>& order;
+  // A triangle as the builder sees it: its box and centroid beside its index, so that the
+  // passes over a node's triangles read one array front to back instead of gathering three
+  // corners and a centroid per triangle (the build was 15% of a 100k -> 10k transfer).
+  struct Item {
+    glm::vec3 lo, hi, centroid;
+    uint32_t triangle;
+  };
+  std::vector<Item>& items;  // in tree order when the build is done
   // Threads the build may still start (one less than it may use); taken by a split that hands
   // its right half to a thread, given back when that thread is done.
   mutable std::atomic<int> spareThreads;
@@ -106,16 +110,13 @@ struct SurfaceIndex::Build {
       clo = glm::min(clo, o.clo);
       chi = glm::max(chi, o.chi);
     }
-  };
-  void addTriangle(Bounds& b, uint32_t t) const {
-    const uint32_t* corner = &indices[3 * size_t(t)];
-    for (int k = 0; k < 3; ++k) {
-      b.lo = glm::min(b.lo, positions[corner[k]]);
-      b.hi = glm::max(b.hi, positions[corner[k]]);
+    void add(const Item& t) {
+      lo = glm::min(lo, t.lo);
+      hi = glm::max(hi, t.hi);
+      clo = glm::min(clo, t.centroid);
+      chi = glm::max(chi, t.centroid);
     }
-    b.clo = glm::min(b.clo, centroids[t]);
-    b.chi = glm::max(b.chi, centroids[t]);
-  }
+  };
 
   // known: the node's bounds when the parent's bins already hold them (the same min and max
   // over the same triangles), which saves a pass over the triangles per node.
@@ -126,7 +127,7 @@ struct SurfaceIndex::Build {
     Bounds box;
     if (known) box = *known;
     else
-      for (uint32_t i = first; i < first + count; ++i) addTriangle(box, order[i]);
+      for (uint32_t i = first; i < first + count; ++i) box.add(items[i]);
     nodes[local].lo = box.lo;
     nodes[local].hi = box.hi;
     if (count <= kLeafSize) {
@@ -136,63 +137,71 @@ struct SurfaceIndex::Build {
     }
     const glm::vec3 ext = box.chi - box.clo;
     const int axis = (ext.x >= ext.y && ext.x >= ext.z) ? 0 : (ext.y >= ext.z ? 1 : 2);
-    auto begin = order.begin() + first;
+    auto begin = items.begin() + first;
     // Surface area heuristic over binned centroids along the axis: the split whose two boxes
     // have the least (area x triangle count); the median when the bins cannot tell.
     uint32_t half = count / 2;
     Bounds sides[2];
     bool binned = false;
+    auto area = [](const glm::vec3& lo, const glm::vec3& hi) {
+      const glm::vec3 d = glm::max(hi - lo, glm::vec3(0.0f));
+      return double(d.x) * d.y + double(d.y) * d.z + double(d.z) * d.x;
+    };
+    auto byCentroid = [axis](const Item& a, const Item& b) {
+      const float ca = a.centroid[axis], cb = b.centroid[axis];
+      return ca < cb || (ca == cb && a.triangle < b.triangle);
+    };
     if (ext[axis] > 0 && depth < kMaxHeuristicDepth) {
       constexpr int kBins = 16;
       Bounds bins[kBins];
       uint32_t binCount[kBins] = {};
       // Monotone in the centroid, so the bins' order is the centroids' order.
-      auto binOf = [&](uint32_t t) {
-        int b = int((centroids[t][axis] - box.clo[axis]) / ext[axis] * kBins);
+      const float origin = box.clo[axis], perUnit = kBins / ext[axis];
+      auto binOf = [&](const Item& t) {
+        int b = int((t.centroid[axis] - origin) * perUnit);
         return std::clamp(b, 0, kBins - 1);
       };
       for (uint32_t i = first; i < first + count; ++i) {
-        const int b = binOf(order[i]);
-        addTriangle(bins[b], order[i]);
+        const int b = binOf(items[i]);
+        bins[b].add(items[i]);
         binCount[b]++;
       }
-      auto area = [](const glm::vec3& lo, const glm::vec3& hi) {
-        const glm::vec3 d = glm::max(hi - lo, glm::vec3(0.0f));
-        return double(d.x) * d.y + double(d.y) * d.z + double(d.z) * d.x;
-      };
-      double rightCost[kBins];
+      // The splits between non-empty bins only: a split beside an empty bin is the same split
+      // (the same sets, boxes and cost) as the one before it, and the first of equal costs wins
+      // either way. Most nodes are small, with a few bins in use; these loops over all sixteen
+      // were most of the build.
+      int used[kBins], usedCount = 0;
+      for (int b = 0; b < kBins; ++b)
+        if (binCount[b]) used[usedCount++] = b;
+      double rightCost[kBins];  // of the bins used[j..] together
       {
         Bounds right;
         uint32_t n = 0;
-        for (int b = kBins - 1; b > 0; --b) {
-          right.add(bins[b]);
-          n += binCount[b];
-          rightCost[b] = n ? area(right.lo, right.hi) * n : 0.0;
+        for (int j = usedCount - 1; j > 0; --j) {
+          right.add(bins[used[j]]);
+          n += binCount[used[j]];
+          rightCost[j] = area(right.lo, right.hi) * n;
         }
       }
       Bounds left;
       uint32_t n = 0, bestLeft = 0;
-      int lastLeftBin = -1;
+      int lastLeftBin = -1, lastLeftUsed = -1;
       double bestCost = std::numeric_limits<double>::infinity();
-      for (int b = 0; b + 1 < kBins; ++b) {
-        left.add(bins[b]);
-        n += binCount[b];
-        if (n == 0 || n == count) continue;
-        const double cost = area(left.lo, left.hi) * n + rightCost[b + 1];
-        if (cost < bestCost) { bestCost = cost; bestLeft = n; lastLeftBin = b; }
+      for (int j = 0; j + 1 < usedCount; ++j) {
+        left.add(bins[used[j]]);
+        n += binCount[used[j]];
+        const double cost = area(left.lo, left.hi) * n + rightCost[j + 1];
+        if (cost < bestCost) { bestCost = cost; bestLeft = n; lastLeftBin = used[j]; lastLeftUsed = j; }
       }
       if (bestLeft > 0) {
         half = bestLeft;
         binned = true;
-        for (int b = 0; b < kBins; ++b) sides[b <= lastLeftBin ? 0 : 1].add(bins[b]);
-        std::partition(begin, begin + count, [&](uint32_t t) { return binOf(t) <= lastLeftBin; });
+        for (int j = 0; j < usedCount; ++j) sides[j <= lastLeftUsed ? 0 : 1].add(bins[used[j]]);
+        std::partition(begin, begin + count, [&](const Item& t) { return binOf(t) <= lastLeftBin; });
       }
     }
     if (!binned)
-      std::nth_element(begin, begin + half, begin + count, [&](uint32_t a, uint32_t b) {
-        const float ca = centroids[a][axis], cb = centroids[b][axis];
-        return ca < cb || (ca == cb && a < b);
-      });
+      std::nth_element(begin, begin + half, begin + count, byCentroid);
     const Bounds* leftBounds = binned ? &sides[0] : nullptr;
     const Bounds* rightBounds = binned ? &sides[1] : nullptr;
     uint32_t left, right;
@@ -235,20 +244,24 @@ SurfaceIndex::SurfaceIndex(const std::vector<glm::vec3>& positions, const std::v
   if (n == 0) return;
   // A leaf reference has 30 bits for its first slot.
   if (n >= (size_t(1) << 30)) throw std::length_error("SurfaceIndex: more than 2^30 - 1 triangles");
-  // The tree is built from the caller's arrays; the copy in leaf order is made once at the end.
-  std::vector<glm::vec3> centroids(n);
+  std::vector<Build::Item> items(n);
   for (size_t t = 0; t < n; ++t) {
     const uint32_t* corner = &indices[3 * t];
+    const glm::vec3 &a = positions[corner[0]], &b = positions[corner[1]], &c = positions[corner[2]];
+    Build::Item& item = items[t];
+    item.lo = glm::min(glm::min(a, b), c);
+    item.hi = glm::max(glm::max(a, b), c);
     // In double, rounded once: the split order only shapes the tree, never a query's answer.
-    const glm::dvec3 c = (glm::dvec3(positions[corner[0]]) + glm::dvec3(positions[corner[1]]) + glm::dvec3(positions[corner[2]])) / 3.0;
-    centroids[t] = glm::vec3(c);
+    item.centroid = glm::vec3((glm::dvec3(a) + glm::dvec3(b) + glm::dvec3(c)) / 3.0);
+    item.triangle = uint32_t(t);
   }
-  order_.resize(n);
-  for (size_t t = 0; t < n; ++t) order_[t] = uint32_t(t);
   std::vector<BuildNode> built;
   built.reserve(2 * n);  // at most 2n - 1 nodes (leaves of one triangle): never reallocated
-  const Build build{positions, indices, centroids, order_, int(detail::threadCount(threads)) - 1};
+  const Build build{items, int(detail::threadCount(threads)) - 1};
   build.node(built, 0, 0, uint32_t(n), 0);
+  order_.resize(n);
+  for (size_t i = 0; i < n; ++i) order_[i] = items[i].triangle;
+  detail::release(items);
   // Inner nodes in the same depth-first order, each with its children's boxes.
   std::vector<uint32_t> innerIndex(built.size(), 0);
   size_t inner = 0;
