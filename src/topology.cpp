@@ -1,11 +1,11 @@
-// Mesh topology without hash maps (transfer_internal.h): vertices welded by position, and the
-// edges of a triangle list with the corners using each. They replace unordered_maps keyed by
-// positions or vertex pairs: a node allocation per entry and scattered writes are what such maps
-// cost, and fresh memory is expensive on the virtual machines we run on.
+// Mesh topology without node-based hash maps (transfer_internal.h): vertices welded by position
+// (one flat open-addressing table), and the edges of a triangle list with the corners using
+// each. They replace unordered_maps keyed by positions or vertex pairs: a node allocation per
+// entry and scattered writes are what such maps cost, and fresh memory is expensive on the
+// virtual machines we run on.
 #include <algorithm>
 #include <array>
 #include <cstring>
-#include <numeric>
 
 #include "transfer_internal.h"
 
@@ -14,17 +14,38 @@ namespace detail {
 
 std::vector<uint32_t> weldPositions(const std::vector<glm::vec3>& positions, size_t& count) {
   const size_t n = positions.size();
-  std::vector<std::array<uint32_t, 3>> bits(n);
-  for (size_t v = 0; v < n; ++v) std::memcpy(bits[v].data(), &positions[v], sizeof(glm::vec3));
-  std::vector<uint32_t> order(n);
-  std::iota(order.begin(), order.end(), 0u);
-  std::sort(order.begin(), order.end(), [&](uint32_t a, uint32_t b) { return bits[a] < bits[b] || (bits[a] == bits[b] && a < b); });
-  // Each run of equal positions starts with its lowest vertex: ids follow first appearance.
-  std::vector<uint32_t> first(n);
-  for (size_t i = 0; i < n; ++i) first[order[i]] = (i > 0 && bits[order[i]] == bits[order[i - 1]]) ? first[order[i - 1]] : order[i];
   std::vector<uint32_t> id(n);
   count = 0;
-  for (size_t v = 0; v < n; ++v) id[v] = first[v] == v ? uint32_t(count++) : id[first[v]];
+  if (n == 0) return id;
+  // One open-addressing table of first vertices, keyed by the position's bits: ids follow first
+  // appearance. (A sort of the vertices by position did the same in 6.7 ms on 50,000 vertices,
+  // a third of the original's region build; this is one pass.)
+  auto bitsOf = [&](size_t v) {
+    std::array<uint32_t, 3> b;
+    std::memcpy(b.data(), &positions[v], sizeof(glm::vec3));
+    return b;
+  };
+  size_t capacity = 16;
+  while (capacity < 2 * n) capacity *= 2;
+  const size_t mask = capacity - 1;
+  std::vector<uint32_t> slot(capacity, UINT32_MAX);
+  for (size_t v = 0; v < n; ++v) {
+    const std::array<uint32_t, 3> b = bitsOf(v);
+    uint64_t h = (uint64_t(b[0]) * 0x9E3779B97F4A7C15ull) ^ (uint64_t(b[1]) * 0xC2B2AE3D27D4EB4Full) ^
+                 (uint64_t(b[2]) * 0x165667B19E3779F9ull);
+    h ^= h >> 29;
+    for (size_t i = size_t(h) & mask;; i = (i + 1) & mask) {
+      if (slot[i] == UINT32_MAX) {
+        slot[i] = uint32_t(v);
+        id[v] = uint32_t(count++);
+        break;
+      }
+      if (bitsOf(slot[i]) == b) {
+        id[v] = id[slot[i]];
+        break;
+      }
+    }
+  }
   return id;
 }
 
@@ -56,8 +77,12 @@ CornerEdges groupCornerEdges(const std::vector<uint32_t>& indices, const std::ve
     }
   }
   // 2. Within a bucket, a stable sort by the upper endpoint; runs of one upper endpoint are edges.
+  // Reserved for the worst case (an edge per corner): pages are only touched as they fill, and
+  // growing by doubling copied the arrays and touched fresh pages twice.
   out.corners.reserve(bucket.size());
-  out.edgeStart.reserve(bucket.size() / 2 + 1);
+  out.edgeStart.reserve(bucket.size() + 1);
+  out.lo.reserve(bucket.size());
+  out.hi.reserve(bucket.size());
   std::vector<std::pair<uint32_t, uint32_t>> run;  // (hi, corner)
   for (size_t lo = 0; lo < idCount; ++lo) {
     const uint32_t first = bucketStart[lo], last = bucketStart[lo + 1];

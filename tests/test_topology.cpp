@@ -1,6 +1,9 @@
 // Known answers for the hash-free topology helpers (src/topology.cpp).
 #include <doctest/doctest.h>
 
+#include <cstring>
+#include <limits>
+
 #include "transfer_internal.h"
 
 using namespace uvp;
@@ -16,6 +19,38 @@ TEST_CASE("topology: weldPositions gives bit-identical positions one id, numbere
   size_t none = 7;
   CHECK(detail::weldPositions({}, none).empty());
   CHECK(none == 0);
+}
+
+TEST_CASE("topology: weldPositions agrees with a brute-force weld on many duplicates") {
+  // Positions drawn from a small pool (most are repeats, so the table's probing runs long
+  // chains), with -0 against +0, NaNs of two bit patterns, infinities and denormals in the pool.
+  std::vector<glm::vec3> pool;
+  const float specials[] = {0.0f, -0.0f, 1.0f, std::numeric_limits<float>::quiet_NaN(),
+                            -std::numeric_limits<float>::quiet_NaN(), std::numeric_limits<float>::infinity(),
+                            std::numeric_limits<float>::denorm_min(), 3.5e38f};
+  for (float a : specials)
+    for (float b : specials) pool.push_back({a, b, 1.0f});
+  uint32_t state = 12345;
+  auto next = [&] { return state = state * 1664525u + 1013904223u; };
+  for (int i = 0; i < 300; ++i) pool.push_back({float(next() % 7), float(next() % 5) * 0.25f, float(next() % 3)});
+  for (size_t n : {size_t(1), size_t(2), size_t(17), size_t(1000), size_t(20000)}) {
+    std::vector<glm::vec3> positions(n);
+    for (auto& p : positions) p = pool[next() % pool.size()];
+    size_t count = 0;
+    const std::vector<uint32_t> id = detail::weldPositions(positions, count);
+    // Reference: the first earlier vertex with the same bits, else the next new id.
+    std::vector<uint32_t> want(n);
+    size_t wantCount = 0;
+    std::vector<size_t> firsts;
+    for (size_t v = 0; v < n; ++v) {
+      size_t k = 0;
+      while (k < firsts.size() && std::memcmp(&positions[firsts[k]], &positions[v], sizeof(glm::vec3)) != 0) ++k;
+      if (k == firsts.size()) firsts.push_back(v), want[v] = uint32_t(wantCount++);
+      else want[v] = want[firsts[k]];
+    }
+    CHECK(count == wantCount);
+    CHECK(id == want);
+  }
 }
 
 TEST_CASE("topology: groupCornerEdges lists each undirected edge once with the corners using it") {
