@@ -52,52 +52,56 @@ std::vector<uint32_t> weldPositions(const std::vector<glm::vec3>& positions, siz
 CornerEdges groupCornerEdges(const std::vector<uint32_t>& indices, const std::vector<uint32_t>& ids, size_t idCount,
                              bool skipDegenerate) {
   CornerEdges out;
-  const size_t corners = indices.size() - indices.size() % 3;
-  auto idOf = [&](uint32_t v) { return ids.empty() ? v : ids[v]; };
-  auto ends = [&](size_t c) {
-    const uint32_t a = idOf(indices[c]), b = idOf(indices[c - c % 3 + (c % 3 + 1) % 3]);
-    return std::make_pair(std::min(a, b), std::max(a, b));
+  const size_t triangles = indices.size() / 3, corners = 3 * triangles;
+  // Calls f(corner, lo, hi) for every corner kept, in ascending corner order: a triangle at a
+  // time, its three ids read once.
+  auto forEachCorner = [&](auto&& f) {
+    for (size_t t = 0; t < triangles; ++t) {
+      uint32_t id[3];
+      for (int k = 0; k < 3; ++k) id[k] = ids.empty() ? indices[3 * t + size_t(k)] : ids[indices[3 * t + size_t(k)]];
+      for (int k = 0; k < 3; ++k) {
+        const uint32_t a = id[k], b = id[(k + 1) % 3];
+        if (skipDegenerate && a == b) continue;
+        f(uint32_t(3 * t + size_t(k)), std::min(a, b), std::max(a, b));
+      }
+    }
   };
   out.edgeOfCorner.assign(corners, UINT32_MAX);
-  // 1. Bucket the corners by their lower endpoint, in ascending corner order.
+  // 1. Bucket the corners by their lower endpoint, in ascending corner order, each with its
+  //    upper endpoint beside it.
   std::vector<uint32_t> bucketStart(idCount + 1, 0);
-  for (size_t c = 0; c < corners; ++c) {
-    const auto [lo, hi] = ends(c);
-    if (skipDegenerate && lo == hi) continue;
-    ++bucketStart[lo + 1];
-  }
+  forEachCorner([&](uint32_t, uint32_t lo, uint32_t) { ++bucketStart[lo + 1]; });
   for (size_t i = 0; i < idCount; ++i) bucketStart[i + 1] += bucketStart[i];
-  std::vector<uint32_t> bucket(bucketStart[idCount]);
+  std::vector<std::pair<uint32_t, uint32_t>> bucket(bucketStart[idCount]);  // (hi, corner)
   {
     std::vector<uint32_t> fill(bucketStart.begin(), bucketStart.end() - 1);
-    for (size_t c = 0; c < corners; ++c) {
-      const auto [lo, hi] = ends(c);
-      if (skipDegenerate && lo == hi) continue;
-      bucket[fill[lo]++] = uint32_t(c);
-    }
+    forEachCorner([&](uint32_t c, uint32_t lo, uint32_t hi) { bucket[fill[lo]++] = {hi, c}; });
   }
-  // 2. Within a bucket, a stable sort by the upper endpoint; runs of one upper endpoint are edges.
-  // Reserved for the worst case (an edge per corner): pages are only touched as they fill, and
-  // growing by doubling copied the arrays and touched fresh pages twice.
+  // 2. Within a bucket, sorted by (hi, corner); runs of one upper endpoint are edges, their
+  //    corners ascending. Reserved for the worst case (an edge per corner): pages are only
+  //    touched as they fill, and growing by doubling copied the arrays and touched fresh pages
+  //    twice.
   out.corners.reserve(bucket.size());
   out.edgeStart.reserve(bucket.size() + 1);
   out.lo.reserve(bucket.size());
   out.hi.reserve(bucket.size());
-  std::vector<std::pair<uint32_t, uint32_t>> run;  // (hi, corner)
   for (size_t lo = 0; lo < idCount; ++lo) {
-    const uint32_t first = bucketStart[lo], last = bucketStart[lo + 1];
-    if (first == last) continue;
-    run.clear();
-    for (uint32_t i = first; i < last; ++i) run.push_back({ends(bucket[i]).second, bucket[i]});
-    std::sort(run.begin(), run.end());  // (hi, corner): corners stay ascending within an edge
-    for (size_t i = 0; i < run.size(); ++i) {
-      if (i == 0 || run[i].first != run[i - 1].first) {
+    const auto first = bucket.begin() + bucketStart[lo], last = bucket.begin() + bucketStart[lo + 1];
+    if (last - first < 16) {
+      // A vertex has a handful of edges: insertion sort.
+      for (auto i = first + (first != last); i < last; ++i)
+        for (auto j = i; j > first && *j < *(j - 1); --j) std::iter_swap(j, j - 1);
+    } else {
+      std::sort(first, last);
+    }
+    for (auto i = first; i < last; ++i) {
+      if (i == first || i->first != (i - 1)->first) {
         out.edgeStart.push_back(uint32_t(out.corners.size()));
         out.lo.push_back(uint32_t(lo));
-        out.hi.push_back(run[i].first);
+        out.hi.push_back(i->first);
       }
-      out.edgeOfCorner[run[i].second] = uint32_t(out.lo.size() - 1);
-      out.corners.push_back(run[i].second);
+      out.edgeOfCorner[i->second] = uint32_t(out.lo.size() - 1);
+      out.corners.push_back(i->second);
     }
   }
   out.edgeStart.push_back(uint32_t(out.corners.size()));
