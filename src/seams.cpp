@@ -238,15 +238,20 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
   const bool withNormals = target.normals.size() == target.positions.size();
 
   // Per original face: its UV diameter (how far UVs move across it), and the mean edge length.
-  std::vector<double> uvDiam(idx.triangleCount());
-  double meanEdge = 0;
-  for (uint32_t t = 0; t < idx.triangleCount(); ++t) {
-    const uint32_t* v = &ctx.source.indices[3 * size_t(t)];
+  // (The lengths in parallel, the perimeters summed in triangle order on one thread: the same
+  // sum for any thread count.)
+  std::vector<double> uvDiam(idx.triangleCount()), perimeter(idx.triangleCount());
+  parallelFor(idx.triangleCount(), ctx.options.threads, [&](size_t t) {
+    const uint32_t* v = &ctx.source.indices[3 * t];
     glm::dvec2 a(ctx.source.uvs[v[0]]), b(ctx.source.uvs[v[1]]), c(ctx.source.uvs[v[2]]);
     uvDiam[t] = std::max({glm::length(b - a), glm::length(c - b), glm::length(a - c)});
-    meanEdge += glm::length(idx.corner(t, 1) - idx.corner(t, 0)) + glm::length(idx.corner(t, 2) - idx.corner(t, 1)) +
-                glm::length(idx.corner(t, 0) - idx.corner(t, 2));
-  }
+    const uint32_t f = uint32_t(t);
+    perimeter[t] = glm::length(idx.corner(f, 1) - idx.corner(f, 0)) + glm::length(idx.corner(f, 2) - idx.corner(f, 1)) +
+                   glm::length(idx.corner(f, 0) - idx.corner(f, 2));
+  }, 1024);
+  double meanEdge = 0;
+  for (double p : perimeter) meanEdge += p;
+  release(perimeter);
   meanEdge /= std::max<double>(1, 3.0 * idx.triangleCount());
   // Sample spacing along remesh edges: half the original's mean edge length, so a seam that
   // enters and leaves an edge between its ends is still seen.

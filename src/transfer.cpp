@@ -77,17 +77,19 @@ Status transferUVs(const SourceSurface& source, const TargetMesh& target,
   for (const auto& p : target.positions)
     if (!finite(p)) return Status::error(ErrorKind::InvalidInput, "remesh: non-finite position");
 
-  const SurfaceIndex index(source.positions, source.indices, options.threads);
-  // The original's UV regions (serial work) do not depend on the matching: with a second thread
-  // they are built while the vertices are matched. Not during the index build, which uses every
-  // thread itself: a third thread there slows one of its halves, and the build waits for both.
-  // The thread is joined on every path.
+  // The original's UV regions (serial work) depend on the original alone: with a second thread
+  // they are built beside the index build and the vertices' matching. Started with the build,
+  // they fill the build's own idle time (its serial top levels, its uneven halves) and the build
+  // barely slows (21-22 ms at 2 threads either way on shoe 100k -> 10k); started after it, they
+  // took a core from the matching, which then waited for them. The thread is joined on every
+  // path.
   detail::Regions regions;
   struct JoinOnExit {
     std::thread worker;
     ~JoinOnExit() { if (worker.joinable()) worker.join(); }
   } regionBuild;
   if (detail::threadCount(options.threads) >= 2) regionBuild.worker = std::thread([&] { regions = detail::computeRegions(source); });
+  const SurfaceIndex index(source.positions, source.indices, options.threads);
   const double diag = glm::length(index.boundsMax() - index.boundsMin());
   const double maxDistance = options.maxDistance >= 0 ? options.maxDistance : 0.05 * diag;
 
