@@ -67,41 +67,51 @@ CornerEdges groupCornerEdges(const std::vector<uint32_t>& indices, const std::ve
     }
   };
   out.edgeOfCorner.assign(corners, UINT32_MAX);
-  // 1. Bucket the corners by their lower endpoint, in ascending corner order, each with its
-  //    upper endpoint beside it.
+  // 1. Bucket the corners by their lower endpoint, in ascending corner order, straight into
+  //    `corners` (a separate bucket array was the largest fresh memory of the seam cut, and
+  //    fresh pages cost some 10 microseconds each on the machines here).
   std::vector<uint32_t> bucketStart(idCount + 1, 0);
   forEachCorner([&](uint32_t, uint32_t lo, uint32_t) { ++bucketStart[lo + 1]; });
   for (size_t i = 0; i < idCount; ++i) bucketStart[i + 1] += bucketStart[i];
-  std::vector<std::pair<uint32_t, uint32_t>> bucket(bucketStart[idCount]);  // (hi, corner)
+  out.corners.resize(bucketStart[idCount]);
   {
     std::vector<uint32_t> fill(bucketStart.begin(), bucketStart.end() - 1);
-    forEachCorner([&](uint32_t c, uint32_t lo, uint32_t hi) { bucket[fill[lo]++] = {hi, c}; });
+    forEachCorner([&](uint32_t c, uint32_t lo, uint32_t) { out.corners[fill[lo]++] = c; });
   }
-  // 2. Within a bucket, sorted by (hi, corner); runs of one upper endpoint are edges, their
-  //    corners ascending. Reserved for the worst case (an edge per corner): pages are only
-  //    touched as they fill, and growing by doubling copied the arrays and touched fresh pages
-  //    twice.
-  out.corners.reserve(bucket.size());
-  out.edgeStart.reserve(bucket.size() + 1);
-  out.lo.reserve(bucket.size());
-  out.hi.reserve(bucket.size());
+  // 2. Within a bucket, sorted by (upper endpoint, corner); runs of one upper endpoint are
+  //    edges, their corners ascending. Reserved for the worst case (an edge per corner): pages
+  //    are only touched as they fill, and growing by doubling copied the arrays and touched
+  //    fresh pages twice.
+  const size_t kept = out.corners.size();
+  out.edgeStart.reserve(kept + 1);
+  out.lo.reserve(kept);
+  out.hi.reserve(kept);
+  auto idOf = [&](uint32_t v) { return ids.empty() ? v : ids[v]; };
+  auto upperEnd = [&](uint32_t c) {
+    const uint32_t a = idOf(indices[c]), b = idOf(indices[c - c % 3 + (c % 3 + 1) % 3]);
+    return std::max(a, b);
+  };
+  std::vector<std::pair<uint32_t, uint32_t>> run;  // (hi, corner) of one bucket
   for (size_t lo = 0; lo < idCount; ++lo) {
-    const auto first = bucket.begin() + bucketStart[lo], last = bucket.begin() + bucketStart[lo + 1];
-    if (last - first < 16) {
+    const uint32_t first = bucketStart[lo], last = bucketStart[lo + 1];
+    if (first == last) continue;
+    run.clear();
+    for (uint32_t i = first; i < last; ++i) run.push_back({upperEnd(out.corners[i]), out.corners[i]});
+    if (run.size() < 16) {
       // A vertex has a handful of edges: insertion sort.
-      for (auto i = first + (first != last); i < last; ++i)
-        for (auto j = i; j > first && *j < *(j - 1); --j) std::iter_swap(j, j - 1);
+      for (size_t i = 1; i < run.size(); ++i)
+        for (size_t j = i; j > 0 && run[j] < run[j - 1]; --j) std::swap(run[j], run[j - 1]);
     } else {
-      std::sort(first, last);
+      std::sort(run.begin(), run.end());
     }
-    for (auto i = first; i < last; ++i) {
-      if (i == first || i->first != (i - 1)->first) {
-        out.edgeStart.push_back(uint32_t(out.corners.size()));
+    for (size_t i = 0; i < run.size(); ++i) {
+      if (i == 0 || run[i].first != run[i - 1].first) {
+        out.edgeStart.push_back(first + uint32_t(i));
         out.lo.push_back(uint32_t(lo));
-        out.hi.push_back(i->first);
+        out.hi.push_back(run[i].first);
       }
-      out.edgeOfCorner[i->second] = uint32_t(out.lo.size() - 1);
-      out.corners.push_back(i->second);
+      out.edgeOfCorner[run[i].second] = uint32_t(out.lo.size() - 1);
+      out.corners[first + i] = run[i].second;
     }
   }
   out.edgeStart.push_back(uint32_t(out.corners.size()));
