@@ -55,9 +55,15 @@ class PairedSurface {
       surface_.positions = std::move(lent_->positions);
       surface_.uvs = std::move(lent_->uvs);
       surface_.indices = std::move(lent_->indices);
+      surface_.uvSets = std::move(lent_->uvSets);
       surface_.group.assign(surface_.indices.size() / 3, 0);
       return;
     }
+    // Further UV sets: as many as the richest paired primitive has; a primitive without one
+    // gives its vertices (0, 0) there (no material of its own samples that set).
+    size_t sets = 0;
+    for (size_t oi : paired) sets = std::max(sets, original.primitives[oi].uvSets.size());
+    surface_.uvSets.resize(sets);
     for (size_t oi : paired) {
       const MeshPrimitive& o = original.primitives[oi];
       auto found = std::find(groupMaterial_.begin(), groupMaterial_.end(), o.material);
@@ -66,6 +72,10 @@ class PairedSurface {
       const uint32_t base = uint32_t(surface_.positions.size());
       surface_.positions.insert(surface_.positions.end(), o.positions.begin(), o.positions.end());
       surface_.uvs.insert(surface_.uvs.end(), o.uvs.begin(), o.uvs.end());
+      for (size_t k = 0; k < sets; ++k) {
+        if (k < o.uvSets.size()) surface_.uvSets[k].insert(surface_.uvSets[k].end(), o.uvSets[k].begin(), o.uvSets[k].end());
+        else surface_.uvSets[k].resize(surface_.positions.size(), glm::vec2(0.0f));
+      }
       for (uint32_t i : o.indices) surface_.indices.push_back(base + i);
       surface_.group.insert(surface_.group.end(), o.indices.size() / 3, group);
     }
@@ -75,6 +85,7 @@ class PairedSurface {
     lent_->positions = std::move(surface_.positions);
     lent_->uvs = std::move(surface_.uvs);
     lent_->indices = std::move(surface_.indices);
+    lent_->uvSets = std::move(surface_.uvSets);
   }
   PairedSurface(const PairedSurface&) = delete;
   PairedSurface& operator=(const PairedSurface&) = delete;
@@ -128,6 +139,8 @@ void splitByGroup(const MeshPrimitive& r, const TransferResult& tr, const std::v
   const size_t triangles = tr.indices.size() / 3;
   const bool haveNormals = tr.normals.size() == tr.positions.size() && !tr.normals.empty();
   const bool haveUVs = tr.uvs.size() == tr.positions.size();
+  size_t sets = 0;  // the further UV sets, while each has one value per vertex
+  while (sets < tr.uvSets.size() && tr.uvSets[sets].size() == tr.positions.size()) ++sets;
   auto groupOf = [&](size_t t) {
     int g = t < tr.group.size() ? tr.group[t] : 0;
     return (g >= 0 && size_t(g) < groupMaterial.size()) ? g : 0;
@@ -136,6 +149,7 @@ void splitByGroup(const MeshPrimitive& r, const TransferResult& tr, const std::v
   for (size_t g = 0; g < groupMaterial.size(); ++g) {
     OutputPrimitive p = outputShell(r);
     p.material = groupMaterial[g];
+    p.uvSets.resize(sets);
     std::fill(newIndex.begin(), newIndex.end(), UINT32_MAX);
     for (size_t t = 0; t < triangles; ++t) {
       if (size_t(groupOf(t)) != g) continue;
@@ -146,6 +160,7 @@ void splitByGroup(const MeshPrimitive& r, const TransferResult& tr, const std::v
           p.positions.push_back(tr.positions[v]);
           if (haveNormals) p.normals.push_back(tr.normals[v]);
           if (haveUVs) p.uvs.push_back(tr.uvs[v]);
+          for (size_t k = 0; k < sets; ++k) p.uvSets[k].push_back(tr.uvSets[k][v]);
         }
         p.indices.push_back(newIndex[v]);
       }
@@ -231,6 +246,11 @@ Status convertLoaded(const ConvertOptions& options, ConvertResult& result, Clock
     for (size_t oi : pairing.originals) pr.originals.push_back(original.primitives[oi].label());
     if (!r.uvs.empty())
       report.warnings.push_back(remesh.path + ": " + r.label() + " already has TEXCOORD_0; it is replaced");
+    if (!r.uvSets.empty())
+      report.warnings.push_back(remesh.path + ": " + r.label() + " has " +
+                                (r.uvSets.size() == 1 ? std::string("TEXCOORD_1")
+                                                      : "TEXCOORD_1..TEXCOORD_" + std::to_string(r.uvSets.size())) +
+                                "; dropped (the output's UV sets come from the original)");
     const size_t before = result.primitives.size();
 
     const double det = glm::determinant(glm::dmat3(r.worldFromLocal));

@@ -1332,6 +1332,7 @@ struct LocalPrimitive {
   bool usable = false;
   std::vector<glm::vec3> positions, normals;
   std::vector<glm::vec2> uvs;
+  std::vector<std::vector<glm::vec2>> uvSets;  // TEXCOORD_1, ...
   std::vector<uint32_t> indices;  // triangle list
 };
 }  // namespace
@@ -1413,6 +1414,18 @@ static Status decodePrimitive(const tinygltf::Model& m, int meshIndex, int primI
       return fail("TEXCOORD_0 of vertex " + std::to_string(bad / 2) + " is not finite");
     out.uvs = toVectors<glm::vec2>(values);
   }
+  // Further sets, TEXCOORD_1 on, as far as they run without a gap (glTF numbers them so).
+  for (int set = 1; set < 64; ++set) {
+    const std::string name = "TEXCOORD_" + std::to_string(set);
+    auto uv = prim.attributes.find(name);
+    if (uv == prim.attributes.end()) break;
+    if (!readAccessor(m, uv->second, TINYGLTF_TYPE_VEC2, values, why)) return fail(name + ": " + why);
+    if (values.size() / 2 != vertexCount)
+      return fail(name + " has " + std::to_string(values.size() / 2) + " elements, POSITION " +
+                  std::to_string(vertexCount));
+    if (!allFinite(values, bad)) return fail(name + " of vertex " + std::to_string(bad / 2) + " is not finite");
+    out.uvSets.push_back(toVectors<glm::vec2>(values));
+  }
 
   std::vector<uint32_t> list;
   if (prim.indices >= 0) {
@@ -1489,6 +1502,7 @@ static Status instantiate(const tinygltf::Model& m, const LocalPrimitive& local,
     out.windingFlipped = true;
   }
   out.uvs = local.uvs;
+  out.uvSets = local.uvSets;
 
   if (local.normals.empty()) return Status::success();
   // Normals take the inverse-transpose. A singular transform has none; those normals (and any

@@ -390,6 +390,27 @@ static bool appendPrimitive(const OutputPrimitive& p, size_t index, GeometrySink
     } else {
       attributes.push_back(storedAttribute("TEXCOORD_0", uvs, 2, 2, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC2, false));
     }
+    // Further sets (after TEXCOORD_0 only: glTF numbers the sets without gaps), as floats: the
+    // material's dequantization transform serves TEXCOORD_0 alone.
+    for (size_t k = 0; k < p.uvSets.size(); ++k) {
+      const std::string name = "TEXCOORD_" + std::to_string(k + 1);
+      const std::vector<glm::vec2>& set = p.uvSets[k];
+      if (set.size() != vertexCount) {
+        err = label + ": " + std::to_string(set.size()) + " " + name + " values for " + std::to_string(vertexCount) +
+              " positions";
+        return false;
+      }
+      std::vector<float> values(vertexCount * 2);
+      for (size_t v = 0; v < vertexCount; ++v) {
+        if (!std::isfinite(set[v].x) || !std::isfinite(set[v].y)) {
+          err = label + ": non-finite " + name + " at vertex " + std::to_string(v);
+          return false;
+        }
+        values[2 * v + 0] = set[v].x;
+        values[2 * v + 1] = set[v].y;
+      }
+      attributes.push_back(storedAttribute(name.c_str(), values, 2, 2, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC2, false));
+    }
   }
 
   // The reader reversed the winding of mirrored instances so world space is CCW; in local space
@@ -401,7 +422,7 @@ static bool appendPrimitive(const OutputPrimitive& p, size_t index, GeometrySink
   // 2. Vertices that are the same in the file become one.
   if (options.weldStored) weldStoredVertices(attributes, local, indices, vertexCount, options.overdrawThreshold);
 
-  // 3. The accessors, in the order POSITION, NORMAL, TEXCOORD_0, indices.
+  // 3. The accessors, in the order POSITION, NORMAL, TEXCOORD_0, TEXCOORD_1..., indices.
   for (StoredAttribute& a : attributes) {
     // The bytes go in as they are: `a.size` bytes per vertex is the view's stride.
     const int accessor = appendGeometryAccessor(sink, a.bytes, vertexCount, a.size, a.componentType, a.type,

@@ -30,6 +30,7 @@ void remapStreamsOnly(OutputPrimitive& p, size_t vertexCount, size_t newCount, c
   remapStream(p.positions, vertexCount, newCount, remap);
   remapStream(p.normals, vertexCount, newCount, remap);
   remapStream(p.uvs, vertexCount, newCount, remap);
+  for (auto& set : p.uvSets) remapStream(set, vertexCount, newCount, remap);
 }
 
 void remapAll(OutputPrimitive& p, size_t vertexCount, size_t newCount, const std::vector<unsigned int>& remap) {
@@ -78,6 +79,8 @@ void optimizePrimitive(OutputPrimitive& p, double overdrawThreshold) {
   std::vector<meshopt_Stream> streams = {{p.positions.data(), sizeof(glm::vec3), sizeof(glm::vec3)}};
   if (normals) streams.push_back({p.normals.data(), sizeof(glm::vec3), sizeof(glm::vec3)});
   if (uvs) streams.push_back({p.uvs.data(), sizeof(glm::vec2), sizeof(glm::vec2)});
+  for (const auto& set : p.uvSets)
+    if (set.size() == vertexCount) streams.push_back({set.data(), sizeof(glm::vec2), sizeof(glm::vec2)});
   std::vector<unsigned int> remap(vertexCount);
   const size_t welded = meshopt_generateVertexRemapMulti(remap.data(), p.indices.data(), p.indices.size(), vertexCount,
                                                          streams.data(), streams.size());

@@ -60,6 +60,49 @@ size_t fillUnmatched(const TargetMesh& target, std::vector<detail::Match>& match
   return unmatched;
 }
 
+// The source's further UV sets at each output vertex's closest point on the faces of its group
+// (the group of the first triangle using it: the seam cut leaves a vertex in one region, so in
+// one group). They get no seam handling of their own: where a set's seams differ from
+// TEXCOORD_0's, a triangle across one interpolates across it.
+void carryUvSets(const SourceSurface& source, const SurfaceIndex& index, const detail::Matcher& matcher,
+                 TransferResult& result, int threads) {
+  result.uvSets.assign(source.uvSets.size(), {});
+  if (source.uvSets.empty()) return;
+  const size_t nv = result.positions.size();
+  std::vector<int> groupOfVertex(nv, -1);
+  for (size_t t = 0; t < result.indices.size() / 3; ++t)
+    for (int k = 0; k < 3; ++k) {
+      int& g = groupOfVertex[result.indices[3 * t + size_t(k)]];
+      if (g < 0) g = t < result.group.size() ? result.group[t] : 0;
+    }
+  for (auto& set : result.uvSets) set.assign(nv, glm::vec2(0.0f));
+  const bool withNormals = result.normals.size() == nv;
+  detail::parallelFor(nv, threads, [&](size_t v) {
+    const glm::dvec3 p(result.positions[v]);
+    const int g = groupOfVertex[v];
+    auto inGroup = [&](uint32_t tri) { return source.group.empty() ? g <= 0 : source.group[tri] == g; };
+    detail::Match m;
+    if (source.group.empty() && g <= 0) m = matcher.match(p, withNormals ? glm::dvec3(result.normals[v]) : glm::dvec3(0.0));
+    else m = matcher.matchIf(p, inGroup);
+    uint32_t tri;
+    glm::dvec3 bary;
+    if (m.valid()) {
+      tri = m.triangle, bary = m.barycentric;
+    } else {
+      // Beyond the matching's reach (an unmatched vertex): the group's nearest face all the same.
+      SurfaceHit h = index.closestIf(p, inGroup);
+      if (!h.valid()) h = index.closest(p);
+      if (!h.valid()) return;
+      tri = h.triangle, bary = h.barycentric;
+    }
+    const uint32_t* c = &source.indices[3 * size_t(tri)];
+    for (size_t k = 0; k < source.uvSets.size(); ++k) {
+      const auto& s = source.uvSets[k];
+      result.uvSets[k][v] = glm::vec2(glm::dvec2(s[c[0]]) * bary.x + glm::dvec2(s[c[1]]) * bary.y + glm::dvec2(s[c[2]]) * bary.z);
+    }
+  });
+}
+
 }  // namespace
 
 Status transferUVs(const SourceSurface& source, const TargetMesh& target,
@@ -72,6 +115,9 @@ Status transferUVs(const SourceSurface& source, const TargetMesh& target,
   if (!source.group.empty() && source.group.size() != source.indices.size() / 3)
     return Status::error(ErrorKind::InvalidInput, "original: needs one group per triangle");
   if (source.indices.empty()) return Status::error(ErrorKind::InvalidInput, "original: has no triangles");
+  for (size_t k = 0; k < source.uvSets.size(); ++k)
+    if (source.uvSets[k].size() != source.positions.size())
+      return Status::error(ErrorKind::InvalidInput, "original: UV set " + std::to_string(k + 1) + " needs one UV per vertex");
   for (const auto& p : source.positions)
     if (!finite(p)) return Status::error(ErrorKind::InvalidInput, "original: non-finite position");
   for (const auto& p : target.positions)
@@ -228,6 +274,7 @@ Status transferUVs(const SourceSurface& source, const TargetMesh& target,
     result.indices.resize(3 * kept);
     result.group.resize(kept);
   }
+  carryUvSets(source, index, matcher, result, options.threads);
   result.stats.outputVertices = result.positions.size();
   result.stats.outputTriangles = result.indices.size() / 3;
   return Status::success();

@@ -58,6 +58,7 @@ uvp::MeshPrimitive grid(int nx, int ny, double x0, double y0, double w, double h
 struct TPrim {
   std::vector<glm::vec3> positions, normals;
   std::vector<glm::vec2> uvs;
+  std::vector<glm::vec2> uv1;  // TEXCOORD_1 when not empty
   std::vector<uint32_t> indices;
   int material = -1;
 };
@@ -80,6 +81,7 @@ struct TScene {
   std::vector<TNode> nodes;
   std::vector<int> roots;  // empty: every node that is nobody's child
   int materials = 0;       // each gets its own small PNG base-colour texture
+  bool occlusionOnSet1 = false;  // and samples it as an occlusion texture through TEXCOORD_1
 };
 
 TPrim toPrim(const uvp::MeshPrimitive& m, bool withUVs, int material = -1) {
@@ -147,6 +149,10 @@ void writeScene(const TScene& sc, const std::string& path) {
     tinygltf::Material mat;
     mat.name = "material" + std::to_string(m);
     mat.pbrMetallicRoughness.baseColorTexture.index = m;
+    if (sc.occlusionOnSet1) {
+      mat.occlusionTexture.index = m;
+      mat.occlusionTexture.texCoord = 1;
+    }
     model.materials.push_back(mat);
   }
   for (const TMesh& tm : sc.meshes) {
@@ -171,6 +177,10 @@ void writeScene(const TScene& sc, const std::string& path) {
         prim.attributes["TEXCOORD_0"] =
             accessor(view(p.uvs.data(), p.uvs.size() * 8, TINYGLTF_TARGET_ARRAY_BUFFER),
                      TINYGLTF_COMPONENT_TYPE_FLOAT, p.uvs.size(), TINYGLTF_TYPE_VEC2);
+      if (!p.uv1.empty())
+        prim.attributes["TEXCOORD_1"] =
+            accessor(view(p.uv1.data(), p.uv1.size() * 8, TINYGLTF_TARGET_ARRAY_BUFFER),
+                     TINYGLTF_COMPONENT_TYPE_FLOAT, p.uv1.size(), TINYGLTF_TYPE_VEC2);
       prim.indices = accessor(view(p.indices.data(), p.indices.size() * 4, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER),
                               TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT, p.indices.size(), TINYGLTF_TYPE_SCALAR);
       mesh.primitives.push_back(prim);
@@ -622,6 +632,80 @@ TEST_CASE("convert: a merged remesh over two materials is split per material wit
   CHECK(outMaterials.size() == 2);
   REQUIRE(out.images.size() == in.images.size());
   for (size_t i = 0; i < in.images.size(); ++i) CHECK(imageBytes(out, out.images[i]) == imageBytes(in, in.images[i]));
+}
+
+TEST_CASE("convert: the original's TEXCOORD_1 is carried to the output, which stays valid") {
+  // A material that samples its occlusion texture through TEXCOORD_1 (a lightmap layout): an
+  // output without that set would be invalid glTF (MESH_PRIMITIVE_TOO_FEW_TEXCOORDS).
+  const fs::path dir = tempDir("convert-uv1");
+  auto secondUV = [](const glm::dvec3& p) { return glm::dvec2(0.3 + 0.5 * p.y, 0.1 + 0.7 * p.x); };
+  TScene orig;
+  orig.materials = 1;
+  orig.occlusionOnSet1 = true;
+  TPrim plane = toPrim(uvPlane(6, 6, 0, 0, 1, 1), true, 0);
+  for (const glm::vec3& p : plane.positions) plane.uv1.push_back(glm::vec2(secondUV(glm::dvec3(p))));
+  orig.meshes = {{"Mesh_0", {plane}}};
+  orig.nodes = {{"part", 0}};
+  writeScene(orig, (dir / "scene.glb").string());
+  TScene rem;
+  rem.meshes = {{"part_remesh", {toPrim(grid(9, 7, 0, 0, 1, 1), false)}}};
+  rem.nodes = {{"part_remesh", 0}};
+  writeScene(rem, (dir / "remesh.glb").string());
+
+  uvp::ConvertResult result;
+  const uvp::Status s = uvp::convertScenes((dir / "scene.glb").string(), (dir / "remesh.glb").string(), {}, result);
+  REQUIRE_MESSAGE(s.ok(), s.message);
+  checkScenesAsLoaded(result, dir);
+  REQUIRE(result.original.primitives.size() == 1);
+  REQUIRE(result.original.primitives[0].uvSets.size() == 1);  // lent to the transfer and given back
+  CHECK(result.original.primitives[0].uvSets[0] == plane.uv1);
+  REQUIRE(result.primitives.size() == 1);
+  const uvp::OutputPrimitive& out = result.primitives[0];
+  REQUIRE(out.uvSets.size() == 1);
+  REQUIRE(out.uvSets[0].size() == out.positions.size());
+  for (size_t v = 0; v < out.positions.size(); ++v) {
+    const glm::dvec2 want = secondUV(glm::dvec3(out.positions[v]));
+    CHECK(std::abs(out.uvSets[0][v].x - want.x) < 1e-5);
+    CHECK(std::abs(out.uvSets[0][v].y - want.y) < 1e-5);
+  }
+
+  // Through the CLI, default, -noq and -c: TEXCOORD_1 is in the file, with the right values
+  // (read back with tinygltf where it can; -c is EXT_meshopt_compression, read by our loader).
+  const fs::path tools = fs::path(UVP_SOURCE_DIR) / "tools";
+  std::string validate = "node " + uvp_test::shellQuote((tools / "validate.js").string());
+  for (const char* setting : {"", "-noq", "-c"}) {
+    CAPTURE(setting);
+    const std::string name = std::string("out") + (*setting ? setting + 1 : "") + ".glb";
+    CliRun run = convertInDir(dir, setting, "scene.glb", name);
+    REQUIRE_MESSAGE(run.exitCode == 0, run.stderrText);
+    validate += " " + uvp_test::shellQuote((dir / name).string());
+    uvp::LoadedScene back;
+    REQUIRE(uvp::loadScene((dir / name).string(), {}, back).ok());
+    REQUIRE(back.primitives.size() == 1);
+    const uvp::MeshPrimitive& b = back.primitives[0];
+    REQUIRE(b.uvSets.size() == 1);
+    REQUIRE(b.uvSets[0].size() == b.positions.size());
+    for (size_t v = 0; v < b.positions.size(); ++v) {
+      const glm::dvec2 want = secondUV(glm::dvec3(b.positions[v]));
+      CHECK(std::abs(b.uvSets[0][v].x - want.x) < 1e-3);  // positions quantized by default
+      CHECK(std::abs(b.uvSets[0][v].y - want.y) < 1e-3);
+    }
+  }
+  if (fs::exists(tools / "node_modules" / "gltf-validator" / "package.json")) {
+    const fs::path log = dir / "validator.txt";
+    const int rc = std::system((validate + " >" + uvp_test::shellQuote(log.string()) + " 2>&1").c_str());
+    std::ifstream in(log);
+    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    INFO(text);
+    CHECK(rc == 0);
+    CHECK(std::count(text.begin(), text.end(), '\n') >= 3);
+    size_t clean = 0;
+    for (size_t at = text.find(": 0 errors, 0 warnings"); at != std::string::npos; at = text.find(": 0 errors, 0 warnings", at + 1))
+      ++clean;
+    CHECK(clean == 3);
+  } else {
+    FAIL("the glTF validator is not installed: run `npm ci --prefix tools`");
+  }
 }
 
 TEST_CASE("convert: one original and one remesh: the arrays lent to the transfer come back") {

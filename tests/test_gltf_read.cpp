@@ -572,6 +572,34 @@ TEST_CASE("gltf read: attributes: normals, uvs (float and normalized), non-index
   CHECK(p.label() == "node 0 mesh 0 primitive 0");
 }
 
+TEST_CASE("gltf read: further UV sets, TEXCOORD_1 on, as far as they run without a gap") {
+  Builder b;
+  const int pos = b.positions({0, 0, 0, 1, 0, 0, 0, 1, 0});
+  const int uv0 = b.floats({0, 0, 1, 0, 0, 1}, "VEC2", 2);
+  const int uv1 = b.accessor(b.view(bytesOf(std::vector<uint16_t>{0, 65535, 65535, 65535, 0, 0})), 5123, 3, "VEC2", 0, true);
+  const int uv2 = b.floats({0.5f, 0.5f, 0.25f, 0.75f, 2, 3}, "VEC2", 2);
+  const int uv4 = b.floats({9, 9, 9, 9, 9, 9}, "VEC2", 2);
+  b.mesh({{"attributes", {{"POSITION", pos}, {"TEXCOORD_0", uv0}, {"TEXCOORD_1", uv1}, {"TEXCOORD_2", uv2}, {"TEXCOORD_4", uv4}}}});
+  b.node({{"mesh", 0}});
+  b.scene({0});
+  LoadedScene scene;
+  REQUIRE(loadText(b.gltf(), scene).ok());
+  REQUIRE(scene.primitives.size() == 1);
+  const auto& p = scene.primitives[0];
+  REQUIRE(p.uvSets.size() == 2);  // TEXCOORD_4 comes after a gap: not a set glTF has
+  CHECK(p.uvSets[0] == std::vector<glm::vec2>{{0, 1}, {1, 1}, {0, 0}});
+  CHECK(p.uvSets[1] == std::vector<glm::vec2>{{0.5f, 0.5f}, {0.25f, 0.75f}, {2, 3}});
+  SUBCASE("a count that disagrees names the set") {
+    b.doc["meshes"][0]["primitives"][0]["attributes"]["TEXCOORD_2"] = b.floats({0, 0, 1, 0}, "VEC2", 2);
+    expectInvalid(b.gltf(), "TEXCOORD_2 has 2 elements, POSITION 3");
+  }
+  SUBCASE("a value that is not finite names the set and the vertex") {
+    const float nan = std::numeric_limits<float>::quiet_NaN();
+    b.doc["meshes"][0]["primitives"][0]["attributes"]["TEXCOORD_1"] = b.floats({0, 0, 1, 0, nan, 1}, "VEC2", 2);
+    expectInvalid(b.gltf(), "TEXCOORD_1 of vertex 2 is not finite");
+  }
+}
+
 TEST_CASE("gltf read: strips, fans and unsupported modes") {
   // Five vertices on a zig-zag in the z = 0 plane: every strip triangle must face +z.
   const std::vector<float> zigzag = {0, 0, 0, 0, 1, 0, 1, 0, 0, 1, 1, 0, 2, 0, 0};

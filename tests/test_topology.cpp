@@ -27,7 +27,7 @@ TEST_CASE("topology: weldPositions agrees with a brute-force weld on many duplic
   std::vector<glm::vec3> pool;
   const float specials[] = {0.0f, -0.0f, 1.0f, std::numeric_limits<float>::quiet_NaN(),
                             -std::numeric_limits<float>::quiet_NaN(), std::numeric_limits<float>::infinity(),
-                            std::numeric_limits<float>::denorm_min(), 3.5e38f};
+                            std::numeric_limits<float>::denorm_min(), 3.0e38f};
   for (float a : specials)
     for (float b : specials) pool.push_back({a, b, 1.0f});
   uint32_t state = 12345;

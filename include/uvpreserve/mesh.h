@@ -18,6 +18,9 @@ struct MeshPrimitive {
   std::vector<glm::vec3> positions;  // world space
   std::vector<glm::vec3> normals;    // world space, unit length; empty when absent
   std::vector<glm::vec2> uvs;        // TEXCOORD_0 as stored (raw); empty when absent
+  // TEXCOORD_1, TEXCOORD_2, ... as stored (uvSets[k] is TEXCOORD_(k + 1), one per position): the
+  // sets a material may sample besides the first (lightmaps, ambient occlusion).
+  std::vector<std::vector<glm::vec2>> uvSets;
   std::vector<uint32_t> indices;     // 3 per triangle, counter-clockwise in world space
   int material = -1;                 // material index in the source document, -1 for none
   glm::dmat4 worldFromLocal{1.0};    // the node's world transform

@@ -26,6 +26,9 @@ struct SourceSurface {
   std::vector<glm::vec2> uvs;        // one per position
   std::vector<uint32_t> indices;     // 3 per triangle
   std::vector<int> group;            // one per triangle; empty means all 0
+  // Further UV sets (TEXCOORD_1, ...), each one per position: carried to the output vertices at
+  // their closest points on their own group's faces (no seam handling of their own).
+  std::vector<std::vector<glm::vec2>> uvSets;
 };
 
 // The remeshed mesh that receives UVs.
@@ -67,6 +70,7 @@ struct TransferResult {
   std::vector<int> group;               // per output triangle: the source group it lies on
   std::vector<uint32_t> sourceVertex;   // per output vertex: target vertex it copies, or UINT32_MAX if new
   std::vector<float> matchDistance;     // per output vertex: distance to the original surface
+  std::vector<std::vector<glm::vec2>> uvSets;  // the source's further UV sets, one per output vertex each
   TransferStats stats;
 };
 
