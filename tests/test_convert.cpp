@@ -569,7 +569,12 @@ TEST_CASE("convert: a merged remesh over two materials is split per material wit
   const fs::path dir = tempDir("convert-two-materials");
   TScene orig;
   orig.materials = 2;
-  orig.meshes = {{"Mesh_0", {toPrim(uvPlane(4, 8, 0, 0, 0.5, 1), true, 0), toPrim(uvPlane(4, 8, 0.5, 0, 0.5, 1), true, 1)}}};
+  // The first primitive has a second UV set too; the merged surface gives the other one's
+  // vertices (0, 0) in that set.
+  auto secondUV = [](const glm::dvec3& p) { return glm::dvec2(0.9 - 0.6 * p.x, 0.05 + 0.9 * p.y); };
+  TPrim left = toPrim(uvPlane(4, 8, 0, 0, 0.5, 1), true, 0);
+  for (const glm::vec3& p : left.positions) left.uv1.push_back(glm::vec2(secondUV(glm::dvec3(p))));
+  orig.meshes = {{"Mesh_0", {left, toPrim(uvPlane(4, 8, 0.5, 0, 0.5, 1), true, 1)}}};
   orig.nodes = {{"<MS3DRoot>", 0}};
   writeScene(orig, (dir / "scene.glb").string());
   TScene rem;
@@ -604,6 +609,14 @@ TEST_CASE("convert: a merged remesh over two materials is split per material wit
       glm::dvec2 want = planeUV(glm::dvec3(p.positions[i]));
       CHECK(std::abs(p.uvs[i].x - want.x) < 1e-4);
       CHECK(std::abs(p.uvs[i].y - want.y) < 1e-4);
+    }
+    REQUIRE(p.uvSets.size() == 1);
+    REQUIRE(p.uvSets[0].size() == p.positions.size());
+    for (size_t i = 0; i < p.positions.size(); ++i) {
+      // Each vertex on its own material's faces: material 1's have no second set.
+      const glm::dvec2 want = p.material == 0 ? secondUV(glm::dvec3(p.positions[i])) : glm::dvec2(0.0);
+      CHECK(std::abs(p.uvSets[0][i].x - want.x) < 1e-5);
+      CHECK(std::abs(p.uvSets[0][i].y - want.y) < 1e-5);
     }
   }
   CHECK(materials == std::set<int>{0, 1});
