@@ -56,8 +56,17 @@ class PairedSurface {
       surface_.uvs = std::move(lent_->uvs);
       surface_.indices = std::move(lent_->indices);
       surface_.uvSets = std::move(lent_->uvSets);
+      surface_.colors = std::move(lent_->colors);
+      colorAlpha_ = lent_->colorAlpha;
       surface_.group.assign(surface_.indices.size() / 3, 0);
       return;
+    }
+    // Vertex colours when any paired primitive has them: white (COLOR_0 multiplies the base
+    // colour, so white changes nothing) for the ones without.
+    bool colors = false;
+    for (size_t oi : paired) {
+      colors = colors || !original.primitives[oi].colors.empty();
+      colorAlpha_ = colorAlpha_ || original.primitives[oi].colorAlpha;
     }
     // Further UV sets: as many as the richest paired primitive has; a primitive without one
     // gives its vertices (0, 0) there (no material of its own samples that set).
@@ -76,6 +85,10 @@ class PairedSurface {
         if (k < o.uvSets.size()) surface_.uvSets[k].insert(surface_.uvSets[k].end(), o.uvSets[k].begin(), o.uvSets[k].end());
         else surface_.uvSets[k].resize(surface_.positions.size(), glm::vec2(0.0f));
       }
+      if (colors) {
+        if (!o.colors.empty()) surface_.colors.insert(surface_.colors.end(), o.colors.begin(), o.colors.end());
+        else surface_.colors.resize(surface_.positions.size(), glm::vec4(1.0f));
+      }
       for (uint32_t i : o.indices) surface_.indices.push_back(base + i);
       surface_.group.insert(surface_.group.end(), o.indices.size() / 3, group);
     }
@@ -86,16 +99,19 @@ class PairedSurface {
     lent_->uvs = std::move(surface_.uvs);
     lent_->indices = std::move(surface_.indices);
     lent_->uvSets = std::move(surface_.uvSets);
+    lent_->colors = std::move(surface_.colors);
   }
   PairedSurface(const PairedSurface&) = delete;
   PairedSurface& operator=(const PairedSurface&) = delete;
   const SourceSurface& surface() const { return surface_; }
   const std::vector<int>& groupMaterial() const { return groupMaterial_; }
+  bool colorAlpha() const { return colorAlpha_; }  // some paired COLOR_0 has alpha
 
  private:
   MeshPrimitive* lent_ = nullptr;
   SourceSurface surface_;
   std::vector<int> groupMaterial_;
+  bool colorAlpha_ = false;
 };
 
 // A remesh primitive's arrays lent to the transfer as its target, moved rather than copied (on a
@@ -135,12 +151,13 @@ OutputPrimitive outputShell(const MeshPrimitive& r) {
 // One output primitive per group that has triangles, in group order. Vertices are renumbered in
 // order of first use by that group's triangles, so only used vertices are kept.
 void splitByGroup(const MeshPrimitive& r, const TransferResult& tr, const std::vector<int>& groupMaterial,
-                  std::vector<OutputPrimitive>& out) {
+                  bool colorAlpha, std::vector<OutputPrimitive>& out) {
   const size_t triangles = tr.indices.size() / 3;
   const bool haveNormals = tr.normals.size() == tr.positions.size() && !tr.normals.empty();
   const bool haveUVs = tr.uvs.size() == tr.positions.size();
   size_t sets = 0;  // the further UV sets, while each has one value per vertex
   while (sets < tr.uvSets.size() && tr.uvSets[sets].size() == tr.positions.size()) ++sets;
+  const bool haveColors = tr.colors.size() == tr.positions.size() && !tr.colors.empty();
   auto groupOf = [&](size_t t) {
     int g = t < tr.group.size() ? tr.group[t] : 0;
     return (g >= 0 && size_t(g) < groupMaterial.size()) ? g : 0;
@@ -150,6 +167,7 @@ void splitByGroup(const MeshPrimitive& r, const TransferResult& tr, const std::v
     OutputPrimitive p = outputShell(r);
     p.material = groupMaterial[g];
     p.uvSets.resize(sets);
+    p.colorAlpha = haveColors && colorAlpha;
     std::fill(newIndex.begin(), newIndex.end(), UINT32_MAX);
     for (size_t t = 0; t < triangles; ++t) {
       if (size_t(groupOf(t)) != g) continue;
@@ -161,6 +179,7 @@ void splitByGroup(const MeshPrimitive& r, const TransferResult& tr, const std::v
           if (haveNormals) p.normals.push_back(tr.normals[v]);
           if (haveUVs) p.uvs.push_back(tr.uvs[v]);
           for (size_t k = 0; k < sets; ++k) p.uvSets[k].push_back(tr.uvSets[k][v]);
+          if (haveColors) p.colors.push_back(tr.colors[v]);
         }
         p.indices.push_back(newIndex[v]);
       }
@@ -246,6 +265,9 @@ Status convertLoaded(const ConvertOptions& options, ConvertResult& result, Clock
     for (size_t oi : pairing.originals) pr.originals.push_back(original.primitives[oi].label());
     if (!r.uvs.empty())
       report.warnings.push_back(remesh.path + ": " + r.label() + " already has TEXCOORD_0; it is replaced");
+    if (!r.colors.empty())
+      report.warnings.push_back(remesh.path + ": " + r.label() +
+                                " has COLOR_0; dropped (the output's vertex colours come from the original)");
     if (!r.uvSets.empty())
       report.warnings.push_back(remesh.path + ": " + r.label() + " has " +
                                 (r.uvSets.size() == 1 ? std::string("TEXCOORD_1")
@@ -302,7 +324,7 @@ Status convertLoaded(const ConvertOptions& options, ConvertResult& result, Clock
         p.indices = r.indices;
         result.primitives.push_back(std::move(p));
       } else {
-        splitByGroup(r, tr, groupMaterial, result.primitives);
+        splitByGroup(r, tr, groupMaterial, paired.colorAlpha(), result.primitives);
       }
       pr.stats = tr.stats;
     }

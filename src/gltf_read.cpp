@@ -1333,6 +1333,8 @@ struct LocalPrimitive {
   std::vector<glm::vec3> positions, normals;
   std::vector<glm::vec2> uvs;
   std::vector<std::vector<glm::vec2>> uvSets;  // TEXCOORD_1, ...
+  std::vector<glm::vec4> colors;                // COLOR_0 as RGBA
+  bool colorAlpha = false;
   std::vector<uint32_t> indices;  // triangle list
 };
 }  // namespace
@@ -1426,6 +1428,24 @@ static Status decodePrimitive(const tinygltf::Model& m, int meshIndex, int primI
     if (!allFinite(values, bad)) return fail(name + " of vertex " + std::to_string(bad / 2) + " is not finite");
     out.uvSets.push_back(toVectors<glm::vec2>(values));
   }
+  if (auto color = prim.attributes.find("COLOR_0"); color != prim.attributes.end()) {
+    const int a = color->second;
+    const bool known = a >= 0 && size_t(a) < m.accessors.size();
+    const int type = known ? m.accessors[size_t(a)].type : TINYGLTF_TYPE_VEC4;
+    const int components = type == TINYGLTF_TYPE_VEC3 ? 3 : 4;
+    if (!readAccessor(m, a, components == 3 ? TINYGLTF_TYPE_VEC3 : TINYGLTF_TYPE_VEC4, values, why))
+      return fail("COLOR_0: " + why);
+    if (values.size() / size_t(components) != vertexCount)
+      return fail("COLOR_0 has " + std::to_string(values.size() / size_t(components)) + " elements, POSITION " +
+                  std::to_string(vertexCount));
+    if (!allFinite(values, bad))
+      return fail("COLOR_0 of vertex " + std::to_string(bad / size_t(components)) + " is not finite");
+    out.colors.resize(vertexCount);
+    for (size_t v = 0; v < vertexCount; ++v)
+      out.colors[v] = glm::vec4(values[components * v], values[components * v + 1], values[components * v + 2],
+                                components == 4 ? values[4 * v + 3] : 1.0f);
+    out.colorAlpha = components == 4;
+  }
 
   std::vector<uint32_t> list;
   if (prim.indices >= 0) {
@@ -1503,6 +1523,8 @@ static Status instantiate(const tinygltf::Model& m, const LocalPrimitive& local,
   }
   out.uvs = local.uvs;
   out.uvSets = local.uvSets;
+  out.colors = local.colors;
+  out.colorAlpha = local.colorAlpha;
 
   if (local.normals.empty()) return Status::success();
   // Normals take the inverse-transpose. A singular transform has none; those normals (and any

@@ -412,6 +412,27 @@ static bool appendPrimitive(const OutputPrimitive& p, size_t index, GeometrySink
       attributes.push_back(storedAttribute(name.c_str(), values, 2, 2, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC2, false));
     }
   }
+  if (!p.colors.empty()) {
+    if (p.colors.size() != vertexCount) {
+      err = label + ": " + std::to_string(p.colors.size()) + " colours for " + std::to_string(vertexCount) + " positions";
+      return false;
+    }
+    // Floats in [0, 1] (an interpolation of colours in range stays in range; the clamp only
+    // keeps an out-of-range original from making an invalid file).
+    const size_t components = p.colorAlpha ? 4 : 3;
+    std::vector<float> values(vertexCount * components);
+    for (size_t v = 0; v < vertexCount; ++v)
+      for (size_t k = 0; k < components; ++k) {
+        const float c = p.colors[v][int(k)];
+        if (!std::isfinite(c)) {
+          err = label + ": non-finite COLOR_0 at vertex " + std::to_string(v);
+          return false;
+        }
+        values[components * v + k] = std::clamp(c, 0.0f, 1.0f);
+      }
+    attributes.push_back(storedAttribute("COLOR_0", values, components, components, TINYGLTF_COMPONENT_TYPE_FLOAT,
+                                         p.colorAlpha ? TINYGLTF_TYPE_VEC4 : TINYGLTF_TYPE_VEC3, false));
+  }
 
   // The reader reversed the winding of mirrored instances so world space is CCW; in local space
   // the original order is the correct one again.
@@ -422,7 +443,7 @@ static bool appendPrimitive(const OutputPrimitive& p, size_t index, GeometrySink
   // 2. Vertices that are the same in the file become one.
   if (options.weldStored) weldStoredVertices(attributes, local, indices, vertexCount, options.overdrawThreshold);
 
-  // 3. The accessors, in the order POSITION, NORMAL, TEXCOORD_0, TEXCOORD_1..., indices.
+  // 3. The accessors, in the order POSITION, NORMAL, TEXCOORD_0, TEXCOORD_1..., COLOR_0, indices.
   for (StoredAttribute& a : attributes) {
     // The bytes go in as they are: `a.size` bytes per vertex is the view's stride.
     const int accessor = appendGeometryAccessor(sink, a.bytes, vertexCount, a.size, a.componentType, a.type,

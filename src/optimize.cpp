@@ -31,6 +31,7 @@ void remapStreamsOnly(OutputPrimitive& p, size_t vertexCount, size_t newCount, c
   remapStream(p.normals, vertexCount, newCount, remap);
   remapStream(p.uvs, vertexCount, newCount, remap);
   for (auto& set : p.uvSets) remapStream(set, vertexCount, newCount, remap);
+  remapStream(p.colors, vertexCount, newCount, remap);
 }
 
 void remapAll(OutputPrimitive& p, size_t vertexCount, size_t newCount, const std::vector<unsigned int>& remap) {
@@ -81,6 +82,7 @@ void optimizePrimitive(OutputPrimitive& p, double overdrawThreshold) {
   if (uvs) streams.push_back({p.uvs.data(), sizeof(glm::vec2), sizeof(glm::vec2)});
   for (const auto& set : p.uvSets)
     if (set.size() == vertexCount) streams.push_back({set.data(), sizeof(glm::vec2), sizeof(glm::vec2)});
+  if (p.colors.size() == vertexCount) streams.push_back({p.colors.data(), sizeof(glm::vec4), sizeof(glm::vec4)});
   std::vector<unsigned int> remap(vertexCount);
   const size_t welded = meshopt_generateVertexRemapMulti(remap.data(), p.indices.data(), p.indices.size(), vertexCount,
                                                          streams.data(), streams.size());

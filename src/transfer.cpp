@@ -60,14 +60,15 @@ size_t fillUnmatched(const TargetMesh& target, std::vector<detail::Match>& match
   return unmatched;
 }
 
-// The source's further UV sets at each output vertex's closest point on the faces of its group
-// (the group of the first triangle using it: the seam cut leaves a vertex in one region, so in
-// one group). They get no seam handling of their own: where a set's seams differ from
-// TEXCOORD_0's, a triangle across one interpolates across it.
-void carryUvSets(const SourceSurface& source, const SurfaceIndex& index, const detail::Matcher& matcher,
-                 TransferResult& result, int threads) {
+// The source's further UV sets and vertex colours at each output vertex's closest point on the
+// faces of its group (the group of the first triangle using it: the seam cut leaves a vertex in
+// one region, so in one group). They get no seam handling of their own: where a set's seams
+// differ from TEXCOORD_0's, a triangle across one interpolates across it.
+void carryAttributes(const SourceSurface& source, const SurfaceIndex& index, const detail::Matcher& matcher,
+                     TransferResult& result, int threads) {
   result.uvSets.assign(source.uvSets.size(), {});
-  if (source.uvSets.empty()) return;
+  result.colors.clear();
+  if (source.uvSets.empty() && source.colors.empty()) return;
   const size_t nv = result.positions.size();
   std::vector<int> groupOfVertex(nv, -1);
   for (size_t t = 0; t < result.indices.size() / 3; ++t)
@@ -76,6 +77,7 @@ void carryUvSets(const SourceSurface& source, const SurfaceIndex& index, const d
       if (g < 0) g = t < result.group.size() ? result.group[t] : 0;
     }
   for (auto& set : result.uvSets) set.assign(nv, glm::vec2(0.0f));
+  if (!source.colors.empty()) result.colors.assign(nv, glm::vec4(1.0f));
   const bool withNormals = result.normals.size() == nv;
   detail::parallelFor(nv, threads, [&](size_t v) {
     const glm::dvec3 p(result.positions[v]);
@@ -100,6 +102,10 @@ void carryUvSets(const SourceSurface& source, const SurfaceIndex& index, const d
       const auto& s = source.uvSets[k];
       result.uvSets[k][v] = glm::vec2(glm::dvec2(s[c[0]]) * bary.x + glm::dvec2(s[c[1]]) * bary.y + glm::dvec2(s[c[2]]) * bary.z);
     }
+    if (!source.colors.empty()) {
+      const auto& s = source.colors;
+      result.colors[v] = glm::vec4(glm::dvec4(s[c[0]]) * bary.x + glm::dvec4(s[c[1]]) * bary.y + glm::dvec4(s[c[2]]) * bary.z);
+    }
   });
 }
 
@@ -118,6 +124,8 @@ Status transferUVs(const SourceSurface& source, const TargetMesh& target,
   for (size_t k = 0; k < source.uvSets.size(); ++k)
     if (source.uvSets[k].size() != source.positions.size())
       return Status::error(ErrorKind::InvalidInput, "original: UV set " + std::to_string(k + 1) + " needs one UV per vertex");
+  if (!source.colors.empty() && source.colors.size() != source.positions.size())
+    return Status::error(ErrorKind::InvalidInput, "original: needs one colour per vertex (or none)");
   for (const auto& p : source.positions)
     if (!finite(p)) return Status::error(ErrorKind::InvalidInput, "original: non-finite position");
   for (const auto& p : target.positions)
@@ -274,7 +282,7 @@ Status transferUVs(const SourceSurface& source, const TargetMesh& target,
     result.indices.resize(3 * kept);
     result.group.resize(kept);
   }
-  carryUvSets(source, index, matcher, result, options.threads);
+  carryAttributes(source, index, matcher, result, options.threads);
   result.stats.outputVertices = result.positions.size();
   result.stats.outputTriangles = result.indices.size() / 3;
   return Status::success();

@@ -59,6 +59,7 @@ struct TPrim {
   std::vector<glm::vec3> positions, normals;
   std::vector<glm::vec2> uvs;
   std::vector<glm::vec2> uv1;  // TEXCOORD_1 when not empty
+  std::vector<glm::vec4> colors;  // COLOR_0 (VEC4 float) when not empty
   std::vector<uint32_t> indices;
   int material = -1;
 };
@@ -181,6 +182,10 @@ void writeScene(const TScene& sc, const std::string& path) {
         prim.attributes["TEXCOORD_1"] =
             accessor(view(p.uv1.data(), p.uv1.size() * 8, TINYGLTF_TARGET_ARRAY_BUFFER),
                      TINYGLTF_COMPONENT_TYPE_FLOAT, p.uv1.size(), TINYGLTF_TYPE_VEC2);
+      if (!p.colors.empty())
+        prim.attributes["COLOR_0"] =
+            accessor(view(p.colors.data(), p.colors.size() * 16, TINYGLTF_TARGET_ARRAY_BUFFER),
+                     TINYGLTF_COMPONENT_TYPE_FLOAT, p.colors.size(), TINYGLTF_TYPE_VEC4);
       prim.indices = accessor(view(p.indices.data(), p.indices.size() * 4, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER),
                               TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT, p.indices.size(), TINYGLTF_TYPE_SCALAR);
       mesh.primitives.push_back(prim);
@@ -647,7 +652,7 @@ TEST_CASE("convert: a merged remesh over two materials is split per material wit
   for (size_t i = 0; i < in.images.size(); ++i) CHECK(imageBytes(out, out.images[i]) == imageBytes(in, in.images[i]));
 }
 
-TEST_CASE("convert: the original's TEXCOORD_1 is carried to the output, which stays valid") {
+TEST_CASE("convert: the original's TEXCOORD_1 and COLOR_0 are carried to the output, which stays valid") {
   // A material that samples its occlusion texture through TEXCOORD_1 (a lightmap layout): an
   // output without that set would be invalid glTF (MESH_PRIMITIVE_TOO_FEW_TEXCOORDS).
   const fs::path dir = tempDir("convert-uv1");
@@ -656,7 +661,11 @@ TEST_CASE("convert: the original's TEXCOORD_1 is carried to the output, which st
   orig.materials = 1;
   orig.occlusionOnSet1 = true;
   TPrim plane = toPrim(uvPlane(6, 6, 0, 0, 1, 1), true, 0);
-  for (const glm::vec3& p : plane.positions) plane.uv1.push_back(glm::vec2(secondUV(glm::dvec3(p))));
+  auto colour = [](const glm::dvec3& p) { return glm::dvec4(0.2 + 0.6 * p.x, 0.3 + 0.4 * p.y, 0.5, 0.25 + 0.5 * p.x); };
+  for (const glm::vec3& p : plane.positions) {
+    plane.uv1.push_back(glm::vec2(secondUV(glm::dvec3(p))));
+    plane.colors.push_back(glm::vec4(colour(glm::dvec3(p))));
+  }
   orig.meshes = {{"Mesh_0", {plane}}};
   orig.nodes = {{"part", 0}};
   writeScene(orig, (dir / "scene.glb").string());
@@ -676,10 +685,14 @@ TEST_CASE("convert: the original's TEXCOORD_1 is carried to the output, which st
   const uvp::OutputPrimitive& out = result.primitives[0];
   REQUIRE(out.uvSets.size() == 1);
   REQUIRE(out.uvSets[0].size() == out.positions.size());
+  REQUIRE(out.colors.size() == out.positions.size());
+  CHECK(out.colorAlpha);
   for (size_t v = 0; v < out.positions.size(); ++v) {
     const glm::dvec2 want = secondUV(glm::dvec3(out.positions[v]));
     CHECK(std::abs(out.uvSets[0][v].x - want.x) < 1e-5);
     CHECK(std::abs(out.uvSets[0][v].y - want.y) < 1e-5);
+    const glm::dvec4 c = colour(glm::dvec3(out.positions[v]));
+    for (int k = 0; k < 4; ++k) CHECK(std::abs(out.colors[v][k] - c[k]) < 1e-5);
   }
 
   // Through the CLI, default, -noq and -c: TEXCOORD_1 is in the file, with the right values
@@ -698,10 +711,14 @@ TEST_CASE("convert: the original's TEXCOORD_1 is carried to the output, which st
     const uvp::MeshPrimitive& b = back.primitives[0];
     REQUIRE(b.uvSets.size() == 1);
     REQUIRE(b.uvSets[0].size() == b.positions.size());
+    REQUIRE(b.colors.size() == b.positions.size());
+    CHECK(b.colorAlpha);
     for (size_t v = 0; v < b.positions.size(); ++v) {
       const glm::dvec2 want = secondUV(glm::dvec3(b.positions[v]));
       CHECK(std::abs(b.uvSets[0][v].x - want.x) < 1e-3);  // positions quantized by default
       CHECK(std::abs(b.uvSets[0][v].y - want.y) < 1e-3);
+      const glm::dvec4 c = colour(glm::dvec3(b.positions[v]));
+      for (int k = 0; k < 4; ++k) CHECK(std::abs(b.colors[v][k] - c[k]) < 1e-3);
     }
   }
   if (fs::exists(tools / "node_modules" / "gltf-validator" / "package.json")) {

@@ -572,7 +572,7 @@ TEST_CASE("gltf read: attributes: normals, uvs (float and normalized), non-index
   CHECK(p.label() == "node 0 mesh 0 primitive 0");
 }
 
-TEST_CASE("gltf read: further UV sets, TEXCOORD_1 on, as far as they run without a gap") {
+TEST_CASE("gltf read: further UV sets, TEXCOORD_1 on, as far as they run without a gap, and COLOR_0") {
   Builder b;
   const int pos = b.positions({0, 0, 0, 1, 0, 0, 0, 1, 0});
   const int uv0 = b.floats({0, 0, 1, 0, 0, 1}, "VEC2", 2);
@@ -589,6 +589,26 @@ TEST_CASE("gltf read: further UV sets, TEXCOORD_1 on, as far as they run without
   REQUIRE(p.uvSets.size() == 2);  // TEXCOORD_4 comes after a gap: not a set glTF has
   CHECK(p.uvSets[0] == std::vector<glm::vec2>{{0, 1}, {1, 1}, {0, 0}});
   CHECK(p.uvSets[1] == std::vector<glm::vec2>{{0.5f, 0.5f}, {0.25f, 0.75f}, {2, 3}});
+  SUBCASE("COLOR_0 as RGB (normalized u8): alpha 1") {
+    b.doc["meshes"][0]["primitives"][0]["attributes"]["COLOR_0"] =
+        b.accessor(b.view(bytesOf(std::vector<uint8_t>{255, 0, 0, 0, 255, 0, 0, 0, 255, 0, 0, 0})), 5121, 3, "VEC3", 0, true);
+    LoadedScene colored;
+    REQUIRE(loadText(b.gltf(), colored).ok());
+    CHECK(colored.primitives[0].colors == std::vector<glm::vec4>{{1, 0, 0, 1}, {0, 1, 0, 1}, {0, 0, 1, 1}});
+    CHECK(!colored.primitives[0].colorAlpha);
+  }
+  SUBCASE("COLOR_0 as RGBA floats") {
+    b.doc["meshes"][0]["primitives"][0]["attributes"]["COLOR_0"] =
+        b.floats({0.5f, 0.5f, 0.5f, 0.25f, 1, 1, 1, 1, 0, 0, 0, 0}, "VEC4", 4);
+    LoadedScene colored;
+    REQUIRE(loadText(b.gltf(), colored).ok());
+    CHECK(colored.primitives[0].colors == std::vector<glm::vec4>{{0.5f, 0.5f, 0.5f, 0.25f}, {1, 1, 1, 1}, {0, 0, 0, 0}});
+    CHECK(colored.primitives[0].colorAlpha);
+  }
+  SUBCASE("COLOR_0 of another type is invalid") {
+    b.doc["meshes"][0]["primitives"][0]["attributes"]["COLOR_0"] = uv0;
+    expectInvalid(b.gltf(), "COLOR_0: accessor");
+  }
   SUBCASE("a count that disagrees names the set") {
     b.doc["meshes"][0]["primitives"][0]["attributes"]["TEXCOORD_2"] = b.floats({0, 0, 1, 0}, "VEC2", 2);
     expectInvalid(b.gltf(), "TEXCOORD_2 has 2 elements, POSITION 3");

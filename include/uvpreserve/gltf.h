@@ -54,6 +54,8 @@ struct OutputPrimitive {
   std::vector<glm::vec3> normals;     // world space; empty to omit
   std::vector<glm::vec2> uvs;         // TEXCOORD_0; empty when none could be transferred
   std::vector<std::vector<glm::vec2>> uvSets;  // TEXCOORD_1, ...: each one per position
+  std::vector<glm::vec4> colors;      // COLOR_0 (RGBA), one per position; empty to omit
+  bool colorAlpha = false;            // write COLOR_0 with its alpha (VEC4), else as RGB
   std::vector<uint32_t> indices;      // 3 per triangle, counter-clockwise in world space
   int material = -1;                  // material index in the ORIGINAL document, -1 for none
 };

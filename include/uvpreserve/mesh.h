@@ -21,6 +21,9 @@ struct MeshPrimitive {
   // TEXCOORD_1, TEXCOORD_2, ... as stored (uvSets[k] is TEXCOORD_(k + 1), one per position): the
   // sets a material may sample besides the first (lightmaps, ambient occlusion).
   std::vector<std::vector<glm::vec2>> uvSets;
+  // COLOR_0 as RGBA (alpha 1 where it is stored as RGB), one per position; empty when absent.
+  std::vector<glm::vec4> colors;
+  bool colorAlpha = false;  // COLOR_0 is stored with alpha (VEC4)
   std::vector<uint32_t> indices;     // 3 per triangle, counter-clockwise in world space
   int material = -1;                 // material index in the source document, -1 for none
   glm::dmat4 worldFromLocal{1.0};    // the node's world transform

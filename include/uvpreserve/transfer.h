@@ -29,6 +29,7 @@ struct SourceSurface {
   // Further UV sets (TEXCOORD_1, ...), each one per position: carried to the output vertices at
   // their closest points on their own group's faces (no seam handling of their own).
   std::vector<std::vector<glm::vec2>> uvSets;
+  std::vector<glm::vec4> colors;     // vertex colours (COLOR_0), carried like uvSets; empty when none
 };
 
 // The remeshed mesh that receives UVs.
@@ -71,6 +72,7 @@ struct TransferResult {
   std::vector<uint32_t> sourceVertex;   // per output vertex: target vertex it copies, or UINT32_MAX if new
   std::vector<float> matchDistance;     // per output vertex: distance to the original surface
   std::vector<std::vector<glm::vec2>> uvSets;  // the source's further UV sets, one per output vertex each
+  std::vector<glm::vec4> colors;        // the source's vertex colours, one per output vertex (when it has them)
   TransferStats stats;
 };
 
