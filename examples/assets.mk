@@ -16,11 +16,6 @@ UVPRESERVE ?= gltf-uvpreserve
 PAIRS ?= pairs
 OUT ?= out
 UVPFLAGS ?= -q
-# malloc in 2 MB pages (glibc 2.35 and later; other C libraries ignore it). A conversion touches
-# its whole peak memory once, and on virtual machines, where each first touch of a 4 KB page is
-# a costly fault, the tool ran 11.5% faster over the shared test pairs with it (same output
-# bytes; peak memory 0-4% higher). A GLIBC_TUNABLES of your own (even empty) takes precedence.
-export GLIBC_TUNABLES ?= glibc.malloc.hugetlb=1
 
 NAMES := $(sort $(notdir $(patsubst %/,%,$(dir $(wildcard $(PAIRS)/*/scene.glb)))))
 OUTPUTS := $(NAMES:%=$(OUT)/%.glb)

@@ -23,6 +23,12 @@
 #include <thread>
 #include <unistd.h>
 
+#if defined(__GLIBC__) && defined(__linux__)
+#include <malloc.h>
+#include <sys/mman.h>
+#define UVP_TUNE_MALLOC 1
+#endif
+
 #ifndef UVP_VERSION
 #define UVP_VERSION "0.0.0"
 #endif
@@ -503,7 +509,35 @@ int run(int argc, char** argv) {
 
 }  // namespace
 
+#ifdef UVP_TUNE_MALLOC
+// A conversion touches its whole peak memory, and on virtual machines every first touch of a
+// 4 KB page is a fault of some 10 microseconds (25,700 of them on shoe 100k -> 120k, a sixth
+// of the run). The process is ours, so its malloc is set up once here (the library never does
+// this): memory freed by one stage stays in the heap for the next instead of going back to the
+// kernel and faulting in again (no mmap'd blocks, no trimming), and the heap is reserved up
+// front as one region that may use 2 MB pages (transparent huge pages in "madvise" mode: one
+// fault per 2 MB). Untouched reserved pages cost nothing. A GLIBC_TUNABLES of the caller's own
+// means they chose their malloc settings: then nothing is changed.
+void tuneMalloc() {
+  if (std::getenv("GLIBC_TUNABLES")) return;
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);  // glibc's largest: only blocks beyond 32 MB are mapped
+  mallopt(M_TRIM_THRESHOLD, -1);  // never (its largest value)
+  constexpr size_t kReserve = size_t(1) << 30;
+  mallopt(M_TOP_PAD, int(kReserve));
+  void* before = sbrk(0);
+  if (void* probe = std::malloc(1 << 20)) std::free(probe);  // grows the heap by the pad, once
+  void* after = sbrk(0);
+  mallopt(M_TOP_PAD, 0);
+  const uintptr_t page = uintptr_t(2) << 20;
+  const uintptr_t lo = (uintptr_t(before) + page - 1) & ~(page - 1), hi = uintptr_t(after) & ~(page - 1);
+  if (before != (void*)-1 && after != (void*)-1 && hi > lo) madvise(reinterpret_cast<void*>(lo), hi - lo, MADV_HUGEPAGE);
+}
+#endif
+
 int main(int argc, char** argv) {
+#ifdef UVP_TUNE_MALLOC
+  tuneMalloc();
+#endif
   try {
     return run(argc, argv);
   } catch (const std::bad_alloc&) {
