@@ -43,7 +43,7 @@ void quantizeNormal(const glm::dvec3& nIn, int bits, int16_t out[3]) {
   // Each component's stored code and decoded value depend on its own offset only: computed once
   // per axis and offset (4 x 3) instead of per candidate (64 x 3).
   int code[3][4];
-  double value[3][4];
+  double value[3][4], square[3][4];
   bool inRange[3][4];
   for (int k = 0; k < 3; ++k)
     for (int d = 0; d < 4; ++d) {
@@ -51,19 +51,51 @@ void quantizeNormal(const glm::dvec3& nIn, int bits, int16_t out[3]) {
       inRange[k][d] = !(std::abs(q) > double(levels));
       code[k][d] = int(std::lround(q * storage / levels));
       value[k][d] = std::max(double(code[k][d]) / storage, -1.0);
+      square[k][d] = value[k][d] * value[k][d];
     }
+  // A candidate off unit length by more than the tolerance scores 1 + its error above its angle
+  // (and an angle is never below 0 by more than rounding): once any candidate of unit length
+  // scores below 1, no such one can win, and neither its angle nor its exact length is needed.
+  // Most of the 64 are such, and the writer spent most of its time scoring them. The rounded
+  // lattice point, usually of unit length, gives that bound before the search (the search still
+  // picks the first best candidate in its own order).
+  // glm::length's own sum, (x x + y y) + z z, from the squares computed once:
+  auto lengthOf = [&](int dx, int dy, int dz) { return std::sqrt((square[0][dx] + square[1][dy]) + square[2][dz]); };
+  bool unitBelowOne = false;
+  {
+    int d[3];
+    bool ok = true;
+    for (int k = 0; k < 3; ++k) {
+      d[k] = int(std::round(n[k] * double(levels)) - base[k]) + 1;
+      ok = ok && d[k] >= 0 && d[k] < 4 && inRange[k][d[k]];
+    }
+    if (ok) {
+      const double dl = lengthOf(d[0], d[1], d[2]);
+      if (dl > 0.0 && !(std::abs(dl - 1.0) > 0.004)) {
+        const glm::dvec3 decoded(value[0][d[0]], value[1][d[1]], value[2][d[2]]);
+        unitBelowOne = 1.0 - glm::dot(decoded / dl, n) < 1.0;
+      }
+    }
+  }
   double best = std::numeric_limits<double>::max();
   int bestC[3] = {0, 0, storage};
   for (int dx = 0; dx < 4; ++dx)
     for (int dy = 0; dy < 4; ++dy)
       for (int dz = 0; dz < 4; ++dz) {
         if (!inRange[0][dx] || !inRange[1][dy] || !inRange[2][dz]) continue;
+        const bool pruning = unitBelowOne || best < 1.0;
+        if (pruning) {
+          // Clearly off unit length by the squared length alone (margins far above rounding).
+          const double d2 = (square[0][dx] + square[1][dy]) + square[2][dz];
+          if (d2 < 0.996 * 0.996 - 1e-9 || d2 > 1.004 * 1.004 + 1e-9) continue;
+        }
+        const double dl = lengthOf(dx, dy, dz);
+        if (dl <= 0.0) continue;
+        const double lenErr = std::abs(dl - 1.0);
+        if (lenErr > 0.004 && pruning) continue;
         const int c[3] = {code[0][dx], code[1][dy], code[2][dz]};
         const glm::dvec3 decoded(value[0][dx], value[1][dy], value[2][dz]);
-        const double dl = glm::length(decoded);
-        if (dl <= 0.0) continue;
         const double angle = 1.0 - glm::dot(decoded / dl, n);
-        const double lenErr = std::abs(dl - 1.0);
         const double score = angle + (lenErr > 0.004 ? 1.0 + lenErr : 0.0);
         if (score < best) {
           best = score;

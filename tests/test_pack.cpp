@@ -141,6 +141,63 @@ TEST_CASE("pack: quantized normals stay unit length and close in direction") {
   }
 }
 
+TEST_CASE("pack: quantized normals are the full lattice search's choice, for every bit count") {
+  // The search as first written (every one of the 64 candidates scored in full), against the
+  // pruned one: the same codes, on a dense spiral, the axes, and near-axis and unnormalized inputs.
+  auto reference = [](glm::dvec3 n, int bits, int16_t out[3]) {
+    const double len = glm::length(n);
+    n = (std::isfinite(len) && len > 1e-300) ? n / len : glm::dvec3(0.0, 0.0, 1.0);
+    const int levels = (1 << (bits - 1)) - 1;
+    const int storage = bits <= 8 ? 127 : 32767;
+    const glm::dvec3 base = glm::floor(n * double(levels));
+    double best = std::numeric_limits<double>::max();
+    int bestC[3] = {0, 0, storage};
+    for (int dx = 0; dx < 4; ++dx)
+      for (int dy = 0; dy < 4; ++dy)
+        for (int dz = 0; dz < 4; ++dz) {
+          const int d[3] = {dx, dy, dz};
+          int c[3];
+          glm::dvec3 decoded;
+          bool ok = true;
+          for (int k = 0; k < 3; ++k) {
+            const double q = base[k] + double(d[k] - 1);
+            ok = ok && !(std::abs(q) > double(levels));
+            c[k] = int(std::lround(q * storage / levels));
+            decoded[k] = std::max(double(c[k]) / storage, -1.0);
+          }
+          if (!ok) continue;
+          const double dl = glm::length(decoded);
+          if (dl <= 0.0) continue;
+          const double angle = 1.0 - glm::dot(decoded / dl, n);
+          const double lenErr = std::abs(dl - 1.0);
+          const double score = angle + (lenErr > 0.004 ? 1.0 + lenErr : 0.0);
+          if (score < best) {
+            best = score;
+            std::copy(c, c + 3, bestC);
+          }
+        }
+    for (int k = 0; k < 3; ++k) out[k] = int16_t(bestC[k]);
+  };
+  std::vector<glm::dvec3> inputs = {{1, 0, 0}, {0, -1, 0}, {0, 0, 1}, {1e-9, 1, -1e-9}, {3, 4, 0}, {0, 0, 0},
+                                    {1, 1, 1}, {-0.5, 0.5, -0.7071}};
+  for (int i = 0; i < 3000; ++i) {
+    const double z = -1.0 + 2.0 * (i + 0.5) / 3000.0, phi = i * 2.399963229728653;
+    inputs.emplace_back(std::sqrt(1 - z * z) * std::cos(phi) * 2.5, std::sqrt(1 - z * z) * std::sin(phi) * 2.5, z * 2.5);
+  }
+  size_t compared = 0;
+  for (int bits = 1; bits <= 16; ++bits)
+    for (const glm::dvec3& n : inputs) {
+      int16_t got[3], want[3];
+      detail::quantizeNormal(n, bits, got);
+      reference(n, bits, want);
+      CAPTURE(bits);
+      CAPTURE(n);
+      CHECK(std::equal(got, got + 3, want));
+      ++compared;
+    }
+  CHECK(compared == 16 * inputs.size());
+}
+
 TEST_CASE("pack: octahedral normals are as precise as x/y/z ones at the same -vn, and decode as the reader decodes") {
   // The largest angle to the true direction over a dense spiral of directions, for the x/y/z
   // quantization at N bits and the octahedral filter at octahedralBitsFor(N).
