@@ -431,6 +431,33 @@ class ProgressBar {
   bool done_ = false, shown_ = false;
 };
 
+#ifdef UVP_TUNE_MALLOC
+// A conversion touches its whole peak memory, and on virtual machines every first touch of a
+// 4 KB page is a fault of some 10 microseconds (25,700 of them on shoe 100k -> 120k, a sixth
+// of the run). The process is ours, so its malloc is set up once here (the library never does
+// this): memory freed by one stage stays in the heap for the next instead of going back to the
+// kernel and faulting in again (no mmap'd blocks, no trimming), and the heap is reserved up
+// front as one region that may use 2 MB pages (transparent huge pages in "madvise" mode: one
+// fault per 2 MB). Untouched reserved pages cost nothing. The huge pages are asked for only when
+// the inputs are not tiny (256 KB together): below that, 2 MB pages would add a quarter to the
+// few MB a conversion touches, to save a few milliseconds. A GLIBC_TUNABLES of the caller's own
+// means they chose their malloc settings: then nothing is changed.
+void tuneMalloc(bool hugePages) {
+  if (std::getenv("GLIBC_TUNABLES")) return;
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);  // glibc's largest: only blocks beyond 32 MB are mapped
+  mallopt(M_TRIM_THRESHOLD, -1);  // never (its largest value)
+  constexpr size_t kReserve = size_t(1) << 30;
+  mallopt(M_TOP_PAD, int(kReserve));
+  void* before = sbrk(0);
+  if (void* probe = std::malloc(1 << 20)) std::free(probe);  // grows the heap by the pad, once
+  void* after = sbrk(0);
+  mallopt(M_TOP_PAD, 0);
+  const uintptr_t page = uintptr_t(2) << 20;
+  const uintptr_t lo = (uintptr_t(before) + page - 1) & ~(page - 1), hi = uintptr_t(after) & ~(page - 1);
+  if (hugePages && before != (void*)-1 && after != (void*)-1 && hi > lo) madvise(reinterpret_cast<void*>(lo), hi - lo, MADV_HUGEPAGE);
+}
+#endif
+
 int run(int argc, char** argv) {
   Args a;
   a.options.write.quantize = true;  // like gltfpack; -noq turns it off
@@ -445,6 +472,13 @@ int run(int argc, char** argv) {
   }
   if (samePath(a.output, a.scene) || samePath(a.output, a.remesh))
     return usage("the output '" + a.output + "' would overwrite an input");
+#ifdef UVP_TUNE_MALLOC
+  {
+    std::error_code e1, e2;
+    const uintmax_t s1 = fs::file_size(a.scene, e1), s2 = fs::file_size(a.remesh, e2);
+    tuneMalloc(!e1 && !e2 && s1 + s2 >= (uintmax_t(256) << 10));
+  }
+#endif
   if (!a.report.empty() && (samePath(a.report, a.scene) || samePath(a.report, a.remesh) || samePath(a.report, a.output)))
     return usage("the report '" + a.report + "' would overwrite an input or the output");
   for (const std::string* extra : {&a.depfile, &a.preview})
@@ -509,35 +543,7 @@ int run(int argc, char** argv) {
 
 }  // namespace
 
-#ifdef UVP_TUNE_MALLOC
-// A conversion touches its whole peak memory, and on virtual machines every first touch of a
-// 4 KB page is a fault of some 10 microseconds (25,700 of them on shoe 100k -> 120k, a sixth
-// of the run). The process is ours, so its malloc is set up once here (the library never does
-// this): memory freed by one stage stays in the heap for the next instead of going back to the
-// kernel and faulting in again (no mmap'd blocks, no trimming), and the heap is reserved up
-// front as one region that may use 2 MB pages (transparent huge pages in "madvise" mode: one
-// fault per 2 MB). Untouched reserved pages cost nothing. A GLIBC_TUNABLES of the caller's own
-// means they chose their malloc settings: then nothing is changed.
-void tuneMalloc() {
-  if (std::getenv("GLIBC_TUNABLES")) return;
-  mallopt(M_MMAP_THRESHOLD, 32 << 20);  // glibc's largest: only blocks beyond 32 MB are mapped
-  mallopt(M_TRIM_THRESHOLD, -1);  // never (its largest value)
-  constexpr size_t kReserve = size_t(1) << 30;
-  mallopt(M_TOP_PAD, int(kReserve));
-  void* before = sbrk(0);
-  if (void* probe = std::malloc(1 << 20)) std::free(probe);  // grows the heap by the pad, once
-  void* after = sbrk(0);
-  mallopt(M_TOP_PAD, 0);
-  const uintptr_t page = uintptr_t(2) << 20;
-  const uintptr_t lo = (uintptr_t(before) + page - 1) & ~(page - 1), hi = uintptr_t(after) & ~(page - 1);
-  if (before != (void*)-1 && after != (void*)-1 && hi > lo) madvise(reinterpret_cast<void*>(lo), hi - lo, MADV_HUGEPAGE);
-}
-#endif
-
 int main(int argc, char** argv) {
-#ifdef UVP_TUNE_MALLOC
-  tuneMalloc();
-#endif
   try {
     return run(argc, argv);
   } catch (const std::bad_alloc&) {
