@@ -170,22 +170,16 @@ void writeScene(const TScene& sc, const std::string& path) {
       model.accessors[pos].minValues = {lo.x, lo.y, lo.z};
       model.accessors[pos].maxValues = {hi.x, hi.y, hi.z};
       prim.attributes["POSITION"] = pos;
-      if (!p.normals.empty())
-        prim.attributes["NORMAL"] =
-            accessor(view(p.normals.data(), p.normals.size() * 12, TINYGLTF_TARGET_ARRAY_BUFFER),
-                     TINYGLTF_COMPONENT_TYPE_FLOAT, p.normals.size(), TINYGLTF_TYPE_VEC3);
-      if (!p.uvs.empty())
-        prim.attributes["TEXCOORD_0"] =
-            accessor(view(p.uvs.data(), p.uvs.size() * 8, TINYGLTF_TARGET_ARRAY_BUFFER),
-                     TINYGLTF_COMPONENT_TYPE_FLOAT, p.uvs.size(), TINYGLTF_TYPE_VEC2);
-      if (!p.uv1.empty())
-        prim.attributes["TEXCOORD_1"] =
-            accessor(view(p.uv1.data(), p.uv1.size() * 8, TINYGLTF_TARGET_ARRAY_BUFFER),
-                     TINYGLTF_COMPONENT_TYPE_FLOAT, p.uv1.size(), TINYGLTF_TYPE_VEC2);
-      if (!p.colors.empty())
-        prim.attributes["COLOR_0"] =
-            accessor(view(p.colors.data(), p.colors.size() * 16, TINYGLTF_TARGET_ARRAY_BUFFER),
-                     TINYGLTF_COMPONENT_TYPE_FLOAT, p.colors.size(), TINYGLTF_TYPE_VEC4);
+      // A float attribute when the primitive has one.
+      auto floats = [&](const char* name, const auto& values, int type) {
+        if (values.empty()) return;
+        prim.attributes[name] = accessor(view(values.data(), values.size() * sizeof(values[0]), TINYGLTF_TARGET_ARRAY_BUFFER),
+                                         TINYGLTF_COMPONENT_TYPE_FLOAT, values.size(), type);
+      };
+      floats("NORMAL", p.normals, TINYGLTF_TYPE_VEC3);
+      floats("TEXCOORD_0", p.uvs, TINYGLTF_TYPE_VEC2);
+      floats("TEXCOORD_1", p.uv1, TINYGLTF_TYPE_VEC2);
+      floats("COLOR_0", p.colors, TINYGLTF_TYPE_VEC4);
       prim.indices = accessor(view(p.indices.data(), p.indices.size() * 4, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER),
                               TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT, p.indices.size(), TINYGLTF_TYPE_SCALAR);
       mesh.primitives.push_back(prim);
