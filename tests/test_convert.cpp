@@ -715,6 +715,13 @@ TEST_CASE("convert: the original's TEXCOORD_1 and COLOR_0 are carried to the out
       for (int k = 0; k < 4; ++k) CHECK(std::abs(b.colors[v][k] - c[k]) < 1e-3);
     }
   }
+  // The carried attributes are computed in parallel: the bytes do not depend on the thread count.
+  for (const char* threads : {"--threads 1", "--threads 2"}) {
+    CliRun run = convertInDir(dir, threads, "scene.glb", std::string("out_") + (threads + 10) + ".glb");
+    REQUIRE_MESSAGE(run.exitCode == 0, run.stderrText);
+  }
+  CHECK(uvp_test::readFileBytes(dir / "out_1.glb") == uvp_test::readFileBytes(dir / "out_2.glb"));
+  CHECK(uvp_test::readFileBytes(dir / "out_1.glb") == uvp_test::readFileBytes(dir / "out.glb"));
   if (fs::exists(tools / "node_modules" / "gltf-validator" / "package.json")) {
     const fs::path log = dir / "validator.txt";
     const int rc = std::system((validate + " >" + uvp_test::shellQuote(log.string()) + " 2>&1").c_str());
