@@ -98,14 +98,13 @@ void carryAttributes(const SourceSurface& source, const SurfaceIndex& index, con
       tri = h.triangle, bary = h.barycentric;
     }
     const uint32_t* c = &source.indices[3 * size_t(tri)];
-    for (size_t k = 0; k < source.uvSets.size(); ++k) {
-      const auto& s = source.uvSets[k];
-      result.uvSets[k][v] = glm::vec2(glm::dvec2(s[c[0]]) * bary.x + glm::dvec2(s[c[1]]) * bary.y + glm::dvec2(s[c[2]]) * bary.z);
-    }
-    if (!source.colors.empty()) {
-      const auto& s = source.colors;
-      result.colors[v] = glm::vec4(glm::dvec4(s[c[0]]) * bary.x + glm::dvec4(s[c[1]]) * bary.y + glm::dvec4(s[c[2]]) * bary.z);
-    }
+    // The face's three values blended in double, stored back in the attribute's float type.
+    auto blend = [&](const auto& values, auto& into) {
+      using Wide = glm::vec<std::decay_t<decltype(values[0])>::length(), double>;
+      into = std::decay_t<decltype(into)>(Wide(values[c[0]]) * bary.x + Wide(values[c[1]]) * bary.y + Wide(values[c[2]]) * bary.z);
+    };
+    for (size_t k = 0; k < source.uvSets.size(); ++k) blend(source.uvSets[k], result.uvSets[k][v]);
+    if (!source.colors.empty()) blend(source.colors, result.colors[v]);
   });
 }
 
