@@ -6,6 +6,8 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
+#include <string>
 
 namespace fs = std::filesystem;
 
@@ -58,4 +60,27 @@ TEST_CASE("report: the JSON report follows the documented schema") {
   for (const char* k : {"load", "pair", "transfer", "optimize", "quality", "write", "total"})
     CHECK(j["seconds"][k].get<double>() >= 0.0);
   CHECK(j["files_read"].size() == 2);
+}
+
+TEST_CASE("cli: -q (where the texel error is not measured) writes the same bytes as a run that reports it") {
+  const fs::path assets = fs::path(UVP_SOURCE_DIR) / "assets";
+  const fs::path dir = fs::current_path() / "test-tmp" / "quiet";
+  fs::create_directories(dir);
+  auto run = [&](const fs::path& out, const std::string& flags) {
+    const std::string cmd = std::string("\"") + UVP_CLI + "\" \"" + (assets / "sample_scene.glb").string() + "\" \"" +
+                            (assets / "sample_remesh.glb").string() + "\" -o \"" + out.string() + "\" " + flags +
+                            " 2> \"" + (dir / "stderr.txt").string() + "\"";
+    return std::system(cmd.c_str());
+  };
+  REQUIRE(run(dir / "quiet.glb", "-q") == 0);
+  REQUIRE(run(dir / "reported.glb", "-v") == 0);
+  std::ifstream a(dir / "quiet.glb", std::ios::binary), b(dir / "reported.glb", std::ios::binary);
+  const std::string quiet((std::istreambuf_iterator<char>(a)), std::istreambuf_iterator<char>());
+  const std::string reported((std::istreambuf_iterator<char>(b)), std::istreambuf_iterator<char>());
+  CHECK(quiet.size() > 1000);
+  CHECK(quiet == reported);
+  // The -v run did measure it (its summary line carries the p99).
+  std::ifstream err(dir / "stderr.txt");
+  const std::string log((std::istreambuf_iterator<char>(err)), std::istreambuf_iterator<char>());
+  CHECK(log.find("p99") != std::string::npos);
 }

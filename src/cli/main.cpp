@@ -93,7 +93,8 @@ Options:
   -c                     compress vertex and index buffers (EXT_meshopt_compression;
                            normals through its octahedral filter, as precise as -vn)
   -v, --verbose          also print the pairing, stage timings and seam statistics
-  -q, --quiet            print nothing but errors (no warnings, no summary, no progress)
+  -q, --quiet            print nothing but errors (no warnings, no summary, no progress);
+                           the texel error is then measured only for --report or --preview
   -h, --help             print this help and exit
   --version              print the version and exit
 
@@ -488,6 +489,10 @@ int run(int argc, char** argv) {
   if (!a.depfile.empty() && !a.preview.empty() && samePath(a.depfile, a.preview))
     return usage("--depfile and --preview name the same file");
 
+  // The texel error is shown by the summary line, -v, the report and the preview; with -q and
+  // neither file nothing would show it, and measuring it is a fifth of the job (a closest-point
+  // search for 4 samples per output triangle): Makefile builds run quiet.
+  a.options.measureQuality = !a.quiet || !a.report.empty() || !a.preview.empty();
   ProgressBar progress(!a.quiet && isatty(STDERR_FILENO) == 1);
   a.options.progress = [&progress](const char* stage, double fraction) { progress.update(stage, fraction); };
   uvp::ConvertResult result;
