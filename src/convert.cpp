@@ -240,7 +240,12 @@ Status convertLoaded(const ConvertOptions& options, ConvertResult& result, Clock
   stage = Clock::now();
   PairingOptions pairingOptions = options.pairing;
   pairingOptions.threads = options.transfer.threads;  // the indices it builds use the transfer's threads
-  const std::vector<Pairing> pairings = pairPrimitives(original.primitives, remesh.primitives, pairingOptions);
+  // The spatial indices pairing builds over original primitives serve the transfer and the
+  // quality measurement too, where they cover the same triangles (one original primitive: the
+  // usual case), instead of two more builds of the same tree.
+  std::vector<std::shared_ptr<const SurfaceIndex>> originalIndices;
+  const std::vector<Pairing> pairings =
+      pairPrimitives(original.primitives, remesh.primitives, pairingOptions, originalIndices);
   report.times.pair = secondsSince(stage);
   for (const Pairing& p : pairings)
     for (size_t oi : p.originals) {
@@ -310,7 +315,13 @@ Status convertLoaded(const ConvertOptions& options, ConvertResult& result, Clock
       Status transferred;
       {
         const LentTarget lent(remesh.primitives[pairing.remesh]);
-        transferred = transferUVs(paired.surface(), lent.target(), transfer, tr);
+        const SourceSurface& surface = paired.surface();
+        const SurfaceIndex* built = pairing.originals.size() == 1 && originalIndices[pairing.originals[0]]
+                                        ? originalIndices[pairing.originals[0]].get()
+                                        : nullptr;
+        transferred = built && built->sameTriangles(surface.positions, surface.indices)
+                          ? transferUVs(surface, *built, lent.target(), transfer, tr)
+                          : transferUVs(surface, lent.target(), transfer, tr);
       }
       if (!transferred) return Status::error(transferred.kind, remesh.path + ": " + r.label() + ": " + transferred.message);
       if (tr.stats.targetVertices > 0 && tr.stats.unmatchedCorners == tr.stats.targetVertices) {
@@ -363,7 +374,7 @@ Status convertLoaded(const ConvertOptions& options, ConvertResult& result, Clock
   stage = Clock::now();
   {
     std::unique_ptr<TexelErrorMeter> meter;
-    if (options.measureQuality) meter.reset(new TexelErrorMeter(original, options.transfer.threads));
+    if (options.measureQuality) meter.reset(new TexelErrorMeter(original, options.transfer.threads, originalIndices));
     std::vector<double> all;
     size_t next = 0;
     for (PrimitiveReport& pr : report.primitives) {

@@ -78,8 +78,9 @@ class Originals {
   size_t size() const { return prims_.size(); }
   const Box& box(size_t i) const { return boxes_[i]; }
   const Box& all() const { return all_; }
+  std::vector<std::shared_ptr<const SurfaceIndex>> takeIndices() { return std::move(index_); }
   const SurfaceIndex& index(size_t i) {
-    if (!index_[i]) index_[i] = std::make_unique<SurfaceIndex>(prims_[i].positions, validIndices(prims_[i]), threads_);
+    if (!index_[i]) index_[i] = std::make_shared<const SurfaceIndex>(prims_[i].positions, validIndices(prims_[i]), threads_);
     return *index_[i];
   }
   // Distance from p to original i, or +inf when it has no triangles.
@@ -115,7 +116,7 @@ class Originals {
     return out;
   }
   const std::vector<MeshPrimitive>& prims_;
-  std::vector<std::unique_ptr<SurfaceIndex>> index_;
+  std::vector<std::shared_ptr<const SurfaceIndex>> index_;
   const int threads_;
   std::vector<Box> boxes_;
   Box all_;
@@ -149,6 +150,13 @@ double meanDistance(Originals& originals, const std::vector<glm::dvec3>& samples
 std::vector<Pairing> pairPrimitives(const std::vector<MeshPrimitive>& originals,
                                     const std::vector<MeshPrimitive>& remeshed,
                                     const PairingOptions& options) {
+  std::vector<std::shared_ptr<const SurfaceIndex>> unused;
+  return pairPrimitives(originals, remeshed, options, unused);
+}
+
+std::vector<Pairing> pairPrimitives(const std::vector<MeshPrimitive>& originals,
+                                    const std::vector<MeshPrimitive>& remeshed, const PairingOptions& options,
+                                    std::vector<std::shared_ptr<const SurfaceIndex>>& indices) {
   Originals orig(originals, options.threads);
   const size_t sampleCount = std::max<size_t>(options.geometrySamples, 1);
   const bool sameCount = originals.size() == remeshed.size();
@@ -225,6 +233,7 @@ std::vector<Pairing> pairPrimitives(const std::vector<MeshPrimitive>& originals,
     }
     out.push_back(std::move(p));
   }
+  indices = orig.takeIndices();
   return out;
 }
 

@@ -110,10 +110,14 @@ TexelErrorStats summarizeTexelErrors(std::vector<double> errors) {
 struct TexelErrorMeter::Impl {
   SourceSurface source;
   std::vector<TextureSpace> spaces;
-  SurfaceIndex index;
+  std::shared_ptr<const SurfaceIndex> index;
 };
 
-TexelErrorMeter::TexelErrorMeter(const LoadedScene& original, int threads) : impl_(new Impl) {
+TexelErrorMeter::TexelErrorMeter(const LoadedScene& original, int threads) : TexelErrorMeter(original, threads, {}) {}
+
+TexelErrorMeter::TexelErrorMeter(const LoadedScene& original, int threads,
+                                 const std::vector<std::shared_ptr<const SurfaceIndex>>& reusable)
+    : impl_(new Impl) {
   SourceSurface& source = impl_->source;
   std::vector<TextureSpace>& spaces = impl_->spaces;
   std::vector<int> groupOfMaterial(original.materials.size() + 1, -1);
@@ -143,13 +147,18 @@ TexelErrorMeter::TexelErrorMeter(const LoadedScene& original, int threads) : imp
     for (uint32_t i : p.indices) source.indices.push_back(base + i);
     source.group.insert(source.group.end(), p.indices.size() / 3, groupOfMaterial[slot]);
   }
-  impl_->index = SurfaceIndex(source.positions, source.indices, threads);
+  for (const auto& index : reusable)
+    if (index && index->sameTriangles(source.positions, source.indices)) {
+      impl_->index = index;
+      return;
+    }
+  impl_->index = std::make_shared<const SurfaceIndex>(source.positions, source.indices, threads);
 }
 
 TexelErrorMeter::~TexelErrorMeter() { delete impl_; }
 
 std::vector<double> TexelErrorMeter::sampleErrors(const OutputPrimitive& o, int threads) const {
-  return sampleWithIndex(impl_->source, impl_->index, impl_->spaces, o.positions, o.uvs, o.indices, threads);
+  return sampleWithIndex(impl_->source, *impl_->index, impl_->spaces, o.positions, o.uvs, o.indices, threads);
 }
 
 TexelErrorStats measureTexelError(const LoadedScene& original, const std::vector<OutputPrimitive>& output,

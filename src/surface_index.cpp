@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <stdexcept>
 #include <thread>
@@ -237,6 +238,19 @@ struct SurfaceIndex::Build {
     return base + local;
   }
 };
+
+bool SurfaceIndex::sameTriangles(const std::vector<glm::vec3>& positions, const std::vector<uint32_t>& indices) const {
+  if (indices.size() % 3 != 0 || indices.size() / 3 != triangleCount()) return false;
+  for (size_t t = 0; t < triangleCount(); ++t) {
+    const Tri& stored = leafTriangles_[slot_[t]];
+    for (int k = 0; k < 3; ++k) {
+      const uint32_t v = indices[3 * t + size_t(k)];
+      // Bit for bit: 0 and -0 compare equal as floats, and could give a zero of the other sign.
+      if (v >= positions.size() || std::memcmp(&stored.v[k], &positions[v], sizeof(glm::vec3)) != 0) return false;
+    }
+  }
+  return true;
+}
 
 SurfaceIndex::SurfaceIndex(const std::vector<glm::vec3>& positions, const std::vector<uint32_t>& indices,
                            int threads) {

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <optional>
 #include <string>
 #include <thread>
 
@@ -108,10 +109,10 @@ void carryAttributes(const SourceSurface& source, const SurfaceIndex& index, con
   });
 }
 
-}  // namespace
-
-Status transferUVs(const SourceSurface& source, const TargetMesh& target,
-                   const TransferOptions& options, TransferResult& result) {
+// The transfer, over `prebuilt` (an index over exactly the source's triangles) or an index of its
+// own when that is null.
+Status transfer(const SourceSurface& source, const SurfaceIndex* prebuilt, const TargetMesh& target,
+                const TransferOptions& options, TransferResult& result) {
   result = TransferResult{};
   if (Status s = checkMesh("original", source.positions.size(), source.indices); !s) return s;
   if (Status s = checkMesh("remesh", target.positions.size(), target.indices); !s) return s;
@@ -130,19 +131,23 @@ Status transferUVs(const SourceSurface& source, const TargetMesh& target,
   for (const auto& p : target.positions)
     if (!finite(p)) return Status::error(ErrorKind::InvalidInput, "remesh: non-finite position");
 
+  if (prebuilt && !prebuilt->sameTriangles(source.positions, source.indices))
+    return Status::error(ErrorKind::InvalidInput, "original: the index given was not built over its triangles");
   // The original's UV regions (serial work) depend on the original alone: with a second thread
   // they are built beside the index build and the vertices' matching. Started with the build,
   // they fill the build's own idle time (its serial top levels, its uneven halves) and the build
   // barely slows (21-22 ms at 2 threads either way on shoe 100k -> 10k); started after it, they
-  // took a core from the matching, which then waited for them. The thread is joined on every
-  // path.
+  // took a core from the matching, which then waited for them (with a prebuilt index that is
+  // where they run). The thread is joined on every path.
   detail::Regions regions;
   struct JoinOnExit {
     std::thread worker;
     ~JoinOnExit() { if (worker.joinable()) worker.join(); }
   } regionBuild;
   if (detail::threadCount(options.threads) >= 2) regionBuild.worker = std::thread([&] { regions = detail::computeRegions(source); });
-  const SurfaceIndex index(source.positions, source.indices, options.threads);
+  std::optional<SurfaceIndex> own;
+  if (!prebuilt) own.emplace(source.positions, source.indices, options.threads);
+  const SurfaceIndex& index = prebuilt ? *prebuilt : *own;
   const double diag = glm::length(index.boundsMax() - index.boundsMin());
   const double maxDistance = options.maxDistance >= 0 ? options.maxDistance : 0.05 * diag;
 
@@ -285,6 +290,18 @@ Status transferUVs(const SourceSurface& source, const TargetMesh& target,
   result.stats.outputVertices = result.positions.size();
   result.stats.outputTriangles = result.indices.size() / 3;
   return Status::success();
+}
+
+}  // namespace
+
+Status transferUVs(const SourceSurface& source, const TargetMesh& target, const TransferOptions& options,
+                   TransferResult& result) {
+  return transfer(source, nullptr, target, options, result);
+}
+
+Status transferUVs(const SourceSurface& source, const SurfaceIndex& sourceIndex, const TargetMesh& target,
+                   const TransferOptions& options, TransferResult& result) {
+  return transfer(source, &sourceIndex, target, options, result);
 }
 
 }  // namespace uvp

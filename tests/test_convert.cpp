@@ -23,6 +23,7 @@
 
 #include "uvpreserve/convert.h"
 #include "uvpreserve/pairing.h"
+#include "uvpreserve/quality.h"
 
 #include "test_util.h"
 
@@ -1101,4 +1102,51 @@ TEST_CASE("cli: the shared real remesh cases convert and keep materials and imag
     CHECK(a == b);
     for (const auto& img : original.images) CHECK(!imageBytes(original, img).empty());
   }
+}
+
+TEST_CASE("pairing: hands over the index built over each original it measured; the meter reuses a matching one") {
+  std::vector<uvp::MeshPrimitive> originals = {grid(6, 6, 0, 0, 1, 1), grid(6, 6, 5, 0, 1, 1, 0.2)};
+  std::vector<uvp::MeshPrimitive> remeshed = {grid(5, 7, 0, 0, 1, 1), grid(7, 5, 5, 0, 1, 1, 0.2)};
+  std::vector<std::shared_ptr<const uvp::SurfaceIndex>> indices;
+  const auto pairs = uvp::pairPrimitives(originals, remeshed, {}, indices);
+  const auto plain = uvp::pairPrimitives(originals, remeshed, {});
+  REQUIRE(pairs.size() == plain.size());
+  for (size_t i = 0; i < pairs.size(); ++i) {
+    CHECK(pairs[i].originals == plain[i].originals);
+    CHECK(pairs[i].meanDistance == plain[i].meanDistance);
+  }
+  REQUIRE(indices.size() == 2);
+  for (size_t i = 0; i < 2; ++i) {
+    REQUIRE(indices[i]);
+    CHECK(indices[i]->sameTriangles(originals[i].positions, originals[i].indices));
+    CHECK_FALSE(indices[i]->sameTriangles(originals[1 - i].positions, originals[1 - i].indices));
+  }
+  // A pairing that measured nothing (a remesh primitive without triangles, named explicitly)
+  // built nothing.
+  uvp::MeshPrimitive empty;
+  empty.nodeName = "e";
+  uvp::PairingOptions named;
+  named.explicitPairs = {{"e", "o"}};
+  originals[0].nodeName = "o";
+  std::vector<std::shared_ptr<const uvp::SurfaceIndex>> none;
+  uvp::pairPrimitives(originals, {empty}, named, none);
+  REQUIRE(none.size() == 2);
+  CHECK_FALSE(none[0]);
+  CHECK_FALSE(none[1]);
+
+  // The meter over a scene of one original primitive takes its index when handed it, and
+  // measures exactly what it measures with its own; handed only another surface's, it builds its own.
+  uvp::LoadedScene scene;
+  scene.primitives = {originals[1]};
+  uvp::OutputPrimitive out;
+  out.positions = remeshed[1].positions;
+  for (auto& p : out.positions) p.z += 0.01f;
+  for (const auto& p : out.positions) out.uvs.push_back(glm::vec2((p.x - 5.0f) * 1.01f, p.y * 0.99f));
+  out.indices = remeshed[1].indices;
+  const std::vector<double> own = uvp::TexelErrorMeter(scene, 1).sampleErrors(out, 1);
+  REQUIRE(own.size() == 4 * out.indices.size() / 3);
+  CHECK(*std::max_element(own.begin(), own.end()) > 1.0);  // the UVs are off: the errors say something
+  CHECK(uvp::TexelErrorMeter(scene, 1, indices).sampleErrors(out, 1) == own);
+  CHECK(uvp::TexelErrorMeter(scene, 1, {indices[0]}).sampleErrors(out, 1) == own);
+  CHECK(uvp::TexelErrorMeter(scene, 1, {nullptr}).sampleErrors(out, 1) == own);
 }

@@ -286,3 +286,40 @@ TEST_CASE("surface index: a batch of points gets, bit for bit, the answers of on
   CHECK(found > compared / 4);  // the radii kept some and not others
   CHECK(missed > compared / 4);
 }
+
+TEST_CASE("surface index: sameTriangles holds for exactly the triangles it was built over") {
+  Lcg rng{777};
+  std::vector<glm::vec3> pos;
+  std::vector<uint32_t> idx;
+  for (int i = 0; i < 60; ++i) pos.push_back(glm::vec3(rng.next(), rng.next(), rng.next()));
+  for (int t = 0; t < 50; ++t)
+    for (int k = 0; k < 3; ++k) idx.push_back(uint32_t(rng.next() * 60) % 60);
+  const SurfaceIndex index(pos, idx, 2);
+  CHECK(index.sameTriangles(pos, idx));
+  // Other vertex arrays holding the same corners (a copy, a renumbering) are the same triangles.
+  std::vector<glm::vec3> reversed(pos.rbegin(), pos.rend());
+  std::vector<uint32_t> renumbered = idx;
+  for (uint32_t& v : renumbered) v = uint32_t(pos.size() - 1 - v);
+  CHECK(index.sameTriangles(reversed, renumbered));
+  CHECK(SurfaceIndex().sameTriangles({}, {}));
+  // Anything else is not.
+  auto moved = pos;
+  moved[idx[77]].y = std::nextafter(moved[idx[77]].y, 2.0f);
+  CHECK_FALSE(index.sameTriangles(moved, idx));
+  auto swapped = idx;
+  std::swap(swapped[0], swapped[3]);  // triangles 0 and 1 share no index order
+  if (pos[swapped[0]] != pos[idx[0]]) CHECK_FALSE(index.sameTriangles(pos, swapped));
+  auto rotated = idx;
+  std::rotate(rotated.begin(), rotated.begin() + 1, rotated.begin() + 3);  // same triangle, other corner order
+  CHECK_FALSE(index.sameTriangles(pos, rotated));
+  CHECK_FALSE(index.sameTriangles(pos, std::vector<uint32_t>(idx.begin(), idx.end() - 3)));
+  CHECK_FALSE(index.sameTriangles(pos, std::vector<uint32_t>(idx.begin(), idx.end() - 1)));
+  auto outOfRange = idx;
+  outOfRange[5] = 60;
+  CHECK_FALSE(index.sameTriangles(pos, outOfRange));
+  // Bit for bit: a zero of the other sign is another corner.
+  std::vector<glm::vec3> zeros = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}}, negative = {{-0.0f, 0, 0}, {1, 0, 0}, {0, 1, 0}};
+  const SurfaceIndex flat(zeros, {0, 1, 2});
+  CHECK(flat.sameTriangles(zeros, {0, 1, 2}));
+  CHECK_FALSE(flat.sameTriangles(negative, {0, 1, 2}));
+}

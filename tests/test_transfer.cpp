@@ -506,3 +506,33 @@ TEST_CASE("matcher: points around a centre are matched as one point at a time, w
   CHECK(unmatched > compared / 8);  // the points above the surface
   CHECK(unmatched < compared / 2);
 }
+
+TEST_CASE("transfer over a prebuilt index gives the result of its own build, and refuses another surface's index") {
+  SourceSurface s = chartedPatch(3, 12);
+  TargetMesh t = floatingGrid(20, 1.0, 0.004, 9.0, 7.0);
+  for (int threads : {1, 2}) {
+    CAPTURE(threads);
+    TransferOptions o;
+    o.threads = threads;
+    TransferResult own, shared;
+    REQUIRE(transferUVs(s, t, o, own).ok());
+    const SurfaceIndex index(s.positions, s.indices, 2);
+    REQUIRE(transferUVs(s, index, t, o, shared).ok());
+    CHECK(own.uvs == shared.uvs);
+    CHECK(own.positions == shared.positions);
+    CHECK(own.indices == shared.indices);
+    CHECK(own.group == shared.group);
+    CHECK(own.matchDistance == shared.matchDistance);
+    CHECK(own.stats.outputVertices == shared.stats.outputVertices);
+    CHECK(own.stats.straddlingTriangles == shared.stats.straddlingTriangles);
+  }
+  // An index over other triangles (one corner moved) is refused, not used.
+  SourceSurface other = s;
+  other.positions[5].z += 0.01f;
+  const SurfaceIndex wrong(other.positions, other.indices);
+  TransferResult r;
+  const Status st = transferUVs(s, wrong, t, TransferOptions{}, r);
+  CHECK_FALSE(st.ok());
+  CHECK(st.kind == ErrorKind::InvalidInput);
+  CHECK(st.message.find("index") != std::string::npos);
+}

@@ -1,10 +1,12 @@
 // Pairing: which original primitive(s) each remeshed primitive came from.
 #pragma once
+#include <memory>
 #include <string>
 #include <utility>
 #include <vector>
 
 #include "uvpreserve/mesh.h"
+#include "uvpreserve/surface_index.h"
 
 namespace uvp {
 
@@ -31,6 +33,13 @@ struct PairingOptions {
 std::vector<Pairing> pairPrimitives(const std::vector<MeshPrimitive>& originals,
                                     const std::vector<MeshPrimitive>& remeshed,
                                     const PairingOptions& options);
+
+// The same, also handing over the spatial index it built over each original primitive's
+// triangles (indices[i] for originals[i]; null where it needed none), for later stages over
+// the same triangles (SurfaceIndex::sameTriangles) to reuse.
+std::vector<Pairing> pairPrimitives(const std::vector<MeshPrimitive>& originals,
+                                    const std::vector<MeshPrimitive>& remeshed, const PairingOptions& options,
+                                    std::vector<std::shared_ptr<const SurfaceIndex>>& indices);
 
 const char* pairingRuleName(PairingRule rule);
 

@@ -8,9 +8,11 @@
 // without TEXCOORD_0 has infinite error.
 #pragma once
 #include <glm/glm.hpp>
+#include <memory>
 #include <vector>
 
 #include "uvpreserve/gltf.h"
+#include "uvpreserve/surface_index.h"
 #include "uvpreserve/transfer.h"
 
 namespace uvp {
@@ -44,6 +46,10 @@ class TexelErrorMeter {
  public:
   // threads: for building its spatial index (0 = all hardware threads; the index is the same).
   explicit TexelErrorMeter(const LoadedScene& original, int threads = 0);
+  // The same, taking the first of `reusable` built over exactly the triangles it measures against
+  // (SurfaceIndex::sameTriangles) instead of building its own: the same measurements.
+  TexelErrorMeter(const LoadedScene& original, int threads,
+                  const std::vector<std::shared_ptr<const SurfaceIndex>>& reusable);
   ~TexelErrorMeter();
   TexelErrorMeter(const TexelErrorMeter&) = delete;
   TexelErrorMeter& operator=(const TexelErrorMeter&) = delete;

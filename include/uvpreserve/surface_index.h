@@ -23,6 +23,10 @@ class SurfaceIndex {
   SurfaceIndex(const std::vector<glm::vec3>& positions, const std::vector<uint32_t>& indices, int threads = 1);
 
   size_t triangleCount() const { return slot_.size(); }
+  // Whether this index was built over exactly these triangles (the same count, and corner for
+  // corner the same positions): then it answers every query as one built from them would, and
+  // can stand in for that build (a caller that needs the same surface's index several times).
+  bool sameTriangles(const std::vector<glm::vec3>& positions, const std::vector<uint32_t>& indices) const;
   bool empty() const { return slot_.empty(); }
 
   // The true closest point over all triangles. Ties are broken by the lowest triangle index,

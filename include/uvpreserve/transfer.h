@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "uvpreserve/status.h"
+#include "uvpreserve/surface_index.h"
 
 namespace uvp {
 
@@ -87,6 +88,13 @@ struct TransferResult {
 // group, and statistics. InvalidInput for inconsistent arrays or an empty source.
 // Deterministic: the same inputs give the same result for any thread count.
 Status transferUVs(const SourceSurface& source, const TargetMesh& target,
+                   const TransferOptions& options, TransferResult& result);
+
+// The same, over an index the caller already built over the source's triangles (a converter that
+// also measures quality, or pairs by distance, needs it more than once): the same result as the
+// overload above. InvalidInput when sourceIndex.sameTriangles(source.positions, source.indices)
+// is false.
+Status transferUVs(const SourceSurface& source, const SurfaceIndex& sourceIndex, const TargetMesh& target,
                    const TransferOptions& options, TransferResult& result);
 
 }  // namespace uvp
