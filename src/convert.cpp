@@ -375,8 +375,13 @@ Status convertLoaded(const ConvertOptions& options, ConvertResult& result, Clock
   {
     std::unique_ptr<TexelErrorMeter> meter;
     if (options.measureQuality) meter.reset(new TexelErrorMeter(original, options.transfer.threads, originalIndices));
+    // Each output primitive's errors are summarised once, and pooled (copied) for its remesh
+    // primitive and for the whole output only where those hold more than it: for the usual one
+    // primitive all three are the same figures, and each pooling of a large output was a copy
+    // and a selection over millions of samples.
     std::vector<double> all;
     size_t next = 0;
+    const bool oneOutput = result.primitives.size() == 1;
     for (PrimitiveReport& pr : report.primitives) {
       std::vector<double> mine;
       for (size_t k = 0; k < pr.outputPrimitives; ++k, ++next) {
@@ -392,18 +397,22 @@ Status convertLoaded(const ConvertOptions& options, ConvertResult& result, Clock
                       kOptimizeEnd + (kQualityEnd - kOptimizeEnd) * double(next) / double(result.primitives.size()));
           std::vector<double> e = meter->sampleErrors(p, options.transfer.threads);
           o.quality = summarizeTexelErrors(e);
-          mine.insert(mine.end(), e.begin(), e.end());
+          if (pr.outputPrimitives > 1) mine.insert(mine.end(), e.begin(), e.end());
+          if (!oneOutput) all.insert(all.end(), e.begin(), e.end());
           result.sampleErrors.push_back(std::move(e));
         }
         pr.outputs.push_back(std::move(o));
       }
-      if (meter) {
-        pr.quality = summarizeTexelErrors(mine);
-        all.insert(all.end(), mine.begin(), mine.end());
-      }
+      if (meter)
+        pr.quality = pr.outputPrimitives == 1 ? pr.outputs.back().quality : summarizeTexelErrors(std::move(mine));
     }
     if (meter) {
-      report.quality = summarizeTexelErrors(std::move(all));
+      if (oneOutput) {
+        for (const PrimitiveReport& pr : report.primitives)
+          if (!pr.outputs.empty()) report.quality = pr.outputs.back().quality;
+      } else {
+        report.quality = summarizeTexelErrors(std::move(all));
+      }
       report.qualityMeasured = true;
     }
   }

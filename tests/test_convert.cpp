@@ -403,6 +403,24 @@ uvp::MeshPrimitive uvPlane(int nx, int ny, double x0, double y0, double w, doubl
   return m;
 }
 
+
+// The texel-error summaries of two pools of samples are the same figures.
+void checkSameQuality(const uvp::TexelErrorStats& a, const uvp::TexelErrorStats& b) {
+  CHECK(a.samples == b.samples);
+  CHECK(a.median == b.median);
+  CHECK(a.p90 == b.p90);
+  CHECK(a.p99 == b.p99);
+  CHECK(a.max == b.max);
+  CHECK(a.shareOver1 == b.shareOver1);
+  CHECK(a.shareOver10 == b.shareOver10);
+}
+
+// A summary of several output primitives' samples pooled, from the per-output errors.
+uvp::TexelErrorStats pooledQuality(const std::vector<std::vector<double>>& errors) {
+  std::vector<double> all;
+  for (const auto& e : errors) all.insert(all.end(), e.begin(), e.end());
+  return uvp::summarizeTexelErrors(all);
+}
 }  // namespace
 
 // =============================================================================================
@@ -620,6 +638,15 @@ TEST_CASE("convert: a merged remesh over two materials is split per material wit
     }
   }
   CHECK(materials == std::set<int>{0, 1});
+  // Two output primitives of one remesh primitive: it and the whole output pool both.
+  REQUIRE(result.sampleErrors.size() == 2);
+  REQUIRE(result.report.primitives[0].outputs.size() == 2);
+  for (size_t k = 0; k < 2; ++k)
+    checkSameQuality(result.report.primitives[0].outputs[k].quality, uvp::summarizeTexelErrors(result.sampleErrors[k]));
+  checkSameQuality(result.report.primitives[0].quality, pooledQuality(result.sampleErrors));
+  checkSameQuality(result.report.quality, pooledQuality(result.sampleErrors));
+  CHECK(result.report.quality.samples ==
+        result.report.primitives[0].outputs[0].quality.samples + result.report.primitives[0].outputs[1].quality.samples);
   CHECK(result.report.inputVertices == 12 * 8);
   CHECK(result.report.outputPrimitives == 2);
   CHECK(result.report.times.total >= result.report.times.load);
@@ -753,6 +780,11 @@ TEST_CASE("convert: one original and one remesh: the arrays lent to the transfer
   REQUIRE(result.report.primitives[0].outputs.size() == 1);
   CHECK(result.report.primitives[0].outputs[0].quality.samples > 0);
   CHECK(result.report.primitives[0].outputs[0].quality.p99 < 0.01);
+  // One output primitive: its figures are the remesh primitive's and the whole output's.
+  REQUIRE(result.sampleErrors.size() == 1);
+  checkSameQuality(result.report.primitives[0].outputs[0].quality, uvp::summarizeTexelErrors(result.sampleErrors[0]));
+  checkSameQuality(result.report.primitives[0].quality, result.report.primitives[0].outputs[0].quality);
+  checkSameQuality(result.report.quality, result.report.primitives[0].outputs[0].quality);
 }
 
 TEST_CASE("convert: UVs stay right when the remesh node has another transform than the original") {
@@ -937,6 +969,16 @@ TEST_CASE("convert: an unmatched remesh primitive is written without UVs and a w
   }
   CHECK(withUVs == 1);
   CHECK(without == 1);
+  // Two remesh primitives of one output each: each its own figures, the whole output both (the
+  // one without UVs infinitely wrong).
+  REQUIRE(result.sampleErrors.size() == 2);
+  for (size_t k = 0; k < 2; ++k) {
+    REQUIRE(result.report.primitives[k].outputs.size() == 1);
+    checkSameQuality(result.report.primitives[k].quality, uvp::summarizeTexelErrors(result.sampleErrors[k]));
+  }
+  checkSameQuality(result.report.quality, pooledQuality(result.sampleErrors));
+  CHECK(std::isinf(result.report.quality.max));
+  CHECK(std::isfinite(result.report.primitives[0].quality.max));
 }
 
 TEST_CASE("convert: an original primitive without TEXCOORD_0 is invalid input") {
