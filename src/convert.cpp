@@ -195,12 +195,23 @@ void notify(const ConvertOptions& options, const char* stage, double fraction) {
   if (options.progress) options.progress(stage, std::min(1.0, std::max(0.0, fraction)));
 }
 
+// The writer's options: its weld of equal stored vertices is part of the optimization, and with
+// quantization (which always makes some vertices equal, and the triangles are ordered again
+// after that weld) the ordering is left to it.
+WriteOptions writeOptions(const ConvertOptions& options) {
+  WriteOptions w = options.write;
+  w.weldStored = w.weldStored && options.optimize;
+  w.orderStored = w.weldStored && w.quantize;
+  return w;
+}
+
 // Everything after loading: pair, transfer, split, optimize, measure. `result.original` and
-// `result.remesh` are loaded; the load time is already in the report.
-Status convertLoaded(const ConvertOptions& options, ConvertResult& result, Clock::time_point start);
+// `result.remesh` are loaded; the load time is already in the report. `writing`: the caller
+// writes the result with writeOptions(options) next.
+Status convertLoaded(const ConvertOptions& options, bool writing, ConvertResult& result, Clock::time_point start);
 
 Status loadAndConvert(const std::string& originalPath, const std::string& remeshPath,
-                      const ConvertOptions& options, ConvertResult& result) {
+                      const ConvertOptions& options, bool writing, ConvertResult& result) {
   const auto start = Clock::now();
   result = ConvertResult{};
   ConvertReport& report = result.report;
@@ -217,10 +228,10 @@ Status loadAndConvert(const std::string& originalPath, const std::string& remesh
     return s;
   }
   report.times.load = secondsSince(stage);
-  return convertLoaded(options, result, start);
+  return convertLoaded(options, writing, result, start);
 }
 
-Status convertLoaded(const ConvertOptions& options, ConvertResult& result, Clock::time_point start) {
+Status convertLoaded(const ConvertOptions& options, bool writing, ConvertResult& result, Clock::time_point start) {
   ConvertReport& report = result.report;
   LoadedScene& original = result.original;
   LoadedScene& remesh = result.remesh;
@@ -362,8 +373,15 @@ Status convertLoaded(const ConvertOptions& options, ConvertResult& result, Clock
   stage = Clock::now();
   for (OutputPrimitive& p : result.primitives)
     if (options.computeNormals || p.normals.size() != p.positions.size()) detail::computeSmoothNormals(p);
-  if (options.optimize)
-    for (OutputPrimitive& p : result.primitives) detail::optimizePrimitive(p, options.write.overdrawThreshold);
+  if (options.optimize) {
+    // Ordered here unless the writer orders them after its weld of the stored values (a second
+    // vertex-cache, overdraw and fetch pass over the same triangles was a tenth of the job).
+    const bool writerOrders = writing && writeOptions(options).orderStored;
+    for (OutputPrimitive& p : result.primitives) {
+      if (writerOrders) detail::weldPrimitive(p);
+      else detail::optimizePrimitive(p, options.write.overdrawThreshold);
+    }
+  }
   if (options.write.quantize)
     for (const OutputPrimitive& p : result.primitives)
       if (std::string w = detail::uvRangeWarning(p); !w.empty()) report.warnings.push_back(remesh.path + ": " + w);
@@ -429,16 +447,9 @@ Status convertLoaded(const ConvertOptions& options, ConvertResult& result, Clock
 
 Status convertScenes(const std::string& originalPath, const std::string& remeshPath,
                      const ConvertOptions& options, ConvertResult& result) {
-  Status s = loadAndConvert(originalPath, remeshPath, options, result);
+  Status s = loadAndConvert(originalPath, remeshPath, options, false, result);
   if (s) notify(options, "done", 1.0);
   return s;
-}
-
-// The writer's options: its weld of equal stored vertices is part of the optimization.
-static WriteOptions writeOptions(const ConvertOptions& options) {
-  WriteOptions w = options.write;
-  w.weldStored = w.weldStored && options.optimize;
-  return w;
 }
 
 // The report's output counts become what the file holds (the writer's stored weld merges
@@ -459,7 +470,7 @@ static void reportWritten(const WrittenGeometry& written, ConvertReport& report)
 Status convertFiles(const std::string& originalPath, const std::string& remeshPath,
                     const std::string& outputPath, const ConvertOptions& options, ConvertResult& result) {
   const auto start = Clock::now();
-  Status s = loadAndConvert(originalPath, remeshPath, options, result);
+  Status s = loadAndConvert(originalPath, remeshPath, options, true, result);
   if (!s) return s;
   // 6. Write.
   const auto stage = Clock::now();
@@ -497,7 +508,7 @@ Status convertBuffers(const unsigned char* scene, size_t sceneSize, const unsign
   }
   if (s) {
     result.report.times.load = secondsSince(stage);
-    s = convertLoaded(options, result, start);
+    s = convertLoaded(options, true, result, start);
   }
   if (s) {
     // 6. Write, into memory.

@@ -210,7 +210,8 @@ static StoredAttribute storedAttribute(const char* name, const std::vector<T>& v
 // anything merged, the draw order is optimized again on the merged vertices (the vertex cache
 // sees the shared vertices only now; `local` gives the overdraw order its positions).
 static void weldStoredVertices(std::vector<StoredAttribute>& attributes, const std::vector<glm::dvec3>& local,
-                               std::vector<uint32_t>& indices, size_t& vertexCount, double overdrawThreshold) {
+                               std::vector<uint32_t>& indices, size_t& vertexCount, double overdrawThreshold,
+                               bool orderAlways) {
   if (attributes.empty() || indices.empty() || vertexCount == 0) return;
   std::vector<glm::vec3> positions;
   auto remapAll = [&](const std::vector<unsigned int>& remap, size_t count) {
@@ -233,7 +234,9 @@ static void weldStoredVertices(std::vector<StoredAttribute>& attributes, const s
   std::vector<unsigned int> remap(vertexCount);
   const size_t unique = meshopt_generateVertexRemapMulti(remap.data(), indices.data(), indices.size(), vertexCount,
                                                          streams.data(), streams.size());
-  if (unique == vertexCount) return;  // nothing merged (the optimizer already dropped unused vertices)
+  // Nothing merged (the optimizer already dropped unused vertices): its order stands, unless the
+  // caller left the ordering to this.
+  if (unique == vertexCount && !orderAlways) return;
   positions.assign(local.begin(), local.end());
   std::vector<uint32_t> welded(indices.size());
   meshopt_remapIndexBuffer(welded.data(), indices.data(), indices.size(), remap.data());
@@ -441,7 +444,8 @@ static bool appendPrimitive(const OutputPrimitive& p, size_t index, GeometrySink
     for (size_t t = 0; t + 2 < indices.size(); t += 3) std::swap(indices[t + 1], indices[t + 2]);
 
   // 2. Vertices that are the same in the file become one.
-  if (options.weldStored) weldStoredVertices(attributes, local, indices, vertexCount, options.overdrawThreshold);
+  if (options.weldStored)
+    weldStoredVertices(attributes, local, indices, vertexCount, options.overdrawThreshold, options.orderStored);
 
   // 3. The accessors, in the order POSITION, NORMAL, TEXCOORD_0, TEXCOORD_1..., COLOR_0, indices.
   for (StoredAttribute& a : attributes) {

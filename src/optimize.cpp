@@ -69,14 +69,21 @@ void computeSmoothNormals(OutputPrimitive& p) {
   }
 }
 
-void optimizePrimitive(OutputPrimitive& p, double overdrawThreshold) {
+namespace {
+// Whether the primitive is one the optimization may touch (the writer reports anything else).
+bool optimizable(const OutputPrimitive& p) {
   const size_t vertexCount = p.positions.size();
-  if (p.indices.empty() || vertexCount == 0 || p.indices.size() % 3 != 0) return;
+  if (p.indices.empty() || vertexCount == 0 || p.indices.size() % 3 != 0) return false;
   for (uint32_t i : p.indices)
-    if (i >= vertexCount) return;  // not ours to fix; the writer reports it
-  const bool normals = p.normals.size() == vertexCount, uvs = p.uvs.size() == vertexCount;
+    if (i >= vertexCount) return false;
+  return true;
+}
+}  // namespace
 
-  // 1. Weld vertices whose every attribute is equal.
+void weldPrimitive(OutputPrimitive& p) {
+  if (!optimizable(p)) return;
+  const size_t vertexCount = p.positions.size();
+  const bool normals = p.normals.size() == vertexCount, uvs = p.uvs.size() == vertexCount;
   std::vector<meshopt_Stream> streams = {{p.positions.data(), sizeof(glm::vec3), sizeof(glm::vec3)}};
   if (normals) streams.push_back({p.normals.data(), sizeof(glm::vec3), sizeof(glm::vec3)});
   if (uvs) streams.push_back({p.uvs.data(), sizeof(glm::vec2), sizeof(glm::vec2)});
@@ -87,6 +94,13 @@ void optimizePrimitive(OutputPrimitive& p, double overdrawThreshold) {
   const size_t welded = meshopt_generateVertexRemapMulti(remap.data(), p.indices.data(), p.indices.size(), vertexCount,
                                                          streams.data(), streams.size());
   remapAll(p, vertexCount, welded, remap);
+}
+
+void optimizePrimitive(OutputPrimitive& p, double overdrawThreshold) {
+  if (!optimizable(p)) return;
+  // 1. Weld vertices whose every attribute is equal.
+  weldPrimitive(p);
+  std::vector<unsigned int> remap;
 
   // 2. Triangle order for the post-transform cache, then for overdraw, 3. vertex order of first use.
   const size_t count = p.positions.size();

@@ -21,6 +21,8 @@ void computeSmoothNormals(OutputPrimitive& p);
 // and their attributes are unchanged, only their order and vertex sharing.
 // `overdrawThreshold` 0 skips the overdraw pass.
 void optimizePrimitive(OutputPrimitive& primitive, double overdrawThreshold = 1.05);
+// Its weld alone (when the writer orders the triangles: WriteOptions::orderStored).
+void weldPrimitive(OutputPrimitive& primitive);
 
 // The ordering part of optimizePrimitive on any vertex data: meshopt_optimizeVertexCache, then
 // meshopt_optimizeOverdraw (threshold 1.05) on `positions` (3 floats at `stride` bytes), then the

@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -21,6 +22,7 @@
 #include <unistd.h>
 
 #include "document.h"
+#include "optimize.h"
 #include "uvpreserve/gltf.h"
 
 #include "test_util.h"
@@ -849,4 +851,65 @@ TEST_CASE("write: quantized and compressed outputs load back with the same world
       }
     }
   }
+}
+
+TEST_CASE("write: orderStored orders the triangles on the stored vertices even where quantization merged none") {
+  const uvp::LoadedScene original = makeOriginal();
+  const uvp::LoadedScene remesh = makeRemesh();
+  // A 40 x 40 grid, its triangles scrambled: far apart on the position grid and with distinct
+  // UVs, so no two vertices quantize to the same.
+  const uint32_t n = 40;
+  std::vector<glm::vec3> positions;
+  std::vector<glm::vec2> uvs;
+  for (uint32_t j = 0; j <= n; ++j)
+    for (uint32_t i = 0; i <= n; ++i) {
+      positions.push_back(glm::vec3(float(i), float(j), 0.0f));
+      uvs.push_back(glm::vec2(float(i) / n, float(j) / n));
+    }
+  std::vector<std::array<uint32_t, 3>> triangles;
+  for (uint32_t j = 0; j < n; ++j)
+    for (uint32_t i = 0; i < n; ++i) {
+      const uint32_t a = j * (n + 1) + i, b = a + 1, c = a + n + 1, d = c + 1;
+      triangles.push_back({a, b, d});
+      triangles.push_back({a, d, c});
+    }
+  uint64_t state = 42;
+  for (size_t k = triangles.size() - 1; k > 0; --k) {  // Fisher-Yates with a fixed generator
+    state = state * 6364136223846793005ull + 1442695040888963407ull;
+    std::swap(triangles[k], triangles[size_t(state >> 33) % (k + 1)]);
+  }
+  std::vector<uint32_t> indices;
+  for (const auto& t : triangles) indices.insert(indices.end(), t.begin(), t.end());
+  const uvp::OutputPrimitive p = makeOutput(2, 0, 0, kInstance, positions, {}, uvs, indices, -1);
+  const double scrambled = uvp::detail::analyzeEfficiency(p.positions, p.indices).acmr;
+  auto areaOf = [](const std::vector<glm::vec3>& v, const std::vector<uint32_t>& i) {
+    double area = 0;
+    for (size_t t = 0; t + 2 < i.size(); t += 3) {
+      const glm::dvec3 a(v[i[t]]), b(v[i[t + 1]]), c(v[i[t + 2]]);
+      area += 0.5 * glm::length(glm::cross(b - a, c - a));
+    }
+    return area;
+  };
+  auto written = [&](bool orderStored, size_t& vertexCount) {
+    uvp::WriteOptions options = testOptions();
+    options.quantize = true;
+    options.orderStored = orderStored;
+    Bytes glb;
+    REQUIRE(uvp::writeSceneGlbToMemory(original, remesh, {p}, options, glb).ok());
+    uvp::LoadedScene back;
+    REQUIRE(uvp::loadSceneFromMemory(glb.data(), glb.size(), "", "out.glb", {}, back).ok());
+    REQUIRE(back.primitives.size() == 1);
+    const uvp::MeshPrimitive& m = back.primitives[0];
+    vertexCount = m.positions.size();
+    CHECK(m.indices.size() == indices.size());
+    CHECK(areaOf(m.positions, m.indices) == doctest::Approx(areaOf(p.positions, p.indices)).epsilon(1e-3));
+    return uvp::detail::analyzeEfficiency(m.positions, m.indices).acmr;
+  };
+  size_t kept = 0, ordered = 0;
+  const double keptAcmr = written(false, kept), orderedAcmr = written(true, ordered);
+  CHECK(kept == positions.size());  // nothing merged
+  CHECK(ordered == positions.size());
+  CHECK(keptAcmr == doctest::Approx(scrambled));  // the given order stands
+  CHECK(orderedAcmr < 0.5 * scrambled);           // cache order
+  MESSAGE("ACMR scrambled " << scrambled << ", written with orderStored " << orderedAcmr);
 }

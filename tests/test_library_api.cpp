@@ -2,15 +2,19 @@
 #include <doctest/doctest.h>
 #include <stb/stb_image.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <set>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "uvpreserve/convert.h"
 #include "uvpreserve/preview.h"
+#include "optimize.h"
 
 namespace fs = std::filesystem;
 
@@ -184,4 +188,54 @@ TEST_CASE("preview: the bundled sample's preview is committed and small") {
   REQUIRE(stbi_info_from_memory(bytes.data(), int(bytes.size()), &w, &h, &comp));
   CHECK(w == 1024);
   CHECK(h == 1024);
+}
+
+TEST_CASE("library: with quantization convertFiles orders the triangles once, in the writer: the file the two-pass order gives") {
+  // convertScenes orders the result in memory; writing it with quantization orders it again after
+  // the stored weld (the old two passes). convertFiles only welds, and the writer orders once.
+  uvp::ConvertOptions options;
+  options.write.quantize = true;
+  options.measureQuality = false;
+  uvp::ConvertResult inMemory;
+  REQUIRE(uvp::convertScenes(kScene.string(), kRemesh.string(), options, inMemory).ok());
+  uvp::WriteOptions twice = options.write;
+  REQUIRE_FALSE(twice.orderStored);
+  std::vector<unsigned char> twoPass;
+  REQUIRE(uvp::writeSceneGlbToMemory(inMemory.original, inMemory.remesh, inMemory.primitives, twice, twoPass).ok());
+  const fs::path dir = freshDir("library-order-once");
+  uvp::ConvertResult written;
+  REQUIRE(uvp::convertFiles(kScene.string(), kRemesh.string(), (dir / "out.glb").string(), options, written).ok());
+  const std::vector<unsigned char> onePass = readBytes(dir / "out.glb");
+  // The in-memory primitives of convertFiles are welded, not ordered: the same vertices.
+  REQUIRE(written.primitives.size() == inMemory.primitives.size());
+  CHECK(written.primitives[0].positions.size() == inMemory.primitives[0].positions.size());
+  uvp::LoadedScene a, b;
+  REQUIRE(uvp::loadSceneFromMemory(twoPass.data(), twoPass.size(), "", "two.glb", {}, a).ok());
+  REQUIRE(uvp::loadSceneFromMemory(onePass.data(), onePass.size(), "", "one.glb", {}, b).ok());
+  REQUIRE(a.primitives.size() == 1);
+  REQUIRE(b.primitives.size() == 1);
+  const uvp::MeshPrimitive &pa = a.primitives[0], &pb = b.primitives[0];
+  // The same triangles (each as its three stored corners, rotated to a fixed first corner).
+  using Corner = std::tuple<float, float, float, float, float>;
+  auto drawn = [](const uvp::MeshPrimitive& m) {
+    std::multiset<std::vector<Corner>> out;
+    for (size_t t = 0; t + 2 < m.indices.size(); t += 3) {
+      std::vector<Corner> tri;
+      for (int k = 0; k < 3; ++k) {
+        const uint32_t v = m.indices[t + size_t(k)];
+        tri.emplace_back(m.positions[v].x, m.positions[v].y, m.positions[v].z, m.uvs[v].x, m.uvs[v].y);
+      }
+      std::rotate(tri.begin(), std::min_element(tri.begin(), tri.end()), tri.end());
+      out.insert(tri);
+    }
+    return out;
+  };
+  CHECK(pa.positions.size() == pb.positions.size());
+  CHECK(drawn(pa) == drawn(pb));
+  // In cache order, as good as the two passes made it.
+  const double twoAcmr = uvp::detail::analyzeEfficiency(pa.positions, pa.indices).acmr;
+  const double oneAcmr = uvp::detail::analyzeEfficiency(pb.positions, pb.indices).acmr;
+  MESSAGE("ACMR two passes " << twoAcmr << ", one " << oneAcmr);
+  CHECK(oneAcmr <= twoAcmr * 1.02);
+  CHECK(oneAcmr < 1.0);
 }

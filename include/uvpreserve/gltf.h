@@ -79,6 +79,11 @@ struct WriteOptions {
   // triangles that collapse with them are dropped; the ConvertOptions::optimize switch (the CLI's
   // --no-optimize) turns this off with the rest of the optimization.
   bool weldStored = true;
+  // With weldStored: order every primitive's triangles and vertices (meshoptimizer's vertex
+  // cache, overdraw and fetch order) on the stored vertices, even where nothing merged. For a
+  // caller that welded but did not order them (convertFiles and convertBuffers with quantize:
+  // quantization always merges some, and the order made before it would be made again).
+  bool orderStored = false;
   // meshoptimizer's overdraw ordering after the vertex-cache order: the cache efficiency may
   // degrade by at most this factor (meshopt_optimizeOverdraw's threshold); 0 turns it off. Used by
   // the optimization (ConvertOptions::optimize) and by the writer's re-order after weldStored.
