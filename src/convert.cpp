@@ -202,6 +202,7 @@ WriteOptions writeOptions(const ConvertOptions& options) {
   WriteOptions w = options.write;
   w.weldStored = w.weldStored && options.optimize;
   w.orderStored = w.weldStored && w.quantize;
+  w.threads = options.transfer.threads;
   return w;
 }
 

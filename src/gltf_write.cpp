@@ -37,6 +37,7 @@
 #include "optimize.h"
 #include "pack.h"
 #include "release.h"
+#include "transfer_internal.h"
 #include "uvpreserve/gltf.h"
 
 namespace uvp {
@@ -350,8 +351,9 @@ static bool appendPrimitive(const OutputPrimitive& p, size_t index, GeometrySink
     attributes.push_back(std::move(a));
   } else if (!p.normals.empty() && options.quantize) {  // normalized i8 x 4 or i16 x 4 (padded)
     std::vector<int16_t> q(vertexCount * 4, 0);
-    for (size_t v = 0; v < vertexCount; ++v)
+    detail::parallelFor(vertexCount, options.threads, [&](size_t v) {
       detail::quantizeNormal(normalToLocal * glm::dvec3(p.normals[v]), options.normalBits, &q[4 * v]);
+    }, 1024);
     if (options.normalBits <= 8) {
       std::vector<int8_t> small(q.begin(), q.end());
       attributes.push_back(storedAttribute("NORMAL", small, 3, 4, TINYGLTF_COMPONENT_TYPE_BYTE, TINYGLTF_TYPE_VEC3, true));

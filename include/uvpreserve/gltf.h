@@ -88,6 +88,9 @@ struct WriteOptions {
   // degrade by at most this factor (meshopt_optimizeOverdraw's threshold); 0 turns it off. Used by
   // the optimization (ConvertOptions::optimize) and by the writer's re-order after weldStored.
   double overdrawThreshold = 1.05;
+  // Threads for the per-vertex work (the normals' quantization: a search of the nearest
+  // lattice directions); 0: all hardware threads. The file is the same for any count.
+  int threads = 1;
 };
 
 // What the writer stored: vertices and triangles summed over the output primitives (after
