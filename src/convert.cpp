@@ -265,6 +265,23 @@ Status convertLoaded(const ConvertOptions& options, bool writing, ConvertResult&
       if (o.uvs.empty() || o.uvs.size() != o.positions.size())
         return Status::error(ErrorKind::InvalidInput, original.path + ": " + o.label() + " has no TEXCOORD_0");
     }
+  // An index is kept only while a later stage will use it: the transfer of each pairing with
+  // that original alone, and the quality meter when that original is the only one it measures
+  // against (the primitives with TEXCOORD_0). A scene of many primitives would otherwise hold
+  // all their indices through the transfers.
+  std::vector<size_t> transfersLeft(original.primitives.size(), 0);
+  for (const Pairing& p : pairings)
+    if (p.originals.size() == 1) ++transfersLeft[p.originals[0]];
+  size_t meterOriginal = SIZE_MAX, measured = 0;
+  for (size_t i = 0; i < original.primitives.size(); ++i) {
+    const MeshPrimitive& o = original.primitives[i];
+    if (o.uvs.size() == o.positions.size()) ++measured, meterOriginal = i;
+  }
+  if (measured != 1 || !options.measureQuality) meterOriginal = SIZE_MAX;
+  auto releaseUnused = [&](size_t i) {
+    if (transfersLeft[i] == 0 && i != meterOriginal) originalIndices[i].reset();
+  };
+  for (size_t i = 0; i < originalIndices.size(); ++i) releaseUnused(i);
 
   // 3. Transfer, one remeshed primitive after the other (the transfer itself is parallel).
   stage = Clock::now();
@@ -353,6 +370,10 @@ Status convertLoaded(const ConvertOptions& options, bool writing, ConvertResult&
     }
     pr.outputPrimitives = result.primitives.size() - before;
     report.primitives.push_back(std::move(pr));
+    if (pairing.originals.size() == 1) {
+      --transfersLeft[pairing.originals[0]];
+      releaseUnused(pairing.originals[0]);
+    }
   }
   report.times.transfer = secondsSince(stage);
   // Some remesh primitives far from the original are written without UVs (warned above); when
