@@ -333,6 +333,41 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
       }
     }, 1);
   }
+  // Narrows [tl, th] (tl on fl's side, th across the seam on fh) to a bracket of half the
+  // bisection's tolerance around a plane through the edge fl and fh share, when one of the
+  // candidate planes brackets the switch (checked by two searches, with the bisection's rules:
+  // an unmatched point counts as fl's side), and returns true; else leaves them as they are.
+  auto bracketCrossing = [&](const glm::dvec3& a, const glm::dvec3& b, double& tl, uint32_t& fl, double& th,
+                             uint32_t& fh, const auto& faceAt) {
+    if (fl == UINT32_MAX || fh == UINT32_MAX || fl == fh) return false;
+    int shared[2], ns = 0;
+    for (int i = 0; i < 3 && ns < 2; ++i)
+      for (int j = 0; j < 3; ++j)
+        if (idx.corner(fl, i) == idx.corner(fh, j)) { shared[ns++] = i; break; }
+    if (ns != 2) return false;
+    const double len = glm::length(b - a);
+    if (!(len > 0)) return false;
+    const double half = 0.25e-7 * meanEdge / len;  // the bracket is half the tolerance wide
+    const glm::dvec3 p0 = idx.corner(fl, shared[0]), d = idx.corner(fl, shared[1]) - p0;
+    const glm::dvec3 &nf = ctx.matcher.faceNormal(fl), &ng = ctx.matcher.faceNormal(fh);
+    const glm::dvec3 directions[3] = {nf + ng, nf, ng};
+    for (const glm::dvec3& v : directions) {
+      const glm::dvec3 m = glm::cross(d, v);
+      const double den = glm::dot(b - a, m);
+      if (glm::dot(m, m) == 0 || den == 0) continue;
+      const double tc = glm::dot(p0 - a, m) / den;
+      const double lo = tc - half, hi = tc + half;
+      if (!(lo > tl && hi < th)) continue;
+      const uint32_t fLo = faceAt(lo);
+      if (fLo != UINT32_MAX && !continuous(fl, fLo, a + (b - a) * lo)) continue;
+      const uint32_t left = fLo != UINT32_MAX ? fLo : fl;
+      const uint32_t fHi = faceAt(hi);
+      if (fHi == UINT32_MAX || continuous(left, fHi, a + (b - a) * hi)) continue;
+      tl = lo, fl = left, th = hi, fh = fHi;
+      return true;
+    }
+    return false;
+  };
   auto sampleEdge = [&](size_t e, std::vector<Crossing>& list) {
     const uint32_t lo = edges.lo[e], hi = edges.hi[e];
     const Match &ma = ctx.vertexMatches[lo], &mb = ctx.vertexMatches[hi];
@@ -365,7 +400,17 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
       while (!continuous(fl, fEnd, at(tEnd)) && list.size() < 32) {
         double th = tEnd;
         uint32_t fh = fEnd;
+        // Where the faces on either side share an edge, the switch from one's cell to the other's
+        // lies where the segment meets a plane through that edge (the bisector of the two faces,
+        // or a side of the edge's own cell, where the lower-numbered face wins the tie): tried,
+        // two searches each, whenever the bisection reaches a new pair of faces, instead of the
+        // bisection's twenty-odd searches down to the tolerance.
+        std::pair<uint32_t, uint32_t> tried(UINT32_MAX, UINT32_MAX);
         for (int it = 0; it < 40 && (th - tl) * glm::length(b - a) > 1e-7 * meanEdge; ++it) {
+          if (std::make_pair(fl, fh) != tried) {
+            tried = {fl, fh};
+            if (bracketCrossing(a, b, tl, fl, th, fh, faceAt)) break;
+          }
           double mid = 0.5 * (tl + th);
           uint32_t fm = faceAt(mid);
           if (fm == UINT32_MAX || continuous(fl, fm, at(mid))) { tl = mid; if (fm != UINT32_MAX) fl = fm; }

@@ -132,32 +132,35 @@ TEST_CASE("preview: draws the output triangles over the decoded texture coloured
   CHECK(image.trianglesDrawn == triangles);
 
   // The pixel at the UV centroid of a well-transferred triangle is green over the texture; with
-  // every error set to 100 texels it turns red.
+  // every error set to 100 texels it turns red. (Over all of them: a red ring drawn around a
+  // sliver over 1 texel may cover a few.)
   const uvp::OutputPrimitive& p = result.primitives[0];
-  size_t good = SIZE_MAX;
-  for (size_t t = 0; t < p.indices.size() / 3 && good == SIZE_MAX; ++t) {
+  std::vector<glm::vec2> centroids;
+  for (size_t t = 0; t < p.indices.size() / 3; ++t) {
     double e = 0;
     for (int k = 0; k < 4; ++k) e = std::max(e, result.sampleErrors[0][4 * t + size_t(k)]);
     glm::vec2 a = p.uvs[p.indices[3 * t]], b = p.uvs[p.indices[3 * t + 1]], c = p.uvs[p.indices[3 * t + 2]];
     const double area = std::abs((b.x - a.x) * (c.y - a.y) - (b.y - a.y) * (c.x - a.x)) * 512 * 512 / 2;
-    if (e < 0.05 && area > 12) good = t;
+    if (e < 0.05 && area > 12) centroids.push_back((a + b + c) / 3.0f);
   }
-  REQUIRE(good != SIZE_MAX);
-  const glm::vec2 centroid =
-      (p.uvs[p.indices[3 * good]] + p.uvs[p.indices[3 * good + 1]] + p.uvs[p.indices[3 * good + 2]]) / 3.0f;
-  auto pixel = [&](const uvp::PreviewImage& im) {
-    const int x = int(centroid.x * float(im.width)), y = int(centroid.y * float(im.height));
-    return &im.rgba[(size_t(y) * size_t(im.width) + size_t(x)) * 4];
+  REQUIRE(centroids.size() > 100);
+  auto share = [&](const uvp::PreviewImage& im, bool green) {
+    size_t n = 0;
+    for (const glm::vec2& c : centroids) {
+      const int x = int(c.x * float(im.width)), y = int(c.y * float(im.height));
+      const unsigned char* px = &im.rgba[(size_t(y) * size_t(im.width) + size_t(x)) * 4];
+      n += green ? int(px[1]) > int(px[0]) + 20 : int(px[0]) > int(px[1]) + 20;
+    }
+    return double(n) / double(centroids.size());
   };
-  const unsigned char* g = pixel(image);
-  CHECK(int(g[1]) > int(g[0]) + 20);
+  CHECK(share(image, true) > 0.95);
+  CHECK(share(image, false) < 0.05);
 
   std::vector<std::vector<double>> bad = result.sampleErrors;
   for (auto& v : bad) std::fill(v.begin(), v.end(), 100.0);
   uvp::PreviewImage red;
   REQUIRE(uvp::renderPreview(result.original, result.primitives, bad, po, red).ok());
-  const unsigned char* r = pixel(red);
-  CHECK(int(r[0]) > int(r[1]) + 20);
+  CHECK(share(red, false) > 0.95);
 
   unsigned char rgb[3];
   uvp::previewErrorColour(0.0, 1.0, rgb);
