@@ -115,7 +115,10 @@ Status convertFiles(const std::string& originalPath, const std::string& remeshPa
                     const std::string& outputPath, const ConvertOptions& options, ConvertReport& report);
 
 // Same as above, and keeps the whole in-memory result (geometry, per-sample errors, report) in
-// `result`, e.g. to draw a preview (preview.h) of what was written.
+// `result`, e.g. to draw a preview (preview.h) of what was written. With options.write.quantize
+// its primitives are welded but keep the transfer's triangle order: the writer orders the
+// triangles once, after merging the vertices quantization makes equal (WriteOptions::orderStored),
+// so the file holds the same triangles in another order.
 Status convertFiles(const std::string& originalPath, const std::string& remeshPath,
                     const std::string& outputPath, const ConvertOptions& options, ConvertResult& result);
 
