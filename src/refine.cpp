@@ -11,7 +11,6 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
-#include <unordered_map>
 
 #include "uvpreserve/closest_point.h"
 #include "transfer_internal.h"
@@ -82,6 +81,55 @@ class FirstVertexAtPosition {
         while (slots_[i] != kEmpty) i = (i + 1) & mask_;
         slots_[i] = id;
       }
+  }
+};
+
+// The points refined triangles put on edges, by edge: one flat array and an open-addressing
+// table from an edge's key to its run. The rebuild's two passes look up every triangle's three
+// edges, most of them without points (a hash map of vectors cost a node and a vector per edge).
+class EdgePointTable {
+ public:
+  // `points`: (edge key, parameter) pairs in any order. Per edge, in ascending order, a parameter
+  // within 1e-7 of the last one kept is merged into it.
+  explicit EdgePointTable(std::vector<std::pair<uint64_t, double>> points) {
+    std::sort(points.begin(), points.end());
+    size_t edges = 0;
+    for (size_t i = 0; i < points.size(); ++i) edges += i == 0 || points[i].first != points[i - 1].first;
+    size_t size = 16;
+    while (size < 2 * edges + 16) size *= 2;
+    slots_.assign(size, Slot{kEmpty, 0, 0});
+    mask_ = size - 1;
+    values_.reserve(points.size());
+    for (size_t i = 0; i < points.size();) {
+      const uint64_t key = points[i].first;
+      const size_t begin = values_.size();
+      for (; i < points.size() && points[i].first == key; ++i)
+        if (values_.size() == begin || points[i].second - values_.back() > 1e-7) values_.push_back(points[i].second);
+      size_t slot = slotOf(key);
+      while (slots_[slot].key != kEmpty) slot = (slot + 1) & mask_;
+      slots_[slot] = {key, begin, values_.size()};
+    }
+  }
+  // Edge `key`'s parameters, ascending, as [first, last); first == last when it has none.
+  std::pair<const double*, const double*> find(uint64_t key) const {
+    for (size_t slot = slotOf(key);; slot = (slot + 1) & mask_) {
+      const Slot& s = slots_[slot];
+      if (s.key == key) return {values_.data() + s.begin, values_.data() + s.end};
+      if (s.key == kEmpty) return {nullptr, nullptr};
+    }
+  }
+  bool has(uint64_t key) const { return find(key).first != nullptr; }
+
+ private:
+  // No edge has this key: its two welded ids would both be 2^32 - 1 (ids stay below 2^30).
+  static constexpr uint64_t kEmpty = UINT64_MAX;
+  struct Slot { uint64_t key; size_t begin, end; };
+  std::vector<Slot> slots_;
+  std::vector<double> values_;
+  size_t mask_ = 0;
+  size_t slotOf(uint64_t key) const {
+    uint64_t h = (key ^ (key >> 31)) * 0xbf58476d1ce4e5b9ull;
+    return size_t(h ^ (h >> 29)) & mask_;
   }
 };
 
@@ -398,11 +446,11 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
   // 3. Edge points, shared by both triangles on an edge (edges keyed by welded positions).
   size_t weldCount = 0;
   const std::vector<uint32_t> weld = weldPositions(out.positions, weldCount);
-  std::unordered_map<uint64_t, std::vector<double>> edgePoints;  // s along lo -> hi (welded ids)
   auto edgeKey = [&](uint32_t a, uint32_t b) {
     uint32_t wa = weld[a], wb = weld[b];
     return (uint64_t(std::min(wa, wb)) << 32) | std::max(wa, wb);
   };
+  std::vector<std::pair<uint64_t, double>> pointsOnEdges;  // (edge, s along lo -> hi, welded ids)
   for (size_t i = 0; i < refined.size(); ++i) {
     const size_t t = refined[i];
     for (const Piece& piece : pieces[i])
@@ -410,16 +458,10 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
         if (p.edge < 0 || p.s <= 1e-9 || p.s >= 1 - 1e-9) continue;
         uint32_t a = out.indices[3 * t + p.edge], b = out.indices[3 * t + (p.edge + 1) % 3];
         double s = weld[a] < weld[b] ? p.s : 1 - p.s;
-        edgePoints[edgeKey(a, b)].push_back(s);
+        pointsOnEdges.push_back({edgeKey(a, b), s});
       }
   }
-  for (auto& [key, list] : edgePoints) {
-    std::sort(list.begin(), list.end());
-    std::vector<double> merged;
-    for (double s : list)
-      if (merged.empty() || s - merged.back() > 1e-7) merged.push_back(s);
-    list.swap(merged);
-  }
+  const EdgePointTable edgePoints(std::move(pointsOnEdges));
 
   // 4. Rebuild. New vertices are deduplicated by (position, UV).
   TransferResult next;
@@ -564,9 +606,9 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
   // make(s) turns each into a vertex, called in the edge's canonical order; ordered from s0 to s1.
   auto extraFor = [&](const TriangleFrame& g, int k, double s0, double s1, const auto& make, EdgePoints& pts) {
     pts.clear();
-    auto it = edgePoints.find(edgeKey(g.v[k], g.v[(k + 1) % 3]));
-    if (it == edgePoints.end()) return;
-    for (double sc : it->second) {
+    const auto [first, last] = edgePoints.find(edgeKey(g.v[k], g.v[(k + 1) % 3]));
+    for (const double* it = first; it != last; ++it) {
+      const double sc = *it;
       double s = g.local(k, sc);  // canonical -> local
       if (s > std::min(s0, s1) + 1e-7 && s < std::max(s0, s1) - 1e-7) pts.push_back({s, make(s)});
     }
@@ -632,7 +674,7 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
     if (needs[t]) return false;
     const uint32_t* v = &out.indices[3 * t];
     for (int k = 0; k < 3; ++k)
-      if (edgePoints.find(edgeKey(v[k], v[(k + 1) % 3])) != edgePoints.end()) return false;
+      if (edgePoints.has(edgeKey(v[k], v[(k + 1) % 3]))) return false;
     return true;
   };
   // Other unrefined triangle t through the same callbacks: its corners kept, and the points
