@@ -208,8 +208,9 @@ static StoredAttribute storedAttribute(const char* name, const std::vector<T>& v
 // that differed by less than a step identical in the file, and a renderer would transform each
 // copy; merging them keeps the output exactly as it draws. Triangles that collapse to a line or a
 // point (two corners now one vertex) draw nothing and go too, unless nothing would be left. When
-// anything merged, the draw order is optimized again on the merged vertices (the vertex cache
-// sees the shared vertices only now; `local` gives the overdraw order its positions).
+// anything merged, or always with `orderAlways` (WriteOptions::orderStored), the draw order is
+// optimized on the merged vertices (the vertex cache sees the shared vertices only now; `local`
+// gives the overdraw order its positions).
 static void weldStoredVertices(std::vector<StoredAttribute>& attributes, const std::vector<glm::dvec3>& local,
                                std::vector<uint32_t>& indices, size_t& vertexCount, double overdrawThreshold,
                                bool orderAlways) {

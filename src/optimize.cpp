@@ -78,10 +78,9 @@ bool optimizable(const OutputPrimitive& p) {
     if (i >= vertexCount) return false;
   return true;
 }
-}  // namespace
 
-void weldPrimitive(OutputPrimitive& p) {
-  if (!optimizable(p)) return;
+// The weld, on a primitive that passed optimizable().
+void weldChecked(OutputPrimitive& p) {
   const size_t vertexCount = p.positions.size();
   const bool normals = p.normals.size() == vertexCount, uvs = p.uvs.size() == vertexCount;
   std::vector<meshopt_Stream> streams = {{p.positions.data(), sizeof(glm::vec3), sizeof(glm::vec3)}};
@@ -95,11 +94,16 @@ void weldPrimitive(OutputPrimitive& p) {
                                                          streams.data(), streams.size());
   remapAll(p, vertexCount, welded, remap);
 }
+}  // namespace
+
+void weldPrimitive(OutputPrimitive& p) {
+  if (optimizable(p)) weldChecked(p);
+}
 
 void optimizePrimitive(OutputPrimitive& p, double overdrawThreshold) {
   if (!optimizable(p)) return;
   // 1. Weld vertices whose every attribute is equal.
-  weldPrimitive(p);
+  weldChecked(p);
   std::vector<unsigned int> remap;
 
   // 2. Triangle order for the post-transform cache, then for overdraw, 3. vertex order of first use.

@@ -37,6 +37,12 @@ PositionKey keyOf(const glm::vec3& p) {
   return k;
 }
 
+// A table slot for a 64-bit hash: its bits spread first, since the tables use the low ones.
+size_t slotFor(uint64_t h, size_t mask) {
+  h = (h ^ (h >> 31)) * 0xbf58476d1ce4e5b9ull;
+  return size_t(h ^ (h >> 29)) & mask;
+}
+
 // Open addressing from a position to the first vertex there: 4 bytes a slot, the key read back
 // from that vertex's position. The rebuild below fills it on one thread, and a table is fresh
 // memory (its first writes are page faults, see uninitializedArray): the smaller the better.
@@ -64,11 +70,7 @@ class FirstVertexAtPosition {
   const std::vector<glm::vec3>& positions_;
   std::vector<uint32_t> slots_;
   size_t count_ = 0, mask_ = 0;
-  size_t slotOf(const PositionKey& key) const {
-    uint64_t h = PositionKeyHash()(key);
-    h = (h ^ (h >> 31)) * 0xbf58476d1ce4e5b9ull;  // spread the bits: the table uses the low ones
-    return size_t(h ^ (h >> 29)) & mask_;
-  }
+  size_t slotOf(const PositionKey& key) const { return slotFor(PositionKeyHash()(key), mask_); }
   void rehash(size_t atLeast) {
     size_t size = 16;
     while (size < atLeast) size *= 2;
@@ -127,10 +129,7 @@ class EdgePointTable {
   std::vector<Slot> slots_;
   std::vector<double> values_;
   size_t mask_ = 0;
-  size_t slotOf(uint64_t key) const {
-    uint64_t h = (key ^ (key >> 31)) * 0xbf58476d1ce4e5b9ull;
-    return size_t(h ^ (h >> 29)) & mask_;
-  }
+  size_t slotOf(uint64_t key) const { return slotFor(key, mask_); }
 };
 
 // A point of a piece: 2D coordinates in the triangle's frame; on triangle edge `edge` (0..2,

@@ -400,11 +400,8 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
       while (!continuous(fl, fEnd, at(tEnd)) && list.size() < 32) {
         double th = tEnd;
         uint32_t fh = fEnd;
-        // Where the faces on either side share an edge, the switch from one's cell to the other's
-        // lies where the segment meets a plane through that edge (the bisector of the two faces,
-        // or a side of the edge's own cell, where the lower-numbered face wins the tie): tried,
-        // two searches each, whenever the bisection reaches a new pair of faces, instead of the
-        // bisection's twenty-odd searches down to the tolerance.
+        // Each new pair of faces the bisection reaches is first tried by bracketCrossing: a couple
+        // of searches instead of the bisection's twenty-odd down to the tolerance.
         std::pair<uint32_t, uint32_t> tried(UINT32_MAX, UINT32_MAX);
         for (int it = 0; it < 40 && (th - tl) * glm::length(b - a) > 1e-7 * meanEdge; ++it) {
           if (std::make_pair(fl, fh) != tried) {
