@@ -29,6 +29,7 @@
 #include "accessor.h"
 #include "document.h"
 #include "pack.h"
+#include "release.h"
 #include "uvpreserve/gltf.h"
 
 namespace fs = std::filesystem;
@@ -1564,6 +1565,22 @@ static Status instantiate(const tinygltf::Model& m, const LocalPrimitive& local,
 // ------------------------------------------------------------------------------------------------
 // Entry points
 
+// Once every primitive is decoded into world space, the buffers' bytes are only needed for
+// images that kept no copy of their own (keepImageBytes copies every image tinygltf hands it, so
+// normally none): freeing the rest drops a second copy of both input files for the whole
+// transfer (6.5 MB of the 78 MB heap peak on the shoe last 100k -> 120k). The Buffer entries
+// (names, URIs, byte lengths) stay; nothing after loading reads accessors again.
+static void releaseDecodedBuffers(tinygltf::Model& model) {
+  std::vector<bool> needed(model.buffers.size(), false);
+  for (const tinygltf::Image& image : model.images)
+    if (image.image.empty() && image.bufferView >= 0 && size_t(image.bufferView) < model.bufferViews.size()) {
+      const int buffer = model.bufferViews[size_t(image.bufferView)].buffer;
+      if (buffer >= 0 && size_t(buffer) < needed.size()) needed[size_t(buffer)] = true;
+    }
+  for (size_t b = 0; b < model.buffers.size(); ++b)
+    if (!needed[b]) detail::release(model.buffers[b].data);
+}
+
 static Status loadImpl(const unsigned char* data, size_t size, const std::string& baseDir,
                        const std::string& name, const std::string& inputFile,
                        const LoadOptions& options, LoadedScene& out) {
@@ -1665,6 +1682,7 @@ static Status loadImpl(const unsigned char* data, size_t size, const std::string
       out.primitives.push_back(std::move(primitive));
     }
   }
+  releaseDecodedBuffers(model);
   out.document = std::move(document);
   return Status::success();
 }

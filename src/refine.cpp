@@ -8,9 +8,12 @@
 // remesh's own triangle).
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <memory>
+#include <mutex>
 
 #include "uvpreserve/closest_point.h"
 #include "transfer_internal.h"
@@ -710,8 +713,9 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
   //   a. in parallel, each triangle's requests to the vertex table, in the order it makes them:
   //      a vertex to keep, or a new one with its attributes (the costly part: face maps and
   //      closest points);
-  //   b. on one thread, in order, the requests become vertex ids (deduplicated by position and
-  //      UV, numbered in order of first request): the only step that needs the global order;
+  //   b. one block at a time, in block order, the requests become vertex ids (deduplicated by
+  //      position and UV, numbered in order of first request): the only step that needs the
+  //      global order, run beside pass a (see resolveReady);
   //   c. in parallel, each triangle again with those ids, making its triangles.
   // A triangle's calls depend on its geometry only, never on the ids, so pass c repeats the
   // calls of pass a, and the output is the one a serial rebuild makes, for any thread count.
@@ -743,6 +747,39 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
   blockStart.push_back(nt);
   std::vector<Block> blocks(blockStart.size() - 1);
   auto trianglesOf = [&](size_t b) { return std::make_pair(blockStart[b], blockStart[b + 1]); };
+  // Pass b of one block: its requests become vertex ids.
+  auto resolveBlock = [&](Block& block) {
+    for (Request& r : block.requests) {
+      if (r.ref & kUnchanged) {
+        const uint32_t* v = &out.indices[3 * size_t(r.ref & ~kUnchanged)];
+        for (int k = 0; k < 3; ++k) keepVertex(v[k], r.mergeUV);
+      } else {
+        r.ref = (r.ref & kKept) ? keepVertex(r.ref & ~kKept, r.mergeUV) : addVertex(block.created[r.ref], UINT32_MAX, r.mergeUV);
+      }
+    }
+    release(block.created);  // copied into the output: freed at once
+  };
+  // Pass b runs while pass a goes on: whichever thread finishes a block resolves every finished
+  // block in order from the first unresolved one, if no other thread is doing so. Blocks are
+  // resolved in block order whatever the threads, so the ids are those of a serial rebuild; the
+  // serial pass hides behind the parallel one, and only the blocks in flight hold their new
+  // vertices (all of them at once were the transfer's memory peak where refinement adds much).
+  std::unique_ptr<std::atomic<bool>[]> ready(new std::atomic<bool>[blocks.size()]);
+  for (size_t b = 0; b < blocks.size(); ++b) ready[b].store(false, std::memory_order_relaxed);
+  std::mutex resolving;
+  std::atomic<size_t> resolved{0};  // written under `resolving`
+  auto resolveReady = [&] {
+    for (;;) {
+      if (!resolving.try_lock()) return;  // the thread holding it resolves ours too, or its successor does
+      size_t b = resolved.load(std::memory_order_relaxed);
+      while (b < blocks.size() && ready[b].load(std::memory_order_acquire)) resolveBlock(blocks[b++]);
+      resolved.store(b, std::memory_order_release);
+      resolving.unlock();
+      // A block finished after the check above, while its thread found the lock taken.
+      std::atomic_thread_fence(std::memory_order_seq_cst);
+      if (b >= blocks.size() || !ready[b].load(std::memory_order_acquire)) return;
+    }
+  };
   parallelFor(blocks.size(), ctx.options.threads, [&](size_t b) {
     Block& block = blocks[b];
     EdgePoints pts;
@@ -767,18 +804,14 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
             forEachEdge(poly, [&](const Corner& a, const Corner& b) { extra(a, b, pts); });
           });
     }
+    ready[b].store(true, std::memory_order_release);
+    std::atomic_thread_fence(std::memory_order_seq_cst);
+    resolveReady();
   }, 1);
-  for (Block& block : blocks) {
-    for (Request& r : block.requests) {
-      if (r.ref & kUnchanged) {
-        const uint32_t* v = &out.indices[3 * size_t(r.ref & ~kUnchanged)];
-        for (int k = 0; k < 3; ++k) keepVertex(v[k], r.mergeUV);
-      } else {
-        r.ref = (r.ref & kKept) ? keepVertex(r.ref & ~kKept, r.mergeUV) : addVertex(block.created[r.ref], UINT32_MAX, r.mergeUV);
-      }
-    }
-    release(block.created);  // copied into the output: freed at once, so pass c's output reuses it
-  }
+  // Whatever the threads left (the last block's thread normally resolves everything); the
+  // order is the same either way.
+  for (size_t b = resolved.load(); b < blocks.size(); ++b) resolveBlock(blocks[b]);
+  ready.reset();
   parallelFor(blocks.size(), ctx.options.threads, [&](size_t b) {
     Block& block = blocks[b];
     size_t used = 0;
@@ -806,6 +839,16 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
     }
     release(block.requests);
   }, 1);
+  // The old output is read no more: freed before the new triangles are gathered, which would
+  // otherwise be the transfer's peak (both outputs at once: 9 MB more on the shoe last
+  // 100k -> 120k). Its vertex count is all that is left to report.
+  const size_t oldVertexCount = out.positions.size();
+  {
+    TransferResult done;
+    done.stats = out.stats;
+    out = std::move(done);
+  }
+  release(triangleRegion);
   size_t outputTriangles = 0;
   for (const Block& block : blocks) outputTriangles += block.output.group.size();
   next.indices.reserve(3 * outputTriangles);
@@ -821,7 +864,7 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
     nextRegion.insert(nextRegion.end(), o.region.begin(), o.region.end());
     block.output = {};
   }
-  next.stats.verticesAddedBySeams += next.positions.size() - out.positions.size();
+  next.stats.verticesAddedBySeams += next.positions.size() - oldVertexCount;
   next.stats.trianglesAddedBySeams += next.indices.size() / 3 - nt;
   out = std::move(next);
   triangleRegion.swap(nextRegion);

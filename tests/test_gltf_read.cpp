@@ -550,6 +550,9 @@ TEST_CASE("gltf read: a triangle from .gltf text and from GLB bytes") {
     REQUIRE(scene.document);
     CHECK(scene.document->model.meshes.size() == 1);
     CHECK(scene.document->path.empty());
+    // The geometry is decoded: the buffers' bytes (a second copy of the file) are freed.
+    REQUIRE(scene.document->model.buffers.size() == 1);
+    CHECK(scene.document->model.buffers[0].data.empty());
   }
 }
 
@@ -968,6 +971,8 @@ TEST_CASE("gltf read: materials: texture size, wrap modes, KHR_texture_transform
   CHECK(images[0].mimeType == "image/png");
   CHECK(images[1].image == ktx2Header(256, 128));
   CHECK(images[1].mimeType == "image/ktx2");  // guessed from the magic bytes
+  // Their bytes were copied out of the buffer, which is then freed with the geometry's.
+  for (const auto& buffer : scene.document->model.buffers) CHECK(buffer.data.empty());
 }
 
 TEST_CASE("gltf read: image data URIs of any media type pass through") {
