@@ -32,8 +32,11 @@ struct ComponentSystem {
 };
 
 // Jacobi-preconditioned conjugate gradient for the u and the v right-hand side at once (one
-// pass over the matrix serves both); each stops on its own (squared residual below 1e-24 of its
-// right-hand side's, or a breakdown). Serial: the components are independent and are solved
+// pass over the matrix serves both); each stops on its own (squared residual below 1e-18 of its
+// right-hand side's, or a breakdown). A residual of 1e-9 of the right-hand side leaves the UVs
+// within float rounding of the exact solution (the output's UVs are floats): on the shared
+// cases the tighter 1e-24 moved no UV by more than 5e-4 texel at 4096 (a float step or two),
+// for 5% more instructions in the whole transfer (mrfixit_vox10000). Serial: the components are independent and are solved
 // side by side, each on one thread, so the result does not depend on the thread count. (One
 // solve over all rows split between threads, with barriers, scaled 1.0-1.2x on two cores here:
 // it shares every vector between the threads each iteration.)
@@ -63,7 +66,7 @@ void solveComponent(ComponentSystem& A) {
       rz += ri * zi;
       rr += ri * ri;
     }
-    tolerance[c] = 1e-24 * (bb == 0 ? 1.0 : bb);
+    tolerance[c] = 1e-18 * (bb == 0 ? 1.0 : bb);
     rzOld[c] = rz;
     rrNow[c] = rr;
     running[c] = true;
@@ -267,7 +270,7 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
   // through its reweightings. Its rows read the UVs of its own vertices and of exact vertices
   // (constants) only, so the components do not see each other's updates: the same numbers as
   // reweighting every component in step.
-  std::vector<uint32_t> slotOfTriangle(nt, UINT32_MAX);  // within its component (fitComponent)
+  std::vector<char> listed(nt, 0);  // a triangle is in its component's list (fitComponent)
   auto fitComponent = [&](size_t first, size_t last) {
     const size_t m = last - first;
     ComponentSystem A;
@@ -276,16 +279,16 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
     // Row i's columns, ascending: i and every unknown it shares a triangle with.
     std::vector<uint32_t> cols;
     // The component's triangles (every triangle with an unknown corner belongs to exactly one
-    // component), numbered in order of first incidence: `slotOfTriangle` entries of one
-    // component are written by its thread only.
+    // component), each listed once: `listed` entries of one component are written by its thread
+    // only.
     std::vector<uint32_t> triangles;
     for (size_t i = 0; i < m; ++i) {
       const size_t r = first + i;
       cols.assign(1, uint32_t(i));
       for (uint32_t k = incidenceStart[r]; k < incidenceStart[r + 1]; ++k) {
         const size_t t = incidence[k] / 3;
-        if (slotOfTriangle[t] == UINT32_MAX) {
-          slotOfTriangle[t] = uint32_t(triangles.size());
+        if (!listed[t]) {
+          listed[t] = 1;
           triangles.push_back(uint32_t(t));
         }
         for (int j = 0; j < 3; ++j)
@@ -301,17 +304,21 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
       const auto rowBegin = A.col.begin() + A.start[row], rowEnd = A.col.begin() + A.start[row + 1];
       return size_t(std::lower_bound(rowBegin, rowEnd, column) - A.col.begin());
     };
-    // Where each incidence's triangle adds to its row: the slot of each unknown corner's column
-    // (UINT32_MAX for exact corners), found once rather than once per reweighting.
-    const size_t incidenceBase = incidenceStart[first];
-    std::vector<uint32_t> incidenceSlots(3 * size_t(incidenceStart[last] - incidenceBase));
-    for (size_t i = 0; i < m; ++i) {
-      const size_t r = first + i;
-      for (uint32_t c = incidenceStart[r]; c < incidenceStart[r + 1]; ++c) {
-        const uint32_t* v = &out.indices[3 * size_t(incidence[c] / 3)];
+    // Triangle by triangle in ascending order (below), each row receives its (triangle, corner)
+    // terms in the order its incidence list has them: the sums, term for term, of a row-by-row
+    // assembly. Per triangle: the row of each corner (UINT32_MAX for an exact one) and where
+    // corner c's row takes corner j's column, found once rather than once per reweighting.
+    std::sort(triangles.begin(), triangles.end());
+    std::vector<uint32_t> cornerRow(3 * triangles.size()), cornerSlot(9 * triangles.size());
+    for (size_t k = 0; k < triangles.size(); ++k) {
+      const uint32_t* v = &out.indices[3 * size_t(triangles[k])];
+      for (int c = 0; c < 3; ++c) {
+        const int64_t uc = unknown[v[c]];
+        cornerRow[3 * k + size_t(c)] = uc >= 0 ? uint32_t(size_t(uc) - first) : UINT32_MAX;
         for (int j = 0; j < 3; ++j) {
-          const int64_t u = unknown[v[j]];
-          incidenceSlots[3 * (c - incidenceBase) + size_t(j)] = u >= 0 ? uint32_t(slotOf(i, uint32_t(size_t(u) - first))) : UINT32_MAX;
+          const int64_t uj = unknown[v[j]];
+          cornerSlot[9 * k + size_t(3 * c + j)] =
+              uc >= 0 && uj >= 0 ? uint32_t(slotOf(size_t(uc) - first, uint32_t(size_t(uj) - first))) : UINT32_MAX;
         }
       }
     }
@@ -321,69 +328,68 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
     // The vertices' own closest-point UVs, before the reweightings move them.
     std::vector<glm::vec2> pointUVs(m);
     for (size_t i = 0; i < m; ++i) pointUVs[i] = out.uvs[rowVertex[first + i]];
+    std::vector<glm::dvec2> rowRhs(m);
 
     // Iteratively reweighted least squares. Plain least squares lets a few samples whose closest
     // point jumps to another part of the surface (a thin feature's far side) drag whole patches
     // off; Huber weights with a 1-texel knee keep the fit on the bulk of the samples, and samples
     // tens of texels off (another sheet, not a drift) are dropped.
-    // Per reweighting, row by row: each (triangle, corner) incident to the row adds its samples'
-    // normal-equation terms. A triangle is visited once per unknown corner (its residuals
-    // recomputed each time) rather than storing a 3x3 block per triangle between two passes.
-    // A sample's weight depends on the UVs of this reweighting only: computed once per triangle
-    // (0: no target, or dropped), not once per unknown corner of it.
-    std::vector<double> sampleWeights(triangles.size() * kSampleCount);
+    // Per reweighting, triangle by triangle: its samples' weights (from this reweighting's UVs)
+    // and targets less the exact corners' part are found once, then each unknown corner adds
+    // its normal-equation terms to its row (rows by rows, a triangle was visited once per
+    // unknown corner, its samples recomputed each time).
     for (int iteration = 0; iteration < 4; ++iteration) {
+      std::fill(A.val.begin(), A.val.end(), 0.0);
+      std::fill(rowRhs.begin(), rowRhs.end(), glm::dvec2(0.0));
       for (size_t k = 0; k < triangles.size(); ++k) {
         const size_t t = triangles[k];
         const glm::dvec2 scale = texels(t);
         const uint32_t* v = &out.indices[3 * t];
         const glm::vec2* target = targetsOf(t);
+        const uint32_t* rows = &cornerRow[3 * k];
+        double weight[kSampleCount];
+        glm::dvec2 rhs[kSampleCount];
         for (int s = 0; s < kSampleCount; ++s) {
-          double& weight = sampleWeights[k * kSampleCount + size_t(s)];
-          weight = 0.0;
+          weight[s] = 0.0;
           if (std::isnan(target[s].x)) continue;  // no target
           const glm::dvec3& b = kTriangleSamples[s];
           // Residual of the current UVs, in texels, sets this sample's weight.
           const glm::dvec2 uv = glm::dvec2(out.uvs[v[0]]) * b.x + glm::dvec2(out.uvs[v[1]]) * b.y + glm::dvec2(out.uvs[v[2]]) * b.z;
-          const double residual = glm::length((uv - glm::dvec2(target[s])) * scale);
+          const glm::dvec2 goal(target[s]);
+          const double residual = glm::length((uv - goal) * scale);
           const double sampleWeight = residual > 32.0 ? 0.0 : (residual <= 1.0 ? 1.0 : 1.0 / residual);
-          if (sampleWeight != 0.0) weight = kSampleWeight[s] * sampleWeight;
+          if (sampleWeight == 0.0) continue;
+          weight[s] = kSampleWeight[s] * sampleWeight;
+          const double w[3] = {b.x, b.y, b.z};
+          rhs[s] = goal;
+          for (int a = 0; a < 3; ++a)
+            if (rows[a] == UINT32_MAX) rhs[s] -= w[a] * glm::dvec2(out.uvs[v[a]]);
         }
-      }
-      std::fill(A.val.begin(), A.val.end(), 0.0);
-      for (size_t i = 0; i < m; ++i) {
-        const size_t r = first + i;
-        glm::dvec2 rowRhs(0.0);
-        for (uint32_t c = incidenceStart[r]; c < incidenceStart[r + 1]; ++c) {
-          const size_t t = incidence[c] / 3, corner = incidence[c] % 3;
-          const uint32_t* v = &out.indices[3 * t];
+        for (int corner = 0; corner < 3; ++corner) {
+          const uint32_t row = rows[corner];
+          if (row == UINT32_MAX) continue;
+          const uint32_t* slots = &cornerSlot[9 * k + size_t(3 * corner)];
           double mass[3] = {0.0, 0.0, 0.0};
           glm::dvec2 cornerRhs(0.0);
-          const glm::vec2* target = targetsOf(t);
-          const double* weights = &sampleWeights[size_t(slotOfTriangle[t]) * kSampleCount];
-          const uint32_t* slots = &incidenceSlots[3 * (c - incidenceBase)];  // UINT32_MAX: an exact corner
           for (int s = 0; s < kSampleCount; ++s) {
-            const double weight = weights[s];
-            if (weight == 0.0) continue;
+            if (weight[s] == 0.0) continue;
             const glm::dvec3& b = kTriangleSamples[s];
             const double w[3] = {b.x, b.y, b.z};
-            const glm::dvec2 goal(target[s]);
-            glm::dvec2 rhs = goal;
-            for (int a = 0; a < 3; ++a)
-              if (slots[a] == UINT32_MAX) rhs -= w[a] * glm::dvec2(out.uvs[v[a]]);
-            cornerRhs += weight * w[corner] * rhs;
+            cornerRhs += weight[s] * w[corner] * rhs[s];
             for (int j = 0; j < 3; ++j)
-              if (slots[j] != UINT32_MAX) mass[j] += weight * w[corner] * w[j];
+              if (slots[j] != UINT32_MAX) mass[j] += weight[s] * w[corner] * w[j];
           }
-          rowRhs += cornerRhs;
+          rowRhs[row] += cornerRhs;
           for (int j = 0; j < 3; ++j)
             if (slots[j] != UINT32_MAX) A.val[slots[j]] += mass[j];
         }
+      }
+      for (size_t i = 0; i < m; ++i) {
         // The vertex's own closest-point UV enters as one more (light) sample: it keeps the
         // system well posed where a vertex has no usable samples.
         A.val[A.diagonalSlot[i]] += 0.25;
-        A.b[0][i] = rowRhs.x + 0.25 * double(pointUVs[i].x);
-        A.b[1][i] = rowRhs.y + 0.25 * double(pointUVs[i].y);
+        A.b[0][i] = rowRhs[i].x + 0.25 * double(pointUVs[i].x);
+        A.b[1][i] = rowRhs[i].y + 0.25 * double(pointUVs[i].y);
         A.diag[i] = A.val[A.diagonalSlot[i]];
       }
       for (size_t i = 0; i < m; ++i) {
