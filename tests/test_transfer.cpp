@@ -249,23 +249,29 @@ TargetMesh floatingGrid(int m, double width, double amplitude, double fx, double
   return t;
 }
 
-TEST_CASE("transfer: the L2 fit gives the same UVs on 1, 2 and 3 threads when its system falls into many parts") {
+TEST_CASE("transfer: the L2 fit gives the same UVs on 1, 2, 3 and 4 threads when its system falls into many parts") {
   // 91 x 91 remesh vertices floating off a surface of 6 x 6 UV charts: the seams split the
   // system into dozens of components (solved side by side), over 8,000 unknowns in all.
   constexpr int kBlocks = 6;
   SourceSurface s = chartedPatch(kBlocks, 10);
   const TargetMesh t = floatingGrid(90, 1.0, 0.004, 37, 23);
-  TransferResult r[3], point;
-  for (int k = 0; k < 3; ++k) {
+  TransferResult r[4], point;
+  for (int k = 0; k < 4; ++k) {
     TransferOptions o;
     o.threads = k + 1;
     REQUIRE(transferUVs(s, t, o, r[k]).ok());
   }
   REQUIRE(r[0].uvs.size() > 8000);
   CHECK(r[0].stats.verticesAddedBySeams > 500);  // the seams were cut
+  // Cutting and refinement added thousands of triangles: refinement's rebuild ran in dozens of
+  // blocks, whose vertex ids the threads resolve in block order as the blocks finish.
+  CHECK(r[0].stats.trianglesAddedBySeams > 2000);
   CHECK(r[1].uvs == r[0].uvs);
   CHECK(r[2].uvs == r[0].uvs);
+  CHECK(r[3].uvs == r[0].uvs);
   CHECK(r[1].indices == r[0].indices);
+  CHECK(r[3].indices == r[0].indices);
+  CHECK(r[3].positions == r[0].positions);
   // The fit did move the UVs (the solve ran): they are not the closest-point UVs.
   TransferOptions p;
   p.fit = Fit::Point;
