@@ -770,11 +770,13 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
   std::atomic<size_t> resolved{0};  // written under `resolving`
   auto resolveReady = [&] {
     for (;;) {
-      if (!resolving.try_lock()) return;  // the thread holding it resolves ours too, or its successor does
+      // (A lock object: an allocation failure while resolving unlocks it on the way out.)
+      std::unique_lock<std::mutex> lock(resolving, std::try_to_lock);
+      if (!lock.owns_lock()) return;  // the thread holding it resolves ours too, or its successor does
       size_t b = resolved.load(std::memory_order_relaxed);
       while (b < blocks.size() && ready[b].load(std::memory_order_acquire)) resolveBlock(blocks[b++]);
       resolved.store(b, std::memory_order_release);
-      resolving.unlock();
+      lock.unlock();
       // A block finished after the check above, while its thread found the lock taken.
       std::atomic_thread_fence(std::memory_order_seq_cst);
       if (b >= blocks.size() || !ready[b].load(std::memory_order_acquire)) return;
