@@ -36,10 +36,11 @@ struct ComponentSystem {
 // right-hand side's, or a breakdown). A residual of 1e-9 of the right-hand side leaves the UVs
 // within float rounding of the exact solution (the output's UVs are floats): on the shared
 // cases the tighter 1e-24 moved no UV by more than 5e-4 texel at 4096 (a float step or two),
-// for 5% more instructions in the whole transfer (mrfixit_vox10000). Serial: the components are independent and are solved
-// side by side, each on one thread, so the result does not depend on the thread count. (One
-// solve over all rows split between threads, with barriers, scaled 1.0-1.2x on two cores here:
-// it shares every vector between the threads each iteration.)
+// for 5% more instructions in the whole transfer (mrfixit_vox10000). Serial: the components
+// are independent and are solved side by side, each on one thread, so the result does not
+// depend on the thread count. (One solve over all rows split between threads, with barriers,
+// scaled 1.0-1.2x on two cores here: it shares every vector between the threads each
+// iteration.)
 void solveComponent(ComponentSystem& A) {
   const size_t m = A.diag.size();
   A.work.resize(8 * m);
@@ -336,8 +337,8 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
     // tens of texels off (another sheet, not a drift) are dropped.
     // Per reweighting, triangle by triangle: its samples' weights (from this reweighting's UVs)
     // and targets less the exact corners' part are found once, then each unknown corner adds
-    // its normal-equation terms to its row (rows by rows, a triangle was visited once per
-    // unknown corner, its samples recomputed each time).
+    // its normal-equation terms to its row (a row-by-row assembly would visit a triangle once
+    // per unknown corner and recompute its samples each time).
     for (int iteration = 0; iteration < 4; ++iteration) {
       std::fill(A.val.begin(), A.val.end(), 0.0);
       std::fill(rowRhs.begin(), rowRhs.end(), glm::dvec2(0.0));

@@ -12,7 +12,6 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
-#include <memory>
 #include <mutex>
 
 #include "uvpreserve/closest_point.h"
@@ -764,8 +763,7 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
   // resolved in block order whatever the threads, so the ids are those of a serial rebuild; the
   // serial pass hides behind the parallel one, and only the blocks in flight hold their new
   // vertices (all of them at once were the transfer's memory peak where refinement adds much).
-  std::unique_ptr<std::atomic<bool>[]> ready(new std::atomic<bool>[blocks.size()]);
-  for (size_t b = 0; b < blocks.size(); ++b) ready[b].store(false, std::memory_order_relaxed);
+  std::vector<std::atomic<bool>> ready(blocks.size());  // value-initialized: false
   std::mutex resolving;
   std::atomic<size_t> resolved{0};  // written under `resolving`
   auto resolveReady = [&] {
@@ -813,7 +811,6 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
   // Whatever the threads left (the last block's thread normally resolves everything); the
   // order is the same either way.
   for (size_t b = resolved.load(); b < blocks.size(); ++b) resolveBlock(blocks[b]);
-  ready.reset();
   parallelFor(blocks.size(), ctx.options.threads, [&](size_t b) {
     Block& block = blocks[b];
     size_t used = 0;
@@ -841,15 +838,11 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
     }
     release(block.requests);
   }, 1);
-  // The old output is read no more: freed before the new triangles are gathered, which would
-  // otherwise be the transfer's peak (both outputs at once: 9 MB more on the shoe last
-  // 100k -> 120k). Its vertex count is all that is left to report.
+  // The old output is read no more (`next` carries its statistics): freed before the new
+  // triangles are gathered, which would otherwise be the transfer's peak (both outputs at once:
+  // 9 MB more on the shoe last 100k -> 120k). Its vertex count is all that is left to report.
   const size_t oldVertexCount = out.positions.size();
-  {
-    TransferResult done;
-    done.stats = out.stats;
-    out = std::move(done);
-  }
+  out = TransferResult{};  // (a move from an empty result frees every array)
   release(triangleRegion);
   size_t outputTriangles = 0;
   for (const Block& block : blocks) outputTriangles += block.output.group.size();

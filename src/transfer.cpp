@@ -261,18 +261,15 @@ Status transfer(const SourceSurface& source, const SurfaceIndex* prebuilt, const
   } else {
     detail::release(uvs);
     detail::buildCut(ctx, result, triangleRegion);
-    // Refinement reads the cut's output, not the target's matches and normals (see below).
-    detail::release(matches);
-    detail::release(normals);
-    detail::refineByOverlay(ctx, options.refineTexels, result, triangleRegion, fitL2 ? &fitTargets : nullptr);
   }
-
   // The seam stage was the last to read the target's matches and normals (ctx.vertexMatches,
   // ctx.targetNormals; only seams.cpp does): refinement, the fit and what follows read the
   // output. Freed before them, where the transfer's peak lies (7.7 MB of it on the shoe last
   // 100k -> 120k).
   detail::release(matches);
   detail::release(normals);
+  if (seams == Seams::Cut)
+    detail::refineByOverlay(ctx, options.refineTexels, result, triangleRegion, fitL2 ? &fitTargets : nullptr);
 
   // 3. Fit.
   if (fitL2) detail::fitLeastSquares(ctx, triangleRegion, result, &fitTargets);
