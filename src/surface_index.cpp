@@ -27,7 +27,9 @@ constexpr uint32_t kLeafSize = 2;  // 2 measured 2-3% faster than 4, 8 was 6-17%
 static_assert(kLeafSize <= 2, "a leaf reference has one bit for its count");
 // Splits follow the surface area heuristic down to this depth, the median below it: a lopsided
 // split (one triangle off a large node) may repeat on odd inputs, and the depth must stay within
-// the query's stack of 128 entries (48 + log2 of 2^32 triangles, plus one).
+// the queries' stacks of 128 entries: the binary tree is at most 48 + 30 deep (2^30 triangles at
+// most), the 4-wide one half that, 39, and a walk holds at most 3 entries per level of it, plus
+// one.
 constexpr int kMaxHeuristicDepth = 48;
 
 // Box distances in single precision (box bounds are floats; the query point is rounded to float
@@ -55,6 +57,52 @@ struct BoxTest {
     return float(r * r * (1 + 1e-6));
   }
 };
+
+// The squared distances from the box test's point to a node's children's boxes (as
+// BoxTest::distanceSquared computes each, the same float operations in the same order), and the
+// mask of the children in use whose distance is at most `limit`.
+template <class NodeT>
+unsigned childrenWithin(const NodeT& node, const BoxTest& box, float limit, float d2[4]) {
+#if defined(__SSE2__)
+  const __m128 zero = _mm_setzero_ps();
+  __m128 sum = zero;
+  for (int axis = 0; axis < 3; ++axis) {
+    const __m128 p = _mm_set1_ps(box.p[axis]);
+    const __m128 d = _mm_max_ps(_mm_max_ps(_mm_sub_ps(_mm_load_ps(node.lo[axis]), p), _mm_sub_ps(p, _mm_load_ps(node.hi[axis]))), zero);
+    sum = axis == 0 ? _mm_mul_ps(d, d) : _mm_add_ps(sum, _mm_mul_ps(d, d));
+  }
+  _mm_storeu_ps(d2, sum);
+  const unsigned within = unsigned(_mm_movemask_ps(_mm_cmple_ps(sum, _mm_set1_ps(limit))));
+#else
+  unsigned within = 0;
+  for (int k = 0; k < 4; ++k) {
+    d2[k] = box.distanceSquared({node.lo[0][k], node.lo[1][k], node.lo[2][k]}, {node.hi[0][k], node.hi[1][k], node.hi[2][k]});
+    within |= unsigned(d2[k] <= limit) << k;
+  }
+#endif
+  return within & ((1u << node.count) - 1u);
+}
+
+// Where each of a node's four children goes on a walk's stack, above its top: the children in
+// `mask` (all keys >= 0) by key, farthest first (pushed in this order, the nearest is walked
+// next), equal keys in child order; then the others, which the top never covers. Without a
+// branch: the order of the children is what a branch cannot predict (an insertion sort's
+// branches were most of a walk's mispredictions).
+inline void farthestFirst(unsigned mask, const float keyIn[4], int rank[4]) {
+  float key[4];
+  for (int k = 0; k < 4; ++k) {  // keyIn[k] in `mask`, else -1: selected by bits (a ?: was a branch)
+    uint32_t bits;
+    std::memcpy(&bits, &keyIn[k], sizeof bits);
+    const uint32_t keep = 0u - (mask >> k & 1u);
+    bits = (bits & keep) | (0xbf800000u & ~keep);  // 0xbf800000: -1.0f
+    std::memcpy(&key[k], &bits, sizeof bits);
+  }
+  for (int k = 0; k < 4; ++k) {
+    int r = 0;
+    for (int j = 0; j < 4; ++j) r += int(key[j] > key[k]) | (int(key[j] == key[k]) & int(j < k));
+    rank[k] = r;
+  }
+}
 
 // A leaf as a child reference (SurfaceIndex::Node): the high bit | (count - 1) << 30 | first slot.
 constexpr uint32_t kLeafBit = 0x80000000u;
@@ -276,28 +324,50 @@ SurfaceIndex::SurfaceIndex(const std::vector<glm::vec3>& positions, const std::v
   order_.resize(n);
   for (size_t i = 0; i < n; ++i) order_[i] = items[i].triangle;
   detail::release(items);
-  // Inner nodes in the same depth-first order, each with its children's boxes.
-  std::vector<uint32_t> innerIndex(built.size(), 0);
-  size_t inner = 0;
-  for (size_t i = 0; i < built.size(); ++i)
-    if (built[i].count == 0) innerIndex[i] = uint32_t(inner++);
-  auto reference = [&](uint32_t b) {
-    const BuildNode& c = built[b];
-    return c.count > 0 ? leafReference(c.first, c.count) : innerIndex[b];
-  };
-  nodes_.resize(inner);
-  const int buildThreads = int(detail::threadCount(threads));
-  detail::parallelFor(built.size(), buildThreads, [&](size_t i) {
-    if (built[i].count > 0) return;
-    Node& node = nodes_[innerIndex[i]];
-    const uint32_t children[2] = {built[i].left, built[i].right};
-    for (int k = 0; k < 2; ++k) {
-      node.lo[k] = built[children[k]].lo;
-      node.hi[k] = built[children[k]].hi;
-      node.child[k] = reference(children[k]);
+  // The 4-wide tree, depth first: a binary node's children, or their children where they are
+  // inner nodes. Serial: a walk over a third of the binary nodes (about 1 ms on 100k triangles).
+  // Its nodes are the binary inner nodes at even depth (the builder lists parents first).
+  {
+    std::vector<bool> odd(built.size(), false);
+    size_t count = 0;
+    for (size_t b = 0; b < built.size(); ++b)
+      if (built[b].count == 0) {
+        count += !odd[b];
+        odd[built[b].left] = odd[built[b].right] = !odd[b];
+      }
+    nodes_.reserve(count);
+  }
+  auto reference = [&](uint32_t b) { return leafReference(built[b].first, built[b].count); };
+  struct Collapse {
+    const std::vector<BuildNode>& built;
+    std::vector<Node>& nodes;
+    uint32_t operator()(uint32_t b) const {  // b: an inner binary node; returns its node's index
+      const uint32_t id = uint32_t(nodes.size());
+      nodes.emplace_back();
+      uint32_t kids[4];
+      uint32_t n = 0;
+      for (const uint32_t c : {built[b].left, built[b].right}) {
+        if (built[c].count > 0) kids[n++] = c;
+        else kids[n++] = built[c].left, kids[n++] = built[c].right;
+      }
+      Node node;
+      node.count = n;
+      for (uint32_t k = 0; k < 4; ++k)
+        for (int axis = 0; axis < 3; ++axis) {
+          // Empty slots: boxes no point is near (the walks also mask them by count).
+          node.lo[axis][k] = k < n ? built[kids[k]].lo[axis] : std::numeric_limits<float>::infinity();
+          node.hi[axis][k] = k < n ? built[kids[k]].hi[axis] : -std::numeric_limits<float>::infinity();
+        }
+      for (uint32_t k = 0; k < n; ++k) {
+        const BuildNode& c = built[kids[k]];
+        node.child[k] = c.count > 0 ? leafReference(c.first, c.count) : (*this)(kids[k]);
+      }
+      nodes[id] = node;  // by index: the recursion may have grown the vector
+      return id;
     }
-  });
-  root_ = reference(0);
+  };
+  root_ = built[0].count > 0 ? reference(0) : Collapse{built, nodes_}(0);
+  const int buildThreads = int(detail::threadCount(threads));
   const glm::vec3 rootLo = built[0].lo, rootHi = built[0].hi;
   detail::release(built);
   leafTriangles_.resize(n);
@@ -333,9 +403,10 @@ SurfaceHit SurfaceIndex::closestWithin(const glm::dvec3& p, double radius,
   // least (distance, triangle) over all triangles.
   const BoxTest box(p, boundsScale_);
   float limit = box.pruneAbove(best.distanceSquared);
-  // Explicit stack of (node, box distance); the tree is at most 48 + log2(n) deep (see the build).
+  // Explicit stack of (node, box distance); at most 3 entries per level of the tree, plus one
+  // (see kMaxHeuristicDepth).
   struct Entry { uint32_t node; float d2; };
-  Entry stack[128];
+  Entry stack[132];  // 128 as the walk needs (kMaxHeuristicDepth), and 4 written above its top
   int top = 0;
   stack[top++] = {root_, box.distanceSquared(glm::vec3(boundsMin_), glm::vec3(boundsMax_))};
   while (top > 0) {
@@ -358,17 +429,14 @@ SurfaceHit SurfaceIndex::closestWithin(const glm::dvec3& p, double radius,
       }
       continue;
     }
+    // The children within reach, the farther first so the nearer one is walked next.
     const Node& node = nodes_[e.node];
-    float dl = box.distanceSquared(node.lo[0], node.hi[0]);
-    float dr = box.distanceSquared(node.lo[1], node.hi[1]);
-    // Push the farther child first so the nearer one is visited next.
-    if (dl <= dr) {
-      stack[top++] = {node.child[1], dr};
-      stack[top++] = {node.child[0], dl};
-    } else {
-      stack[top++] = {node.child[0], dl};
-      stack[top++] = {node.child[1], dr};
-    }
+    float d2[4];
+    int rank[4];
+    const unsigned within = childrenWithin(node, box, limit, d2);
+    farthestFirst(within, d2, rank);
+    for (int k = 0; k < 4; ++k) stack[top + rank[k]] = {node.child[k], d2[k]};
+    top += __builtin_popcount(within);
   }
   return best;
 }
@@ -456,7 +524,7 @@ void SurfaceIndex::closestWithinBatch(const glm::dvec3* points, size_t count, do
   Lanes8 limit = Lanes8::load(limitOf);
   // Explicit stack of (node, box distance per point), as in closestWithin.
   struct Entry { uint32_t node; Lanes8 d2; };
-  Entry stack[128];
+  Entry stack[132];  // 128 as the walk needs (kMaxHeuristicDepth), and 4 written above its top
   int top = 0;
   stack[top++] = {root_, Lanes8::boxDistance(px, py, pz, glm::vec3(boundsMin_), glm::vec3(boundsMax_))};
   while (top > 0) {
@@ -489,18 +557,22 @@ void SurfaceIndex::closestWithinBatch(const glm::dvec3* points, size_t count, do
       if (improved) limit = Lanes8::load(limitOf);
       continue;
     }
+    // The children within reach of any point, the nearest (summed over the points) walked next.
     const Node& node = nodes_[e.node];
-    const Lanes8 dl = Lanes8::boxDistance(px, py, pz, node.lo[0], node.hi[0]);
-    const Lanes8 dr = Lanes8::boxDistance(px, py, pz, node.lo[1], node.hi[1]);
-    const bool left = Lanes8::lessEqual(dl, limit) != 0, right = Lanes8::lessEqual(dr, limit) != 0;
-    // The nearer child (summed over the points) is visited next.
-    if (dl.sum() <= dr.sum()) {
-      if (right) stack[top++] = {node.child[1], dr};
-      if (left) stack[top++] = {node.child[0], dl};
-    } else {
-      if (left) stack[top++] = {node.child[0], dl};
-      if (right) stack[top++] = {node.child[1], dr};
+    Lanes8 d[4];
+    float sum[4];
+    unsigned within = 0;
+    for (int k = 0; k < 4; ++k) {  // (empty slots: infinite distances, masked off below)
+      d[k] = Lanes8::boxDistance(px, py, pz, {node.lo[0][k], node.lo[1][k], node.lo[2][k]},
+                                 {node.hi[0][k], node.hi[1][k], node.hi[2][k]});
+      within |= unsigned(Lanes8::lessEqual(d[k], limit) != 0) << k;
+      sum[k] = d[k].sum();
     }
+    within &= (1u << node.count) - 1u;
+    int rank[4];
+    farthestFirst(within, sum, rank);
+    for (int k = 0; k < 4; ++k) stack[top + rank[k]] = {node.child[k], d[k]};
+    top += __builtin_popcount(within);
   }
 }
 
@@ -534,8 +606,9 @@ void SurfaceIndex::forEachWithin(const glm::dvec3& p, double radius,
       continue;
     }
     const Node& node = nodes_[ref];
-    if (box.distanceSquared(node.lo[1], node.hi[1]) <= limit) stack[top++] = node.child[1];
-    if (box.distanceSquared(node.lo[0], node.hi[0]) <= limit) stack[top++] = node.child[0];
+    float d2[4];
+    for (unsigned within = childrenWithin(node, box, limit, d2); within; within &= within - 1)
+      stack[top++] = node.child[__builtin_ctz(within)];
   }
 }
 

@@ -323,3 +323,53 @@ TEST_CASE("surface index: sameTriangles holds for exactly the triangles it was b
   CHECK(flat.sameTriangles(zeros, {0, 1, 2}));
   CHECK_FALSE(flat.sameTriangles(negative, {0, 1, 2}));
 }
+
+TEST_CASE("surface index: a lopsided tree (each split one triangle off) walks within its stack and answers as a scan") {
+  // Triangles growing by half again each: the surface area heuristic splits the largest off at
+  // every level, down to its depth limit, and a query that accepts nothing walks every node,
+  // which fills a walk's stack the most (each level leaves three children waiting).
+  std::vector<glm::vec3> pos;
+  std::vector<uint32_t> idx;
+  const int tris = 180;
+  double s = 1.0;
+  for (int t = 0; t < tris; ++t, s *= 1.5) {
+    for (const glm::dvec3& c : {glm::dvec3(s, 0, 0), glm::dvec3(1.2 * s, 0.1 * s, 0), glm::dvec3(1.1 * s, 0, 0.1 * s)}) {
+      pos.push_back(glm::vec3(c));
+      idx.push_back(uint32_t(pos.size() - 1));
+    }
+  }
+  for (int threads : {1, 2}) {
+    SurfaceIndex index(pos, idx, threads);
+    CHECK_FALSE(index.closestIf({1, 1, 1}, [](uint32_t) { return false; }).valid());
+    int visited = 0;
+    index.forEachWithin({0, 0, 0}, std::numeric_limits<double>::infinity(), [&](const SurfaceHit&) { ++visited; });
+    CHECK(visited == tris);
+    Lcg rng{4242};
+    std::vector<glm::dvec3> points;
+    for (int q = 0; q < 64; ++q) {
+      const double scale = std::pow(1.5, rng.next() * tris);
+      points.push_back(glm::dvec3(rng.next() * 1.3, rng.next() * 0.2 - 0.05, rng.next() * 0.2 - 0.05) * scale);
+    }
+    std::vector<SurfaceHit> batch(points.size());
+    index.closestWithinBatch(points.data(), points.size(), std::numeric_limits<double>::infinity(), batch.data());
+    for (size_t q = 0; q < points.size(); ++q) {
+      const glm::dvec3& p = points[q];
+      double best = std::numeric_limits<double>::infinity();
+      uint32_t bestTri = UINT32_MAX;
+      for (int t = 0; t < tris; ++t) {
+        const TrianglePoint cp = closestPointOnTriangle(p, glm::dvec3(pos[idx[3 * t]]), glm::dvec3(pos[idx[3 * t + 1]]),
+                                                        glm::dvec3(pos[idx[3 * t + 2]]));
+        if (cp.distanceSquared < best) best = cp.distanceSquared, bestTri = uint32_t(t);
+      }
+      const SurfaceHit hit = index.closest(p);
+      REQUIRE(hit.valid());
+      CHECK(hit.triangle == bestTri);
+      CHECK(hit.distanceSquared == best);
+      CHECK(batch[q].triangle == bestTri);
+      CHECK(batch[q].distanceSquared == best);
+      // Every triangle but the nearest: the walk goes on past the first answer's subtree.
+      const SurfaceHit other = index.closestIf(p, [&](uint32_t t) { return t != bestTri; });
+      CHECK((other.valid() && other.triangle != bestTri && other.distanceSquared >= best));
+    }
+  }
+}

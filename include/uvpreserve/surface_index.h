@@ -63,17 +63,20 @@ class SurfaceIndex {
   // bound, a min or max of them) is exact in float; queries compute in double. Half the
   // memory of double corners, and a leaf's triangles sit side by side.
   struct Tri { glm::vec3 v[3]; };
-  // An inner node holds its two children's boxes, so a query decides where to go next from one
-  // cache line. A child is a leaf (high bit set, with its first slot and count of at most 2
-  // triangles; surface_index.cpp) or the index of an inner node.
+  // An inner node of the 4-wide tree: a node of the binary tree the build makes, with each inner
+  // child replaced by that child's two children, so 2 to 4 children. It holds their boxes axis
+  // by axis (lo[axis][child]), so a query tests all of them in one SIMD pass, and a walk takes
+  // half the steps of the binary tree's. A child is a leaf (high bit set, with its first slot and
+  // count of at most 2 triangles; surface_index.cpp) or the index of an inner node.
   struct alignas(64) Node {
-    glm::vec3 lo[2], hi[2];
-    uint32_t child[2] = {0, 0};
+    float lo[3][4], hi[3][4];
+    uint32_t child[4] = {0, 0, 0, 0};
+    uint32_t count = 0;  // children in use: slots [count, 4) hold empty boxes and are never visited
   };
   std::vector<Tri> leafTriangles_;  // in leaf order
   std::vector<uint32_t> order_;     // leaf slot -> triangle index
   std::vector<uint32_t> slot_;      // triangle index -> leaf slot
-  std::vector<Node> nodes_;         // inner nodes, depth first, left subtree before right
+  std::vector<Node> nodes_;         // inner nodes, depth first, children in the binary tree's order
   uint32_t root_ = 0;               // a child reference (a leaf when there are 1 or 2 triangles)
   glm::dvec3 boundsMin_{0.0}, boundsMax_{0.0};
   double boundsScale_ = 0.0;  // largest coordinate magnitude of the bounds
