@@ -89,20 +89,38 @@ unsigned childrenWithin(const NodeT& node, const BoxTest& box, float limit, floa
 // branch: the order of the children is what a branch cannot predict (an insertion sort's
 // branches were most of a walk's mispredictions).
 inline void farthestFirst(unsigned mask, const float keyIn[4], int rank[4]) {
+#if defined(__SSE2__)
+  // Lane k: rank[k] counts the lanes j with key[j] > key[k], or equal and j < k, over three
+  // rotations of the keys (lane k of rotation r holds key[(k + r) % 4]).
+  const __m128i bit = _mm_setr_epi32(1, 2, 4, 8);
+  const __m128 in = _mm_castsi128_ps(_mm_cmpeq_epi32(_mm_and_si128(_mm_set1_epi32(int(mask)), bit), bit));
+  const __m128 key = _mm_or_ps(_mm_and_ps(in, _mm_loadu_ps(keyIn)), _mm_andnot_ps(in, _mm_set1_ps(-1.0f)));
+  const __m128 r1 = _mm_shuffle_ps(key, key, _MM_SHUFFLE(0, 3, 2, 1));
+  const __m128 r2 = _mm_shuffle_ps(key, key, _MM_SHUFFLE(1, 0, 3, 2));
+  const __m128 r3 = _mm_shuffle_ps(key, key, _MM_SHUFFLE(2, 1, 0, 3));
+  // (k + r) % 4 < k: rotation 1 in lane 3, rotation 2 in lanes 2 and 3, rotation 3 in lanes 1-3.
+  const __m128 t1 = _mm_castsi128_ps(_mm_setr_epi32(0, 0, 0, -1));
+  const __m128 t2 = _mm_castsi128_ps(_mm_setr_epi32(0, 0, -1, -1));
+  const __m128 t3 = _mm_castsi128_ps(_mm_setr_epi32(0, -1, -1, -1));
+  auto before = [&](const __m128& r, const __m128& tie) {  // all ones where lane (k + r) % 4 goes first
+    return _mm_castps_si128(_mm_or_ps(_mm_cmpgt_ps(r, key), _mm_and_ps(_mm_cmpeq_ps(r, key), tie)));
+  };
+  const __m128i count = _mm_sub_epi32(_mm_sub_epi32(_mm_sub_epi32(_mm_setzero_si128(), before(r1, t1)), before(r2, t2)), before(r3, t3));
+  _mm_storeu_si128(reinterpret_cast<__m128i*>(rank), count);
+#else
   float key[4];
-  for (int k = 0; k < 4; ++k) {  // keyIn[k] in `mask`, else -1: selected by bits (a ?: was a branch)
-    uint32_t bits;
-    std::memcpy(&bits, &keyIn[k], sizeof bits);
-    const uint32_t keep = 0u - (mask >> k & 1u);
-    bits = (bits & keep) | (0xbf800000u & ~keep);  // 0xbf800000: -1.0f
-    std::memcpy(&key[k], &bits, sizeof bits);
-  }
+  for (int k = 0; k < 4; ++k) key[k] = (mask >> k & 1u) ? keyIn[k] : -1.0f;
   for (int k = 0; k < 4; ++k) {
     int r = 0;
     for (int j = 0; j < 4; ++j) r += int(key[j] > key[k]) | (int(key[j] == key[k]) & int(j < k));
     rank[k] = r;
   }
+#endif
 }
+
+// Set bits of a 4-bit mask, from a table of sixteen nibbles (__builtin_popcount is a library
+// call on x86-64 without POPCNT, the baseline this builds for).
+inline int bitsIn4(unsigned mask) { return int(0x4332322132212110ull >> (4 * (mask & 15u)) & 15u); }
 
 // A leaf as a child reference (SurfaceIndex::Node): the high bit | (count - 1) << 30 | first slot.
 constexpr uint32_t kLeafBit = 0x80000000u;
@@ -436,7 +454,7 @@ SurfaceHit SurfaceIndex::closestWithin(const glm::dvec3& p, double radius,
     const unsigned within = childrenWithin(node, box, limit, d2);
     farthestFirst(within, d2, rank);
     for (int k = 0; k < 4; ++k) stack[top + rank[k]] = {node.child[k], d2[k]};
-    top += __builtin_popcount(within);
+    top += bitsIn4(within);
   }
   return best;
 }
@@ -572,7 +590,7 @@ void SurfaceIndex::closestWithinBatch(const glm::dvec3* points, size_t count, do
     int rank[4];
     farthestFirst(within, sum, rank);
     for (int k = 0; k < 4; ++k) stack[top + rank[k]] = {node.child[k], d[k]};
-    top += __builtin_popcount(within);
+    top += bitsIn4(within);
   }
 }
 
