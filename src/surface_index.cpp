@@ -487,11 +487,13 @@ struct Lanes8 {
     return unsigned(_mm_movemask_ps(_mm_cmple_ps(a.v[0], b.v[0]))) |
            unsigned(_mm_movemask_ps(_mm_cmple_ps(a.v[1], b.v[1]))) << 4;
   }
-  float sum() const {
-    __m128 s = _mm_add_ps(v[0], v[1]);
-    s = _mm_add_ps(s, _mm_movehl_ps(s, s));
-    s = _mm_add_ss(s, _mm_shuffle_ps(s, s, 1));
-    return _mm_cvtss_f32(s);
+  // The lane sums of four (for four children at once: one transpose instead of four
+  // horizontal sums).
+  static void sums(const Lanes8 d[4], float out[4]) {
+    __m128 a = _mm_add_ps(d[0].v[0], d[0].v[1]), b = _mm_add_ps(d[1].v[0], d[1].v[1]);
+    __m128 c = _mm_add_ps(d[2].v[0], d[2].v[1]), e = _mm_add_ps(d[3].v[0], d[3].v[1]);
+    _MM_TRANSPOSE4_PS(a, b, c, e);
+    _mm_storeu_ps(out, _mm_add_ps(_mm_add_ps(a, b), _mm_add_ps(c, e)));
   }
 #else
   float v[8];
@@ -512,6 +514,9 @@ struct Lanes8 {
     unsigned m = 0;
     for (int j = 0; j < 8; ++j) m |= unsigned(a.v[j] <= b.v[j]) << j;
     return m;
+  }
+  static void sums(const Lanes8 d[4], float out[4]) {
+    for (int k = 0; k < 4; ++k) out[k] = d[k].sum();
   }
   float sum() const { float s = 0; for (float x : v) s += x; return s; }
 #endif
@@ -584,8 +589,8 @@ void SurfaceIndex::closestWithinBatch(const glm::dvec3* points, size_t count, do
       d[k] = Lanes8::boxDistance(px, py, pz, {node.lo[0][k], node.lo[1][k], node.lo[2][k]},
                                  {node.hi[0][k], node.hi[1][k], node.hi[2][k]});
       within |= unsigned(Lanes8::lessEqual(d[k], limit) != 0) << k;
-      sum[k] = d[k].sum();
     }
+    Lanes8::sums(d, sum);
     within &= (1u << node.count) - 1u;
     int rank[4];
     farthestFirst(within, sum, rank);
