@@ -271,57 +271,56 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
   // through its reweightings. Its rows read the UVs of its own vertices and of exact vertices
   // (constants) only, so the components do not see each other's updates: the same numbers as
   // reweighting every component in step.
-  std::vector<char> listed(nt, 0);  // a triangle is in its component's list (fitComponent)
+  // A triangle's place in its component's list (fitComponent), UINT32_MAX until listed: the
+  // entries of one component are written by its thread only.
+  std::vector<uint32_t> localOf(nt, UINT32_MAX);
   auto fitComponent = [&](size_t first, size_t last) {
     const size_t m = last - first;
     ComponentSystem A;
     A.start.assign(m + 1, 0);
     A.diagonalSlot.resize(m);
-    // Row i's columns, ascending: i and every unknown it shares a triangle with.
-    std::vector<uint32_t> cols;
     // The component's triangles (every triangle with an unknown corner belongs to exactly one
-    // component), each listed once: `listed` entries of one component are written by its thread
-    // only.
+    // component: the incidences of its rows), each once, ascending.
     std::vector<uint32_t> triangles;
+    for (uint32_t k = incidenceStart[first]; k < incidenceStart[last]; ++k) {
+      const uint32_t t = incidence[k] / 3;
+      if (localOf[t] == UINT32_MAX) {
+        localOf[t] = 0;
+        triangles.push_back(t);
+      }
+    }
+    std::sort(triangles.begin(), triangles.end());
+    for (size_t k = 0; k < triangles.size(); ++k) localOf[triangles[k]] = uint32_t(k);
+    // Triangle by triangle in ascending order (below), each row receives its (triangle, corner)
+    // terms in the order its incidence list has them: the sums, term for term, of a row-by-row
+    // assembly. Per triangle: the row of each corner (UINT32_MAX for an exact one) and where
+    // corner c's row takes corner j's column, set as each row's columns are laid out, rather
+    // than searched for once per reweighting.
+    std::vector<uint32_t> cornerRow(3 * triangles.size(), UINT32_MAX), cornerSlot(9 * triangles.size(), UINT32_MAX);
+    // Row i's columns, ascending: i and every unknown it shares a triangle with; slotIn[c]:
+    // column c's slot in the row being laid out.
+    std::vector<uint32_t> cols, slotIn(m);
     for (size_t i = 0; i < m; ++i) {
       const size_t r = first + i;
       cols.assign(1, uint32_t(i));
       for (uint32_t k = incidenceStart[r]; k < incidenceStart[r + 1]; ++k) {
         const size_t t = incidence[k] / 3;
-        if (!listed[t]) {
-          listed[t] = 1;
-          triangles.push_back(uint32_t(t));
-        }
         for (int j = 0; j < 3; ++j)
           if (int64_t u = unknown[out.indices[3 * t + size_t(j)]]; u >= 0) cols.push_back(uint32_t(size_t(u) - first));
       }
       std::sort(cols.begin(), cols.end());
       cols.erase(std::unique(cols.begin(), cols.end()), cols.end());
-      A.diagonalSlot[i] = A.start[i] + uint32_t(std::lower_bound(cols.begin(), cols.end(), uint32_t(i)) - cols.begin());
+      for (size_t q = 0; q < cols.size(); ++q) slotIn[cols[q]] = A.start[i] + uint32_t(q);
+      A.diagonalSlot[i] = slotIn[i];
+      for (uint32_t k = incidenceStart[r]; k < incidenceStart[r + 1]; ++k) {
+        const size_t t = incidence[k] / 3, c = incidence[k] % 3, local = localOf[t];
+        cornerRow[3 * local + c] = uint32_t(i);
+        for (int j = 0; j < 3; ++j)
+          if (int64_t u = unknown[out.indices[3 * t + size_t(j)]]; u >= 0)
+            cornerSlot[9 * local + 3 * c + size_t(j)] = slotIn[size_t(u) - first];
+      }
       A.col.insert(A.col.end(), cols.begin(), cols.end());
       A.start[i + 1] = uint32_t(A.col.size());
-    }
-    auto slotOf = [&](size_t row, uint32_t column) {
-      const auto rowBegin = A.col.begin() + A.start[row], rowEnd = A.col.begin() + A.start[row + 1];
-      return size_t(std::lower_bound(rowBegin, rowEnd, column) - A.col.begin());
-    };
-    // Triangle by triangle in ascending order (below), each row receives its (triangle, corner)
-    // terms in the order its incidence list has them: the sums, term for term, of a row-by-row
-    // assembly. Per triangle: the row of each corner (UINT32_MAX for an exact one) and where
-    // corner c's row takes corner j's column, found once rather than once per reweighting.
-    std::sort(triangles.begin(), triangles.end());
-    std::vector<uint32_t> cornerRow(3 * triangles.size()), cornerSlot(9 * triangles.size());
-    for (size_t k = 0; k < triangles.size(); ++k) {
-      const uint32_t* v = &out.indices[3 * size_t(triangles[k])];
-      for (int c = 0; c < 3; ++c) {
-        const int64_t uc = unknown[v[c]];
-        cornerRow[3 * k + size_t(c)] = uc >= 0 ? uint32_t(size_t(uc) - first) : UINT32_MAX;
-        for (int j = 0; j < 3; ++j) {
-          const int64_t uj = unknown[v[j]];
-          cornerSlot[9 * k + size_t(3 * c + j)] =
-              uc >= 0 && uj >= 0 ? uint32_t(slotOf(size_t(uc) - first, uint32_t(size_t(uj) - first))) : UINT32_MAX;
-        }
-      }
     }
     A.val.resize(A.start[m]);
     A.diag.resize(m);
