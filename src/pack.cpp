@@ -45,14 +45,22 @@ void quantizeNormal(const glm::dvec3& nIn, int bits, int16_t out[3]) {
   int code[3][4];
   double value[3][4], square[3][4];
   bool inRange[3][4];
-  for (int k = 0; k < 3; ++k)
+  // The offsets in range are contiguous (q grows with d): [first[k], last[k]], empty when
+  // first > last. The search below walks those only, in the same order.
+  int first[3], last[3];
+  for (int k = 0; k < 3; ++k) {
+    first[k] = 4, last[k] = -1;
     for (int d = 0; d < 4; ++d) {
       const double q = base[k] + double(d - 1);
       inRange[k][d] = !(std::abs(q) > double(levels));
-      code[k][d] = int(std::lround(q * storage / levels));
+      if (inRange[k][d]) first[k] = std::min(first[k], d), last[k] = d;
+      // q storage / levels is exactly the integer q when the two are equal (8 and 16 bits):
+      // q storage is exact, and so is its quotient by levels. lround was a library call.
+      code[k][d] = levels == storage ? int(q) : int(std::lround(q * storage / levels));
       value[k][d] = std::max(double(code[k][d]) / storage, -1.0);
       square[k][d] = value[k][d] * value[k][d];
     }
+  }
   // A candidate off unit length by more than the tolerance scores 1 + its error above its angle
   // (and an angle is never below 0 by more than rounding): once any candidate of unit length
   // scores below 1, no such one can win, and neither its angle nor its exact length is needed.
@@ -79,17 +87,15 @@ void quantizeNormal(const glm::dvec3& nIn, int bits, int16_t out[3]) {
   }
   double best = std::numeric_limits<double>::max();
   int bestC[3] = {0, 0, storage};
-  for (int dx = 0; dx < 4; ++dx)
-    for (int dy = 0; dy < 4; ++dy)
-      for (int dz = 0; dz < 4; ++dz) {
-        if (!inRange[0][dx] || !inRange[1][dy] || !inRange[2][dz]) continue;
+  for (int dx = first[0]; dx <= last[0]; ++dx)
+    for (int dy = first[1]; dy <= last[1]; ++dy) {
+      const double xy = square[0][dx] + square[1][dy];
+      for (int dz = first[2]; dz <= last[2]; ++dz) {
+        const double d2 = xy + square[2][dz];  // lengthOf's sum, (x x + y y) + z z
         const bool pruning = unitBelowOne || best < 1.0;
-        if (pruning) {
-          // Clearly off unit length by the squared length alone (margins far above rounding).
-          const double d2 = (square[0][dx] + square[1][dy]) + square[2][dz];
-          if (d2 < 0.996 * 0.996 - 1e-9 || d2 > 1.004 * 1.004 + 1e-9) continue;
-        }
-        const double dl = lengthOf(dx, dy, dz);
+        // Clearly off unit length by the squared length alone (margins far above rounding).
+        if (pruning && (d2 < 0.996 * 0.996 - 1e-9 || d2 > 1.004 * 1.004 + 1e-9)) continue;
+        const double dl = std::sqrt(d2);
         if (dl <= 0.0) continue;
         const double lenErr = std::abs(dl - 1.0);
         if (lenErr > 0.004 && pruning) continue;
@@ -102,6 +108,7 @@ void quantizeNormal(const glm::dvec3& nIn, int bits, int16_t out[3]) {
           std::copy(c, c + 3, bestC);
         }
       }
+    }
   for (int k = 0; k < 3; ++k) out[k] = int16_t(bestC[k]);
 }
 
