@@ -44,16 +44,14 @@ void quantizeNormal(const glm::dvec3& nIn, int bits, int16_t out[3]) {
   // per axis and offset (4 x 3) instead of per candidate (64 x 3).
   int code[3][4];
   double value[3][4], square[3][4];
-  bool inRange[3][4];
-  // The offsets in range are contiguous (q grows with d): [first[k], last[k]], empty when
-  // first > last. The search below walks those only, in the same order.
+  // The offsets whose q is in range are contiguous (q grows with d): [first[k], last[k]], empty
+  // when first > last. The search below walks those only, in the same order.
   int first[3], last[3];
   for (int k = 0; k < 3; ++k) {
     first[k] = 4, last[k] = -1;
     for (int d = 0; d < 4; ++d) {
       const double q = base[k] + double(d - 1);
-      inRange[k][d] = !(std::abs(q) > double(levels));
-      if (inRange[k][d]) first[k] = std::min(first[k], d), last[k] = d;
+      if (!(std::abs(q) > double(levels))) first[k] = std::min(first[k], d), last[k] = d;
       // q storage / levels is exactly the integer q when the two are equal (8 and 16 bits):
       // q storage is exact, and so is its quotient by levels. lround was a library call.
       code[k][d] = levels == storage ? int(q) : int(std::lround(q * storage / levels));
@@ -75,7 +73,7 @@ void quantizeNormal(const glm::dvec3& nIn, int bits, int16_t out[3]) {
     bool ok = true;
     for (int k = 0; k < 3; ++k) {
       d[k] = int(std::round(n[k] * double(levels)) - base[k]) + 1;
-      ok = ok && d[k] >= 0 && d[k] < 4 && inRange[k][d[k]];
+      ok = ok && d[k] >= first[k] && d[k] <= last[k];
     }
     if (ok) {
       const double dl = lengthOf(d[0], d[1], d[2]);

@@ -60,7 +60,8 @@ struct BoxTest {
 
 // The squared distances from the box test's point to a node's children's boxes (as
 // BoxTest::distanceSquared computes each, the same float operations in the same order), and the
-// mask of the children in use whose distance is at most `limit`.
+// mask of the children in use whose distance is at most `limit`. (A template: the node type is
+// private to SurfaceIndex.)
 template <class NodeT>
 unsigned childrenWithin(const NodeT& node, const BoxTest& box, float limit, float d2[4]) {
 #if defined(__SSE2__)
@@ -355,7 +356,6 @@ SurfaceIndex::SurfaceIndex(const std::vector<glm::vec3>& positions, const std::v
       }
     nodes_.reserve(count);
   }
-  auto reference = [&](uint32_t b) { return leafReference(built[b].first, built[b].count); };
   struct Collapse {
     const std::vector<BuildNode>& built;
     std::vector<Node>& nodes;
@@ -384,7 +384,7 @@ SurfaceIndex::SurfaceIndex(const std::vector<glm::vec3>& positions, const std::v
       return id;
     }
   };
-  root_ = built[0].count > 0 ? reference(0) : Collapse{built, nodes_}(0);
+  root_ = built[0].count > 0 ? leafReference(built[0].first, built[0].count) : Collapse{built, nodes_}(0);
   const int buildThreads = int(detail::threadCount(threads));
   const glm::vec3 rootLo = built[0].lo, rootHi = built[0].hi;
   detail::release(built);
