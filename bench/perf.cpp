@@ -493,20 +493,53 @@ double timeIt(int reps, const std::function<void()>& f, int* used = nullptr, dou
 // The same for two functions run alternately (f1, f2, f1, f2, ...): their ratio is not skewed
 // when the machine's speed drifts between the first runs and the last (a shared machine's
 // neighbours come and go). Each gets `reps` runs (fewer when long, as above).
-struct PairTimes { double wall1, wall2, cpu1, cpu2; int used; };
+// The machine's steal time so far (/proc/stat, all CPUs, in clock ticks): time the hypervisor
+// ran something else while this VM had work for its virtual CPUs. -1 where it is not reported.
+long long stealTicks() {
+  FILE* f = std::fopen("/proc/stat", "r");
+  if (!f) return -1;
+  unsigned long long v[8] = {};
+  const int n = std::fscanf(f, "cpu %llu %llu %llu %llu %llu %llu %llu %llu", &v[0], &v[1], &v[2], &v[3], &v[4], &v[5],
+                            &v[6], &v[7]);
+  std::fclose(f);
+  return n == 8 ? (long long)v[7] : -1;
+}
+
+// Steal ticks over wall seconds as a share of the machine's capacity (every hardware thread
+// for the whole time): 0 on an unshared machine; a 2-thread run that keeps losing one virtual
+// CPU to the host shows up to 50%. NaN where /proc/stat has no steal field.
+double stealShare(long long ticks, double wall) {
+  const long hz = sysconf(_SC_CLK_TCK);
+  const unsigned cpus = std::max(1u, std::thread::hardware_concurrency());
+  if (ticks < 0 || hz <= 0 || wall <= 0) return std::nan("");
+  return double(ticks) / (double(hz) * wall * cpus);
+}
+
+struct PairTimes { double wall1, wall2, cpu1, cpu2; int used; double steal1, steal2; };
 PairTimes timeInterleaved(int reps, const std::function<void()>& f1, const std::function<void()>& f2) {
   std::vector<double> t1, t2, c1, c2;
+  long long stolen[2] = {0, 0};
+  double wall[2] = {0, 0};
+  bool stealKnown = true;
   for (int r = 0; r < reps; ++r) {
     for (int which = 0; which < 2; ++which) {
       const double c0 = cpuSeconds();
+      const long long s0 = stealTicks();
       const auto a = Clock::now();
       (which == 0 ? f1 : f2)();
-      (which == 0 ? t1 : t2).push_back(seconds(a, Clock::now()));
+      const double w = seconds(a, Clock::now());
+      const long long s1 = stealTicks();
+      (which == 0 ? t1 : t2).push_back(w);
       (which == 0 ? c1 : c2).push_back(cpuSeconds() - c0);
+      stealKnown = stealKnown && s0 >= 0 && s1 >= 0;
+      stolen[which] += s1 - s0;
+      wall[which] += w;
     }
     if (t1.back() + t2.back() > 40.0 && int(t1.size()) >= std::min(reps, 3)) break;
   }
-  return {median(t1), median(t2), median(c1), median(c2), int(t1.size())};
+  // Steal over all repetitions together: one run is a few clock ticks long.
+  return {median(t1), median(t2), median(c1), median(c2), int(t1.size()),
+          stealShare(stealKnown ? stolen[0] : -1, wall[0]), stealShare(stealKnown ? stolen[1] : -1, wall[1])};
 }
 
 bool sameResult(const TransferResult& a, const TransferResult& b) {
@@ -683,6 +716,8 @@ int runCase(const Options& opt) {
       e.put("default1Cpu", p.cpu1);
       e.put("default2", p.wall2);
       e.put("default2Cpu", p.cpu2);
+      e.put("default1Steal", p.steal1);
+      e.put("default2Steal", p.steal2);
       defaultReps = p.used;
       std::fflush(stdout);
       continue;
@@ -867,6 +902,12 @@ std::string cpuWall(double cpu, double wall) {
   return b;
 }
 
+// A share as a whole percent, "-" when unknown.
+std::string percent(double share) {
+  if (!std::isfinite(share)) return "-";
+  return std::to_string(int(std::lround(100 * share))) + "%";
+}
+
 // "HEAD abc1234, 5 files modified under src/ include/" of the source tree, for the record.
 std::string sourceState() {
   const std::string dir = UVP_SOURCE_DIR;
@@ -1022,7 +1063,9 @@ int runParent(const Options& opt) {
               "3 times at most); hardware threads: %u. Core timings are single-threaded (threads = 1) unless "
               "the column says otherwise. Total bench time %.0f s. /proc/loadavg before: %s; after: %s (other "
               "processes on a shared machine inflate wall times and deflate the 2-thread speed-up; the CPU/wall "
-              "columns show it: about 1.0 for an unstarved 1-thread run, up to 2.0 for 2 threads).\n\n",
+              "columns show it: about 1.0 for an unstarved 1-thread run, up to 2.0 for 2 threads; host steal is the share of "
+              "the machine's CPU time the hypervisor gave to others while the default transfer ran, from /proc/stat: a "
+              "2-thread run with 2 threads' work shows up to 50%% when one virtual CPU keeps losing its core).\n\n",
               opt.reps, std::thread::hardware_concurrency(), seconds(start, Clock::now()), loadBefore.c_str(),
               loadAverage().c_str());
   std::printf("Source tree when the run started: %s. The library is linked in statically: the figures belong to the "
@@ -1049,7 +1092,7 @@ int runParent(const Options& opt) {
                 "`paper scan` is Method::PaperLinearScan, run ONCE (not repeated) where marked `(1 run)`.\n\n");
     Table t{{"case", "BVH build", "BVH build, 2 threads", "paper scan", "paper kd-tree", "exact off+point", "exact cut+point (no refine)",
              "exact cut+refine+point", "default (cut+refine+l2)", "default, 2 threads", "reps",
-             "CPU/wall 1 thread", "CPU/wall 2 threads", "threads 1 vs 2 identical"}};
+             "CPU/wall 1 thread", "CPU/wall 2 threads", "host steal 1 / 2 threads", "threads 1 vs 2 identical"}};
     for (const CaseRun& r : runs) {
       std::string scan = ms(r.num("linear"));
       if (r.num("linearReps") == 1) scan += " (1 run)";
@@ -1060,6 +1103,7 @@ int runParent(const Options& opt) {
                         ms(r.num("cutpoint0")), ms(r.num("cutpoint")), ms(r.num("default1")), ms(r.num("default2")),
                         count(r.num("reps")), cpuWall(r.num("default1Cpu"), r.num("default1")),
                         cpuWall(r.num("default2Cpu"), r.num("default2")),
+                        percent(r.num("default1Steal")) + " / " + percent(r.num("default2Steal")),
                         r.rec.count("deterministic") ? (r.num("deterministic") == 1 ? "OK" : "FAIL") : "-"});
     }
     t.print();
@@ -1206,6 +1250,13 @@ int runParent(const Options& opt) {
           [](const CaseRun& r) { return r.num("default1") / r.num("default2"); }, false, 1.7, true);
   perCase("2 threads >= 1.7x faster than 1 (default transfer), all cases",
           [](const CaseRun& r) { return r.num("default1") / r.num("default2"); }, false, 1.7, false);
+  // Not a goal of its own: the same figure where the host took (almost) nothing from either run,
+  // which tells the code's scaling from the machine's sharing.
+  perCase("(the line above, counting only the cases whose 1- and 2-thread runs saw under 5% host steal)",
+          [](const CaseRun& r) {
+            const bool quiet = r.num("default1Steal") < 0.05 && r.num("default2Steal") < 0.05;
+            return quiet ? r.num("default1") / r.num("default2") : std::nan("");
+          }, false, 1.7, false);
   {
     Goal g{"4x vertices both sides <= 5x time (default transfer, 1 thread, normalized)", "-", "not measured"};
     if (std::isfinite(scaleNorm)) {

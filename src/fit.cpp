@@ -347,23 +347,30 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
         const uint32_t* v = &out.indices[3 * t];
         const glm::vec2* target = targetsOf(t);
         const uint32_t* rows = &cornerRow[3 * k];
-        double weight[kSampleCount];
+        // Per sample s: weighted[s][c] = its weight times corner c's barycentric, and its
+        // target less the exact corners' part. A sample without a target, or dropped by its
+        // weight, has weight 0 and contributes exact zeros below (every term is a product with
+        // it; the barycentrics are finite), so the sums need no branch per sample.
+        double weighted[kSampleCount][3];
         glm::dvec2 rhs[kSampleCount];
         for (int s = 0; s < kSampleCount; ++s) {
-          weight[s] = 0.0;
-          if (std::isnan(target[s].x)) continue;  // no target
+          double weight = 0.0;
+          rhs[s] = glm::dvec2(0.0);
           const glm::dvec3& b = kTriangleSamples[s];
-          // Residual of the current UVs, in texels, sets this sample's weight.
-          const glm::dvec2 uv = glm::dvec2(out.uvs[v[0]]) * b.x + glm::dvec2(out.uvs[v[1]]) * b.y + glm::dvec2(out.uvs[v[2]]) * b.z;
-          const glm::dvec2 goal(target[s]);
-          const double residual = glm::length((uv - goal) * scale);
-          const double sampleWeight = residual > 32.0 ? 0.0 : (residual <= 1.0 ? 1.0 : 1.0 / residual);
-          if (sampleWeight == 0.0) continue;
-          weight[s] = kSampleWeight[s] * sampleWeight;
-          const double w[3] = {b.x, b.y, b.z};
-          rhs[s] = goal;
-          for (int a = 0; a < 3; ++a)
-            if (rows[a] == UINT32_MAX) rhs[s] -= w[a] * glm::dvec2(out.uvs[v[a]]);
+          if (!std::isnan(target[s].x)) {
+            // Residual of the current UVs, in texels, sets this sample's weight.
+            const glm::dvec2 uv = glm::dvec2(out.uvs[v[0]]) * b.x + glm::dvec2(out.uvs[v[1]]) * b.y + glm::dvec2(out.uvs[v[2]]) * b.z;
+            const glm::dvec2 goal(target[s]);
+            const double residual = glm::length((uv - goal) * scale);
+            const double sampleWeight = residual > 32.0 ? 0.0 : (residual <= 1.0 ? 1.0 : 1.0 / residual);
+            if (sampleWeight != 0.0) {
+              weight = kSampleWeight[s] * sampleWeight;
+              rhs[s] = goal;
+              for (int a = 0; a < 3; ++a)
+                if (rows[a] == UINT32_MAX) rhs[s] -= b[a] * glm::dvec2(out.uvs[v[a]]);
+            }
+          }
+          for (int c = 0; c < 3; ++c) weighted[s][c] = weight * b[c];
         }
         for (int corner = 0; corner < 3; ++corner) {
           const uint32_t row = rows[corner];
@@ -372,12 +379,9 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
           double mass[3] = {0.0, 0.0, 0.0};
           glm::dvec2 cornerRhs(0.0);
           for (int s = 0; s < kSampleCount; ++s) {
-            if (weight[s] == 0.0) continue;
             const glm::dvec3& b = kTriangleSamples[s];
-            const double w[3] = {b.x, b.y, b.z};
-            cornerRhs += weight[s] * w[corner] * rhs[s];
-            for (int j = 0; j < 3; ++j)
-              if (slots[j] != UINT32_MAX) mass[j] += weight[s] * w[corner] * w[j];
+            cornerRhs += weighted[s][corner] * rhs[s];
+            for (int j = 0; j < 3; ++j) mass[j] += weighted[s][corner] * b[j];
           }
           rowRhs[row] += cornerRhs;
           for (int j = 0; j < 3; ++j)
