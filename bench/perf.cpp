@@ -1032,6 +1032,7 @@ int runParent(const Options& opt) {
       }
       run.rec["cliWall"] = std::to_string(wall);
       run.rec["cliRss"] = std::to_string(rss);
+      run.rec["cliOutputBytes"] = std::to_string(fileSize((fs::path(tmp) / (n + "_out") / "cli.glb").string()));
     }
     runs.push_back(std::move(run));
     std::error_code ec;
@@ -1163,12 +1164,16 @@ int runParent(const Options& opt) {
                 "`--version` (%.1f MB: libraries, no data); net = CLI peak - baseline. bench child = this "
                 "benchmark's child process for the case (holds generator data, several results and scenes at "
                 "once, so it is an upper bound). Ratios are over the input bytes (scene + remesh + external "
-                "images; embedded images are inside the files).\n\n",
+                "images; embedded images are inside the files). CLI output / input: the size of the CLI's own "
+                "output file over the same input bytes; where it exceeds 4x, the output alone is over the memory "
+                "goal's budget.\n\n",
                 baselineRss / 1024.0);
-    Table t{{"case", "input MB", "CLI peak", "CLI net", "bench child peak", "CLI peak / input", "CLI net / input"}};
+    Table t{{"case", "input MB", "CLI peak", "CLI net", "bench child peak", "CLI peak / input", "CLI net / input",
+             "CLI output / input"}};
     for (const CaseRun& r : runs) {
       const double in = r.num("inputBytes"), cli = r.num("cliRss") * 1024.0, net = cli - baselineRss * 1024.0;
-      t.rows.push_back({label(r), mb(in), mb(cli), mb(net), mb(r.rssKb * 1024.0), ratio(cli / in), ratio(net / in)});
+      t.rows.push_back({label(r), mb(in), mb(cli), mb(net), mb(r.rssKb * 1024.0), ratio(cli / in), ratio(net / in),
+                        ratio(r.num("cliOutputBytes") / in)});
     }
     t.print();
   }
