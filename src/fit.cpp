@@ -338,7 +338,40 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
     // and targets less the exact corners' part are found once, then each unknown corner adds
     // its normal-equation terms to its row (a row-by-row assembly would visit a triangle once
     // per unknown corner and recompute its samples each time).
+    // A sample's Huber weight from the current UVs (0: no target, or dropped).
+    auto sampleWeightOf = [&](const uint32_t* v, const glm::vec2* target, const glm::dvec2& scale, int s) {
+      if (std::isnan(target[s].x)) return 0.0;
+      const glm::dvec3& b = kTriangleSamples[s];
+      // Residual of the current UVs, in texels, sets this sample's weight.
+      const glm::dvec2 uv = glm::dvec2(out.uvs[v[0]]) * b.x + glm::dvec2(out.uvs[v[1]]) * b.y + glm::dvec2(out.uvs[v[2]]) * b.z;
+      const double residual = glm::length((uv - glm::dvec2(target[s])) * scale);
+      return residual > 32.0 ? 0.0 : (residual <= 1.0 ? 1.0 : 1.0 / residual);
+    };
+    // The reweightings stop once they would repeat themselves: where every sample's weight is
+    // 0 or 1 (no residual between 1 and 32 texels) and each sample's weight is what the last
+    // reweighting gave it, the system is the last one again (its targets and the exact corners'
+    // UVs do not change), and solving it again only repeats that solve. Most components of a
+    // remesh lying on the original (every residual under a texel) stop after one reweighting.
+    // fullWeight[k]: bit s set when triangle k's sample s had weight 1; flat: no other weights.
+    std::vector<uint8_t> fullWeight(triangles.size());
+    bool lastFlat = false;
     for (int iteration = 0; iteration < 4; ++iteration) {
+      if (lastFlat) {
+        bool same = true;
+        for (size_t k = 0; k < triangles.size() && same; ++k) {
+          const size_t t = triangles[k];
+          const uint32_t* v = &out.indices[3 * t];
+          unsigned full = 0;
+          for (int s = 0; s < kSampleCount && same; ++s) {
+            const double w = sampleWeightOf(v, targetsOf(t), texels(t), s);
+            same = w == 0.0 || w == 1.0;
+            full |= unsigned(w == 1.0) << s;
+          }
+          same = same && full == fullWeight[k];
+        }
+        if (same) break;
+      }
+      bool flat = true;
       std::fill(A.val.begin(), A.val.end(), 0.0);
       std::fill(rowRhs.begin(), rowRhs.end(), glm::dvec2(0.0));
       for (size_t k = 0; k < triangles.size(); ++k) {
@@ -347,6 +380,7 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
         const uint32_t* v = &out.indices[3 * t];
         const glm::vec2* target = targetsOf(t);
         const uint32_t* rows = &cornerRow[3 * k];
+        unsigned full = 0;
         // Per sample s: weighted[s][c] = its weight times corner c's barycentric, and its
         // target less the exact corners' part. A sample without a target, or dropped by its
         // weight, has weight 0 and contributes exact zeros below (every term is a product with
@@ -357,21 +391,18 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
           double weight = 0.0;
           rhs[s] = glm::dvec2(0.0);
           const glm::dvec3& b = kTriangleSamples[s];
-          if (!std::isnan(target[s].x)) {
-            // Residual of the current UVs, in texels, sets this sample's weight.
-            const glm::dvec2 uv = glm::dvec2(out.uvs[v[0]]) * b.x + glm::dvec2(out.uvs[v[1]]) * b.y + glm::dvec2(out.uvs[v[2]]) * b.z;
-            const glm::dvec2 goal(target[s]);
-            const double residual = glm::length((uv - goal) * scale);
-            const double sampleWeight = residual > 32.0 ? 0.0 : (residual <= 1.0 ? 1.0 : 1.0 / residual);
-            if (sampleWeight != 0.0) {
-              weight = kSampleWeight[s] * sampleWeight;
-              rhs[s] = goal;
-              for (int a = 0; a < 3; ++a)
-                if (rows[a] == UINT32_MAX) rhs[s] -= b[a] * glm::dvec2(out.uvs[v[a]]);
-            }
+          const double sampleWeight = sampleWeightOf(v, target, scale, s);
+          flat = flat && (sampleWeight == 0.0 || sampleWeight == 1.0);
+          full |= unsigned(sampleWeight == 1.0) << s;
+          if (sampleWeight != 0.0) {
+            weight = kSampleWeight[s] * sampleWeight;
+            rhs[s] = glm::dvec2(target[s]);
+            for (int a = 0; a < 3; ++a)
+              if (rows[a] == UINT32_MAX) rhs[s] -= b[a] * glm::dvec2(out.uvs[v[a]]);
           }
           for (int c = 0; c < 3; ++c) weighted[s][c] = weight * b[c];
         }
+        fullWeight[k] = uint8_t(full);
         for (int corner = 0; corner < 3; ++corner) {
           const uint32_t row = rows[corner];
           if (row == UINT32_MAX) continue;
@@ -404,6 +435,7 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
       for (size_t i = 0; i < m; ++i)
         if (std::isfinite(A.x[0][i]) && std::isfinite(A.x[1][i]))
           out.uvs[rowVertex[first + i]] = glm::vec2(float(A.x[0][i]), float(A.x[1][i]));
+      lastFlat = flat;
     }
   };
   parallelFor(byCost.size(), ctx.options.threads, [&](size_t k) {
