@@ -17,7 +17,7 @@
 #include <emmintrin.h>
 #endif
 
-#include "uvpreserve/closest_point.h"
+#include "closest_point_inline.h"
 #include "transfer_internal.h"
 
 namespace uvp {
@@ -436,7 +436,7 @@ SurfaceHit SurfaceIndex::closestWithin(const glm::dvec3& p, double radius,
         uint32_t tri = order_[i];
         if (accept && !accept(tri)) continue;
         const Tri& t = leafTriangles_[i];
-        TrianglePoint cp = closestPointOnTriangle(p, glm::dvec3(t.v[0]), glm::dvec3(t.v[1]), glm::dvec3(t.v[2]));
+        TrianglePoint cp = detail::closestPointOnTriangleInline(p, glm::dvec3(t.v[0]), glm::dvec3(t.v[1]), glm::dvec3(t.v[2]));
         if (better(cp.distanceSquared, tri, best)) {
           best.triangle = tri;
           best.distanceSquared = cp.distanceSquared;
@@ -565,7 +565,7 @@ void SurfaceIndex::closestWithinBatch(const glm::dvec3* points, size_t count, do
         // the first triangle still tests the second, as a query of its own would.
         for (unsigned m = active; m; m &= m - 1) {
           const unsigned j = unsigned(__builtin_ctz(m));
-          const TrianglePoint cp = closestPointOnTriangle(points[j], a, b, c);
+          const TrianglePoint cp = detail::closestPointOnTriangleInline(points[j], a, b, c);
           SurfaceHit& best = hits[j];
           if (better(cp.distanceSquared, tri, best)) {
             best.triangle = tri;
@@ -616,7 +616,7 @@ void SurfaceIndex::forEachWithin(const glm::dvec3& p, double radius,
       for (uint32_t i = first; i < first + count; ++i) {
         uint32_t tri = order_[i];
         const Tri& t = leafTriangles_[i];
-        TrianglePoint cp = closestPointOnTriangle(p, glm::dvec3(t.v[0]), glm::dvec3(t.v[1]), glm::dvec3(t.v[2]));
+        TrianglePoint cp = detail::closestPointOnTriangleInline(p, glm::dvec3(t.v[0]), glm::dvec3(t.v[1]), glm::dvec3(t.v[2]));
         if (cp.distanceSquared <= r2) {
           SurfaceHit h;
           h.triangle = tri;

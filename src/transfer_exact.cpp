@@ -5,8 +5,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "closest_point_inline.h"
 #include "transfer_internal.h"
-#include "uvpreserve/closest_point.h"
 
 namespace uvp {
 namespace detail {
@@ -118,7 +118,7 @@ void Matcher::matchAround(const glm::dvec3& centre, double radius, uint32_t hint
       const double limit = maxDistance_ * maxDistance_;
       for (size_t i = 0; i < count; ++i) {
         // As closestWithin(points[i], maxDistance) finds it: the same triangle test.
-        const TrianglePoint cp = closestPointOnTriangle(points[i], a, b, c);
+        const TrianglePoint cp = detail::closestPointOnTriangleInline(points[i], a, b, c);
         SurfaceHit hit;
         if (cp.distanceSquared <= limit) {
           hit.triangle = hint;
