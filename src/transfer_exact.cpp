@@ -93,7 +93,14 @@ void Matcher::matchBatch(const glm::dvec3* points, const glm::dvec3* normals, si
   SurfaceHit nearest[SurfaceIndex::kBatch];
   for (size_t first = 0; first < count; first += SurfaceIndex::kBatch) {
     const size_t k = std::min(SurfaceIndex::kBatch, count - first);
-    index_.closestWithinBatch(points + first, k, maxDistance_, nearest);
+    // The batched walk computes all eight lanes at every node it visits: for one or two points
+    // the single walks are cheaper (jeep_qflow: 4.7 M fewer instructions); the answers are the
+    // same either way.
+    if (k <= 2) {
+      for (size_t j = 0; j < k; ++j) nearest[j] = index_.closestWithin(points[first + j], maxDistance_);
+    } else {
+      index_.closestWithinBatch(points + first, k, maxDistance_, nearest);
+    }
     for (size_t j = 0; j < k; ++j)
       matches[first + j] = fromNearest(points[first + j], normals[(first + j) * normalStride], nearest[j]);
   }
