@@ -152,8 +152,14 @@ struct SurfaceIndex::Build {
   // A triangle as the builder sees it: its box and centroid beside its index, so that the
   // passes over a node's triangles read one array front to back instead of gathering three
   // corners and a centroid per triangle (the build was 15% of a 100k -> 10k transfer).
-  struct Item {
-    glm::vec3 lo, hi, centroid;
+  // 48 bytes, each vector at a 16-byte boundary with a fourth lane after it (zero after lo and
+  // hi, the triangle after the centroid), so the bounds below take an item in three SSE loads.
+  struct alignas(16) Item {
+    glm::vec3 lo;
+    float zero0 = 0.0f;
+    glm::vec3 hi;
+    float zero1 = 0.0f;
+    glm::vec3 centroid;
     uint32_t triangle;
   };
   std::vector<Item>& items;  // in tree order when the build is done
@@ -168,8 +174,40 @@ struct SurfaceIndex::Build {
     return false;
   }
 
-  // A node's box and the box of its triangles' centroids.
+  // A node's box and the box of its triangles' centroids (x, y, z in lanes 0-2 under SSE2; the
+  // fourth lane is unused). min / max as glm's (the first operand unless the second is less,
+  // resp. greater), so the boxes are those of the plain version bit for bit.
   struct Bounds {
+#if defined(__SSE2__)
+    __m128 lo = _mm_set1_ps(std::numeric_limits<float>::infinity()), hi = _mm_set1_ps(-std::numeric_limits<float>::infinity());
+    __m128 clo = lo, chi = hi;
+    // glm::min(a, b) is (b < a) ? b : a, which MINPS gives with the operands swapped.
+    static __m128 minOf(__m128 a, __m128 b) { return _mm_min_ps(b, a); }
+    static __m128 maxOf(__m128 a, __m128 b) { return _mm_max_ps(b, a); }
+    static glm::vec3 xyz(__m128 v) {
+      alignas(16) float f[4];
+      _mm_store_ps(f, v);
+      return {f[0], f[1], f[2]};
+    }
+    void add(const Bounds& o) {
+      lo = minOf(lo, o.lo);
+      hi = maxOf(hi, o.hi);
+      clo = minOf(clo, o.clo);
+      chi = maxOf(chi, o.chi);
+    }
+    void add(const Item& t) {
+      // (The centroid's fourth lane holds the triangle's bits: masked off.)
+      const __m128 c = _mm_and_ps(_mm_load_ps(&t.centroid.x), _mm_castsi128_ps(_mm_setr_epi32(-1, -1, -1, 0)));
+      lo = minOf(lo, _mm_load_ps(&t.lo.x));
+      hi = maxOf(hi, _mm_load_ps(&t.hi.x));
+      clo = minOf(clo, c);
+      chi = maxOf(chi, c);
+    }
+    glm::vec3 low() const { return xyz(lo); }
+    glm::vec3 high() const { return xyz(hi); }
+    glm::vec3 centroidLow() const { return xyz(clo); }
+    glm::vec3 centroidHigh() const { return xyz(chi); }
+#else
     glm::vec3 lo{std::numeric_limits<float>::infinity()}, hi{-std::numeric_limits<float>::infinity()};
     glm::vec3 clo{std::numeric_limits<float>::infinity()}, chi{-std::numeric_limits<float>::infinity()};
     void add(const Bounds& o) {
@@ -184,6 +222,11 @@ struct SurfaceIndex::Build {
       clo = glm::min(clo, t.centroid);
       chi = glm::max(chi, t.centroid);
     }
+    glm::vec3 low() const { return lo; }
+    glm::vec3 high() const { return hi; }
+    glm::vec3 centroidLow() const { return clo; }
+    glm::vec3 centroidHigh() const { return chi; }
+#endif
   };
 
   // known: the node's bounds when the parent's bins already hold them (the same min and max
@@ -196,14 +239,14 @@ struct SurfaceIndex::Build {
     if (known) box = *known;
     else
       for (uint32_t i = first; i < first + count; ++i) box.add(items[i]);
-    nodes[local].lo = box.lo;
-    nodes[local].hi = box.hi;
+    nodes[local].lo = box.low();
+    nodes[local].hi = box.high();
     if (count <= kLeafSize) {
       nodes[local].first = first;
       nodes[local].count = count;
       return base + local;
     }
-    const glm::vec3 ext = box.chi - box.clo;
+    const glm::vec3 centroidLow = box.centroidLow(), ext = box.centroidHigh() - centroidLow;
     const int axis = (ext.x >= ext.y && ext.x >= ext.z) ? 0 : (ext.y >= ext.z ? 1 : 2);
     auto begin = items.begin() + first;
     // Surface area heuristic over binned centroids along the axis: the split whose two boxes
@@ -224,7 +267,7 @@ struct SurfaceIndex::Build {
       Bounds bins[kBins];
       uint32_t binCount[kBins] = {};
       // Monotone in the centroid, so the bins' order is the centroids' order.
-      const float origin = box.clo[axis], perUnit = kBins / ext[axis];
+      const float origin = centroidLow[axis], perUnit = kBins / ext[axis];
       auto binOf = [&](const Item& t) {
         int b = int((t.centroid[axis] - origin) * perUnit);
         return std::clamp(b, 0, kBins - 1);
@@ -248,7 +291,7 @@ struct SurfaceIndex::Build {
         for (int j = usedCount - 1; j > 0; --j) {
           right.add(bins[used[j]]);
           n += binCount[used[j]];
-          rightCost[j] = area(right.lo, right.hi) * n;
+          rightCost[j] = area(right.low(), right.high()) * n;
         }
       }
       Bounds left;
@@ -258,7 +301,7 @@ struct SurfaceIndex::Build {
       for (int j = 0; j + 1 < usedCount; ++j) {
         left.add(bins[used[j]]);
         n += binCount[used[j]];
-        const double cost = area(left.lo, left.hi) * n + rightCost[j + 1];
+        const double cost = area(left.low(), left.high()) * n + rightCost[j + 1];
         if (cost < bestCost) { bestCost = cost; bestLeft = n; lastLeftBin = used[j]; lastLeftUsed = j; }
       }
       if (bestLeft > 0) {
