@@ -1,7 +1,7 @@
 // closestPointOnTriangle (include/uvpreserve/closest_point.h) as an inline function, for the
-// spatial index's walks: there it runs millions of times a query set, and a call that returns
-// its whole result through memory cost a fifth of each test. One body for both, so the two give
-// the same bits.
+// spatial index's walks: there it runs millions of times a transfer (5.5 million in the batched
+// walk on the shoe 100k -> 120k), and as a call returning its 72-byte result through memory it
+// cost 4% of that transfer's instructions. One body for both, so the two give the same bits.
 #pragma once
 #include "uvpreserve/closest_point.h"
 

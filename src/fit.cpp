@@ -334,10 +334,6 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
     // point jumps to another part of the surface (a thin feature's far side) drag whole patches
     // off; Huber weights with a 1-texel knee keep the fit on the bulk of the samples, and samples
     // tens of texels off (another sheet, not a drift) are dropped.
-    // Per reweighting, triangle by triangle: its samples' weights (from this reweighting's UVs)
-    // and targets less the exact corners' part are found once, then each unknown corner adds
-    // its normal-equation terms to its row (a row-by-row assembly would visit a triangle once
-    // per unknown corner and recompute its samples each time).
     // A sample's Huber weight from the current UVs (0: no target, or dropped).
     auto sampleWeightOf = [&](const uint32_t* v, const glm::vec2* target, const glm::dvec2& scale, int s) {
       if (std::isnan(target[s].x)) return 0.0;
@@ -371,6 +367,10 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
         }
         if (same) break;
       }
+      // Triangle by triangle: its samples' weights (from this reweighting's UVs) and targets
+      // less the exact corners' part are found once, then each unknown corner adds its
+      // normal-equation terms to its row (a row-by-row assembly would visit a triangle once per
+      // unknown corner and recompute its samples each time).
       bool flat = true;
       std::fill(A.val.begin(), A.val.end(), 0.0);
       std::fill(rowRhs.begin(), rowRhs.end(), glm::dvec2(0.0));
