@@ -1,6 +1,6 @@
 // Bounding-volume hierarchy over triangles for exact closest-point queries.
-// Splits along the longest centroid axis where the surface area heuristic puts them (binned), so
-// the boxes of uneven meshes (large and small triangles side by side) stay tight; queries descend
+// Splits along the longest axis of the triangles' box centres where the surface area heuristic
+// puts them (binned), so the boxes of uneven meshes (large and small triangles side by side) stay tight; queries descend
 // the nearer child first and prune boxes farther than the best hit so far. Small leaves keep the
 // per-query cost logarithmic. The tree's shape never decides an answer: ties go to the lowest
 // triangle index, and no box that could hold one is pruned (BoxTest).
@@ -149,18 +149,20 @@ bool better(double d2, uint32_t tri, const SurfaceHit& best) {
 // are independent: the right one may be built on another thread into a vector of its own and
 // appended, which gives exactly the serial layout, whichever splits get a thread.
 struct SurfaceIndex::Build {
-  // A triangle as the builder sees it: its box and centroid beside its index, so that the
-  // passes over a node's triangles read one array front to back instead of gathering three
-  // corners and a centroid per triangle (the build was 15% of a 100k -> 10k transfer).
-  // 48 bytes, each vector at a 16-byte boundary with a fourth lane after it (zero after lo and
-  // hi, the triangle after the centroid), so the bounds below take an item in three SSE loads.
+  // A triangle as the builder sees it: its box beside its index, so that the passes over a
+  // node's triangles read one array front to back instead of gathering three corners per
+  // triangle (the build was 15% of a 100k -> 10k transfer). Splits are placed by the boxes'
+  // centres, computed where needed (halves summed: no overflow near the float range): the
+  // build's passes are bound by memory traffic (at 2 threads, each half of the root split ran
+  // 1.5x slower beside the other), and a stored centroid made an item 48 bytes instead of 32.
+  // 32 bytes, each corner at a 16-byte boundary with a fourth lane after it (the triangle after
+  // lo, zero after hi), so the bounds below take an item in two SSE loads.
   struct alignas(16) Item {
     glm::vec3 lo;
-    float zero0 = 0.0f;
-    glm::vec3 hi;
-    float zero1 = 0.0f;
-    glm::vec3 centroid;
     uint32_t triangle;
+    glm::vec3 hi;
+    float zero = 0.0f;
+    float centre(int axis) const { return 0.5f * lo[axis] + 0.5f * hi[axis]; }
   };
   std::vector<Item>& items;  // in tree order when the build is done
   // Threads the build may still start (one less than it may use); taken by a split that hands
@@ -174,7 +176,7 @@ struct SurfaceIndex::Build {
     return false;
   }
 
-  // A node's box and the box of its triangles' centroids (x, y, z in lanes 0-2 under SSE2; the
+  // A node's box and the box of its triangles' centres (x, y, z in lanes 0-2 under SSE2; the
   // fourth lane is unused). min / max as glm's (the first operand unless the second is less,
   // resp. greater), so the boxes are those of the plain version bit for bit.
   struct Bounds {
@@ -196,17 +198,20 @@ struct SurfaceIndex::Build {
       chi = maxOf(chi, o.chi);
     }
     void add(const Item& t) {
-      // (The centroid's fourth lane holds the triangle's bits: masked off.)
-      const __m128 c = _mm_and_ps(_mm_load_ps(&t.centroid.x), _mm_castsi128_ps(_mm_setr_epi32(-1, -1, -1, 0)));
-      lo = minOf(lo, _mm_load_ps(&t.lo.x));
-      hi = maxOf(hi, _mm_load_ps(&t.hi.x));
+      // (lo's fourth lane holds the triangle's bits: masked off.)
+      const __m128 l = _mm_and_ps(_mm_load_ps(&t.lo.x), _mm_castsi128_ps(_mm_setr_epi32(-1, -1, -1, 0)));
+      const __m128 h = _mm_load_ps(&t.hi.x);
+      const __m128 half = _mm_set1_ps(0.5f);
+      const __m128 c = _mm_add_ps(_mm_mul_ps(l, half), _mm_mul_ps(h, half));  // lanes 0-2: centre(axis), bit for bit
+      lo = minOf(lo, l);
+      hi = maxOf(hi, h);
       clo = minOf(clo, c);
       chi = maxOf(chi, c);
     }
     glm::vec3 low() const { return xyz(lo); }
     glm::vec3 high() const { return xyz(hi); }
-    glm::vec3 centroidLow() const { return xyz(clo); }
-    glm::vec3 centroidHigh() const { return xyz(chi); }
+    glm::vec3 centreLow() const { return xyz(clo); }
+    glm::vec3 centreHigh() const { return xyz(chi); }
 #else
     glm::vec3 lo{std::numeric_limits<float>::infinity()}, hi{-std::numeric_limits<float>::infinity()};
     glm::vec3 clo{std::numeric_limits<float>::infinity()}, chi{-std::numeric_limits<float>::infinity()};
@@ -219,13 +224,13 @@ struct SurfaceIndex::Build {
     void add(const Item& t) {
       lo = glm::min(lo, t.lo);
       hi = glm::max(hi, t.hi);
-      clo = glm::min(clo, t.centroid);
-      chi = glm::max(chi, t.centroid);
+      clo = glm::min(clo, 0.5f * t.lo + 0.5f * t.hi);
+      chi = glm::max(chi, 0.5f * t.lo + 0.5f * t.hi);
     }
     glm::vec3 low() const { return lo; }
     glm::vec3 high() const { return hi; }
-    glm::vec3 centroidLow() const { return clo; }
-    glm::vec3 centroidHigh() const { return chi; }
+    glm::vec3 centreLow() const { return clo; }
+    glm::vec3 centreHigh() const { return chi; }
 #endif
   };
 
@@ -246,10 +251,10 @@ struct SurfaceIndex::Build {
       nodes[local].count = count;
       return base + local;
     }
-    const glm::vec3 centroidLow = box.centroidLow(), ext = box.centroidHigh() - centroidLow;
+    const glm::vec3 centreLow = box.centreLow(), ext = box.centreHigh() - centreLow;
     const int axis = (ext.x >= ext.y && ext.x >= ext.z) ? 0 : (ext.y >= ext.z ? 1 : 2);
     auto begin = items.begin() + first;
-    // Surface area heuristic over binned centroids along the axis: the split whose two boxes
+    // Surface area heuristic over binned centres along the axis: the split whose two boxes
     // have the least (area x triangle count); the median when the bins cannot tell.
     uint32_t half = count / 2;
     Bounds sides[2];
@@ -258,18 +263,18 @@ struct SurfaceIndex::Build {
       const glm::vec3 d = glm::max(hi - lo, glm::vec3(0.0f));
       return double(d.x) * d.y + double(d.y) * d.z + double(d.z) * d.x;
     };
-    auto byCentroid = [axis](const Item& a, const Item& b) {
-      const float ca = a.centroid[axis], cb = b.centroid[axis];
+    auto byCentre = [axis](const Item& a, const Item& b) {
+      const float ca = a.centre(axis), cb = b.centre(axis);
       return ca < cb || (ca == cb && a.triangle < b.triangle);
     };
     if (ext[axis] > 0 && depth < kMaxHeuristicDepth) {
       constexpr int kBins = 16;
       Bounds bins[kBins];
       uint32_t binCount[kBins] = {};
-      // Monotone in the centroid, so the bins' order is the centroids' order.
-      const float origin = centroidLow[axis], perUnit = kBins / ext[axis];
+      // Monotone in the centre, so the bins' order is the centres' order.
+      const float origin = centreLow[axis], perUnit = kBins / ext[axis];
       auto binOf = [&](const Item& t) {
-        int b = int((t.centroid[axis] - origin) * perUnit);
+        int b = int((t.centre(axis) - origin) * perUnit);
         return std::clamp(b, 0, kBins - 1);
       };
       for (uint32_t i = first; i < first + count; ++i) {
@@ -312,7 +317,7 @@ struct SurfaceIndex::Build {
       }
     }
     if (!binned)
-      std::nth_element(begin, begin + half, begin + count, byCentroid);
+      std::nth_element(begin, begin + half, begin + count, byCentre);
     const Bounds* leftBounds = binned ? &sides[0] : nullptr;
     const Bounds* rightBounds = binned ? &sides[1] : nullptr;
     uint32_t left, right;
@@ -375,8 +380,6 @@ SurfaceIndex::SurfaceIndex(const std::vector<glm::vec3>& positions, const std::v
     Build::Item& item = items[t];
     item.lo = glm::min(glm::min(a, b), c);
     item.hi = glm::max(glm::max(a, b), c);
-    // In double, rounded once: the split order only shapes the tree, never a query's answer.
-    item.centroid = glm::vec3((glm::dvec3(a) + glm::dvec3(b) + glm::dvec3(c)) / 3.0);
     item.triangle = uint32_t(t);
   }
   std::vector<BuildNode> built;
