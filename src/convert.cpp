@@ -8,10 +8,13 @@
 #include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <exception>
 #include <map>
 #include <string>
+#include <thread>
 
 #include "optimize.h"
+#include "transfer_internal.h"
 
 namespace uvp {
 
@@ -206,13 +209,31 @@ WriteOptions writeOptions(const ConvertOptions& options) {
   return w;
 }
 
+// The texel-error measurement when it is left to run beside the write (see convertLoaded): the
+// original's indices the pairing built, which the meter reuses.
+struct DeferredQuality {
+  bool pending = false;
+  std::vector<std::shared_ptr<const SurfaceIndex>> originalIndices;
+};
+
 // Everything after loading: pair, transfer, split, optimize, measure. `result.original` and
 // `result.remesh` are loaded; the load time is already in the report. `writing`: the caller
-// writes the result with writeOptions(options) next.
-Status convertLoaded(const ConvertOptions& options, bool writing, ConvertResult& result, Clock::time_point start);
+// writes the result with writeOptions(options) next. With `deferred` and two or more threads,
+// the measurement is not made here but handed to the caller (deferred->pending), to run beside
+// its write: the write's vertex-cache ordering is serial, and the measurement keeps both cores
+// busy meanwhile.
+Status convertLoaded(const ConvertOptions& options, bool writing, ConvertResult& result, Clock::time_point start,
+                     DeferredQuality* deferred);
+
+// Step 5, the texel error of every output primitive (quality.h), into the report's outputs
+// (listed by convertLoaded) and result.sampleErrors. Reads the original scene and the output
+// primitives only. `progress`: report it through options.progress (not from a second thread).
+void measureQuality(const ConvertOptions& options, const std::vector<std::shared_ptr<const SurfaceIndex>>& originalIndices,
+                    ConvertResult& result, bool progress);
 
 Status loadAndConvert(const std::string& originalPath, const std::string& remeshPath,
-                      const ConvertOptions& options, bool writing, ConvertResult& result) {
+                      const ConvertOptions& options, bool writing, ConvertResult& result,
+                      DeferredQuality* deferred = nullptr) {
   const auto start = Clock::now();
   result = ConvertResult{};
   ConvertReport& report = result.report;
@@ -229,10 +250,11 @@ Status loadAndConvert(const std::string& originalPath, const std::string& remesh
     return s;
   }
   report.times.load = secondsSince(stage);
-  return convertLoaded(options, writing, result, start);
+  return convertLoaded(options, writing, result, start, deferred);
 }
 
-Status convertLoaded(const ConvertOptions& options, bool writing, ConvertResult& result, Clock::time_point start) {
+Status convertLoaded(const ConvertOptions& options, bool writing, ConvertResult& result, Clock::time_point start,
+                     DeferredQuality* deferred) {
   ConvertReport& report = result.report;
   LoadedScene& original = result.original;
   LoadedScene& remesh = result.remesh;
@@ -409,21 +431,11 @@ Status convertLoaded(const ConvertOptions& options, bool writing, ConvertResult&
       if (std::string w = detail::uvRangeWarning(p); !w.empty()) report.warnings.push_back(remesh.path + ": " + w);
   report.times.optimize = secondsSince(stage);
 
-  // 5. Quality, per output primitive (texel error, quality.h).
-  notify(options, "quality", kOptimizeEnd);
-  stage = Clock::now();
+  // 5. Quality, per output primitive (texel error, quality.h): the outputs are listed here, and
+  // measured here or, with `deferred`, beside the caller's write.
   {
-    std::unique_ptr<TexelErrorMeter> meter;
-    if (options.measureQuality) meter.reset(new TexelErrorMeter(original, options.transfer.threads, originalIndices));
-    // Each output primitive's errors are summarised once, and pooled (copied) for its remesh
-    // primitive and for the whole output only where those hold more than it: for the usual one
-    // primitive all three are the same figures, and each pooling of a large output was a copy
-    // and a selection over millions of samples.
-    std::vector<double> all;
     size_t next = 0;
-    const bool oneOutput = result.primitives.size() == 1;
-    for (PrimitiveReport& pr : report.primitives) {
-      std::vector<double> mine;
+    for (PrimitiveReport& pr : report.primitives)
       for (size_t k = 0; k < pr.outputPrimitives; ++k, ++next) {
         const OutputPrimitive& p = result.primitives[next];
         OutputReport o;
@@ -432,31 +444,19 @@ Status convertLoaded(const ConvertOptions& options, bool writing, ConvertResult&
           o.materialName = original.materials[size_t(p.material)].name;
         o.vertices = p.positions.size();
         o.triangles = o.measuredTriangles = p.indices.size() / 3;
-        if (meter) {
-          notify(options, "quality",
-                      kOptimizeEnd + (kQualityEnd - kOptimizeEnd) * double(next) / double(result.primitives.size()));
-          std::vector<double> e = meter->sampleErrors(p, options.transfer.threads);
-          o.quality = summarizeTexelErrors(e);
-          if (pr.outputPrimitives > 1) mine.insert(mine.end(), e.begin(), e.end());
-          if (!oneOutput) all.insert(all.end(), e.begin(), e.end());
-          result.sampleErrors.push_back(std::move(e));
-        }
         pr.outputs.push_back(std::move(o));
       }
-      if (meter)
-        pr.quality = pr.outputPrimitives == 1 ? pr.outputs.back().quality : summarizeTexelErrors(std::move(mine));
-    }
-    if (meter) {
-      if (oneOutput) {
-        for (const PrimitiveReport& pr : report.primitives)
-          if (!pr.outputs.empty()) report.quality = pr.outputs.back().quality;
-      } else {
-        report.quality = summarizeTexelErrors(std::move(all));
-      }
-      report.qualityMeasured = true;
-    }
   }
-  report.times.quality = secondsSince(stage);
+  if (options.measureQuality && deferred && detail::threadCount(options.transfer.threads) >= 2) {
+    notify(options, "quality", kOptimizeEnd);  // it starts with the write
+    deferred->pending = true;
+    deferred->originalIndices = std::move(originalIndices);
+  } else if (options.measureQuality) {
+    notify(options, "quality", kOptimizeEnd);
+    stage = Clock::now();
+    measureQuality(options, originalIndices, result, true);
+    report.times.quality = secondsSince(stage);
+  }
 
   report.outputPrimitives = result.primitives.size();
   for (const OutputPrimitive& p : result.primitives) report.outputVertices += p.positions.size();
@@ -464,6 +464,76 @@ Status convertLoaded(const ConvertOptions& options, bool writing, ConvertResult&
   notify(options, "write", kQualityEnd);
   return Status::success();
 }
+
+void measureQuality(const ConvertOptions& options, const std::vector<std::shared_ptr<const SurfaceIndex>>& originalIndices,
+                    ConvertResult& result, bool progress) {
+  ConvertReport& report = result.report;
+  const TexelErrorMeter meter(result.original, options.transfer.threads, originalIndices);
+  // Each output primitive's errors are summarised once, and pooled (copied) for its remesh
+  // primitive and for the whole output only where those hold more than it: for the usual one
+  // primitive all three are the same figures, and each pooling of a large output was a copy
+  // and a selection over millions of samples.
+  std::vector<double> all;
+  size_t next = 0;
+  const bool oneOutput = result.primitives.size() == 1;
+  for (PrimitiveReport& pr : report.primitives) {
+    std::vector<double> mine;
+    for (OutputReport& o : pr.outputs) {  // one per output primitive, in order
+      if (progress)
+        notify(options, "quality", kOptimizeEnd + (kQualityEnd - kOptimizeEnd) * double(next) / double(result.primitives.size()));
+      std::vector<double> e = meter.sampleErrors(result.primitives[next++], options.transfer.threads);
+      o.quality = summarizeTexelErrors(e);
+      if (pr.outputs.size() > 1) mine.insert(mine.end(), e.begin(), e.end());
+      if (!oneOutput) all.insert(all.end(), e.begin(), e.end());
+      result.sampleErrors.push_back(std::move(e));
+    }
+    pr.quality = pr.outputs.size() == 1 ? pr.outputs.back().quality : summarizeTexelErrors(std::move(mine));
+  }
+  if (oneOutput) {
+    for (const PrimitiveReport& pr : report.primitives)
+      if (!pr.outputs.empty()) report.quality = pr.outputs.back().quality;
+  } else {
+    report.quality = summarizeTexelErrors(std::move(all));
+  }
+  report.qualityMeasured = true;
+}
+
+// A deferred measurement on a thread of its own, beside the write. The write reads the scenes
+// and the output primitives only, the measurement writes only the report's quality figures and
+// the sample errors; finish() (or the destructor, on an early return) joins it before anything
+// reads them.
+class QualityBesideWrite {
+ public:
+  QualityBesideWrite(const ConvertOptions& options, DeferredQuality& deferred, ConvertResult& result) {
+    if (!deferred.pending) return;
+    worker_ = std::thread([this, &options, &deferred, &result] {
+      const auto start = Clock::now();
+      try {
+        measureQuality(options, deferred.originalIndices, result, false);
+      } catch (...) {
+        failure_ = std::current_exception();
+      }
+      seconds_ = secondsSince(start);
+    });
+  }
+  QualityBesideWrite(const QualityBesideWrite&) = delete;
+  QualityBesideWrite& operator=(const QualityBesideWrite&) = delete;
+  ~QualityBesideWrite() {
+    if (worker_.joinable()) worker_.join();
+  }
+  // Waits for the measurement; its time goes into the report, and what it threw is rethrown.
+  void finish(ConvertReport& report) {
+    if (!worker_.joinable()) return;
+    worker_.join();
+    report.times.quality = seconds_;
+    if (failure_) std::rethrow_exception(failure_);
+  }
+
+ private:
+  std::thread worker_;
+  std::exception_ptr failure_;
+  double seconds_ = 0;
+};
 
 }  // namespace
 
@@ -492,15 +562,18 @@ static void reportWritten(const WrittenGeometry& written, ConvertReport& report)
 Status convertFiles(const std::string& originalPath, const std::string& remeshPath,
                     const std::string& outputPath, const ConvertOptions& options, ConvertResult& result) {
   const auto start = Clock::now();
-  Status s = loadAndConvert(originalPath, remeshPath, options, true, result);
+  DeferredQuality deferred;
+  Status s = loadAndConvert(originalPath, remeshPath, options, true, result, &deferred);
   if (!s) return s;
-  // 6. Write.
+  // 6. Write (with the quality measurement beside it, when deferred).
   const auto stage = Clock::now();
+  QualityBesideWrite quality(options, deferred, result);
   WrittenGeometry written;
   if (Status w = writeScene(outputPath, result.original, result.remesh, result.primitives, writeOptions(options), &written); !w)
     return w;
-  reportWritten(written, result.report);
   result.report.times.write = secondsSince(stage);
+  quality.finish(result.report);
+  reportWritten(written, result.report);
   result.report.times.total = secondsSince(start);
   notify(options, "done", 1.0);
   return Status::success();
@@ -528,18 +601,21 @@ Status convertBuffers(const unsigned char* scene, size_t sceneSize, const unsign
     notify(options, "load", kLoadEnd / 2);
     s = loadSceneFromMemory(remesh, remeshSize, "", "remesh buffer", options.load, result.remesh);
   }
+  DeferredQuality deferred;
   if (s) {
     result.report.times.load = secondsSince(stage);
-    s = convertLoaded(options, true, result, start);
+    s = convertLoaded(options, true, result, start, &deferred);
   }
   if (s) {
-    // 6. Write, into memory.
+    // 6. Write, into memory (with the quality measurement beside it, when deferred).
     stage = Clock::now();
+    QualityBesideWrite quality(options, deferred, result);
     WrittenGeometry written;
     s = writeSceneGlbToMemory(result.original, result.remesh, result.primitives, writeOptions(options), glbOut, &written);
+    result.report.times.write = secondsSince(stage);
+    quality.finish(result.report);
     if (!s) glbOut.clear();
     else reportWritten(written, result.report);
-    result.report.times.write = secondsSince(stage);
   }
   result.report.times.total = secondsSince(start);
   report = std::move(result.report);

@@ -93,6 +93,54 @@ TEST_CASE("library: convertBuffers gives the same GLB bytes as convertFiles") {
     CHECK(result.sampleErrors[i].size() == result.primitives[i].indices.size() / 3 * 4);
 }
 
+TEST_CASE("library: at 2 threads the texel error, measured beside the write, is the 1-thread run's") {
+  // convertFiles and convertBuffers measure while they write when they have a second thread;
+  // the figures, the samples and the bytes must not depend on it.
+  const fs::path dir = freshDir("library-quality-beside");
+  const std::vector<unsigned char> scene = readBytes(kScene), remesh = readBytes(kRemesh);
+  std::vector<std::vector<unsigned char>> files;
+  std::vector<uvp::ConvertResult> results;
+  std::vector<std::vector<unsigned char>> buffers;
+  for (int threads : {1, 2}) {
+    uvp::ConvertOptions options;
+    options.transfer.threads = threads;
+    results.emplace_back();
+    const fs::path out = dir / ("out" + std::to_string(threads) + ".glb");
+    const uvp::Status s = uvp::convertFiles(kScene.string(), kRemesh.string(), out.string(), options, results.back());
+    REQUIRE_MESSAGE(s.ok(), s.message);
+    files.push_back(readBytes(out));
+    REQUIRE(!files.back().empty());
+    uvp::ConvertReport report;
+    buffers.emplace_back();
+    const uvp::Status b = uvp::convertBuffers(scene.data(), scene.size(), remesh.data(), remesh.size(), options, buffers.back(), report);
+    REQUIRE_MESSAGE(b.ok(), b.message);
+    CHECK(report.qualityMeasured);
+    CHECK(report.quality.p99 == results.back().report.quality.p99);
+    CHECK(report.quality.max == results.back().report.quality.max);
+  }
+  const uvp::ConvertReport &one = results[0].report, &two = results[1].report;
+  CHECK(files[0] == files[1]);
+  CHECK(buffers[0] == buffers[1]);
+  REQUIRE(one.qualityMeasured);
+  REQUIRE(two.qualityMeasured);
+  CHECK(one.times.quality > 0);
+  CHECK(two.times.quality > 0);
+  CHECK(two.quality.median == one.quality.median);
+  CHECK(two.quality.p99 == one.quality.p99);
+  CHECK(two.quality.max == one.quality.max);
+  CHECK(two.quality.samples == one.quality.samples);
+  REQUIRE(one.primitives.size() == two.primitives.size());
+  for (size_t i = 0; i < one.primitives.size(); ++i) {
+    REQUIRE(one.primitives[i].outputs.size() == two.primitives[i].outputs.size());
+    for (size_t k = 0; k < one.primitives[i].outputs.size(); ++k) {
+      CHECK(two.primitives[i].outputs[k].quality.p99 == one.primitives[i].outputs[k].quality.p99);
+      CHECK(two.primitives[i].outputs[k].vertices == one.primitives[i].outputs[k].vertices);
+    }
+  }
+  CHECK(results[1].sampleErrors == results[0].sampleErrors);
+  REQUIRE(!results[1].sampleErrors.empty());
+}
+
 TEST_CASE("library: convertBuffers reports bad input and refuses external URIs") {
   const std::vector<unsigned char> remesh = readBytes(kRemesh);
   std::vector<unsigned char> glb{1, 2, 3};
