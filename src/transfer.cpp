@@ -134,20 +134,21 @@ Status transfer(const SourceSurface& source, const SurfaceIndex* prebuilt, const
   if (prebuilt && !prebuilt->sameTriangles(source.positions, source.indices))
     return Status::error(ErrorKind::InvalidInput, "original: the index given was not built over its triangles");
   // The original's UV regions (serial work) depend on the original alone: with a second thread
-  // they are built beside the index build and the vertices' matching. Started with the build,
-  // they fill the build's own idle time (its serial top levels, its uneven halves) and the build
-  // barely slows (21-22 ms at 2 threads either way on shoe 100k -> 10k); started after it, they
-  // took a core from the matching, which then waited for them (with a prebuilt index that is
-  // where they run). The thread is joined on every path.
+  // they are built beside the vertices' matching, after the index build (with a prebuilt index,
+  // from the start). The build uses both threads itself and its passes are bound by memory
+  // traffic: a third thread beside it slowed it more than it gained (shoe 100k -> 10k at 2
+  // threads, where the regions were joined: 20.1-20.5 ms with the regions started beside the
+  // build, 17.0-17.6 ms started after it, three alternating rounds of 7). The thread is joined
+  // on every path.
   detail::Regions regions;
   struct JoinOnExit {
     std::thread worker;
     ~JoinOnExit() { if (worker.joinable()) worker.join(); }
   } regionBuild;
-  if (detail::threadCount(options.threads) >= 2) regionBuild.worker = std::thread([&] { regions = detail::computeRegions(source); });
   std::optional<SurfaceIndex> own;
   if (!prebuilt) own.emplace(source.positions, source.indices, options.threads);
   const SurfaceIndex& index = prebuilt ? *prebuilt : *own;
+  if (detail::threadCount(options.threads) >= 2) regionBuild.worker = std::thread([&] { regions = detail::computeRegions(source); });
   const double diag = glm::length(index.boundsMax() - index.boundsMin());
   const double maxDistance = options.maxDistance >= 0 ? options.maxDistance : 0.05 * diag;
 
