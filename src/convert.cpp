@@ -228,8 +228,10 @@ Status convertLoaded(const ConvertOptions& options, bool writing, ConvertResult&
 // Step 5, the texel error of every output primitive (quality.h), into the report's outputs
 // (listed by convertLoaded) and result.sampleErrors. Reads the original scene and the output
 // primitives only. `progress`: report it through options.progress (not from a second thread).
+// `measured`: the primitives' sample errors found already (beside their triangle ordering,
+// step 4), or null.
 void measureQuality(const ConvertOptions& options, const std::vector<std::shared_ptr<const SurfaceIndex>>& originalIndices,
-                    ConvertResult& result, bool progress);
+                    ConvertResult& result, bool progress, std::vector<std::vector<double>>* measured = nullptr);
 
 Status loadAndConvert(const std::string& originalPath, const std::string& remeshPath,
                       const ConvertOptions& options, bool writing, ConvertResult& result,
@@ -417,13 +419,38 @@ Status convertLoaded(const ConvertOptions& options, bool writing, ConvertResult&
   stage = Clock::now();
   for (OutputPrimitive& p : result.primitives)
     if (options.computeNormals || p.normals.size() != p.positions.size()) detail::computeSmoothNormals(p);
+  // With a second thread, the texel error of a primitive ordered here is measured while its
+  // triangle order is found (serial meshoptimizer passes), on the welded triangles before they
+  // move, and its samples are then put in the new order (the same triangles, corners in the same
+  // order: the same errors).
+  std::vector<std::vector<double>> measuredBesideOrder;
   if (options.optimize) {
     // Ordered here unless the writer orders them after its weld of the stored values (a second
     // vertex-cache, overdraw and fetch pass over the same triangles was a tenth of the job).
     const bool writerOrders = writing && writeOptions(options).orderStored;
+    std::unique_ptr<TexelErrorMeter> meter;
+    if (!writerOrders && options.measureQuality && detail::threadCount(options.transfer.threads) >= 2)
+      meter.reset(new TexelErrorMeter(original, options.transfer.threads, originalIndices));
     for (OutputPrimitive& p : result.primitives) {
-      if (writerOrders) detail::weldPrimitive(p);
-      else detail::optimizePrimitive(p, options.write.overdrawThreshold);
+      if (writerOrders) {
+        detail::weldPrimitive(p);
+      } else if (meter) {
+        std::vector<double> before;
+        const std::vector<uint32_t> origin = detail::optimizePrimitiveBeside(
+            p, options.write.overdrawThreshold,
+            [&](const OutputPrimitive& welded) { before = meter->sampleErrors(welded, options.transfer.threads); });
+        std::vector<double> errors;
+        if (origin.size() == p.indices.size() / 3 && before.size() == 4 * origin.size()) {
+          errors.resize(before.size());
+          for (size_t k = 0; k < origin.size(); ++k)
+            for (size_t s = 0; s < 4; ++s) errors[4 * k + s] = before[4 * size_t(origin[k]) + s];
+        } else {
+          errors = meter->sampleErrors(p, options.transfer.threads);  // as it now is
+        }
+        measuredBesideOrder.push_back(std::move(errors));
+      } else {
+        detail::optimizePrimitive(p, options.write.overdrawThreshold);
+      }
     }
   }
   if (options.write.quantize)
@@ -447,7 +474,11 @@ Status convertLoaded(const ConvertOptions& options, bool writing, ConvertResult&
         pr.outputs.push_back(std::move(o));
       }
   }
-  if (options.measureQuality && deferred && detail::threadCount(options.transfer.threads) >= 2) {
+  if (options.measureQuality && !measuredBesideOrder.empty()) {
+    stage = Clock::now();
+    measureQuality(options, originalIndices, result, true, &measuredBesideOrder);
+    report.times.quality = secondsSince(stage);
+  } else if (options.measureQuality && deferred && detail::threadCount(options.transfer.threads) >= 2) {
     notify(options, "quality", kOptimizeEnd);  // it starts with the write
     deferred->pending = true;
     deferred->originalIndices = std::move(originalIndices);
@@ -466,9 +497,10 @@ Status convertLoaded(const ConvertOptions& options, bool writing, ConvertResult&
 }
 
 void measureQuality(const ConvertOptions& options, const std::vector<std::shared_ptr<const SurfaceIndex>>& originalIndices,
-                    ConvertResult& result, bool progress) {
+                    ConvertResult& result, bool progress, std::vector<std::vector<double>>* measured) {
   ConvertReport& report = result.report;
-  const TexelErrorMeter meter(result.original, options.transfer.threads, originalIndices);
+  std::unique_ptr<TexelErrorMeter> meter;
+  if (!measured) meter.reset(new TexelErrorMeter(result.original, options.transfer.threads, originalIndices));
   // Each output primitive's errors are summarised once, and pooled (copied) for its remesh
   // primitive and for the whole output only where those hold more than it: for the usual one
   // primitive all three are the same figures, and each pooling of a large output was a copy
@@ -481,7 +513,9 @@ void measureQuality(const ConvertOptions& options, const std::vector<std::shared
     for (OutputReport& o : pr.outputs) {  // one per output primitive, in order
       if (progress)
         notify(options, "quality", kOptimizeEnd + (kQualityEnd - kOptimizeEnd) * double(next) / double(result.primitives.size()));
-      std::vector<double> e = meter.sampleErrors(result.primitives[next++], options.transfer.threads);
+      std::vector<double> e =
+          measured ? std::move((*measured)[next]) : meter->sampleErrors(result.primitives[next], options.transfer.threads);
+      ++next;
       o.quality = summarizeTexelErrors(e);
       if (pr.outputs.size() > 1) mine.insert(mine.end(), e.begin(), e.end());
       if (!oneOutput) all.insert(all.end(), e.begin(), e.end());

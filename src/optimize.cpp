@@ -6,6 +6,8 @@
 #include <meshoptimizer.h>
 
 #include <cstdio>
+#include <exception>
+#include <thread>
 #include <vector>
 
 #include "transfer_internal.h"  // weldPositions
@@ -112,18 +114,97 @@ void optimizePrimitive(OutputPrimitive& p, double overdrawThreshold) {
   remapStreamsOnly(p, count, used, remap);
 }
 
-size_t optimizeDrawOrder(std::vector<uint32_t>& indices, const float* positions, size_t stride, size_t vertexCount,
-                         std::vector<unsigned int>& remap, double overdrawThreshold) {
+namespace {
+// The triangle order of optimizeDrawOrder (vertex cache, then overdraw), written to `ordered`;
+// the vertex ids are left as they are.
+void orderTriangles(const std::vector<uint32_t>& indices, const float* positions, size_t stride, size_t vertexCount,
+                    std::vector<uint32_t>& ordered, double overdrawThreshold) {
   std::vector<unsigned int> cached(indices.size());
   meshopt_optimizeVertexCache(cached.data(), indices.data(), indices.size(), vertexCount);
   // Within the threshold of the cache efficiency (relative to the cache-optimized order; the
   // default 1.05 allows 5%). The clusters it reorders also cost compression: vertex deltas and
   // triangle codes see less locality.
-  if (overdrawThreshold > 0)
-    meshopt_optimizeOverdraw(indices.data(), cached.data(), cached.size(), positions, vertexCount, stride,
+  if (overdrawThreshold > 0) {
+    ordered.resize(indices.size());
+    meshopt_optimizeOverdraw(ordered.data(), cached.data(), cached.size(), positions, vertexCount, stride,
                              float(overdrawThreshold));
-  else
-    indices = cached;
+  } else {
+    ordered.swap(cached);
+  }
+}
+
+// Per triangle of `ordered` (a reordering of the triangles of `indices`, over vertexCount
+// vertices), the triangle of `indices` with the same corners in the same order; equal triangles
+// are matched first to first. Empty when some triangle has no such match.
+std::vector<uint32_t> triangleOrigins(const std::vector<uint32_t>& indices, const std::vector<uint32_t>& ordered,
+                                      size_t vertexCount) {
+  const size_t n = indices.size() / 3;
+  // The triangles by their first corner (CSR), ascending: a vertex starts a few of them.
+  std::vector<uint32_t> start(vertexCount + 1, 0), byFirst(n);
+  for (size_t t = 0; t < n; ++t) ++start[indices[3 * t] + 1];
+  for (size_t v = 0; v < vertexCount; ++v) start[v + 1] += start[v];
+  {
+    std::vector<uint32_t> fill(start.begin(), start.end() - 1);
+    for (size_t t = 0; t < n; ++t) byFirst[fill[indices[3 * t]]++] = uint32_t(t);
+  }
+  std::vector<uint32_t> origin(n);
+  std::vector<char> taken(n, 0);
+  for (size_t k = 0; k < n; ++k) {
+    const uint32_t a = ordered[3 * k], b = ordered[3 * k + 1], c = ordered[3 * k + 2];
+    uint32_t found = UINT32_MAX;
+    for (uint32_t i = start[a]; i < start[a + 1] && found == UINT32_MAX; ++i) {
+      const uint32_t t = byFirst[i];
+      if (!taken[t] && indices[3 * t + 1] == b && indices[3 * t + 2] == c) found = t;
+    }
+    if (found == UINT32_MAX) return {};
+    taken[found] = 1;
+    origin[k] = found;
+  }
+  return origin;
+}
+}  // namespace
+
+std::vector<uint32_t> optimizePrimitiveBeside(OutputPrimitive& p, double overdrawThreshold,
+                                              const std::function<void(const OutputPrimitive&)>& beside) {
+  if (!optimizable(p)) {
+    beside(p);
+    return {};
+  }
+  weldChecked(p);
+  const OutputPrimitive& welded = p;
+  std::exception_ptr failure;
+  std::thread worker([&] {
+    try {
+      beside(welded);
+    } catch (...) {
+      failure = std::current_exception();
+    }
+  });
+  // Reads p only until the worker is joined.
+  std::vector<uint32_t> ordered;
+  const size_t count = p.positions.size();
+  try {
+    orderTriangles(p.indices, &p.positions[0].x, sizeof(glm::vec3), count, ordered, overdrawThreshold);
+  } catch (...) {
+    worker.join();
+    throw;
+  }
+  worker.join();
+  if (failure) std::rethrow_exception(failure);
+  std::vector<uint32_t> origin = triangleOrigins(p.indices, ordered, count);
+  p.indices.swap(ordered);
+  std::vector<unsigned int> remap(count, 0);
+  const size_t used = meshopt_optimizeVertexFetchRemap(remap.data(), p.indices.data(), p.indices.size(), count);
+  meshopt_remapIndexBuffer(p.indices.data(), p.indices.data(), p.indices.size(), remap.data());
+  remapStreamsOnly(p, count, used, remap);
+  return origin;
+}
+
+size_t optimizeDrawOrder(std::vector<uint32_t>& indices, const float* positions, size_t stride, size_t vertexCount,
+                         std::vector<unsigned int>& remap, double overdrawThreshold) {
+  std::vector<uint32_t> ordered;
+  orderTriangles(indices, positions, stride, vertexCount, ordered, overdrawThreshold);
+  indices.swap(ordered);
   remap.assign(vertexCount, 0);
   const size_t used = meshopt_optimizeVertexFetchRemap(remap.data(), indices.data(), indices.size(), vertexCount);
   meshopt_remapIndexBuffer(indices.data(), indices.data(), indices.size(), remap.data());

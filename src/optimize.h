@@ -1,7 +1,9 @@
 // Per-primitive mesh optimisation of output primitives (meshoptimizer 0.18). Internal.
 #pragma once
 #include <cstddef>
+#include <functional>
 #include <string>
+#include <vector>
 
 #include "uvpreserve/gltf.h"
 
@@ -23,6 +25,14 @@ void computeSmoothNormals(OutputPrimitive& p);
 void optimizePrimitive(OutputPrimitive& primitive, double overdrawThreshold = 1.05);
 // Its weld alone (when the writer orders the triangles: WriteOptions::orderStored).
 void weldPrimitive(OutputPrimitive& primitive);
+// optimizePrimitive, with `beside` run on a thread of its own while the triangle order is found
+// (the vertex-cache and overdraw passes are serial): beside(p) sees the welded primitive before
+// its triangles are reordered, and may read it only. Returns, per triangle of the optimized
+// primitive, the index of the welded primitive's triangle it is (with the same corners in the
+// same order); empty when it cannot tell (a primitive the optimization leaves alone, where
+// beside ran on p as it is, or an order that rotated a triangle's corners).
+std::vector<uint32_t> optimizePrimitiveBeside(OutputPrimitive& primitive, double overdrawThreshold,
+                                              const std::function<void(const OutputPrimitive&)>& beside);
 
 // The ordering part of optimizePrimitive on any vertex data: meshopt_optimizeVertexCache, then
 // meshopt_optimizeOverdraw (threshold 1.05) on `positions` (3 floats at `stride` bytes), then the

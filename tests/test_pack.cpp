@@ -84,6 +84,53 @@ TEST_CASE("optimize: welds identical vertices and keeps every triangle with its 
   CHECK(e.acmr <= 1.0);  // 24 vertices for 24 triangles
 }
 
+TEST_CASE("optimize: beside the ordering, the welded triangles; the order's origins map them") {
+  // A grid (many triangles, so the passes do reorder them) with duplicated vertices to weld.
+  OutputPrimitive p = splitCube();
+  const int n = 24;
+  const uint32_t base = uint32_t(p.positions.size());
+  for (int j = 0; j <= n; ++j)
+    for (int i = 0; i <= n; ++i) {
+      p.positions.push_back(glm::vec3(float(i), float(j), 3.0f + 0.01f * float((i * 7 + j * 3) % 5)));
+      p.uvs.push_back(glm::vec2(float(i) / n, float(j) / n));
+    }
+  for (int j = 0; j < n; ++j)
+    for (int i = 0; i < n; ++i) {
+      const uint32_t a = base + uint32_t(j * (n + 1) + i), b = a + 1, c = a + uint32_t(n + 1), d = c + 1;
+      for (uint32_t k : {a, b, d, a, d, c}) p.indices.push_back(k);
+    }
+  OutputPrimitive plain = p;
+  detail::optimizePrimitive(plain);
+  OutputPrimitive welded;
+  const std::vector<uint32_t> origin =
+      detail::optimizePrimitiveBeside(p, 1.05, [&](const OutputPrimitive& w) { welded = w; });
+  // The same result as optimizePrimitive, bit for bit.
+  CHECK(p.indices == plain.indices);
+  CHECK(p.positions == plain.positions);
+  CHECK(p.uvs == plain.uvs);
+  // beside saw the weld (the cube's duplicates merged) before the reordering.
+  CHECK(welded.positions.size() == p.positions.size());
+  REQUIRE(origin.size() == p.indices.size() / 3);
+  CHECK(welded.indices != p.indices);
+  std::vector<char> seen(origin.size(), 0);
+  for (size_t k = 0; k < origin.size(); ++k) {
+    REQUIRE(origin[k] < origin.size());
+    CHECK(!seen[origin[k]]);
+    seen[origin[k]] = 1;
+    for (size_t c = 0; c < 3; ++c) {
+      CHECK(p.positions[p.indices[3 * k + c]] == welded.positions[welded.indices[3 * size_t(origin[k]) + c]]);
+      CHECK(p.uvs[p.indices[3 * k + c]] == welded.uvs[welded.indices[3 * size_t(origin[k]) + c]]);
+    }
+  }
+  // A primitive the optimization leaves alone: beside sees it as it is, and no origins.
+  OutputPrimitive broken;
+  broken.positions = {{0, 0, 0}, {1, 0, 0}};
+  broken.indices = {0, 1, 5};
+  bool ran = false;
+  CHECK(detail::optimizePrimitiveBeside(broken, 1.05, [&](const OutputPrimitive& w) { ran = w.indices.size() == 3; }).empty());
+  CHECK(ran);
+}
+
 TEST_CASE("optimize: smooth normals are area-weighted and shared across UV seams") {
   OutputPrimitive p = splitCube();
   detail::computeSmoothNormals(p);
