@@ -1,6 +1,8 @@
 // The whole job, one stage after the other: load both scenes, pair primitives, transfer UVs per
-// remeshed primitive, split by material, optimize, write. Each stage is one call; the helpers
-// below only move data between the plain structs the stages share.
+// remeshed primitive, split by material, optimize, measure, write (with a second thread, the
+// measurement runs beside the serial triangle ordering: the optimize stage's, or the writer's).
+// Each stage is one call; the helpers below only move data between the plain structs the
+// stages share.
 #include "uvpreserve/convert.h"
 
 #include <algorithm>
@@ -218,10 +220,10 @@ struct DeferredQuality {
 
 // Everything after loading: pair, transfer, split, optimize, measure. `result.original` and
 // `result.remesh` are loaded; the load time is already in the report. `writing`: the caller
-// writes the result with writeOptions(options) next. With `deferred` and two or more threads,
-// the measurement is not made here but handed to the caller (deferred->pending), to run beside
-// its write: the write's vertex-cache ordering is serial, and the measurement keeps both cores
-// busy meanwhile.
+// writes the result with writeOptions(options) next. With two or more threads the measurement
+// runs beside the triangle ordering (serial meshoptimizer passes) when the optimize stage
+// orders; when the writer orders (quantizing) and `deferred` is given, it is not made here but
+// handed to the caller (deferred->pending), to run beside the write.
 Status convertLoaded(const ConvertOptions& options, bool writing, ConvertResult& result, Clock::time_point start,
                      DeferredQuality* deferred);
 
