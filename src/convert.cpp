@@ -10,10 +10,9 @@
 #include <chrono>
 #include <cmath>
 #include <cstdint>
-#include <exception>
+#include <functional>
 #include <map>
 #include <string>
-#include <thread>
 
 #include "optimize.h"
 #include "transfer_internal.h"
@@ -534,42 +533,22 @@ void measureQuality(const ConvertOptions& options, const std::vector<std::shared
   report.qualityMeasured = true;
 }
 
-// A deferred measurement on a thread of its own, beside the write. The write reads the scenes
-// and the output primitives only, the measurement writes only the report's quality figures and
-// the sample errors; finish() (or the destructor, on an early return) joins it before anything
-// reads them.
-class QualityBesideWrite {
- public:
-  QualityBesideWrite(const ConvertOptions& options, DeferredQuality& deferred, ConvertResult& result) {
-    if (!deferred.pending) return;
-    worker_ = std::thread([this, &options, &deferred, &result] {
+// Step 6 with the deferred measurement beside it (detail::runBeside): write() runs on the
+// caller's thread. The write reads the scenes and the output primitives only; the measurement
+// writes only the report's quality figures and the sample errors, and is done when this returns.
+void writeWithQuality(const ConvertOptions& options, DeferredQuality& deferred, ConvertResult& result,
+                      const std::function<void()>& write) {
+  std::function<void()> measure;
+  double seconds = 0;
+  if (deferred.pending)
+    measure = [&] {
       const auto start = Clock::now();
-      try {
-        measureQuality(options, deferred.originalIndices, result, false);
-      } catch (...) {
-        failure_ = std::current_exception();
-      }
-      seconds_ = secondsSince(start);
-    });
-  }
-  QualityBesideWrite(const QualityBesideWrite&) = delete;
-  QualityBesideWrite& operator=(const QualityBesideWrite&) = delete;
-  ~QualityBesideWrite() {
-    if (worker_.joinable()) worker_.join();
-  }
-  // Waits for the measurement; its time goes into the report, and what it threw is rethrown.
-  void finish(ConvertReport& report) {
-    if (!worker_.joinable()) return;
-    worker_.join();
-    report.times.quality = seconds_;
-    if (failure_) std::rethrow_exception(failure_);
-  }
-
- private:
-  std::thread worker_;
-  std::exception_ptr failure_;
-  double seconds_ = 0;
-};
+      measureQuality(options, deferred.originalIndices, result, false);
+      seconds = secondsSince(start);
+    };
+  detail::runBeside(measure, write);
+  if (deferred.pending) result.report.times.quality = seconds;
+}
 
 }  // namespace
 
@@ -603,12 +582,13 @@ Status convertFiles(const std::string& originalPath, const std::string& remeshPa
   if (!s) return s;
   // 6. Write (with the quality measurement beside it, when deferred).
   const auto stage = Clock::now();
-  QualityBesideWrite quality(options, deferred, result);
   WrittenGeometry written;
-  if (Status w = writeScene(outputPath, result.original, result.remesh, result.primitives, writeOptions(options), &written); !w)
-    return w;
-  result.report.times.write = secondsSince(stage);
-  quality.finish(result.report);
+  Status w;
+  writeWithQuality(options, deferred, result, [&] {
+    w = writeScene(outputPath, result.original, result.remesh, result.primitives, writeOptions(options), &written);
+    result.report.times.write = secondsSince(stage);
+  });
+  if (!w) return w;
   reportWritten(written, result.report);
   result.report.times.total = secondsSince(start);
   notify(options, "done", 1.0);
@@ -645,11 +625,11 @@ Status convertBuffers(const unsigned char* scene, size_t sceneSize, const unsign
   if (s) {
     // 6. Write, into memory (with the quality measurement beside it, when deferred).
     stage = Clock::now();
-    QualityBesideWrite quality(options, deferred, result);
     WrittenGeometry written;
-    s = writeSceneGlbToMemory(result.original, result.remesh, result.primitives, writeOptions(options), glbOut, &written);
-    result.report.times.write = secondsSince(stage);
-    quality.finish(result.report);
+    writeWithQuality(options, deferred, result, [&] {
+      s = writeSceneGlbToMemory(result.original, result.remesh, result.primitives, writeOptions(options), glbOut, &written);
+      result.report.times.write = secondsSince(stage);
+    });
     if (!s) glbOut.clear();
     else reportWritten(written, result.report);
   }

@@ -6,8 +6,6 @@
 #include <meshoptimizer.h>
 
 #include <cstdio>
-#include <exception>
-#include <thread>
 #include <vector>
 
 #include "transfer_internal.h"  // weldPositions
@@ -133,6 +131,15 @@ void orderTriangles(const std::vector<uint32_t>& indices, const float* positions
   }
 }
 
+// The vertex order of first use: fills `remap` (old vertex -> new, ~0u when unused), renumbers
+// `indices` and returns the number of vertices used.
+size_t orderVertexFetch(std::vector<uint32_t>& indices, size_t vertexCount, std::vector<unsigned int>& remap) {
+  remap.assign(vertexCount, 0);
+  const size_t used = meshopt_optimizeVertexFetchRemap(remap.data(), indices.data(), indices.size(), vertexCount);
+  meshopt_remapIndexBuffer(indices.data(), indices.data(), indices.size(), remap.data());
+  return used;
+}
+
 // Per triangle of `ordered` (a reordering of the triangles of `indices`, over vertexCount
 // vertices), the triangle of `indices` with the same corners in the same order; equal triangles
 // are matched first to first. Empty when some triangle has no such match.
@@ -172,30 +179,15 @@ std::vector<uint32_t> optimizePrimitiveBeside(OutputPrimitive& p, double overdra
   }
   weldChecked(p);
   const OutputPrimitive& welded = p;
-  std::exception_ptr failure;
-  std::thread worker([&] {
-    try {
-      beside(welded);
-    } catch (...) {
-      failure = std::current_exception();
-    }
-  });
-  // Reads p only until the worker is joined.
+  // Both only read p until runBeside returns.
   std::vector<uint32_t> ordered;
   const size_t count = p.positions.size();
-  try {
-    orderTriangles(p.indices, &p.positions[0].x, sizeof(glm::vec3), count, ordered, overdrawThreshold);
-  } catch (...) {
-    worker.join();
-    throw;
-  }
-  worker.join();
-  if (failure) std::rethrow_exception(failure);
+  runBeside([&] { beside(welded); },
+            [&] { orderTriangles(p.indices, &p.positions[0].x, sizeof(glm::vec3), count, ordered, overdrawThreshold); });
   std::vector<uint32_t> origin = triangleOrigins(p.indices, ordered, count);
   p.indices.swap(ordered);
-  std::vector<unsigned int> remap(count, 0);
-  const size_t used = meshopt_optimizeVertexFetchRemap(remap.data(), p.indices.data(), p.indices.size(), count);
-  meshopt_remapIndexBuffer(p.indices.data(), p.indices.data(), p.indices.size(), remap.data());
+  std::vector<unsigned int> remap;
+  const size_t used = orderVertexFetch(p.indices, count, remap);
   remapStreamsOnly(p, count, used, remap);
   return origin;
 }
@@ -205,10 +197,7 @@ size_t optimizeDrawOrder(std::vector<uint32_t>& indices, const float* positions,
   std::vector<uint32_t> ordered;
   orderTriangles(indices, positions, stride, vertexCount, ordered, overdrawThreshold);
   indices.swap(ordered);
-  remap.assign(vertexCount, 0);
-  const size_t used = meshopt_optimizeVertexFetchRemap(remap.data(), indices.data(), indices.size(), vertexCount);
-  meshopt_remapIndexBuffer(indices.data(), indices.data(), indices.size(), remap.data());
-  return used;
+  return orderVertexFetch(indices, vertexCount, remap);
 }
 
 MeshEfficiency analyzeEfficiency(const std::vector<glm::vec3>& positions, const std::vector<uint32_t>& indices) {

@@ -114,6 +114,29 @@ class WorkerPool {
 
 }  // namespace
 
+void runBeside(const std::function<void()>& side, const std::function<void()>& main) {
+  if (!side) {
+    main();
+    return;
+  }
+  std::exception_ptr sideFailure, mainFailure;
+  std::thread worker([&] {
+    try {
+      side();
+    } catch (...) {
+      sideFailure = std::current_exception();
+    }
+  });
+  try {
+    main();
+  } catch (...) {
+    mainFailure = std::current_exception();
+  }
+  worker.join();  // side uses the caller's frame
+  if (mainFailure) std::rethrow_exception(mainFailure);
+  if (sideFailure) std::rethrow_exception(sideFailure);
+}
+
 void parallelFor(size_t n, int threads, const std::function<void(size_t)>& body, size_t minChunk) {
   const unsigned t = threadCount(threads);
   minChunk = std::max<size_t>(1, minChunk);

@@ -1,9 +1,10 @@
 // Bounding-volume hierarchy over triangles for exact closest-point queries.
 // Splits along the longest axis of the triangles' box centres where the surface area heuristic
-// puts them (binned), so the boxes of uneven meshes (large and small triangles side by side) stay tight; queries descend
-// the nearer child first and prune boxes farther than the best hit so far. Small leaves keep the
-// per-query cost logarithmic. The tree's shape never decides an answer: ties go to the lowest
-// triangle index, and no box that could hold one is pruned (BoxTest).
+// puts them (binned), so the boxes of uneven meshes (large and small triangles side by side)
+// stay tight; queries descend the nearer child first and prune boxes farther than the best hit
+// so far. Small leaves keep the per-query cost logarithmic. The tree's shape never decides an
+// answer: ties go to the lowest triangle index, and no box that could hold one is pruned
+// (BoxTest).
 #include "uvpreserve/surface_index.h"
 
 #include <algorithm>

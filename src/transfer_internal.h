@@ -28,6 +28,10 @@ void parallelFor(size_t n, int threads, const std::function<void(size_t)>& body,
 // (at least 1).
 unsigned threadCount(int threads);
 
+// Runs `side` on a thread of its own while the caller runs `main`, and returns when both are
+// done; then rethrows what main threw, else what side threw. An empty `side`: main alone.
+void runBeside(const std::function<void()>& side, const std::function<void()>& main);
+
 // An array whose elements are left unwritten, for buffers that a parallelFor fills completely.
 // A std::vector would zero it first on one thread, and first writes to fresh memory are page
 // faults: on a virtual machine they cost about 3 ms per MB, serial work the second thread

@@ -13,6 +13,30 @@
 
 using uvp::detail::parallelFor;
 
+TEST_CASE("parallel: runBeside runs both, side on another thread, and rethrows after both are done") {
+  std::atomic<bool> sideRan{false};
+  std::thread::id sideThread, mainThread;
+  uvp::detail::runBeside([&] { sideThread = std::this_thread::get_id(); sideRan = true; },
+                         [&] { mainThread = std::this_thread::get_id(); });
+  CHECK(sideRan);
+  CHECK(bool(mainThread == std::this_thread::get_id()));
+  CHECK(bool(sideThread != mainThread));
+  // An exception from either side comes back only once the other side has finished.
+  std::atomic<bool> mainDone{false};
+  CHECK_THROWS_AS(uvp::detail::runBeside([] { throw std::runtime_error("side"); },
+                                         [&] { std::this_thread::sleep_for(std::chrono::milliseconds(20)); mainDone = true; }),
+                  std::runtime_error);
+  CHECK(mainDone);
+  std::atomic<bool> sideDone{false};
+  CHECK_THROWS_AS(uvp::detail::runBeside([&] { std::this_thread::sleep_for(std::chrono::milliseconds(20)); sideDone = true; },
+                                         [] { throw std::logic_error("main"); }),
+                  std::logic_error);
+  CHECK(sideDone);
+  bool alone = false;
+  uvp::detail::runBeside({}, [&] { alone = true; });
+  CHECK(alone);
+}
+
 TEST_CASE("parallel: parallelFor visits every index exactly once for any count, thread count and chunk") {
   for (size_t n : {0, 1, 3, 4, 63, 64, 255, 256, 257, 1000, 4097}) {
     for (int threads : {1, 2, 3, 8}) {
