@@ -84,6 +84,25 @@ struct OutputBuilder {
     return id;
   }
 
+  // A remesh corner on the plain side (the key add() gives it: kind 0, region 0), numbered now
+  // as add() would number it, its attributes left for fillCorners: the serial loop that numbers
+  // the output then only appends, and the attributes (reads scattered over the target and the
+  // matches) are gathered in parallel.
+  uint32_t addCornerLater(uint32_t corner) {
+    if (const uint32_t id = plainCorner[corner]; id != UINT32_MAX) return id;
+    const uint32_t id = uint32_t(out.positions.size());
+    plainCorner[corner] = id;
+    out.positions.emplace_back();
+    if (withNormals) out.normals.emplace_back();
+    out.sourceVertex.push_back(corner);
+    out.uvs.emplace_back();
+    out.matchDistance.push_back(0.0f);
+    return id;
+  }
+
+  // The attributes of every corner addCornerLater numbered: what add() would have stored.
+  void fillCorners();
+
   // UV of region `region`'s map at p: the closest face of that region, with its affine map
   // extended beyond the face (unclamped barycentrics) when `extend`.
   void resolvePending() {
@@ -139,6 +158,18 @@ glm::dvec2 vertexUV(const SeamContext& ctx, uint32_t v) {
 float vertexDistance(const SeamContext& ctx, uint32_t v) {
   const Match& m = ctx.vertexMatches[v];
   return m.valid() ? float(m.distance) : -1.0f;
+}
+
+void OutputBuilder::fillCorners() {
+  const TargetMesh& target = ctx.target;
+  parallelFor(plainCorner.size(), ctx.options.threads, [&](size_t corner) {
+    const uint32_t id = plainCorner[corner];
+    if (id == UINT32_MAX) return;
+    out.positions[id] = target.positions[corner];
+    if (withNormals) out.normals[id] = target.normals[corner];
+    out.uvs[id] = glm::vec2(vertexUV(ctx, uint32_t(corner)));
+    out.matchDistance[id] = vertexDistance(ctx, uint32_t(corner));
+  });
 }
 
 void finish(const SeamContext& ctx, TransferResult& out) {
@@ -468,13 +499,8 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
   // A remesh corner as an output vertex with its own UV.
   // Most corners are seen again by the triangles around them: the vertex is looked up first, its
   // attributes gathered only when it is new.
-  auto ownCorner = [&](uint32_t corner) {
-    if (const uint32_t id = builder.plainCorner[corner]; id != UINT32_MAX) return id;
-    const glm::dvec2 uv = vertexUV(ctx, corner);
-    const glm::dvec3 n = withNormals ? glm::dvec3(target.normals[corner]) : glm::dvec3(0.0);
-    return builder.add({0, corner, 0}, glm::dvec3(target.positions[corner]), n, corner, &uv,
-                       vertexDistance(ctx, corner), false);
-  };
+  // (Its attributes are gathered after the loop: builder.fillCorners.)
+  auto ownCorner = [&](uint32_t corner) { return builder.addCornerLater(corner); };
   struct LoopPoint {
     glm::dvec3 p, n;
     uint32_t corner;             // target vertex, or UINT32_MAX for a crossing
@@ -512,7 +538,9 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
 
   // Most triangles cross no seam and keep their corners' own UVs. Found in parallel (the tests
   // evaluate face maps), so the serial loop below only numbers their corners.
+  // plainFace: such a triangle's face, as the loop would find it (after its first corner).
   std::vector<char> plainTriangle(target.indices.size() / 3, 0);
+  std::vector<uint32_t> plainFace(plainTriangle.size());
   parallelFor(plainTriangle.size(), ctx.options.threads, [&](size_t tri) {
     const size_t t = 3 * tri;
     for (int k = 0; k < 3; ++k) {
@@ -524,6 +552,7 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
       const glm::dvec3 pa(target.positions[a]);
       const auto [before, after] = facesAtCorner(t, k);
       if (cutAtCorner(before, after, pa) || !keepsOwnUV(a, after, pa)) return;
+      if (k == 0) plainFace[tri] = after;
     }
     plainTriangle[tri] = 1;
   });
@@ -533,7 +562,7 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
     if (plainTriangle[t / 3]) {
       uint32_t id[3];
       for (int k = 2; k >= 0; --k) id[k] = ownCorner(v[k]);  // last corner first, as everywhere below
-      emit(id[0], id[1], id[2], facesAtCorner(t, 0).second);
+      emit(id[0], id[1], id[2], plainFace[t / 3]);
       continue;
     }
     loop.clear();
@@ -608,6 +637,8 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
       emit(c, c1, c2, face);
     }
   }
+  release(plainFace);
+  builder.fillCorners();
   builder.resolvePending();
   finish(ctx, out);
 }
