@@ -12,6 +12,7 @@ set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 option(UVP_BUILD_TESTS "Build the test suite" ON)
 option(UVP_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(UVP_FUZZ "Build the libFuzzer target fuzz_convert (needs clang; see fuzz/run.sh)" OFF)
+option(UVP_LOOP_TRACE "Record every parallel loop's span for uvp-perf --loop-trace (a development aid; see bench/README.md)" OFF)
 
 find_package(TinyGLTF REQUIRED)
 find_package(meshoptimizer REQUIRED)
@@ -46,6 +47,9 @@ target_link_libraries(uvpreserve PUBLIC glm::glm PRIVATE TinyGLTF::TinyGLTF mesh
   nanoflann::nanoflann gltf_uvpreserve::stb Threads::Threads)
 target_compile_options(uvpreserve PRIVATE -Wall -Wextra)
 target_compile_definitions(uvpreserve PRIVATE UVP_VERSION="${PROJECT_VERSION}")
+if(UVP_LOOP_TRACE)
+  target_compile_definitions(uvpreserve PRIVATE UVP_LOOP_TRACE=1)
+endif()
 
 if(UVP_FUZZ)
   add_executable(fuzz_convert fuzz/fuzz_convert.cpp)
@@ -98,7 +102,7 @@ target_compile_definitions(uvp-quality-table PRIVATE UVP_SOURCE_DIR="${CMAKE_CUR
 # Speed and memory benchmark (paper's Table 2 sizes on generated surfaces + the shared cases).
 add_executable(uvp-perf bench/perf.cpp)
 target_link_libraries(uvp-perf PRIVATE uvpreserve TinyGLTF::TinyGLTF ${STB_LIBRARY})
-target_include_directories(uvp-perf PRIVATE ${UVP_SUPPORT_DIR} ${STB_INCLUDE_DIR})
+target_include_directories(uvp-perf PRIVATE ${UVP_SUPPORT_DIR} ${STB_INCLUDE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_compile_definitions(uvp-perf PRIVATE UVP_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 add_dependencies(uvp-perf gltf-uvpreserve)
 

@@ -11,6 +11,7 @@
 #include "glb_builder.h"
 #include <stb/stb_image_write.h>
 
+#include <dlfcn.h>
 #include <fcntl.h>
 #include <sys/resource.h>
 #include <sys/time.h>
@@ -41,6 +42,7 @@
 #include "uvpreserve/gltf.h"
 #include "uvpreserve/surface_index.h"
 #include "uvpreserve/transfer.h"
+#include "transfer_internal.h"
 
 #ifndef UVP_SOURCE_DIR
 #define UVP_SOURCE_DIR "."
@@ -88,6 +90,7 @@ struct Options {
   std::string profile;   // with childCase: run only this configuration, reps times (for profilers)
   bool keepTmp = false;
   std::string raw;       // also write every case's key=value record here
+  std::string loopTrace; // with --profile: write the loop timeline here (a UVP_LOOP_TRACE build)
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -558,6 +561,25 @@ uintmax_t fileSize(const std::string& p) {
 
 std::string ms(double s);
 
+// --loop-trace FILE: the library's record of its parallel loops and stage marks (see
+// detail::LoopTraceEvent), one line each: "LOOP <call site, as an offset into this binary>
+// <start ms> <end ms> <index count>" or "MARK <start ms> <name>". bench/loop_timeline.py reads it.
+void writeLoopTrace(const std::string& path) {
+  if (!detail::loopTraceEnabled()) die("--loop-trace: this build records no loops (configure with -DUVP_LOOP_TRACE=ON)");
+  FILE* f = std::fopen(path.c_str(), "w");
+  if (!f) die("--loop-trace: cannot write " + path);
+  Dl_info self{};
+  dladdr(reinterpret_cast<void*>(&writeLoopTrace), &self);
+  for (const detail::LoopTraceEvent& e : detail::takeLoopTrace()) {
+    if (e.mark) std::fprintf(f, "MARK %.3f %s\n", e.start, e.mark);
+    else
+      std::fprintf(f, "LOOP 0x%zx %.3f %.3f %zu\n",
+                   size_t(static_cast<const char*>(e.caller) - static_cast<const char*>(self.dli_fbase)), e.start,
+                   e.end, e.count);
+  }
+  if (std::fclose(f) != 0) die("--loop-trace: cannot write " + path);
+}
+
 // --profile: one configuration only, repeated, so a profiler sees nothing else (but the setup).
 int runProfile(const Options& opt, const SourceSurface& source, const TargetMesh& target,
                const std::vector<glm::dvec2>& textureSizes, const std::string& scenePath,
@@ -591,6 +613,7 @@ int runProfile(const Options& opt, const SourceSurface& source, const TargetMesh
   }
   std::printf("%s %s: median %s ms over %d runs; peak RSS %.1f MB\n", opt.childCase.c_str(), c.c_str(),
               ms(median(t)).c_str(), opt.reps, peakRssKb() / 1024.0);
+  if (!opt.loopTrace.empty()) writeLoopTrace(opt.loopTrace);
   return 0;
 }
 
@@ -1325,6 +1348,7 @@ int main(int argc, char** argv) {
     else if (a == "--profile") opt.profile = value();
     else if (a == "--keep-tmp") opt.keepTmp = true;
     else if (a == "--raw") opt.raw = value();
+    else if (a == "--loop-trace") opt.loopTrace = value();
     else if (a == "-h" || a == "--help") {
       std::printf("usage: uvp-perf [--quick] [--reps N] [--cases DIR] [--only SUBSTRING] [--cli PATH] [--keep-tmp]\n"
                   "Prints Markdown tables of transfer speed and memory (see bench/README.md).\n");
@@ -1338,6 +1362,7 @@ int main(int argc, char** argv) {
     if (fs::exists(beside)) opt.cli = beside.string();
     else std::fprintf(stderr, "uvp-perf: no gltf-uvpreserve beside this binary; CLI columns skipped (--cli PATH)\n");
   }
+  if (!opt.loopTrace.empty() && opt.profile.empty()) die("--loop-trace needs --case and --profile");
   if (!opt.childCase.empty()) {
     if (opt.tmp.empty()) die("--case needs --tmp");
     return runCase(opt);

@@ -7,10 +7,12 @@
 
 #include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <condition_variable>
 #include <exception>
 #include <mutex>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include "transfer_internal.h"
@@ -114,6 +116,47 @@ class WorkerPool {
 
 }  // namespace
 
+#ifdef UVP_LOOP_TRACE
+namespace {
+std::mutex traceMutex;
+std::vector<LoopTraceEvent> traceEvents;
+double traceNow() {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+// A parallelFor's span, recorded when it ends (also when its body throws).
+struct LoopSpan {
+  const void* caller;
+  size_t count;
+  double start = traceNow();
+  ~LoopSpan() {
+    LoopTraceEvent e;
+    e.caller = caller, e.count = count, e.start = start, e.end = traceNow();
+    std::lock_guard<std::mutex> lock(traceMutex);
+    traceEvents.push_back(e);
+  }
+};
+}  // namespace
+
+void traceMark(const char* what) {
+  LoopTraceEvent e;
+  e.mark = what;
+  e.start = e.end = traceNow();
+  std::lock_guard<std::mutex> lock(traceMutex);
+  traceEvents.push_back(e);
+}
+
+std::vector<LoopTraceEvent> takeLoopTrace() {
+  std::lock_guard<std::mutex> lock(traceMutex);
+  return std::exchange(traceEvents, {});
+}
+
+bool loopTraceEnabled() { return true; }
+#else
+void traceMark(const char*) {}
+std::vector<LoopTraceEvent> takeLoopTrace() { return {}; }
+bool loopTraceEnabled() { return false; }
+#endif
+
 void runBeside(const std::function<void()>& side, const std::function<void()>& main) {
   if (!side) {
     main();
@@ -138,6 +181,9 @@ void runBeside(const std::function<void()>& side, const std::function<void()>& m
 }
 
 void parallelFor(size_t n, int threads, const std::function<void(size_t)>& body, size_t minChunk) {
+#ifdef UVP_LOOP_TRACE
+  const LoopSpan span{__builtin_return_address(0), n};
+#endif
   const unsigned t = threadCount(threads);
   minChunk = std::max<size_t>(1, minChunk);
   if (t <= 1 || n < 4 * minChunk) {

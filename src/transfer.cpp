@@ -145,10 +145,12 @@ Status transfer(const SourceSurface& source, const SurfaceIndex* prebuilt, const
     std::thread worker;
     ~JoinOnExit() { if (worker.joinable()) worker.join(); }
   } regionBuild;
+  detail::traceMark("start");
   std::optional<SurfaceIndex> own;
   if (!prebuilt) own.emplace(source.positions, source.indices, options.threads);
   const SurfaceIndex& index = prebuilt ? *prebuilt : *own;
   if (detail::threadCount(options.threads) >= 2) regionBuild.worker = std::thread([&] { regions = detail::computeRegions(source); });
+  detail::traceMark("index built");
   const double diag = glm::length(index.boundsMax() - index.boundsMin());
   const double maxDistance = options.maxDistance >= 0 ? options.maxDistance : 0.05 * diag;
 
@@ -204,6 +206,7 @@ Status transfer(const SourceSurface& source, const SurfaceIndex* prebuilt, const
 
   if (regionBuild.worker.joinable()) regionBuild.worker.join();
   else regions = detail::computeRegions(source);
+  detail::traceMark("regions joined");
   const detail::SeamContext ctx{source, index, regions, target, normals, filledMatches, options, matcher};
   // Seam-straddling target triangles: corners matched into different regions.
   for (size_t t = 0; t + 2 < target.indices.size(); t += 3) {
@@ -267,11 +270,13 @@ Status transfer(const SourceSurface& source, const SurfaceIndex* prebuilt, const
   // ctx.targetNormals; only seams.cpp does): refinement, the fit and what follows read the
   // output. Freed before them, where the transfer's peak lies (7.7 MB of it on the shoe last
   // 100k -> 120k).
+  detail::traceMark("seams done");
   detail::release(matches);
   detail::release(normals);
   if (seams == Seams::Cut)
     detail::refineByOverlay(ctx, options.refineTexels, result, triangleRegion, fitL2 ? &fitTargets : nullptr);
 
+  detail::traceMark("refined");
   // 3. Fit.
   if (fitL2) detail::fitLeastSquares(ctx, triangleRegion, result, &fitTargets);
 
@@ -294,9 +299,11 @@ Status transfer(const SourceSurface& source, const SurfaceIndex* prebuilt, const
     result.indices.resize(3 * kept);
     result.group.resize(kept);
   }
+  detail::traceMark("fitted");
   carryAttributes(source, index, matcher, result, options.threads);
   result.stats.outputVertices = result.positions.size();
   result.stats.outputTriangles = result.indices.size() / 3;
+  detail::traceMark("end");
   return Status::success();
 }
 

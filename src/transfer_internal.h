@@ -28,6 +28,21 @@ void parallelFor(size_t n, int threads, const std::function<void(size_t)>& body,
 // (at least 1).
 unsigned threadCount(int threads);
 
+// A development aid for the 2-thread timeline (CMake option UVP_LOOP_TRACE, off by default:
+// then nothing is recorded and traceMark does nothing). Recorded: every parallelFor's span (the
+// address it was called from, its start and end in steady-clock milliseconds, its index count)
+// and the transfer's stage marks. The stretches between loops are the work no second thread
+// shares. uvp-perf --loop-trace writes them out, bench/loop_timeline.py lays them out.
+struct LoopTraceEvent {
+  const void* caller = nullptr;  // the parallelFor's call site; null for a mark
+  const char* mark = nullptr;    // a stage mark's name (a string literal); null for a loop
+  double start = 0, end = 0;     // milliseconds (steady clock); a mark's are equal
+  size_t count = 0;              // the loop's index count
+};
+void traceMark(const char* what);
+std::vector<LoopTraceEvent> takeLoopTrace();  // what was recorded, in order of ending; clears it
+bool loopTraceEnabled();
+
 // Runs `side` on a thread of its own while the caller runs `main`, and returns when both are
 // done; then rethrows what main threw, else what side threw. An empty `side`: main alone.
 void runBeside(const std::function<void()>& side, const std::function<void()>& main);

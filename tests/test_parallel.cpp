@@ -7,6 +7,7 @@
 #include <thread>
 #include <memory>
 #include <stdexcept>
+#include <string>
 #include <vector>
 
 #include "transfer_internal.h"
@@ -123,4 +124,26 @@ TEST_CASE("parallel: loops inside loops, loops from two threads at once, and a t
   std::atomic<size_t> after{0};
   parallelFor(4096, 2, [&](size_t) { after.fetch_add(1); }, 16);
   CHECK(after.load() == 4096);
+}
+
+TEST_CASE("parallel: the loop trace records each loop and mark only in a UVP_LOOP_TRACE build") {
+  uvp::detail::takeLoopTrace();  // whatever earlier tests left
+  std::atomic<size_t> ran{0};
+  uvp::detail::parallelFor(1000, 2, [&](size_t) { ++ran; });
+  uvp::detail::traceMark("after the loop");
+  const std::vector<uvp::detail::LoopTraceEvent> events = uvp::detail::takeLoopTrace();
+  CHECK(ran == 1000);
+  if (uvp::detail::loopTraceEnabled()) {
+    REQUIRE(events.size() == 2);
+    CHECK(events[0].mark == nullptr);
+    CHECK(events[0].caller != nullptr);
+    CHECK(events[0].count == 1000);
+    CHECK(events[0].end >= events[0].start);
+    REQUIRE(events[1].mark != nullptr);
+    CHECK(std::string(events[1].mark) == "after the loop");
+    CHECK(events[1].start >= events[0].end);
+    CHECK(uvp::detail::takeLoopTrace().empty());  // taken: cleared
+  } else {
+    CHECK(events.empty());  // the default build records nothing
+  }
 }

@@ -1,0 +1,97 @@
+#!/usr/bin/env python3
+"""Lays out the parallel loops of transfers recorded by `uvp-perf --loop-trace FILE` (a build
+configured with -DUVP_LOOP_TRACE=ON; see bench/README.md).
+
+usage: loop_timeline.py TRACE BINARY [--all]
+
+For the last transfer in TRACE (or every one with --all): each stage mark and parallel loop with
+its time since the transfer's start, the gap since the previous event ended (a stretch no second
+thread shares), the loop's call site (resolved with addr2line in BINARY), its duration and its
+index count. Then, over all transfers in TRACE: the serial time (sum of the gaps) and the loop time,
+minimum and median.
+"""
+import os
+import subprocess
+import sys
+
+
+def read(path):
+    events = []
+    with open(path) as f:
+        for line in f:
+            p = line.split()
+            if p and p[0] == 'MARK':
+                events.append({'mark': ' '.join(p[2:]), 'start': float(p[1]), 'end': float(p[1])})
+            elif p and p[0] == 'LOOP':
+                events.append({'site': p[1], 'start': float(p[2]), 'end': float(p[3]), 'count': int(p[4])})
+    events.sort(key=lambda e: (e['start'], e['end']))
+    runs, current = [], None
+    for e in events:
+        if e.get('mark') == 'start':
+            current = []
+            runs.append(current)
+        if current is not None:
+            current.append(e)
+    return runs
+
+
+def sites(binary, offsets):
+    names = {}
+    for off in sorted(offsets):
+        out = subprocess.run(['addr2line', '-i', '-e', binary, off], capture_output=True, text=True).stdout.split('\n')
+        frames = [x for x in out if x and '/usr/' not in x and '??' not in x]
+        names[off] = os.path.basename(frames[0]) if frames else off
+    return names
+
+
+def layout(run, names):
+    t0, last = run[0]['start'], run[0]['start']
+    serial = loops = 0.0
+    for e in run:
+        gap = e['start'] - last
+        if 'mark' in e:
+            print(f"{e['start'] - t0:9.2f}  gap {gap:7.2f}  {e['mark']}")
+        else:
+            print(f"{e['start'] - t0:9.2f}  gap {gap:7.2f}  loop {names[e['site']]:28s} {e['end'] - e['start']:8.2f} ms  n={e['count']}")
+        serial += max(gap, 0.0)
+        loops += e['end'] - e['start'] if 'site' in e else 0.0
+        last = max(last, e['end'])
+    return serial, loops
+
+
+def main():
+    args = [a for a in sys.argv[1:] if not a.startswith('--')]
+    if len(args) != 2:
+        sys.exit(__doc__)
+    runs = read(args[0])
+    if not runs:
+        sys.exit(f'{args[0]}: no transfer recorded (a "start" mark)')
+    names = sites(args[1], {e['site'] for r in runs for e in r if 'site' in e})
+    totals = []
+    for i, run in enumerate(runs):
+        show = '--all' in sys.argv or i == len(runs) - 1
+        if show:
+            print(f'# transfer {i + 1} of {len(runs)}')
+            serial, loops = layout(run, names)
+        else:
+            serial, loops = layout_quiet(run)
+        totals.append((run[-1]['end'] - run[0]['start'], serial, loops))
+
+    def stat(k):
+        v = sorted(t[k] for t in totals)
+        return f'min {v[0]:.2f}  median {v[len(v) // 2]:.2f} ms'
+    print(f'\n{len(totals)} transfers: whole {stat(0)}; between loops (serial) {stat(1)}; in loops {stat(2)}')
+
+
+def layout_quiet(run):
+    last = run[0]['start']
+    serial = loops = 0.0
+    for e in run:
+        serial += max(e['start'] - last, 0.0)
+        loops += e['end'] - e['start'] if 'site' in e else 0.0
+        last = max(last, e['end'])
+    return serial, loops
+
+
+if __name__ == '__main__':
+    main()
