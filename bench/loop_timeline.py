@@ -44,17 +44,21 @@ def sites(binary, offsets):
     return names
 
 
-def layout(run, names):
-    t0, last = run[0]['start'], run[0]['start']
+def layout(run, names=None):
+    """The run's time between loops (serial) and in loops; printed event by event with names."""
+    t0 = last = run[0]['start']
     serial = loops = 0.0
     for e in run:
         gap = e['start'] - last
-        if 'mark' in e:
-            print(f"{e['start'] - t0:9.2f}  gap {gap:7.2f}  {e['mark']}")
-        else:
-            print(f"{e['start'] - t0:9.2f}  gap {gap:7.2f}  loop {names[e['site']]:28s} {e['end'] - e['start']:8.2f} ms  n={e['count']}")
+        if names is not None:
+            if 'mark' in e:
+                print(f"{e['start'] - t0:9.2f}  gap {gap:7.2f}  {e['mark']}")
+            else:
+                print(f"{e['start'] - t0:9.2f}  gap {gap:7.2f}  loop {names[e['site']]:28s} "
+                      f"{e['end'] - e['start']:8.2f} ms  n={e['count']}")
         serial += max(gap, 0.0)
-        loops += e['end'] - e['start'] if 'site' in e else 0.0
+        if 'site' in e:
+            loops += e['end'] - e['start']
         last = max(last, e['end'])
     return serial, loops
 
@@ -72,25 +76,13 @@ def main():
         show = '--all' in sys.argv or i == len(runs) - 1
         if show:
             print(f'# transfer {i + 1} of {len(runs)}')
-            serial, loops = layout(run, names)
-        else:
-            serial, loops = layout_quiet(run)
+        serial, loops = layout(run, names if show else None)
         totals.append((run[-1]['end'] - run[0]['start'], serial, loops))
 
     def stat(k):
         v = sorted(t[k] for t in totals)
         return f'min {v[0]:.2f}  median {v[len(v) // 2]:.2f} ms'
     print(f'\n{len(totals)} transfers: whole {stat(0)}; between loops (serial) {stat(1)}; in loops {stat(2)}')
-
-
-def layout_quiet(run):
-    last = run[0]['start']
-    serial = loops = 0.0
-    for e in run:
-        serial += max(e['start'] - last, 0.0)
-        loops += e['end'] - e['start'] if 'site' in e else 0.0
-        last = max(last, e['end'])
-    return serial, loops
 
 
 if __name__ == '__main__':

@@ -100,7 +100,9 @@ struct OutputBuilder {
     return id;
   }
 
-  // The attributes of every corner addCornerLater numbered: what add() would have stored.
+  // The attributes of every corner addCornerLater numbered: what add() would have stored. (It
+  // fills every plain corner: a builder that uses addCornerLater numbers its plain corners with
+  // it alone, as buildCut does.)
   void fillCorners();
 
   // UV of region `region`'s map at p: the closest face of that region, with its affine map
@@ -496,10 +498,8 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
     return face == UINT32_MAX || !own.valid() || continuous(face, own.triangle, p);
   };
   OutputBuilder builder(ctx, out);
-  // A remesh corner as an output vertex with its own UV.
-  // Most corners are seen again by the triangles around them: the vertex is looked up first, its
-  // attributes gathered only when it is new.
-  // (Its attributes are gathered after the loop: builder.fillCorners.)
+  // A remesh corner as an output vertex with its own UV: numbered when first seen, its
+  // attributes gathered after the loop (builder.fillCorners).
   auto ownCorner = [&](uint32_t corner) { return builder.addCornerLater(corner); };
   struct LoopPoint {
     glm::dvec3 p, n;

@@ -279,6 +279,7 @@ Status transfer(const SourceSurface& source, const SurfaceIndex* prebuilt, const
   detail::traceMark("refined");
   // 3. Fit.
   if (fitL2) detail::fitLeastSquares(ctx, triangleRegion, result, &fitTargets);
+  detail::traceMark("fitted");
 
   // Seam cutting can leave zero-area slivers where a remesh vertex lies exactly on a seam; they
   // draw nothing and only confuse later tools.
@@ -299,7 +300,6 @@ Status transfer(const SourceSurface& source, const SurfaceIndex* prebuilt, const
     result.indices.resize(3 * kept);
     result.group.resize(kept);
   }
-  detail::traceMark("fitted");
   carryAttributes(source, index, matcher, result, options.threads);
   result.stats.outputVertices = result.positions.size();
   result.stats.outputTriangles = result.indices.size() / 3;
