@@ -17,13 +17,20 @@ import sys
 
 def read(path):
     events = []
-    with open(path) as f:
+    try:
+        f = open(path, errors='replace')
+    except OSError as e:
+        sys.exit(f'{path}: {e.strerror}')
+    with f:
         for line in f:
             p = line.split()
-            if p and p[0] == 'MARK':
-                events.append({'mark': ' '.join(p[2:]), 'start': float(p[1]), 'end': float(p[1])})
-            elif p and p[0] == 'LOOP':
-                events.append({'site': p[1], 'start': float(p[2]), 'end': float(p[3]), 'count': int(p[4])})
+            try:
+                if len(p) >= 3 and p[0] == 'MARK':
+                    events.append({'mark': ' '.join(p[2:]), 'start': float(p[1]), 'end': float(p[1])})
+                elif len(p) == 5 and p[0] == 'LOOP':
+                    events.append({'site': p[1], 'start': float(p[2]), 'end': float(p[3]), 'count': int(p[4])})
+            except ValueError:
+                sys.exit(f'{path}: not a loop trace (line: {line.strip()[:60]})')
     events.sort(key=lambda e: (e['start'], e['end']))
     runs, current = [], None
     for e in events:
