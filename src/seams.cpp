@@ -138,6 +138,71 @@ struct OutputBuilder {
   }
 };
 
+// The original's junctions (Regions::junctions) bucketed in a uniform grid, for the question a
+// triangle that seams cross three or more times asks: which junction lies over me?
+class JunctionGrid {
+ public:
+  JunctionGrid(const std::vector<glm::dvec3>& points, double cell) : points_(points), cell_(cell > 0 ? cell : 1.0) {
+    cells_.reserve(points.size());
+    for (size_t i = 0; i < points.size(); ++i) cells_.push_back({key(cellOf(points[i])), uint32_t(i)});
+    std::sort(cells_.begin(), cells_.end());
+  }
+
+  // The junction over triangle abc, projected onto its plane: the only one whose projection lies
+  // inside the triangle (clear of its edges) within the triangle's size of its plane. False when
+  // there is none or more than one (the seams then meet in more than one place).
+  bool inside(const glm::dvec3& a, const glm::dvec3& b, const glm::dvec3& c, glm::dvec3& at) const {
+    if (points_.empty()) return false;
+    const glm::dvec3 n = triangleNormal(a, b, c);
+    if (glm::dot(n, n) == 0) return false;
+    const double size = std::max({glm::length(b - a), glm::length(c - b), glm::length(a - c)});
+    const glm::dvec3 lo = glm::min(a, glm::min(b, c)) - size, hi = glm::max(a, glm::max(b, c)) + size;
+    int found = 0;
+    glm::dvec3 last(0.0);
+    auto consider = [&](const glm::dvec3& j) {
+      const double h = glm::dot(j - a, n);
+      if (!(std::abs(h) <= size) || j.x < lo.x || j.y < lo.y || j.z < lo.z || j.x > hi.x || j.y > hi.y || j.z > hi.z)
+        return;
+      const glm::dvec3 q = j - n * h;
+      const glm::dvec3 w = planeBarycentric(q, a, b, c);
+      if (w.x > 1e-3 && w.y > 1e-3 && w.z > 1e-3) last = q, ++found;
+    };
+    const glm::ivec3 from = cellOf(lo), to = cellOf(hi);
+    const double cells = double(to.x - from.x + 1) * double(to.y - from.y + 1) * double(to.z - from.z + 1);
+    if (!(cells <= double(points_.size()))) {  // a triangle large against the cells: every junction
+      for (const glm::dvec3& j : points_) consider(j);
+    } else {
+      for (int x = from.x; x <= to.x; ++x)
+        for (int y = from.y; y <= to.y; ++y)
+          for (int z = from.z; z <= to.z; ++z) {
+            const uint64_t k = key({x, y, z});
+            for (auto it = std::lower_bound(cells_.begin(), cells_.end(), std::make_pair(k, 0u));
+                 it != cells_.end() && it->first == k; ++it)
+              consider(points_[it->second]);
+          }
+    }
+    if (found == 1) at = last;
+    return found == 1;
+  }
+
+ private:
+  glm::ivec3 cellOf(const glm::dvec3& p) const {
+    // Clamped: a cell index must fit the key's 21 bits an axis (far outliers share the last cells).
+    auto axis = [&](double x) {
+      const double c = std::floor(x / cell_);
+      return std::isfinite(c) ? int(std::clamp(c, -1048575.0, 1048575.0)) : 0;
+    };
+    return {axis(p.x), axis(p.y), axis(p.z)};
+  }
+  static uint64_t key(const glm::ivec3& c) {
+    auto bits = [](int v) { return uint64_t(uint32_t(v + 1048576)) & 0x1FFFFF; };
+    return (bits(c.x) << 42) | (bits(c.y) << 21) | bits(c.z);
+  }
+  const std::vector<glm::dvec3>& points_;
+  double cell_;
+  std::vector<std::pair<uint64_t, uint32_t>> cells_;
+};
+
 std::vector<uint32_t> regionGroups(const SeamContext& ctx) {
   std::vector<uint32_t> g(ctx.regions.count, 0);
   for (size_t t = 0; t < ctx.regions.ofTriangle.size(); ++t)
@@ -205,6 +270,27 @@ Regions computeRegions(const SourceSurface& s) {
         if (groupOf(ca / 3) == groupOf(cb / 3) && sameUV(ua.first, ub.first) && sameUV(ua.second, ub.second))
           uf.unite(ca / 3, cb / 3);
       }
+  }
+  // The junctions: welded positions whose vertices carry three or more distinct UVs.
+  {
+    std::vector<uint32_t> start(weldCount + 1, 0), members(s.positions.size());
+    for (uint32_t w : weld) ++start[w + 1];
+    for (size_t w = 0; w < weldCount; ++w) start[w + 1] += start[w];
+    std::vector<uint32_t> fill(start.begin(), start.end() - 1);
+    for (size_t v = 0; v < weld.size(); ++v) members[fill[weld[v]]++] = uint32_t(v);
+    std::vector<uint8_t> reported(weldCount, 0);
+    for (size_t v = 0; v < weld.size(); ++v) {
+      const uint32_t w = weld[v];
+      if (reported[w] || start[w + 1] - start[w] < 3) continue;
+      reported[w] = 1;
+      int distinct = 0;
+      for (uint32_t i = start[w]; i < start[w + 1] && distinct < 3; ++i) {
+        bool seen = false;
+        for (uint32_t j = start[w]; j < i && !seen; ++j) seen = sameUV(s.uvs[members[i]], s.uvs[members[j]]);
+        distinct += seen ? 0 : 1;
+      }
+      if (distinct >= 3) regions.junctions.push_back(glm::dvec3(s.positions[v]));
+    }
   }
   regions.ofTriangle.resize(triCount);
   std::vector<uint32_t> compact(triCount, kNoRegion);
@@ -497,6 +583,18 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
     const Match& own = ctx.vertexMatches[corner];
     return face == UINT32_MAX || !own.valid() || continuous(face, own.triangle, p);
   };
+  // Cells about twice the remesh's edges (the mean over a spread sample of them: the same for any
+  // thread count): a triangle's query then reads a few cells, and the junctions it reads are
+  // those near it.
+  double remeshEdge = 0;
+  {
+    const size_t stride = std::max<size_t>(1, edges.edgeCount() / 4096);
+    size_t sampled = 0;
+    for (size_t e = 0; e < edges.edgeCount(); e += stride, ++sampled)
+      remeshEdge += glm::length(glm::dvec3(target.positions[edges.hi[e]]) - glm::dvec3(target.positions[edges.lo[e]]));
+    remeshEdge = sampled ? remeshEdge / double(sampled) : 0.0;
+  }
+  JunctionGrid junctions(ctx.regions.junctions, std::isfinite(remeshEdge) && remeshEdge > 0 ? 2 * remeshEdge : meanEdge);
   OutputBuilder builder(ctx, out);
   // A remesh corner as an output vertex with its own UV: numbered when first seen, its
   // attributes gathered after the loop (builder.fillCorners).
@@ -618,10 +716,15 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
       continue;
     }
     // Three or more seam crossings: the seams meet inside. A centre vertex (one copy per piece,
-    // on that piece's face map) and a fan of one triangle per boundary segment.
+    // on that piece's face map) and a fan of one triangle per boundary segment. The centre is
+    // where the seams meet on the original, when one junction lies over the triangle; else the
+    // crossings' centroid, which can lie well inside one piece's neighbour.
     glm::dvec3 centre(0.0), centreNormal(0.0);
-    for (size_t i : cuts) centre += loop[i].p;
-    centre /= double(cuts.size());
+    if (!junctions.inside(glm::dvec3(target.positions[v[0]]), glm::dvec3(target.positions[v[1]]),
+                          glm::dvec3(target.positions[v[2]]), centre)) {
+      for (size_t i : cuts) centre += loop[i].p;
+      centre /= double(cuts.size());
+    }
     if (withNormals) {
       for (int k = 0; k < 3; ++k) centreNormal += glm::dvec3(target.normals[v[k]]);
       if (glm::dot(centreNormal, centreNormal) > 0) centreNormal = glm::normalize(centreNormal);

@@ -184,6 +184,9 @@ glm::dvec2 paperUV(const glm::dvec2& pct, const glm::dvec2& ua, const glm::dvec2
 struct Regions {
   std::vector<uint32_t> ofTriangle;  // region id per original triangle
   uint32_t count = 0;
+  // Where seams meet: the positions of the original that carry three or more distinct UVs (three
+  // or more sides of the atlas touch there), in order of their first vertex.
+  std::vector<glm::dvec3> junctions;
 };
 Regions computeRegions(const SourceSurface& s);
 

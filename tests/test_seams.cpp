@@ -191,3 +191,64 @@ TEST_CASE("seams: split gives every triangle corners from one region") {
   CHECK(texelError(s, split).max < 0.01);
   CHECK(split.indices.size() == t.indices.size());  // split never adds triangles
 }
+
+namespace {
+// A flat square [0,1]^2 (z = 0) in three charts that meet at one point J = (0.4, 0.5): A is
+// x < 0.4, B is x > 0.4 and y > 0.5, C is x > 0.4 and y < 0.5; each chart its own vertices (the
+// seams duplicated, positions bit-identical) and its own place in the atlas: uv = offset + 0.3 p.
+const glm::vec2 kChartOffset[3] = {{0.0f, 0.0f}, {0.35f, 0.0f}, {0.7f, 0.0f}};
+int threeChartsOf(const glm::dvec3& p) { return p.x < 0.4 ? 0 : (p.y > 0.5 ? 1 : 2); }
+SourceSurface threeCharts() {
+  SourceSurface s;
+  auto chart = [&](int k, int i0, int i1, int j0, int j1) {  // cells [i0, i1) x [j0, j1) of 0.1
+    const uint32_t base = uint32_t(s.positions.size());
+    for (int j = j0; j <= j1; ++j)
+      for (int i = i0; i <= i1; ++i) {
+        const glm::vec3 p(float(i) * 0.1f, float(j) * 0.1f, 0.0f);
+        s.positions.push_back(p);
+        s.uvs.push_back(kChartOffset[k] + 0.3f * glm::vec2(p));
+      }
+    ts::detail::gridTriangles(s.indices, base, i1 - i0, j1 - j0, false);
+  };
+  chart(0, 0, 4, 0, 10);
+  chart(1, 4, 10, 5, 10);
+  chart(2, 4, 10, 0, 5);
+  return s;
+}
+}  // namespace
+
+TEST_CASE("seams: a remesh triangle over the point where three charts meet is fanned from that point") {
+  const SourceSurface s = threeCharts();
+  // One triangle, a corner in each chart; its edges cross the three seams once each, and J lies
+  // inside it. The crossings' centroid, (0.48, 0.46), lies in C.
+  const TargetMesh t{{{0.2f, 0.3f, 0.0f}, {0.7f, 0.25f, 0.0f}, {0.55f, 0.8f, 0.0f}}, {0, 1, 2}, {}};
+  for (double refine : {0.0, 0.5}) {
+    for (Fit fit : {Fit::Point, Fit::L2}) {
+      CAPTURE(refine);
+      CAPTURE(int(fit));
+      TransferOptions o;
+      o.fit = fit;
+      o.refineTexels = refine;
+      o.groupTextureSize = {glm::dvec2(1024.0)};
+      TransferResult r;
+      REQUIRE(transferUVs(s, t, o, r).ok());
+      // Every output triangle lies in one chart, and its UVs are that chart's map.
+      double worst = 0;
+      for (size_t tri = 0; tri < r.indices.size() / 3; ++tri) {
+        const int k = threeChartsOf(centroid(r, tri));
+        for (int c = 0; c < 3; ++c) {
+          const uint32_t v = r.indices[3 * tri + size_t(c)];
+          const glm::vec2 expected = kChartOffset[k] + 0.3f * glm::vec2(r.positions[v]);
+          worst = std::max(worst, double(glm::length(r.uvs[v] - expected)) * 1024.0);
+        }
+      }
+      CHECK(worst < 0.01);
+      CHECK(texelError(s, r).max < 0.01);
+      // J is a vertex of the output (of every piece).
+      size_t atJunction = 0;
+      for (const glm::vec3& p : r.positions)
+        if (glm::length(glm::dvec3(p) - glm::dvec3(0.4, 0.5, 0.0)) < 1e-6) ++atJunction;
+      CHECK(atJunction >= 3);
+    }
+  }
+}

@@ -2,7 +2,9 @@
 // reproduces analytic UVs; paper and exact agree where the 1-ring holds the closest face.
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <tuple>
 
 #include "test_surfaces.h"
 #include "transfer_internal.h"
@@ -541,4 +543,25 @@ TEST_CASE("transfer over a prebuilt index gives the result of its own build, and
   CHECK_FALSE(st.ok());
   CHECK(st.kind == ErrorKind::InvalidInput);
   CHECK(st.message.find("index") != std::string::npos);
+}
+
+TEST_CASE("regions: the junctions are the points where three or more charts meet") {
+  // The cube's six charts meet in threes at its eight corners; along its edges only two meet.
+  const testsurf::Surface cube = testsurf::cube(8);
+  const detail::Regions cubeRegions = detail::computeRegions(SourceSurface{cube.positions, cube.uvs, cube.indices, {}});
+  CHECK(cubeRegions.count == 6);
+  REQUIRE(cubeRegions.junctions.size() == 8);
+  std::vector<glm::dvec3> corners = cubeRegions.junctions;
+  std::sort(corners.begin(), corners.end(), [](const glm::dvec3& a, const glm::dvec3& b) {
+    return std::make_tuple(a.x, a.y, a.z) < std::make_tuple(b.x, b.y, b.z);
+  });
+  for (int i = 0; i < 8; ++i) {
+    const glm::dvec3 expected((i & 4) ? 0.5 : -0.5, (i & 2) ? 0.5 : -0.5, (i & 1) ? 0.5 : -0.5);
+    CHECK(glm::length(corners[size_t(i)] - expected) < 1e-6);
+  }
+  // The cylinder's cut has two sides all along, ends included; the patch has no seam at all.
+  const testsurf::Surface cylinder = testsurf::cylinder(16, 8);
+  CHECK(detail::computeRegions(SourceSurface{cylinder.positions, cylinder.uvs, cylinder.indices, {}}).junctions.empty());
+  const testsurf::Surface patch = testsurf::parametricPatch(8);
+  CHECK(detail::computeRegions(SourceSurface{patch.positions, patch.uvs, patch.indices, {}}).junctions.empty());
 }
