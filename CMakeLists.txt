@@ -27,13 +27,14 @@ add_library(gltf_uvpreserve::stb UNKNOWN IMPORTED)
 set_target_properties(gltf_uvpreserve::stb PROPERTIES IMPORTED_LOCATION "${STB_LIBRARY}")
 
 if(UVP_SANITIZE)
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
-  add_link_options(-fsanitize=address,undefined)
+  # float-cast-overflow is not in GCC's "undefined" group (it is in clang's, which the fuzzer uses).
+  add_compile_options(-fsanitize=address,undefined,float-cast-overflow -fno-omit-frame-pointer -fno-sanitize-recover=undefined,float-cast-overflow)
+  add_link_options(-fsanitize=address,undefined,float-cast-overflow)
 endif()
 if(UVP_FUZZ)
   # Everything instrumented for coverage and checked by ASan+UBSan; only fuzz_convert gets libFuzzer's main.
   add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
-  add_link_options(-fsanitize=address,undefined)
+  add_link_options(-fsanitize=address,undefined,float-cast-overflow)
 endif()
 
 file(GLOB UVP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)

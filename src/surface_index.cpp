@@ -268,8 +268,10 @@ struct SurfaceIndex::Build {
       const float ca = a.centre(axis), cb = b.centre(axis);
       return ca < cb || (ca == cb && a.triangle < b.triangle);
     };
-    if (ext[axis] > 0 && depth < kMaxHeuristicDepth) {
-      constexpr int kBins = 16;
+    constexpr int kBins = 16;
+    // Binned only where the bin of a centre is a finite number: an extent so small that
+    // kBins / extent overflows (or so large that it overflowed itself) takes the median.
+    if (ext[axis] > 0 && std::isfinite(ext[axis]) && std::isfinite(kBins / ext[axis]) && depth < kMaxHeuristicDepth) {
       Bounds bins[kBins];
       uint32_t binCount[kBins] = {};
       // Monotone in the centre, so the bins' order is the centres' order.
