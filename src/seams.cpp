@@ -715,10 +715,73 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
       }
       continue;
     }
-    // Three or more seam crossings: the seams meet inside. A centre vertex (one copy per piece,
-    // on that piece's face map) and a fan of one triangle per boundary segment. The centre is
-    // where the seams meet on the original, when one junction lies over the triangle; else the
-    // crossings' centroid, which can lie well inside one piece's neighbour.
+    // Three or more crossings, first as seams that cross the triangle without meeting inside it:
+    // chords between crossings. A stretch of the boundary between two crossings whose neighbours
+    // on either side are on one side of the seams (continuous) is a piece cut off by the chord
+    // joining its ends; the rest of the triangle, still convex, is reduced again, the two
+    // neighbours now one stretch, until one piece is left. Every piece is convex (the triangle
+    // cut by straight chords): fanned from its first point.
+    if (cuts.size() >= 3) {
+      struct Stretch {
+        std::vector<std::pair<size_t, bool>> points;  // loop index, and whether its after side serves
+        uint32_t face;
+      };
+      std::vector<Stretch> stretches(cuts.size()), pieces;
+      for (size_t j = 0; j < cuts.size(); ++j) {
+        const size_t from = cuts[j], to = cuts[(j + 1) % cuts.size()];
+        stretches[j].face = loop[from].after;
+        for (size_t i = from;; i = (i + 1) % loop.size()) {
+          stretches[j].points.push_back({i, i != to});
+          if (i == to) break;
+        }
+      }
+      bool chords = true;
+      while (stretches.size() > 1) {
+        const size_t n = stretches.size();
+        size_t cap = n;
+        for (size_t i = 0; i < n && cap == n; ++i) {
+          const uint32_t before = stretches[(i + n - 1) % n].face, after = stretches[(i + 1) % n].face;
+          const glm::dvec3 chordMid =
+              0.5 * (loop[stretches[i].points.front().first].p + loop[stretches[i].points.back().first].p);
+          if (before != UINT32_MAX && after != UINT32_MAX && continuous(before, after, chordMid)) cap = i;
+        }
+        if (cap == n) {  // the seams meet inside
+          chords = false;
+          break;
+        }
+        pieces.push_back(std::move(stretches[cap]));
+        if (n == 2) {
+          pieces.push_back(std::move(stretches[1 - cap]));
+          stretches.clear();
+          break;
+        }
+        const size_t prev = (cap + n - 1) % n, next = (cap + 1) % n;
+        stretches[prev].points.insert(stretches[prev].points.end(), stretches[next].points.begin(),
+                                      stretches[next].points.end());
+        std::vector<Stretch> rest;
+        for (size_t i = 0; i < n; ++i)
+          if (i != cap && i != next) rest.push_back(std::move(stretches[i]));
+        stretches.swap(rest);
+      }
+      if (chords) {
+        if (!stretches.empty()) pieces.push_back(std::move(stretches[0]));
+        for (const Stretch& piece : pieces) {
+          const auto& poly = piece.points;
+          for (size_t k = 1; k + 1 < poly.size(); ++k) {
+            const LoopPoint &p0 = loop[poly[0].first], &p1 = loop[poly[k].first], &p2 = loop[poly[k + 1].first];
+            if (p0.edgeMask & p1.edgeMask & p2.edgeMask) continue;  // collinear on one edge
+            const uint32_t c2 = vertexFor(p2, poly[k + 1].second), c1 = vertexFor(p1, poly[k].second),
+                           c0 = vertexFor(p0, poly[0].second);
+            emit(c0, c1, c2, piece.face);
+          }
+        }
+        continue;
+      }
+    }
+    // The seams meet inside (or one crossing only). A centre vertex (one copy per piece, on that
+    // piece's face map) and a fan of one triangle per boundary segment. The centre is where the
+    // seams meet on the original, when one junction lies over the triangle; else the crossings'
+    // centroid, which can lie well inside one piece's neighbour.
     glm::dvec3 centre(0.0), centreNormal(0.0);
     if (!junctions.inside(glm::dvec3(target.positions[v[0]]), glm::dvec3(target.positions[v[1]]),
                           glm::dvec3(target.positions[v[2]]), centre)) {

@@ -215,7 +215,72 @@ SourceSurface threeCharts() {
   chart(2, 4, 10, 0, 5);
   return s;
 }
+
+// The same square in three vertical strips: A is x < 0.4, B 0.4 < x < 0.6, C x > 0.6 (two
+// parallel seams, no junction).
+int stripsOf(const glm::dvec3& p) { return p.x < 0.4 ? 0 : (p.x < 0.6 ? 1 : 2); }
+SourceSurface threeStrips() {
+  SourceSurface s;
+  auto chart = [&](int k, int i0, int i1) {
+    const uint32_t base = uint32_t(s.positions.size());
+    for (int j = 0; j <= 10; ++j)
+      for (int i = i0; i <= i1; ++i) {
+        const glm::vec3 p(float(i) * 0.1f, float(j) * 0.1f, 0.0f);
+        s.positions.push_back(p);
+        s.uvs.push_back(kChartOffset[k] + 0.3f * glm::vec2(p));
+      }
+    ts::detail::gridTriangles(s.indices, base, i1 - i0, 10, false);
+  };
+  chart(0, 0, 4);
+  chart(1, 4, 6);
+  chart(2, 6, 10);
+  return s;
+}
+
+// Every output triangle in one chart (by its centroid), its corner UVs that chart's map: the
+// worst corner's distance from it, in texels of a 1024 texture.
+template <typename ChartOf>
+double worstCornerTexels(const TransferResult& r, ChartOf chartOf) {
+  double worst = 0;
+  for (size_t tri = 0; tri < r.indices.size() / 3; ++tri) {
+    const int k = chartOf(centroid(r, tri));
+    for (int c = 0; c < 3; ++c) {
+      const uint32_t v = r.indices[3 * tri + size_t(c)];
+      const glm::vec2 expected = kChartOffset[k] + 0.3f * glm::vec2(r.positions[v]);
+      worst = std::max(worst, double(glm::length(r.uvs[v] - expected)) * 1024.0);
+    }
+  }
+  return worst;
+}
+
+TransferResult cutWith(const SourceSurface& s, const TargetMesh& t, double refine, Fit fit) {
+  TransferOptions o;
+  o.fit = fit;
+  o.refineTexels = refine;
+  o.groupTextureSize = {glm::dvec2(1024.0)};
+  TransferResult r;
+  REQUIRE(transferUVs(s, t, o, r).ok());
+  return r;
+}
 }  // namespace
+
+TEST_CASE("seams: a remesh triangle that two seams cross side by side is cut along both") {
+  const SourceSurface s = threeStrips();
+  // Corners in A, A and C: the two edges to the C corner cross both seams (four crossings), and
+  // the seams do not meet. The crossings' centroid lies in B, so fanning from it (the method for
+  // seams that meet) gives A's and C's pieces triangles reaching into B.
+  const TargetMesh t{{{0.15f, 0.2f, 0.0f}, {0.8f, 0.45f, 0.0f}, {0.2f, 0.85f, 0.0f}}, {0, 1, 2}, {}};
+  for (double refine : {0.0, 0.5}) {
+    for (Fit fit : {Fit::Point, Fit::L2}) {
+      CAPTURE(refine);
+      CAPTURE(int(fit));
+      const TransferResult r = cutWith(s, t, refine, fit);
+      CHECK(worstCornerTexels(r, stripsOf) < 0.01);
+      CHECK(texelError(s, r).max < 0.01);
+      if (refine == 0.0) CHECK(r.indices.size() / 3 <= 5);  // a piece of B and two of each side at most
+    }
+  }
+}
 
 TEST_CASE("seams: a remesh triangle over the point where three charts meet is fanned from that point") {
   const SourceSurface s = threeCharts();
@@ -226,23 +291,9 @@ TEST_CASE("seams: a remesh triangle over the point where three charts meet is fa
     for (Fit fit : {Fit::Point, Fit::L2}) {
       CAPTURE(refine);
       CAPTURE(int(fit));
-      TransferOptions o;
-      o.fit = fit;
-      o.refineTexels = refine;
-      o.groupTextureSize = {glm::dvec2(1024.0)};
-      TransferResult r;
-      REQUIRE(transferUVs(s, t, o, r).ok());
+      const TransferResult r = cutWith(s, t, refine, fit);
       // Every output triangle lies in one chart, and its UVs are that chart's map.
-      double worst = 0;
-      for (size_t tri = 0; tri < r.indices.size() / 3; ++tri) {
-        const int k = threeChartsOf(centroid(r, tri));
-        for (int c = 0; c < 3; ++c) {
-          const uint32_t v = r.indices[3 * tri + size_t(c)];
-          const glm::vec2 expected = kChartOffset[k] + 0.3f * glm::vec2(r.positions[v]);
-          worst = std::max(worst, double(glm::length(r.uvs[v] - expected)) * 1024.0);
-        }
-      }
-      CHECK(worst < 0.01);
+      CHECK(worstCornerTexels(r, threeChartsOf) < 0.01);
       CHECK(texelError(s, r).max < 0.01);
       // J is a vertex of the output (of every piece).
       size_t atJunction = 0;
