@@ -148,29 +148,34 @@ class JunctionGrid {
     std::sort(cells_.begin(), cells_.end());
   }
 
-  // The junction over triangle abc, projected onto its plane: the only one whose projection lies
-  // inside the triangle (clear of its edges) within the triangle's size of its plane. False when
-  // there is none or more than one (the seams then meet in more than one place).
-  bool inside(const glm::dvec3& a, const glm::dvec3& b, const glm::dvec3& c, glm::dvec3& at) const {
+  // A junction over triangle abc, projected onto its plane: of those whose projection lies inside
+  // the triangle (clear of its edges) within the triangle's size of its plane, the one nearest
+  // `near` (the first of equals, in the junctions' order). False when there is none.
+  bool inside(const glm::dvec3& a, const glm::dvec3& b, const glm::dvec3& c, const glm::dvec3& near,
+              glm::dvec3& at) const {
     if (points_.empty()) return false;
     const glm::dvec3 n = triangleNormal(a, b, c);
     if (glm::dot(n, n) == 0) return false;
     const double size = std::max({glm::length(b - a), glm::length(c - b), glm::length(a - c)});
     const glm::dvec3 lo = glm::min(a, glm::min(b, c)) - size, hi = glm::max(a, glm::max(b, c)) + size;
-    int found = 0;
-    glm::dvec3 last(0.0);
-    auto consider = [&](const glm::dvec3& j) {
+    bool found = false;
+    double nearest = 0;
+    uint32_t nearestIndex = 0;
+    auto consider = [&](const glm::dvec3& j, uint32_t index) {
       const double h = glm::dot(j - a, n);
       if (!(std::abs(h) <= size) || j.x < lo.x || j.y < lo.y || j.z < lo.z || j.x > hi.x || j.y > hi.y || j.z > hi.z)
         return;
       const glm::dvec3 q = j - n * h;
       const glm::dvec3 w = planeBarycentric(q, a, b, c);
-      if (w.x > 1e-3 && w.y > 1e-3 && w.z > 1e-3) last = q, ++found;
+      if (!(w.x > 1e-3 && w.y > 1e-3 && w.z > 1e-3)) return;
+      // The cells are visited in an order of their own: ties go to the lower junction index.
+      const double d = glm::length(q - near);
+      if (!found || d < nearest || (d == nearest && index < nearestIndex)) found = true, nearest = d, nearestIndex = index, at = q;
     };
     const glm::ivec3 from = cellOf(lo), to = cellOf(hi);
     const double cells = double(to.x - from.x + 1) * double(to.y - from.y + 1) * double(to.z - from.z + 1);
     if (!(cells <= double(points_.size()))) {  // a triangle large against the cells: every junction
-      for (const glm::dvec3& j : points_) consider(j);
+      for (size_t i = 0; i < points_.size(); ++i) consider(points_[i], uint32_t(i));
     } else {
       for (int x = from.x; x <= to.x; ++x)
         for (int y = from.y; y <= to.y; ++y)
@@ -178,11 +183,10 @@ class JunctionGrid {
             const uint64_t k = key({x, y, z});
             for (auto it = std::lower_bound(cells_.begin(), cells_.end(), std::make_pair(k, 0u));
                  it != cells_.end() && it->first == k; ++it)
-              consider(points_[it->second]);
+              consider(points_[it->second], it->second);
           }
     }
-    if (found == 1) at = last;
-    return found == 1;
+    return found;
   }
 
  private:
@@ -780,14 +784,15 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
     }
     // The seams meet inside (or one crossing only). A centre vertex (one copy per piece, on that
     // piece's face map) and a fan of one triangle per boundary segment. The centre is where the
-    // seams meet on the original, when one junction lies over the triangle; else the crossings'
-    // centroid, which can lie well inside one piece's neighbour.
-    glm::dvec3 centre(0.0), centreNormal(0.0);
+    // seams meet on the original, a junction over the triangle (the one nearest the crossings'
+    // centroid when there are several); else that centroid, which can lie well inside one
+    // piece's neighbour.
+    glm::dvec3 centroid(0.0), centre, centreNormal(0.0);
+    for (size_t i : cuts) centroid += loop[i].p;
+    centroid /= double(cuts.size());
     if (!junctions.inside(glm::dvec3(target.positions[v[0]]), glm::dvec3(target.positions[v[1]]),
-                          glm::dvec3(target.positions[v[2]]), centre)) {
-      for (size_t i : cuts) centre += loop[i].p;
-      centre /= double(cuts.size());
-    }
+                          glm::dvec3(target.positions[v[2]]), centroid, centre))
+      centre = centroid;
     if (withNormals) {
       for (int k = 0; k < 3; ++k) centreNormal += glm::dvec3(target.normals[v[k]]);
       if (glm::dot(centreNormal, centreNormal) > 0) centreNormal = glm::normalize(centreNormal);
