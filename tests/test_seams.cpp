@@ -282,6 +282,42 @@ TEST_CASE("seams: a remesh triangle that two seams cross side by side is cut alo
   }
 }
 
+TEST_CASE("seams: three seams side by side across one triangle are cut along all three") {
+  // Four vertical strips split at x = 0.3, 0.5, 0.7, chart k at uv = (0.25 k, 0) + 0.2 p. The
+  // triangle's two edges to its corner in the last strip cross all three seams (six crossings):
+  // the reduction cuts off the last strip's piece, then the two middle strips', one at a time.
+  SourceSurface s;
+  const int bounds[5] = {0, 3, 5, 7, 10};
+  auto stripOf = [](const glm::dvec3& p) { return p.x < 0.3 ? 0 : (p.x < 0.5 ? 1 : (p.x < 0.7 ? 2 : 3)); };
+  auto uvOf = [](int k, const glm::vec3& p) { return glm::vec2(0.25f * float(k), 0.0f) + 0.2f * glm::vec2(p); };
+  for (int k = 0; k < 4; ++k) {
+    const uint32_t base = uint32_t(s.positions.size());
+    for (int j = 0; j <= 10; ++j)
+      for (int i = bounds[k]; i <= bounds[k + 1]; ++i) {
+        const glm::vec3 p(float(i) * 0.1f, float(j) * 0.1f, 0.0f);
+        s.positions.push_back(p);
+        s.uvs.push_back(uvOf(k, p));
+      }
+    ts::detail::gridTriangles(s.indices, base, bounds[k + 1] - bounds[k], 10, false);
+  }
+  const TargetMesh t{{{0.1f, 0.2f, 0.0f}, {0.9f, 0.45f, 0.0f}, {0.12f, 0.85f, 0.0f}}, {0, 1, 2}, {}};
+  for (Fit fit : {Fit::Point, Fit::L2}) {
+    CAPTURE(int(fit));
+    const TransferResult r = cutWith(s, t, 0.0, fit);
+    double worst = 0;
+    for (size_t tri = 0; tri < r.indices.size() / 3; ++tri) {
+      const int k = stripOf(centroid(r, tri));
+      for (int c = 0; c < 3; ++c) {
+        const uint32_t v = r.indices[3 * tri + size_t(c)];
+        worst = std::max(worst, double(glm::length(r.uvs[v] - uvOf(k, r.positions[v]))) * 1024.0);
+      }
+    }
+    CHECK(worst < 0.01);
+    CHECK(texelError(s, r).max < 0.01);
+    CHECK(r.indices.size() / 3 == 7);  // two triangles for each of the first three pieces, one for the last
+  }
+}
+
 TEST_CASE("seams: a remesh triangle over the point where three charts meet is fanned from that point") {
   const SourceSurface s = threeCharts();
   // One triangle, a corner in each chart; its edges cross the three seams once each, and J lies
