@@ -157,14 +157,15 @@ class JunctionGrid {
     const glm::dvec3 n = triangleNormal(a, b, c);
     if (glm::dot(n, n) == 0) return false;
     const double size = std::max({glm::length(b - a), glm::length(c - b), glm::length(a - c)});
+    // Every junction passing the test below lies in this box (its projection is inside the
+    // triangle, itself within `size` of the plane): the cells to read.
     const glm::dvec3 lo = glm::min(a, glm::min(b, c)) - size, hi = glm::max(a, glm::max(b, c)) + size;
     bool found = false;
     double nearest = 0;
     uint32_t nearestIndex = 0;
     auto consider = [&](const glm::dvec3& j, uint32_t index) {
       const double h = glm::dot(j - a, n);
-      if (!(std::abs(h) <= size) || j.x < lo.x || j.y < lo.y || j.z < lo.z || j.x > hi.x || j.y > hi.y || j.z > hi.z)
-        return;
+      if (!(std::abs(h) <= size)) return;
       const glm::dvec3 q = j - n * h;
       const glm::dvec3 w = planeBarycentric(q, a, b, c);
       if (!(w.x > 1e-3 && w.y > 1e-3 && w.z > 1e-3)) return;
@@ -282,18 +283,17 @@ Regions computeRegions(const SourceSurface& s) {
     for (size_t w = 0; w < weldCount; ++w) start[w + 1] += start[w];
     std::vector<uint32_t> fill(start.begin(), start.end() - 1);
     for (size_t v = 0; v < weld.size(); ++v) members[fill[weld[v]]++] = uint32_t(v);
-    std::vector<uint8_t> reported(weldCount, 0);
-    for (size_t v = 0; v < weld.size(); ++v) {
-      const uint32_t w = weld[v];
-      if (reported[w] || start[w + 1] - start[w] < 3) continue;
-      reported[w] = 1;
+    // Weld ids follow first appearance (weldPositions), so the junctions come in the order of
+    // their first vertex.
+    for (size_t w = 0; w < weldCount; ++w) {
+      if (start[w + 1] - start[w] < 3) continue;
       int distinct = 0;
       for (uint32_t i = start[w]; i < start[w + 1] && distinct < 3; ++i) {
         bool seen = false;
         for (uint32_t j = start[w]; j < i && !seen; ++j) seen = sameUV(s.uvs[members[i]], s.uvs[members[j]]);
         distinct += seen ? 0 : 1;
       }
-      if (distinct >= 3) regions.junctions.push_back(glm::dvec3(s.positions[v]));
+      if (distinct >= 3) regions.junctions.push_back(glm::dvec3(s.positions[members[start[w]]]));
     }
   }
   regions.ofTriangle.resize(triCount);
@@ -700,32 +700,13 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
       emit(c0, c1, c2, loop[0].after);
       continue;
     }
-    if (cuts.size() == 2) {
-      // One seam chord: two convex pieces, each fanned from its first crossing.
-      for (int side = 0; side < 2; ++side) {
-        size_t from = cuts[side], to = cuts[1 - side];
-        uint32_t face = loop[from].after;
-        std::vector<size_t> poly;
-        for (size_t i = from;; i = (i + 1) % loop.size()) {
-          poly.push_back(i);
-          if (i == to) break;
-        }
-        for (size_t k = 1; k + 1 < poly.size(); ++k) {
-          const LoopPoint &p0 = loop[poly[0]], &p1 = loop[poly[k]], &p2 = loop[poly[k + 1]];
-          if (p0.edgeMask & p1.edgeMask & p2.edgeMask) continue;  // collinear on one edge
-          const uint32_t c2 = vertexFor(p2, poly[k + 1] != to), c1 = vertexFor(p1, poly[k] != to), c0 = vertexFor(p0, true);
-          emit(c0, c1, c2, face);
-        }
-      }
-      continue;
-    }
-    // Three or more crossings, first as seams that cross the triangle without meeting inside it:
+    // Two or more crossings, first as seams that cross the triangle without meeting inside it:
     // chords between crossings. A stretch of the boundary between two crossings whose neighbours
     // on either side are on one side of the seams (continuous) is a piece cut off by the chord
     // joining its ends; the rest of the triangle, still convex, is reduced again, the two
-    // neighbours now one stretch, until one piece is left. Every piece is convex (the triangle
-    // cut by straight chords): fanned from its first point.
-    if (cuts.size() >= 3) {
+    // neighbours now one stretch, until one piece is left (two crossings: one chord, two pieces).
+    // Every piece is convex (the triangle cut by straight chords): fanned from its first point.
+    if (cuts.size() >= 2) {
       struct Stretch {
         std::vector<std::pair<size_t, bool>> points;  // loop index, and whether its after side serves
         uint32_t face;
@@ -742,7 +723,7 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
       bool chords = true;
       while (stretches.size() > 1) {
         const size_t n = stretches.size();
-        size_t cap = n;
+        size_t cap = n == 2 ? 0 : n;  // two stretches: the two sides of one chord
         for (size_t i = 0; i < n && cap == n; ++i) {
           const uint32_t before = stretches[(i + n - 1) % n].face, after = stretches[(i + 1) % n].face;
           const glm::dvec3 chordMid =

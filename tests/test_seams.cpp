@@ -193,61 +193,57 @@ TEST_CASE("seams: split gives every triangle corners from one region") {
 }
 
 namespace {
-// A flat square [0,1]^2 (z = 0) in three charts that meet at one point J = (0.4, 0.5): A is
-// x < 0.4, B is x > 0.4 and y > 0.5, C is x > 0.4 and y < 0.5; each chart its own vertices (the
-// seams duplicated, positions bit-identical) and its own place in the atlas: uv = offset + 0.3 p.
+// Flat squares [0,1]^2 (z = 0) cut into charts along the 0.1 grid: each chart its own vertices
+// (the seams duplicated, positions bit-identical) and its own place in the atlas, uvOf(k, p).
+using ChartUV = glm::vec2 (*)(int, const glm::vec3&);
+// Chart k over the cells [i0, i1) x [j0, j1) of 0.1.
+void addChart(SourceSurface& s, ChartUV uvOf, int k, int i0, int i1, int j0, int j1) {
+  const uint32_t base = uint32_t(s.positions.size());
+  for (int j = j0; j <= j1; ++j)
+    for (int i = i0; i <= i1; ++i) {
+      const glm::vec3 p(float(i) * 0.1f, float(j) * 0.1f, 0.0f);
+      s.positions.push_back(p);
+      s.uvs.push_back(uvOf(k, p));
+    }
+  ts::detail::gridTriangles(s.indices, base, i1 - i0, j1 - j0, false);
+}
+
+// Three charts at uv = offset + 0.3 p.
 const glm::vec2 kChartOffset[3] = {{0.0f, 0.0f}, {0.35f, 0.0f}, {0.7f, 0.0f}};
+glm::vec2 offsetUV(int k, const glm::vec3& p) { return kChartOffset[k] + 0.3f * glm::vec2(p); }
+
+// Three charts that meet at one point J = (0.4, 0.5): A is x < 0.4, B is x > 0.4 and y > 0.5, C
+// is x > 0.4 and y < 0.5.
 int threeChartsOf(const glm::dvec3& p) { return p.x < 0.4 ? 0 : (p.y > 0.5 ? 1 : 2); }
 SourceSurface threeCharts() {
   SourceSurface s;
-  auto chart = [&](int k, int i0, int i1, int j0, int j1) {  // cells [i0, i1) x [j0, j1) of 0.1
-    const uint32_t base = uint32_t(s.positions.size());
-    for (int j = j0; j <= j1; ++j)
-      for (int i = i0; i <= i1; ++i) {
-        const glm::vec3 p(float(i) * 0.1f, float(j) * 0.1f, 0.0f);
-        s.positions.push_back(p);
-        s.uvs.push_back(kChartOffset[k] + 0.3f * glm::vec2(p));
-      }
-    ts::detail::gridTriangles(s.indices, base, i1 - i0, j1 - j0, false);
-  };
-  chart(0, 0, 4, 0, 10);
-  chart(1, 4, 10, 5, 10);
-  chart(2, 4, 10, 0, 5);
+  addChart(s, offsetUV, 0, 0, 4, 0, 10);
+  addChart(s, offsetUV, 1, 4, 10, 5, 10);
+  addChart(s, offsetUV, 2, 4, 10, 0, 5);
   return s;
 }
 
-// The same square in three vertical strips: A is x < 0.4, B 0.4 < x < 0.6, C x > 0.6 (two
-// parallel seams, no junction).
+// Three vertical strips: A is x < 0.4, B 0.4 < x < 0.6, C x > 0.6 (two parallel seams, no
+// junction).
 int stripsOf(const glm::dvec3& p) { return p.x < 0.4 ? 0 : (p.x < 0.6 ? 1 : 2); }
 SourceSurface threeStrips() {
   SourceSurface s;
-  auto chart = [&](int k, int i0, int i1) {
-    const uint32_t base = uint32_t(s.positions.size());
-    for (int j = 0; j <= 10; ++j)
-      for (int i = i0; i <= i1; ++i) {
-        const glm::vec3 p(float(i) * 0.1f, float(j) * 0.1f, 0.0f);
-        s.positions.push_back(p);
-        s.uvs.push_back(kChartOffset[k] + 0.3f * glm::vec2(p));
-      }
-    ts::detail::gridTriangles(s.indices, base, i1 - i0, 10, false);
-  };
-  chart(0, 0, 4);
-  chart(1, 4, 6);
-  chart(2, 6, 10);
+  addChart(s, offsetUV, 0, 0, 4, 0, 10);
+  addChart(s, offsetUV, 1, 4, 6, 0, 10);
+  addChart(s, offsetUV, 2, 6, 10, 0, 10);
   return s;
 }
 
 // Every output triangle in one chart (by its centroid), its corner UVs that chart's map: the
 // worst corner's distance from it, in texels of a 1024 texture.
 template <typename ChartOf>
-double worstCornerTexels(const TransferResult& r, ChartOf chartOf) {
+double worstCornerTexels(const TransferResult& r, ChartOf chartOf, ChartUV uvOf = offsetUV) {
   double worst = 0;
   for (size_t tri = 0; tri < r.indices.size() / 3; ++tri) {
     const int k = chartOf(centroid(r, tri));
     for (int c = 0; c < 3; ++c) {
       const uint32_t v = r.indices[3 * tri + size_t(c)];
-      const glm::vec2 expected = kChartOffset[k] + 0.3f * glm::vec2(r.positions[v]);
-      worst = std::max(worst, double(glm::length(r.uvs[v] - expected)) * 1024.0);
+      worst = std::max(worst, double(glm::length(r.uvs[v] - uvOf(k, r.positions[v]))) * 1024.0);
     }
   }
   return worst;
@@ -289,30 +285,13 @@ TEST_CASE("seams: three seams side by side across one triangle are cut along all
   SourceSurface s;
   const int bounds[5] = {0, 3, 5, 7, 10};
   auto stripOf = [](const glm::dvec3& p) { return p.x < 0.3 ? 0 : (p.x < 0.5 ? 1 : (p.x < 0.7 ? 2 : 3)); };
-  auto uvOf = [](int k, const glm::vec3& p) { return glm::vec2(0.25f * float(k), 0.0f) + 0.2f * glm::vec2(p); };
-  for (int k = 0; k < 4; ++k) {
-    const uint32_t base = uint32_t(s.positions.size());
-    for (int j = 0; j <= 10; ++j)
-      for (int i = bounds[k]; i <= bounds[k + 1]; ++i) {
-        const glm::vec3 p(float(i) * 0.1f, float(j) * 0.1f, 0.0f);
-        s.positions.push_back(p);
-        s.uvs.push_back(uvOf(k, p));
-      }
-    ts::detail::gridTriangles(s.indices, base, bounds[k + 1] - bounds[k], 10, false);
-  }
+  const ChartUV uvOf = [](int k, const glm::vec3& p) { return glm::vec2(0.25f * float(k), 0.0f) + 0.2f * glm::vec2(p); };
+  for (int k = 0; k < 4; ++k) addChart(s, uvOf, k, bounds[k], bounds[k + 1], 0, 10);
   const TargetMesh t{{{0.1f, 0.2f, 0.0f}, {0.9f, 0.45f, 0.0f}, {0.12f, 0.85f, 0.0f}}, {0, 1, 2}, {}};
   for (Fit fit : {Fit::Point, Fit::L2}) {
     CAPTURE(int(fit));
     const TransferResult r = cutWith(s, t, 0.0, fit);
-    double worst = 0;
-    for (size_t tri = 0; tri < r.indices.size() / 3; ++tri) {
-      const int k = stripOf(centroid(r, tri));
-      for (int c = 0; c < 3; ++c) {
-        const uint32_t v = r.indices[3 * tri + size_t(c)];
-        worst = std::max(worst, double(glm::length(r.uvs[v] - uvOf(k, r.positions[v]))) * 1024.0);
-      }
-    }
-    CHECK(worst < 0.01);
+    CHECK(worstCornerTexels(r, stripOf, uvOf) < 0.01);
     CHECK(texelError(s, r).max < 0.01);
     CHECK(r.indices.size() / 3 == 7);  // two triangles for each of the first three pieces, one for the last
   }
