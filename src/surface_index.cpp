@@ -35,15 +35,21 @@ constexpr int kMaxHeuristicDepth = 48;
 
 // Box distances in single precision (box bounds are floats; the query point is rounded to float
 // once): half the work of double. A box is pruned only when its float distance exceeds the
-// distance it is compared with by more than that rounding and the triangle test's own can account
-// for (slack: about 5 times the worst case), so no triangle that could reach the distance is
-// skipped, and answers do not depend on the tree's shape.
+// distance it is compared with by more than the rounding can account for, so no triangle that
+// could reach the distance is skipped, and answers do not depend on the tree's shape. Two margins
+// cover it, each about 5 times the worst case it stands for: the test's slack, from the query
+// point's own magnitude (rounding it to float moves it by up to 2^-24 of it), and each stored box
+// grown by kBoxMargin of its own largest coordinate (the triangle test, in double, errs by far
+// less than that within the box). The box's margin was once the slack's too, taken over the whole
+// index: one stray vertex at 1e30 then made every box of the tree too near to prune, and every
+// query of a fuzzed scene walked the whole tree (5 s instead of 0.2 s).
+constexpr double kBoxMargin = 1e-6;
 struct BoxTest {
   glm::vec3 p{0.0f};
   double slack = 0.0;
   BoxTest() = default;
-  BoxTest(const glm::dvec3& point, double boundsScale)
-      : p(point), slack(1e-6 * std::max({std::abs(point.x), std::abs(point.y), std::abs(point.z), boundsScale})) {}
+  explicit BoxTest(const glm::dvec3& point)
+      : p(point), slack(kBoxMargin * std::max({std::abs(point.x), std::abs(point.y), std::abs(point.z)})) {}
   float distanceSquared(const glm::vec3& lo, const glm::vec3& hi) const {
     const float dx = std::max(std::max(lo.x - p.x, p.x - hi.x), 0.0f);
     const float dy = std::max(std::max(lo.y - p.y, p.y - hi.y), 0.0f);
@@ -58,6 +64,31 @@ struct BoxTest {
     return float(r * r * (1 + 1e-6));
   }
 };
+
+// A box grown by kBoxMargin of its largest coordinate magnitude on every side (see BoxTest), in
+// place. Rounding the new bounds may take back an ulp of the 8 or so in the margin; an overflow
+// to infinity only grows the box.
+void growBox(glm::vec3& lo, glm::vec3& hi) {
+  float scale = 0.0f;
+  for (int axis = 0; axis < 3; ++axis) scale = std::max({scale, std::abs(lo[axis]), std::abs(hi[axis])});
+  const float margin = float(kBoxMargin * double(scale));
+  lo -= glm::vec3(margin);
+  hi += glm::vec3(margin);
+}
+
+// Whether no triangle inside the box [lo, hi] can lie within `radius` of p: the box's distance
+// from p, in double, beyond the radius by more than any rounding of the triangle test. The walks
+// ask it where a finite radius gave an infinite float limit (the slack of a point some 1e19 or
+// more from the origin overflows): their float test would then reject no box, and the walk would
+// test every triangle to find that none is near. (Asked of every query, it cost 3% more
+// instructions on the real pairs.)
+bool beyondReach(const glm::dvec3& p, const glm::dvec3& lo, const glm::dvec3& hi, double radius) {
+  if (!(radius >= 0) || !std::isfinite(radius)) return !(radius >= 0);
+  const glm::dvec3 d = glm::max(glm::max(lo - p, p - hi), glm::dvec3(0.0));
+  double scale = 0.0;
+  for (int axis = 0; axis < 3; ++axis) scale = std::max({scale, std::abs(p[axis]), std::abs(lo[axis]), std::abs(hi[axis])});
+  return glm::length(d) * (1 - 1e-9) > radius + kBoxMargin * scale;
+}
 
 // The squared distances from the box test's point to a node's children's boxes (as
 // BoxTest::distanceSquared computes each, the same float operations in the same order), and the
@@ -419,12 +450,14 @@ SurfaceIndex::SurfaceIndex(const std::vector<glm::vec3>& positions, const std::v
       }
       Node node;
       node.count = n;
-      for (uint32_t k = 0; k < 4; ++k)
-        for (int axis = 0; axis < 3; ++axis) {
-          // Empty slots: boxes no point is near (the walks also mask them by count).
-          node.lo[axis][k] = k < n ? built[kids[k]].lo[axis] : std::numeric_limits<float>::infinity();
-          node.hi[axis][k] = k < n ? built[kids[k]].hi[axis] : -std::numeric_limits<float>::infinity();
+      for (uint32_t k = 0; k < 4; ++k) {
+        glm::vec3 lo(std::numeric_limits<float>::infinity()), hi(-std::numeric_limits<float>::infinity());
+        if (k < n) {
+          lo = built[kids[k]].lo, hi = built[kids[k]].hi;
+          growBox(lo, hi);  // (empty slots: boxes no point is near; the walks also mask them by count)
         }
+        for (int axis = 0; axis < 3; ++axis) node.lo[axis][k] = lo[axis], node.hi[axis][k] = hi[axis];
+      }
       for (uint32_t k = 0; k < n; ++k) {
         const BuildNode& c = built[kids[k]];
         node.child[k] = c.count > 0 ? leafReference(c.first, c.count) : (*this)(kids[k]);
@@ -446,8 +479,8 @@ SurfaceIndex::SurfaceIndex(const std::vector<glm::vec3>& positions, const std::v
   });
   boundsMin_ = glm::dvec3(rootLo);
   boundsMax_ = glm::dvec3(rootHi);
-  boundsScale_ = std::max({std::abs(boundsMin_.x), std::abs(boundsMin_.y), std::abs(boundsMin_.z),
-                           std::abs(boundsMax_.x), std::abs(boundsMax_.y), std::abs(boundsMax_.z)});
+  rootLo_ = rootLo, rootHi_ = rootHi;
+  growBox(rootLo_, rootHi_);
 }
 
 SurfaceHit SurfaceIndex::closest(const glm::dvec3& p) const {
@@ -468,14 +501,15 @@ SurfaceHit SurfaceIndex::closestWithin(const glm::dvec3& p, double radius,
   if (leafTriangles_.empty()) return best;
   // Every triangle that could tie or beat the best is tested (see BoxTest), so the answer is the
   // least (distance, triangle) over all triangles.
-  const BoxTest box(p, boundsScale_);
+  const BoxTest box(p);
   float limit = box.pruneAbove(best.distanceSquared);
+  if (std::isinf(limit) && beyondReach(p, boundsMin_, boundsMax_, radius)) return best;
   // Explicit stack of (node, box distance); at most 3 entries per level of the tree, plus one
   // (see kMaxHeuristicDepth).
   struct Entry { uint32_t node; float d2; };
   Entry stack[132];  // 128 as the walk needs (kMaxHeuristicDepth), and 4 written above its top
   int top = 0;
-  stack[top++] = {root_, box.distanceSquared(glm::vec3(boundsMin_), glm::vec3(boundsMax_))};
+  stack[top++] = {root_, box.distanceSquared(rootLo_, rootHi_)};
   while (top > 0) {
     Entry e = stack[--top];
     if (e.d2 > limit) continue;
@@ -588,9 +622,10 @@ void SurfaceIndex::closestWithinBatch(const glm::dvec3* points, size_t count, do
   BoxTest test[kBatch];
   float x[kBatch], y[kBatch], z[kBatch], limitOf[kBatch];
   for (size_t j = 0; j < kBatch; ++j) {
-    test[j] = BoxTest(points[j < count ? j : 0], boundsScale_);
+    test[j] = BoxTest(points[j < count ? j : 0]);
     x[j] = test[j].p.x, y[j] = test[j].p.y, z[j] = test[j].p.z;
     limitOf[j] = j < count ? test[j].pruneAbove(hits[j].distanceSquared) : -1.0f;
+    if (std::isinf(limitOf[j]) && beyondReach(points[j], boundsMin_, boundsMax_, radius)) limitOf[j] = -1.0f;
   }
   const Lanes8 px = Lanes8::load(x), py = Lanes8::load(y), pz = Lanes8::load(z);
   Lanes8 limit = Lanes8::load(limitOf);
@@ -598,7 +633,7 @@ void SurfaceIndex::closestWithinBatch(const glm::dvec3* points, size_t count, do
   struct Entry { uint32_t node; Lanes8 d2; };
   Entry stack[132];  // 128 as the walk needs (kMaxHeuristicDepth), and 4 written above its top
   int top = 0;
-  stack[top++] = {root_, Lanes8::boxDistance(px, py, pz, glm::vec3(boundsMin_), glm::vec3(boundsMax_))};
+  stack[top++] = {root_, Lanes8::boxDistance(px, py, pz, rootLo_, rootHi_)};
   while (top > 0) {
     const Entry e = stack[--top];
     const unsigned active = Lanes8::lessEqual(e.d2, limit);
@@ -652,12 +687,13 @@ void SurfaceIndex::forEachWithin(const glm::dvec3& p, double radius,
                                  const std::function<void(const SurfaceHit&)>& visit) const {
   if (leafTriangles_.empty()) return;
   const double r2 = radius * radius;
-  const BoxTest box(p, boundsScale_);
+  const BoxTest box(p);
   const float limit = box.pruneAbove(r2);
+  if (std::isinf(limit) && beyondReach(p, boundsMin_, boundsMax_, std::abs(radius))) return;  // (a negative radius: r2)
   // Children are tested before they are pushed (the parent holds their boxes).
   uint32_t stack[128];
   int top = 0;
-  if (box.distanceSquared(glm::vec3(boundsMin_), glm::vec3(boundsMax_)) <= limit) stack[top++] = root_;
+  if (box.distanceSquared(rootLo_, rootHi_) <= limit) stack[top++] = root_;
   while (top > 0) {
     const uint32_t ref = stack[--top];
     if (ref & kLeafBit) {

@@ -25,7 +25,7 @@ TEST_CASE("regressions: fuzzer inputs that once crashed or hung") {
     const std::string what = f.filename().string() + ": " + failure;
     CHECK_MESSAGE(failure.empty(), what);
     // A hang guard, not a speed test: these inputs once ran past the fuzzer's 10 s timeout (under
-    // ASan) or never finished; in a release build each now takes 0.06-5.1 s on this machine (README.md), and a
+    // ASan) or never finished; in a release build each now takes 0.004-1.2 s on this machine (README.md), and a
     // regression would be unbounded again. Sanitized builds are several times slower: no bound.
 #if !defined(__SANITIZE_ADDRESS__)
     const std::string took = f.filename().string() + " took " + std::to_string(seconds) + " s";

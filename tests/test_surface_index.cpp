@@ -373,3 +373,73 @@ TEST_CASE("surface index: a lopsided tree (each split one triangle off) walks wi
     }
   }
 }
+
+TEST_CASE("surface index: a stray vertex far out, or a query point far out, does not make queries test every triangle") {
+  // The work of a query, counted without a clock: a closestIf / closestWithin filter is asked
+  // once for every triangle the walk tests.
+  std::vector<glm::vec3> pos;
+  std::vector<uint32_t> idx;
+  const int n = 50;  // 5,000 triangles in a 1 x 1 sheet of 0.02 cells
+  for (int j = 0; j <= n; ++j)
+    for (int i = 0; i <= n; ++i) pos.push_back(glm::vec3(0.02f * float(i), 0.02f * float(j), 0.01f * std::sin(0.3f * float(i + j))));
+  for (int j = 0; j < n; ++j)
+    for (int i = 0; i < n; ++i) {
+      uint32_t a = uint32_t(j * (n + 1) + i), b = a + 1, c = a + uint32_t(n) + 1, d = c + 1;
+      idx.insert(idx.end(), {a, b, d, a, d, c});
+    }
+  const size_t sheetTriangles = idx.size() / 3;
+  auto brute = [&](const glm::dvec3& p) {
+    SurfaceHit best;
+    best.distanceSquared = std::numeric_limits<double>::infinity();
+    for (size_t t = 0; t < idx.size() / 3; ++t) {
+      TrianglePoint cp = closestPointOnTriangle(p, glm::dvec3(pos[idx[3 * t]]), glm::dvec3(pos[idx[3 * t + 1]]),
+                                                glm::dvec3(pos[idx[3 * t + 2]]));
+      if (cp.distanceSquared < best.distanceSquared) best.distanceSquared = cp.distanceSquared, best.triangle = uint32_t(t);
+    }
+    return best;
+  };
+  SUBCASE("one triangle reaching out to 1e30 (a mangled vertex): queries on the sheet stay local") {
+    // The stray triangle spans from the sheet's corner out to 1e30: only the boxes on its way grow.
+    pos.push_back(glm::vec3(1e30f, 0.0f, 0.0f));
+    idx.insert(idx.end(), {0u, 1u, uint32_t(pos.size() - 1)});
+    const SurfaceIndex index(pos, idx);
+    Lcg rng{7};
+    size_t tested = 0, queries = 0;
+    for (int q = 0; q < 200; ++q, ++queries) {
+      const glm::dvec3 p(0.1 + 0.8 * rng.next(), 0.1 + 0.8 * rng.next(), 0.05 * (rng.next() - 0.5));
+      size_t calls = 0;
+      const SurfaceHit hit = index.closestIf(p, [&](uint32_t) { ++calls; return true; });
+      tested += calls;
+      const SurfaceHit expect = brute(p);
+      CHECK(hit.triangle == expect.triangle);
+      CHECK(hit.distanceSquared == expect.distanceSquared);
+    }
+    MESSAGE("triangles tested per query: " << double(tested) / double(queries) << " of " << idx.size() / 3);
+    // Before the boxes carried their own margins, every query tested all 5,001.
+    CHECK(double(tested) / double(queries) < 0.02 * double(sheetTriangles));
+  }
+  SUBCASE("a point far beyond the search radius tests nothing, whatever its distance") {
+    const SurfaceIndex index(pos, idx);
+    for (const double far : {1e3, 1e10, 1e19, 1e20, 1e30, 1e37}) {
+      CAPTURE(far);
+      const glm::dvec3 points[3] = {glm::dvec3(far, 0.5, 0.0), glm::dvec3(0.5, -far, far), glm::dvec3(-far, far, -far)};
+      for (const glm::dvec3& p : points) {
+        size_t calls = 0;
+        const SurfaceHit hit = index.closestWithin(p, 0.05, [&](uint32_t) { ++calls; return true; });
+        CHECK(!hit.valid());
+        // Before, beyond about 1e19, float box distances overflowed, the root was not rejected, and
+        // the walk tested every triangle.
+        CHECK(calls == 0);
+        SurfaceHit batch[3];
+        index.closestWithinBatch(points, 3, 0.05, batch);
+        for (const SurfaceHit& h : batch) CHECK(!h.valid());
+        size_t visited = 0;
+        index.forEachWithin(p, 0.05, [&](const SurfaceHit&) { ++visited; });
+        CHECK(visited == 0);
+      }
+      // And with no radius, still the scan's answer.
+      const SurfaceHit hit = index.closest(points[0]);
+      CHECK(hit.triangle == brute(points[0]).triangle);
+    }
+  }
+}

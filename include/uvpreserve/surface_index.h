@@ -79,7 +79,7 @@ class SurfaceIndex {
   std::vector<Node> nodes_;         // inner nodes, depth first, children in the binary tree's order
   uint32_t root_ = 0;               // a child reference (a leaf when there are 1 or 2 triangles)
   glm::dvec3 boundsMin_{0.0}, boundsMax_{0.0};
-  double boundsScale_ = 0.0;  // largest coordinate magnitude of the bounds
+  glm::vec3 rootLo_{0.0f}, rootHi_{0.0f};  // the bounds grown by the boxes' margin (surface_index.cpp)
   struct Build;  // the tree builder (surface_index.cpp)
 };
 
