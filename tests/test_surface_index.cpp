@@ -441,5 +441,18 @@ TEST_CASE("surface index: a stray vertex far out, or a query point far out, does
       const SurfaceHit hit = index.closest(points[0]);
       CHECK(hit.triangle == brute(points[0]).triangle);
     }
+    // In one batch, far points beside near ones: each lane as its own query.
+    const glm::dvec3 mixed[6] = {{0.31, 0.52, 0.01}, {1e30, 0.5, 0.0}, {0.77, 0.13, -0.02},
+                                 {0.5, -1e20, 1e20}, {0.05, 0.95, 0.03}, {-1e37, 1e37, -1e37}};
+    SurfaceHit batch[6];
+    index.closestWithinBatch(mixed, 6, 0.05, batch);
+    for (int j = 0; j < 6; ++j) {
+      CAPTURE(j);
+      const SurfaceHit single = index.closestWithin(mixed[j], 0.05);
+      CHECK(batch[j].valid() == (j % 2 == 0));
+      CHECK(batch[j].triangle == single.triangle);
+      CHECK(batch[j].distanceSquared == single.distanceSquared);
+      if (j % 2 == 0) CHECK(batch[j].triangle == brute(mixed[j]).triangle);
+    }
   }
 }
