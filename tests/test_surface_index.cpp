@@ -18,6 +18,19 @@ struct Lcg {
     return double(s >> 11) / double(1ull << 53);
   }
 };
+
+// The closest triangle by a scan in ascending order (ties keep the lowest index): what the
+// index must answer. triangle UINT32_MAX when there is none.
+SurfaceHit scanClosest(const std::vector<glm::vec3>& pos, const std::vector<uint32_t>& idx, const glm::dvec3& p) {
+  SurfaceHit best;
+  best.distanceSquared = std::numeric_limits<double>::infinity();
+  for (size_t t = 0; t < idx.size() / 3; ++t) {
+    const TrianglePoint cp = closestPointOnTriangle(p, glm::dvec3(pos[idx[3 * t]]), glm::dvec3(pos[idx[3 * t + 1]]),
+                                                    glm::dvec3(pos[idx[3 * t + 2]]));
+    if (cp.distanceSquared < best.distanceSquared) best.distanceSquared = cp.distanceSquared, best.triangle = uint32_t(t);
+  }
+  return best;
+}
 }  // namespace
 
 TEST_CASE("surface index finds the same closest triangle as a brute-force scan") {
@@ -36,13 +49,9 @@ TEST_CASE("surface index finds the same closest triangle as a brute-force scan")
     SurfaceIndex index(pos, idx);
     for (int q = 0; q < 300; ++q) {
       glm::dvec3 p(rng.next() * 1.4 - 0.2, rng.next() * 1.4 - 0.2, rng.next() * 1.4 - 0.2);
-      double best = std::numeric_limits<double>::infinity();
-      uint32_t bestTri = 0;
-      for (int t = 0; t < tris; ++t) {
-        TrianglePoint cp = closestPointOnTriangle(p, glm::dvec3(pos[idx[3 * t]]), glm::dvec3(pos[idx[3 * t + 1]]),
-                                                  glm::dvec3(pos[idx[3 * t + 2]]));
-        if (cp.distanceSquared < best) { best = cp.distanceSquared; bestTri = uint32_t(t); }
-      }
+      const SurfaceHit scan = scanClosest(pos, idx, p);
+      const double best = scan.distanceSquared;
+      const uint32_t bestTri = scan.triangle;
       SurfaceHit hit = index.closest(p);
       REQUIRE(hit.valid());
       CHECK(hit.distanceSquared == doctest::Approx(best).epsilon(1e-12));
@@ -183,7 +192,6 @@ TEST_CASE("surface index: bit for bit the brute-force answer, ties on shared edg
       pos.push_back(q);
     }
     for (size_t k = 0, m = idx.size(); k < m; k += 3) idx.insert(idx.end(), {sheet + idx[k], sheet + idx[k + 2], sheet + idx[k + 1]});
-    const size_t tris = idx.size() / 3;
     SurfaceIndex index(pos, idx);
     Lcg rng{99};
     size_t onEdges = 0;
@@ -202,16 +210,7 @@ TEST_CASE("surface index: bit for bit the brute-force answer, ties on shared edg
       // Between and around the two sheets, by fractions of a float step.
       if (q % 8 >= 4) p.z += (rng.next() - 0.3) * 3 * (double(std::nextafter(float(p.z), 1e30f)) - double(float(p.z)));
       onEdges += q % 4 != 3;
-      SurfaceHit brute;
-      brute.distanceSquared = std::numeric_limits<double>::infinity();
-      for (size_t t = 0; t < tris; ++t) {
-        TrianglePoint cp = closestPointOnTriangle(p, glm::dvec3(pos[idx[3 * t]]), glm::dvec3(pos[idx[3 * t + 1]]),
-                                                  glm::dvec3(pos[idx[3 * t + 2]]));
-        if (cp.distanceSquared < brute.distanceSquared) {  // ascending scan: ties keep the lowest
-          brute.distanceSquared = cp.distanceSquared;
-          brute.triangle = uint32_t(t);
-        }
-      }
+      const SurfaceHit brute = scanClosest(pos, idx, p);
       const SurfaceHit hit = index.closest(p);
       CHECK(hit.triangle == brute.triangle);
       CHECK(hit.distanceSquared == brute.distanceSquared);
@@ -354,13 +353,9 @@ TEST_CASE("surface index: a lopsided tree (each split one triangle off) walks wi
     index.closestWithinBatch(points.data(), points.size(), std::numeric_limits<double>::infinity(), batch.data());
     for (size_t q = 0; q < points.size(); ++q) {
       const glm::dvec3& p = points[q];
-      double best = std::numeric_limits<double>::infinity();
-      uint32_t bestTri = UINT32_MAX;
-      for (int t = 0; t < tris; ++t) {
-        const TrianglePoint cp = closestPointOnTriangle(p, glm::dvec3(pos[idx[3 * t]]), glm::dvec3(pos[idx[3 * t + 1]]),
-                                                        glm::dvec3(pos[idx[3 * t + 2]]));
-        if (cp.distanceSquared < best) best = cp.distanceSquared, bestTri = uint32_t(t);
-      }
+      const SurfaceHit scan = scanClosest(pos, idx, p);
+      const double best = scan.distanceSquared;
+      const uint32_t bestTri = scan.triangle;
       const SurfaceHit hit = index.closest(p);
       REQUIRE(hit.valid());
       CHECK(hit.triangle == bestTri);
@@ -388,16 +383,7 @@ TEST_CASE("surface index: a stray vertex far out, or a query point far out, does
       idx.insert(idx.end(), {a, b, d, a, d, c});
     }
   const size_t sheetTriangles = idx.size() / 3;
-  auto brute = [&](const glm::dvec3& p) {
-    SurfaceHit best;
-    best.distanceSquared = std::numeric_limits<double>::infinity();
-    for (size_t t = 0; t < idx.size() / 3; ++t) {
-      TrianglePoint cp = closestPointOnTriangle(p, glm::dvec3(pos[idx[3 * t]]), glm::dvec3(pos[idx[3 * t + 1]]),
-                                                glm::dvec3(pos[idx[3 * t + 2]]));
-      if (cp.distanceSquared < best.distanceSquared) best.distanceSquared = cp.distanceSquared, best.triangle = uint32_t(t);
-    }
-    return best;
-  };
+  auto brute = [&](const glm::dvec3& p) { return scanClosest(pos, idx, p); };
   SUBCASE("one triangle reaching out to 1e30 (a mangled vertex): queries on the sheet stay local") {
     // The stray triangle spans from the sheet's corner out to 1e30: only the boxes on its way grow.
     pos.push_back(glm::vec3(1e30f, 0.0f, 0.0f));
