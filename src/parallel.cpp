@@ -26,6 +26,10 @@ unsigned threadCount(int threads) {
 
 namespace {
 
+// Which share of a loop's range this thread takes first: 0 for a caller, 1 + its index for a
+// pool thread.
+thread_local unsigned poolSlot = 0;
+
 // Sleeping threads that run one loop at a time. A loop that finds the pool in use (a loop
 // started inside another loop's body, or from a second thread of the caller's) starts threads of
 // its own instead, as does a forked child (the pool's threads are not in it).
@@ -88,6 +92,7 @@ class WorkerPool {
   WorkerPool() : owner_(getpid()) {}
 
   void serve(unsigned id) {
+    poolSlot = id + 1;
     uint64_t seen = 0;
     std::unique_lock<std::mutex> lock(mutex_);
     for (;;) {
@@ -194,23 +199,40 @@ void parallelFor(size_t n, int threads, const std::function<void(size_t)>& body,
   // are blocks of work (minChunk 1) are taken one at a time: a chunk of the costliest blocks
   // (callers may order them costliest first) would leave the other threads idle at the end.
   const size_t chunk = minChunk == 1 ? 1 : std::max<size_t>(minChunk, n / (t * 16));
-  std::atomic<size_t> next{0};
-  const std::function<void()> worker = [&] {
-    for (;;) {
-      size_t begin = next.fetch_add(chunk);
-      if (begin >= n) return;
-      size_t end = std::min(n, begin + chunk);
-      for (size_t i = begin; i < end; ++i) body(i);
+  // Each thread takes chunks from its own contiguous share of the range first, then from the
+  // others'. The caller is always share 0 and each pool thread always the same share, so a loop
+  // over the same indices as the one before finds most of its data where it was written: on the
+  // VM here a cache line written by one core costs the other some 100-120 ns to read, against
+  // 6-15 ns for the core that wrote it (pointer chase over 64 KB - 1 MB).
+  struct alignas(64) Share {
+    std::atomic<size_t> next;
+    size_t end;
+  };
+  std::vector<Share> shares(t);
+  for (unsigned k = 0; k < t; ++k) {
+    shares[k].next.store(n * k / t, std::memory_order_relaxed);
+    shares[k].end = n * (k + 1) / t;
+  }
+  const auto work = [&](unsigned slot) {
+    for (unsigned s = 0; s < t; ++s) {
+      Share& share = shares[(slot + s) % t];
+      for (;;) {
+        const size_t begin = share.next.fetch_add(chunk);
+        if (begin >= share.end) break;
+        const size_t end = std::min(share.end, begin + chunk);
+        for (size_t i = begin; i < end; ++i) body(i);
+      }
     }
   };
+  const std::function<void()> worker = [&] { work(poolSlot < t ? poolSlot : 0); };
   WorkerPool& pool = WorkerPool::instance();
   if (pool.acquire()) {
     pool.run(t - 1, worker);
     return;
   }
   std::vector<std::thread> own;
-  for (unsigned k = 1; k < t; ++k) own.emplace_back(worker);
-  worker();
+  for (unsigned k = 1; k < t; ++k) own.emplace_back(work, k);
+  work(0);
   for (auto& th : own) th.join();
 }
 

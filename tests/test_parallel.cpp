@@ -74,6 +74,38 @@ TEST_CASE("parallel: blocks of work (minChunk 1) are taken one at a time, so two
   CHECK_FALSE(timedOut.load());
 }
 
+TEST_CASE("parallel: each thread starts on its own share of the range, then takes from the others'") {
+  // 4 blocks on 2 threads: shares [0, 2) and [2, 4). Block 0 waits until block 2 has started,
+  // block 1 until block 0 is done. With one shared counter (the schedule before shares) the
+  // second thread took block 1 and waited for block 0, which waited for block 2 that nobody
+  // started: both timed out. With shares the second thread starts at block 2. Each wait is
+  // bounded, so a failure cannot hang the suite.
+  for (int round = 0; round < 20; ++round) {
+    std::atomic<bool> started2{false}, done0{false}, timedOut{false};
+    auto waitFor = [&](const std::atomic<bool>& flag) {
+      const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+      while (!flag.load()) {
+        if (std::chrono::steady_clock::now() > give_up) { timedOut = true; return; }
+        std::this_thread::yield();
+      }
+    };
+    std::atomic<int> visits[4] = {{0}, {0}, {0}, {0}};
+    parallelFor(4, 2, [&](size_t i) {
+      visits[i].fetch_add(1);
+      if (i == 2) started2 = true;
+      if (i == 0) {
+        waitFor(started2);
+        done0 = true;
+      }
+      if (i == 1) waitFor(done0);
+    }, 1);
+    INFO("round " << round);
+    CHECK_FALSE(timedOut.load());
+    for (auto& v : visits) CHECK(v.load() == 1);
+    if (timedOut.load()) break;  // (one failure shows it; each costs a wait)
+  }
+}
+
 TEST_CASE("parallel: loops inside loops, loops from two threads at once, and a throwing body") {
   // The kept threads serve one loop at a time; a loop that finds them busy starts threads of its
   // own. Each case must still visit every index exactly once, and nothing may hang (each wait is
