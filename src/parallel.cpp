@@ -185,13 +185,14 @@ void runBeside(const std::function<void()>& side, const std::function<void()>& m
   if (sideFailure) std::rethrow_exception(sideFailure);
 }
 
-void parallelFor(size_t n, int threads, const std::function<void(size_t)>& body, size_t minChunk) {
-#ifdef UVP_LOOP_TRACE
-  const LoopSpan span{__builtin_return_address(0), n};
-#endif
+namespace {
+// parallelFor, with `side` (when not null) run once by the thread of share 1 before its share.
+void loop(size_t n, int threads, const std::function<void(size_t)>& body, const std::function<void()>* side,
+          size_t minChunk) {
   const unsigned t = threadCount(threads);
   minChunk = std::max<size_t>(1, minChunk);
   if (t <= 1 || n < 4 * minChunk) {
+    if (side) (*side)();
     for (size_t i = 0; i < n; ++i) body(i);
     return;
   }
@@ -214,6 +215,7 @@ void parallelFor(size_t n, int threads, const std::function<void(size_t)>& body,
     shares[k].end = n * (k + 1) / t;
   }
   const auto work = [&](unsigned slot) {
+    if (side && slot == 1) (*side)();
     for (unsigned s = 0; s < t; ++s) {
       Share& share = shares[(slot + s) % t];
       for (;;) {
@@ -234,6 +236,22 @@ void parallelFor(size_t n, int threads, const std::function<void(size_t)>& body,
   for (unsigned k = 1; k < t; ++k) own.emplace_back(work, k);
   work(0);
   for (auto& th : own) th.join();
+}
+}  // namespace
+
+void parallelFor(size_t n, int threads, const std::function<void(size_t)>& body, size_t minChunk) {
+#ifdef UVP_LOOP_TRACE
+  const LoopSpan span{__builtin_return_address(0), n};
+#endif
+  loop(n, threads, body, nullptr, minChunk);
+}
+
+void parallelForBeside(size_t n, int threads, const std::function<void(size_t)>& body, const std::function<void()>& side,
+                       size_t minChunk) {
+#ifdef UVP_LOOP_TRACE
+  const LoopSpan span{__builtin_return_address(0), n};
+#endif
+  loop(n, threads, body, &side, minChunk);
 }
 
 }  // namespace detail

@@ -134,22 +134,17 @@ Status transfer(const SourceSurface& source, const SurfaceIndex* prebuilt, const
   if (prebuilt && !prebuilt->sameTriangles(source.positions, source.indices))
     return Status::error(ErrorKind::InvalidInput, "original: the index given was not built over its triangles");
   // The original's UV regions (serial work) depend on the original alone: with a second thread
-  // they are built beside the vertices' matching, after the index build (with a prebuilt index,
-  // from the start). The build uses both threads itself and its passes are bound by memory
-  // traffic: a third thread beside it slowed it more than it gained (shoe 100k -> 10k at 2
-  // threads, where the regions were joined: 20.1-20.5 ms with the regions started beside the
-  // build, 17.0-17.6 ms started after it, three alternating rounds of 7). The thread is joined
-  // on every path.
+  // they are built during the vertices' matching, by the pool thread before it takes its share
+  // of the matches (parallelForBeside), after the index build, which uses both threads itself.
+  // A thread of their own beside the matching made three threads share two cores: no faster
+  // than building them after it (shoe 100k -> 10k at 2 threads, 96.6-97.1 ms both ways), and
+  // its malloc arena raised the peak RSS (CLI, same shoe: 33.1-35.4 MB, 29.1-30.3 without it).
   detail::Regions regions;
-  struct JoinOnExit {
-    std::thread worker;
-    ~JoinOnExit() { if (worker.joinable()) worker.join(); }
-  } regionBuild;
+  const std::function<void()> buildRegions = [&] { regions = detail::computeRegions(source); };
   detail::traceMark("start");
   std::optional<SurfaceIndex> own;
   if (!prebuilt) own.emplace(source.positions, source.indices, options.threads);
   const SurfaceIndex& index = prebuilt ? *prebuilt : *own;
-  if (detail::threadCount(options.threads) >= 2) regionBuild.worker = std::thread([&] { regions = detail::computeRegions(source); });
   detail::traceMark("index built");
   const double diag = glm::length(index.boundsMax() - index.boundsMin());
   const double maxDistance = options.maxDistance >= 0 ? options.maxDistance : 0.05 * diag;
@@ -172,14 +167,18 @@ Status transfer(const SourceSurface& source, const SurfaceIndex* prebuilt, const
   std::vector<glm::dvec2> uvs;
   const bool paper = options.method != Method::Exact;
   if (paper) {
-    detail::transferPaper(source, points, options.method == Method::PaperLinearScan, options.threads, uvs,
-                          matches);
+    // (The baseline's own loops: the regions on a thread beside them, as before.)
+    detail::runBeside(detail::threadCount(options.threads) >= 2 ? buildRegions : std::function<void()>(), [&] {
+      detail::transferPaper(source, points, options.method == Method::PaperLinearScan, options.threads, uvs,
+                            matches);
+    });
+    if (detail::threadCount(options.threads) < 2) buildRegions();
   } else {
     uvs.assign(points.size(), glm::dvec2(0.0));
-    detail::parallelFor(points.size(), options.threads, [&](size_t i) {
+    detail::parallelForBeside(points.size(), options.threads, [&](size_t i) {
       matches[i] = matcher.match(points[i], normals[i]);
       if (matches[i].valid()) uvs[i] = detail::interpolateUV(source, matches[i].triangle, matches[i].barycentric);
-    });
+    }, buildRegions);
   }
   detail::release(points);  // the matches are what the rest reads
   const size_t vertexCount = matches.size();
@@ -204,8 +203,6 @@ Status transfer(const SourceSurface& source, const SurfaceIndex* prebuilt, const
   result.stats.targetVertices = target.positions.size();
   result.stats.targetTriangles = target.indices.size() / 3;
 
-  if (regionBuild.worker.joinable()) regionBuild.worker.join();
-  else regions = detail::computeRegions(source);
   detail::traceMark("regions joined");
   const detail::SeamContext ctx{source, index, regions, target, normals, filledMatches, options, matcher};
   // Seam-straddling target triangles: corners matched into different regions.

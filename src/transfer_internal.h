@@ -24,6 +24,13 @@ namespace detail {
 // one at a time.
 void parallelFor(size_t n, int threads, const std::function<void(size_t)>& body, size_t minChunk = 64);
 
+// parallelFor that also runs `side` once, on another thread than the caller's where there is one:
+// that thread runs it first and then takes its share of the loop, which the caller helps finish.
+// Serial work that needs no core of its own (a thread beside the loop would make three threads
+// share two cores). With one thread, side() runs first. Returns when both are done.
+void parallelForBeside(size_t n, int threads, const std::function<void(size_t)>& body, const std::function<void()>& side,
+                       size_t minChunk = 64);
+
 // The thread count a `threads` option means: itself when positive, else all hardware threads
 // (at least 1).
 unsigned threadCount(int threads);

@@ -106,6 +106,40 @@ TEST_CASE("parallel: each thread starts on its own share of the range, then take
   }
 }
 
+TEST_CASE("parallel: parallelForBeside runs its side task once, on another thread while the caller loops") {
+  for (size_t n : {0, 1, 3, 255, 256, 4097}) {
+    for (int threads : {1, 2, 3}) {
+      std::vector<std::atomic<int>> visits(n);
+      for (auto& v : visits) v = 0;
+      std::atomic<int> sides{0};
+      std::thread::id sideThread;
+      uvp::detail::parallelForBeside(n, threads, [&](size_t i) { visits[i].fetch_add(1); }, [&] {
+        sides.fetch_add(1);
+        sideThread = std::this_thread::get_id();
+      }, 64);
+      size_t wrong = 0;
+      for (auto& v : visits) wrong += v.load() != 1;
+      INFO("n " << n << ", threads " << threads);
+      CHECK(wrong == 0);
+      CHECK(sides.load() == 1);
+      // Parallel loops (2+ threads, 4 chunks' worth of indices) run it on another thread.
+      CHECK((sideThread != std::this_thread::get_id()) == (threads >= 2 && n >= 256));
+    }
+  }
+  // The caller's first index waits (bounded) for the side task to start: it runs beside the loop.
+  std::atomic<bool> sideStarted{false}, timedOut{false};
+  const std::thread::id me = std::this_thread::get_id();
+  uvp::detail::parallelForBeside(1024, 2, [&](size_t) {
+    if (std::this_thread::get_id() != me) return;
+    const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+    while (!sideStarted.load()) {
+      if (std::chrono::steady_clock::now() > give_up) { timedOut = true; return; }
+      std::this_thread::yield();
+    }
+  }, [&] { sideStarted = true; }, 16);
+  CHECK_FALSE(timedOut.load());
+}
+
 TEST_CASE("parallel: loops inside loops, loops from two threads at once, and a throwing body") {
   // The kept threads serve one loop at a time; a loop that finds them busy starts threads of its
   // own. Each case must still visit every index exactly once, and nothing may hang (each wait is
