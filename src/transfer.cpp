@@ -137,8 +137,8 @@ Status transfer(const SourceSurface& source, const SurfaceIndex* prebuilt, const
   // they are built during the vertices' matching, by the pool thread before it takes its share
   // of the matches (parallelForBeside), after the index build, which uses both threads itself.
   // A thread of their own beside the matching made three threads share two cores: no faster
-  // than building them after it (shoe 100k -> 10k at 2 threads, 96.6-97.1 ms both ways), and
-  // its malloc arena raised the peak RSS (CLI, same shoe: 33.1-35.4 MB, 29.1-30.3 without it).
+  // than building them after it (shoe 100k -> 10k at 2 threads, 96.6-97.1 ms both ways); on the
+  // pool thread, 88.6 against 90.3 ms (uvp-perf --profile default2, three alternating rounds).
   detail::Regions regions;
   const std::function<void()> buildRegions = [&] { regions = detail::computeRegions(source); };
   detail::traceMark("start");
