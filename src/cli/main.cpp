@@ -443,10 +443,18 @@ class ProgressBar {
 // the inputs are not tiny (256 KB together): below that, 2 MB pages would add a quarter to the
 // few MB a conversion touches, to save a few milliseconds. A GLIBC_TUNABLES of the caller's own
 // means they chose their malloc settings: then nothing is changed.
-void tuneMalloc(bool hugePages) {
+//
+// The arenas: one per thread the conversion runs (the caller and the kept pool threads), so
+// those never contend for one; the short-lived threads (a stage run beside another, such as
+// the quality measurement beside the write) share theirs instead of opening fresh arenas
+// that cannot reuse what the transfer freed. Default run of shoe 100k -> 120k at 2 threads:
+// peak RSS 92 -> 78 MB, 0.64 -> 0.61 s; one arena for all threads was 6-8% slower on small pairs.
+void tuneMalloc(bool hugePages, int threads) {
   if (std::getenv("GLIBC_TUNABLES")) return;
   mallopt(M_MMAP_THRESHOLD, 32 << 20);  // glibc's largest: only blocks beyond 32 MB are mapped
   mallopt(M_TRIM_THRESHOLD, -1);  // never (its largest value)
+  const unsigned hardware = std::max(1u, std::thread::hardware_concurrency());
+  mallopt(M_ARENA_MAX, threads > 0 ? threads : int(std::min(hardware, 4096u)));
   constexpr size_t kReserve = size_t(1) << 30;
   mallopt(M_TOP_PAD, int(kReserve));
   void* before = sbrk(0);
@@ -477,7 +485,7 @@ int run(int argc, char** argv) {
   {
     std::error_code e1, e2;
     const uintmax_t s1 = fs::file_size(a.scene, e1), s2 = fs::file_size(a.remesh, e2);
-    tuneMalloc(!e1 && !e2 && s1 + s2 >= (uintmax_t(256) << 10));
+    tuneMalloc(!e1 && !e2 && s1 + s2 >= (uintmax_t(256) << 10), a.options.transfer.threads);
   }
 #endif
   if (!a.report.empty() && (samePath(a.report, a.scene) || samePath(a.report, a.remesh) || samePath(a.report, a.output)))
