@@ -219,9 +219,13 @@ void loop(size_t n, int threads, const std::function<void(size_t)>& body, const 
     for (unsigned s = 0; s < t; ++s) {
       Share& share = shares[(slot + s) % t];
       for (;;) {
-        const size_t begin = share.next.fetch_add(chunk);
+        // Chunks shrink towards minChunk as the share runs out, so the threads finish together.
+        const size_t seen = share.next.load(std::memory_order_relaxed);
+        if (seen >= share.end) break;
+        const size_t take = std::max(minChunk, std::min(chunk, (share.end - seen) / 4));
+        const size_t begin = share.next.fetch_add(take);
         if (begin >= share.end) break;
-        const size_t end = std::min(share.end, begin + chunk);
+        const size_t end = std::min(share.end, begin + take);
         for (size_t i = begin; i < end; ++i) body(i);
       }
     }

@@ -442,7 +442,7 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
       todo.push_back(right);
     }
     pieces[refinedIndex] = std::move(done);
-  });
+  }, 4);  // (each a few microseconds to milliseconds: fine chunks at the end of the loop)
 
   // 3. Edge points, shared by both triangles on an edge (edges keyed by welded positions).
   size_t weldCount = 0;

@@ -39,9 +39,9 @@ TEST_CASE("parallel: runBeside runs both, side on another thread, and rethrows a
 }
 
 TEST_CASE("parallel: parallelFor visits every index exactly once for any count, thread count and chunk") {
-  for (size_t n : {0, 1, 3, 4, 63, 64, 255, 256, 257, 1000, 4097}) {
+  for (size_t n : {0, 1, 3, 4, 63, 64, 255, 256, 257, 1000, 4097, 100003}) {
     for (int threads : {1, 2, 3, 8}) {
-      for (size_t minChunk : {1, 16, 64}) {
+      for (size_t minChunk : {1, 4, 16, 64}) {
         std::unique_ptr<std::atomic<int>[]> visits(new std::atomic<int>[n + 1]);
         for (size_t i = 0; i <= n; ++i) visits[i] = 0;
         parallelFor(n, threads, [&](size_t i) { visits[i].fetch_add(1); }, minChunk);
