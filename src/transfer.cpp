@@ -166,12 +166,14 @@ Status transfer(const SourceSurface& source, const SurfaceIndex* prebuilt, const
   std::vector<glm::dvec2> uvs;
   const bool paper = options.method != Method::Exact;
   if (paper) {
-    // (The baseline's own loops: the regions on a thread beside them, as before.)
-    detail::runBeside(detail::threadCount(options.threads) >= 2 ? buildRegions : std::function<void()>(), [&] {
+    // (The baseline's own loops: the regions on a thread beside them, as before; after them
+    // with one thread.)
+    const bool beside = detail::threadCount(options.threads) >= 2;
+    detail::runBeside(beside ? buildRegions : nullptr, [&] {
       detail::transferPaper(source, points, options.method == Method::PaperLinearScan, options.threads, uvs,
                             matches);
     });
-    if (detail::threadCount(options.threads) < 2) buildRegions();
+    if (!beside) buildRegions();
   } else {
     uvs.assign(points.size(), glm::dvec2(0.0));
     detail::parallelForBeside(points.size(), options.threads, [&](size_t i) {

@@ -453,8 +453,7 @@ void tuneMalloc(bool hugePages, int threads) {
   if (std::getenv("GLIBC_TUNABLES")) return;
   mallopt(M_MMAP_THRESHOLD, 32 << 20);  // glibc's largest: only blocks beyond 32 MB are mapped
   mallopt(M_TRIM_THRESHOLD, -1);  // never (its largest value)
-  const unsigned hardware = std::max(1u, std::thread::hardware_concurrency());
-  mallopt(M_ARENA_MAX, threads > 0 ? threads : int(std::min(hardware, 4096u)));
+  mallopt(M_ARENA_MAX, threads > 0 ? threads : int(std::max(1u, std::thread::hardware_concurrency())));
   constexpr size_t kReserve = size_t(1) << 30;
   mallopt(M_TOP_PAD, int(kReserve));
   void* before = sbrk(0);
