@@ -185,6 +185,30 @@ void runBeside(const std::function<void()>& side, const std::function<void()>& m
   if (sideFailure) std::rethrow_exception(sideFailure);
 }
 
+void runOnPool(const std::function<void()>& side, const std::function<void()>& main) {
+  WorkerPool& pool = WorkerPool::instance();
+  if (!side || !pool.acquire()) {
+    runBeside(side, main);
+    return;
+  }
+  // The caller runs main (pool.run runs `work` on it too), the pool's first thread side.
+  const std::thread::id caller = std::this_thread::get_id();
+  std::exception_ptr sideFailure;
+  const std::function<void()> work = [&] {
+    if (std::this_thread::get_id() == caller) {
+      main();
+      return;
+    }
+    try {
+      side();
+    } catch (...) {
+      sideFailure = std::current_exception();
+    }
+  };
+  pool.run(1, work);  // rethrows what main threw, after side is done
+  if (sideFailure) std::rethrow_exception(sideFailure);
+}
+
 namespace {
 // parallelFor, with `side` (when not null) run once by the thread of share 1 before its share.
 void loop(size_t n, int threads, const std::function<void(size_t)>& body, const std::function<void()>* side,

@@ -13,7 +13,6 @@
 #include <cstring>
 #include <limits>
 #include <stdexcept>
-#include <thread>
 #if defined(__SSE2__)
 #include <emmintrin.h>
 #endif
@@ -356,19 +355,22 @@ struct SurfaceIndex::Build {
     const Bounds* rightBounds = binned ? &sides[1] : nullptr;
     uint32_t left, right;
     if (count >= 4096 && takeThread()) {
-      // The right half on a thread of its own; its nodes follow the left subtree's. The thread
+      // The right half on another thread; its nodes follow the left subtree's. The thread
       // hands its turn back when it is done, so a large split still running below can pass
       // on half of its work again (a split is rarely even: one thread per half of the root
-      // left one core idle for a third of the build).
+      // left one core idle for a third of the build). The first split takes the worker pool's
+      // kept thread (later ones, with the pool busy, a thread of their own): a new thread
+      // for it made the 2-thread build of 14k triangles 0.05-0.09 ms slower (1.57-1.62 against
+      // 1.65-1.67 ms, uvp-perf --profile bvh2, three alternating rounds).
       std::vector<BuildNode> rightNodes;
       rightNodes.reserve(2 * size_t(count - half));  // at most 2m - 1 nodes over m triangles
       uint32_t rightLocal = 0;
-      std::thread worker([&] {
-        rightLocal = node(rightNodes, 0, first + half, count - half, depth + 1, rightBounds);
-        spareThreads.fetch_add(1);
-      });
-      left = node(nodes, base, first, half, depth + 1, leftBounds);
-      worker.join();
+      detail::runOnPool(
+          [&] {
+            rightLocal = node(rightNodes, 0, first + half, count - half, depth + 1, rightBounds);
+            spareThreads.fetch_add(1);
+          },
+          [&] { left = node(nodes, base, first, half, depth + 1, leftBounds); });
       const uint32_t offset = base + uint32_t(nodes.size());
       for (BuildNode& n : rightNodes)
         if (n.count == 0) {

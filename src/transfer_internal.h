@@ -54,6 +54,10 @@ bool loopTraceEnabled();
 // done; then rethrows what main threw, else what side threw. An empty `side`: main alone.
 void runBeside(const std::function<void()>& side, const std::function<void()>& main);
 
+// runBeside with `side` on the worker pool's thread when the pool is free (a thread kept between
+// calls, whose allocator arena and caches stay warm), else on a thread of its own.
+void runOnPool(const std::function<void()>& side, const std::function<void()>& main);
+
 // An array whose elements are left unwritten, for buffers that a parallelFor fills completely.
 // A std::vector would zero it first on one thread, and first writes to fresh memory are page
 // faults: on a virtual machine they cost about 3 ms per MB, serial work the second thread

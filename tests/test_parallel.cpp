@@ -6,6 +6,7 @@
 #include <chrono>
 #include <thread>
 #include <memory>
+#include <mutex>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -36,6 +37,59 @@ TEST_CASE("parallel: runBeside runs both, side on another thread, and rethrows a
   bool alone = false;
   uvp::detail::runBeside({}, [&] { alone = true; });
   CHECK(alone);
+}
+
+TEST_CASE("parallel: runOnPool runs side on the pool's kept thread when it is free, on one of its own when not") {
+  auto sideThreadOf = [](std::thread::id& main) {
+    std::thread::id side;
+    uvp::detail::runOnPool([&] { side = std::this_thread::get_id(); }, [&] { main = std::this_thread::get_id(); });
+    return side;
+  };
+  // The pool's thread, alive between loops (so no new thread can have its id): the one of a
+  // 2-thread loop that is not the caller. Each block waits for the other's start, so both run.
+  std::thread::id poolThread;
+  {
+    std::atomic<int> started{0};
+    std::mutex m;
+    const std::thread::id caller = std::this_thread::get_id();
+    parallelFor(8, 2, [&](size_t i) {
+      if (i % 4 == 0) {  // the first index of each thread's share
+        started.fetch_add(1);
+        const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+        while (started.load() < 2 && std::chrono::steady_clock::now() < until) std::this_thread::yield();
+      }
+      std::lock_guard<std::mutex> lock(m);
+      if (std::this_thread::get_id() != caller) poolThread = std::this_thread::get_id();
+    }, 1);
+  }
+  REQUIRE(bool(poolThread != std::thread::id()));
+  std::thread::id main1, main2;
+  const std::thread::id first = sideThreadOf(main1), second = sideThreadOf(main2);
+  CHECK(bool(main1 == std::this_thread::get_id()));
+  CHECK(bool(first == poolThread));  // the kept thread, not a new one
+  CHECK(bool(second == poolThread));
+  // Inside a loop on the pool (the pool in use): still two threads, the side on a new one.
+  std::atomic<int> ran{0}, apart{0};
+  parallelFor(8, 2, [&](size_t) {
+    std::thread::id m;
+    const std::thread::id s = sideThreadOf(m);
+    ran.fetch_add(1);
+    if (s != m && s != first) apart.fetch_add(1);
+  }, 1);
+  CHECK(ran.load() == 8);
+  CHECK(apart.load() == 8);
+  // Exceptions come back once both are done, from either side; the pool stays usable.
+  std::atomic<bool> mainDone{false}, sideDone{false};
+  CHECK_THROWS_AS(uvp::detail::runOnPool([] { throw std::runtime_error("side"); },
+                                         [&] { std::this_thread::sleep_for(std::chrono::milliseconds(20)); mainDone = true; }),
+                  std::runtime_error);
+  CHECK(mainDone);
+  CHECK_THROWS_AS(uvp::detail::runOnPool([&] { std::this_thread::sleep_for(std::chrono::milliseconds(20)); sideDone = true; },
+                                         [] { throw std::logic_error("main"); }),
+                  std::logic_error);
+  CHECK(sideDone);
+  std::thread::id main3;
+  CHECK(bool(sideThreadOf(main3) == first));
 }
 
 TEST_CASE("parallel: parallelFor visits every index exactly once for any count, thread count and chunk") {
