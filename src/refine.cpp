@@ -94,24 +94,64 @@ class FirstVertexAtPosition {
 class EdgePointTable {
  public:
   // `points`: (edge key, parameter) pairs in any order. Per edge, in ascending order, a parameter
-  // within 1e-7 of the last one kept is merged into it.
-  explicit EdgePointTable(std::vector<std::pair<uint64_t, double>> points) {
-    std::sort(points.begin(), points.end());
-    size_t edges = 0;
-    for (size_t i = 0; i < points.size(); ++i) edges += i == 0 || points[i].first != points[i - 1].first;
+  // within 1e-7 of the last one kept is merged into it. Grouped by hashing, each edge's few
+  // parameters sorted on their own: sorting all the pairs was 0.8 ms of serial work on
+  // mrfixit_dec35's 15,758 points.
+  explicit EdgePointTable(const std::vector<std::pair<uint64_t, double>>& points) {
+    // 1. Each point's edge, numbered in order of first appearance, through a table of each
+    // edge's first point sized for the worst case (a point per edge). (Small entries: fresh
+    // memory costs page faults, about 3 ms a MB on this VM.)
+    size_t wideSize = 16;
+    while (wideSize < 2 * points.size() + 16) wideSize *= 2;
+    constexpr uint32_t kNone = UINT32_MAX;
+    std::vector<uint32_t> firstPoint(wideSize, kNone);
+    const size_t wideMask = wideSize - 1;
+    std::vector<uint32_t> edgeOf(points.size()), count;
+    for (size_t i = 0; i < points.size(); ++i) {
+      const uint64_t key = points[i].first;
+      size_t slot = slotFor(key, wideMask);
+      while (firstPoint[slot] != kNone && points[firstPoint[slot]].first != key) slot = (slot + 1) & wideMask;
+      if (firstPoint[slot] == kNone) {
+        firstPoint[slot] = uint32_t(i);
+        edgeOf[i] = uint32_t(count.size());
+        count.push_back(0);
+      } else {
+        edgeOf[i] = edgeOf[firstPoint[slot]];
+      }
+      ++count[edgeOf[i]];
+    }
+    release(firstPoint);
+    // 2. The runs, edge after edge; each filled, sorted and merged.
+    const size_t edges = count.size();
+    std::vector<Slot> runs(edges);
+    size_t offset = 0;
+    for (size_t e = 0; e < edges; ++e) {
+      runs[e].begin = runs[e].end = offset;
+      offset += count[e];
+    }
+    values_.resize(points.size());
+    for (size_t i = 0; i < points.size(); ++i) {
+      Slot& run = runs[edgeOf[i]];
+      if (run.end == run.begin) run.key = points[i].first;
+      values_[run.end++] = points[i].second;
+    }
+    for (Slot& r : runs) {
+      double* v = values_.data() + r.begin;
+      std::sort(v, values_.data() + r.end);
+      size_t kept = 1;
+      for (size_t k = 1; k < r.end - r.begin; ++k)
+        if (v[k] - v[kept - 1] > 1e-7) v[kept++] = v[k];
+      r.end = r.begin + kept;
+    }
+    // 3. The lookup table, sized for the edges there are (the rebuild looks up every edge).
     size_t size = 16;
     while (size < 2 * edges + 16) size *= 2;
     slots_.assign(size, Slot{kEmpty, 0, 0});
     mask_ = size - 1;
-    values_.reserve(points.size());
-    for (size_t i = 0; i < points.size();) {
-      const uint64_t key = points[i].first;
-      const size_t begin = values_.size();
-      for (; i < points.size() && points[i].first == key; ++i)
-        if (values_.size() == begin || points[i].second - values_.back() > 1e-7) values_.push_back(points[i].second);
-      size_t slot = slotOf(key);
+    for (const Slot& r : runs) {
+      size_t slot = slotOf(r.key);
       while (slots_[slot].key != kEmpty) slot = (slot + 1) & mask_;
-      slots_[slot] = {key, begin, values_.size()};
+      slots_[slot] = r;
     }
   }
   // Edge `key`'s parameters, ascending, as [first, last); first == last when it has none.
@@ -462,7 +502,8 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
         pointsOnEdges.push_back({edgeKey(a, b), s});
       }
   }
-  const EdgePointTable edgePoints(std::move(pointsOnEdges));
+  const EdgePointTable edgePoints(pointsOnEdges);
+  release(pointsOnEdges);
 
   // 4. Rebuild. New vertices are deduplicated by (position, UV).
   TransferResult next;
