@@ -492,23 +492,32 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
     return (uint64_t(std::min(wa, wb)) << 32) | std::max(wa, wb);
   };
   std::vector<std::pair<uint64_t, double>> pointsOnEdges;  // (edge, s along lo -> hi, welded ids)
+  size_t piecePoints = 0;
   for (size_t i = 0; i < refined.size(); ++i) {
     const size_t t = refined[i];
-    for (const Piece& piece : pieces[i])
+    for (const Piece& piece : pieces[i]) {
+      piecePoints += piece.pts.size();
       for (const PiecePoint& p : piece.pts) {
         if (p.edge < 0 || p.s <= 1e-9 || p.s >= 1 - 1e-9) continue;
         uint32_t a = out.indices[3 * t + p.edge], b = out.indices[3 * t + (p.edge + 1) % 3];
         double s = weld[a] < weld[b] ? p.s : 1 - p.s;
         pointsOnEdges.push_back({edgeKey(a, b), s});
       }
+    }
   }
+  // The rebuild's vertices, at most: the old ones, one per piece point, and one per edge point
+  // on the neighbour's side (where an edge has two triangles). Reserved, so the arrays never
+  // grow: growing them (from the old count and a quarter, which refinement can exceed tenfold)
+  // was most of the serial vertex resolution below (mrfixit_dec35, 1,759 -> 18,799 vertices:
+  // 2.1-2.5 ms of it, 0.8 ms without the copies). Reserved memory the rebuild does not use is
+  // never touched, so it costs no page and no RSS.
+  const size_t expected = out.positions.size() + piecePoints + pointsOnEdges.size();
   const EdgePointTable edgePoints(pointsOnEdges);
   release(pointsOnEdges);
 
   // 4. Rebuild. New vertices are deduplicated by (position, UV).
   TransferResult next;
   next.stats = out.stats;
-  const size_t expected = out.positions.size() + out.positions.size() / 4;  // growth copies avoided
   next.positions.reserve(expected);
   if (withNormals) next.normals.reserve(expected);
   next.uvs.reserve(expected);
