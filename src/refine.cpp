@@ -509,8 +509,9 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
   // on the neighbour's side (where an edge has two triangles). Reserved, so the arrays never
   // grow: growing them (from the old count and a quarter, which refinement can exceed tenfold)
   // was most of the serial vertex resolution below (mrfixit_dec35, 1,759 -> 18,799 vertices:
-  // 2.1-2.5 ms of it, 0.8 ms without the copies). Reserved memory the rebuild does not use is
-  // never touched, so it costs no page and no RSS.
+  // 2.1-2.5 ms of it, 0.8 ms without the copies). The arrays' reserve the rebuild does not use
+  // is never touched, so it costs no page; the position table (8 bytes a vertex of the bound)
+  // is, and is freed with the rebuild.
   const size_t expected = out.positions.size() + piecePoints + pointsOnEdges.size();
   const EdgePointTable edgePoints(pointsOnEdges);
   release(pointsOnEdges);
