@@ -191,11 +191,10 @@ void runOnPool(const std::function<void()>& side, const std::function<void()>& m
     runBeside(side, main);
     return;
   }
-  // The caller runs main (pool.run runs `work` on it too), the pool's first thread side.
-  const std::thread::id caller = std::this_thread::get_id();
+  // The caller runs main (pool.run runs `work` on it too), the pool's first thread (share 1) side.
   std::exception_ptr sideFailure;
   const std::function<void()> work = [&] {
-    if (std::this_thread::get_id() == caller) {
+    if (poolSlot != 1) {
       main();
       return;
     }

@@ -106,35 +106,32 @@ class EdgePointTable {
     constexpr uint32_t kNone = UINT32_MAX;
     std::vector<uint32_t> firstPoint(wideSize, kNone);
     const size_t wideMask = wideSize - 1;
-    std::vector<uint32_t> edgeOf(points.size()), count;
+    std::vector<uint32_t> edgeOf(points.size());
+    std::vector<Slot> runs;  // per edge: its key, and its point count in `end` until laid out
     for (size_t i = 0; i < points.size(); ++i) {
       const uint64_t key = points[i].first;
       size_t slot = slotFor(key, wideMask);
       while (firstPoint[slot] != kNone && points[firstPoint[slot]].first != key) slot = (slot + 1) & wideMask;
       if (firstPoint[slot] == kNone) {
         firstPoint[slot] = uint32_t(i);
-        edgeOf[i] = uint32_t(count.size());
-        count.push_back(0);
+        edgeOf[i] = uint32_t(runs.size());
+        runs.push_back({key, 0, 0});
       } else {
         edgeOf[i] = edgeOf[firstPoint[slot]];
       }
-      ++count[edgeOf[i]];
+      ++runs[edgeOf[i]].end;
     }
     release(firstPoint);
     // 2. The runs, edge after edge; each filled, sorted and merged.
-    const size_t edges = count.size();
-    std::vector<Slot> runs(edges);
+    const size_t edges = runs.size();
     size_t offset = 0;
-    for (size_t e = 0; e < edges; ++e) {
-      runs[e].begin = runs[e].end = offset;
-      offset += count[e];
+    for (Slot& r : runs) {
+      const size_t count = r.end;
+      r.begin = r.end = offset;
+      offset += count;
     }
     values_.resize(points.size());
-    for (size_t i = 0; i < points.size(); ++i) {
-      Slot& run = runs[edgeOf[i]];
-      if (run.end == run.begin) run.key = points[i].first;
-      values_[run.end++] = points[i].second;
-    }
+    for (size_t i = 0; i < points.size(); ++i) values_[runs[edgeOf[i]].end++] = points[i].second;
     for (Slot& r : runs) {
       double* v = values_.data() + r.begin;
       std::sort(v, values_.data() + r.end);
