@@ -237,8 +237,12 @@ Status transfer(const SourceSurface& source, const SurfaceIndex* prebuilt, const
     }
     // Each triangle lies on the group its centre lands on (not a vote of its corners: a corner on
     // the line between two materials would otherwise decide for the lower-numbered one).
-    result.group.resize(target.indices.size() / 3, 0);
-    if (!source.group.empty()) {
+    // (With one group only, as a single-material original has, every triangle lies on it: no
+    // search per triangle, which was most of this method's time after the vertices' matching.)
+    const bool oneGroup = source.group.empty() ||
+                          std::all_of(source.group.begin(), source.group.end(), [&](int g) { return g == source.group[0]; });
+    result.group.resize(target.indices.size() / 3, source.group.empty() ? 0 : source.group[0]);
+    if (!oneGroup) {
       detail::parallelFor(result.group.size(), options.threads, [&](size_t t) {
         glm::dvec3 P[3];
         for (int k = 0; k < 3; ++k) P[k] = glm::dvec3(target.positions[target.indices[3 * t + k]]);

@@ -193,6 +193,54 @@ TEST_CASE("transfer rejects malformed inputs with a clear status") {
   CHECK(transferUVs(s, nan, TransferOptions{}, r).kind == ErrorKind::InvalidInput);
 }
 
+TEST_CASE("transfer without seam handling: each triangle takes the group its centre lies on, and a lone group is every triangle's") {
+  SourceSurface s = patch(20);
+  TargetMesh t = remeshPatch(s, 20, 13, 7);
+  // Two groups: the original's triangles left of x = 0.5 and right of it.
+  s.group.resize(s.indices.size() / 3);
+  for (size_t f = 0; f < s.group.size(); ++f) {
+    double cx = 0;
+    for (int k = 0; k < 3; ++k) cx += s.positions[s.indices[3 * f + size_t(k)]].x / 3.0;
+    s.group[f] = cx < 0.5 ? 4 : 9;
+  }
+  for (Method method : {Method::Exact, Method::Paper}) {
+    TransferOptions o;
+    o.method = method;
+    o.seams = Seams::Off;
+    o.fit = Fit::Point;
+    TransferResult r;
+    REQUIRE(transferUVs(s, t, o, r));
+    REQUIRE(r.group.size() == t.indices.size() / 3);
+    size_t left = 0, right = 0;
+    for (size_t k = 0; k < r.group.size(); ++k) {
+      double cx = 0;
+      for (int c = 0; c < 3; ++c) cx += t.positions[t.indices[3 * k + size_t(c)]].x / 3.0;
+      // The remesh's triangles lie on the patch: a centre away from the line is on its side's faces.
+      if (cx < 0.45) {
+        CHECK(r.group[k] == 4);
+        ++left;
+      }
+      if (cx > 0.55) {
+        CHECK(r.group[k] == 9);
+        ++right;
+      }
+      CHECK((r.group[k] == 4 || r.group[k] == 9));
+    }
+    CHECK(left > 50);
+    CHECK(right > 50);
+    // One group, not group 0: every triangle is on it, including one far from the original.
+    SourceSurface lone = s;
+    std::fill(lone.group.begin(), lone.group.end(), 6);
+    TargetMesh far = t;
+    const uint32_t base = uint32_t(far.positions.size());
+    far.positions.insert(far.positions.end(), {glm::vec3(0, 0, 50), glm::vec3(1, 0, 50), glm::vec3(0, 1, 50)});
+    far.indices.insert(far.indices.end(), {base, base + 1, base + 2});
+    REQUIRE(transferUVs(lone, far, o, r));
+    REQUIRE(r.group.size() == far.indices.size() / 3);
+    CHECK(std::all_of(r.group.begin(), r.group.end(), [](int g) { return g == 6; }));
+  }
+}
+
 TEST_CASE("transfer is identical for one and two threads") {
   SourceSurface s = patch(50);
   TargetMesh t = remeshPatch(s, 50, 41, 3);
