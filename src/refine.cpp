@@ -415,18 +415,13 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
       glm::dvec2 c(0.0);
       for (auto& p : piece.pts) c += p.q;
       c /= double(piece.pts.size());
-      Match mc = ctx.matcher.match(lift(c), n);
-      if (!mc.valid()) { done.push_back(std::move(piece)); continue; }
-      piece.face = mc.triangle;
-      piece.feature = featureOf(mc);
-      // Probes: towards every corner and edge middle, slightly inside.
-      double worst = toleranceTexels;
-      glm::dvec2 worstQ(0.0);
-      uint32_t worstFace = UINT32_MAX;
+      // Probes: towards every corner and edge middle, slightly inside. They lie together across
+      // the piece: matched in batches (one walk of the index for each), the centre last in
+      // them (a triangle's six probes and its centre: one batch, where the centre's own walk
+      // made this loop 8% slower on mrfixit_dec35). (Not matchAround: a piece usually borders a
+      // cell boundary, so its centre's face is seldom the nearest across the whole piece; on
+      // jeep_dec35 it was in 339 of 21,356.)
       const size_t np = piece.pts.size();
-      // The probes lie together across the piece: matched in batches (one walk of the index for
-      // each). (Not matchAround: a piece usually borders a cell boundary, so its centre's face is
-      // seldom the nearest across the whole piece; on jeep_dec35 it was in 339 of 21,356.)
       probeQ.clear(), probeX.clear();
       for (size_t i = 0; i < 2 * np; ++i) {
         glm::dvec2 q = i < np ? piece.pts[i].q : 0.5 * (piece.pts[i - np].q + piece.pts[(i - np + 1) % np].q);
@@ -434,8 +429,16 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
         probeQ.push_back(q);
         probeX.push_back(lift(q));
       }
+      probeX.push_back(lift(c));
       probeMatch.resize(probeX.size());
       ctx.matcher.matchBatch(probeX.data(), probeX.size(), n, probeMatch.data());
+      const Match mc = probeMatch.back();
+      if (!mc.valid()) { done.push_back(std::move(piece)); continue; }
+      piece.face = mc.triangle;
+      piece.feature = featureOf(mc);
+      double worst = toleranceTexels;
+      glm::dvec2 worstQ(0.0);
+      uint32_t worstFace = UINT32_MAX;
       for (size_t i = 0; i < 2 * np; ++i) {
         const glm::dvec2 q = probeQ[i];
         const glm::dvec3& x = probeX[i];
