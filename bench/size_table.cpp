@@ -24,6 +24,11 @@
 // octahedral is off by up to 0.72 degrees, 8-bit x/y/z by 0.38, 9-bit octahedral by 0.31), where it
 // also orders triangles for the index codec rather than the vertex cache. The last two columns
 // set ours -c -vt 12 against gltfpack -cc (12): beyond the goal, which is -c against -c.
+//
+// A third table sets the vertex work beside the goal's ACMR: triangles, zero-area triangles and
+// vertices transformed (ACMR x triangles) of both default outputs and of ours with --overdraw 0.
+// Our writer drops the triangles quantization collapses; gltfpack keeps them (at zero area), so
+// its ACMR divides by more triangles for the same work.
 #include <sys/wait.h>
 
 #include <algorithm>
@@ -54,6 +59,11 @@ bool run(const std::string& cmd) {
 
 struct Efficiency {
   double acmr = 0, overdraw = 0;
+  // The vertex shader's work: the vertices the 16-entry FIFO transforms (ACMR x triangles,
+  // summed over primitives), the triangles, and those of zero area (all corners on one line,
+  // exactly, in the file's own precision: they draw nothing).
+  double transforms = 0;
+  size_t triangles = 0, zeroArea = 0;
   bool ok = false;
 };
 
@@ -66,6 +76,13 @@ Efficiency measure(const std::string& path) {
     const uvp::detail::MeshEfficiency m = uvp::detail::analyzeEfficiency(p.positions, p.indices);
     e.acmr += m.acmr * double(m.triangles);
     e.overdraw += m.overdraw * double(m.triangles);
+    e.transforms += std::round(m.acmr * double(m.triangles));
+    e.triangles += m.triangles;
+    for (size_t t = 0; t + 2 < p.indices.size(); t += 3) {
+      const glm::vec3 &a = p.positions[p.indices[t]], &b = p.positions[p.indices[t + 1]], &c = p.positions[p.indices[t + 2]];
+      const glm::vec3 n = glm::cross(b - a, c - a);
+      e.zeroArea += n.x == 0.0f && n.y == 0.0f && n.z == 0.0f;
+    }
     triangles += double(m.triangles);
   }
   if (triangles > 0) {
@@ -134,6 +151,7 @@ int main(int argc, char** argv) {
     Efficiency acmrOurs12, acmrTheirs12, acmrOursB, acmrTheirsB, acmrOff12;
     std::string off12;  // ours -c -vt 12 --overdraw 0
     std::string theirsCc12;  // gltfpack -cc
+    Efficiency after, theirs, off;  // the default outputs (ours, gltfpack's) and ours with --overdraw 0
     bool smaller12 = false, smallerB = false;
   };
   std::vector<Matched> matched;
@@ -150,6 +168,7 @@ int main(int argc, char** argv) {
     const fs::path q = ours("q", ""), noq = ours("noq", "-noq"), c = ours("c", "-c"), raw = ours("raw", "--no-optimize -noq");
     const fs::path c12 = ours("c_vt12", "-c -vt 12");
     const fs::path c12off = ours("c_vt12_od0", "-c -vt 12 --overdraw 0");
+    const fs::path od0 = ours("od0", "--overdraw 0");
     auto pack = [&](const std::string& tag, const std::string& flags) {
       const fs::path o = out / (name + "_gltfpack_" + tag + ".glb");
       fs::remove(o);
@@ -178,6 +197,9 @@ int main(int argc, char** argv) {
     m.off12 = size(c12off);
     m.theirsCc12 = size(gcc);
     m.acmrOff12 = measure(c12off.string());
+    m.after = after;
+    m.theirs = theirs;
+    m.off = measure(od0.string());
     m.acmrTheirs12 = measure(gc.string());
     m.acmrOursB = measure(c.string());
     if (bits > 0) m.acmrTheirsB = measure(gcB.string());
@@ -209,6 +231,29 @@ int main(int argc, char** argv) {
                 ratio(m.off12, m.theirs12).c_str(), fmt(m.acmrOff12.acmr, m.acmrOff12.ok).c_str(), m.theirsCc12.c_str(),
                 ratio(m.ours12, m.theirsCc12).c_str());
   }
+  // Beside the goal (which is ACMR as defined): ACMR divides the transformed vertices by the
+  // triangles, and our writer drops the triangles that quantization collapses (corners merged
+  // into one vertex) where gltfpack keeps them, at zero area: fewer triangles raise our ACMR for
+  // the same vertex work. The vertex work itself, and the triangle counts, side by side.
+  std::printf("\n| case | triangles ours / gltfpack | zero-area triangles ours / gltfpack | vertices transformed: ours | "
+              "ours --overdraw 0 | gltfpack | ours / gltfpack | ours --overdraw 0 / gltfpack |\n");
+  std::printf("|---|---:|---:|---:|---:|---:|---:|---:|\n");
+  size_t workNotMore = 0, workOffNotMore = 0, workCounted = 0;
+  for (const Matched& m : matched) {
+    if (!m.after.ok || !m.theirs.ok || !m.off.ok) {
+      std::printf("| %s | - | - | - | - | - | - | - |\n", m.name.c_str());
+      continue;
+    }
+    ++workCounted;
+    workNotMore += m.after.transforms <= m.theirs.transforms;
+    workOffNotMore += m.off.transforms <= m.theirs.transforms;
+    std::printf("| %s | %zu / %zu | %zu / %zu | %.0f | %.0f | %.0f | %.4f | %.4f |\n", m.name.c_str(), m.after.triangles,
+                m.theirs.triangles, m.after.zeroArea, m.theirs.zeroArea, m.after.transforms, m.off.transforms,
+                m.theirs.transforms, m.after.transforms / m.theirs.transforms, m.off.transforms / m.theirs.transforms);
+  }
+  std::printf("\nvertices transformed (ACMR x triangles, 16-entry FIFO) no more than gltfpack's: %zu of %zu as we "
+              "write by default, %zu of %zu with --overdraw 0 (beside the goal, which compares ACMR)\n",
+              workNotMore, workCounted, workOffNotMore, workCounted);
   std::printf("\n-c no larger than gltfpack -c at matching UV bits (both ways): %zu of %zu; ACMR no worse than gltfpack: "
               "%zu of %zu at each one's defaults, %zu of %zu at matching UV bits (both ways); beyond the goal, "
               "-c -vt 12 no larger than gltfpack -cc: %zu of %zu\n",
