@@ -76,7 +76,7 @@ Efficiency measure(const std::string& path) {
     const uvp::detail::MeshEfficiency m = uvp::detail::analyzeEfficiency(p.positions, p.indices);
     e.acmr += m.acmr * double(m.triangles);
     e.overdraw += m.overdraw * double(m.triangles);
-    e.transforms += std::round(m.acmr * double(m.triangles));
+    e.transforms += double(m.transformed);
     e.triangles += m.triangles;
     for (size_t t = 0; t + 2 < p.indices.size(); t += 3) {
       const glm::vec3 &a = p.positions[p.indices[t]], &b = p.positions[p.indices[t + 1]], &c = p.positions[p.indices[t + 2]];

@@ -209,6 +209,7 @@ MeshEfficiency analyzeEfficiency(const std::vector<glm::vec3>& positions, const 
       meshopt_analyzeVertexCache(indices.data(), indices.size(), positions.size(), 16, 0, 0);
   const meshopt_OverdrawStatistics od =
       meshopt_analyzeOverdraw(indices.data(), indices.size(), &positions[0].x, positions.size(), sizeof(glm::vec3));
+  e.transformed = vc.vertices_transformed;
   e.acmr = vc.acmr;
   e.atvr = vc.atvr;
   e.overdraw = od.overdraw;

@@ -45,6 +45,7 @@ size_t optimizeDrawOrder(std::vector<uint32_t>& indices, const float* positions,
 // meshopt_analyzeOverdraw).
 struct MeshEfficiency {
   size_t vertices = 0, triangles = 0;
+  size_t transformed = 0;  // vertices the 16-entry FIFO transforms (acmr x triangles)
   double acmr = 0;      // transformed vertices per triangle (lower is better, >= 0.5)
   double atvr = 0;      // transformed vertices per vertex (1 is ideal)
   double overdraw = 0;  // shaded pixels per covered pixel (1 is ideal)
