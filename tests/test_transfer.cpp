@@ -9,6 +9,7 @@
 #include "test_surfaces.h"
 #include "transfer_internal.h"
 #include "uvpreserve/closest_point.h"
+#include "uvpreserve/quality.h"
 #include "uvpreserve/transfer.h"
 
 using namespace uvp;
@@ -239,6 +240,45 @@ TEST_CASE("transfer without seam handling: each triangle takes the group its cen
     REQUIRE(r.group.size() == far.indices.size() / 3);
     CHECK(std::all_of(r.group.begin(), r.group.end(), [](int g) { return g == 6; }));
   }
+}
+
+TEST_CASE("refinement: a coarse remesh over a fine original with a curved UV map follows the original's cells") {
+  // A flat 12 x 12 grid whose UVs bend (u = x + 0.3 x^2): affine on each original triangle, not
+  // across a coarse remesh triangle, which spans about five of them. The remesh lies on the
+  // original, so every sample's true UV is the original's at the same point.
+  const int n = 12;
+  SourceSurface s = patch(n);
+  for (size_t v = 0; v < s.positions.size(); ++v) {
+    s.positions[v].z = 0.0f;
+    const float x = s.positions[v].x;
+    s.uvs[v].x = x + 0.3f * x * x;
+  }
+  TargetMesh t = remeshPatch(s, n, 4, 11);
+  for (auto& p : t.positions) p.z = 0.0f;
+  std::vector<TextureSpace> spaces(1);
+  spaces[0].width = spaces[0].height = 1024;
+  auto worst = [&](double refine) {
+    TransferOptions o;
+    o.fit = Fit::Point;
+    o.refineTexels = refine;
+    o.groupTextureSize = {glm::dvec2(1024.0)};
+    TransferResult r;
+    REQUIRE(transferUVs(s, t, o, r));
+    const std::vector<double> errors = sampleTexelErrors(s, spaces, r.positions, r.uvs, r.indices, 1);
+    REQUIRE(!errors.empty());
+    return std::make_pair(summarizeTexelErrors(errors), r.indices.size() / 3);
+  };
+  const auto [coarse, coarseTriangles] = worst(0.0);
+  const auto [refined, refinedTriangles] = worst(0.5);
+  MESSAGE("max / p99 texels: without refinement ", coarse.max, " / ", coarse.p99, ", with ", refined.max, " / ",
+          refined.p99, "; triangles ", coarseTriangles, " -> ", refinedTriangles);
+  CHECK(coarse.max > 2.0);  // the bend across a remesh triangle: texels off without refinement
+  CHECK(refinedTriangles > coarseTriangles);
+  // Each piece maps through one original face; the pieces' own limits (a smallest area, 32 a
+  // triangle) leave a few samples near the tolerance.
+  CHECK(refined.p99 <= 0.5);
+  CHECK(refined.max <= 1.0);
+  CHECK(refined.max < coarse.max / 5);
 }
 
 TEST_CASE("transfer is identical for one and two threads") {
