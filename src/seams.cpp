@@ -251,6 +251,27 @@ void finish(const SeamContext& ctx, TransferResult& out) {
 
 }  // namespace
 
+double insetMargin(const TargetMesh& target, const SurfaceIndex& index, double maxDistance) {
+  // The points just inside an edge's ends lie kSeamInset of its length from them (give or take a
+  // rounding of the coordinates): the longest edge bounds them all. (One margin for every vertex:
+  // it is a few ten-thousandths of an edge, which adds next to nothing to a walk.)
+  double longest = 0;
+  for (size_t t = 0; t + 2 < target.indices.size(); t += 3)
+    for (int k = 0; k < 3; ++k) {
+      const uint32_t a = target.indices[t + size_t(k)], b = target.indices[t + size_t(k + 1) % 3];
+      longest = std::max(longest, glm::length(glm::dvec3(target.positions[b]) - glm::dvec3(target.positions[a])));
+    }
+  double scale = 0;
+  for (const glm::dvec3& bound : {index.boundsMin(), index.boundsMax()})
+    for (int axis = 0; axis < 3; ++axis) scale = std::max(scale, std::abs(bound[axis]));
+  for (const glm::vec3& p : target.positions)
+    for (int axis = 0; axis < 3; ++axis) scale = std::max(scale, double(std::abs(p[axis])));
+  // matchAround's test reaches twice the points' distance beyond the nearest face, grown by 1e-9
+  // of itself and of the coordinates' magnitude: covered here with room to spare. (matchAround
+  // checks that it is; a margin too small would only make it search as before.)
+  return 2 * kSeamInset * longest * (1 + 1e-6) + 2e-9 * (maxDistance + scale);
+}
+
 Regions computeRegions(const SourceSurface& s) {
   Regions regions;
   const size_t triCount = s.indices.size() / 3;
@@ -402,7 +423,7 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
   struct Crossing { double t; uint32_t before, after; };  // faces on either side
   std::vector<std::pair<uint32_t, uint32_t>> edgeEnds(edges.edgeCount(), {UINT32_MAX, UINT32_MAX});
   // An edge's sample points lie along it, and only their closest faces are wanted.
-  const double inset = 1e-4;
+  const double inset = kSeamInset;
   auto sampleLine = [&](size_t e, glm::dvec3& a, glm::dvec3& b, glm::dvec3& n) {
     const uint32_t lo = edges.lo[e], hi = edges.hi[e];
     if (!ctx.vertexMatches[lo].valid() || !ctx.vertexMatches[hi].valid()) return false;
@@ -449,8 +470,11 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
         }
         found.resize(points.size());
         const Match& own = ctx.vertexMatches[v];
+        // (vertexAlone speaks of the vertex's own match, the hint; a match filled from a neighbour
+        // is never marked alone.)
+        const bool alone = !ctx.vertexAlone.empty() && ctx.vertexAlone[v];
         ctx.matcher.matchAround(centre, radius, own.valid() ? own.triangle : UINT32_MAX, points.data(), normals.data(),
-                                points.size(), found.data());
+                                points.size(), found.data(), alone ? ctx.insetMargin : -1.0);
         for (size_t i = 0; i < found.size(); ++i)
           if (found[i].valid()) insetFace[which[i]] = found[i].triangle;
       }

@@ -496,16 +496,43 @@ SurfaceHit SurfaceIndex::closestIf(const glm::dvec3& p,
 
 SurfaceHit SurfaceIndex::closestWithin(const glm::dvec3& p, double radius,
                                        const std::function<bool(uint32_t)>& accept) const {
+  return walkClosest<false>(p, radius, accept, 0.0, nullptr);
+}
+
+SurfaceHit SurfaceIndex::closestWithinRunnerUp(const glm::dvec3& p, double radius, double margin,
+                                               RunnerUp& runnerUp) const {
+  return walkClosest<true>(p, radius, nullptr, margin, &runnerUp);
+}
+
+template <bool kRunnerUp>
+SurfaceHit SurfaceIndex::walkClosest(const glm::dvec3& p, double radius, const std::function<bool(uint32_t)>& accept,
+                                     double margin, RunnerUp* runnerUp) const {
   SurfaceHit best;
   // Starting from radius^2 prunes every box beyond the radius; a hit at exactly the radius still
   // counts (best.triangle is UINT32_MAX, so `better` takes it).
   best.distanceSquared = radius >= 0 ? radius * radius : -1.0;
-  if (leafTriangles_.empty()) return best;
+  if (kRunnerUp) *runnerUp = RunnerUp{};
+  // The squared distance the walk covers for a best of d2: d2 itself, or with kRunnerUp `margin`
+  // beyond it. It only shrinks as the best does, so every triangle within the final one is
+  // tested: a box was pruned only beyond the reach of its time.
+  auto reachOf = [&](double d2) {
+    if (!kRunnerUp || !(d2 >= 0)) return d2;
+    const double r = std::sqrt(d2) + margin;
+    return r * r;
+  };
+  double reach = reachOf(best.distanceSquared);
+  if (leafTriangles_.empty()) {
+    if (kRunnerUp) runnerUp->coveredSquared = reach;
+    return best;
+  }
   // Every triangle that could tie or beat the best is tested (see BoxTest), so the answer is the
   // least (distance, triangle) over all triangles.
   const BoxTest box(p);
-  float limit = box.pruneAbove(best.distanceSquared);
-  if (std::isinf(limit) && beyondReach(p, boundsMin_, boundsMax_, radius)) return best;
+  float limit = box.pruneAbove(reach);
+  if (std::isinf(limit) && beyondReach(p, boundsMin_, boundsMax_, !kRunnerUp ? radius : reach >= 0 ? std::sqrt(reach) : -1.0)) {
+    if (kRunnerUp) runnerUp->coveredSquared = reach;
+    return best;
+  }
   // Explicit stack of (node, box distance); at most 3 entries per level of the tree, plus one
   // (see kMaxHeuristicDepth).
   struct Entry { uint32_t node; float d2; };
@@ -519,15 +546,20 @@ SurfaceHit SurfaceIndex::closestWithin(const glm::dvec3& p, double radius,
       const uint32_t first = leafFirst(e.node), count = leafCount(e.node);
       for (uint32_t i = first; i < first + count; ++i) {
         uint32_t tri = order_[i];
-        if (accept && !accept(tri)) continue;
+        if (!kRunnerUp && accept && !accept(tri)) continue;
         const Tri& t = leafTriangles_[i];
         TrianglePoint cp = detail::closestPointOnTriangleInline(p, glm::dvec3(t.v[0]), glm::dvec3(t.v[1]), glm::dvec3(t.v[2]));
         if (better(cp.distanceSquared, tri, best)) {
+          // (The best it replaces, if any, is now one of the others.)
+          if (kRunnerUp && best.valid()) runnerUp->distanceSquared = std::min(runnerUp->distanceSquared, best.distanceSquared);
           best.triangle = tri;
           best.distanceSquared = cp.distanceSquared;
           best.barycentric = cp.barycentric;
           best.point = cp.point;
-          limit = box.pruneAbove(best.distanceSquared);
+          reach = reachOf(best.distanceSquared);
+          limit = box.pruneAbove(reach);
+        } else if (kRunnerUp) {
+          runnerUp->distanceSquared = std::min(runnerUp->distanceSquared, cp.distanceSquared);
         }
       }
       continue;
@@ -541,6 +573,7 @@ SurfaceHit SurfaceIndex::closestWithin(const glm::dvec3& p, double radius,
     for (int k = 0; k < 4; ++k) stack[top + rank[k]] = {node.child[k], d2[k]};
     top += bitsIn4(within);
   }
+  if (kRunnerUp) runnerUp->coveredSquared = reach;
   return best;
 }
 

@@ -165,6 +165,15 @@ Status transfer(const SourceSurface& source, const SurfaceIndex* prebuilt, const
   std::vector<detail::Match> matches(points.size());
   std::vector<glm::dvec2> uvs;
   const bool paper = options.method != Method::Exact;
+  // The seam cut asks, of every vertex, whether a face other than its match lies just beyond it
+  // (Matcher::matchAround): the vertex's own walk answers that too when it walks a little farther
+  // and keeps its runner-up (a second walk per vertex otherwise: a third of the seam cut's first
+  // loop on the shoe last). vertexAlone: no other face within insetMargin beyond the vertex's
+  // match. Not where the margin is large against the original (a stray remesh vertex far out
+  // makes one long edge): every walk would have to cover it.
+  std::vector<uint8_t> vertexAlone;
+  const double insetMargin = !paper && options.seams == Seams::Cut ? detail::insetMargin(target, index, maxDistance) : -1.0;
+  const bool withRunnerUps = insetMargin >= 0 && insetMargin <= 1e-3 * diag;
   if (paper) {
     // (The baseline's own loops: the regions on a thread beside them, as before; after them
     // with one thread.)
@@ -174,6 +183,15 @@ Status transfer(const SourceSurface& source, const SurfaceIndex* prebuilt, const
                             matches);
     });
     if (!beside) buildRegions();
+  } else if (withRunnerUps) {
+    uvs.assign(points.size(), glm::dvec2(0.0));
+    vertexAlone.assign(points.size(), 0);
+    detail::parallelForBeside(points.size(), options.threads, [&](size_t i) {
+      SurfaceIndex::RunnerUp runnerUp;
+      matches[i] = matcher.matchWithRunnerUp(points[i], normals[i], insetMargin, runnerUp);
+      vertexAlone[i] = runnerUp.coveredSquared >= 0 && runnerUp.distanceSquared > runnerUp.coveredSquared;
+      if (matches[i].valid()) uvs[i] = detail::interpolateUV(source, matches[i].triangle, matches[i].barycentric);
+    }, buildRegions);
   } else {
     uvs.assign(points.size(), glm::dvec2(0.0));
     detail::parallelForBeside(points.size(), options.threads, [&](size_t i) {
@@ -205,7 +223,7 @@ Status transfer(const SourceSurface& source, const SurfaceIndex* prebuilt, const
   result.stats.targetTriangles = target.indices.size() / 3;
 
   detail::traceMark("regions joined");
-  const detail::SeamContext ctx{source, index, regions, target, normals, filledMatches, options, matcher};
+  const detail::SeamContext ctx{source, index, regions, target, normals, filledMatches, options, matcher, vertexAlone, insetMargin};
   // Seam-straddling target triangles: corners matched into different regions.
   for (size_t t = 0; t + 2 < target.indices.size(); t += 3) {
     uint32_t r[3];
@@ -275,6 +293,7 @@ Status transfer(const SourceSurface& source, const SurfaceIndex* prebuilt, const
   detail::traceMark("seams done");
   detail::release(matches);
   detail::release(normals);
+  detail::release(vertexAlone);
   if (seams == Seams::Cut)
     detail::refineByOverlay(ctx, options.refineTexels, result, triangleRegion, fitL2 ? &fitTargets : nullptr);
 

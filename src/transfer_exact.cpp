@@ -106,8 +106,16 @@ void Matcher::matchBatch(const glm::dvec3* points, const glm::dvec3* normals, si
   }
 }
 
+Match Matcher::matchWithRunnerUp(const glm::dvec3& p, const glm::dvec3& n, double margin,
+                                SurfaceIndex::RunnerUp& runnerUp) const {
+  const SurfaceHit nearest = index_.closestWithinRunnerUp(p, maxDistance_, margin, runnerUp);
+  const Match m = fromNearest(p, n, nearest);
+  if (!m.valid() || m.triangle != nearest.triangle) runnerUp = SurfaceIndex::RunnerUp{};
+  return m;
+}
+
 void Matcher::matchAround(const glm::dvec3& centre, double radius, uint32_t hint, const glm::dvec3* points,
-                          const glm::dvec3* normals, size_t count, Match* matches) const {
+                          const glm::dvec3* normals, size_t count, Match* matches, double aloneMargin) const {
   if (count == 0) return;
   // Face f at distance d from the centre, and no other face within d + 2 radius (+ a margin far
   // above double rounding): then for a point p within radius of the centre, |p f| <= d + radius
@@ -118,10 +126,18 @@ void Matcher::matchAround(const glm::dvec3& centre, double radius, uint32_t hint
     const glm::dvec3 lo = index_.boundsMin(), hi = index_.boundsMax();
     const double scale = std::max({std::abs(centre.x), std::abs(centre.y), std::abs(centre.z), std::abs(lo.x), std::abs(lo.y),
                                    std::abs(lo.z), std::abs(hi.x), std::abs(hi.y), std::abs(hi.z)});
-    const double reach = std::sqrt(closestPointOnTriangle(centre, a, b, c).distanceSquared) + 2 * radius;
-    const SurfaceHit other = index_.closestWithin(centre, reach * (1 + 1e-9) + 1e-9 * scale,
-                                                  [hint](uint32_t tri) { return tri != hint; });
-    if (!other.valid()) {
+    const double d = std::sqrt(closestPointOnTriangle(centre, a, b, c).distanceSquared);
+    const double otherRadius = (d + 2 * radius) * (1 + 1e-9) + 1e-9 * scale;
+    // Whether another face lies within otherRadius of the centre (what the search below finds:
+    // a face at a squared distance of at most otherRadius^2). The centre's own walk answered
+    // "none" up to (d + aloneMargin)^2, computed there from the same d (the same triangle test):
+    // enough when that reaches otherRadius^2.
+    const double walked = d + aloneMargin;
+    const bool otherNear =
+        aloneMargin >= 0 && walked * walked >= otherRadius * otherRadius
+            ? false
+            : index_.closestWithin(centre, otherRadius, [hint](uint32_t tri) { return tri != hint; }).valid();
+    if (!otherNear) {
       const double limit = maxDistance_ * maxDistance_;
       for (size_t i = 0; i < count; ++i) {
         // As closestWithin(points[i], maxDistance) finds it: the same triangle test.

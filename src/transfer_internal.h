@@ -150,8 +150,16 @@ class Matcher {
   // centre than any other face by more than 2 * radius, it is the nearest face of every such
   // point, so each point costs one triangle test instead of a walk of the index; otherwise (or
   // with no hint, UINT32_MAX) they are matched as above.
+  // aloneMargin >= 0: the centre's own match is the hint, and its walk (matchWithRunnerUp with
+  // that margin) found no other face within the margin beyond it; where that covers the
+  // distance the test needs, the test takes it instead of a search. (-1: not known.)
   void matchAround(const glm::dvec3& centre, double radius, uint32_t hint, const glm::dvec3* points,
-                   const glm::dvec3* normals, size_t count, Match* matches) const;
+                   const glm::dvec3* normals, size_t count, Match* matches, double aloneMargin = -1) const;
+  // match(p, normal), the same answer, and beside it the runner-up of its walk `margin` beyond
+  // the nearest face (SurfaceIndex::closestWithinRunnerUp) when the match is that face; when it
+  // is not (an agreeing face taken over it, or none), nothing is covered (coveredSquared < 0).
+  Match matchWithRunnerUp(const glm::dvec3& p, const glm::dvec3& normal, double margin,
+                          SurfaceIndex::RunnerUp& runnerUp) const;
   // The closest point among triangles accepted by `accept`, within maxDistance (else unmatched).
   Match matchIf(const glm::dvec3& p, const std::function<bool(uint32_t)>& accept) const;
   const glm::dvec3& faceNormal(uint32_t tri) const { return faceNormals_[tri]; }
@@ -211,7 +219,21 @@ struct SeamContext {
   const std::vector<Match>& vertexMatches;       // per target vertex
   const TransferOptions& options;
   const Matcher& matcher;
+  // Per target vertex, 1 when its matching walk (Matcher::matchWithRunnerUp, insetMargin beyond
+  // its match) found no other face that near: the seam cut's first test then needs no search.
+  // Empty when not known (then it searches).
+  const std::vector<uint8_t>& vertexAlone;
+  double insetMargin = -1;
 };
+
+// The seam cut looks for the faces just inside the ends of every remesh edge, at this fraction
+// of the edge's length from each end (a vertex lying on a seam belongs to both sides, and each
+// edge sees its own side).
+constexpr double kSeamInset = 1e-4;
+// How far beyond its nearest face a target vertex's matching walk must look for the seam cut's
+// test of the points just inside the ends of its edges (Matcher::matchAround): twice their
+// largest distance from their vertex, plus the test's own slack.
+double insetMargin(const TargetMesh& target, const SurfaceIndex& index, double maxDistance);
 // --seams split and --seams cut: fills result (positions, normals, uvs, indices, group,
 // sourceVertex, matchDistance) and the seam statistics.
 // triangleRegion receives the region of every output triangle.

@@ -286,6 +286,96 @@ TEST_CASE("surface index: a batch of points gets, bit for bit, the answers of on
   CHECK(missed > compared / 4);
 }
 
+TEST_CASE("surface index: a walk's runner-up is, up to what it covers, the nearest other triangle's distance") {
+  // closestWithinRunnerUp answers as closestWithin, bit for bit, and beside it the least squared
+  // distance of a triangle other than the answer: equal to a scan's wherever that is within
+  // coveredSquared (which reaches `margin` beyond the answer), above coveredSquared otherwise.
+  // Random soups (overlapping triangles) and a grid with shared edges (ties at distance 0, where
+  // the runner-up equals the nearest), margins from none to large, radii that keep everything,
+  // some, nothing, or are negative.
+  auto same = [](const SurfaceHit& a, const SurfaceHit& b) {
+    return a.triangle == b.triangle && a.distanceSquared == b.distanceSquared && a.barycentric == b.barycentric &&
+           a.point == b.point;
+  };
+  Lcg rng{4242};
+  std::vector<std::pair<std::vector<glm::vec3>, std::vector<uint32_t>>> meshes;
+  for (int m = 0; m < 2; ++m) {
+    std::vector<glm::vec3> pos;
+    std::vector<uint32_t> idx;
+    for (int t = 0; t < 200 + 500 * m; ++t) {
+      glm::vec3 c(rng.next(), rng.next(), rng.next());
+      for (int k = 0; k < 3; ++k) {
+        pos.push_back(c + 0.1f * glm::vec3(rng.next() - 0.5, rng.next() - 0.5, rng.next() - 0.5));
+        idx.push_back(uint32_t(pos.size() - 1));
+      }
+    }
+    meshes.push_back({pos, idx});
+  }
+  const int n = 20;
+  {
+    std::vector<glm::vec3> pos;
+    std::vector<uint32_t> idx;
+    for (int j = 0; j <= n; ++j)
+      for (int i = 0; i <= n; ++i) pos.push_back(glm::vec3(0.05 * i, 0.05 * j, 0.01 * std::sin(0.9 * i) * std::cos(0.6 * j)));
+    for (int j = 0; j < n; ++j)
+      for (int i = 0; i < n; ++i) {
+        uint32_t a = uint32_t(j * (n + 1) + i), b = a + 1, c = a + uint32_t(n) + 1, d = c + 1;
+        idx.insert(idx.end(), {a, b, d, a, d, c});
+      }
+    meshes.push_back({pos, idx});
+  }
+  size_t exact = 0, beyond = 0, ties = 0, compared = 0;
+  for (size_t mesh = 0; mesh < meshes.size(); ++mesh) {
+    const auto& [pos, idx] = meshes[mesh];
+    const SurfaceIndex index(pos, idx);
+    const glm::dvec3 lo = index.boundsMin(), span = index.boundsMax() - index.boundsMin();
+    for (int q = 0; q < 400; ++q) {
+      glm::dvec3 p = lo + span * glm::dvec3(rng.next(), rng.next(), rng.next());
+      if (mesh == 2 && q % 2 == 0) {  // on the grid: a vertex, or a point on an edge, a little above
+        const int i = int(rng.next() * n), j = int(rng.next() * n);
+        const glm::dvec3 a(pos[size_t(j * (n + 1) + i)]), d(pos[size_t((j + 1) * (n + 1) + i + 1)]);
+        p = q % 4 == 0 ? a : a + (d - a) * rng.next() + glm::dvec3(0, 0, 1e-4 * rng.next());
+      }
+      const double margins[] = {0.0, 1e-4, 0.01, 0.2};
+      const double radii[] = {std::numeric_limits<double>::infinity(), 0.05, 1e-6, -1.0};
+      for (double margin : margins)
+        for (double radius : radii) {
+          SurfaceIndex::RunnerUp runnerUp;
+          const SurfaceHit hit = index.closestWithinRunnerUp(p, radius, margin, runnerUp);
+          CHECK(same(hit, index.closestWithin(p, radius)));
+          ++compared;
+          if (radius < 0) {
+            CHECK(runnerUp.coveredSquared < 0);
+            continue;
+          }
+          if (hit.valid()) {
+            const double reach = std::sqrt(hit.distanceSquared) + margin;
+            CHECK(runnerUp.coveredSquared >= reach * reach);
+          }
+          // The scan: the least squared distance of every triangle but the answer.
+          double other = std::numeric_limits<double>::infinity();
+          for (size_t t = 0; t < idx.size() / 3; ++t) {
+            if (uint32_t(t) == hit.triangle) continue;
+            other = std::min(other, closestPointOnTriangle(p, glm::dvec3(pos[idx[3 * t]]), glm::dvec3(pos[idx[3 * t + 1]]),
+                                                           glm::dvec3(pos[idx[3 * t + 2]])).distanceSquared);
+          }
+          if (other <= runnerUp.coveredSquared) {
+            CHECK(runnerUp.distanceSquared == other);
+            ++exact;
+            ties += hit.valid() && other == hit.distanceSquared;
+          } else {
+            CHECK(runnerUp.distanceSquared > runnerUp.coveredSquared);
+            ++beyond;
+          }
+        }
+    }
+  }
+  CHECK(compared == meshes.size() * 400 * 16);
+  CHECK(exact > compared / 10);   // both outcomes, often
+  CHECK(beyond > compared / 10);
+  CHECK(ties > 50);               // points on shared edges and vertices
+}
+
 TEST_CASE("surface index: sameTriangles holds for exactly the triangles it was built over") {
   Lcg rng{777};
   std::vector<glm::vec3> pos;

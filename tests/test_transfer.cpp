@@ -429,7 +429,8 @@ TEST_CASE("transfer: the fit reuses refinement's closest points on the triangles
   const std::vector<glm::dvec3> points(t.positions.begin(), t.positions.end());
   std::vector<detail::Match> matches;
   detail::matchExact(s, index, points, normals, maxDistance, 1, matches);
-  const detail::SeamContext ctx{s, index, regions, t, normals, matches, o, matcher};
+  const std::vector<uint8_t> alone;
+  const detail::SeamContext ctx{s, index, regions, t, normals, matches, o, matcher, alone};
   TransferResult cut;
   std::vector<uint32_t> cutRegion;
   detail::buildCut(ctx, cut, cutRegion);
@@ -568,17 +569,20 @@ TEST_CASE("matcher: points around a centre are matched as one point at a time, w
   const uint32_t faces = uint32_t(s.indices.size() / 3);
   uint64_t state = 11;
   auto next = [&] { state = state * 6364136223846793005ull + 1442695040888963407ull; return double(state >> 11) / double(1ull << 53); };
-  size_t compared = 0, unmatched = 0;
+  size_t compared = 0, unmatched = 0, aloneCentres = 0, crowdedCentres = 0, taken = 0;
   for (int round = 0; round < 200; ++round) {
     glm::dvec3 centre;
-    const int kind = round % 4;
+    const int kind = round % 5;
     const int i = int(next() * n), j = int(next() * n);
     const glm::dvec3 v(s.positions[size_t(j * (n + 1) + i)]), w(s.positions[size_t(j * (n + 1) + i + 1)]);
+    const double radius = 1e-4 * (1 + 9 * next());
     if (kind == 0) centre = v;                              // on a vertex: many faces at distance 0
     else if (kind == 1) centre = v + (w - v) * next();      // on an edge
     else if (kind == 2) centre = glm::dvec3(next(), next(), 0.05 * std::sin(3 * next()) + 1e-3 * next());
-    else centre = glm::dvec3(next(), next(), 0.2);          // beyond maxDistance
-    const double radius = 1e-4 * (1 + 9 * next());
+    else if (kind == 3) centre = glm::dvec3(next(), next(), 0.2);  // beyond maxDistance
+    // On a face, 0.6 radius from its edge along the surface (it is flat along y): some points
+    // around lie across the edge, on the next face.
+    else centre = v + (w - v) * (0.1 + 0.8 * next()) + glm::dvec3(0.0, 0.6 * radius, 0.0);
     std::vector<glm::dvec3> points, normals;
     for (int k = 0; k < 1 + round % 12; ++k) {
       const glm::dvec3 d(next() - 0.5, next() - 0.5, next() - 0.5);
@@ -597,10 +601,34 @@ TEST_CASE("matcher: points around a centre are matched as one point at a time, w
         unmatched += !one.valid();
       }
     }
+    // The seam cut's way: the hint is the centre's own match, and the centre's walk tells
+    // whether another face lies within a margin beyond it (matchWithRunnerUp), which stands in
+    // for matchAround's search where it reaches far enough. Margins below and above what the
+    // test needs (2 radius and a little), so the walk's answer is taken or not.
+    const glm::dvec3 centreNormal = round % 2 ? glm::dvec3(0, 0, 1) : glm::dvec3(0.0);
+    for (double margin : {0.5 * radius, 2.5 * radius, 100 * radius}) {
+      SurfaceIndex::RunnerUp runnerUp;
+      const detail::Match centreMatch = matcher.matchWithRunnerUp(centre, centreNormal, margin, runnerUp);
+      CHECK(sameMatch(centreMatch, matcher.match(centre, centreNormal)));
+      if (!centreMatch.valid()) continue;
+      const bool alone = runnerUp.coveredSquared >= 0 && runnerUp.distanceSquared > runnerUp.coveredSquared;
+      (alone ? aloneCentres : crowdedCentres) += 1;
+      taken += alone && margin > 2 * radius;
+      std::vector<detail::Match> around(points.size());
+      matcher.matchAround(centre, radius, centreMatch.triangle, points.data(), normals.data(), points.size(), around.data(),
+                          alone ? margin : -1.0);
+      for (size_t k = 0; k < points.size(); ++k) {
+        CHECK(sameMatch(around[k], matcher.match(points[k], normals[k])));
+        ++compared;
+      }
+    }
   }
   CHECK(compared > 4000);
-  CHECK(unmatched > compared / 8);  // the points above the surface
+  CHECK(unmatched > compared / 10);  // the points above the surface
   CHECK(unmatched < compared / 2);
+  CHECK(aloneCentres > 40);    // the walk found no other face near ...
+  CHECK(taken > 20);           // ... reaching far enough for the test to take its word ...
+  CHECK(crowdedCentres > 50);  // ... or, on vertices and edges, found one
 }
 
 TEST_CASE("transfer over a prebuilt index gives the result of its own build, and refuses another surface's index") {

@@ -3,6 +3,7 @@
 #include <glm/glm.hpp>
 #include <cstdint>
 #include <functional>
+#include <limits>
 #include <vector>
 
 namespace uvp {
@@ -40,6 +41,20 @@ class SurfaceIndex {
   // invalid when there is none. Points far from every triangle cost one box test, not a walk.
   SurfaceHit closestWithin(const glm::dvec3& p, double radius,
                            const std::function<bool(uint32_t)>& accept = nullptr) const;
+
+  // What closestWithinRunnerUp reports beside the closest point: the least squared distance
+  // from p of any triangle other than the one returned (infinity when none was tested), exact
+  // wherever it is at most coveredSquared: every triangle that near was tested.
+  // coveredSquared >= (distance of the returned triangle + margin)^2, or of `radius` + margin
+  // when nothing lies within it; negative when nothing was covered (a negative radius).
+  struct RunnerUp {
+    double distanceSquared = std::numeric_limits<double>::infinity();
+    double coveredSquared = -1.0;
+  };
+  // closestWithin(p, radius) (no filter; the same answer, bit for bit), walking `margin` farther
+  // than it needs to: whether some other triangle lies within r of p, for any r up to the
+  // nearest's distance + margin, is then known without a second walk (distanceSquared <= r^2).
+  SurfaceHit closestWithinRunnerUp(const glm::dvec3& p, double radius, double margin, RunnerUp& runnerUp) const;
 
   // closestWithin(points[i], radius) for each of `count` points, in one walk of the tree per
   // kBatch of them: the answers are those of one query at a time, bit for bit. Meant for points
@@ -81,6 +96,10 @@ class SurfaceIndex {
   glm::dvec3 boundsMin_{0.0}, boundsMax_{0.0};
   glm::vec3 rootLo_{0.0f}, rootHi_{0.0f};  // the bounds grown by the boxes' margin (surface_index.cpp)
   struct Build;  // the tree builder (surface_index.cpp)
+  // The walk of closestWithin, and with kRunnerUp that of closestWithinRunnerUp (surface_index.cpp).
+  template <bool kRunnerUp>
+  SurfaceHit walkClosest(const glm::dvec3& p, double radius, const std::function<bool(uint32_t)>& accept,
+                         double margin, RunnerUp* runnerUp) const;
 };
 
 }  // namespace uvp
