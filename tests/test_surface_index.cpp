@@ -31,6 +31,41 @@ SurfaceHit scanClosest(const std::vector<glm::vec3>& pos, const std::vector<uint
   }
   return best;
 }
+// Two answers bit for bit the same.
+bool same(const SurfaceHit& a, const SurfaceHit& b) {
+  return a.triangle == b.triangle && a.distanceSquared == b.distanceSquared && a.barycentric == b.barycentric &&
+         a.point == b.point;
+}
+
+using Mesh = std::pair<std::vector<glm::vec3>, std::vector<uint32_t>>;
+
+// `triangles` triangles of up to 0.1 across, placed at random in the unit cube: they overlap.
+Mesh randomSoup(Lcg& rng, int triangles) {
+  Mesh m;
+  for (int t = 0; t < triangles; ++t) {
+    glm::vec3 c(rng.next(), rng.next(), rng.next());
+    for (int k = 0; k < 3; ++k) {
+      m.first.push_back(c + 0.1f * glm::vec3(rng.next() - 0.5, rng.next() - 0.5, rng.next() - 0.5));
+      m.second.push_back(uint32_t(m.first.size() - 1));
+    }
+  }
+  return m;
+}
+
+// A height field of n x n square cells, two triangles each: vertex (i, j) at origin +
+// (cell i, cell j, height(i, j)), row after row.
+template <class Height>
+Mesh heightGrid(int n, const glm::dvec3& origin, double cell, Height height) {
+  Mesh m;
+  for (int j = 0; j <= n; ++j)
+    for (int i = 0; i <= n; ++i) m.first.push_back(glm::vec3(origin + glm::dvec3(cell * i, cell * j, height(i, j))));
+  for (int j = 0; j < n; ++j)
+    for (int i = 0; i < n; ++i) {
+      uint32_t a = uint32_t(j * (n + 1) + i), b = a + 1, c = a + uint32_t(n) + 1, d = c + 1;
+      m.second.insert(m.second.end(), {a, b, d, a, d, c});
+    }
+  return m;
+}
 }  // namespace
 
 TEST_CASE("surface index finds the same closest triangle as a brute-force scan") {
@@ -225,37 +260,10 @@ TEST_CASE("surface index: a batch of points gets, bit for bit, the answers of on
   // Random soups (overlapping triangles) and a tie-heavy grid far from the origin; batches of 0
   // to 20 points (more than one walk's worth), clustered as a triangle's sample points are, or
   // spread; radii that keep everything, some, nothing, or are negative.
-  auto same = [](const SurfaceHit& a, const SurfaceHit& b) {
-    return a.triangle == b.triangle && a.distanceSquared == b.distanceSquared && a.barycentric == b.barycentric &&
-           a.point == b.point;
-  };
   Lcg rng{2024};
-  std::vector<std::pair<std::vector<glm::vec3>, std::vector<uint32_t>>> meshes;
-  for (int m = 0; m < 3; ++m) {
-    std::vector<glm::vec3> pos;
-    std::vector<uint32_t> idx;
-    for (int t = 0; t < 150 + 400 * m; ++t) {
-      glm::vec3 c(rng.next(), rng.next(), rng.next());
-      for (int k = 0; k < 3; ++k) {
-        pos.push_back(c + 0.1f * glm::vec3(rng.next() - 0.5, rng.next() - 0.5, rng.next() - 0.5));
-        idx.push_back(uint32_t(pos.size() - 1));
-      }
-    }
-    meshes.push_back({pos, idx});
-  }
-  {
-    std::vector<glm::vec3> pos;
-    std::vector<uint32_t> idx;
-    const int n = 30;
-    for (int j = 0; j <= n; ++j)
-      for (int i = 0; i <= n; ++i) pos.push_back(glm::vec3(1000.0 + 0.01 * i, -2000.0 + 0.01 * j, 0.002 * std::sin(0.7 * i)));
-    for (int j = 0; j < n; ++j)
-      for (int i = 0; i < n; ++i) {
-        uint32_t a = uint32_t(j * (n + 1) + i), b = a + 1, c = a + uint32_t(n) + 1, d = c + 1;
-        idx.insert(idx.end(), {a, b, d, a, d, c});
-      }
-    meshes.push_back({pos, idx});
-  }
+  std::vector<Mesh> meshes;
+  for (int m = 0; m < 3; ++m) meshes.push_back(randomSoup(rng, 150 + 400 * m));
+  meshes.push_back(heightGrid(30, glm::dvec3(1000.0, -2000.0, 0.0), 0.01, [](int i, int) { return 0.002 * std::sin(0.7 * i); }));
   size_t compared = 0, found = 0, missed = 0;
   for (const auto& [pos, idx] : meshes) {
     const SurfaceIndex index(pos, idx);
@@ -293,37 +301,11 @@ TEST_CASE("surface index: a walk's runner-up is, up to what it covers, the neare
   // Random soups (overlapping triangles) and a grid with shared edges (ties at distance 0, where
   // the runner-up equals the nearest), margins from none to large, radii that keep everything,
   // some, nothing, or are negative.
-  auto same = [](const SurfaceHit& a, const SurfaceHit& b) {
-    return a.triangle == b.triangle && a.distanceSquared == b.distanceSquared && a.barycentric == b.barycentric &&
-           a.point == b.point;
-  };
   Lcg rng{4242};
-  std::vector<std::pair<std::vector<glm::vec3>, std::vector<uint32_t>>> meshes;
-  for (int m = 0; m < 2; ++m) {
-    std::vector<glm::vec3> pos;
-    std::vector<uint32_t> idx;
-    for (int t = 0; t < 200 + 500 * m; ++t) {
-      glm::vec3 c(rng.next(), rng.next(), rng.next());
-      for (int k = 0; k < 3; ++k) {
-        pos.push_back(c + 0.1f * glm::vec3(rng.next() - 0.5, rng.next() - 0.5, rng.next() - 0.5));
-        idx.push_back(uint32_t(pos.size() - 1));
-      }
-    }
-    meshes.push_back({pos, idx});
-  }
+  std::vector<Mesh> meshes;
+  for (int m = 0; m < 2; ++m) meshes.push_back(randomSoup(rng, 200 + 500 * m));
   const int n = 20;
-  {
-    std::vector<glm::vec3> pos;
-    std::vector<uint32_t> idx;
-    for (int j = 0; j <= n; ++j)
-      for (int i = 0; i <= n; ++i) pos.push_back(glm::vec3(0.05 * i, 0.05 * j, 0.01 * std::sin(0.9 * i) * std::cos(0.6 * j)));
-    for (int j = 0; j < n; ++j)
-      for (int i = 0; i < n; ++i) {
-        uint32_t a = uint32_t(j * (n + 1) + i), b = a + 1, c = a + uint32_t(n) + 1, d = c + 1;
-        idx.insert(idx.end(), {a, b, d, a, d, c});
-      }
-    meshes.push_back({pos, idx});
-  }
+  meshes.push_back(heightGrid(n, glm::dvec3(0.0), 0.05, [](int i, int j) { return 0.01 * std::sin(0.9 * i) * std::cos(0.6 * j); }));
   size_t exact = 0, beyond = 0, ties = 0, compared = 0;
   for (size_t mesh = 0; mesh < meshes.size(); ++mesh) {
     const auto& [pos, idx] = meshes[mesh];
