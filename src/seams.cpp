@@ -255,12 +255,15 @@ double insetMargin(const TargetMesh& target, const SurfaceIndex& index, double m
   // The points just inside an edge's ends lie kSeamInset of its length from them (give or take a
   // rounding of the coordinates): the longest edge bounds them all. (One margin for every vertex:
   // it is a few ten-thousandths of an edge, which adds next to nothing to a walk.)
-  double longest = 0;
+  // (Squared lengths compared, one root taken: the same longest length.)
+  double longestSquared = 0;
   for (size_t t = 0; t + 2 < target.indices.size(); t += 3)
     for (int k = 0; k < 3; ++k) {
       const uint32_t a = target.indices[t + size_t(k)], b = target.indices[t + size_t(k + 1) % 3];
-      longest = std::max(longest, glm::length(glm::dvec3(target.positions[b]) - glm::dvec3(target.positions[a])));
+      const glm::dvec3 d = glm::dvec3(target.positions[b]) - glm::dvec3(target.positions[a]);
+      longestSquared = std::max(longestSquared, glm::dot(d, d));
     }
+  const double longest = std::sqrt(longestSquared);
   double scale = 0;
   for (const glm::dvec3& bound : {index.boundsMin(), index.boundsMax()})
     for (int axis = 0; axis < 3; ++axis) scale = std::max(scale, std::abs(bound[axis]));
