@@ -501,7 +501,8 @@ SurfaceHit SurfaceIndex::closestWithin(const glm::dvec3& p, double radius,
 
 SurfaceHit SurfaceIndex::closestWithinRunnerUp(const glm::dvec3& p, double radius, double margin,
                                                RunnerUp& runnerUp) const {
-  return walkClosest<true>(p, radius, nullptr, margin, &runnerUp);
+  // (A negative or NaN margin would walk less than the nearest needs: taken as 0.)
+  return walkClosest<true>(p, radius, nullptr, margin > 0 ? margin : 0.0, &runnerUp);
 }
 
 template <bool kRunnerUp>

@@ -318,7 +318,7 @@ TEST_CASE("surface index: a walk's runner-up is, up to what it covers, the neare
         const glm::dvec3 a(pos[size_t(j * (n + 1) + i)]), d(pos[size_t((j + 1) * (n + 1) + i + 1)]);
         p = q % 4 == 0 ? a : a + (d - a) * rng.next() + glm::dvec3(0, 0, 1e-4 * rng.next());
       }
-      const double margins[] = {0.0, 1e-4, 0.01, 0.2};
+      const double margins[] = {0.0, 1e-4, 0.01, 0.2, -0.05};  // (a negative margin counts as none)
       const double radii[] = {std::numeric_limits<double>::infinity(), 0.05, 1e-6, -1.0};
       for (double margin : margins)
         for (double radius : radii) {
@@ -331,7 +331,7 @@ TEST_CASE("surface index: a walk's runner-up is, up to what it covers, the neare
             continue;
           }
           if (hit.valid()) {
-            const double reach = std::sqrt(hit.distanceSquared) + margin;
+            const double reach = std::sqrt(hit.distanceSquared) + std::max(margin, 0.0);
             CHECK(runnerUp.coveredSquared >= reach * reach);
           }
           // The scan: the least squared distance of every triangle but the answer.
@@ -352,7 +352,7 @@ TEST_CASE("surface index: a walk's runner-up is, up to what it covers, the neare
         }
     }
   }
-  CHECK(compared == meshes.size() * 400 * 16);
+  CHECK(compared == meshes.size() * 400 * 20);
   CHECK(exact > compared / 10);   // both outcomes, often
   CHECK(beyond > compared / 10);
   CHECK(ties > 50);               // points on shared edges and vertices

@@ -51,8 +51,8 @@ class SurfaceIndex {
     double distanceSquared = std::numeric_limits<double>::infinity();
     double coveredSquared = -1.0;
   };
-  // closestWithin(p, radius) (no filter; the same answer, bit for bit), walking `margin` farther
-  // than it needs to: whether some other triangle lies within r of p, for any r up to the
+  // closestWithin(p, radius) (no filter; the same answer, bit for bit), walking `margin` (0 when
+  // negative) farther than it needs to: whether some other triangle lies within r of p, for any r up to the
   // nearest's distance + margin, is then known without a second walk (distanceSquared <= r^2).
   SurfaceHit closestWithinRunnerUp(const glm::dvec3& p, double radius, double margin, RunnerUp& runnerUp) const;
 
