@@ -133,10 +133,9 @@ void Matcher::matchAround(const glm::dvec3& centre, double radius, uint32_t hint
     // "none" up to (d + aloneMargin)^2, computed there from the same d (the same triangle test):
     // enough when that reaches otherRadius^2.
     const double walked = d + aloneMargin;
+    const bool walkedFarEnough = aloneMargin >= 0 && walked * walked >= otherRadius * otherRadius;
     const bool otherNear =
-        aloneMargin >= 0 && walked * walked >= otherRadius * otherRadius
-            ? false
-            : index_.closestWithin(centre, otherRadius, [hint](uint32_t tri) { return tri != hint; }).valid();
+        !walkedFarEnough && index_.closestWithin(centre, otherRadius, [hint](uint32_t tri) { return tri != hint; }).valid();
     if (!otherNear) {
       const double limit = maxDistance_ * maxDistance_;
       for (size_t i = 0; i < count; ++i) {

@@ -353,6 +353,12 @@ TEST_CASE("surface index: a walk's runner-up is, up to what it covers, the neare
     }
   }
   CHECK(compared == meshes.size() * 400 * 20);
+  // An empty index: nothing found, no other triangle, and the margin beyond the radius covered.
+  const SurfaceIndex none({}, {});
+  SurfaceIndex::RunnerUp runnerUp;
+  CHECK_FALSE(none.closestWithinRunnerUp(glm::dvec3(0.0), 1.0, 0.5, runnerUp).valid());
+  CHECK(runnerUp.distanceSquared == std::numeric_limits<double>::infinity());
+  CHECK(runnerUp.coveredSquared == 2.25);
   CHECK(exact > compared / 10);   // both outcomes, often
   CHECK(beyond > compared / 10);
   CHECK(ties > 50);               // points on shared edges and vertices
