@@ -426,7 +426,6 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
   struct Crossing { double t; uint32_t before, after; };  // faces on either side
   std::vector<std::pair<uint32_t, uint32_t>> edgeEnds(edges.edgeCount(), {UINT32_MAX, UINT32_MAX});
   // An edge's sample points lie along it, and only their closest faces are wanted.
-  const double inset = kSeamInset;
   auto sampleLine = [&](size_t e, glm::dvec3& a, glm::dvec3& b, glm::dvec3& n) {
     const uint32_t lo = edges.lo[e], hi = edges.hi[e];
     if (!ctx.vertexMatches[lo].valid() || !ctx.vertexMatches[hi].valid()) return false;
@@ -435,7 +434,7 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
     if (glm::dot(n, n) > 0) n = glm::normalize(n);
     return true;
   };
-  // The faces just inside the edges' ends (at `inset` from each end: a vertex lying on a seam
+  // The faces just inside the edges' ends (at kSeamInset of the edge from each end: a vertex lying on a seam
   // belongs to both sides, and each edge sees its own side), found vertex by vertex: the points
   // just inside the ends of a vertex's edges lie together, and one walk of the index (a batch)
   // serves them all. insetFace[2e] is edge e's face near its lo end, [2e + 1] near hi.
@@ -466,7 +465,7 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
           const uint32_t end = endsAt[i];
           glm::dvec3 a, b, n;
           if (!sampleLine(end / 2, a, b, n)) continue;
-          points.push_back(a + (b - a) * ((end & 1) ? 1 - inset : inset));
+          points.push_back(a + (b - a) * ((end & 1) ? 1 - kSeamInset : kSeamInset));
           normals.push_back(n);
           which.push_back(end);
           radius = std::max(radius, glm::length(points.back() - centre));

@@ -530,7 +530,9 @@ SurfaceHit SurfaceIndex::walkClosest(const glm::dvec3& p, double radius, const s
   // least (distance, triangle) over all triangles.
   const BoxTest box(p);
   float limit = box.pruneAbove(reach);
-  if (std::isinf(limit) && beyondReach(p, boundsMin_, boundsMax_, !kRunnerUp ? radius : reach >= 0 ? std::sqrt(reach) : -1.0)) {
+  // (The distance the walk covers; without kRunnerUp the radius itself, as closestWithin had it.)
+  const double reachRadius = !kRunnerUp ? radius : reach >= 0 ? std::sqrt(reach) : -1.0;
+  if (std::isinf(limit) && beyondReach(p, boundsMin_, boundsMax_, reachRadius)) {
     if (kRunnerUp) runnerUp->coveredSquared = reach;
     return best;
   }

@@ -183,19 +183,17 @@ Status transfer(const SourceSurface& source, const SurfaceIndex* prebuilt, const
                             matches);
     });
     if (!beside) buildRegions();
-  } else if (withRunnerUps) {
-    uvs.assign(points.size(), glm::dvec2(0.0));
-    vertexAlone.assign(points.size(), 0);
-    detail::parallelForBeside(points.size(), options.threads, [&](size_t i) {
-      SurfaceIndex::RunnerUp runnerUp;
-      matches[i] = matcher.matchWithRunnerUp(points[i], normals[i], insetMargin, runnerUp);
-      vertexAlone[i] = runnerUp.coveredSquared >= 0 && runnerUp.distanceSquared > runnerUp.coveredSquared;
-      if (matches[i].valid()) uvs[i] = detail::interpolateUV(source, matches[i].triangle, matches[i].barycentric);
-    }, buildRegions);
   } else {
     uvs.assign(points.size(), glm::dvec2(0.0));
+    if (withRunnerUps) vertexAlone.assign(points.size(), 0);
     detail::parallelForBeside(points.size(), options.threads, [&](size_t i) {
-      matches[i] = matcher.match(points[i], normals[i]);
+      if (withRunnerUps) {
+        SurfaceIndex::RunnerUp runnerUp;
+        matches[i] = matcher.matchWithRunnerUp(points[i], normals[i], insetMargin, runnerUp);
+        vertexAlone[i] = runnerUp.noOtherCovered();
+      } else {
+        matches[i] = matcher.match(points[i], normals[i]);
+      }
       if (matches[i].valid()) uvs[i] = detail::interpolateUV(source, matches[i].triangle, matches[i].barycentric);
     }, buildRegions);
   }

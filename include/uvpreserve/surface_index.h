@@ -50,6 +50,8 @@ class SurfaceIndex {
   struct RunnerUp {
     double distanceSquared = std::numeric_limits<double>::infinity();
     double coveredSquared = -1.0;
+    // Whether no other triangle lies within what was covered.
+    bool noOtherCovered() const { return coveredSquared >= 0 && distanceSquared > coveredSquared; }
   };
   // closestWithin(p, radius) (no filter; the same answer, bit for bit), walking `margin` (0 when
   // negative) farther than it needs to: whether some other triangle lies within r of p, for any r up to the
