@@ -59,10 +59,8 @@ Matcher::Matcher(const SurfaceIndex& index, double maxDistance, int threads)
     faceNormals_[t] = triangleNormal(index.corner(uint32_t(t), 0), index.corner(uint32_t(t), 1),
                                      index.corner(uint32_t(t), 2));
   });
-  // Candidates within this much of the nearest distance compete on normal agreement. The
-  // absolute part lets a point lying exactly on one sheet (distance 0) still see the sheet just
-  // behind it; the relative part serves remeshes that float above the original.
-  absoluteSlack_ = 1e-3 * glm::length(index.boundsMax() - index.boundsMin());
+  // The fold test's reach beyond 1.5 times the nearest distance: rounding only (see fromNearest).
+  roundingSlack_ = 1e-9 * glm::length(index.boundsMax() - index.boundsMin());
 }
 
 Match Matcher::matchIf(const glm::dvec3& p, const std::function<bool(uint32_t)>& accept) const {
@@ -166,8 +164,13 @@ Match Matcher::fromNearest(const glm::dvec3& p, const glm::dvec3& n, const Surfa
   };
   if (glm::dot(n, n) == 0.0 || agrees(nearest.triangle)) return toMatch(nearest);
   // The nearest face opposes the point's normal: the other sheet of a thin shell or a fold
-  // may be just behind it. Take an agreeing face if one is nearly as close.
-  const double radius = std::min(d * 1.5 + absoluteSlack_, maxDistance_);
+  // may be just behind it. Take an agreeing face if one is nearly as close: within 1.5 times the
+  // nearest distance, a tolerance relative to it and nothing more. (An absolute part, 1e-3 of
+  // the diagonal, let points lying almost on the opposing face reach faces many times farther
+  // away; on the shared cases those were mostly not another sheet but a neighbouring part or a
+  // face of flipped winding, and the closest point was the right answer: without it, the share
+  // of samples over 1 texel fell on all 15 pairs, e.g. sydney_vox30k_dec 7.9% -> 6.3%.)
+  const double radius = std::min(d * 1.5 * (1 + 1e-9) + roundingSlack_, maxDistance_);
   SurfaceHit alt = index_.closestWithin(p, radius, agrees);
   if (alt.valid() && std::sqrt(alt.distanceSquared) <= radius) return toMatch(alt);
   return toMatch(nearest);

@@ -174,7 +174,7 @@ class Matcher {
 
   const SurfaceIndex& index_;
   double maxDistance_;
-  double absoluteSlack_;
+  double roundingSlack_;
   std::vector<glm::dvec3> faceNormals_;
 };
 

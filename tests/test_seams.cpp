@@ -183,6 +183,54 @@ TEST_CASE("folds: a hairpin fold, each remesh vertex takes its UV from its own l
   CHECK(wrongLeg(r) == 0);
 }
 
+TEST_CASE("folds: an opposing face under the point is kept when the agreeing one is many times farther") {
+  // A flat sheet (z = 0, facing +z) in two charts side by side, the seam at x = 0.5; the left
+  // chart's column of cells along the seam has flipped winding (an export defect: those faces
+  // face -z). Remesh points hover 1e-4 above that column, 5e-4 from the seam, facing +z: their
+  // nearest face opposes them, and the only agreeing faces are across the seam, five times
+  // farther. That is no second sheet a hair behind the first: the closest point (the left
+  // chart) is the answer. (A reach of 1e-3 of the diagonal beyond the nearest distance took
+  // the right chart there, half the atlas away.)
+  SourceSurface s;
+  const int n = 5;  // cells per half along x, 2n along y
+  for (int half = 0; half < 2; ++half) {
+    const uint32_t base = uint32_t(s.positions.size());
+    for (int j = 0; j <= 2 * n; ++j)
+      for (int i = 0; i <= n; ++i) {
+        const double x = 0.5 * half + 0.5 * double(i) / n, y = double(j) / (2 * n);
+        s.positions.push_back(glm::vec3(float(x), float(y), 0.0f));
+        s.uvs.push_back(glm::vec2(float(half == 0 ? 0.4 * x : 0.6 + 0.4 * (x - 0.5)), float(y)));
+      }
+    const size_t first = s.indices.size();
+    ts::detail::gridTriangles(s.indices, base, n, 2 * n, false);
+    if (half == 0)  // the column of cells next to the seam: i = n - 1
+      for (size_t t = first; t < s.indices.size(); t += 3) {
+        const float cx = (s.positions[s.indices[t]].x + s.positions[s.indices[t + 1]].x + s.positions[s.indices[t + 2]].x) / 3;
+        if (cx > 0.4f) std::swap(s.indices[t + 1], s.indices[t + 2]);
+      }
+  }
+  TargetMesh t;
+  for (int k = 0; k <= 4; ++k) t.positions.push_back(glm::vec3(0.4995f, 0.3f + 0.1f * float(k), 1e-4f));
+  t.positions.push_back(glm::vec3(0.45f, 0.5f, 1e-4f));
+  for (uint32_t k = 0; k < 4; ++k) t.indices.insert(t.indices.end(), {k, 5, k + 1});  // a fan, facing +z
+  t.normals.assign(t.positions.size(), glm::vec3(0, 0, 1));
+  for (Fit fit : {Fit::Point, Fit::L2}) {
+    CAPTURE(int(fit));
+    TransferOptions o;
+    o.seams = Seams::Off;
+    o.fit = fit;
+    o.groupTextureSize = {glm::dvec2(1024.0)};
+    TransferResult r;
+    REQUIRE(transferUVs(s, t, o, r).ok());
+    REQUIRE(r.uvs.size() == r.positions.size());
+    for (size_t v = 0; v < r.positions.size(); ++v) {
+      CAPTURE(v);
+      CHECK(r.uvs[v].x == doctest::Approx(0.4 * double(r.positions[v].x)).epsilon(1e-4));
+      CHECK(r.uvs[v].y == doctest::Approx(double(r.positions[v].y)).epsilon(1e-4));
+    }
+  }
+}
+
 TEST_CASE("seams: split gives every triangle corners from one region") {
   const SourceSurface s = toSource(ts::cube(6));
   const TargetMesh t = toTarget(ts::cubeRemesh(4));
