@@ -114,6 +114,65 @@ void solveComponent(ComponentSystem& A) {
 
 }  // namespace
 
+// A triangle's corners and sample points, in double.
+static void triangleCorners(const TransferResult& out, size_t t, glm::dvec3 P[3]) {
+  const uint32_t* v = &out.indices[3 * t];
+  for (int k = 0; k < 3; ++k) P[k] = glm::dvec3(out.positions[v[k]]);
+}
+static glm::dvec3 samplePoint(const glm::dvec3 P[3], int s) {
+  const glm::dvec3& b = kTriangleSamples[s];
+  return P[0] * b.x + P[1] * b.y + P[2] * b.z;
+}
+
+void findTargetRow(const SeamContext& ctx, const std::vector<uint32_t>& triangleRegion, const TransferResult& out,
+                   size_t t, glm::vec2* target) {
+  std::fill(target, target + kSampleCount, glm::vec2(std::numeric_limits<float>::quiet_NaN()));
+  const uint32_t region = triangleRegion[t];
+  if (region == UINT32_MAX) return;
+  glm::dvec3 P[3];
+  triangleCorners(out, t, P);
+  const glm::dvec3 n = triangleNormal(P[0], P[1], P[2]);
+  glm::dvec3 points[kSampleCount];
+  Match nearest[kSampleCount];
+  for (int s = 0; s < kSampleCount; ++s) points[s] = samplePoint(P, s);
+  ctx.matcher.matchBatch(points, kSampleCount, n, nearest);
+  const auto& regionOf = ctx.regions.ofTriangle;
+  for (int s = 0; s < kSampleCount; ++s) {
+    const Match& m = nearest[s];
+    if (!m.valid()) continue;
+    target[s] = regionOf[m.triangle] == region ? glm::vec2(interpolateUV(ctx.source, m.triangle, m.barycentric))
+                                               : otherRegionTarget(regionOf[m.triangle]);
+  }
+}
+
+void sampleTargets(const SeamContext& ctx, const std::vector<uint32_t>& triangleRegion, const TransferResult& out,
+                   FitTargets& targets) {
+  const size_t nt = out.indices.size() / 3;
+  if (targets.rowOf.size() != nt) {  // none known (or not for this output): all fresh
+    targets = FitTargets{};
+    targets.rowOf.assign(nt, UINT32_MAX);
+  }
+  // Targets are stored as float UVs (the original's UVs are float: at 4096 texels the rounding
+  // is 1e-4 texel): 8 bytes a sample instead of 17, and these are the largest arrays of the
+  // transfer. The fresh rows go after the ones there are.
+  std::vector<uint32_t> fresh;
+  for (size_t t = 0; t < nt; ++t)
+    if (targets.rowOf[t] == UINT32_MAX) fresh.push_back(uint32_t(t));
+  if (fresh.empty()) return;
+  const size_t first = targets.rowCount + targets.extraCount;
+  auto extra = uninitializedArray<glm::vec2>((targets.extraCount + fresh.size()) * kSampleCount);
+  if (targets.extraCount) std::copy(targets.extra.get(), targets.extra.get() + targets.extraCount * kSampleCount, extra.get());
+  targets.extra = std::move(extra);
+  targets.extraCount += fresh.size();
+  for (size_t i = 0; i < fresh.size(); ++i) targets.rowOf[fresh[i]] = uint32_t(first + i);
+  // In a loop of their own: they are the costly ones and lie together (refined triangles come
+  // first), so in one loop over all triangles they would fall in the first few chunks and keep
+  // one thread busy while the other ran out of work.
+  parallelFor(fresh.size(), ctx.options.threads, [&](size_t i) {
+    findTargetRow(ctx, triangleRegion, out, fresh[i], targets.row(targets.rowOf[fresh[i]]));
+  });
+}
+
 void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triangleRegion,
                      TransferResult& out, FitTargets* known) {
   const size_t nv = out.positions.size(), nt = out.indices.size() / 3;
@@ -127,80 +186,26 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
     return (g >= 0 && size_t(g) < sizes.size()) ? sizes[size_t(g)] : glm::dvec2(1024.0);
   };
 
-  // Targets at every sample, computed in parallel (each independent). Stored as float UVs (the
-  // original's UVs are float: at 4096 texels the rounding is 1e-4 texel), NaN where a sample has
-  // none: 8 bytes a sample instead of 17, and this is the largest array of the transfer. Rows
-  // refinement already found (the same closest points: same triangles, same sample points) are
-  // used as they are; only their samples whose closest face lies in another region are searched
-  // again, within the region. The other triangles get fresh rows after them.
-  const bool reuse = known && known->rows && known->rowOf.size() == nt;
-  const size_t knownRows = reuse ? known->rowCount : 0;
-  std::vector<uint32_t> rowOf(nt), fresh;  // fresh: the triangles whose targets are found here
-  for (size_t t = 0; t < nt; ++t) {
-    const bool kept = reuse && known->rowOf[t] != UINT32_MAX;
-    rowOf[t] = kept ? known->rowOf[t] : uint32_t(knownRows + fresh.size());
-    if (!kept) fresh.push_back(uint32_t(t));
-  }
-  std::unique_ptr<glm::vec2[]> knownTargets;
-  if (reuse) {
-    knownTargets = std::move(known->rows);
-    release(known->rowOf);
-  }
-  const auto freshTargets = uninitializedArray<glm::vec2>(fresh.size() * kSampleCount);
-  auto targetsOf = [&](size_t t) {
-    const size_t r = rowOf[t];
-    return r < knownRows ? &knownTargets[r * kSampleCount] : &freshTargets[(r - knownRows) * kSampleCount];
-  };
-  auto corners = [&](size_t t, glm::dvec3 P[3]) {
-    const uint32_t* v = &out.indices[3 * t];
-    for (int k = 0; k < 3; ++k) P[k] = glm::dvec3(out.positions[v[k]]);
-  };
-  auto sample = [](const glm::dvec3 P[3], int s) {
-    const glm::dvec3& b = kTriangleSamples[s];
-    return P[0] * b.x + P[1] * b.y + P[2] * b.z;
-  };
-  // A fresh row: seven searches.
-  auto findTargets = [&](size_t t) {
-    glm::vec2* target = targetsOf(t);
-    std::fill(target, target + kSampleCount, glm::vec2(std::numeric_limits<float>::quiet_NaN()));
-    glm::dvec3 P[3];
-    corners(t, P);
-    const glm::dvec3 n = triangleNormal(P[0], P[1], P[2]);
-    const uint32_t region = triangleRegion[t];
-    if (region == UINT32_MAX) return;
-    glm::dvec3 points[kSampleCount];
-    Match nearest[kSampleCount];
-    for (int s = 0; s < kSampleCount; ++s) points[s] = sample(P, s);
-    ctx.matcher.matchBatch(points, kSampleCount, n, nearest);
-    for (int s = 0; s < kSampleCount; ++s) {
-      const glm::dvec3& p = points[s];
-      Match m = nearest[s];
-      if (!m.valid()) continue;
-      if (regionOf[m.triangle] != region) m = ctx.matcher.matchIf(p, [&](uint32_t tri) { return regionOf[tri] == region; });
-      if (!m.valid()) continue;
-      target[s] = glm::vec2(interpolateUV(ctx.source, m.triangle, m.barycentric));
-    }
-  };
-  // A known row: only its samples whose closest face lies in another region are searched again.
-  auto completeTargets = [&](size_t t) {
+  // Targets at every sample, computed in parallel (each independent): the rows found before
+  // (refinement's, the vote's), fresh ones for the other triangles, then each sample whose
+  // closest face lies in another region is searched again, within the triangle's region.
+  FitTargets local;
+  FitTargets& targets = known ? *known : local;
+  sampleTargets(ctx, triangleRegion, out, targets);
+  auto targetsOf = [&](size_t t) { return targets.row(targets.rowOf[t]); };
+  parallelFor(nt, ctx.options.threads, [&](size_t t) {
     glm::vec2* target = targetsOf(t);
     const uint32_t region = triangleRegion[t];
     glm::dvec3 P[3];
     bool cornersRead = false;
     for (int s = 0; s < kSampleCount; ++s) {
       if (!std::isinf(target[s].x)) continue;
-      if (!cornersRead) corners(t, P), cornersRead = true;
-      const Match m = ctx.matcher.matchIf(sample(P, s), [&](uint32_t tri) { return regionOf[tri] == region; });
+      if (!cornersRead) triangleCorners(out, t, P), cornersRead = true;
+      const Match m = ctx.matcher.matchIf(samplePoint(P, s), [&](uint32_t tri) { return regionOf[tri] == region; });
       target[s] = m.valid() ? glm::vec2(interpolateUV(ctx.source, m.triangle, m.barycentric))
                             : glm::vec2(std::numeric_limits<float>::quiet_NaN());
     }
-  };
-  // The fresh rows in a loop of their own: they are the costly ones and lie together (refined
-  // triangles come first), so in one loop over all triangles they would fall in the first few
-  // chunks and keep one thread busy while the other ran out of work.
-  parallelFor(fresh.size(), ctx.options.threads, [&](size_t i) { findTargets(fresh[i]); });
-  if (knownRows > 0)
-    parallelFor(nt, ctx.options.threads, [&](size_t t) { if (rowOf[t] < knownRows) completeTargets(t); });
+  });
 
   // Unknowns: vertices not lying on the original. Exact ones are constants.
   std::vector<int64_t> unknown(nv, -1);
@@ -441,6 +446,7 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
   parallelFor(byCost.size(), ctx.options.threads, [&](size_t k) {
     fitComponent(componentStart[byCost[k]], componentStart[byCost[k] + 1]);
   }, 1);
+  targets = FitTargets{};  // (the transfer's largest arrays: freed here, not at its end)
 }
 
 }  // namespace detail

@@ -288,6 +288,8 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
   if (keepTargets) {
     keepTargets->rows = uninitializedArray<glm::vec2>(nt * kTriangleSampleCount);
     keepTargets->rowCount = nt;
+    keepTargets->extra.reset();
+    keepTargets->extraCount = 0;
     keepTargets->rowOf.clear();
     keptRows = keepTargets->rows.get();
     probed.assign(nt, 0);
@@ -314,7 +316,7 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
         glm::vec2& kept = keptRows[t * kTriangleSampleCount + size_t(s)];
         kept = glm::vec2(std::numeric_limits<float>::quiet_NaN());
         if (m.valid() && region != UINT32_MAX)
-          kept = regionOf[m.triangle] == region ? glm::vec2(truth) : glm::vec2(std::numeric_limits<float>::infinity(), 0.0f);
+          kept = regionOf[m.triangle] == region ? glm::vec2(truth) : otherRegionTarget(regionOf[m.triangle]);
       }
       if (!m.valid()) continue;
       glm::dvec2 uv = glm::dvec2(out.uvs[v[0]]) * b.x + glm::dvec2(out.uvs[v[1]]) * b.y + glm::dvec2(out.uvs[v[2]]) * b.z;

@@ -238,7 +238,7 @@ Status transfer(const SourceSurface& source, const SurfaceIndex* prebuilt, const
   const Seams seams = paper ? Seams::Off : options.seams;
   std::vector<uint32_t> triangleRegion;
   const bool fitL2 = !paper && options.fit == Fit::L2;
-  detail::FitTargets fitTargets;  // refinement's closest points, which the fit reuses
+  detail::FitTargets fitTargets;  // refinement's closest points, which the vote and the fit reuse
   if (seams == Seams::Off) {
     result.positions = target.positions;
     if (target.normals.size() == target.positions.size()) result.normals = target.normals;
@@ -292,12 +292,15 @@ Status transfer(const SourceSurface& source, const SurfaceIndex* prebuilt, const
   detail::release(matches);
   detail::release(normals);
   detail::release(vertexAlone);
-  if (seams == Seams::Cut)
-    detail::refineByOverlay(ctx, options.refineTexels, result, triangleRegion, fitL2 ? &fitTargets : nullptr);
-
-  detail::traceMark("refined");
+  if (seams == Seams::Cut) {
+    detail::refineByOverlay(ctx, options.refineTexels, result, triangleRegion, &fitTargets);
+    detail::traceMark("refined");
+    detail::voteRegions(ctx, triangleRegion, result, fitTargets);
+    detail::traceMark("voted");
+  }
   // 3. Fit.
   if (fitL2) detail::fitLeastSquares(ctx, triangleRegion, result, &fitTargets);
+  fitTargets = detail::FitTargets{};  // (with --fit point, the vote's)
   detail::traceMark("fitted");
 
   // Seam cutting can leave zero-area slivers where a remesh vertex lies exactly on a seam; they

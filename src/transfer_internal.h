@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdint>
 #include <functional>
+#include <limits>
 #include <memory>
 #include <numeric>
 #include <type_traits>
@@ -164,6 +165,7 @@ class Matcher {
   Match matchIf(const glm::dvec3& p, const std::function<bool(uint32_t)>& accept) const;
   const glm::dvec3& faceNormal(uint32_t tri) const { return faceNormals_[tri]; }
   const SurfaceIndex& index() const { return index_; }
+  double maxDistance() const { return maxDistance_; }
 
  private:
   // matchBatch with point i's normal at normals[i * normalStride] (stride 0: one for all).
@@ -247,18 +249,47 @@ void buildCut(const SeamContext& ctx, TransferResult& result, std::vector<uint32
 constexpr int kTriangleSampleCount = 7;
 extern const glm::dvec3 kTriangleSamples[kTriangleSampleCount];
 
-// The L2 fit's targets found before it runs: per triangle, the original's UV at the closest
-// point of each sample point, within the triangle's region. Refinement keeps them for the
-// triangles it leaves as they are (most of them); the fit finds the others.
+// The fit's targets, per output triangle: the original's UV at the closest point of each
+// sample point (kTriangleSamples). Refinement keeps those of the triangles it leaves as they are
+// (most of them); the region vote finds the others (fresh rows) and moves triangles onto the
+// region under most of their samples; the fit completes and uses them.
 struct FitTargets {
-  // kTriangleSampleCount per row. NaN: no target (nothing within reach); x = +infinity: the
-  // closest face lies in another region, so the fit searches again within the triangle's own.
-  std::unique_ptr<glm::vec2[]> rows;
-  size_t rowCount = 0;
-  // Per triangle of the current output: its row, or UINT32_MAX when the fit has to find them.
-  // Empty: none known. Each row belongs to one triangle at most.
+  // kTriangleSampleCount per row: rows 0 .. rowCount-1 in `rows` (refinement's), the next
+  // extraCount in `extra` (found later). A sample's entry: NaN: no target (nothing within
+  // reach); x = +infinity: its closest face lies in another region, whose id is y (a float,
+  // exact below 2^24; NaN beyond), and the fit searches again within the triangle's own.
+  std::unique_ptr<glm::vec2[]> rows, extra;
+  size_t rowCount = 0, extraCount = 0;
+  // Per triangle of the current output: its row, or UINT32_MAX when it has none yet. Empty:
+  // none known. Each row belongs to one triangle at most.
   std::vector<uint32_t> rowOf;
+  glm::vec2* row(uint32_t r) const {
+    return r < rowCount ? &rows[size_t(r) * kTriangleSampleCount] : &extra[(size_t(r) - rowCount) * kTriangleSampleCount];
+  }
 };
+// The marker of a sample whose closest face lies in region `region`, not the triangle's.
+inline glm::vec2 otherRegionTarget(uint32_t region) {
+  return glm::vec2(std::numeric_limits<float>::infinity(),
+                   region < (1u << 24) ? float(region) : std::numeric_limits<float>::quiet_NaN());
+}
+
+// Triangle t's row: seven closest points in one batch (fold-aware, with the triangle's normal),
+// each the original's UV there when its face lies in the triangle's region, else the marker of
+// the region it lies in.
+void findTargetRow(const SeamContext& ctx, const std::vector<uint32_t>& triangleRegion, const TransferResult& out,
+                   size_t t, glm::vec2* row);
+// Gives every output triangle without a row a fresh one (unrestricted closest points, other
+// regions marked as above), so `targets.rowOf` covers all of them.
+void sampleTargets(const SeamContext& ctx, const std::vector<uint32_t>& triangleRegion, const TransferResult& out,
+                   FitTargets& targets);
+
+// With --seams cut, after refinement: an output triangle most of whose sample points lie closest
+// to one other region than its own (a piece cut off on the wrong side of a seam, a triangle over
+// a small island, a layer lying on another) is moved onto that region: its corners become copies
+// whose UVs are that region's nearest face maps, extended. Fills `targets` (sampleTargets) and
+// renews the rows of the triangles it moves.
+void voteRegions(const SeamContext& ctx, std::vector<uint32_t>& triangleRegion, TransferResult& out,
+                 FitTargets& targets);
 
 // --fit l2: least-squares corner UVs per region against the original's UVs at sample points.
 // Vertices lying on the original (match distance ~0) keep their exact UVs. known: targets found

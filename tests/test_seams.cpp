@@ -231,6 +231,51 @@ TEST_CASE("folds: an opposing face under the point is kept when the agreeing one
   }
 }
 
+TEST_CASE("seams: a triangle lying mostly over another chart takes that chart's UVs (region vote)") {
+  // One original triangle T cut into an island (T shrunk by `scale` about its centre, a chart of
+  // its own) and the ring around it (another chart, on another part of the atlas). The remesh is
+  // T itself: its edges and corners lie on the ring, so seam cutting sees no crossing, and
+  // without refinement nothing else splits it. Of the 7 sample points of a triangle, the 4
+  // inside lie on an island scaled by more than 0.4 (their barycentric coordinates are >= 0.2),
+  // the 3 edge midpoints never do.
+  const glm::vec3 corner[3] = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
+  const glm::vec3 centre = (corner[0] + corner[1] + corner[2]) / 3.0f;
+  auto ringUV = [](const glm::vec3& p) { return glm::vec2(0.4f * p.x, 0.4f * p.y); };
+  auto islandUV = [](const glm::vec3& p) { return glm::vec2(0.55f + 0.4f * p.x, 0.5f + 0.3f * p.x + 0.4f * p.y); };
+  for (const float scale : {0.55f, 0.3f}) {
+    CAPTURE(scale);
+    SourceSurface s;
+    for (int k = 0; k < 3; ++k) s.positions.push_back(corner[k]);                                 // 0..2 ring
+    for (int k = 0; k < 3; ++k) s.positions.push_back(centre + (corner[k] - centre) * scale);    // 3..5 ring
+    for (int k = 0; k < 3; ++k) s.positions.push_back(s.positions[3 + size_t(k)]);                 // 6..8 island
+    for (size_t i = 0; i < 9; ++i) s.uvs.push_back(i < 6 ? ringUV(s.positions[i]) : islandUV(s.positions[i]));
+    for (uint32_t k = 0; k < 3; ++k) {
+      const uint32_t k1 = (k + 1) % 3;
+      s.indices.insert(s.indices.end(), {k, k1, 3 + k1, k, 3 + k1, 3 + k});  // the ring's quad on edge k
+    }
+    s.indices.insert(s.indices.end(), {6, 7, 8});
+    TargetMesh t{{corner[0], corner[1], corner[2]}, {0, 1, 2}, {}};
+    TransferOptions o;
+    o.seams = Seams::Cut;
+    o.fit = Fit::Point;
+    o.refineTexels = 0;  // the vote alone
+    o.groupTextureSize = {glm::dvec2(1024.0)};
+    TransferResult r;
+    REQUIRE(transferUVs(s, t, o, r).ok());
+    REQUIRE(r.indices.size() == 3);
+    REQUIRE(r.positions.size() == 3);  // the moved corners' first copies are not kept beside them
+    const bool moves = scale > 0.4f;
+    for (int k = 0; k < 3; ++k) {
+      const glm::vec3& p = r.positions[r.indices[size_t(k)]];
+      const glm::vec2 expect = moves ? islandUV(p) : ringUV(p);  // the island's map, carried over the corner
+      CHECK(glm::length(r.uvs[r.indices[size_t(k)]] - expect) < 1e-5f);
+    }
+    CHECK(r.stats.verticesAddedBySeams == 0);
+    // Where it moved, its 4 inner samples (the texel-error measure's) are exact.
+    if (moves) CHECK(texelError(s, r).max < 0.01);
+  }
+}
+
 TEST_CASE("seams: split gives every triangle corners from one region") {
   const SourceSurface s = toSource(ts::cube(6));
   const TargetMesh t = toTarget(ts::cubeRemesh(4));
