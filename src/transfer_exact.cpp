@@ -164,16 +164,29 @@ Match Matcher::fromNearest(const glm::dvec3& p, const glm::dvec3& n, const Surfa
   };
   if (glm::dot(n, n) == 0.0 || agrees(nearest.triangle)) return toMatch(nearest);
   // The nearest face opposes the point's normal: the other sheet of a thin shell or a fold
-  // may be just behind it. Take an agreeing face if one is nearly as close: within 1.5 times the
-  // nearest distance, a tolerance relative to it and nothing more. (An absolute part, 1e-3 of
-  // the diagonal, let points lying almost on the opposing face reach faces many times farther
-  // away; on the shared cases those were mostly not another sheet but a neighbouring part or a
-  // face of flipped winding, and the closest point was the right answer: without it, the share
-  // of samples over 1 texel fell on all 15 pairs, e.g. sydney_vox30k_dec 7.9% -> 6.3%.)
+  // may be just behind it. The nearest agreeing face is taken instead when it is nearly as close
+  // (within 1.5 times the nearest distance, a tolerance relative to it and nothing more) and is
+  // another sheet: facing away from the nearest face, touching it nowhere, and on the other side
+  // of the point, which lies between the two. Anything else keeps the closest point: a face of
+  // flipped winding beside the nearest, the other face of a sharp edge, a part lying across.
+  // (On the shared cases each of these rules lowered the share of samples over 1 texel: an
+  // absolute reach of 1e-3 of the diagonal reached faces many times farther away, sydney_vox30k_dec
+  // 7.9% -> 6.3% without it; taking any agreeing face, jeep_dec35 8.5% -> 5.3% with the sheet
+  // test.)
   const double radius = std::min(d * 1.5 * (1 + 1e-9) + roundingSlack_, maxDistance_);
-  SurfaceHit alt = index_.closestWithin(p, radius, agrees);
-  if (alt.valid() && std::sqrt(alt.distanceSquared) <= radius) return toMatch(alt);
+  const SurfaceHit alt = index_.closestWithin(p, radius, agrees);
+  if (alt.valid() && std::sqrt(alt.distanceSquared) <= radius && anotherSheet(nearest, alt, p)) return toMatch(alt);
   return toMatch(nearest);
+}
+
+bool Matcher::anotherSheet(const SurfaceHit& nearest, const SurfaceHit& alt, const glm::dvec3& p) const {
+  const glm::dvec3 &fa = faceNormals_[nearest.triangle], &fb = faceNormals_[alt.triangle];
+  const bool facingAway = glm::dot(fa, fb) < -0.5 * std::sqrt(glm::dot(fa, fa) * glm::dot(fb, fb));
+  bool touching = false;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) touching = touching || index_.corner(nearest.triangle, i) == index_.corner(alt.triangle, j);
+  const bool between = glm::dot(alt.point - p, nearest.point - p) < 0;
+  return facingAway && !touching && between;
 }
 
 void matchExact(const SourceSurface&, const SurfaceIndex& index,

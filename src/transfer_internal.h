@@ -173,6 +173,8 @@ class Matcher {
                   Match* matches) const;
   // The rest of match() once the nearest hit within maxDistance is known.
   Match fromNearest(const glm::dvec3& p, const glm::dvec3& normal, const SurfaceHit& nearest) const;
+  // Whether `alt` is the other sheet of a thin shell or fold around p, `nearest` being one.
+  bool anotherSheet(const SurfaceHit& nearest, const SurfaceHit& alt, const glm::dvec3& p) const;
 
   const SurfaceIndex& index_;
   double maxDistance_;

@@ -183,14 +183,15 @@ TEST_CASE("folds: a hairpin fold, each remesh vertex takes its UV from its own l
   CHECK(wrongLeg(r) == 0);
 }
 
-TEST_CASE("folds: an opposing face under the point is kept when the agreeing one is many times farther") {
+TEST_CASE("folds: an opposing face under the point is kept when the agreeing one is no other sheet") {
   // A flat sheet (z = 0, facing +z) in two charts side by side, the seam at x = 0.5; the left
   // chart's column of cells along the seam has flipped winding (an export defect: those faces
-  // face -z). Remesh points hover 1e-4 above that column, 5e-4 from the seam, facing +z: their
-  // nearest face opposes them, and the only agreeing faces are across the seam, five times
-  // farther. That is no second sheet a hair behind the first: the closest point (the left
-  // chart) is the answer. (A reach of 1e-3 of the diagonal beyond the nearest distance took
-  // the right chart there, half the atlas away.)
+  // face -z). Remesh points hover 1e-4 above that column, facing +z: their nearest face opposes
+  // them, and the nearest agreeing faces are across the seam. Those are no second sheet a hair
+  // behind the first (they touch the nearest face, and the point does not lie between them):
+  // the closest point (the left chart) is the answer. Offsets from the seam: 5e-4 (five times
+  // the nearest distance away: a reach of 1e-3 of the diagonal took the right chart there, half
+  // the atlas away) and 0.5e-4 (within 1.5 times it: taking any agreeing face did).
   SourceSurface s;
   const int n = 5;  // cells per half along x, 2n along y
   for (int half = 0; half < 2; ++half) {
@@ -209,24 +210,27 @@ TEST_CASE("folds: an opposing face under the point is kept when the agreeing one
         if (cx > 0.4f) std::swap(s.indices[t + 1], s.indices[t + 2]);
       }
   }
-  TargetMesh t;
-  for (int k = 0; k <= 4; ++k) t.positions.push_back(glm::vec3(0.4995f, 0.3f + 0.1f * float(k), 1e-4f));
-  t.positions.push_back(glm::vec3(0.45f, 0.5f, 1e-4f));
-  for (uint32_t k = 0; k < 4; ++k) t.indices.insert(t.indices.end(), {k, 5, k + 1});  // a fan, facing +z
-  t.normals.assign(t.positions.size(), glm::vec3(0, 0, 1));
-  for (Fit fit : {Fit::Point, Fit::L2}) {
-    CAPTURE(int(fit));
-    TransferOptions o;
-    o.seams = Seams::Off;
-    o.fit = fit;
-    o.groupTextureSize = {glm::dvec2(1024.0)};
-    TransferResult r;
-    REQUIRE(transferUVs(s, t, o, r).ok());
-    REQUIRE(r.uvs.size() == r.positions.size());
-    for (size_t v = 0; v < r.positions.size(); ++v) {
-      CAPTURE(v);
-      CHECK(r.uvs[v].x == doctest::Approx(0.4 * double(r.positions[v].x)).epsilon(1e-4));
-      CHECK(r.uvs[v].y == doctest::Approx(double(r.positions[v].y)).epsilon(1e-4));
+  for (const float offset : {5e-4f, 0.5e-4f}) {
+    TargetMesh t;
+    for (int k = 0; k <= 4; ++k) t.positions.push_back(glm::vec3(0.5f - offset, 0.3f + 0.1f * float(k), 1e-4f));
+    t.positions.push_back(glm::vec3(0.45f, 0.5f, 1e-4f));
+    for (uint32_t k = 0; k < 4; ++k) t.indices.insert(t.indices.end(), {k, 5, k + 1});  // a fan, facing +z
+    t.normals.assign(t.positions.size(), glm::vec3(0, 0, 1));
+    for (Fit fit : {Fit::Point, Fit::L2}) {
+      CAPTURE(offset);
+      CAPTURE(int(fit));
+      TransferOptions o;
+      o.seams = Seams::Off;
+      o.fit = fit;
+      o.groupTextureSize = {glm::dvec2(1024.0)};
+      TransferResult r;
+      REQUIRE(transferUVs(s, t, o, r).ok());
+      REQUIRE(r.uvs.size() == r.positions.size());
+      for (size_t v = 0; v < r.positions.size(); ++v) {
+        CAPTURE(v);
+        CHECK(r.uvs[v].x == doctest::Approx(0.4 * double(r.positions[v].x)).epsilon(1e-4));
+        CHECK(r.uvs[v].y == doctest::Approx(double(r.positions[v].y)).epsilon(1e-4));
+      }
     }
   }
 }
