@@ -28,26 +28,24 @@ void voteRegions(const SeamContext& ctx, std::vector<uint32_t>& triangleRegion, 
   sampleTargets(ctx, triangleRegion, out, targets);
   const auto& regionOf = ctx.regions.ofTriangle;
 
-  // 1. Per triangle, the other region under a strict majority of its samples that have a target
-  //    (UINT32_MAX: none). Each triangle on its own: in parallel, the same for any thread count.
+  // 1. Per triangle, the other region under a strict majority of its seven samples (UINT32_MAX:
+  //    none; samples without a target, beyond the match bound, count against moving). Each
+  //    triangle on its own: in parallel, the same for any thread count.
   std::vector<uint32_t> moveTo(nt, UINT32_MAX);
   parallelFor(nt, ctx.options.threads, [&](size_t t) {
     if (triangleRegion[t] == UINT32_MAX) return;
     const glm::vec2* row = targets.row(targets.rowOf[t]);
     uint32_t others[kTriangleSampleCount];
-    int valid = 0, otherCount = 0;
-    for (int s = 0; s < kTriangleSampleCount; ++s) {
-      if (std::isnan(row[s].x)) continue;  // no target
-      ++valid;
+    int otherCount = 0;
+    for (int s = 0; s < kTriangleSampleCount; ++s)
       if (std::isinf(row[s].x) && !std::isnan(row[s].y)) others[otherCount++] = uint32_t(row[s].y);
-    }
-    if (2 * otherCount <= valid) return;
+    if (2 * otherCount <= kTriangleSampleCount) return;
     for (int i = 1; i < otherCount; ++i)  // (seven at most: an insertion sort)
       for (int j = i; j > 0 && others[j - 1] > others[j]; --j) std::swap(others[j - 1], others[j]);
     for (int i = 0; i < otherCount;) {
       int j = i;
       while (j < otherCount && others[j] == others[i]) ++j;
-      if (2 * (j - i) > valid) {
+      if (2 * (j - i) > kTriangleSampleCount) {
         moveTo[t] = others[i];
         return;
       }
