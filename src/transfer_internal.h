@@ -132,8 +132,9 @@ inline bool extendable(const SurfaceIndex& index, uint32_t f, const glm::dvec3& 
 }
 
 // Exact matching: the closest point on the original, fold-aware. Where the surface folds or two
-// sheets lie close, the nearest point can be on the wrong sheet: among hits within a tolerance
-// of the nearest, faces whose normal opposes the point's normal are rejected.
+// sheets lie close, the nearest point can be on the wrong sheet: when the nearest face opposes
+// the point's normal and the nearest agreeing face within 1.5 times its distance is another
+// sheet (fromNearest), that one is taken.
 class Matcher {
  public:
   // threads: for computing the face normals (0 = all hardware threads).
