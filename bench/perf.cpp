@@ -591,8 +591,8 @@ int runProfile(const Options& opt, const SourceSurface& source, const TargetMesh
   if (c == "linear") o.method = Method::PaperLinearScan;
   else if (c == "paper") o.method = Method::Paper;
   else if (c == "offpoint") { o.seams = Seams::Off; o.fit = Fit::Point; }
-  else if (c == "cutpoint0") { o.fit = Fit::Point; o.refineTexels = 0; }
-  else if (c == "cutpoint") o.fit = Fit::Point;
+  else if (c == "cutpoint0") { o.fit = Fit::Point; o.refineTexels = 0; o.regionVote = false; }
+  else if (c == "cutpoint") { o.fit = Fit::Point; o.regionVote = false; }
   else if (c == "default1") {}
   else if (c == "default2") o.threads = 2;
   else if (c != "convert" && c != "bvh1" && c != "bvh2") die("--profile: unknown configuration " + c);
@@ -723,6 +723,9 @@ int runCase(const Options& opt) {
     o.fit = c.fit;
     o.refineTexels = c.refine;
     o.threads = c.threads;
+    // The stage probes run without the region vote, so each profile adds one stage to the last
+    // (the vote then counts with the fit, whose samples it shares; bench/README.md).
+    o.regionVote = c.fit == Fit::L2;
     return o;
   };
   for (const Config& c : configs) {
@@ -1114,8 +1117,8 @@ int runParent(const Options& opt) {
     std::printf("## Core: spatial index + transferUVs (ms, threads = 1)\n\n");
     std::printf("Every transferUVs call builds its own index; `BVH build` is the SurfaceIndex constructor alone. "
                 "`paper scan` is Method::PaperLinearScan, run ONCE (not repeated) where marked `(1 run)`.\n\n");
-    Table t{{"case", "BVH build", "BVH build, 2 threads", "paper scan", "paper kd-tree", "exact off+point", "exact cut+point (no refine)",
-             "exact cut+refine+point", "default (cut+refine+l2)", "default, 2 threads", "reps",
+    Table t{{"case", "BVH build", "BVH build, 2 threads", "paper scan", "paper kd-tree", "exact off+point", "exact cut+point (no refine, no vote)",
+             "exact cut+refine+point (no vote)", "default (cut+refine+vote+l2)", "default, 2 threads", "reps",
              "CPU/wall 1 thread", "CPU/wall 2 threads", "host steal 1 / 2 threads", "threads 1 vs 2 identical"}};
     for (const CaseRun& r : runs) {
       std::string scan = ms(r.num("linear"));
@@ -1136,9 +1139,9 @@ int runParent(const Options& opt) {
   {
     std::printf("## Core stages, derived by differences (ms, threads = 1)\n\n");
     std::printf("match+regions = off+point - BVH build; cut = cut+point(no refine) - off+point; refine = "
-                "cut+refine+point - cut+point(no refine); l2 fit = default - cut+refine+point; seams+fit = "
+                "cut+refine+point - cut+point(no refine); vote+l2 fit = default - cut+refine+point (the stage probes run without the region vote); seams+fit = "
                 "default - off+point. Differences of medians: small negative values are noise.\n\n");
-    Table t{{"case", "BVH build", "match+regions", "seam cut", "refine", "l2 fit", "seams+fit total", "default",
+    Table t{{"case", "BVH build", "match+regions", "seam cut", "refine", "vote+l2 fit", "seams+fit total", "default",
              "seams+fit share"}};
     for (const CaseRun& r : runs) {
       const double d = r.num("default1"), off = r.num("offpoint");
@@ -1218,7 +1221,7 @@ int runParent(const Options& opt) {
     Table t{{"figure", "10k-class", "40k-class", "time ratio", "normalized to 4x vertices",
              "normalized, CPU time (1-thread figures)"}};
     const char* keys[][2] = {{"bvh", "BVH build"}, {"paper", "paper kd-tree"}, {"offpoint", "exact off+point"},
-                             {"cutpoint0", "exact cut+point (no refine)"}, {"cutpoint", "exact cut+refine+point"},
+                             {"cutpoint0", "exact cut+point (no refine, no vote)"}, {"cutpoint", "exact cut+refine+point (no vote)"},
                              {"default1", "default, 1 thread"}, {"default2", "default, 2 threads"},
                              {"convert", "convertFiles"}, {"ioFloor", "I/O floor"}};
     for (auto& k : keys) {

@@ -293,9 +293,10 @@ Status transfer(const SourceSurface& source, const SurfaceIndex* prebuilt, const
   detail::release(normals);
   detail::release(vertexAlone);
   if (seams == Seams::Cut) {
-    detail::refineByOverlay(ctx, options.refineTexels, result, triangleRegion, &fitTargets);
+    const bool vote = options.regionVote;
+    detail::refineByOverlay(ctx, options.refineTexels, result, triangleRegion, fitL2 || vote ? &fitTargets : nullptr);
     detail::traceMark("refined");
-    detail::voteRegions(ctx, triangleRegion, result, fitTargets);
+    if (vote) detail::voteRegions(ctx, triangleRegion, result, fitTargets);
     detail::traceMark("voted");
   }
   // 3. Fit.

@@ -49,6 +49,10 @@ struct TransferOptions {
   // With Seams::Cut: triangles whose sampled error exceeds this many texels are split along the
   // original's edges under them (0 disables the refinement).
   double refineTexels = 0.5;
+  // With Seams::Cut, after refinement: an output triangle most of whose sample points lie closest
+  // to another region of the original than the one its UVs come from moves onto that region
+  // (src/region_vote.cpp). Off only to measure the stages apart (bench/perf.cpp).
+  bool regionVote = true;
   // Texture size (width, height) per source group, so the fit can weigh errors in texels.
   // Missing groups count as 1024 x 1024.
   std::vector<glm::dvec2> groupTextureSize;
