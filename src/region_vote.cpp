@@ -55,9 +55,9 @@ void voteRegions(const SeamContext& ctx, std::vector<uint32_t>& triangleRegion, 
 
   // 2. The corners to copy, each (vertex, region) once, in triangle order (so the copies' ids
   //    do not depend on the threads), and their faces in the new region, found in parallel.
-  //    A corner's face in the region lies within the longest edge of a triangle it moves with,
-  //    plus the match bound, of it (that triangle's samples in the region are within the bound
-  //    of it): the search reaches that far, not farther.
+  //    The region lies within the match bound of the samples that voted for it, and they lie
+  //    on the triangle: a corner's nearest face in it is at most the triangle's longest edge
+  //    plus the bound away, and the search reaches that far, no farther.
   std::unordered_map<uint64_t, uint32_t> copyOf;  // (vertex << 32 | region) -> index in `copies`
   struct Copy { uint32_t vertex, region; double reach; };
   std::vector<Copy> copies;
