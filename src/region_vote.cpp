@@ -157,6 +157,7 @@ void voteRegions(const SeamContext& ctx, std::vector<uint32_t>& triangleRegion, 
   out.stats.verticesAddedBySeams = out.stats.verticesAddedBySeams + added >= unused
                                        ? out.stats.verticesAddedBySeams + added - unused
                                        : 0;
+  out.stats.trianglesMovedByRegionVote += movedTriangles.size();
   // The moved triangles' rows spoke of their old region: found anew, in place.
   parallelFor(movedTriangles.size(), ctx.options.threads, [&](size_t i) {
     const uint32_t t = movedTriangles[i];

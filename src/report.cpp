@@ -64,6 +64,7 @@ std::string reportToJson(const ConvertReport& r, const ReportFiles& files) {
     e["triangles_added_by_seams"] = s.trianglesAddedBySeams;
     e["straddling_triangles"] = s.straddlingTriangles;
     e["straddling_share"] = s.targetTriangles ? double(s.straddlingTriangles) / double(s.targetTriangles) : 0.0;
+    e["triangles_moved_by_region_vote"] = s.trianglesMovedByRegionVote;
     e["unmatched_corners"] = s.unmatchedCorners;
     e["distance"] = {{"mean", s.meanDistance}, {"max", s.maxDistance}};
     e["quality"] = r.qualityMeasured ? qualityJson(p.quality) : Json(nullptr);

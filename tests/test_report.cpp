@@ -48,6 +48,8 @@ TEST_CASE("report: the JSON report follows the documented schema") {
   CHECK(p["straddling_share"].get<double>() > 0.0);
   CHECK(p["straddling_share"].get<double>() < 1.0);
   CHECK(p["unmatched_corners"] == 0);
+  REQUIRE(p.contains("triangles_moved_by_region_vote"));
+  CHECK(p["triangles_moved_by_region_vote"].get<size_t>() <= p["triangles_out"].get<size_t>());
   CHECK(p["distance"]["max"].get<double>() >= p["distance"]["mean"].get<double>());
   checkQuality(p["quality"]);
   REQUIRE(p["outputs"].size() == 1);

@@ -275,6 +275,7 @@ TEST_CASE("seams: a triangle lying mostly over another chart takes that chart's 
       CHECK(glm::length(r.uvs[r.indices[size_t(k)]] - expect) < 1e-5f);
     }
     CHECK(r.stats.verticesAddedBySeams == 0);
+    CHECK(r.stats.trianglesMovedByRegionVote == (moves ? 1u : 0u));
     // Where it moved, its 4 inner samples (the texel-error measure's) are exact.
     if (moves) CHECK(texelError(s, r).max < 0.01);
     // Without the vote (TransferOptions::regionVote, for measuring stages apart) it stays.
@@ -282,6 +283,7 @@ TEST_CASE("seams: a triangle lying mostly over another chart takes that chart's 
     TransferResult kept;
     REQUIRE(transferUVs(s, t, o, kept).ok());
     REQUIRE(kept.indices.size() == 3);
+    CHECK(kept.stats.trianglesMovedByRegionVote == 0);
     for (int k = 0; k < 3; ++k)
       CHECK(glm::length(kept.uvs[kept.indices[size_t(k)]] - ringUV(kept.positions[kept.indices[size_t(k)]])) < 1e-5f);
   }

@@ -64,6 +64,7 @@ struct TransferStats {
   size_t verticesAddedBySeams = 0;     // new vertices from seam cutting and vertex splitting
   size_t trianglesAddedBySeams = 0;
   size_t straddlingTriangles = 0;      // target triangles whose corners lie in different regions
+  size_t trianglesMovedByRegionVote = 0;  // output triangles moved onto the region under most of them
   size_t unmatchedCorners = 0;         // corners without an acceptable match (filled from neighbours)
   double meanDistance = 0.0, maxDistance = 0.0;  // target vertex -> original surface
 };

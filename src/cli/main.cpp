@@ -310,10 +310,11 @@ void printVerbose(const Args& a, const uvp::ConvertReport& r) {
     const auto& s = p.stats;
     std::fprintf(stderr,
                  "  %zu -> %zu vertices, %zu -> %zu triangles; seams added %zu vertices, %zu triangles; "
-                 "%zu straddling triangles, %zu unmatched corners; distance mean %.6g, max %.6g\n",
+                 "%zu straddling triangles, %zu moved by the region vote, %zu unmatched corners; distance mean "
+                 "%.6g, max %.6g\n",
                  s.targetVertices, s.outputVertices, s.targetTriangles, s.outputTriangles,
-                 s.verticesAddedBySeams, s.trianglesAddedBySeams, s.straddlingTriangles, s.unmatchedCorners,
-                 s.meanDistance, s.maxDistance);
+                 s.verticesAddedBySeams, s.trianglesAddedBySeams, s.straddlingTriangles, s.trianglesMovedByRegionVote,
+                 s.unmatchedCorners, s.meanDistance, s.maxDistance);
     if (r.qualityMeasured)
       std::fprintf(stderr, "  texel error: median %.3f, p90 %.3f, p99 %.3f, max %.3f; %.2f%% over 1, %.2f%% over 10\n",
                    p.quality.median, p.quality.p90, p.quality.p99, p.quality.max, 100 * p.quality.shareOver1,
