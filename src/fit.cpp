@@ -148,23 +148,23 @@ void findTargetRow(const SeamContext& ctx, const std::vector<uint32_t>& triangle
 void sampleTargets(const SeamContext& ctx, const std::vector<uint32_t>& triangleRegion, const TransferResult& out,
                    FitTargets& targets) {
   const size_t nt = out.indices.size() / 3;
-  if (targets.rowOf.size() != nt) {  // none known (or not for this output): all fresh
+  // Fresh rows go to `extra`, which only this fills: once it has, every triangle has a row (the
+  // vote renews the rows of the triangles it moves in place). Rows for another output, or a
+  // second fill, start over.
+  if (targets.rowOf.size() != nt || targets.extraCount != 0) {
     targets = FitTargets{};
     targets.rowOf.assign(nt, UINT32_MAX);
   }
   // Targets are stored as float UVs (the original's UVs are float: at 4096 texels the rounding
   // is 1e-4 texel): 8 bytes a sample instead of 17, and these are the largest arrays of the
-  // transfer. The fresh rows go after the ones there are.
+  // transfer.
   std::vector<uint32_t> fresh;
   for (size_t t = 0; t < nt; ++t)
     if (targets.rowOf[t] == UINT32_MAX) fresh.push_back(uint32_t(t));
   if (fresh.empty()) return;
-  const size_t first = targets.rowCount + targets.extraCount;
-  auto extra = uninitializedArray<glm::vec2>((targets.extraCount + fresh.size()) * kSampleCount);
-  if (targets.extraCount) std::copy(targets.extra.get(), targets.extra.get() + targets.extraCount * kSampleCount, extra.get());
-  targets.extra = std::move(extra);
-  targets.extraCount += fresh.size();
-  for (size_t i = 0; i < fresh.size(); ++i) targets.rowOf[fresh[i]] = uint32_t(first + i);
+  targets.extra = uninitializedArray<glm::vec2>(fresh.size() * kSampleCount);
+  targets.extraCount = fresh.size();
+  for (size_t i = 0; i < fresh.size(); ++i) targets.rowOf[fresh[i]] = uint32_t(targets.rowCount + i);
   // In a loop of their own: they are the costly ones and lie together (refined triangles come
   // first), so in one loop over all triangles they would fall in the first few chunks and keep
   // one thread busy while the other ran out of work.
@@ -446,7 +446,6 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
   parallelFor(byCost.size(), ctx.options.threads, [&](size_t k) {
     fitComponent(componentStart[byCost[k]], componentStart[byCost[k] + 1]);
   }, 1);
-  targets = FitTargets{};  // (the transfer's largest arrays: freed here, not at its end)
 }
 
 }  // namespace detail

@@ -286,11 +286,9 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
   std::vector<char> needs(nt, 0), probed;
   glm::vec2* keptRows = nullptr;
   if (keepTargets) {
+    *keepTargets = FitTargets{};
     keepTargets->rows = uninitializedArray<glm::vec2>(nt * kTriangleSampleCount);
     keepTargets->rowCount = nt;
-    keepTargets->extra.reset();
-    keepTargets->extraCount = 0;
-    keepTargets->rowOf.clear();
     keptRows = keepTargets->rows.get();
     probed.assign(nt, 0);
   }

@@ -77,14 +77,8 @@ void voteRegions(const SeamContext& ctx, std::vector<uint32_t>& triangleRegion, 
   std::vector<Match> faceOf(copies.size());
   parallelFor(copies.size(), ctx.options.threads, [&](size_t i) {
     const Copy& c = copies[i];
-    const double radius = c.reach + ctx.matcher.maxDistance();
-    const SurfaceHit h = ctx.index.closestWithin(glm::dvec3(out.positions[c.vertex]), radius,
-                                                 [&](uint32_t tri) { return regionOf[tri] == c.region; });
-    if (h.valid() && h.distanceSquared <= radius * radius) {
-      faceOf[i].triangle = h.triangle;
-      faceOf[i].barycentric = h.barycentric;
-      faceOf[i].distance = std::sqrt(h.distanceSquared);
-    }
+    faceOf[i] = ctx.matcher.matchIf(glm::dvec3(out.positions[c.vertex]), [&](uint32_t tri) { return regionOf[tri] == c.region; },
+                                    c.reach + ctx.matcher.maxDistance());
   });
 
   // 3. Move the triangles whose three corners all have a face in the new region; their copies

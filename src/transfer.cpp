@@ -301,7 +301,7 @@ Status transfer(const SourceSurface& source, const SurfaceIndex* prebuilt, const
   }
   // 3. Fit.
   if (fitL2) detail::fitLeastSquares(ctx, triangleRegion, result, &fitTargets);
-  fitTargets = detail::FitTargets{};  // (with --fit point, the vote's)
+  fitTargets = detail::FitTargets{};  // (the transfer's largest arrays: freed before what follows)
   detail::traceMark("fitted");
 
   // Seam cutting can leave zero-area slivers where a remesh vertex lies exactly on a seam; they

@@ -64,11 +64,15 @@ Matcher::Matcher(const SurfaceIndex& index, double maxDistance, int threads)
 }
 
 Match Matcher::matchIf(const glm::dvec3& p, const std::function<bool(uint32_t)>& accept) const {
+  return matchIf(p, accept, maxDistance_);
+}
+
+Match Matcher::matchIf(const glm::dvec3& p, const std::function<bool(uint32_t)>& accept, double bound) const {
   // Bounded like match(): without the bound, a point whose accepted triangles are all far away
   // (a region that is a few scattered faces, as in a broken original) walks the whole tree, once
   // per sample; the fuzzer found an input where that took seconds.
-  SurfaceHit h = index_.closestWithin(p, maxDistance_, accept);
-  if (!h.valid() || std::sqrt(h.distanceSquared) > maxDistance_) return {};
+  SurfaceHit h = index_.closestWithin(p, bound, accept);
+  if (!h.valid() || std::sqrt(h.distanceSquared) > bound) return {};
   return toMatch(h);
 }
 

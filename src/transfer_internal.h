@@ -164,6 +164,8 @@ class Matcher {
                           SurfaceIndex::RunnerUp& runnerUp) const;
   // The closest point among triangles accepted by `accept`, within maxDistance (else unmatched).
   Match matchIf(const glm::dvec3& p, const std::function<bool(uint32_t)>& accept) const;
+  // The same within `bound` instead of maxDistance.
+  Match matchIf(const glm::dvec3& p, const std::function<bool(uint32_t)>& accept, double bound) const;
   const glm::dvec3& faceNormal(uint32_t tri) const { return faceNormals_[tri]; }
   const SurfaceIndex& index() const { return index_; }
   double maxDistance() const { return maxDistance_; }
