@@ -335,7 +335,7 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
   //    probes all agree (to the tolerance) with the affine map of the feature its centre lands
   //    on is final; otherwise it is split along a cell boundary of the closest-point map between
   //    its centre's face and its worst probe's face (a side of a face's prism, i.e. its edge
-  //    swept along its normal, or the bisector of two faces sharing an edge), or failing that
+  //    swept along its normal, or the bisector of two faces' planes), or failing that
   //    half-way between the two. So pieces appear only where the texture needs them.
   auto mapUV = [&](uint32_t f, unsigned feature, const glm::dvec3& x) {
     return feature == 7 ? faceUV(f, x) : featureUV(f, feature, x);
@@ -385,7 +385,10 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
       glm::dvec2 qb = flat(b + dir * (glm::dot(P[0] - b, n) / den));
       if (glm::length(qb - qa) > eps) into.push_back({qa, qb});
     };
-    auto boundaries = [&](uint32_t f, uint32_t g, std::vector<std::pair<glm::dvec2, glm::dvec2>>& into) {
+    // Candidate boundaries between the cells of faces f and g, as lines in the triangle's plane;
+    // `centre` (a point of f's cell) tells on which side of each face's plane the piece lies.
+    auto boundaries = [&](uint32_t f, uint32_t g, const glm::dvec3& centre,
+                          std::vector<std::pair<glm::dvec2, glm::dvec2>>& into) {
       into.clear();
       int shared[2], ns = 0;
       for (int a = 0; a < 3 && ns < 2; ++a)
@@ -394,6 +397,27 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
       if (ns == 2) {
         glm::dvec3 m = ctx.matcher.faceNormal(f) + ctx.matcher.faceNormal(g);
         if (glm::dot(m, m) > 1e-12) sweep(idx.corner(f, shared[0]), idx.corner(f, shared[1]), glm::normalize(m), into);
+      } else {
+        // Faces sharing no edge meet directly in a concave corner (a crease's two sides, a
+        // vertex's opposite faces), where the boundary is the bisector of their planes: the
+        // points as far from one plane as from the other. It is no side of either's prism, and
+        // without it the partition only halved such pieces until its limits.
+        const glm::dvec3 &nf = ctx.matcher.faceNormal(f), &ng = ctx.matcher.faceNormal(g);
+        if (glm::dot(nf, nf) > 0 && glm::dot(ng, ng) > 0) {
+          const glm::dvec3 &af = idx.corner(f, 0), &ag = idx.corner(g, 0);
+          const double sf = glm::dot(centre - af, nf) < 0 ? -1.0 : 1.0;
+          const double sg = glm::dot(centre - ag, ng) < 0 ? -1.0 : 1.0;
+          // Equal unsigned distances on the centre's sides: sf nf.(x - af) = sg ng.(x - ag),
+          // the plane w.x = k, met by the triangle's plane along w2.q = k - w.P0.
+          const glm::dvec3 w = sf * nf - sg * ng;
+          const double k = sf * glm::dot(nf, af) - sg * glm::dot(ng, ag);
+          const glm::dvec2 w2(glm::dot(w, e1), glm::dot(w, e2));
+          const double len2 = glm::dot(w2, w2);
+          if (len2 > 1e-12) {
+            const glm::dvec2 q0 = w2 * ((k - glm::dot(w, P[0])) / len2);
+            into.push_back({q0, q0 + glm::dvec2(-w2.y, w2.x)});
+          }
+        }
       }
       for (uint32_t h : {f, g}) {
         const glm::dvec3& nh = ctx.matcher.faceNormal(h);
@@ -461,7 +485,7 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
         done.push_back(std::move(piece));
         continue;
       }
-      boundaries(piece.face, worstFace, lines);
+      boundaries(piece.face, worstFace, lift(c), lines);
       bool split = false;
       for (const auto& [a, b] : lines) {
         glm::dvec2 d = b - a, nn(-d.y, d.x);

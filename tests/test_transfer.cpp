@@ -281,6 +281,59 @@ TEST_CASE("refinement: a coarse remesh over a fine original with a curved UV map
   CHECK(refined.max < coarse.max / 5);
 }
 
+TEST_CASE("refinement: over a concave crease a floating triangle is split on the bisector of the two sides") {
+  // A shallow valley z = 0.2 |x - 0.5| (a 100 x 100 grid, the crease on a grid line) with
+  // UV = (x, y): on each side the arc length from the crease, scaled; one affine map a side.
+  // Points floating above the crease have their closest points on the side they are over, so
+  // the UV under a floating triangle jumps (by 6 texels here) where it crosses the bisector of
+  // the two sides' planes (x = 0.5). The jump is less than half a face, so the seam cut sees one
+  // continuous region and leaves it to refinement; the faces whose cells meet there often share
+  // one corner or none (the grid's diagonals), and the sides of their prisms miss the bisector.
+  const int n = 100;
+  const double slope = 0.2;
+  SourceSurface s;
+  for (int j = 0; j <= n; ++j)
+    for (int i = 0; i <= n; ++i) {
+      const double x = double(i) / n, y = double(j) / n;
+      s.positions.push_back(glm::vec3(float(x), float(y), float(slope * std::abs(x - 0.5))));
+      s.uvs.push_back(glm::vec2(float(x), float(y)));
+    }
+  for (int j = 0; j < n; ++j)
+    for (int i = 0; i < n; ++i) {
+      const uint32_t a = uint32_t(j * (n + 1) + i), b = a + 1, c = a + uint32_t(n) + 1, d = c + 1;
+      s.indices.insert(s.indices.end(), {a, b, d, a, d, c});
+    }
+  REQUIRE(detail::computeRegions(s).count == 1);
+  TargetMesh t;
+  t.positions = {glm::vec3(0.453f, 0.17f, 0.015f), glm::vec3(0.546f, 0.29f, 0.0155f), glm::vec3(0.489f, 0.83f, 0.0145f)};
+  t.indices = {0, 1, 2};
+  std::vector<TextureSpace> spaces(1);
+  spaces[0].width = spaces[0].height = 1024;
+  for (Fit fit : {Fit::Point, Fit::L2}) {
+    TransferOptions o;
+    o.fit = fit;
+    o.groupTextureSize = {glm::dvec2(1024.0)};
+    TransferResult r;
+    REQUIRE(transferUVs(s, t, o, r));
+    const std::vector<double> errors = sampleTexelErrors(s, spaces, r.positions, r.uvs, r.indices, 1);
+    REQUIRE(!errors.empty());
+    const auto e = summarizeTexelErrors(errors);
+    const size_t triangles = r.indices.size() / 3;
+    MESSAGE(std::string(fit == Fit::Point ? "point" : "l2"), " fit: ", triangles, " triangles, max ", e.max, " texels");
+    // One cut along x = 0.5: a triangle and a quad, each on one side's map. Halving the pieces
+    // towards the bisector instead left 59 triangles and samples 5-6 texels off.
+    CHECK(triangles <= 4);
+    for (size_t k = 0; k < triangles; ++k) {
+      double cx = 0;
+      for (int c = 0; c < 3; ++c) cx += r.positions[r.indices[3 * k + size_t(c)]].x / 3.0;
+      CHECK(std::abs(cx - 0.5) > 0.005);  // on one side or the other
+    }
+    // The pieces' corners take their side's map: exact. The fit also weighs each corner's own
+    // closest point, which on the bisector may lie on the other side: within the tolerance.
+    CHECK(e.max < (fit == Fit::Point ? 0.01 : 0.5));
+  }
+}
+
 TEST_CASE("transfer is identical for one and two threads") {
   SourceSurface s = patch(50);
   TargetMesh t = remeshPatch(s, 50, 41, 3);
