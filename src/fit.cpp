@@ -149,9 +149,9 @@ void sampleTargets(const SeamContext& ctx, const std::vector<uint32_t>& triangle
                    FitTargets& targets) {
   const size_t nt = out.indices.size() / 3;
   // Fresh rows go to `extra`, which only this fills: once it has, every triangle has a row (the
-  // vote renews the rows of the triangles it moves in place). Rows for another output, or a
-  // second fill, start over.
-  if (targets.rowOf.size() != nt || targets.extraCount != 0) {
+  // vote renews the rows of the triangles it moves in place), and the fit's call after the
+  // vote's finds nothing to do. Rows for another output, or a second fill, start over.
+  if (targets.rowOf.size() != nt) {
     targets = FitTargets{};
     targets.rowOf.assign(nt, UINT32_MAX);
   }
@@ -162,6 +162,12 @@ void sampleTargets(const SeamContext& ctx, const std::vector<uint32_t>& triangle
   for (size_t t = 0; t < nt; ++t)
     if (targets.rowOf[t] == UINT32_MAX) fresh.push_back(uint32_t(t));
   if (fresh.empty()) return;
+  if (targets.extraCount != 0) {
+    targets = FitTargets{};
+    targets.rowOf.assign(nt, UINT32_MAX);
+    fresh.resize(nt);
+    for (size_t t = 0; t < nt; ++t) fresh[t] = uint32_t(t);
+  }
   targets.extra = uninitializedArray<glm::vec2>(fresh.size() * kSampleCount);
   targets.extraCount = fresh.size();
   for (size_t i = 0; i < fresh.size(); ++i) targets.rowOf[fresh[i]] = uint32_t(targets.rowCount + i);

@@ -534,6 +534,22 @@ TEST_CASE("transfer: the fit reuses refinement's closest points on the triangles
   size_t moved = 0;
   for (size_t i = 0; i < before.size(); ++i) moved += before[i] != kept.uvs[i];
   CHECK(moved > before.size() / 10);
+  // The region vote finds the rows refinement left out; the fit's own look after it then finds
+  // every row there and leaves them (it once started over and searched all of them again).
+  TransferResult voted = cut;
+  std::vector<uint32_t> votedRegion = cutRegion;
+  detail::FitTargets voteTargets;
+  detail::refineByOverlay(ctx, o.refineTexels, voted, votedRegion, &voteTargets);
+  detail::voteRegions(ctx, votedRegion, voted, voteTargets);
+  REQUIRE(voteTargets.extraCount > 0);
+  const size_t rowsBefore = voteTargets.rowCount, extraBefore = voteTargets.extraCount;
+  const glm::vec2* extraArray = voteTargets.extra.get();
+  const std::vector<uint32_t> rowOfBefore = voteTargets.rowOf;
+  detail::sampleTargets(ctx, votedRegion, voted, voteTargets);
+  CHECK(voteTargets.rowCount == rowsBefore);
+  CHECK(voteTargets.extraCount == extraBefore);
+  CHECK(voteTargets.extra.get() == extraArray);
+  CHECK(voteTargets.rowOf == rowOfBefore);
 }
 
 TEST_CASE("release: a stage's large arrays are freed, not only emptied") {
