@@ -706,13 +706,14 @@ int runCase(const Options& opt) {
   std::fflush(stdout);
 
   struct Config { const char* key; Method method; Seams seams; Fit fit; double refine; int threads; };
+  const double refine = TransferOptions{}.refineTexels;  // the library's default tolerance
   const Config configs[] = {
-      {"paper", Method::Paper, Seams::Off, Fit::Point, 0.5, 1},
-      {"offpoint", Method::Exact, Seams::Off, Fit::Point, 0.5, 1},
+      {"paper", Method::Paper, Seams::Off, Fit::Point, refine, 1},
+      {"offpoint", Method::Exact, Seams::Off, Fit::Point, refine, 1},
       {"cutpoint0", Method::Exact, Seams::Cut, Fit::Point, 0.0, 1},
-      {"cutpoint", Method::Exact, Seams::Cut, Fit::Point, 0.5, 1},
-      {"default1", Method::Exact, Seams::Cut, Fit::L2, 0.5, 1},
-      {"default2", Method::Exact, Seams::Cut, Fit::L2, 0.5, 2},
+      {"cutpoint", Method::Exact, Seams::Cut, Fit::Point, refine, 1},
+      {"default1", Method::Exact, Seams::Cut, Fit::L2, refine, 1},
+      {"default2", Method::Exact, Seams::Cut, Fit::L2, refine, 2},
   };
   TransferResult single, dual;
   int defaultReps = 0;

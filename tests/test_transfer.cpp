@@ -92,24 +92,48 @@ TEST_CASE("paper percentages equal barycentric interpolation inside faces") {
 }
 
 TEST_CASE("exact method reproduces analytic UVs within 1e-5 (all seam and fit levels)") {
+  // The remesh's vertices lie on the tessellation, where UV = (x, y). Its triangles are chords
+  // of the curved surface: with --seams cut, refinement splits those whose UVs miss the closest
+  // points' by more than its tolerance, and its new vertices (off the surface, on the chords)
+  // take the UV of their closest point, which is not their own (x, y); those on the edges of
+  // unrefined neighbours keep the neighbour's interpolated UV, within the tolerance of it.
   const int n = 40;
   SourceSurface s = patch(n);
+  const SurfaceIndex index(s.positions, s.indices);
   TargetMesh t = remeshPatch(s, n, 23, 99);
   for (Seams seams : {Seams::Off, Seams::Split, Seams::Cut})
-    for (Fit fit : {Fit::Point, Fit::L2}) {
-      TransferOptions o;
-      o.seams = seams;
-      o.fit = fit;
-      TransferResult r;
-      REQUIRE(transferUVs(s, t, o, r).ok());
-      REQUIRE(r.uvs.size() == r.positions.size());
-      double worst = 0;
-      for (size_t v = 0; v < r.positions.size(); ++v)
-        worst = std::max(worst, double(glm::length(r.uvs[v] - glm::vec2(r.positions[v].x, r.positions[v].y))));
-      CHECK(worst < 1e-5);
-      CHECK(r.stats.verticesAddedBySeams == 0);
-      CHECK(r.stats.unmatchedCorners == 0);
-    }
+    for (Fit fit : {Fit::Point, Fit::L2})
+      for (double refine : {0.0, 0.25}) {
+        TransferOptions o;
+        o.seams = seams;
+        o.fit = fit;
+        o.refineTexels = refine;
+        TransferResult r;
+        REQUIRE(transferUVs(s, t, o, r).ok());
+        REQUIRE(r.uvs.size() == r.positions.size());
+        REQUIRE(r.sourceVertex.size() == r.positions.size());
+        double worst = 0, worstAdded = 0;
+        size_t added = 0;
+        for (size_t v = 0; v < r.positions.size(); ++v) {
+          const glm::dvec2 uv(r.uvs[v]);
+          if (r.sourceVertex[v] != UINT32_MAX) {
+            worst = std::max(worst, glm::length(uv - glm::dvec2(r.positions[v].x, r.positions[v].y)));
+          } else {
+            ++added;
+            const SurfaceHit h = index.closest(glm::dvec3(r.positions[v]));
+            worstAdded = std::max(worstAdded, glm::length(uv - detail::interpolateUV(s, h.triangle, h.barycentric)));
+          }
+        }
+        CHECK(worst < 1e-5);
+        // (Texels of the default 1024 where no texture size is given.)
+        CHECK(worstAdded * 1024 <= 1.5 * refine + 1e-3);
+        // No seam: nothing added but refinement's points.
+        if (seams != Seams::Cut || refine == 0.0) {
+          CHECK(added == 0);
+          CHECK(r.stats.verticesAddedBySeams == 0);
+        }
+        CHECK(r.stats.unmatchedCorners == 0);
+      }
 }
 
 TEST_CASE("exact method matches the brute-force closest triangle on random meshes") {
