@@ -266,6 +266,17 @@ TEST_CASE("transfer without seam handling: each triangle takes the group its cen
   }
 }
 
+// Transfers with `o` onto one 1024 x 1024 texture and summarizes the result's texel error.
+TexelErrorStats transferAndMeasure(const SourceSurface& s, const TargetMesh& t, TransferOptions o, TransferResult& r) {
+  o.groupTextureSize = {glm::dvec2(1024.0)};
+  REQUIRE(transferUVs(s, t, o, r));
+  std::vector<TextureSpace> spaces(1);
+  spaces[0].width = spaces[0].height = 1024;
+  const std::vector<double> errors = sampleTexelErrors(s, spaces, r.positions, r.uvs, r.indices, 1);
+  REQUIRE(!errors.empty());
+  return summarizeTexelErrors(errors);
+}
+
 TEST_CASE("refinement: a coarse remesh over a fine original with a curved UV map follows the original's cells") {
   // A flat 12 x 12 grid whose UVs bend (u = x + 0.3 x^2): affine on each original triangle, not
   // across a coarse remesh triangle, which spans about five of them. The remesh lies on the
@@ -279,18 +290,13 @@ TEST_CASE("refinement: a coarse remesh over a fine original with a curved UV map
   }
   TargetMesh t = remeshPatch(s, n, 4, 11);
   for (auto& p : t.positions) p.z = 0.0f;
-  std::vector<TextureSpace> spaces(1);
-  spaces[0].width = spaces[0].height = 1024;
   auto worst = [&](double refine) {
     TransferOptions o;
     o.fit = Fit::Point;
     o.refineTexels = refine;
-    o.groupTextureSize = {glm::dvec2(1024.0)};
     TransferResult r;
-    REQUIRE(transferUVs(s, t, o, r));
-    const std::vector<double> errors = sampleTexelErrors(s, spaces, r.positions, r.uvs, r.indices, 1);
-    REQUIRE(!errors.empty());
-    return std::make_pair(summarizeTexelErrors(errors), r.indices.size() / 3);
+    const TexelErrorStats e = transferAndMeasure(s, t, o, r);
+    return std::make_pair(e, r.indices.size() / 3);
   };
   const auto [coarse, coarseTriangles] = worst(0.0);
   const auto [refined, refinedTriangles] = worst(0.5);
@@ -331,17 +337,11 @@ TEST_CASE("refinement: over a concave crease a floating triangle is split on the
   TargetMesh t;
   t.positions = {glm::vec3(0.453f, 0.17f, 0.015f), glm::vec3(0.546f, 0.29f, 0.0155f), glm::vec3(0.489f, 0.83f, 0.0145f)};
   t.indices = {0, 1, 2};
-  std::vector<TextureSpace> spaces(1);
-  spaces[0].width = spaces[0].height = 1024;
   for (Fit fit : {Fit::Point, Fit::L2}) {
     TransferOptions o;
     o.fit = fit;
-    o.groupTextureSize = {glm::dvec2(1024.0)};
     TransferResult r;
-    REQUIRE(transferUVs(s, t, o, r));
-    const std::vector<double> errors = sampleTexelErrors(s, spaces, r.positions, r.uvs, r.indices, 1);
-    REQUIRE(!errors.empty());
-    const auto e = summarizeTexelErrors(errors);
+    const TexelErrorStats e = transferAndMeasure(s, t, o, r);
     const size_t triangles = r.indices.size() / 3;
     MESSAGE(std::string(fit == Fit::Point ? "point" : "l2"), " fit: ", triangles, " triangles, max ", e.max, " texels");
     // One cut along x = 0.5: a triangle and a quad, each on one side's map. Halving the pieces
