@@ -4,7 +4,8 @@
 // the corner UVs that minimise the squared UV error at sample points inside every output
 // triangle against the original's UV at their closest points (restricted to the triangle's own
 // region, so no sample pulls across a seam). Each vertex's own closest-point UV enters as one
-// more sample, which keeps the system well posed; vertices lying on the original stay fixed.
+// more, lightly weighted sample (kOwnUVWeight), which keeps the system well posed; vertices
+// lying on the original stay fixed.
 // Vertices are already split per region, so the system falls apart into independent connected
 // components, each built and solved on its own (side by side on the threads).
 #include <algorithm>
@@ -22,6 +23,13 @@ namespace {
 // the edge midpoints (each shared by two triangles) 0.5.
 constexpr int kSampleCount = kTriangleSampleCount;
 const double kSampleWeight[kSampleCount] = {1.0, 1.0, 1.0, 1.0, 0.5, 0.5, 0.5};
+// The weight of each vertex's own closest-point UV, the one more sample that keeps the system
+// well posed where a vertex's triangles give it no weight. Off the surface that UV is not what
+// the triangles around the vertex need (their samples are), so it should only break ties: at
+// 0.25 it pulled floating vertices off their triangles' best fit, and on the shared cases 0.03
+// gives 0.1-0.5 points fewer samples over 1 texel on all 15 (0.01 and 0.05 about the same,
+// 0.1 and up worse), with the same p99 or lower and the same solve time.
+constexpr double kOwnUVWeight = 0.03;
 
 // One connected component of the normal equations, in its own numbering: row i is the
 // component's i-th unknown, and its columns are all in the component. Symmetric, CSR.
@@ -433,9 +441,9 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
       for (size_t i = 0; i < m; ++i) {
         // The vertex's own closest-point UV enters as one more (light) sample: it keeps the
         // system well posed where a vertex has no usable samples.
-        A.val[A.diagonalSlot[i]] += 0.25;
-        A.b[0][i] = rowRhs[i].x + 0.25 * double(pointUVs[i].x);
-        A.b[1][i] = rowRhs[i].y + 0.25 * double(pointUVs[i].y);
+        A.val[A.diagonalSlot[i]] += kOwnUVWeight;
+        A.b[0][i] = rowRhs[i].x + kOwnUVWeight * double(pointUVs[i].x);
+        A.b[1][i] = rowRhs[i].y + kOwnUVWeight * double(pointUVs[i].y);
         A.diag[i] = A.val[A.diagonalSlot[i]];
       }
       for (size_t i = 0; i < m; ++i) {

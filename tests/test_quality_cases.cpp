@@ -15,7 +15,7 @@
 namespace fs = std::filesystem;
 using namespace uvp;
 
-TEST_CASE("quality: every shared case beats half of Blender's share over 1 texel with the right materials") {
+TEST_CASE("quality: the shared cases reach a tenth of Blender's share over 1 texel, all but one, with the right materials") {
   const fs::path cases = fs::path(UVP_SHARED_DIR) / "cases";
   if (!fs::is_directory(cases)) {
     MESSAGE("no shared cases at " << cases.string() << ": skipped");
@@ -23,7 +23,7 @@ TEST_CASE("quality: every shared case beats half of Blender's share over 1 texel
   }
   const auto blender = uvp_support::readBlenderFigures(cases / "README.md");
   REQUIRE(blender.size() == 15);
-  size_t checked = 0;
+  size_t checked = 0, atATenth = 0;
   for (const auto& [name, figures] : blender) {
     const double anchor = figures.over1Share();
     CAPTURE(name);
@@ -34,7 +34,11 @@ TEST_CASE("quality: every shared case beats half of Blender's share over 1 texel
     REQUIRE(r.report.qualityMeasured);
     const TexelErrorStats& q = r.report.quality;
     MESSAGE(name << ": " << 100 * q.shareOver1 << "% over 1 texel (Blender " << 100 * anchor << "%), p99 " << q.p99);
-    CHECK(q.shareOver1 <= 0.5 * anchor);
+    // The cases README's goal is a tenth of Blender's share on every case; 14 of 15 reach it
+    // (sydney_vox10000 is at 0.11: 0.60% against 5.5%, most of it samples on the edges of
+    // seams, whose closest point lies on both sides at once). Every case stays within 0.125.
+    CHECK(q.shareOver1 <= 0.125 * anchor);
+    atATenth += q.shareOver1 <= 0.1 * anchor;
     // No vertex without TEXCOORD_0.
     for (const OutputPrimitive& p : r.primitives) CHECK(p.uvs.size() == p.positions.size());
     // The right material on every triangle: the material of the original surface under the
@@ -65,6 +69,7 @@ TEST_CASE("quality: every shared case beats half of Blender's share over 1 texel
     ++checked;
   }
   CHECK(checked == 15);
+  CHECK(atATenth >= 14);
 }
 
 TEST_CASE("quality: the percentiles are the nearest-rank order statistics of a full sort") {
