@@ -27,7 +27,7 @@ const double kSampleWeight[kSampleCount] = {1.0, 1.0, 1.0, 1.0, 0.5, 0.5, 0.5};
 // well posed where a vertex's triangles give it no weight. Off the surface that UV is not what
 // the triangles around the vertex need (their samples are), so it should only break ties: at
 // 0.25 it pulled floating vertices off their triangles' best fit, and on the shared cases 0.03
-// gives 0.1-0.5 points fewer samples over 1 texel on all 15 (0.01 and 0.05 about the same,
+// gives 0.04-0.43 points fewer samples over 1 texel on all 15 (0.01 and 0.05 about the same,
 // 0.1 and up worse), with the same p99 or lower and the same solve time.
 constexpr double kOwnUVWeight = 0.03;
 

@@ -49,7 +49,7 @@ struct TransferOptions {
   // With Seams::Cut: triangles whose sampled error exceeds this many texels are split along the
   // original's edges under them (0 disables the refinement). A quarter texel: against half a
   // texel, 0.02-0.26 points fewer samples over 1 texel on the shared cases (14 of 15 at a tenth
-  // of Blender's share, 13 at half a texel) for 5-16% more triangles.
+  // of Blender's share, 13 at half a texel) for 5-17% more triangles.
   double refineTexels = 0.25;
   // With Seams::Cut, after refinement: an output triangle most of whose sample points lie closest
   // to another region of the original than the one its UVs come from moves onto that region
