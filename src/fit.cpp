@@ -159,22 +159,20 @@ void sampleTargets(const SeamContext& ctx, const std::vector<uint32_t>& triangle
   // Fresh rows go to `extra`, which only this fills: once it has, every triangle has a row (the
   // vote renews the rows of the triangles it moves in place), and the fit's call after the
   // vote's finds nothing to do. Rows for another output, or a second fill, start over.
-  if (targets.rowOf.size() != nt) {
-    targets = FitTargets{};
-    targets.rowOf.assign(nt, UINT32_MAX);
-  }
   // Targets are stored as float UVs (the original's UVs are float: at 4096 texels the rounding
   // is 1e-4 texel): 8 bytes a sample instead of 17, and these are the largest arrays of the
   // transfer.
   std::vector<uint32_t> fresh;
-  for (size_t t = 0; t < nt; ++t)
-    if (targets.rowOf[t] == UINT32_MAX) fresh.push_back(uint32_t(t));
-  if (fresh.empty()) return;
-  if (targets.extraCount != 0) {
+  const bool sameOutput = targets.rowOf.size() == nt;
+  if (sameOutput)
+    for (size_t t = 0; t < nt; ++t)
+      if (targets.rowOf[t] == UINT32_MAX) fresh.push_back(uint32_t(t));
+  if (sameOutput && fresh.empty()) return;
+  if (!sameOutput || targets.extraCount != 0) {
     targets = FitTargets{};
     targets.rowOf.assign(nt, UINT32_MAX);
     fresh.resize(nt);
-    for (size_t t = 0; t < nt; ++t) fresh[t] = uint32_t(t);
+    std::iota(fresh.begin(), fresh.end(), 0u);
   }
   targets.extra = uninitializedArray<glm::vec2>(fresh.size() * kSampleCount);
   targets.extraCount = fresh.size();
