@@ -1,5 +1,7 @@
 // Transfer quality on the real remesh pairs in ../shared/cases, for each seam/fit level, beside
-// Blender's Data Transfer figures read from the cases README. Prints a Markdown table.
+// Blender's Data Transfer figures read from the cases README. Prints a Markdown table, with the
+// default's share over 1 texel also at the check points (TexelErrorMeter::checkPointErrors: 16
+// other points per triangle), which shows whether the figure depends on where the measure samples.
 //   uvp-quality-table [--refine T] [CASES_DIR]   (default: ../shared/cases next to the source tree)
 #include <algorithm>
 #include <chrono>
@@ -54,16 +56,16 @@ int main(int argc, char** argv) {
 
   std::printf("| case | straddling |");
   for (const Config& c : configs) std::printf(" %s >1 / p99 |", c.name);
-  std::printf(" added verts / tris (default) | Blender >1 / p99 | default vs Blender |\n|---|---|");
+  std::printf(" default >1 at check points | added verts / tris (default) | Blender >1 / p99 | default vs Blender |\n|---|---|");
   for (size_t i = 0; i < sizeof configs / sizeof configs[0]; ++i) std::printf("---|");
-  std::printf("---|---|---|\n");
+  std::printf("---|---|---|---|\n");
   int failures = 0;
   for (const fs::path& dir : dirs) {
     std::string name = dir.filename().string();
     std::printf("| %s |", name.c_str());
     bool first = true;
     double defaultShare = 0;
-    std::string added;
+    std::string added, atCheckPoints;
     for (const Config& c : configs) {
       ConvertOptions o;
       o.transfer.method = c.method;
@@ -96,12 +98,21 @@ int main(int argc, char** argv) {
           at += p.stats.trianglesAddedBySeams;
         }
         added = std::to_string(av) + " / " + std::to_string(at);
+        const TexelErrorMeter meter(r.original);
+        std::vector<double> errors;
+        for (const OutputPrimitive& p : r.primitives) {
+          const std::vector<double> e = meter.checkPointErrors(p);
+          errors.insert(errors.end(), e.begin(), e.end());
+        }
+        char text[32];
+        std::snprintf(text, sizeof text, "%.1f%%", 100 * summarizeTexelErrors(std::move(errors)).shareOver1);
+        atCheckPoints = text;
       }
     }
     auto it = blender.find(name);
     std::string b = it != blender.end() ? it->second.over1 + " / " + it->second.p99 : "?";
     double bShare = it != blender.end() ? 100.0 * it->second.over1Share() : 0;
-    std::printf(" %s | %s | %.2fx |\n", added.c_str(), b.c_str(), bShare > 0 ? defaultShare / bShare : 0.0);
+    std::printf(" %s | %s | %s | %.2fx |\n", atCheckPoints.c_str(), added.c_str(), b.c_str(), bShare > 0 ? defaultShare / bShare : 0.0);
     std::fflush(stdout);
   }
   return failures ? 1 : 0;

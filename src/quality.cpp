@@ -14,6 +14,23 @@ namespace {
 
 const glm::dvec3 kSamples[4] = {{1.0 / 3, 1.0 / 3, 1.0 / 3}, {0.6, 0.2, 0.2}, {0.2, 0.6, 0.2}, {0.2, 0.2, 0.6}};
 
+// The check points: kSamples of each of the triangle's four midpoint sub-triangles, in the
+// triangle's own barycentrics (16, none of them one of kSamples).
+struct CheckPoints {
+  glm::dvec3 at[16];
+  CheckPoints() {
+    const glm::dvec3 corner[3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+    glm::dvec3 mid[3];
+    for (int k = 0; k < 3; ++k) mid[k] = 0.5 * (corner[k] + corner[(k + 1) % 3]);
+    const glm::dvec3 sub[4][3] = {{corner[0], mid[0], mid[2]}, {mid[0], corner[1], mid[1]},
+                                  {mid[2], mid[1], corner[2]}, {mid[0], mid[1], mid[2]}};
+    for (int t = 0; t < 4; ++t)
+      for (int s = 0; s < 4; ++s)
+        at[4 * t + s] = sub[t][0] * kSamples[s].x + sub[t][1] * kSamples[s].y + sub[t][2] * kSamples[s].z;
+  }
+};
+const CheckPoints kCheckPoints;
+
 double wrapDelta(double d, bool repeat) {
   return repeat ? d - std::round(d) : d;
 }
@@ -30,30 +47,30 @@ namespace {
 std::vector<double> sampleWithIndex(const SourceSurface& source, const SurfaceIndex& index,
                                     const std::vector<TextureSpace>& groupSpaces,
                                     const std::vector<glm::vec3>& positions, const std::vector<glm::vec2>& uvs,
-                                    const std::vector<uint32_t>& indices, int threads) {
-  const size_t nt = indices.size() / 3;
-  std::vector<double> errors(nt * 4, std::numeric_limits<double>::infinity());
+                                    const std::vector<uint32_t>& indices, int threads,
+                                    const glm::dvec3* samples = kSamples, size_t perTriangle = 4) {
+  const size_t nt = indices.size() / 3, total = nt * perTriangle;
+  std::vector<double> errors(total, std::numeric_limits<double>::infinity());
   if (uvs.size() != positions.size() || source.indices.empty()) return errors;
   const TextureSpace fallback;
-  // Two triangles' samples per walk of the index (SurfaceIndex::closestWithinBatch): neighbours
-  // in the output's order (vertex-cache order) lie side by side and share most of their walks.
-  static_assert(2 * 4 <= SurfaceIndex::kBatch, "two triangles per batch");
-  detail::parallelFor((nt + 1) / 2, threads, [&](size_t pair) {
-    const size_t first = 2 * pair, count = std::min<size_t>(2, nt - first);
-    glm::dvec3 points[8];
-    glm::dvec2 uvAt[8];
+  // Eight samples per walk of the index (SurfaceIndex::closestWithinBatch), in order: two
+  // triangles' four, or half a triangle's check points. Neighbours in the output's order
+  // (vertex-cache order) lie side by side and share most of their walks.
+  constexpr size_t kPerWalk = 8;
+  static_assert(kPerWalk <= SurfaceIndex::kBatch, "one walk per batch");
+  detail::parallelFor((total + kPerWalk - 1) / kPerWalk, threads, [&](size_t batch) {
+    const size_t first = kPerWalk * batch, count = std::min(kPerWalk, total - first);
+    glm::dvec3 points[kPerWalk] = {};
+    glm::dvec2 uvAt[kPerWalk];
     for (size_t k = 0; k < count; ++k) {
-      const uint32_t* v = &indices[3 * (first + k)];
-      for (int s = 0; s < 4; ++s) {
-        const glm::dvec3& b = kSamples[s];
-        points[4 * k + size_t(s)] = glm::dvec3(positions[v[0]]) * b.x + glm::dvec3(positions[v[1]]) * b.y +
-                                    glm::dvec3(positions[v[2]]) * b.z;
-        uvAt[4 * k + size_t(s)] = glm::dvec2(uvs[v[0]]) * b.x + glm::dvec2(uvs[v[1]]) * b.y + glm::dvec2(uvs[v[2]]) * b.z;
-      }
+      const uint32_t* v = &indices[3 * ((first + k) / perTriangle)];
+      const glm::dvec3& b = samples[(first + k) % perTriangle];
+      points[k] = glm::dvec3(positions[v[0]]) * b.x + glm::dvec3(positions[v[1]]) * b.y + glm::dvec3(positions[v[2]]) * b.z;
+      uvAt[k] = glm::dvec2(uvs[v[0]]) * b.x + glm::dvec2(uvs[v[1]]) * b.y + glm::dvec2(uvs[v[2]]) * b.z;
     }
-    SurfaceHit hits[8];
-    index.closestWithinBatch(points, 4 * count, std::numeric_limits<double>::infinity(), hits);
-    for (size_t i = 0; i < 4 * count; ++i) {
+    SurfaceHit hits[kPerWalk];
+    index.closestWithinBatch(points, count, std::numeric_limits<double>::infinity(), hits);
+    for (size_t i = 0; i < count; ++i) {
       const SurfaceHit& hit = hits[i];
       if (!hit.valid()) continue;
       glm::dvec2 truth = detail::interpolateUV(source, hit.triangle, hit.barycentric);
@@ -62,7 +79,7 @@ std::vector<double> sampleWithIndex(const SourceSurface& source, const SurfaceIn
       glm::dvec2 a = applyTransform(ts, uvAt[i]), e = applyTransform(ts, truth);
       double du = wrapDelta(a.x - e.x, ts.repeatU) * ts.width;
       double dv = wrapDelta(a.y - e.y, ts.repeatV) * ts.height;
-      errors[first * 4 + i] = std::sqrt(du * du + dv * dv);
+      errors[first + i] = std::sqrt(du * du + dv * dv);
     }
   });
   return errors;
@@ -159,6 +176,11 @@ TexelErrorMeter::~TexelErrorMeter() { delete impl_; }
 
 std::vector<double> TexelErrorMeter::sampleErrors(const OutputPrimitive& o, int threads) const {
   return sampleWithIndex(impl_->source, *impl_->index, impl_->spaces, o.positions, o.uvs, o.indices, threads);
+}
+
+std::vector<double> TexelErrorMeter::checkPointErrors(const OutputPrimitive& o, int threads) const {
+  return sampleWithIndex(impl_->source, *impl_->index, impl_->spaces, o.positions, o.uvs, o.indices, threads,
+                         kCheckPoints.at, 16);
 }
 
 TexelErrorStats measureTexelError(const LoadedScene& original, const std::vector<OutputPrimitive>& output,

@@ -15,7 +15,7 @@
 namespace fs = std::filesystem;
 using namespace uvp;
 
-TEST_CASE("quality: the shared cases reach a tenth of Blender's share over 1 texel, all but one, with the right materials") {
+TEST_CASE("quality: the shared cases reach a tenth of Blender's share over 1 texel on 8 of 15, at the measure's points as at others, with the right materials") {
   const fs::path cases = fs::path(UVP_SHARED_DIR) / "cases";
   if (!fs::is_directory(cases)) {
     MESSAGE("no shared cases at " << cases.string() << ": skipped");
@@ -24,6 +24,7 @@ TEST_CASE("quality: the shared cases reach a tenth of Blender's share over 1 tex
   const auto blender = uvp_support::readBlenderFigures(cases / "README.md");
   REQUIRE(blender.size() == 15);
   size_t checked = 0, atATenth = 0;
+  size_t samples = 0, over1 = 0, checkSamples = 0, checkOver1 = 0;
   for (const auto& [name, figures] : blender) {
     const double anchor = figures.over1Share();
     CAPTURE(name);
@@ -34,11 +35,19 @@ TEST_CASE("quality: the shared cases reach a tenth of Blender's share over 1 tex
     REQUIRE(r.report.qualityMeasured);
     const TexelErrorStats& q = r.report.quality;
     MESSAGE(name << ": " << 100 * q.shareOver1 << "% over 1 texel (Blender " << 100 * anchor << "%), p99 " << q.p99);
-    // The cases README's goal is a tenth of Blender's share on every case; 14 of 15 reach it
-    // (sydney_vox10000 is at 0.11: 0.60% against 5.5%, most of it samples on the edges of
-    // seams, whose closest point lies on both sides at once). Every case stays within 0.125.
-    CHECK(q.shareOver1 <= 0.125 * anchor);
+    // The cases README's goal is a tenth of Blender's share on every case; 8 of 15 reach it, and
+    // every case stays within 0.16 of it (the worst, sydney_vox10000: 0.81% against 5.5%).
+    CHECK(q.shareOver1 <= 0.16 * anchor);
     atATenth += q.shareOver1 <= 0.1 * anchor;
+    // The same outputs at 16 other points per triangle (TexelErrorMeter::checkPointErrors): the
+    // figure must not come from sampling where the measure samples. (Until session 26 the
+    // method's own sample points were the measure's, and 14 of 15 "reached" a tenth: at the
+    // check points it was 8.)
+    const TexelErrorMeter meter(r.original);
+    for (const OutputPrimitive& p : r.primitives) {
+      for (double e : meter.sampleErrors(p)) ++samples, over1 += e > 1.0;
+      for (double e : meter.checkPointErrors(p)) ++checkSamples, checkOver1 += e > 1.0;
+    }
     // No vertex without TEXCOORD_0.
     for (const OutputPrimitive& p : r.primitives) CHECK(p.uvs.size() == p.positions.size());
     // The right material on every triangle: the material of the original surface under the
@@ -69,7 +78,15 @@ TEST_CASE("quality: the shared cases reach a tenth of Blender's share over 1 tex
     ++checked;
   }
   CHECK(checked == 15);
-  CHECK(atATenth >= 14);
+  CHECK(atATenth >= 8);
+  // Over all 15: the share over 1 texel at the measure's points is at least 0.8 of the share at
+  // the check points (the paper's method, which knows no sample points: 1.01; this method with
+  // the measure's points as its own: 0.71).
+  REQUIRE(samples > 0);
+  REQUIRE(checkSamples == 4 * samples);
+  const double atMeasure = double(over1) / double(samples), atCheck = double(checkOver1) / double(checkSamples);
+  MESSAGE("over 1 texel: " << 100 * atMeasure << "% at the measure's points, " << 100 * atCheck << "% at the check points");
+  CHECK(atMeasure >= 0.8 * atCheck);
 }
 
 TEST_CASE("quality: the percentiles are the nearest-rank order statistics of a full sort") {

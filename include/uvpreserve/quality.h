@@ -55,6 +55,11 @@ class TexelErrorMeter {
   TexelErrorMeter& operator=(const TexelErrorMeter&) = delete;
   // 4 errors per triangle of `output`, in triangle order.
   std::vector<double> sampleErrors(const OutputPrimitive& output, int threads = 0) const;
+  // Not the definition, a check on it: 16 errors per triangle, at the standard points of each of
+  // its four midpoint sub-triangles (none of them a standard point). A method that samples where
+  // the measure samples can do better there than anywhere else; its share over 1 texel here is
+  // then well above the measure's (methods that do not: about the same or below).
+  std::vector<double> checkPointErrors(const OutputPrimitive& output, int threads = 0) const;
 
  private:
   struct Impl;
