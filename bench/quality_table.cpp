@@ -1,7 +1,8 @@
 // Transfer quality on the real remesh pairs in ../shared/cases, for each seam/fit level, beside
 // Blender's Data Transfer figures read from the cases README. Prints a Markdown table, with the
-// default's share over 1 texel also at the check points (TexelErrorMeter::checkPointErrors: 16
-// other points per triangle), which shows whether the figure depends on where the measure samples.
+// default's share over 1 texel also at other points than the definition's (quality.h): the
+// interior check (the same zone: the figure should not depend on the exact points) and the
+// sub-triangle points (nearer the edges, which the definition does not sample).
 //   uvp-quality-table [--refine T] [CASES_DIR]   (default: ../shared/cases next to the source tree)
 #include <algorithm>
 #include <chrono>
@@ -56,7 +57,7 @@ int main(int argc, char** argv) {
 
   std::printf("| case | straddling |");
   for (const Config& c : configs) std::printf(" %s >1 / p99 |", c.name);
-  std::printf(" default >1 at check points | added verts / tris (default) | Blender >1 / p99 | default vs Blender |\n|---|---|");
+  std::printf(" default >1 interior check / sub-triangle points | added verts / tris (default) | Blender >1 / p99 | default vs Blender |\n|---|---|");
   for (size_t i = 0; i < sizeof configs / sizeof configs[0]; ++i) std::printf("---|");
   std::printf("---|---|---|---|\n");
   int failures = 0;
@@ -99,13 +100,15 @@ int main(int argc, char** argv) {
         }
         added = std::to_string(av) + " / " + std::to_string(at);
         const TexelErrorMeter meter(r.original);
-        std::vector<double> errors;
+        std::vector<double> interior, sub;
         for (const OutputPrimitive& p : r.primitives) {
-          const std::vector<double> e = meter.checkPointErrors(p);
-          errors.insert(errors.end(), e.begin(), e.end());
+          const std::vector<double> a = meter.errorsAt(p, interiorCheckPoints()), b = meter.errorsAt(p, subTriangleCheckPoints());
+          interior.insert(interior.end(), a.begin(), a.end());
+          sub.insert(sub.end(), b.begin(), b.end());
         }
-        char text[32];
-        std::snprintf(text, sizeof text, "%.1f%%", 100 * summarizeTexelErrors(std::move(errors)).shareOver1);
+        char text[64];
+        std::snprintf(text, sizeof text, "%.1f%% / %.1f%%", 100 * summarizeTexelErrors(std::move(interior)).shareOver1,
+                      100 * summarizeTexelErrors(std::move(sub)).shareOver1);
         atCheckPoints = text;
       }
     }

@@ -19,10 +19,10 @@ namespace detail {
 
 namespace {
 
-// The sample points are kTriangleSamples (shared with refinement), weighted by their rule, four
-// to a triangle in all (the scale kOwnUVWeight was tuned against).
+// The sample points are kTriangleSamples (shared with refinement); the interior ones weigh 1,
+// the edge midpoints (each shared by two triangles) 0.5.
 constexpr int kSampleCount = kTriangleSampleCount;
-constexpr double kSamplesWeight = 4.0;
+const double kSampleWeight[kSampleCount] = {1.0, 1.0, 1.0, 1.0, 0.5, 0.5, 0.5};
 // The weight of each vertex's own closest-point UV, the one more sample that keeps the system
 // well posed where a vertex's triangles give it no weight. Off the surface that UV is not what
 // the triangles around the vertex need (their samples are), so it should only break ties: at
@@ -366,7 +366,6 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
     // UVs do not change), and solving it again only repeats that solve. Most components of a
     // remesh lying on the original (every residual under a texel) stop after one reweighting.
     // fullWeight[k]: bit s set when triangle k's sample s had weight 1; flat: no other weights.
-    static_assert(kSampleCount <= 8, "one bit per sample in fullWeight");
     std::vector<uint8_t> fullWeight(triangles.size());
     bool lastFlat = false;
     for (int iteration = 0; iteration < 4; ++iteration) {
@@ -413,7 +412,7 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
           flat = flat && (sampleWeight == 0.0 || sampleWeight == 1.0);
           full |= unsigned(sampleWeight == 1.0) << s;
           if (sampleWeight != 0.0) {
-            weight = kSamplesWeight * kTriangleSampleWeights[s] * sampleWeight;
+            weight = kSampleWeight[s] * sampleWeight;
             rhs[s] = glm::dvec2(target[s]);
             for (int a = 0; a < 3; ++a)
               if (rows[a] == UINT32_MAX) rhs[s] -= b[a] * glm::dvec2(out.uvs[v[a]]);

@@ -14,22 +14,32 @@ namespace {
 
 const glm::dvec3 kSamples[4] = {{1.0 / 3, 1.0 / 3, 1.0 / 3}, {0.6, 0.2, 0.2}, {0.2, 0.6, 0.2}, {0.2, 0.2, 0.6}};
 
-// The check points: kSamples of each of the triangle's four midpoint sub-triangles, in the
-// triangle's own barycentrics (16, none of them one of kSamples).
-struct CheckPoints {
-  glm::dvec3 at[16];
-  CheckPoints() {
-    const glm::dvec3 corner[3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
-    glm::dvec3 mid[3];
-    for (int k = 0; k < 3; ++k) mid[k] = 0.5 * (corner[k] + corner[(k + 1) % 3]);
-    const glm::dvec3 sub[4][3] = {{corner[0], mid[0], mid[2]}, {mid[0], corner[1], mid[1]},
-                                  {mid[2], mid[1], corner[2]}, {mid[0], mid[1], mid[2]}};
-    for (int t = 0; t < 4; ++t)
-      for (int s = 0; s < 4; ++s)
-        at[4 * t + s] = sub[t][0] * kSamples[s].x + sub[t][1] * kSamples[s].y + sub[t][2] * kSamples[s].z;
-  }
-};
-const CheckPoints kCheckPoints;
+// The interior zone's lattice: barycentrics i/15 with every one >= 3/15 = 0.2 (the zone the
+// definition's points lie in), the definition's own four left out: 24 points.
+std::vector<glm::dvec3> interiorLattice() {
+  std::vector<glm::dvec3> points;
+  for (int i = 3; i <= 9; ++i)
+    for (int j = 3; i + j <= 12; ++j) {
+      const glm::dvec3 b = glm::dvec3(i, j, 15 - i - j) / 15.0;
+      bool standard = false;
+      for (const glm::dvec3& s : kSamples) standard = standard || glm::length(b - s) < 1e-9;
+      if (!standard) points.push_back(b);
+    }
+  return points;
+}
+
+// The standard points of each of the triangle's four midpoint sub-triangles: 16.
+std::vector<glm::dvec3> subTriangleSamples() {
+  const glm::dvec3 corner[3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+  glm::dvec3 mid[3];
+  for (int k = 0; k < 3; ++k) mid[k] = 0.5 * (corner[k] + corner[(k + 1) % 3]);
+  const glm::dvec3 sub[4][3] = {{corner[0], mid[0], mid[2]}, {mid[0], corner[1], mid[1]},
+                                {mid[2], mid[1], corner[2]}, {mid[0], mid[1], mid[2]}};
+  std::vector<glm::dvec3> points;
+  for (const auto& t : sub)
+    for (const glm::dvec3& s : kSamples) points.push_back(t[0] * s.x + t[1] * s.y + t[2] * s.z);
+  return points;
+}
 
 double wrapDelta(double d, bool repeat) {
   return repeat ? d - std::round(d) : d;
@@ -178,9 +188,21 @@ std::vector<double> TexelErrorMeter::sampleErrors(const OutputPrimitive& o, int 
   return sampleWithIndex(impl_->source, *impl_->index, impl_->spaces, o.positions, o.uvs, o.indices, threads);
 }
 
-std::vector<double> TexelErrorMeter::checkPointErrors(const OutputPrimitive& o, int threads) const {
+std::vector<double> TexelErrorMeter::errorsAt(const OutputPrimitive& o, const std::vector<glm::dvec3>& barycentric,
+                                              int threads) const {
+  if (barycentric.empty()) return {};
   return sampleWithIndex(impl_->source, *impl_->index, impl_->spaces, o.positions, o.uvs, o.indices, threads,
-                         kCheckPoints.at, 16);
+                         barycentric.data(), barycentric.size());
+}
+
+const std::vector<glm::dvec3>& interiorCheckPoints() {
+  static const std::vector<glm::dvec3> points = interiorLattice();
+  return points;
+}
+
+const std::vector<glm::dvec3>& subTriangleCheckPoints() {
+  static const std::vector<glm::dvec3> points = subTriangleSamples();
+  return points;
 }
 
 TexelErrorStats measureTexelError(const LoadedScene& original, const std::vector<OutputPrimitive>& output,

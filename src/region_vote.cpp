@@ -6,11 +6,10 @@
 // another one with other UVs, where refinement does not split (refine.cpp: such probes do not
 // drive the partition). So some triangles end up wholly or mostly over another region than their
 // own, and their texture is a whole chart away from the right one. Each triangle's sample points
-// (the fit's, kTriangleSamples, with their weights) say where its area lies; when more than
-// half of it lies closest to one other region, the triangle is moved there: its corners become
-// copies whose UVs follow that region's nearest face, extended over the corner as seam splitting
-// does. Positions do not change; where a moved triangle meets its neighbours, the UV map has a
-// seam (as along any cut).
+// (the fit's, kTriangleSamples) say where its area lies; when most of them lie closest to one
+// other region, the triangle is moved there: its corners become copies whose UVs follow that
+// region's nearest face, extended over the corner as seam splitting does. Positions do not
+// change; where a moved triangle meets its neighbours, the UV map has a seam (as along any cut).
 #include <algorithm>
 #include <cmath>
 #include <unordered_map>
@@ -29,24 +28,28 @@ void voteRegions(const SeamContext& ctx, std::vector<uint32_t>& triangleRegion, 
   sampleTargets(ctx, triangleRegion, out, targets);
   const auto& regionOf = ctx.regions.ofTriangle;
 
-  // 1. Per triangle, the other region under more than half of its samples' weight (their rule's
-  //    weights, so: of its area; UINT32_MAX: none; samples without a target, beyond the match
-  //    bound, count against moving). Each triangle on its own: in parallel, the same for any
-  //    thread count.
+  // 1. Per triangle, the other region under a strict majority of its seven samples (UINT32_MAX:
+  //    none; samples without a target, beyond the match bound, count against moving). Each
+  //    triangle on its own: in parallel, the same for any thread count.
   std::vector<uint32_t> moveTo(nt, UINT32_MAX);
   parallelFor(nt, ctx.options.threads, [&](size_t t) {
     if (triangleRegion[t] == UINT32_MAX) return;
     const glm::vec2* row = targets.row(targets.rowOf[t]);
-    for (int s = 0; s < kTriangleSampleCount; ++s) {
-      if (!std::isinf(row[s].x) || std::isnan(row[s].y)) continue;
-      const uint32_t region = uint32_t(row[s].y);
-      double weight = 0;
-      for (int k = s; k < kTriangleSampleCount; ++k)
-        if (std::isinf(row[k].x) && row[k].y == row[s].y) weight += kTriangleSampleWeights[k];
-      if (weight > 0.5) {
-        moveTo[t] = region;
+    uint32_t others[kTriangleSampleCount];
+    int otherCount = 0;
+    for (int s = 0; s < kTriangleSampleCount; ++s)
+      if (std::isinf(row[s].x) && !std::isnan(row[s].y)) others[otherCount++] = uint32_t(row[s].y);
+    if (2 * otherCount <= kTriangleSampleCount) return;
+    for (int i = 1; i < otherCount; ++i)  // (seven at most: an insertion sort)
+      for (int j = i; j > 0 && others[j - 1] > others[j]; --j) std::swap(others[j - 1], others[j]);
+    for (int i = 0; i < otherCount;) {
+      int j = i;
+      while (j < otherCount && others[j] == others[i]) ++j;
+      if (2 * (j - i) > kTriangleSampleCount) {
+        moveTo[t] = others[i];
         return;
       }
+      i = j;
     }
   });
 

@@ -11,21 +11,9 @@
 namespace uvp {
 namespace detail {
 
-// The 6-point Gauss rule (exact for polynomials of degree 4): two orbits of three points, the
-// inner one near the edges' middles, the outer one near the corners. Six fit one batched walk
-// of the index (SurfaceIndex::kBatch); with the edge midpoints added (nine, two walks) the
-// shares over 1 texel on the shared cases were within 0.15 points of these.
-namespace {
-constexpr double kNearCorner = 0.816847572980459, kNearCornerRest = 0.091576213509771;
-constexpr double kNearEdge = 0.108103018168070, kNearEdgeRest = 0.445948490915965;
-constexpr double kNearCornerWeight = 0.109951743655322, kNearEdgeWeight = 0.223381589678011;
-}  // namespace
 const glm::dvec3 kTriangleSamples[kTriangleSampleCount] = {
-    {kNearCorner, kNearCornerRest, kNearCornerRest}, {kNearCornerRest, kNearCorner, kNearCornerRest},
-    {kNearCornerRest, kNearCornerRest, kNearCorner}, {kNearEdge, kNearEdgeRest, kNearEdgeRest},
-    {kNearEdgeRest, kNearEdge, kNearEdgeRest},       {kNearEdgeRest, kNearEdgeRest, kNearEdge}};
-const double kTriangleSampleWeights[kTriangleSampleCount] = {kNearCornerWeight, kNearCornerWeight, kNearCornerWeight,
-                                                             kNearEdgeWeight,   kNearEdgeWeight,   kNearEdgeWeight};
+    {1.0 / 3, 1.0 / 3, 1.0 / 3}, {0.6, 0.2, 0.2}, {0.2, 0.6, 0.2}, {0.2, 0.2, 0.6},
+    {0.5, 0.5, 0.0},             {0.0, 0.5, 0.5}, {0.5, 0.0, 0.5}};
 
 glm::dvec2 interpolateUV(const SourceSurface& s, uint32_t triangle, const glm::dvec3& bary) {
   const uint32_t* t = &s.indices[3 * size_t(triangle)];

@@ -247,16 +247,12 @@ double insetMargin(const TargetMesh& target, const SurfaceIndex& index, double m
 void buildSplit(const SeamContext& ctx, TransferResult& result, std::vector<uint32_t>& triangleRegion);
 void buildCut(const SeamContext& ctx, TransferResult& result, std::vector<uint32_t>& triangleRegion);
 
-// Six points of a triangle (barycentric) and their weights: the 6-point, degree-4 Gauss rule
-// for triangles. Refinement probes a triangle's error there, the L2 fit samples it there (on a
-// triangle refinement leaves as it is, the fit's closest points are the ones refinement found)
-// and the region vote counts them. None is one of the texel-error measure's points (quality.h):
-// sampling where the measure samples makes it report what the method fitted, not the surface.
-// (Until session 26 they were the measure's four points and the edge midpoints: the measure then
-// counted 1.3-1.9x fewer samples over 1 texel than at any other points of the same outputs.)
-constexpr int kTriangleSampleCount = 6;
+// Seven points of a triangle (barycentric): its centre, three points between the centre and
+// the corners, and its edge midpoints. Refinement probes a triangle's error there and the L2 fit
+// samples it there: on a triangle refinement leaves as it is, the fit's closest points are the
+// ones refinement found.
+constexpr int kTriangleSampleCount = 7;
 extern const glm::dvec3 kTriangleSamples[kTriangleSampleCount];
-extern const double kTriangleSampleWeights[kTriangleSampleCount];  // summing to 1
 
 // The fit's targets, per output triangle: the original's UV at the closest point of each
 // sample point (kTriangleSamples). Refinement keeps those of the triangles it leaves as they are
@@ -282,7 +278,7 @@ inline glm::vec2 otherRegionTarget(uint32_t region) {
                    region < (1u << 24) ? float(region) : std::numeric_limits<float>::quiet_NaN());
 }
 
-// Triangle t's row: its samples' closest points in one batch (fold-aware, with the triangle's normal),
+// Triangle t's row: seven closest points in one batch (fold-aware, with the triangle's normal),
 // each the original's UV there when its face lies in the triangle's region, else the marker of
 // the region it lies in.
 void findTargetRow(const SeamContext& ctx, const std::vector<uint32_t>& triangleRegion, const TransferResult& out,

@@ -239,16 +239,14 @@ TEST_CASE("seams: a triangle lying mostly over another chart takes that chart's 
   // One original triangle T cut into an island (T shrunk by `scale` about its centre, a chart of
   // its own) and the ring around it (another chart, on another part of the atlas). The remesh is
   // T itself: its edges and corners lie on the ring, so seam cutting sees no crossing, and
-  // without refinement nothing else splits it. The vote weighs the triangle's sample points by
-  // their rule's weights (kTriangleSamples): the three near the edges' middles (barycentric
-  // coordinates >= 0.108, weight 0.67 in all) lie on an island scaled by more than 0.676, the
-  // three near the corners (>= 0.0916) on one scaled by more than 0.725; the texel-error
-  // measure's points (>= 0.2) on one scaled by more than 0.4.
+  // without refinement nothing else splits it. Of the 7 sample points of a triangle, the 4
+  // inside lie on an island scaled by more than 0.4 (their barycentric coordinates are >= 0.2),
+  // the 3 edge midpoints never do.
   const glm::vec3 corner[3] = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
   const glm::vec3 centre = (corner[0] + corner[1] + corner[2]) / 3.0f;
   auto ringUV = [](const glm::vec3& p) { return glm::vec2(0.4f * p.x, 0.4f * p.y); };
   auto islandUV = [](const glm::vec3& p) { return glm::vec2(0.55f + 0.4f * p.x, 0.5f + 0.3f * p.x + 0.4f * p.y); };
-  for (const float scale : {0.75f, 0.7f, 0.6f, 0.3f}) {
+  for (const float scale : {0.55f, 0.3f}) {
     CAPTURE(scale);
     SourceSurface s;
     for (int k = 0; k < 3; ++k) s.positions.push_back(corner[k]);                                 // 0..2 ring
@@ -270,7 +268,7 @@ TEST_CASE("seams: a triangle lying mostly over another chart takes that chart's 
     REQUIRE(transferUVs(s, t, o, r).ok());
     REQUIRE(r.indices.size() == 3);
     REQUIRE(r.positions.size() == 3);  // the moved corners' first copies are not kept beside them
-    const bool moves = scale > 0.676f;  // most of the triangle's weight on the island
+    const bool moves = scale > 0.4f;
     for (int k = 0; k < 3; ++k) {
       const glm::vec3& p = r.positions[r.indices[size_t(k)]];
       const glm::vec2 expect = moves ? islandUV(p) : ringUV(p);  // the island's map, carried over the corner

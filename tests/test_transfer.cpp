@@ -473,8 +473,8 @@ TEST_CASE("transfer: the fit reuses refinement's closest points on the triangles
   // linear UVs drift from the texture and leaves the others; the fit's sample points are
   // refinement's probes, so on the triangles left as they are it takes refinement's matches.
   // One more sheet lies beside the charts, a hair away, its UVs continuing theirs: a region of
-  // its own with no UV seam in between, so some of the sample points of triangles along the gap
-  // find their closest face in the other region.
+  // its own with no UV seam in between, so remesh triangles across the gap stay uncut, and some
+  // of their sample points find their closest face in the other region.
   SourceSurface s = chartedPatch(4, 8);
   {
     const uint32_t base = uint32_t(s.positions.size());
@@ -494,10 +494,7 @@ TEST_CASE("transfer: the fit reuses refinement's closest points on the triangles
         s.indices.insert(s.indices.end(), {a, b, d, a, d, c});
       }
   }
-  // (The seam cut parts the remesh along the gap too, the regions being different; 45 x 45 is a
-  // grid where some of the kept triangles along it still have a sample point beyond it: with the
-  // sample points of kTriangleSamples, 31-43 have none.)
-  const TargetMesh t = floatingGrid(45, 1.25, 0.01, 29, 17);
+  const TargetMesh t = floatingGrid(37, 1.25, 0.01, 29, 17);
   // The transfer's own stages, by hand (as transferUVs runs them for --seams cut --fit l2).
   TransferOptions o;
   o.threads = 2;

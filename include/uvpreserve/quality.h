@@ -55,16 +55,26 @@ class TexelErrorMeter {
   TexelErrorMeter& operator=(const TexelErrorMeter&) = delete;
   // 4 errors per triangle of `output`, in triangle order.
   std::vector<double> sampleErrors(const OutputPrimitive& output, int threads = 0) const;
-  // Not the definition, a check on it: 16 errors per triangle, at the standard points of each of
-  // its four midpoint sub-triangles (none of them a standard point). A method that samples where
-  // the measure samples can do better there than anywhere else; its share over 1 texel here is
-  // then well above the measure's (methods that do not: about the same or below).
-  std::vector<double> checkPointErrors(const OutputPrimitive& output, int threads = 0) const;
+  // Not the definition, checks on it: the same error at other points of each triangle, given by
+  // their barycentric coordinates; barycentric.size() errors per triangle, in triangle order.
+  std::vector<double> errorsAt(const OutputPrimitive& output, const std::vector<glm::dvec3>& barycentric,
+                               int threads = 0) const;
 
  private:
   struct Impl;
   Impl* impl_;
 };
+
+// Check points for TexelErrorMeter::errorsAt.
+// interiorCheckPoints: 24 points of the zone the definition samples (every barycentric >= 0.2;
+// the lattice of step 1/15 there, less the definition's 4). A method that did better at the
+// definition's points than around them (by sampling or fitting exactly there) would show a
+// share over 1 texel here well above the measure's; otherwise the two agree.
+const std::vector<glm::dvec3>& interiorCheckPoints();
+// subTriangleCheckPoints: the definition's points of each of the four midpoint sub-triangles
+// (16, down to 0.1 from an edge in barycentrics; the middle one's centre is the triangle's):
+// the error nearer the triangle's edges, which the definition does not sample.
+const std::vector<glm::dvec3>& subTriangleCheckPoints();
 
 // The output primitives against every original primitive that has TEXCOORD_0.
 TexelErrorStats measureTexelError(const LoadedScene& original, const std::vector<OutputPrimitive>& output,
