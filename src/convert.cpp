@@ -46,20 +46,29 @@ Status checkExplicitPairs(const ConvertOptions& options, const LoadedScene& orig
   return Status::success();
 }
 
+bool hasTexCoord0(const MeshPrimitive& p) { return !p.uvs.empty() && p.uvs.size() == p.positions.size(); }
+
 // The paired originals as one surface; group g of a triangle is the g-th distinct original
 // material (in order of the originals), so the split afterwards is one primitive per material.
-// A single original (the usual case) is lent rather than copied, like the target below, and
-// given back when the surface goes.
+// An original without TEXCOORD_0 (allowed where its material samples no texture with it) is a
+// group of its own, with (0, 0) as its UVs for the transfer: its triangles come out with the
+// material and no UVs. A single original (the usual case) is lent rather than copied, like the
+// target below, and given back when the surface goes.
 class PairedSurface {
  public:
   PairedSurface(LoadedScene& original, const std::vector<size_t>& paired) {
     if (paired.size() == 1) {
       lent_ = &original.primitives[paired[0]];
       groupMaterial_.push_back(lent_->material);
+      groupHasUVs_.push_back(hasTexCoord0(*lent_));
       surface_.positions = std::move(lent_->positions);
-      surface_.uvs = std::move(lent_->uvs);
       surface_.indices = std::move(lent_->indices);
-      surface_.uvSets = std::move(lent_->uvSets);
+      if (groupHasUVs_[0]) {
+        surface_.uvs = std::move(lent_->uvs);
+        surface_.uvSets = std::move(lent_->uvSets);
+      } else {
+        surface_.uvs.assign(surface_.positions.size(), glm::vec2(0.0f));
+      }
       surface_.colors = std::move(lent_->colors);
       colorAlpha_ = lent_->colorAlpha;
       surface_.group.assign(surface_.indices.size() / 3, 0);
@@ -75,18 +84,22 @@ class PairedSurface {
     // Further UV sets: as many as the richest paired primitive has; a primitive without one
     // gives its vertices (0, 0) there (no material of its own samples that set).
     size_t sets = 0;
-    for (size_t oi : paired) sets = std::max(sets, original.primitives[oi].uvSets.size());
+    for (size_t oi : paired)
+      if (hasTexCoord0(original.primitives[oi])) sets = std::max(sets, original.primitives[oi].uvSets.size());
     surface_.uvSets.resize(sets);
     for (size_t oi : paired) {
       const MeshPrimitive& o = original.primitives[oi];
-      auto found = std::find(groupMaterial_.begin(), groupMaterial_.end(), o.material);
-      const int group = int(found - groupMaterial_.begin());
-      if (found == groupMaterial_.end()) groupMaterial_.push_back(o.material);
+      const bool uvs = hasTexCoord0(o);
+      int group = 0;
+      while (size_t(group) < groupMaterial_.size() && (groupMaterial_[size_t(group)] != o.material || groupHasUVs_[size_t(group)] != uvs))
+        ++group;
+      if (size_t(group) == groupMaterial_.size()) groupMaterial_.push_back(o.material), groupHasUVs_.push_back(uvs);
       const uint32_t base = uint32_t(surface_.positions.size());
       surface_.positions.insert(surface_.positions.end(), o.positions.begin(), o.positions.end());
-      surface_.uvs.insert(surface_.uvs.end(), o.uvs.begin(), o.uvs.end());
+      if (uvs) surface_.uvs.insert(surface_.uvs.end(), o.uvs.begin(), o.uvs.end());
+      else surface_.uvs.resize(surface_.positions.size(), glm::vec2(0.0f));
       for (size_t k = 0; k < sets; ++k) {
-        if (k < o.uvSets.size()) surface_.uvSets[k].insert(surface_.uvSets[k].end(), o.uvSets[k].begin(), o.uvSets[k].end());
+        if (uvs && k < o.uvSets.size()) surface_.uvSets[k].insert(surface_.uvSets[k].end(), o.uvSets[k].begin(), o.uvSets[k].end());
         else surface_.uvSets[k].resize(surface_.positions.size(), glm::vec2(0.0f));
       }
       if (colors) {
@@ -100,21 +113,25 @@ class PairedSurface {
   ~PairedSurface() {
     if (!lent_) return;
     lent_->positions = std::move(surface_.positions);
-    lent_->uvs = std::move(surface_.uvs);
     lent_->indices = std::move(surface_.indices);
-    lent_->uvSets = std::move(surface_.uvSets);
+    if (groupHasUVs_[0]) {
+      lent_->uvs = std::move(surface_.uvs);
+      lent_->uvSets = std::move(surface_.uvSets);
+    }
     lent_->colors = std::move(surface_.colors);
   }
   PairedSurface(const PairedSurface&) = delete;
   PairedSurface& operator=(const PairedSurface&) = delete;
   const SourceSurface& surface() const { return surface_; }
   const std::vector<int>& groupMaterial() const { return groupMaterial_; }
+  const std::vector<bool>& groupHasUVs() const { return groupHasUVs_; }  // false: no TEXCOORD_0
   bool colorAlpha() const { return colorAlpha_; }  // some paired COLOR_0 has alpha
 
  private:
   MeshPrimitive* lent_ = nullptr;
   SourceSurface surface_;
   std::vector<int> groupMaterial_;
+  std::vector<bool> groupHasUVs_;
   bool colorAlpha_ = false;
 };
 
@@ -153,9 +170,12 @@ OutputPrimitive outputShell(const MeshPrimitive& r) {
 }
 
 // One output primitive per group that has triangles, in group order. Vertices are renumbered in
-// order of first use by that group's triangles, so only used vertices are kept.
+// order of first use by that group's triangles, so only used vertices are kept. A group whose
+// original has no TEXCOORD_0 gets no UVs (nor further UV sets); `withoutUVs` receives, per
+// primitive added, whether it is such a one.
 void splitByGroup(const MeshPrimitive& r, const TransferResult& tr, const std::vector<int>& groupMaterial,
-                  bool colorAlpha, std::vector<OutputPrimitive>& out) {
+                  const std::vector<bool>& groupHasUVs, bool colorAlpha, std::vector<OutputPrimitive>& out,
+                  std::vector<bool>& withoutUVs) {
   const size_t triangles = tr.indices.size() / 3;
   const bool haveNormals = tr.normals.size() == tr.positions.size() && !tr.normals.empty();
   const bool haveUVs = tr.uvs.size() == tr.positions.size();
@@ -170,7 +190,9 @@ void splitByGroup(const MeshPrimitive& r, const TransferResult& tr, const std::v
   for (size_t g = 0; g < groupMaterial.size(); ++g) {
     OutputPrimitive p = outputShell(r);
     p.material = groupMaterial[g];
-    p.uvSets.resize(sets);
+    const bool uvs = haveUVs && groupHasUVs[g];
+    const size_t groupSets = groupHasUVs[g] ? sets : 0;
+    p.uvSets.resize(groupSets);
     p.colorAlpha = haveColors && colorAlpha;
     std::fill(newIndex.begin(), newIndex.end(), UINT32_MAX);
     for (size_t t = 0; t < triangles; ++t) {
@@ -181,14 +203,14 @@ void splitByGroup(const MeshPrimitive& r, const TransferResult& tr, const std::v
           newIndex[v] = uint32_t(p.positions.size());
           p.positions.push_back(tr.positions[v]);
           if (haveNormals) p.normals.push_back(tr.normals[v]);
-          if (haveUVs) p.uvs.push_back(tr.uvs[v]);
-          for (size_t k = 0; k < sets; ++k) p.uvSets[k].push_back(tr.uvSets[k][v]);
+          if (uvs) p.uvs.push_back(tr.uvs[v]);
+          for (size_t k = 0; k < groupSets; ++k) p.uvSets[k].push_back(tr.uvSets[k][v]);
           if (haveColors) p.colors.push_back(tr.colors[v]);
         }
         p.indices.push_back(newIndex[v]);
       }
     }
-    if (!p.indices.empty()) out.push_back(std::move(p));
+    if (!p.indices.empty()) out.push_back(std::move(p)), withoutUVs.push_back(!groupHasUVs[g]);
   }
 }
 
@@ -284,11 +306,32 @@ Status convertLoaded(const ConvertOptions& options, bool writing, ConvertResult&
   const std::vector<Pairing> pairings =
       pairPrimitives(original.primitives, remesh.primitives, pairingOptions, originalIndices);
   report.times.pair = secondsSince(stage);
+  // An original primitive without TEXCOORD_0 is fine where its material samples no texture with
+  // it (a plain-colour part of a textured scene): the remesh triangles over it get the material
+  // and no UVs. An original with no TEXCOORD_0 anywhere is not the textured original (the two
+  // files given the other way round, most likely), and one whose material needs TEXCOORD_0 is
+  // broken itself: both are refused.
+  bool originalHasUVs = false;
+  for (const MeshPrimitive& o : original.primitives) originalHasUVs = originalHasUVs || hasTexCoord0(o);
+  std::vector<bool> warnedWithoutUVs(original.primitives.size(), false);
   for (const Pairing& p : pairings)
     for (size_t oi : p.originals) {
       const MeshPrimitive& o = original.primitives[oi];
-      if (o.uvs.empty() || o.uvs.size() != o.positions.size())
+      if (hasTexCoord0(o) || warnedWithoutUVs[oi]) continue;
+      const MaterialInfo* m = o.material >= 0 && size_t(o.material) < original.materials.size()
+                                  ? &original.materials[size_t(o.material)]
+                                  : nullptr;
+      const std::string materialName = m ? "'" + m->name + "'" : "";
+      if (!originalHasUVs)
         return Status::error(ErrorKind::InvalidInput, original.path + ": " + o.label() + " has no TEXCOORD_0");
+      if (m && m->samplesTexCoord0)
+        return Status::error(ErrorKind::InvalidInput, original.path + ": " + o.label() + " has no TEXCOORD_0, which its material " +
+                                                          materialName + " samples a texture with");
+      report.warnings.push_back(original.path + ": " + o.label() + " has no TEXCOORD_0 (" +
+                                (m ? "its material " + materialName + " samples no texture with it" : "it has no material") +
+                                "): the remesh triangles over it get " + (m ? "that material" : "no material") + " and no UVs" +
+                                (o.uvSets.empty() ? "" : ", and its further UV sets are dropped (they need TEXCOORD_0)"));
+      warnedWithoutUVs[oi] = true;
     }
   // An index is kept only while a later stage will use it: the transfer of each pairing with
   // that original alone, and the quality meter when that original is the only one it measures
@@ -300,7 +343,7 @@ Status convertLoaded(const ConvertOptions& options, bool writing, ConvertResult&
   size_t meterOriginal = SIZE_MAX, measured = 0;
   for (size_t i = 0; i < original.primitives.size(); ++i) {
     const MeshPrimitive& o = original.primitives[i];
-    if (o.uvs.size() == o.positions.size()) ++measured, meterOriginal = i;
+    if (hasTexCoord0(o)) ++measured, meterOriginal = i;
   }
   if (measured != 1 || !options.measureQuality) meterOriginal = SIZE_MAX;
   auto releaseUnused = [&](size_t i) {
@@ -309,6 +352,9 @@ Status convertLoaded(const ConvertOptions& options, bool writing, ConvertResult&
   for (size_t i = 0; i < originalIndices.size(); ++i) releaseUnused(i);
 
   // 3. Transfer, one remeshed primitive after the other (the transfer itself is parallel).
+  // outputWithoutUVs: per output primitive, whether it lies on originals without TEXCOORD_0 (no
+  // UVs by design: not measured).
+  std::vector<bool> outputWithoutUVs;
   stage = Clock::now();
   size_t trianglesTotal = 0, trianglesDone = 0;
   for (const Pairing& pairing : pairings) trianglesTotal += remesh.primitives[pairing.remesh].indices.size() / 3;
@@ -350,6 +396,7 @@ Status convertLoaded(const ConvertOptions& options, bool writing, ConvertResult&
       if (r.normals.size() == r.positions.size()) p.normals = r.normals;
       p.indices = r.indices;
       result.primitives.push_back(std::move(p));
+      outputWithoutUVs.push_back(false);
       pr.stats.targetVertices = pr.stats.outputVertices = r.positions.size();
       pr.stats.targetTriangles = pr.stats.outputTriangles = r.indices.size() / 3;
     } else {
@@ -388,8 +435,9 @@ Status convertLoaded(const ConvertOptions& options, bool writing, ConvertResult&
         if (r.normals.size() == r.positions.size()) p.normals = r.normals;
         p.indices = r.indices;
         result.primitives.push_back(std::move(p));
+        outputWithoutUVs.push_back(false);
       } else {
-        splitByGroup(r, tr, groupMaterial, paired.colorAlpha(), result.primitives);
+        splitByGroup(r, tr, groupMaterial, paired.groupHasUVs(), paired.colorAlpha(), result.primitives, outputWithoutUVs);
       }
       pr.stats = tr.stats;
     }
@@ -404,8 +452,9 @@ Status convertLoaded(const ConvertOptions& options, bool writing, ConvertResult&
   // Some remesh primitives far from the original are written without UVs (warned above); when
   // that is every one of them, the two files share no space at all and the run fails.
   bool anyUVs = false, anyTriangles = false;
-  for (const OutputPrimitive& p : result.primitives) {
-    anyUVs = anyUVs || !p.uvs.empty();
+  for (size_t i = 0; i < result.primitives.size(); ++i) {
+    const OutputPrimitive& p = result.primitives[i];
+    anyUVs = anyUVs || !p.uvs.empty() || outputWithoutUVs[i];  // (the latter by design, placed)
     anyTriangles = anyTriangles || !p.indices.empty();
   }
   if (anyTriangles && !anyUVs)
@@ -471,7 +520,8 @@ Status convertLoaded(const ConvertOptions& options, bool writing, ConvertResult&
         if (p.material >= 0 && size_t(p.material) < original.materials.size())
           o.materialName = original.materials[size_t(p.material)].name;
         o.vertices = p.positions.size();
-        o.triangles = o.measuredTriangles = p.indices.size() / 3;
+        o.triangles = p.indices.size() / 3;
+        o.measuredTriangles = outputWithoutUVs[next] ? 0 : o.triangles;
         pr.outputs.push_back(std::move(o));
       }
   }
@@ -514,8 +564,10 @@ void measureQuality(const ConvertOptions& options, const std::vector<std::shared
     for (OutputReport& o : pr.outputs) {  // one per output primitive, in order
       if (progress)
         notify(options, "quality", kOptimizeEnd + (kQualityEnd - kOptimizeEnd) * double(next) / double(result.primitives.size()));
-      std::vector<double> e =
-          measured ? std::move((*measured)[next]) : meter->sampleErrors(result.primitives[next], options.transfer.threads);
+      // (An output on originals without TEXCOORD_0 has no ground truth: no samples.)
+      std::vector<double> e = o.measuredTriangles == 0 ? std::vector<double>()
+                              : measured ? std::move((*measured)[next])
+                                         : meter->sampleErrors(result.primitives[next], options.transfer.threads);
       ++next;
       o.quality = summarizeTexelErrors(e);
       if (pr.outputs.size() > 1) mine.insert(mine.end(), e.begin(), e.end());

@@ -1160,9 +1160,56 @@ static glm::dmat3 textureTransformMatrix(const tinygltf::Value& ext) {
   return t * r * sc;
 }
 
+// The UV set a textureInfo samples: its texCoord, or KHR_texture_transform's when that has one.
+static int sampledSet(int texCoord, const tinygltf::ExtensionMap& extensions) {
+  int set = texCoord;
+  if (auto it = extensions.find("KHR_texture_transform"); it != extensions.end() && it->second.Has("texCoord"))
+    valueIndex(it->second.Get("texCoord"), set);
+  return set;
+}
+
+// Whether a material extension's JSON holds a textureInfo (a key ending in "Texture" whose object
+// has an "index") sampling TEXCOORD_0.
+static bool extensionSamplesSet0(const tinygltf::Value& v, const std::string& key) {
+  if (v.IsArray()) {
+    for (size_t i = 0; i < v.ArrayLen(); ++i)
+      if (extensionSamplesSet0(v.Get(int(i)), key)) return true;
+    return false;
+  }
+  if (!v.IsObject()) return false;
+  if (key.size() >= 7 && key.compare(key.size() - 7, 7, "Texture") == 0 && v.Has("index")) {
+    int set = 0;
+    if (v.Has("texCoord")) valueIndex(v.Get("texCoord"), set);
+    if (v.Has("extensions") && v.Get("extensions").Has("KHR_texture_transform") &&
+        v.Get("extensions").Get("KHR_texture_transform").Has("texCoord"))
+      valueIndex(v.Get("extensions").Get("KHR_texture_transform").Get("texCoord"), set);
+    return set == 0;
+  }
+  for (const std::string& k : v.Keys())
+    if (k != "extras" && extensionSamplesSet0(v.Get(k), k)) return true;
+  return false;
+}
+
+static bool samplesTexCoord0(const tinygltf::Material& mat) {
+  const auto& pbr = mat.pbrMetallicRoughness;
+  if (pbr.baseColorTexture.index >= 0 && sampledSet(pbr.baseColorTexture.texCoord, pbr.baseColorTexture.extensions) == 0) return true;
+  if (pbr.metallicRoughnessTexture.index >= 0 &&
+      sampledSet(pbr.metallicRoughnessTexture.texCoord, pbr.metallicRoughnessTexture.extensions) == 0)
+    return true;
+  if (mat.normalTexture.index >= 0 && sampledSet(mat.normalTexture.texCoord, mat.normalTexture.extensions) == 0) return true;
+  if (mat.occlusionTexture.index >= 0 && sampledSet(mat.occlusionTexture.texCoord, mat.occlusionTexture.extensions) == 0)
+    return true;
+  if (mat.emissiveTexture.index >= 0 && sampledSet(mat.emissiveTexture.texCoord, mat.emissiveTexture.extensions) == 0)
+    return true;
+  for (const auto& [name, value] : mat.extensions)
+    if (extensionSamplesSet0(value, name)) return true;
+  return false;
+}
+
 static MaterialInfo materialInfo(const tinygltf::Model& m, const tinygltf::Material& mat) {
   MaterialInfo info;
   info.name = mat.name;
+  info.samplesTexCoord0 = samplesTexCoord0(mat);
   int texture = mat.pbrMetallicRoughness.baseColorTexture.index;
   const tinygltf::Value* transform = nullptr;
   if (texture >= 0) {

@@ -84,6 +84,7 @@ struct TScene {
   std::vector<int> roots;  // empty: every node that is nobody's child
   int materials = 0;       // each gets its own small PNG base-colour texture
   bool occlusionOnSet1 = false;  // and samples it as an occlusion texture through TEXCOORD_1
+  int plainMaterials = 0;  // more materials after those, a base-colour factor and no texture
 };
 
 TPrim toPrim(const uvp::MeshPrimitive& m, bool withUVs, int material = -1) {
@@ -155,6 +156,12 @@ void writeScene(const TScene& sc, const std::string& path) {
       mat.occlusionTexture.index = m;
       mat.occlusionTexture.texCoord = 1;
     }
+    model.materials.push_back(mat);
+  }
+  for (int m = 0; m < sc.plainMaterials; ++m) {
+    tinygltf::Material mat;
+    mat.name = "plain" + std::to_string(m);
+    mat.pbrMetallicRoughness.baseColorFactor = {0.8, 0.1 * m, 0.2, 1.0};
     model.materials.push_back(mat);
   }
   for (const TMesh& tm : sc.meshes) {
@@ -1001,6 +1008,106 @@ TEST_CASE("convert: an original primitive without TEXCOORD_0 is invalid input") 
   CHECK(run.exitCode == 2);
   CHECK(run.stderrText.rfind("gltf-uvpreserve: ", 0) == 0);
   CHECK(!fs::exists(dir / "out.glb"));
+}
+
+TEST_CASE("convert: an original primitive without TEXCOORD_0 whose material has no texture gets its material without UVs") {
+  // A textured left half and a plain-colour right half (no TEXCOORD_0, a material with no
+  // texture); the remesher merged them.
+  const fs::path dir = tempDir("convert-plain-part");
+  TScene orig;
+  orig.materials = 1;
+  orig.plainMaterials = 1;
+  orig.meshes = {{"Mesh_0", {toPrim(uvPlane(4, 8, 0, 0, 0.5, 1), true, 0), toPrim(uvPlane(4, 8, 0.5, 0, 0.5, 1), false, 1)}}};
+  orig.nodes = {{"<MS3DRoot>", 0}};
+  writeScene(orig, (dir / "scene.glb").string());
+  TScene rem;
+  rem.meshes = {{"src.008", {toPrim(grid(11, 7, 0, 0, 1, 1), false)}}};
+  rem.nodes = {{"remesh", 0}};
+  writeScene(rem, (dir / "remesh.glb").string());
+
+  uvp::ConvertResult result;
+  const uvp::Status s = uvp::convertScenes((dir / "scene.glb").string(), (dir / "remesh.glb").string(), {}, result);
+  REQUIRE_MESSAGE(s.ok(), s.message);
+  size_t warned = 0;
+  for (const std::string& w : result.report.warnings)
+    warned += w.find("primitive 1 has no TEXCOORD_0 (its material 'plain0' samples no texture with it): the remesh "
+                     "triangles over it get that material and no UVs") != std::string::npos;
+  CHECK(warned == 1);
+  REQUIRE(result.primitives.size() == 2);
+  REQUIRE(result.report.primitives.size() == 1);
+  REQUIRE(result.report.primitives[0].outputs.size() == 2);
+  REQUIRE(result.sampleErrors.size() == 2);
+  for (size_t k = 0; k < 2; ++k) {
+    const uvp::OutputPrimitive& p = result.primitives[k];
+    CAPTURE(p.material);
+    const uvp::OutputReport& o = result.report.primitives[0].outputs[k];
+    for (size_t t = 0; t < p.indices.size(); t += 3) {
+      const glm::vec3 a = p.positions[p.indices[t]], b = p.positions[p.indices[t + 1]], c = p.positions[p.indices[t + 2]];
+      if (glm::length(glm::cross(b - a, c - a)) < 1e-9) continue;  // slivers have no side
+      CHECK(((a.x + b.x + c.x) / 3 < 0.5) == (p.material == 0));
+    }
+    if (p.material == 0) {  // the textured half: exact UVs, measured
+      REQUIRE(p.uvs.size() == p.positions.size());
+      for (size_t i = 0; i < p.positions.size(); ++i) {
+        const glm::dvec2 want = planeUV(glm::dvec3(p.positions[i]));
+        CHECK(std::abs(p.uvs[i].x - want.x) < 1e-4);
+        CHECK(std::abs(p.uvs[i].y - want.y) < 1e-4);
+      }
+      CHECK(o.measuredTriangles == p.indices.size() / 3);
+      CHECK(result.sampleErrors[k].size() == 4 * o.measuredTriangles);
+    } else {  // the plain half: its material, no UVs, nothing to measure against
+      CHECK(p.material == 1);
+      CHECK(p.uvs.empty());
+      CHECK(p.uvSets.empty());
+      CHECK(o.triangles > 0);
+      CHECK(o.measuredTriangles == 0);
+      CHECK(result.sampleErrors[k].empty());
+    }
+  }
+  CHECK(result.report.quality.samples == result.sampleErrors[0].size() + result.sampleErrors[1].size());
+  CHECK(result.report.quality.max < 0.01);
+
+  // Through the CLI: exit 0, the warning, and a file the validator passes (the plain part's
+  // primitive has no TEXCOORD_0 and needs none).
+  const fs::path tools = fs::path(UVP_SOURCE_DIR) / "tools";
+  std::string validate = "node " + uvp_test::shellQuote((tools / "validate.js").string());
+  for (const char* setting : {"", "-noq", "-c"}) {
+    CAPTURE(setting);
+    const std::string name = std::string("out") + (*setting ? setting + 1 : "") + ".glb";
+    CliRun run = convertInDir(dir, setting, "scene.glb", name);
+    REQUIRE_MESSAGE(run.exitCode == 0, run.stderrText);
+    CHECK(run.stderrText.find("has no TEXCOORD_0") != std::string::npos);
+    validate += " " + uvp_test::shellQuote((dir / name).string());
+    uvp::LoadedScene back;
+    REQUIRE(uvp::loadScene((dir / name).string(), {}, back).ok());
+    REQUIRE(back.primitives.size() == 2);
+    for (const uvp::MeshPrimitive& b : back.primitives) CHECK(b.uvs.empty() == (b.material == 1));
+  }
+  if (fs::exists(tools / "node_modules" / "gltf-validator" / "package.json")) {
+    const fs::path log = dir / "validator.txt";
+    const int rc = std::system((validate + " >" + uvp_test::shellQuote(log.string()) + " 2>&1").c_str());
+    std::ifstream in(log);
+    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    INFO(text);
+    CHECK(rc == 0);
+    size_t clean = 0;
+    for (size_t at = text.find(": 0 errors, 0 warnings"); at != std::string::npos; at = text.find(": 0 errors, 0 warnings", at + 1))
+      ++clean;
+    CHECK(clean == 3);
+  } else {
+    FAIL("the glTF validator is not installed: run `npm ci --prefix tools`");
+  }
+
+  // The same plain half with a textured material (one that samples TEXCOORD_0) is broken input.
+  orig.meshes[0].prims[1].material = 0;
+  writeScene(orig, (dir / "scene.glb").string());
+  uvp::ConvertResult broken;
+  const uvp::Status b = uvp::convertScenes((dir / "scene.glb").string(), (dir / "remesh.glb").string(), {}, broken);
+  CHECK(b.kind == uvp::ErrorKind::InvalidInput);
+  CHECK(b.message.find("primitive 1 has no TEXCOORD_0, which its material 'material0' samples a texture with") != std::string::npos);
+  CliRun run = convertInDir(dir, "", "scene.glb", "broken.glb");
+  CHECK(run.exitCode == 2);
+  CHECK(!fs::exists(dir / "broken.glb"));
 }
 
 // =============================================================================================

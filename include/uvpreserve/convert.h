@@ -55,7 +55,8 @@ struct OutputReport {  // one output primitive (a remeshed primitive splits per 
   int material = -1;            // the original's material index
   std::string materialName;
   size_t vertices = 0, triangles = 0;  // as written (after the writer's stored weld)
-  size_t measuredTriangles = 0;        // the transferred triangles `quality` samples (4 each)
+  size_t measuredTriangles = 0;        // the transferred triangles `quality` samples (4 each); 0 on
+                                       // originals without TEXCOORD_0 (no UVs by design, nothing to measure)
   TexelErrorStats quality;      // when measured
 };
 
@@ -89,7 +90,8 @@ struct ConvertResult {
   LoadedScene original, remesh;
   std::vector<OutputPrimitive> primitives;
   // When quality is measured: per output primitive (same order as `primitives`), the texel error
-  // of each of its samples, 4 per triangle in triangle order (quality.h); else empty.
+  // of each of its samples, 4 per triangle in triangle order (quality.h), none on an output over
+  // originals without TEXCOORD_0; else empty.
   std::vector<std::vector<double>> sampleErrors;
   ConvertReport report;
 };
@@ -97,7 +99,9 @@ struct ConvertResult {
 // convertScenes: loads `originalPath` and `remeshPath` (.glb or .gltf; external buffers and
 // images resolved against each file's folder under options.load), pairs, transfers, optimizes
 // and measures, without writing anything.
-// Needs: both files readable; every original primitive that gets paired has TEXCOORD_0.
+// Needs: both files readable; the original has TEXCOORD_0 on some primitive, and every paired
+// original primitive without it has a material that samples no texture with TEXCOORD_0 (its
+// triangles are then written with that material and no UVs, with a warning).
 // Returns: success, with `result` filled (scenes, output primitives in world space, per-sample
 // errors, report; report.times.write stays 0). On failure `result.report` holds what was known
 // so far (warnings, files read) and the Status says why: InvalidInput (unreadable / invalid

@@ -44,6 +44,9 @@ struct MaterialInfo {
   // KHR_texture_transform on the base-colour texture, as a 3x3 matrix applied to UVs.
   bool hasTextureTransform = false;
   glm::dmat3 textureTransform{1.0};
+  // Some texture of the material (any slot, extensions included) samples TEXCOORD_0: a primitive
+  // drawn with it needs TEXCOORD_0.
+  bool samplesTexCoord0 = false;
 };
 
 }  // namespace uvp
