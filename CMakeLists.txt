@@ -77,7 +77,7 @@ if(UVP_BUILD_TESTS)
   file(GLOB UVP_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tests/test_*.cpp)
   add_executable(uvpreserve_tests tests/doctest_main.cpp ${UVP_TEST_SOURCES})
   target_include_directories(uvpreserve_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src ${CMAKE_CURRENT_SOURCE_DIR}/tests ${UVP_SUPPORT_DIR} ${STB_INCLUDE_DIR})
-  target_link_libraries(uvpreserve_tests PRIVATE uvpreserve doctest::doctest TinyGLTF::TinyGLTF ${STB_LIBRARY} Threads::Threads)
+  target_link_libraries(uvpreserve_tests PRIVATE uvpreserve doctest::doctest TinyGLTF::TinyGLTF meshoptimizer::meshoptimizer ${STB_LIBRARY} Threads::Threads)
   target_compile_definitions(uvpreserve_tests PRIVATE
     UVP_SHARED_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../shared"
     UVP_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
