@@ -163,8 +163,8 @@ Status renderPreview(const LoadedScene& original, const std::vector<OutputPrimit
   if (!sampleErrors.empty()) {
     if (sampleErrors.size() != output.size())
       return Status::error(ErrorKind::InvalidInput, "preview: sample errors do not match the output primitives");
-    for (size_t i = 0; i < output.size(); ++i)
-      if (sampleErrors[i].size() != output[i].indices.size() / 3 * 4)
+    for (size_t i = 0; i < output.size(); ++i)  // (none for a primitive without UVs, never drawn)
+      if (sampleErrors[i].size() != output[i].indices.size() / 3 * 4 && !(sampleErrors[i].empty() && output[i].uvs.empty()))
         return Status::error(ErrorKind::InvalidInput, "preview: sample errors do not match the output primitives");
   }
   int material = options.material;

@@ -1083,6 +1083,18 @@ TEST_CASE("convert: an original primitive without TEXCOORD_0 whose material has 
     REQUIRE(back.primitives.size() == 2);
     for (const uvp::MeshPrimitive& b : back.primitives) CHECK(b.uvs.empty() == (b.material == 1));
   }
+  // With a report and a preview too (the preview draws the textured half; the plain half has
+  // no samples).
+  {
+    CliRun run = convertInDir(dir, "--report " + uvp_test::shellQuote((dir / "rep.json").string()) + " --preview " +
+                                       uvp_test::shellQuote((dir / "prev.png").string()),
+                              "scene.glb", "out_rp.glb");
+    REQUIRE_MESSAGE(run.exitCode == 0, run.stderrText);
+    CHECK(fs::file_size(dir / "prev.png") > 0);
+    std::ifstream in(dir / "rep.json");
+    const std::string report((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    CHECK(report.find("\"measured_triangles\": 0") != std::string::npos);
+  }
   if (fs::exists(tools / "node_modules" / "gltf-validator" / "package.json")) {
     const fs::path log = dir / "validator.txt";
     const int rc = std::system((validate + " >" + uvp_test::shellQuote(log.string()) + " 2>&1").c_str());

@@ -45,7 +45,8 @@ struct PreviewImage {
 // Renders the preview of `output` (the output primitives, e.g. ConvertResult::primitives) over
 // `original` (the loaded original scene, which holds the texture bytes).
 // Needs: `sampleErrors` empty (triangles are then drawn neutral blue) or one vector per output
-// primitive with 4 errors per triangle, as ConvertResult::sampleErrors holds them.
+// primitive with 4 errors per triangle (or none, for a primitive without UVs), as
+// ConvertResult::sampleErrors holds them.
 // Returns: success with `image` filled; InvalidInput when no output primitive has UVs and a
 // material, when options.material is out of range, or when sampleErrors does not match.
 Status renderPreview(const LoadedScene& original, const std::vector<OutputPrimitive>& output,
