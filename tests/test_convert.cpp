@@ -382,6 +382,27 @@ CliRun convertInDir(const fs::path& dir, const std::string& extra, const std::st
 
 size_t countLines(const std::string& s) { return size_t(std::count(s.begin(), s.end(), '\n')); }
 
+// Runs `validate` (tools/validate.js and the files) with its log in `dir`: every one of the
+// `files` files must come out with 0 errors and 0 warnings.
+void checkValidatorClean(const std::string& validate, const fs::path& dir, size_t files) {
+  const fs::path tools = fs::path(UVP_SOURCE_DIR) / "tools";
+  if (!fs::exists(tools / "node_modules" / "gltf-validator" / "package.json")) {
+    FAIL("the glTF validator is not installed: run `npm ci --prefix tools`");
+    return;
+  }
+  const fs::path log = dir / "validator.txt";
+  const int rc = std::system((validate + " >" + uvp_test::shellQuote(log.string()) + " 2>&1").c_str());
+  std::ifstream in(log);
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  INFO(text);
+  CHECK(rc == 0);
+  CHECK(countLines(text) >= files);
+  size_t clean = 0;
+  for (size_t at = text.find(": 0 errors, 0 warnings"); at != std::string::npos; at = text.find(": 0 errors, 0 warnings", at + 1))
+    ++clean;
+  CHECK(clean == files);
+}
+
 std::vector<std::string> filesIn(const fs::path& dir) {
   std::vector<std::string> out;
   for (const auto& e : fs::directory_iterator(dir)) out.push_back(e.path().filename().string());
@@ -757,21 +778,7 @@ TEST_CASE("convert: the original's TEXCOORD_1 and COLOR_0 are carried to the out
   }
   CHECK(uvp_test::readFileBytes(dir / "out_1.glb") == uvp_test::readFileBytes(dir / "out_2.glb"));
   CHECK(uvp_test::readFileBytes(dir / "out_1.glb") == uvp_test::readFileBytes(dir / "out.glb"));
-  if (fs::exists(tools / "node_modules" / "gltf-validator" / "package.json")) {
-    const fs::path log = dir / "validator.txt";
-    const int rc = std::system((validate + " >" + uvp_test::shellQuote(log.string()) + " 2>&1").c_str());
-    std::ifstream in(log);
-    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    INFO(text);
-    CHECK(rc == 0);
-    CHECK(std::count(text.begin(), text.end(), '\n') >= 3);
-    size_t clean = 0;
-    for (size_t at = text.find(": 0 errors, 0 warnings"); at != std::string::npos; at = text.find(": 0 errors, 0 warnings", at + 1))
-      ++clean;
-    CHECK(clean == 3);
-  } else {
-    FAIL("the glTF validator is not installed: run `npm ci --prefix tools`");
-  }
+  checkValidatorClean(validate, dir, 3);
 }
 
 TEST_CASE("convert: one original and one remesh: the arrays lent to the transfer come back") {
@@ -1095,20 +1102,7 @@ TEST_CASE("convert: an original primitive without TEXCOORD_0 whose material has 
     const std::string report((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
     CHECK(report.find("\"measured_triangles\": 0") != std::string::npos);
   }
-  if (fs::exists(tools / "node_modules" / "gltf-validator" / "package.json")) {
-    const fs::path log = dir / "validator.txt";
-    const int rc = std::system((validate + " >" + uvp_test::shellQuote(log.string()) + " 2>&1").c_str());
-    std::ifstream in(log);
-    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    INFO(text);
-    CHECK(rc == 0);
-    size_t clean = 0;
-    for (size_t at = text.find(": 0 errors, 0 warnings"); at != std::string::npos; at = text.find(": 0 errors, 0 warnings", at + 1))
-      ++clean;
-    CHECK(clean == 3);
-  } else {
-    FAIL("the glTF validator is not installed: run `npm ci --prefix tools`");
-  }
+  checkValidatorClean(validate, dir, 3);
 
   // The same plain half with a textured material (one that samples TEXCOORD_0) is broken input.
   orig.meshes[0].prims[1].material = 0;
