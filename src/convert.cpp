@@ -66,9 +66,11 @@ class PairedSurface {
       if (groupHasUVs_[0]) {
         surface_.uvs = std::move(lent_->uvs);
         surface_.uvSets = std::move(lent_->uvSets);
+        surface_.tangents = std::move(lent_->tangents);
       } else {
         surface_.uvs.assign(surface_.positions.size(), glm::vec2(0.0f));
       }
+      groupHasTangents_.push_back(!surface_.tangents.empty());
       surface_.colors = std::move(lent_->colors);
       colorAlpha_ = lent_->colorAlpha;
       surface_.group.assign(surface_.indices.size() / 3, 0);
@@ -83,6 +85,11 @@ class PairedSurface {
     }
     // Further UV sets: as many as the richest paired primitive has; a primitive without one
     // gives its vertices (0, 0) there (no material of its own samples that set).
+    // Tangents when any paired primitive with TEXCOORD_0 has them; a group has them when all
+    // of its primitives do (the others' vertices get a placeholder, never written).
+    bool tangents = false;
+    for (size_t oi : paired)
+      tangents = tangents || (hasTexCoord0(original.primitives[oi]) && !original.primitives[oi].tangents.empty());
     size_t sets = 0;
     for (size_t oi : paired)
       if (hasTexCoord0(original.primitives[oi])) sets = std::max(sets, original.primitives[oi].uvSets.size());
@@ -93,7 +100,14 @@ class PairedSurface {
       int group = 0;
       while (size_t(group) < groupMaterial_.size() && (groupMaterial_[size_t(group)] != o.material || groupHasUVs_[size_t(group)] != uvs))
         ++group;
-      if (size_t(group) == groupMaterial_.size()) groupMaterial_.push_back(o.material), groupHasUVs_.push_back(uvs);
+      if (size_t(group) == groupMaterial_.size())
+        groupMaterial_.push_back(o.material), groupHasUVs_.push_back(uvs), groupHasTangents_.push_back(tangents && uvs);
+      const bool withTangents = uvs && !o.tangents.empty();
+      if (!withTangents) groupHasTangents_[size_t(group)] = false;
+      if (tangents) {
+        if (withTangents) surface_.tangents.insert(surface_.tangents.end(), o.tangents.begin(), o.tangents.end());
+        else surface_.tangents.resize(surface_.positions.size() + o.positions.size(), glm::vec4(1.0f, 0.0f, 0.0f, 1.0f));
+      }
       const uint32_t base = uint32_t(surface_.positions.size());
       surface_.positions.insert(surface_.positions.end(), o.positions.begin(), o.positions.end());
       if (uvs) surface_.uvs.insert(surface_.uvs.end(), o.uvs.begin(), o.uvs.end());
@@ -117,6 +131,7 @@ class PairedSurface {
     if (groupHasUVs_[0]) {
       lent_->uvs = std::move(surface_.uvs);
       lent_->uvSets = std::move(surface_.uvSets);
+      lent_->tangents = std::move(surface_.tangents);
     }
     lent_->colors = std::move(surface_.colors);
   }
@@ -125,13 +140,14 @@ class PairedSurface {
   const SourceSurface& surface() const { return surface_; }
   const std::vector<int>& groupMaterial() const { return groupMaterial_; }
   const std::vector<bool>& groupHasUVs() const { return groupHasUVs_; }  // false: no TEXCOORD_0
+  const std::vector<bool>& groupHasTangents() const { return groupHasTangents_; }  // all its originals have TANGENT
   bool colorAlpha() const { return colorAlpha_; }  // some paired COLOR_0 has alpha
 
  private:
   MeshPrimitive* lent_ = nullptr;
   SourceSurface surface_;
   std::vector<int> groupMaterial_;
-  std::vector<bool> groupHasUVs_;
+  std::vector<bool> groupHasUVs_, groupHasTangents_;
   bool colorAlpha_ = false;
 };
 
@@ -174,8 +190,8 @@ OutputPrimitive outputShell(const MeshPrimitive& r) {
 // original has no TEXCOORD_0 gets no UVs (nor further UV sets); `withoutUVs` receives, per
 // primitive added, whether it is such a one.
 void splitByGroup(const MeshPrimitive& r, const TransferResult& tr, const std::vector<int>& groupMaterial,
-                  const std::vector<bool>& groupHasUVs, bool colorAlpha, std::vector<OutputPrimitive>& out,
-                  std::vector<bool>& withoutUVs) {
+                  const std::vector<bool>& groupHasUVs, const std::vector<bool>& groupHasTangents, bool colorAlpha,
+                  std::vector<OutputPrimitive>& out, std::vector<bool>& withoutUVs) {
   const size_t triangles = tr.indices.size() / 3;
   const bool haveNormals = tr.normals.size() == tr.positions.size() && !tr.normals.empty();
   const bool haveUVs = tr.uvs.size() == tr.positions.size();
@@ -191,6 +207,7 @@ void splitByGroup(const MeshPrimitive& r, const TransferResult& tr, const std::v
     OutputPrimitive p = outputShell(r);
     p.material = groupMaterial[g];
     const bool uvs = haveUVs && groupHasUVs[g];
+    const bool tangents = uvs && groupHasTangents[g] && tr.tangents.size() == tr.positions.size();
     const size_t groupSets = groupHasUVs[g] ? sets : 0;
     p.uvSets.resize(groupSets);
     p.colorAlpha = haveColors && colorAlpha;
@@ -206,6 +223,7 @@ void splitByGroup(const MeshPrimitive& r, const TransferResult& tr, const std::v
           if (uvs) p.uvs.push_back(tr.uvs[v]);
           for (size_t k = 0; k < groupSets; ++k) p.uvSets[k].push_back(tr.uvSets[k][v]);
           if (haveColors) p.colors.push_back(tr.colors[v]);
+          if (tangents) p.tangents.push_back(tr.tangents[v]);
         }
         p.indices.push_back(newIndex[v]);
       }
@@ -373,6 +391,9 @@ Status convertLoaded(const ConvertOptions& options, bool writing, ConvertResult&
     if (!r.colors.empty())
       report.warnings.push_back(remesh.path + ": " + r.label() +
                                 " has COLOR_0; dropped (the output's vertex colours come from the original)");
+    if (!r.tangents.empty())
+      report.warnings.push_back(remesh.path + ": " + r.label() +
+                                " has TANGENT; dropped (they follow its old UVs: the output's tangents come from the original)");
     if (!r.uvSets.empty())
       report.warnings.push_back(remesh.path + ": " + r.label() + " has " +
                                 (r.uvSets.size() == 1 ? std::string("TEXCOORD_1")
@@ -437,7 +458,8 @@ Status convertLoaded(const ConvertOptions& options, bool writing, ConvertResult&
         result.primitives.push_back(std::move(p));
         outputWithoutUVs.push_back(false);
       } else {
-        splitByGroup(r, tr, groupMaterial, paired.groupHasUVs(), paired.colorAlpha(), result.primitives, outputWithoutUVs);
+        splitByGroup(r, tr, groupMaterial, paired.groupHasUVs(), paired.groupHasTangents(), paired.colorAlpha(),
+                     result.primitives, outputWithoutUVs);
       }
       pr.stats = tr.stats;
     }
@@ -467,8 +489,10 @@ Status convertLoaded(const ConvertOptions& options, bool writing, ConvertResult&
   // 4. Optimize.
   notify(options, "optimize", kTransferEnd);
   stage = Clock::now();
-  for (OutputPrimitive& p : result.primitives)
+  for (OutputPrimitive& p : result.primitives) {
     if (options.computeNormals || p.normals.size() != p.positions.size()) detail::computeSmoothNormals(p);
+    detail::orthonormalizeTangents(p);  // (against the normals just settled)
+  }
   // With a second thread, the texel error of a primitive ordered here is measured while its
   // triangle order is found (serial meshoptimizer passes), on the welded triangles before they
   // move, and its samples are then put in the new order (the same triangles, corners in the same

@@ -1383,6 +1383,7 @@ struct LocalPrimitive {
   std::vector<std::vector<glm::vec2>> uvSets;  // TEXCOORD_1, ...
   std::vector<glm::vec4> colors;                // COLOR_0 as RGBA
   bool colorAlpha = false;
+  std::vector<glm::vec4> tangents;              // TANGENT
   std::vector<uint32_t> indices;  // triangle list
 };
 }  // namespace
@@ -1494,6 +1495,13 @@ static Status decodePrimitive(const tinygltf::Model& m, int meshIndex, int primI
                                 components == 4 ? values[4 * v + 3] : 1.0f);
     out.colorAlpha = components == 4;
   }
+  if (auto tangent = prim.attributes.find("TANGENT"); tangent != prim.attributes.end()) {
+    if (!readAccessor(m, tangent->second, TINYGLTF_TYPE_VEC4, values, why)) return fail("TANGENT: " + why);
+    if (values.size() / 4 != vertexCount)
+      return fail("TANGENT has " + std::to_string(values.size() / 4) + " elements, POSITION " + std::to_string(vertexCount));
+    if (!allFinite(values, bad)) return fail("TANGENT of vertex " + std::to_string(bad / 4) + " is not finite");
+    out.tangents = toVectors<glm::vec4>(values);
+  }
 
   std::vector<uint32_t> list;
   if (prim.indices >= 0) {
@@ -1573,6 +1581,20 @@ static Status instantiate(const tinygltf::Model& m, const LocalPrimitive& local,
   out.uvSets = local.uvSets;
   out.colors = local.colors;
   out.colorAlpha = local.colorAlpha;
+  // Tangents are directions on the surface: they take the transform itself (renormalized), and
+  // a mirroring one flips their handedness (w) so the bitangent keeps its direction. A singular
+  // transform leaves none to keep.
+  if (!local.tangents.empty() && det != 0.0 && std::isfinite(det)) {
+    out.tangents.resize(local.tangents.size());
+    for (size_t i = 0; i < local.tangents.size(); ++i) {
+      const glm::vec4& t = local.tangents[i];
+      glm::dvec3 d = linear * glm::dvec3(t);
+      const double len = glm::length(d);
+      d = std::isfinite(len) && len > 1e-300 ? d / len : glm::dvec3(1.0, 0.0, 0.0);
+      const float w = (t.w < 0.0f) != (det < 0.0) ? -1.0f : 1.0f;
+      out.tangents[i] = glm::vec4(glm::vec3(d), w);
+    }
+  }
 
   if (local.normals.empty()) return Status::success();
   // Normals take the inverse-transpose. A singular transform has none; those normals (and any

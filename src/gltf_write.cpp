@@ -440,6 +440,30 @@ static bool appendPrimitive(const OutputPrimitive& p, size_t index, GeometrySink
                                          p.colorAlpha ? TINYGLTF_TYPE_VEC4 : TINYGLTF_TYPE_VEC3, false));
   }
 
+  if (!p.tangents.empty()) {
+    if (p.tangents.size() != vertexCount) {
+      err = label + ": " + std::to_string(p.tangents.size()) + " tangents for " + std::to_string(vertexCount) + " positions";
+      return false;
+    }
+    // Directions: back through the inverse of the transform, renormalized; a mirroring one flips
+    // the handedness back (as the reader did). Floats, unit xyz, w exactly +-1.
+    const glm::dmat3 tangentToLocal = glm::inverse(linear);
+    std::vector<float> values(vertexCount * 4);
+    for (size_t v = 0; v < vertexCount; ++v) {
+      const glm::vec4& t = p.tangents[v];
+      glm::dvec3 d = tangentToLocal * glm::dvec3(t);
+      const double len = glm::length(d);
+      if (!allFinite(d) || !std::isfinite(t.w)) {
+        err = label + ": non-finite TANGENT at vertex " + std::to_string(v);
+        return false;
+      }
+      d = len > 1e-300 ? d / len : glm::dvec3(1.0, 0.0, 0.0);
+      for (int k = 0; k < 3; ++k) values[4 * v + size_t(k)] = float(d[k]);
+      values[4 * v + 3] = (t.w < 0.0f) != (det < 0.0) ? -1.0f : 1.0f;
+    }
+    attributes.push_back(storedAttribute("TANGENT", values, 4, 4, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC4, false));
+  }
+
   // The reader reversed the winding of mirrored instances so world space is CCW; in local space
   // the original order is the correct one again.
   std::vector<uint32_t> indices = p.indices;
@@ -450,7 +474,8 @@ static bool appendPrimitive(const OutputPrimitive& p, size_t index, GeometrySink
   if (options.weldStored)
     weldStoredVertices(attributes, local, indices, vertexCount, options.overdrawThreshold, options.orderStored);
 
-  // 3. The accessors, in the order POSITION, NORMAL, TEXCOORD_0, TEXCOORD_1..., COLOR_0, indices.
+  // 3. The accessors, in the order POSITION, NORMAL, TEXCOORD_0, TEXCOORD_1..., COLOR_0, TANGENT,
+  // indices.
   for (StoredAttribute& a : attributes) {
     // The bytes go in as they are: `a.size` bytes per vertex is the view's stride.
     const int accessor = appendGeometryAccessor(sink, a.bytes, vertexCount, a.size, a.componentType, a.type,

@@ -32,6 +32,7 @@ void remapStreamsOnly(OutputPrimitive& p, size_t vertexCount, size_t newCount, c
   remapStream(p.uvs, vertexCount, newCount, remap);
   for (auto& set : p.uvSets) remapStream(set, vertexCount, newCount, remap);
   remapStream(p.colors, vertexCount, newCount, remap);
+  remapStream(p.tangents, vertexCount, newCount, remap);
 }
 
 void remapAll(OutputPrimitive& p, size_t vertexCount, size_t newCount, const std::vector<unsigned int>& remap) {
@@ -69,6 +70,22 @@ void computeSmoothNormals(OutputPrimitive& p) {
   }
 }
 
+void orthonormalizeTangents(OutputPrimitive& p) {
+  if (p.tangents.size() != p.positions.size() || p.normals.size() != p.positions.size()) return;
+  for (size_t v = 0; v < p.tangents.size(); ++v) {
+    const glm::dvec3 n = glm::dvec3(p.normals[v]);
+    glm::dvec3 t = glm::dvec3(p.tangents[v]);
+    t -= n * glm::dot(n, t);
+    double len = glm::length(t);
+    if (!(len > 1e-6)) {  // along the normal (or zero): any direction orthogonal to it
+      t = glm::cross(n, std::abs(n.x) < 0.9 ? glm::dvec3(1, 0, 0) : glm::dvec3(0, 1, 0));
+      len = glm::length(t);
+    }
+    if (len > 0.0) t /= len;
+    p.tangents[v] = glm::vec4(glm::vec3(t), p.tangents[v].w < 0.0f ? -1.0f : 1.0f);
+  }
+}
+
 namespace {
 // Whether the primitive is one the optimization may touch (the writer reports anything else).
 bool optimizable(const OutputPrimitive& p) {
@@ -89,6 +106,7 @@ void weldChecked(OutputPrimitive& p) {
   for (const auto& set : p.uvSets)
     if (set.size() == vertexCount) streams.push_back({set.data(), sizeof(glm::vec2), sizeof(glm::vec2)});
   if (p.colors.size() == vertexCount) streams.push_back({p.colors.data(), sizeof(glm::vec4), sizeof(glm::vec4)});
+  if (p.tangents.size() == vertexCount) streams.push_back({p.tangents.data(), sizeof(glm::vec4), sizeof(glm::vec4)});
   std::vector<unsigned int> remap(vertexCount);
   const size_t welded = meshopt_generateVertexRemapMulti(remap.data(), p.indices.data(), p.indices.size(), vertexCount,
                                                          streams.data(), streams.size());

@@ -15,6 +15,11 @@ namespace detail {
 // so vertices split along UV seams share one normal and the shading shows no seam. World space,
 // counter-clockwise winding. Replaces p.normals.
 void computeSmoothNormals(OutputPrimitive& p);
+// Each tangent made unit length and orthogonal to its vertex's normal (Gram-Schmidt), w kept at
+// +-1: carried tangents are blends of the original's, and the normals may be the remesh's or
+// computed. A tangent along its normal takes any direction orthogonal to it. Nothing without
+// tangents, or without normals.
+void orthonormalizeTangents(OutputPrimitive& p);
 
 // Welds identical vertices (every attribute bit-equal: meshopt_generateVertexRemapMulti), then
 // meshopt_optimizeVertexCache, meshopt_optimizeOverdraw (threshold 1.05) and the vertex fetch

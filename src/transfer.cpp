@@ -60,7 +60,7 @@ size_t fillUnmatched(const TargetMesh& target, std::vector<detail::Match>& match
   return unmatched;
 }
 
-// The source's further UV sets and vertex colours at each output vertex's closest point on the
+// The source's further UV sets, vertex colours and tangents at each output vertex's closest point on the
 // faces of its group (the group of the first triangle using it: the seam cut leaves a vertex in
 // one region, so in one group). They get no seam handling of their own: where a set's seams
 // differ from TEXCOORD_0's, a triangle across one interpolates across it.
@@ -68,7 +68,8 @@ void carryAttributes(const SourceSurface& source, const SurfaceIndex& index, con
                      TransferResult& result, int threads) {
   result.uvSets.assign(source.uvSets.size(), {});
   result.colors.clear();
-  if (source.uvSets.empty() && source.colors.empty()) return;
+  result.tangents.clear();
+  if (source.uvSets.empty() && source.colors.empty() && source.tangents.empty()) return;
   const size_t nv = result.positions.size();
   std::vector<int> groupOfVertex(nv, -1);
   for (size_t t = 0; t < result.indices.size() / 3; ++t)
@@ -78,6 +79,7 @@ void carryAttributes(const SourceSurface& source, const SurfaceIndex& index, con
     }
   for (auto& set : result.uvSets) set.assign(nv, glm::vec2(0.0f));
   if (!source.colors.empty()) result.colors.assign(nv, glm::vec4(1.0f));
+  if (!source.tangents.empty()) result.tangents.assign(nv, glm::vec4(1.0f, 0.0f, 0.0f, 1.0f));
   const bool withNormals = result.normals.size() == nv;
   detail::parallelFor(nv, threads, [&](size_t v) {
     const glm::dvec3 p(result.positions[v]);
@@ -105,6 +107,10 @@ void carryAttributes(const SourceSurface& source, const SurfaceIndex& index, con
     };
     for (size_t k = 0; k < source.uvSets.size(); ++k) blend(source.uvSets[k], result.uvSets[k][v]);
     if (!source.colors.empty()) blend(source.colors, result.colors[v]);
+    if (!source.tangents.empty()) {
+      blend(source.tangents, result.tangents[v]);
+      result.tangents[v].w = result.tangents[v].w < 0.0f ? -1.0f : 1.0f;  // a handedness, not a blend
+    }
   });
 }
 
@@ -125,6 +131,8 @@ Status transfer(const SourceSurface& source, const SurfaceIndex* prebuilt, const
       return Status::error(ErrorKind::InvalidInput, "original: UV set " + std::to_string(k + 1) + " needs one UV per vertex");
   if (!source.colors.empty() && source.colors.size() != source.positions.size())
     return Status::error(ErrorKind::InvalidInput, "original: needs one colour per vertex (or none)");
+  if (!source.tangents.empty() && source.tangents.size() != source.positions.size())
+    return Status::error(ErrorKind::InvalidInput, "original: needs one tangent per vertex (or none)");
   for (const auto& p : source.positions)
     if (!finite(p)) return Status::error(ErrorKind::InvalidInput, "original: non-finite position");
   for (const auto& p : target.positions)

@@ -61,6 +61,7 @@ struct TPrim {
   std::vector<glm::vec2> uvs;
   std::vector<glm::vec2> uv1;  // TEXCOORD_1 when not empty
   std::vector<glm::vec4> colors;  // COLOR_0 (VEC4 float) when not empty
+  std::vector<glm::vec4> tangents;  // TANGENT when not empty
   std::vector<uint32_t> indices;
   int material = -1;
 };
@@ -85,6 +86,7 @@ struct TScene {
   int materials = 0;       // each gets its own small PNG base-colour texture
   bool occlusionOnSet1 = false;  // and samples it as an occlusion texture through TEXCOORD_1
   int plainMaterials = 0;  // more materials after those, a base-colour factor and no texture
+  bool normalMap = false;  // the textured materials sample their texture as a normal map too
 };
 
 TPrim toPrim(const uvp::MeshPrimitive& m, bool withUVs, int material = -1) {
@@ -152,6 +154,7 @@ void writeScene(const TScene& sc, const std::string& path) {
     tinygltf::Material mat;
     mat.name = "material" + std::to_string(m);
     mat.pbrMetallicRoughness.baseColorTexture.index = m;
+    if (sc.normalMap) mat.normalTexture.index = m;
     if (sc.occlusionOnSet1) {
       mat.occlusionTexture.index = m;
       mat.occlusionTexture.texCoord = 1;
@@ -188,6 +191,7 @@ void writeScene(const TScene& sc, const std::string& path) {
       floats("TEXCOORD_0", p.uvs, TINYGLTF_TYPE_VEC2);
       floats("TEXCOORD_1", p.uv1, TINYGLTF_TYPE_VEC2);
       floats("COLOR_0", p.colors, TINYGLTF_TYPE_VEC4);
+      floats("TANGENT", p.tangents, TINYGLTF_TYPE_VEC4);
       prim.indices = accessor(view(p.indices.data(), p.indices.size() * 4, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER),
                               TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT, p.indices.size(), TINYGLTF_TYPE_SCALAR);
       mesh.primitives.push_back(prim);
@@ -1015,6 +1019,106 @@ TEST_CASE("convert: an original primitive without TEXCOORD_0 is invalid input") 
   CHECK(run.exitCode == 2);
   CHECK(run.stderrText.rfind("gltf-uvpreserve: ", 0) == 0);
   CHECK(!fs::exists(dir / "out.glb"));
+}
+
+TEST_CASE("convert: the original's tangents are carried, orthonormal, with their handedness through mirrored nodes") {
+  // A normal-mapped plane whose U runs along +x: TANGENT (1, 0, 0, 1), NORMAL +z. The remesh
+  // floats a little and is tilted, so its normals are not the original's: the carried tangents
+  // must be made orthogonal to them again.
+  const fs::path dir = tempDir("convert-tangents");
+  TScene orig;
+  orig.materials = 1;
+  orig.normalMap = true;
+  TPrim plane = toPrim(uvPlane(6, 6, 0, 0, 1, 1), true, 0);
+  plane.normals.assign(plane.positions.size(), glm::vec3(0, 0, 1));
+  plane.tangents.assign(plane.positions.size(), glm::vec4(1, 0, 0, 1));
+  orig.meshes = {{"Mesh_0", {plane}}};
+  orig.nodes = {{"part", 0}};
+  writeScene(orig, (dir / "scene.glb").string());
+  TPrim tilted = toPrim(grid(9, 7, 0, 0, 1, 1), false);
+  for (glm::vec3& p : tilted.positions) p.z = 0.01f + 0.02f * p.x;
+  TScene rem;
+  rem.meshes = {{"part_remesh", {tilted}}};
+  rem.nodes = {{"part_remesh", 0}};
+  writeScene(rem, (dir / "remesh.glb").string());
+
+  uvp::ConvertResult result;
+  REQUIRE(uvp::convertScenes((dir / "scene.glb").string(), (dir / "remesh.glb").string(), {}, result).ok());
+  REQUIRE(result.primitives.size() == 1);
+  const uvp::OutputPrimitive& out = result.primitives[0];
+  REQUIRE(out.tangents.size() == out.positions.size());
+  REQUIRE(out.normals.size() == out.positions.size());
+  for (size_t v = 0; v < out.positions.size(); ++v) {
+    const glm::dvec3 t(out.tangents[v]), n(out.normals[v]);
+    CHECK(glm::length(t) == doctest::Approx(1.0).epsilon(1e-6));
+    CHECK(std::abs(glm::dot(t, n)) < 1e-6);
+    CHECK(t.x > 0.99);  // (1, 0, 0) tilted into the remesh's plane
+    CHECK(out.tangents[v].w == 1.0f);
+  }
+
+  // Through the CLI, default, -noq and -c: TANGENT in the file, valid.
+  std::string validate = "node " + uvp_test::shellQuote((fs::path(UVP_SOURCE_DIR) / "tools" / "validate.js").string());
+  for (const char* setting : {"", "-noq", "-c"}) {
+    CAPTURE(setting);
+    const std::string name = std::string("out") + (*setting ? setting + 1 : "") + ".glb";
+    CliRun run = convertInDir(dir, setting, "scene.glb", name);
+    REQUIRE_MESSAGE(run.exitCode == 0, run.stderrText);
+    validate += " " + uvp_test::shellQuote((dir / name).string());
+    uvp::LoadedScene back;
+    REQUIRE(uvp::loadScene((dir / name).string(), {}, back).ok());
+    REQUIRE(back.primitives.size() == 1);
+    REQUIRE(back.primitives[0].tangents.size() == back.primitives[0].positions.size());
+    for (const glm::vec4& t : back.primitives[0].tangents) {
+      CHECK(t.x > 0.99f);
+      CHECK(t.w == 1.0f);
+    }
+  }
+  checkValidatorClean(validate, dir, 3);
+
+  // The remesh under a mirroring node (x -> -x, and its vertices mirrored to stay on the
+  // original): in world space the tangents are the same; in the file, local space, they point
+  // along -x with the handedness flipped, so that bitangent = w * cross(normal, tangent) comes
+  // out the same in world space.
+  TScene mirrored = rem;
+  for (glm::vec3& p : mirrored.meshes[0].prims[0].positions) p.x = -p.x;
+  mirrored.nodes[0].trs = true;
+  mirrored.nodes[0].s = glm::dvec3(-1, 1, 1);
+  writeScene(mirrored, (dir / "remesh.glb").string());
+  CliRun run = convertInDir(dir, "-noq", "scene.glb", "mirrored.glb");
+  REQUIRE_MESSAGE(run.exitCode == 0, run.stderrText);
+  uvp::LoadedScene back;
+  REQUIRE(uvp::loadScene((dir / "mirrored.glb").string(), {}, back).ok());
+  REQUIRE(back.primitives.size() == 1);
+  REQUIRE(back.primitives[0].tangents.size() == back.primitives[0].positions.size());
+  for (const glm::vec4& t : back.primitives[0].tangents) {
+    CHECK(t.x > 0.99f);
+    CHECK(t.w == 1.0f);
+  }
+  tinygltf::Model file;
+  std::string err;
+  REQUIRE_MESSAGE(loadModel((dir / "mirrored.glb").string(), file, err), err);
+  const tinygltf::Primitive& prim = file.meshes.at(0).primitives.at(0);
+  REQUIRE(prim.attributes.count("TANGENT") == 1);
+  const tinygltf::Accessor& acc = file.accessors.at(size_t(prim.attributes.at("TANGENT")));
+  const tinygltf::BufferView& view = file.bufferViews.at(size_t(acc.bufferView));
+  const float* raw = reinterpret_cast<const float*>(file.buffers.at(size_t(view.buffer)).data.data() + view.byteOffset + acc.byteOffset);
+  for (size_t v = 0; v < acc.count; ++v) {
+    CHECK(raw[4 * v] < -0.99f);
+    CHECK(raw[4 * v + 3] == -1.0f);
+  }
+
+  // An original without tangents gives none, even where the remesh has its own (which follow
+  // its old UVs, if any): those are dropped with a warning.
+  orig.meshes[0].prims[0].tangents.clear();
+  writeScene(orig, (dir / "scene.glb").string());
+  rem.meshes[0].prims[0].tangents.assign(rem.meshes[0].prims[0].positions.size(), glm::vec4(0, 1, 0, 1));
+  writeScene(rem, (dir / "remesh.glb").string());
+  uvp::ConvertResult plain;
+  REQUIRE(uvp::convertScenes((dir / "scene.glb").string(), (dir / "remesh.glb").string(), {}, plain).ok());
+  for (const uvp::OutputPrimitive& p : plain.primitives) CHECK(p.tangents.empty());
+  size_t dropped = 0;
+  for (const std::string& w : plain.report.warnings) dropped += w.find("has TANGENT; dropped") != std::string::npos;
+  CHECK(dropped == 1);
 }
 
 TEST_CASE("convert: an original primitive without TEXCOORD_0 whose material has no texture gets its material without UVs") {

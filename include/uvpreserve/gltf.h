@@ -56,6 +56,7 @@ struct OutputPrimitive {
   std::vector<std::vector<glm::vec2>> uvSets;  // TEXCOORD_1, ...: each one per position
   std::vector<glm::vec4> colors;      // COLOR_0 (RGBA), one per position; empty to omit
   bool colorAlpha = false;            // write COLOR_0 with its alpha (VEC4), else as RGB
+  std::vector<glm::vec4> tangents;    // TANGENT, world space (as MeshPrimitive's); empty to omit
   std::vector<uint32_t> indices;      // 3 per triangle, counter-clockwise in world space
   int material = -1;                  // material index in the ORIGINAL document, -1 for none
 };

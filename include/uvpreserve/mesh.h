@@ -24,6 +24,9 @@ struct MeshPrimitive {
   // COLOR_0 as RGBA (alpha 1 where it is stored as RGB), one per position; empty when absent.
   std::vector<glm::vec4> colors;
   bool colorAlpha = false;  // COLOR_0 is stored with alpha (VEC4)
+  // TANGENT, world space: xyz unit length, w = +1 or -1 (the bitangent is w * cross(normal,
+  // xyz), the sign taking a mirroring node transform into account); empty when absent.
+  std::vector<glm::vec4> tangents;
   std::vector<uint32_t> indices;     // 3 per triangle, counter-clockwise in world space
   int material = -1;                 // material index in the source document, -1 for none
   glm::dmat4 worldFromLocal{1.0};    // the node's world transform

@@ -31,6 +31,7 @@ struct SourceSurface {
   // their closest points on their own group's faces (no seam handling of their own).
   std::vector<std::vector<glm::vec2>> uvSets;
   std::vector<glm::vec4> colors;     // vertex colours (COLOR_0), carried like uvSets; empty when none
+  std::vector<glm::vec4> tangents;   // TANGENT (xyz, w = +-1), carried like uvSets; empty when none
 };
 
 // The remeshed mesh that receives UVs.
@@ -81,6 +82,9 @@ struct TransferResult {
   std::vector<float> matchDistance;     // per output vertex: distance to the original surface
   std::vector<std::vector<glm::vec2>> uvSets;  // the source's further UV sets, one per output vertex each
   std::vector<glm::vec4> colors;        // the source's vertex colours, one per output vertex (when it has them)
+  // The source's tangents at each vertex's closest point (when it has them): blended, so not
+  // unit length nor orthogonal to the vertex's normal; w the sign of the blend's w.
+  std::vector<glm::vec4> tangents;
   TransferStats stats;
 };
 
