@@ -49,7 +49,8 @@ Status checkExplicitPairs(const ConvertOptions& options, const LoadedScene& orig
 bool hasTexCoord0(const MeshPrimitive& p) { return !p.uvs.empty() && p.uvs.size() == p.positions.size(); }
 
 // The paired originals as one surface; group g of a triangle is the g-th distinct original
-// material (in order of the originals), so the split afterwards is one primitive per material.
+// material (in order of the originals), so the split afterwards is one primitive per material
+// (and per set of KHR_materials_variants mappings, where originals of one material differ).
 // An original without TEXCOORD_0 (allowed where its material samples no texture with it) is a
 // group of its own, with (0, 0) as its UVs for the transfer: its triangles come out with the
 // material and no UVs. A single original (the usual case) is lent rather than copied, like the
@@ -61,6 +62,7 @@ class PairedSurface {
       lent_ = &original.primitives[paired[0]];
       groupMaterial_.push_back(lent_->material);
       groupHasUVs_.push_back(hasTexCoord0(*lent_));
+      groupVariants_.push_back(lent_->variants);
       surface_.positions = std::move(lent_->positions);
       surface_.indices = std::move(lent_->indices);
       if (groupHasUVs_[0]) {
@@ -98,10 +100,14 @@ class PairedSurface {
       const MeshPrimitive& o = original.primitives[oi];
       const bool uvs = hasTexCoord0(o);
       int group = 0;
-      while (size_t(group) < groupMaterial_.size() && (groupMaterial_[size_t(group)] != o.material || groupHasUVs_[size_t(group)] != uvs))
+      while (size_t(group) < groupMaterial_.size() &&
+             (groupMaterial_[size_t(group)] != o.material || groupHasUVs_[size_t(group)] != uvs ||
+              groupVariants_[size_t(group)] != o.variants))
         ++group;
-      if (size_t(group) == groupMaterial_.size())
+      if (size_t(group) == groupMaterial_.size()) {
         groupMaterial_.push_back(o.material), groupHasUVs_.push_back(uvs), groupHasTangents_.push_back(tangents && uvs);
+        groupVariants_.push_back(o.variants);
+      }
       const bool withTangents = uvs && !o.tangents.empty();
       if (!withTangents) groupHasTangents_[size_t(group)] = false;
       if (tangents) {
@@ -141,6 +147,7 @@ class PairedSurface {
   const std::vector<int>& groupMaterial() const { return groupMaterial_; }
   const std::vector<bool>& groupHasUVs() const { return groupHasUVs_; }  // false: no TEXCOORD_0
   const std::vector<bool>& groupHasTangents() const { return groupHasTangents_; }  // all its originals have TANGENT
+  const std::vector<std::vector<VariantMapping>>& groupVariants() const { return groupVariants_; }
   bool colorAlpha() const { return colorAlpha_; }  // some paired COLOR_0 has alpha
 
  private:
@@ -148,6 +155,7 @@ class PairedSurface {
   SourceSurface surface_;
   std::vector<int> groupMaterial_;
   std::vector<bool> groupHasUVs_, groupHasTangents_;
+  std::vector<std::vector<VariantMapping>> groupVariants_;  // KHR_materials_variants, per group
   bool colorAlpha_ = false;
 };
 
@@ -189,9 +197,12 @@ OutputPrimitive outputShell(const MeshPrimitive& r) {
 // order of first use by that group's triangles, so only used vertices are kept. A group whose
 // original has no TEXCOORD_0 gets no UVs (nor further UV sets); `withoutUVs` receives, per
 // primitive added, whether it is such a one.
-void splitByGroup(const MeshPrimitive& r, const TransferResult& tr, const std::vector<int>& groupMaterial,
-                  const std::vector<bool>& groupHasUVs, const std::vector<bool>& groupHasTangents, bool colorAlpha,
+void splitByGroup(const MeshPrimitive& r, const TransferResult& tr, const PairedSurface& paired,
                   std::vector<OutputPrimitive>& out, std::vector<bool>& withoutUVs) {
+  const std::vector<int>& groupMaterial = paired.groupMaterial();
+  const std::vector<bool>& groupHasUVs = paired.groupHasUVs();
+  const std::vector<bool>& groupHasTangents = paired.groupHasTangents();
+  const bool colorAlpha = paired.colorAlpha();
   const size_t triangles = tr.indices.size() / 3;
   const bool haveNormals = tr.normals.size() == tr.positions.size() && !tr.normals.empty();
   const bool haveUVs = tr.uvs.size() == tr.positions.size();
@@ -206,6 +217,7 @@ void splitByGroup(const MeshPrimitive& r, const TransferResult& tr, const std::v
   for (size_t g = 0; g < groupMaterial.size(); ++g) {
     OutputPrimitive p = outputShell(r);
     p.material = groupMaterial[g];
+    p.variants = paired.groupVariants()[g];
     const bool uvs = haveUVs && groupHasUVs[g];
     const bool tangents = uvs && groupHasTangents[g] && tr.tangents.size() == tr.positions.size();
     const size_t groupSets = groupHasUVs[g] ? sets : 0;
@@ -458,8 +470,7 @@ Status convertLoaded(const ConvertOptions& options, bool writing, ConvertResult&
         result.primitives.push_back(std::move(p));
         outputWithoutUVs.push_back(false);
       } else {
-        splitByGroup(r, tr, groupMaterial, paired.groupHasUVs(), paired.groupHasTangents(), paired.colorAlpha(),
-                     result.primitives, outputWithoutUVs);
+        splitByGroup(r, tr, paired, result.primitives, outputWithoutUVs);
       }
       pr.stats = tr.stats;
     }

@@ -1544,6 +1544,39 @@ static Status decodePrimitive(const tinygltf::Model& m, int meshIndex, int primI
   return Status::success();
 }
 
+// A primitive's KHR_materials_variants mappings, those that name a material and variants the
+// document has (the others are dropped, with a warning).
+static std::vector<VariantMapping> variantMappings(const tinygltf::Model& m, const tinygltf::Primitive& prim,
+                                                   const std::string& where, std::vector<std::string>& warnings) {
+  std::vector<VariantMapping> out;
+  auto ext = prim.extensions.find("KHR_materials_variants");
+  if (ext == prim.extensions.end() || !ext->second.Has("mappings") || !ext->second.Get("mappings").IsArray()) return out;
+  size_t variantCount = 0;
+  if (auto root = m.extensions.find("KHR_materials_variants");
+      root != m.extensions.end() && root->second.Has("variants") && root->second.Get("variants").IsArray())
+    variantCount = root->second.Get("variants").ArrayLen();
+  const tinygltf::Value& mappings = ext->second.Get("mappings");
+  size_t dropped = 0;
+  for (size_t i = 0; i < mappings.ArrayLen(); ++i) {
+    const tinygltf::Value& entry = mappings.Get(int(i));
+    VariantMapping mapping;
+    bool ok = entry.Has("material") && valueIndex(entry.Get("material"), mapping.material) &&
+              size_t(mapping.material) < m.materials.size() && entry.Has("variants") && entry.Get("variants").IsArray();
+    if (ok)
+      for (size_t k = 0; k < entry.Get("variants").ArrayLen() && ok; ++k) {
+        int variant = -1;
+        ok = valueIndex(entry.Get("variants").Get(int(k)), variant) && size_t(variant) < variantCount;
+        mapping.variants.push_back(variant);
+      }
+    if (ok) out.push_back(std::move(mapping));
+    else ++dropped;
+  }
+  if (dropped)
+    warnings.push_back(where + std::to_string(dropped) +
+                       " KHR_materials_variants mapping(s) naming no material or variant of the file; ignored");
+  return out;
+}
+
 // Moves a decoded primitive into world space for one node instance.
 static Status instantiate(const tinygltf::Model& m, const LocalPrimitive& local,
                           const Instance& inst, int primIndex, const std::string& file,
@@ -1556,6 +1589,7 @@ static Status instantiate(const tinygltf::Model& m, const LocalPrimitive& local,
   out.mesh = node.mesh;
   out.primitive = primIndex;
   out.material = mesh.primitives[size_t(primIndex)].material;
+  out.variants = variantMappings(m, mesh.primitives[size_t(primIndex)], file + ": " + out.label() + ": ", warnings);
   out.worldFromLocal = inst.world;
 
   out.positions.resize(local.positions.size());

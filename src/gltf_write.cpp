@@ -521,6 +521,20 @@ static bool appendPrimitive(const OutputPrimitive& p, size_t index, GeometrySink
   }
   out.mode = TINYGLTF_MODE_TRIANGLES;
   out.material = p.material;
+  if (!p.variants.empty()) {  // KHR_materials_variants (the original's root list is copied)
+    tinygltf::Value::Array mappings;
+    for (const VariantMapping& mapping : p.variants) {
+      tinygltf::Value::Array variants;
+      for (int v : mapping.variants) variants.push_back(tinygltf::Value(v));
+      tinygltf::Value::Object entry;
+      entry["material"] = tinygltf::Value(mapping.material);
+      entry["variants"] = tinygltf::Value(std::move(variants));
+      mappings.push_back(tinygltf::Value(std::move(entry)));
+    }
+    tinygltf::Value::Object ext;
+    ext["mappings"] = tinygltf::Value(std::move(mappings));
+    out.extensions["KHR_materials_variants"] = tinygltf::Value(std::move(ext));
+  }
   return true;
 }
 
@@ -660,8 +674,18 @@ static glm::dvec2 largestTexture(const tinygltf::Model& om, int mi, std::map<int
 static void chooseUvQuantization(const tinygltf::Model& om, const std::vector<OutputPrimitive>& primitives,
                                  const WriteOptions& options, std::map<int, detail::UvQuantization>& out) {
   std::map<int, std::pair<glm::dvec2, glm::dvec2>> ranges;
+  // A primitive with KHR_materials_variants is drawn with any of its materials, and a
+  // dequantization lives in each material: its materials keep float UVs (one transform would
+  // have to fit every primitive each of them is drawn on).
+  std::set<int> variantMaterials;
+  for (const OutputPrimitive& p : primitives)
+    if (!p.variants.empty()) {
+      variantMaterials.insert(p.material);
+      for (const VariantMapping& mapping : p.variants) variantMaterials.insert(mapping.material);
+    }
   for (const OutputPrimitive& p : primitives) {
     if (p.material < 0 || size_t(p.material) >= om.materials.size() || p.uvs.empty()) continue;
+    if (variantMaterials.count(p.material)) continue;
     auto [it, fresh] = ranges.emplace(p.material, std::make_pair(glm::dvec2(p.uvs[0]), glm::dvec2(p.uvs[0])));
     for (const glm::vec2& uv : p.uvs) {
       it->second.first = glm::min(it->second.first, glm::dvec2(uv));
@@ -756,6 +780,13 @@ static bool buildScene(const LoadedScene& original, const LoadedScene& remesh,
   m.materials = om.materials;
   m.textures = om.textures;
   m.samplers = om.samplers;
+  // The original's KHR_materials_variants list, which the primitives' mappings index.
+  for (const OutputPrimitive& p : primitives)
+    if (!p.variants.empty()) {
+      if (auto it = om.extensions.find("KHR_materials_variants"); it != om.extensions.end())
+        m.extensions["KHR_materials_variants"] = it->second;
+      break;
+    }
 
   // One output mesh per node (instances may receive different UVs). std::map keeps the output
   // ordered by node index, independent of the order primitives arrive in.
@@ -772,6 +803,13 @@ static bool buildScene(const LoadedScene& original, const LoadedScene& remesh,
             " out of range (the original has " + std::to_string(om.materials.size()) + ")";
       return false;
     }
+    for (const VariantMapping& mapping : p.variants)
+      if (mapping.material < 0 || size_t(mapping.material) >= om.materials.size()) {
+        err = "output primitive " + std::to_string(i) + ": KHR_materials_variants material " +
+              std::to_string(mapping.material) + " out of range (the original has " +
+              std::to_string(om.materials.size()) + ")";
+        return false;
+      }
     // Accessors need count >= 1: a primitive without triangles cannot be written at all.
     if (p.positions.empty() || p.indices.empty()) continue;
     byNode[p.remeshNode].push_back(i);

@@ -64,6 +64,7 @@ struct TPrim {
   std::vector<glm::vec4> tangents;  // TANGENT when not empty
   std::vector<uint32_t> indices;
   int material = -1;
+  std::vector<uvp::VariantMapping> variants;  // KHR_materials_variants mappings when not empty
 };
 struct TMesh {
   std::string name;
@@ -87,6 +88,7 @@ struct TScene {
   bool occlusionOnSet1 = false;  // and samples it as an occlusion texture through TEXCOORD_1
   int plainMaterials = 0;  // more materials after those, a base-colour factor and no texture
   bool normalMap = false;  // the textured materials sample their texture as a normal map too
+  std::vector<std::string> variantNames;  // KHR_materials_variants' root list when not empty
 };
 
 TPrim toPrim(const uvp::MeshPrimitive& m, bool withUVs, int material = -1) {
@@ -192,6 +194,20 @@ void writeScene(const TScene& sc, const std::string& path) {
       floats("TEXCOORD_1", p.uv1, TINYGLTF_TYPE_VEC2);
       floats("COLOR_0", p.colors, TINYGLTF_TYPE_VEC4);
       floats("TANGENT", p.tangents, TINYGLTF_TYPE_VEC4);
+      if (!p.variants.empty()) {
+        tinygltf::Value::Array mappings;
+        for (const uvp::VariantMapping& v : p.variants) {
+          tinygltf::Value::Array list;
+          for (int k : v.variants) list.push_back(tinygltf::Value(k));
+          tinygltf::Value::Object entry;
+          entry["material"] = tinygltf::Value(v.material);
+          entry["variants"] = tinygltf::Value(std::move(list));
+          mappings.push_back(tinygltf::Value(std::move(entry)));
+        }
+        tinygltf::Value::Object ext;
+        ext["mappings"] = tinygltf::Value(std::move(mappings));
+        prim.extensions["KHR_materials_variants"] = tinygltf::Value(std::move(ext));
+      }
       prim.indices = accessor(view(p.indices.data(), p.indices.size() * 4, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER),
                               TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT, p.indices.size(), TINYGLTF_TYPE_SCALAR);
       mesh.primitives.push_back(prim);
@@ -222,6 +238,18 @@ void writeScene(const TScene& sc, const std::string& path) {
       if (!children.count(i)) scene.nodes.push_back(i);
   model.scenes.push_back(scene);
   model.defaultScene = 0;
+  if (!sc.variantNames.empty()) {
+    tinygltf::Value::Array variants;
+    for (const std::string& name : sc.variantNames) {
+      tinygltf::Value::Object v;
+      v["name"] = tinygltf::Value(name);
+      variants.push_back(tinygltf::Value(std::move(v)));
+    }
+    tinygltf::Value::Object ext;
+    ext["variants"] = tinygltf::Value(std::move(variants));
+    model.extensions["KHR_materials_variants"] = tinygltf::Value(std::move(ext));
+    model.extensionsUsed.push_back("KHR_materials_variants");
+  }
   tinygltf::TinyGLTF gltf;
   const bool glb = fs::path(path).extension() == ".glb";
   REQUIRE(gltf.WriteGltfSceneToFile(&model, path, true, true, !glb, glb));
@@ -1119,6 +1147,86 @@ TEST_CASE("convert: the original's tangents are carried, orthonormal, with their
   size_t dropped = 0;
   for (const std::string& w : plain.report.warnings) dropped += w.find("has TANGENT; dropped") != std::string::npos;
   CHECK(dropped == 1);
+}
+
+TEST_CASE("convert: KHR_materials_variants mappings come through, per output primitive, with the variants list") {
+  // Two halves of a plane, both material 0 by default; under the variants "red" and "blue" the
+  // left half takes material 1 and the right half material 2 (a colourway per part). The remesh
+  // merged them: the output keeps one primitive per half, each with its own mappings.
+  const fs::path dir = tempDir("convert-variants");
+  TScene orig;
+  orig.materials = 3;
+  orig.variantNames = {"red", "blue"};
+  TPrim left = toPrim(uvPlane(4, 8, 0, 0, 0.5, 1), true, 0), right = toPrim(uvPlane(4, 8, 0.5, 0, 0.5, 1), true, 0);
+  left.variants = {{1, {0, 1}}};
+  right.variants = {{2, {0}}, {1, {1}}};
+  orig.meshes = {{"Mesh_0", {left, right}}};
+  orig.nodes = {{"shoe", 0}};
+  writeScene(orig, (dir / "scene.glb").string());
+  TScene rem;
+  rem.meshes = {{"shoe_remesh", {toPrim(grid(11, 7, 0, 0, 1, 1), false)}}};
+  rem.nodes = {{"shoe_remesh", 0}};
+  writeScene(rem, (dir / "remesh.glb").string());
+
+  uvp::ConvertResult result;
+  const uvp::Status s = uvp::convertScenes((dir / "scene.glb").string(), (dir / "remesh.glb").string(), {}, result);
+  REQUIRE_MESSAGE(s.ok(), s.message);
+  REQUIRE(result.original.primitives.size() == 2);
+  CHECK(result.original.primitives[0].variants == left.variants);
+  CHECK(result.original.primitives[1].variants == right.variants);
+  REQUIRE(result.primitives.size() == 2);
+  for (const uvp::OutputPrimitive& p : result.primitives) {
+    CHECK(p.material == 0);
+    REQUIRE(p.uvs.size() == p.positions.size());
+    // Each on its own half, with that half's mappings.
+    size_t onLeft = 0, onRight = 0;
+    for (size_t t = 0; t < p.indices.size(); t += 3) {
+      const glm::vec3 a = p.positions[p.indices[t]], b = p.positions[p.indices[t + 1]], c = p.positions[p.indices[t + 2]];
+      if (glm::length(glm::cross(b - a, c - a)) < 1e-9) continue;
+      ((a.x + b.x + c.x) / 3 < 0.5 ? onLeft : onRight) += 1;
+    }
+    CHECK((onLeft == 0) != (onRight == 0));
+    CHECK(p.variants == (onLeft > 0 ? left.variants : right.variants));
+  }
+
+  // Through the CLI, default, -noq and -c: the mappings and the list in the file, valid.
+  std::string validate = "node " + uvp_test::shellQuote((fs::path(UVP_SOURCE_DIR) / "tools" / "validate.js").string());
+  for (const char* setting : {"", "-noq", "-c"}) {
+    CAPTURE(setting);
+    const std::string name = std::string("out") + (*setting ? setting + 1 : "") + ".glb";
+    CliRun run = convertInDir(dir, setting, "scene.glb", name);
+    REQUIRE_MESSAGE(run.exitCode == 0, run.stderrText);
+    validate += " " + uvp_test::shellQuote((dir / name).string());
+    uvp::LoadedScene back;
+    REQUIRE(uvp::loadScene((dir / name).string(), {}, back).ok());
+    CHECK(back.warnings.empty());
+    REQUIRE(back.primitives.size() == 2);
+    std::set<size_t> kinds;
+    for (const uvp::MeshPrimitive& p : back.primitives) {
+      CHECK(p.uvs.size() == p.positions.size());
+      if (p.variants == left.variants) kinds.insert(0);
+      if (p.variants == right.variants) kinds.insert(1);
+    }
+    CHECK(kinds.size() == 2);
+  }
+  checkValidatorClean(validate, dir, 3);
+  tinygltf::Model file;
+  std::string err;
+  REQUIRE_MESSAGE(loadModel((dir / "out.glb").string(), file, err), err);
+  REQUIRE(file.extensions.count("KHR_materials_variants") == 1);
+  CHECK(file.extensions.at("KHR_materials_variants").Get("variants").ArrayLen() == 2);
+  CHECK(std::count(file.extensionsUsed.begin(), file.extensionsUsed.end(), "KHR_materials_variants") == 1);
+
+  // A mapping naming a material or variant the file does not have is dropped with a warning.
+  orig.meshes[0].prims[0].variants = {{7, {0}}, {1, {5}}, {1, {0}}};
+  writeScene(orig, (dir / "scene.glb").string());
+  uvp::LoadedScene broken;
+  REQUIRE(uvp::loadScene((dir / "scene.glb").string(), {}, broken).ok());
+  REQUIRE(broken.primitives.size() == 2);
+  CHECK(broken.primitives[0].variants == std::vector<uvp::VariantMapping>{{1, {0}}});
+  REQUIRE(broken.warnings.size() == 1);
+  CHECK(broken.warnings[0].find("2 KHR_materials_variants mapping(s) naming no material or variant of the file; ignored") !=
+        std::string::npos);
 }
 
 TEST_CASE("convert: an original primitive without TEXCOORD_0 whose material has no texture gets its material without UVs") {

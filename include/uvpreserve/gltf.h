@@ -59,6 +59,9 @@ struct OutputPrimitive {
   std::vector<glm::vec4> tangents;    // TANGENT, world space (as MeshPrimitive's); empty to omit
   std::vector<uint32_t> indices;      // 3 per triangle, counter-clockwise in world space
   int material = -1;                  // material index in the ORIGINAL document, -1 for none
+  // KHR_materials_variants mappings, materials and variants of the ORIGINAL document (whose root
+  // variants list the writer then copies); empty when none.
+  std::vector<VariantMapping> variants;
 };
 
 struct WriteOptions {

@@ -9,6 +9,14 @@ namespace uvp {
 
 // One glTF primitive instance, flattened into world space: a triangle list.
 // The loader fills it; nothing downstream knows about glTF types.
+// KHR_materials_variants: the material a primitive is drawn with under some of the document's
+// variants (indices into its root "variants" list).
+struct VariantMapping {
+  int material = -1;
+  std::vector<int> variants;
+  bool operator==(const VariantMapping& o) const { return material == o.material && variants == o.variants; }
+};
+
 struct MeshPrimitive {
   std::string nodeName;   // name of the node that instances the mesh ("" if unnamed)
   std::string meshName;   // name of the glTF mesh ("" if unnamed)
@@ -29,6 +37,7 @@ struct MeshPrimitive {
   std::vector<glm::vec4> tangents;
   std::vector<uint32_t> indices;     // 3 per triangle, counter-clockwise in world space
   int material = -1;                 // material index in the source document, -1 for none
+  std::vector<VariantMapping> variants;  // KHR_materials_variants mappings; empty when none
   glm::dmat4 worldFromLocal{1.0};    // the node's world transform
   bool windingFlipped = false;       // true when det(worldFromLocal) < 0 and the loader swapped winding
 
