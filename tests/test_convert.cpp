@@ -7,6 +7,7 @@
 #include <sys/wait.h>
 
 #include <algorithm>
+#include <functional>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -435,6 +436,25 @@ void checkValidatorClean(const std::string& validate, const fs::path& dir, size_
   CHECK(clean == files);
 }
 
+// The CLI run on dir/scene.glb and dir/remesh.glb with the default settings, -noq and -c
+// (dir/out.glb, outnoq.glb, outc.glb): each must succeed, is read back with our loader and
+// handed to `check`, and all three must pass the validator with 0 errors and 0 warnings.
+void convertEachWayAndValidate(const fs::path& dir,
+                               const std::function<void(const CliRun&, const uvp::LoadedScene&)>& check) {
+  std::string validate = "node " + uvp_test::shellQuote((fs::path(UVP_SOURCE_DIR) / "tools" / "validate.js").string());
+  for (const char* setting : {"", "-noq", "-c"}) {
+    CAPTURE(setting);
+    const std::string name = std::string("out") + (*setting ? setting + 1 : "") + ".glb";
+    CliRun run = convertInDir(dir, setting, "scene.glb", name);
+    REQUIRE_MESSAGE(run.exitCode == 0, run.stderrText);
+    validate += " " + uvp_test::shellQuote((dir / name).string());
+    uvp::LoadedScene back;
+    REQUIRE(uvp::loadScene((dir / name).string(), {}, back).ok());
+    check(run, back);
+  }
+  checkValidatorClean(validate, dir, 3);
+}
+
 std::vector<std::string> filesIn(const fs::path& dir) {
   std::vector<std::string> out;
   for (const auto& e : fs::directory_iterator(dir)) out.push_back(e.path().filename().string());
@@ -779,16 +799,7 @@ TEST_CASE("convert: the original's TEXCOORD_1 and COLOR_0 are carried to the out
 
   // Through the CLI, default, -noq and -c: TEXCOORD_1 is in the file, with the right values
   // (read back with tinygltf where it can; -c is EXT_meshopt_compression, read by our loader).
-  const fs::path tools = fs::path(UVP_SOURCE_DIR) / "tools";
-  std::string validate = "node " + uvp_test::shellQuote((tools / "validate.js").string());
-  for (const char* setting : {"", "-noq", "-c"}) {
-    CAPTURE(setting);
-    const std::string name = std::string("out") + (*setting ? setting + 1 : "") + ".glb";
-    CliRun run = convertInDir(dir, setting, "scene.glb", name);
-    REQUIRE_MESSAGE(run.exitCode == 0, run.stderrText);
-    validate += " " + uvp_test::shellQuote((dir / name).string());
-    uvp::LoadedScene back;
-    REQUIRE(uvp::loadScene((dir / name).string(), {}, back).ok());
+  convertEachWayAndValidate(dir, [&](const CliRun&, const uvp::LoadedScene& back) {
     REQUIRE(back.primitives.size() == 1);
     const uvp::MeshPrimitive& b = back.primitives[0];
     REQUIRE(b.uvSets.size() == 1);
@@ -802,7 +813,7 @@ TEST_CASE("convert: the original's TEXCOORD_1 and COLOR_0 are carried to the out
       const glm::dvec4 c = colour(glm::dvec3(b.positions[v]));
       for (int k = 0; k < 4; ++k) CHECK(std::abs(b.colors[v][k] - c[k]) < 1e-3);
     }
-  }
+  });
   // The carried attributes are computed in parallel: the bytes do not depend on the thread count.
   for (const char* threads : {"--threads 1", "--threads 2"}) {
     CliRun run = convertInDir(dir, threads, "scene.glb", std::string("out_") + (threads + 10) + ".glb");
@@ -810,7 +821,6 @@ TEST_CASE("convert: the original's TEXCOORD_1 and COLOR_0 are carried to the out
   }
   CHECK(uvp_test::readFileBytes(dir / "out_1.glb") == uvp_test::readFileBytes(dir / "out_2.glb"));
   CHECK(uvp_test::readFileBytes(dir / "out_1.glb") == uvp_test::readFileBytes(dir / "out.glb"));
-  checkValidatorClean(validate, dir, 3);
 }
 
 TEST_CASE("convert: one original and one remesh: the arrays lent to the transfer come back") {
@@ -1085,23 +1095,14 @@ TEST_CASE("convert: the original's tangents are carried, orthonormal, with their
   }
 
   // Through the CLI, default, -noq and -c: TANGENT in the file, valid.
-  std::string validate = "node " + uvp_test::shellQuote((fs::path(UVP_SOURCE_DIR) / "tools" / "validate.js").string());
-  for (const char* setting : {"", "-noq", "-c"}) {
-    CAPTURE(setting);
-    const std::string name = std::string("out") + (*setting ? setting + 1 : "") + ".glb";
-    CliRun run = convertInDir(dir, setting, "scene.glb", name);
-    REQUIRE_MESSAGE(run.exitCode == 0, run.stderrText);
-    validate += " " + uvp_test::shellQuote((dir / name).string());
-    uvp::LoadedScene back;
-    REQUIRE(uvp::loadScene((dir / name).string(), {}, back).ok());
+  convertEachWayAndValidate(dir, [&](const CliRun&, const uvp::LoadedScene& back) {
     REQUIRE(back.primitives.size() == 1);
     REQUIRE(back.primitives[0].tangents.size() == back.primitives[0].positions.size());
     for (const glm::vec4& t : back.primitives[0].tangents) {
       CHECK(t.x > 0.99f);
       CHECK(t.w == 1.0f);
     }
-  }
-  checkValidatorClean(validate, dir, 3);
+  });
 
   // The remesh under a mirroring node (x -> -x, and its vertices mirrored to stay on the
   // original): in world space the tangents are the same; in the file, local space, they point
@@ -1190,15 +1191,7 @@ TEST_CASE("convert: KHR_materials_variants mappings come through, per output pri
   }
 
   // Through the CLI, default, -noq and -c: the mappings and the list in the file, valid.
-  std::string validate = "node " + uvp_test::shellQuote((fs::path(UVP_SOURCE_DIR) / "tools" / "validate.js").string());
-  for (const char* setting : {"", "-noq", "-c"}) {
-    CAPTURE(setting);
-    const std::string name = std::string("out") + (*setting ? setting + 1 : "") + ".glb";
-    CliRun run = convertInDir(dir, setting, "scene.glb", name);
-    REQUIRE_MESSAGE(run.exitCode == 0, run.stderrText);
-    validate += " " + uvp_test::shellQuote((dir / name).string());
-    uvp::LoadedScene back;
-    REQUIRE(uvp::loadScene((dir / name).string(), {}, back).ok());
+  convertEachWayAndValidate(dir, [&](const CliRun&, const uvp::LoadedScene& back) {
     CHECK(back.warnings.empty());
     REQUIRE(back.primitives.size() == 2);
     std::set<size_t> kinds;
@@ -1208,8 +1201,7 @@ TEST_CASE("convert: KHR_materials_variants mappings come through, per output pri
       if (p.variants == right.variants) kinds.insert(1);
     }
     CHECK(kinds.size() == 2);
-  }
-  checkValidatorClean(validate, dir, 3);
+  });
   tinygltf::Model file;
   std::string err;
   REQUIRE_MESSAGE(loadModel((dir / "out.glb").string(), file, err), err);
@@ -1288,20 +1280,11 @@ TEST_CASE("convert: an original primitive without TEXCOORD_0 whose material has 
 
   // Through the CLI: exit 0, the warning, and a file the validator passes (the plain part's
   // primitive has no TEXCOORD_0 and needs none).
-  const fs::path tools = fs::path(UVP_SOURCE_DIR) / "tools";
-  std::string validate = "node " + uvp_test::shellQuote((tools / "validate.js").string());
-  for (const char* setting : {"", "-noq", "-c"}) {
-    CAPTURE(setting);
-    const std::string name = std::string("out") + (*setting ? setting + 1 : "") + ".glb";
-    CliRun run = convertInDir(dir, setting, "scene.glb", name);
-    REQUIRE_MESSAGE(run.exitCode == 0, run.stderrText);
+  convertEachWayAndValidate(dir, [&](const CliRun& run, const uvp::LoadedScene& back) {
     CHECK(run.stderrText.find("has no TEXCOORD_0") != std::string::npos);
-    validate += " " + uvp_test::shellQuote((dir / name).string());
-    uvp::LoadedScene back;
-    REQUIRE(uvp::loadScene((dir / name).string(), {}, back).ok());
     REQUIRE(back.primitives.size() == 2);
     for (const uvp::MeshPrimitive& b : back.primitives) CHECK(b.uvs.empty() == (b.material == 1));
-  }
+  });
   // With a report and a preview too (the preview draws the textured half; the plain half has
   // no samples).
   {
@@ -1314,7 +1297,6 @@ TEST_CASE("convert: an original primitive without TEXCOORD_0 whose material has 
     const std::string report((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
     CHECK(report.find("\"measured_triangles\": 0") != std::string::npos);
   }
-  checkValidatorClean(validate, dir, 3);
 
   // The same plain half with a textured material (one that samples TEXCOORD_0) is broken input.
   orig.meshes[0].prims[1].material = 0;
