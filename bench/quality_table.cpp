@@ -37,6 +37,10 @@ int main(int argc, char** argv) {
     refine = std::atof(argv[2]);
     arg = 3;
   }
+  if (argc > arg && (std::string(argv[arg]) == "--help" || std::string(argv[arg]) == "-h")) {
+    std::printf("usage: uvp-quality-table [--refine TEXELS] [CASES_DIR]   (default: ../shared/cases)\n");
+    return 0;
+  }
   fs::path cases = argc > arg ? fs::path(argv[arg]) : fs::path(UVP_SOURCE_DIR) / ".." / "shared" / "cases";
   if (!fs::is_directory(cases)) {
     std::fprintf(stderr, "uvp-quality-table: %s: not a folder\n", cases.string().c_str());

@@ -128,7 +128,16 @@ std::string fmt(double v, bool ok) {
 
 int main(int argc, char** argv) {
   const fs::path source(UVP_SOURCE_DIR);
+  if (argc > 2 || (argc == 2 && argv[1][0] == '-')) {
+    std::fprintf(argc == 2 && (std::string(argv[1]) == "--help" || std::string(argv[1]) == "-h") ? stdout : stderr,
+                 "usage: uvp-size-table [CASES_DIR]   (default: ../shared/cases; needs tools/node_modules/gltfpack)\n");
+    return argc == 2 && (std::string(argv[1]) == "--help" || std::string(argv[1]) == "-h") ? 0 : 1;
+  }
   const fs::path cases = argc > 1 ? fs::path(argv[1]) : source / ".." / "shared" / "cases";
+  if (!fs::is_directory(cases)) {
+    std::fprintf(stderr, "uvp-size-table: %s: not a folder\n", cases.string().c_str());
+    return 2;
+  }
   const fs::path cli = fs::path(argv[0]).parent_path() / "gltf-uvpreserve";
   const fs::path gltfpack = source / "tools" / "node_modules" / "gltfpack" / "cli.js";
   if (!fs::exists(gltfpack)) {

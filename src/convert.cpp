@@ -662,24 +662,42 @@ static void reportWritten(const WrittenGeometry& written, ConvertReport& report)
 }
 
 Status convertFiles(const std::string& originalPath, const std::string& remeshPath,
-                    const std::string& outputPath, const ConvertOptions& options, ConvertResult& result) {
+                    const std::string& outputPath, const ConvertOptions& options, ConvertResult& result,
+                    const SideFiles& sideFiles) {
   const auto start = Clock::now();
   DeferredQuality deferred;
   Status s = loadAndConvert(originalPath, remeshPath, options, true, result, &deferred);
   if (!s) return s;
-  // 6. Write (with the quality measurement beside it, when deferred).
+  // 6. Write (with the quality measurement beside it, when deferred): the files are built in
+  // memory, then the side files, then all are written together.
   const auto stage = Clock::now();
   WrittenGeometry written;
+  std::vector<OutputFile> files;
   Status w;
+  double writeSeconds = 0;  // building the files and writing them; not the wait for the measurement
   writeWithQuality(options, deferred, result, [&] {
-    w = writeScene(outputPath, result.original, result.remesh, result.primitives, writeOptions(options), &written);
-    result.report.times.write = secondsSince(stage);
+    w = buildSceneFiles(outputPath, result.original, result.remesh, result.primitives, writeOptions(options), files,
+                        &written);
+    writeSeconds = secondsSince(stage);
   });
   if (!w) return w;
   reportWritten(written, result.report);
+  if (sideFiles) {
+    std::vector<OutputFile> side;
+    if (Status f = sideFiles(result, files, side); !f) return f;
+    files.insert(files.begin(), std::make_move_iterator(side.begin()), std::make_move_iterator(side.end()));
+  }
+  const auto commit = Clock::now();
+  if (Status c = writeFilesAtomically(files); !c) return c;
+  result.report.times.write = writeSeconds + secondsSince(commit);
   result.report.times.total = secondsSince(start);
   notify(options, "done", 1.0);
   return Status::success();
+}
+
+Status convertFiles(const std::string& originalPath, const std::string& remeshPath,
+                    const std::string& outputPath, const ConvertOptions& options, ConvertResult& result) {
+  return convertFiles(originalPath, remeshPath, outputPath, options, result, SideFiles());
 }
 
 Status convertFiles(const std::string& originalPath, const std::string& remeshPath,

@@ -88,11 +88,6 @@ struct GeometrySink {
 };
 
 // A file to be written: its final path and its contents.
-struct PendingFile {
-  fs::path target;
-  Bytes bytes;
-};
-
 }  // namespace
 
 static size_t alignUp4(size_t n) { return (n + 3) & ~size_t(3); }
@@ -1247,27 +1242,25 @@ static Status outputError(const std::string& path, const std::string& reason) {
   return Status::error(ErrorKind::OutputFailed, path + ": " + reason);
 }
 
-// Writes every file to a temporary beside it, then renames them into place in order (the main
-// file last, so it never references a side file that is missing). Nothing half-written is left.
-static Status commitFiles(const std::vector<PendingFile>& files) {
+Status writeFilesAtomically(const std::vector<OutputFile>& files) {
   std::vector<fs::path> temps;
   auto removeTemps = [&](size_t from) {
     std::error_code ec;
     for (size_t i = from; i < temps.size(); ++i) fs::remove(temps[i], ec);
   };
-  for (const PendingFile& file : files) {
-    temps.push_back(tempPathFor(file.target));
+  for (const OutputFile& file : files) {
+    temps.push_back(tempPathFor(fs::path(file.path)));
     std::string err;
     if (!writeWholeFile(temps.back(), file.bytes, err)) {
       removeTemps(0);
-      return outputError(file.target.string(), err);
+      return outputError(file.path, err);
     }
   }
   for (size_t i = 0; i < files.size(); ++i) {
-    if (std::rename(temps[i].string().c_str(), files[i].target.string().c_str()) != 0) {
+    if (std::rename(temps[i].string().c_str(), files[i].path.c_str()) != 0) {
       const std::string err = errnoText();
       removeTemps(i);
-      return outputError(files[i].target.string(), err);
+      return outputError(files[i].path, err);
     }
   }
   return Status::success();
@@ -1287,9 +1280,10 @@ Status writeSceneGlbToMemory(const LoadedScene& original, const LoadedScene& rem
   return Status::success();
 }
 
-Status writeScene(const std::string& path, const LoadedScene& original, const LoadedScene& remesh,
-                  const std::vector<OutputPrimitive>& primitives, const WriteOptions& options,
-                  WrittenGeometry* written) {
+Status buildSceneFiles(const std::string& path, const LoadedScene& original, const LoadedScene& remesh,
+                       const std::vector<OutputPrimitive>& primitives, const WriteOptions& options,
+                       std::vector<OutputFile>& files, WrittenGeometry* written) {
+  files.clear();
   const fs::path out(path);
   const std::string ext = lowerAscii(out.extension().string());
   if (ext != ".glb" && ext != ".gltf")
@@ -1300,21 +1294,18 @@ Status writeScene(const std::string& path, const LoadedScene& original, const Lo
     return outputError(path, "refusing to overwrite the input file '" + input->string() + "'");
 
   std::string err;
-  std::vector<PendingFile> files;
   if (ext == ".glb") {
     Bytes glb;
     WrittenGeometry stored;
     if (!buildGlb(original, remesh, primitives, options, glb, stored, err)) return outputError(path, err);
-    files.push_back({out, std::move(glb)});
-    Status s = commitFiles(files);
-    if (s && written) *written = stored;
-    return s;
+    files.push_back({out.string(), std::move(glb)});
+    if (written) *written = stored;
+    return Status::success();
   }
 
   BuiltScene built;
   if (!buildScene(original, remesh, primitives, options, false, built, err))
     return outputError(path, err);
-  if (written) *written = built.written;
   const fs::path dir = out.parent_path();
   const std::string stem = out.stem().string();
   std::set<std::string> taken = {lowerAscii(out.filename().string())};
@@ -1328,21 +1319,35 @@ Status writeScene(const std::string& path, const LoadedScene& original, const Lo
                          "refusing to overwrite the input file '" + input->string() + "'");
     taken.insert(lowerAscii(binName));
     binUri = percentEncode(binName);
-    files.push_back({binPath, built.bin});
+    files.push_back({binPath.string(), built.bin});
   }
   for (size_t i = 0; i < built.images.size(); ++i) {
     const std::string name = chooseImageName(built.images[i], i, stem, dir, inputs, taken);
     built.model.images[i].uri = percentEncode(name);
-    files.push_back({dir / name, std::move(built.images[i].bytes)});
+    files.push_back({(dir / name).string(), std::move(built.images[i].bytes)});
   }
 
   Json j;
   std::string text;
-  if (!serializeJson(built, binUri, j, err) || !dumpJson(j, 2, text, err))
+  if (!serializeJson(built, binUri, j, err) || !dumpJson(j, 2, text, err)) {
+    files.clear();
     return outputError(path, err);
+  }
   text += '\n';
-  files.push_back({out, Bytes(text.begin(), text.end())});
-  return commitFiles(files);
+  files.push_back({out.string(), Bytes(text.begin(), text.end())});
+  if (written) *written = built.written;
+  return Status::success();
+}
+
+Status writeScene(const std::string& path, const LoadedScene& original, const LoadedScene& remesh,
+                  const std::vector<OutputPrimitive>& primitives, const WriteOptions& options,
+                  WrittenGeometry* written) {
+  std::vector<OutputFile> files;
+  WrittenGeometry stored;
+  if (Status s = buildSceneFiles(path, original, remesh, primitives, options, files, &stored); !s) return s;
+  if (Status s = writeFilesAtomically(files); !s) return s;
+  if (written) *written = stored;
+  return Status::success();
 }
 
 }  // namespace uvp

@@ -45,6 +45,7 @@ std::string reportToJson(const ConvertReport& r, const ReportFiles& files) {
   j["scene"] = fileJson(files.scene);
   j["remesh"] = fileJson(files.remesh);
   j["output"] = fileJson(files.output);
+  if (files.outputBytes >= 0) j["output"]["bytes"] = Json(uintmax_t(files.outputBytes));
   j["input_vertices"] = r.inputVertices;
   j["output_vertices"] = r.outputVertices;
   j["output_primitives"] = r.outputPrimitives;

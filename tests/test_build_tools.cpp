@@ -103,6 +103,39 @@ TEST_CASE("cli: --preview writes a PNG of the texture size scaled to 1024") {
   CHECK(sh(uvp_test::shellQuote(UVP_CLI) + " " + uvp_test::shellQuote(kScene.string()) + " " + uvp_test::shellQuote(kRemesh.string()) + " -o out2.glb --preview", dir) == 1);
 }
 
+TEST_CASE("cli: a report, preview or depfile that cannot be written fails the run and changes no file") {
+  // make trusts a target's timestamp: a fresh output beside a failed exit would be taken as built.
+  const fs::path dir = freshDir("cli-side-files");
+  const std::string run = uvp_test::shellQuote(UVP_CLI) + " " + uvp_test::shellQuote(kScene.string()) + " " +
+                          uvp_test::shellQuote(kRemesh.string());
+  std::ofstream(dir / "out.glb") << "the previous output";
+  const std::vector<std::string> failing = {"--report missing/r.json", "--preview missing/p.png", "--depfile missing/o.d",
+                                            "--report r.json --preview p.png --depfile missing/o.d",
+                                            "--report missing/r.json --preview p.png --depfile o.d"};
+  for (const std::string& side : failing) {
+    for (const std::string output : {"out.glb", "new.gltf"}) {
+      CAPTURE(side);
+      CAPTURE(output);
+      std::string log;
+      CHECK(sh(run + " -o " + output + " -q " + side, dir, &log) == 4);
+      CHECK(log.find("missing/") != std::string::npos);
+      CHECK(std::count(log.begin(), log.end(), '\n') == 1);
+      CHECK(readText(dir / "out.glb") == "the previous output");
+      std::vector<std::string> left;
+      for (const auto& e : fs::directory_iterator(dir)) left.push_back(e.path().filename().string());
+      CHECK(left == std::vector<std::string>{"out.glb"});  // no new output, .bin, image, side file or temporary
+    }
+  }
+  // The same with the folder there: all four files, and the report gives the output's size.
+  fs::create_directories(dir / "missing");
+  REQUIRE(sh(run + " -o out.glb -q --report missing/r.json --preview missing/p.png --depfile missing/o.d", dir) == 0);
+  CHECK(fs::file_size(dir / "out.glb") > 1000);
+  CHECK(fs::file_size(dir / "missing" / "p.png") > 1000);
+  CHECK(readText(dir / "missing" / "o.d").rfind("out.glb:", 0) == 0);
+  CHECK(readText(dir / "missing" / "r.json").find("\"bytes\": " + std::to_string(fs::file_size(dir / "out.glb"))) !=
+        std::string::npos);
+}
+
 TEST_CASE("cli: the progress bar appears only on a terminal and only after a second") {
   const fs::path dir = freshDir("cli-progress");
   std::string log;

@@ -290,3 +290,50 @@ TEST_CASE("library: with quantization convertFiles orders the triangles once, in
   CHECK(oneAcmr <= twoAcmr * 1.02);
   CHECK(oneAcmr < 1.0);
 }
+
+TEST_CASE("library: convertFiles writes side files with the output, all or nothing") {
+  const fs::path dir = freshDir("library-side-files");
+  uvp::ConvertOptions options;
+  const std::string out = (dir / "out.glb").string(), note = (dir / "note.txt").string();
+  std::vector<unsigned char> seenOutput;
+  size_t seenVertices = 0;
+  auto addNote = [&](const std::string& path) {
+    return [&, path](const uvp::ConvertResult& result, const std::vector<uvp::OutputFile>& output,
+                     std::vector<uvp::OutputFile>& side) {
+      REQUIRE(output.size() == 1);
+      CHECK(output.back().path == out);
+      CHECK((!fs::exists(out) || fs::file_size(out) == 8));  // called before anything is written
+      seenOutput = output.back().bytes;
+      seenVertices = result.report.outputVertices;
+      side.push_back({path, {'o', 'k'}});
+      return uvp::Status::success();
+    };
+  };
+  // Written together: the output holds exactly the bytes the callback saw, and the note is there.
+  uvp::ConvertResult result;
+  REQUIRE(uvp::convertFiles(kScene.string(), kRemesh.string(), out, options, result, addNote(note)).ok());
+  CHECK(readBytes(out) == seenOutput);
+  CHECK(readBytes(note) == std::vector<unsigned char>{'o', 'k'});
+  CHECK(seenVertices == result.report.outputVertices);
+  CHECK(seenVertices > 0);
+  // A side file that cannot be written: OutputFailed naming it, and neither file replaced.
+  std::ofstream(out) << "previous";
+  fs::remove(note);
+  uvp::ConvertResult failed;
+  const uvp::Status s =
+      uvp::convertFiles(kScene.string(), kRemesh.string(), out, options, failed, addNote((dir / "no" / "x.txt").string()));
+  CHECK(s.kind == uvp::ErrorKind::OutputFailed);
+  CHECK(s.message.find("x.txt") != std::string::npos);
+  CHECK(readBytes(out) == std::vector<unsigned char>{'p', 'r', 'e', 'v', 'i', 'o', 'u', 's'});
+  // A callback that fails: its Status comes back, and nothing is written.
+  const uvp::Status refused = uvp::convertFiles(
+      kScene.string(), kRemesh.string(), out, options, failed,
+      [](const uvp::ConvertResult&, const std::vector<uvp::OutputFile>&, std::vector<uvp::OutputFile>&) {
+        return uvp::Status::error(uvp::ErrorKind::InvalidInput, "side: no");
+      });
+  CHECK(refused.message == "side: no");
+  CHECK(readBytes(out) == std::vector<unsigned char>{'p', 'r', 'e', 'v', 'i', 'o', 'u', 's'});
+  std::vector<std::string> left;
+  for (const auto& e : fs::directory_iterator(dir)) left.push_back(e.path().filename().string());
+  CHECK(left == std::vector<std::string>{"out.glb"});
+}

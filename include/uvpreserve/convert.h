@@ -126,6 +126,22 @@ Status convertFiles(const std::string& originalPath, const std::string& remeshPa
 Status convertFiles(const std::string& originalPath, const std::string& remeshPath,
                     const std::string& outputPath, const ConvertOptions& options, ConvertResult& result);
 
+// Side products written together with the output, all or nothing (the CLI's --report, --preview
+// and --depfile): called once the output's files are built in memory and the quality measured
+// (`result` complete, its report counting what the file holds), before anything is written.
+// `output` holds the output's files, the main one last. Add the side files to `side`. A failure
+// returned here is convertFiles' result, and no file is written.
+using SideFiles = std::function<Status(const ConvertResult& result, const std::vector<OutputFile>& output,
+                                       std::vector<OutputFile>& side)>;
+
+// Same as above, and writes the files `sideFiles` adds with the output: every file to a temporary
+// first (writeFilesAtomically), then all renamed into place, the side files first and the
+// output's main file last. So a failure of any of them (a side file's folder missing, say)
+// leaves no file changed: a build system never sees a new output beside a failed exit code.
+Status convertFiles(const std::string& originalPath, const std::string& remeshPath,
+                    const std::string& outputPath, const ConvertOptions& options, ConvertResult& result,
+                    const SideFiles& sideFiles);
+
 // convertBuffers: the same job on bytes in memory, for engines and asset pipelines that never
 // touch the file system. `scene` / `remesh` hold a .glb or a self-contained .gltf (JSON with
 // data: URIs); external URIs are refused (InvalidInput), so nothing outside the buffers is read.

@@ -112,6 +112,25 @@ Status writeScene(const std::string& path, const LoadedScene& original, const Lo
                   const std::vector<OutputPrimitive>& primitives, const WriteOptions& options,
                   WrittenGeometry* written = nullptr);
 
+// One file of an output, in memory: the path it goes to and its bytes.
+struct OutputFile {
+  std::string path;
+  std::vector<unsigned char> bytes;
+};
+
+// buildSceneFiles: the files writeScene would write, in memory, nothing on disk: a .glb is one
+// file; a .gltf is its .bin and images (named as writeScene names them), then the .gltf, last.
+// Returns as writeScene, with `files` empty on failure.
+Status buildSceneFiles(const std::string& path, const LoadedScene& original, const LoadedScene& remesh,
+                       const std::vector<OutputPrimitive>& primitives, const WriteOptions& options,
+                       std::vector<OutputFile>& files, WrittenGeometry* written = nullptr);
+
+// writeFilesAtomically: writes every file to a temporary beside it ("PATH.tmp-PID"), and only
+// once all of them are written renames them into place, in order (put the file that names the
+// others last). A write failure (missing folder, no permission, full disk) removes the
+// temporaries and leaves every target as it was; OutputFailed names the file.
+Status writeFilesAtomically(const std::vector<OutputFile>& files);
+
 // writeSceneGlbToMemory: the same, as GLB bytes in `out` (replaced); nothing touches the disk.
 // Returns OutputFailed when the scene cannot be assembled (e.g. an image's bytes are missing).
 Status writeSceneGlbToMemory(const LoadedScene& original, const LoadedScene& remesh,

@@ -329,25 +329,6 @@ void printVerbose(const Args& a, const uvp::ConvertReport& r) {
   (void)a;
 }
 
-// Writes `text` to `path` through a temporary file in the same folder and a rename.
-bool writeAtomically(const std::string& path, const std::string& text) {
-  const std::string tmp = path + ".tmp-" + std::to_string(getpid());
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    out << text;
-    out.close();
-    if (!out) {
-      std::remove(tmp.c_str());
-      return false;
-    }
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    std::remove(tmp.c_str());
-    return false;
-  }
-  return true;
-}
-
 // A file name as a Make rule word: spaces and '#' escaped with a backslash (and the backslashes
 // right before them doubled), '$' as '$$'.
 std::string makeEscape(const std::string& path) {
@@ -503,40 +484,39 @@ int run(int argc, char** argv) {
   a.options.measureQuality = !a.quiet || !a.report.empty() || !a.preview.empty();
   ProgressBar progress(!a.quiet && isatty(STDERR_FILENO) == 1);
   a.options.progress = [&progress](const char* stage, double fraction) { progress.update(stage, fraction); };
+  // The report, the preview and the depfile are written with the output, all or nothing: a
+  // failure of any of them (its folder missing, say) leaves no file changed, so make never finds
+  // a fresh output after a failed run.
+  auto sideFiles = [&a](const uvp::ConvertResult& result, const std::vector<uvp::OutputFile>& output,
+                        std::vector<uvp::OutputFile>& side) -> uvp::Status {
+    if (!a.report.empty()) {
+      uvp::ReportFiles files{a.scene, a.remesh, a.output};
+      files.outputBytes = static_cast<long long>(output.back().bytes.size());
+      const std::string json = uvp::reportToJson(result.report, files);
+      side.push_back({a.report, std::vector<unsigned char>(json.begin(), json.end())});
+    }
+    if (!a.preview.empty()) {
+      uvp::PreviewImage image;
+      if (uvp::Status s = uvp::renderPreview(result.original, result.primitives, result.sampleErrors, {}, image); !s)
+        return uvp::Status::error(s.kind, a.preview + ": " + s.message);
+      side.push_back({a.preview, {}});
+      if (uvp::Status s = uvp::encodePreviewPng(image, side.back().bytes); !s)
+        return uvp::Status::error(s.kind, a.preview + ": " + s.message);
+    }
+    if (!a.depfile.empty()) {
+      const std::string dep = depfileText(a.output, result.report.filesRead);
+      side.push_back({a.depfile, std::vector<unsigned char>(dep.begin(), dep.end())});
+    }
+    return uvp::Status::success();
+  };
   uvp::ConvertResult result;
-  const uvp::Status status = uvp::convertFiles(a.scene, a.remesh, a.output, a.options, result);
+  const uvp::Status status = uvp::convertFiles(a.scene, a.remesh, a.output, a.options, result, sideFiles);
   progress.stop();
   const uvp::ConvertReport& report = result.report;
   // A failure is one line on stderr: the warnings gathered before it are not printed.
   if (!status) return fail(status.kind, status.message);
   if (!a.quiet)
     for (const auto& w : report.warnings) std::fprintf(stderr, "%s: warning: %s\n", kProgram, w.c_str());
-  if (!a.report.empty()) {
-    // Written like the output: to a temporary file, then renamed.
-    const std::string tmp = a.report + ".tmp-" + std::to_string(getpid());
-    {
-      std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-      out << uvp::reportToJson(report, {a.scene, a.remesh, a.output});
-      out.close();
-      if (!out) {
-        std::remove(tmp.c_str());
-        return fail(uvp::ErrorKind::OutputFailed, a.report + ": cannot write the report");
-      }
-    }
-    if (std::rename(tmp.c_str(), a.report.c_str()) != 0) {
-      std::remove(tmp.c_str());
-      return fail(uvp::ErrorKind::OutputFailed, a.report + ": cannot write the report");
-    }
-  }
-  if (!a.preview.empty()) {
-    uvp::PreviewImage image;
-    if (uvp::Status s = uvp::renderPreview(result.original, result.primitives, result.sampleErrors, {}, image); !s)
-      return fail(s.kind, a.preview + ": " + s.message);
-    if (uvp::Status s = uvp::writePreviewPng(a.preview, image); !s) return fail(s.kind, s.message);
-  }
-  // Last, so that make sees it only with a complete output.
-  if (!a.depfile.empty() && !writeAtomically(a.depfile, depfileText(a.output, report.filesRead)))
-    return fail(uvp::ErrorKind::OutputFailed, a.depfile + ": cannot write the dependency file");
   if (a.quiet) return 0;
 
   if (a.verbose) printVerbose(a, report);
