@@ -27,6 +27,8 @@
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <functional>
 #include <map>
 #include <set>
@@ -875,6 +877,32 @@ std::pair<double, long> measureCli(const std::string& cli, const std::string& sc
   return {median(wall), rss};
 }
 
+// The CLI's own transfer stage (its --report's seconds.transfer: pairing's index and every
+// transfer) at --threads 1 and at --threads 2, runs alternating, the median of each. The CLI is
+// what users run, with the malloc settings it makes for itself (src/cli/main.cpp, tuneMalloc:
+// nothing given back to the kernel mid-run); the library figures above run under glibc's
+// defaults, which at 2 threads pay more for the memory refaulted between stages.
+std::pair<double, double> measureCliThreads(const std::string& cli, const std::string& scene, const std::string& remesh,
+                                            const std::string& outDir, int reps) {
+  std::vector<double> t1, t2;
+  auto transferSeconds = [](const std::string& report) {
+    std::ifstream in(report);
+    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const size_t at = text.find("\"transfer\":");
+    return at == std::string::npos ? std::nan("") : std::atof(text.c_str() + at + 11);
+  };
+  for (int r = 0; r < std::max(3, std::min(reps, 7)); ++r)
+    for (int threads : {1, 2}) {
+      const std::string report = outDir + "/threads" + std::to_string(threads) + ".json";
+      ProcessResult p = runProcess({cli, scene, remesh, "-o", outDir + "/threads.glb", "-q", "--threads",
+                                    std::to_string(threads), "--report", report},
+                                   false, false);
+      if (p.status != 0) return {std::nan(""), std::nan("")};
+      (threads == 1 ? t1 : t2).push_back(transferSeconds(report));
+    }
+  return {median(t1), median(t2)};
+}
+
 struct CaseRun {
   std::string name;
   Record rec;
@@ -1057,6 +1085,10 @@ int runParent(const Options& opt) {
         std::fprintf(stderr, "uvp-perf: case %s: the CLI failed\n", n.c_str());
         run.ok = false;
       }
+      const auto [cli1, cli2] = measureCliThreads(opt.cli, (in / "scene.glb").string(), (in / "remesh.glb").string(),
+                                                  (fs::path(tmp) / (n + "_out")).string(), opt.reps);
+      run.rec["cliTransfer1"] = std::to_string(cli1);
+      run.rec["cliTransfer2"] = std::to_string(cli2);
       run.rec["cliWall"] = std::to_string(wall);
       run.rec["cliRss"] = std::to_string(rss);
       run.rec["cliOutputBytes"] = std::to_string(fileSize((fs::path(tmp) / (n + "_out") / "cli.glb").string()));
@@ -1159,14 +1191,19 @@ int runParent(const Options& opt) {
                 "faster). exact / kd: exact off+point over paper kd-tree. default / kd: full default over paper "
                 "kd-tree. CLI / floor: convertFiles over the I/O floor. 2-thread speed-up: default at 1 thread over "
                 "default at 2 threads. (CPU) columns: the same 1-thread ratios from process CPU time instead of wall "
-                "time, which other processes on the machine barely affect.\n\n");
+                "time, which other processes on the machine barely affect. CLI 1 / 2 threads: the CLI's own transfer "
+                "stage (its --report's seconds.transfer) at --threads 1 over --threads 2, separate processes "
+                "alternating, medians; the CLI runs with its own malloc settings (nothing given back to the kernel "
+                "mid-run), the library rows above under glibc's defaults.\n\n");
     Table t{{"case", "scan / default", "scan / default (CPU)", "exact / kd", "exact / kd (CPU)", "default / kd",
-             "convertFiles / I/O floor", "2-thread speed-up"}};
+             "convertFiles / I/O floor", "2-thread speed-up", "CLI transfer ms 1 / 2 threads", "CLI 2-thread speed-up"}};
     for (const CaseRun& r : runs)
       t.rows.push_back({label(r), ratio(r.num("linear") / r.num("default1")),
                         ratio(r.num("linearCpu") / r.num("default1Cpu")), ratio(r.num("offpoint") / r.num("paper")),
                         ratio(r.num("offpointCpu") / r.num("paperCpu")), ratio(r.num("default1") / r.num("paper")),
-                        ratio(r.num("convert") / r.num("ioFloor")), ratio(r.num("default1") / r.num("default2"))});
+                        ratio(r.num("convert") / r.num("ioFloor")), ratio(r.num("default1") / r.num("default2")),
+                        ms(r.num("cliTransfer1")) + " / " + ms(r.num("cliTransfer2")),
+                        ratio(r.num("cliTransfer1") / r.num("cliTransfer2"))});
     t.print();
   }
   // ---- files
@@ -1282,6 +1319,11 @@ int runParent(const Options& opt) {
           [](const CaseRun& r) { return r.num("default1") / r.num("default2"); }, false, 1.7, true);
   perCase("2 threads >= 1.7x faster than 1 (default transfer), all cases",
           [](const CaseRun& r) { return r.num("default1") / r.num("default2"); }, false, 1.7, false);
+  // Not the measure either (that is the median of repetitions in one process, above):
+  // the CLI's transfer stage, each run a fresh process, whose first transfer finds cold caches
+  // and untouched memory on both cores.
+  perCase("(beside the goal: the CLI's own transfer stage, --threads 1 vs 2, a fresh process per run)",
+          [](const CaseRun& r) { return r.num("cliTransfer1") / r.num("cliTransfer2"); }, false, 1.7, false);
   // Not a goal of its own: the same figure where the host took (almost) nothing from either run,
   // which tells the code's scaling from the machine's sharing.
   perCase("(the line above, counting only the cases whose 1- and 2-thread runs saw under 5% host steal)",

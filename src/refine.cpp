@@ -12,7 +12,7 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
-#include <mutex>
+#include <thread>
 
 #include "uvpreserve/closest_point.h"
 #include "transfer_internal.h"
@@ -833,27 +833,21 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
     }
     release(block.created);  // copied into the output: freed at once
   };
-  // Pass b runs while pass a goes on: whichever thread finishes a block resolves every finished
-  // block in order from the first unresolved one, if no other thread is doing so. Blocks are
-  // resolved in block order whatever the threads, so the ids are those of a serial rebuild; the
-  // serial pass hides behind the parallel one, and only the blocks in flight hold their new
-  // vertices (all of them at once were the transfer's memory peak where refinement adds much).
+  // Pass b runs while pass a goes on: whenever the calling thread finishes a block, it resolves
+  // every finished block in order from the first unresolved one. Blocks are resolved in block
+  // order whatever the threads, so the ids are those of a serial rebuild; the serial pass hides
+  // behind the parallel one, and only the blocks in flight hold their new vertices (all of them
+  // at once were the transfer's memory peak where refinement adds much). Only the caller, so
+  // that the vertex table and the new arrays stay in one core's cache: when any thread that
+  // finished a block took the turn, they moved between the cores with it, and the resolution
+  // took twice as long at 2 threads as at 1 (sydney_vox10000: 3.7-4.1 ms against 1.7 ms a
+  // transfer; the two vCPUs here share no cache).
   std::vector<std::atomic<bool>> ready(blocks.size());  // value-initialized: false
-  std::mutex resolving;
-  std::atomic<size_t> resolved{0};  // written under `resolving`
+  size_t resolved = 0;  // the caller's alone
+  const std::thread::id caller = std::this_thread::get_id();
   auto resolveReady = [&] {
-    for (;;) {
-      // (A lock object: an allocation failure while resolving unlocks it on the way out.)
-      std::unique_lock<std::mutex> lock(resolving, std::try_to_lock);
-      if (!lock.owns_lock()) return;  // the thread holding it resolves ours too, or its successor does
-      size_t b = resolved.load(std::memory_order_relaxed);
-      while (b < blocks.size() && ready[b].load(std::memory_order_acquire)) resolveBlock(blocks[b++]);
-      resolved.store(b, std::memory_order_release);
-      lock.unlock();
-      // A block finished after the check above, while its thread found the lock taken.
-      std::atomic_thread_fence(std::memory_order_seq_cst);
-      if (b >= blocks.size() || !ready[b].load(std::memory_order_acquire)) return;
-    }
+    if (std::this_thread::get_id() != caller) return;
+    while (resolved < blocks.size() && ready[resolved].load(std::memory_order_acquire)) resolveBlock(blocks[resolved++]);
   };
   parallelFor(blocks.size(), ctx.options.threads, [&](size_t b) {
     Block& block = blocks[b];
@@ -880,12 +874,11 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
           });
     }
     ready[b].store(true, std::memory_order_release);
-    std::atomic_thread_fence(std::memory_order_seq_cst);
     resolveReady();
   }, 1);
-  // Whatever the threads left (the last block's thread normally resolves everything); the
-  // order is the same either way.
-  for (size_t b = resolved.load(); b < blocks.size(); ++b) resolveBlock(blocks[b]);
+  // What the caller found unfinished (the other thread's last blocks); the order is the same
+  // either way.
+  for (; resolved < blocks.size(); ++resolved) resolveBlock(blocks[resolved]);
   parallelFor(blocks.size(), ctx.options.threads, [&](size_t b) {
     Block& block = blocks[b];
     size_t used = 0;
