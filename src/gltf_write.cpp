@@ -666,40 +666,69 @@ static glm::dvec2 largestTexture(const tinygltf::Model& om, int mi, std::map<int
 // Per material: the UV range of every primitive that uses it, and the bits (WriteOptions::uvBits,
 // or the fewest for 1/8 texel of its largest texture). Materials whose UVs would need more than
 // 16 bits keep float UVs.
+//
+// A primitive with KHR_materials_variants is drawn with any of its materials, and the
+// dequantization lives in each material (its KHR_texture_transform): so the materials that share
+// a primitive this way, and through it every other primitive any of them draws, form one group
+// with one quantization (the union of the group's UV ranges, the most bits any of its textured
+// materials needs), written into each textured material of the group. A material without
+// textures needs none: its primitives' UVs are not sampled while it is drawn. A group whose
+// UVs one of its materials cannot carry in 16 bits keeps float UVs throughout.
 static void chooseUvQuantization(const tinygltf::Model& om, const std::vector<OutputPrimitive>& primitives,
                                  const WriteOptions& options, std::map<int, detail::UvQuantization>& out) {
-  std::map<int, std::pair<glm::dvec2, glm::dvec2>> ranges;
-  // A primitive with KHR_materials_variants is drawn with any of its materials, and a
-  // dequantization lives in each material: its materials keep float UVs (one transform would
-  // have to fit every primitive each of them is drawn on).
-  std::set<int> variantMaterials;
-  for (const OutputPrimitive& p : primitives)
-    if (!p.variants.empty()) {
-      variantMaterials.insert(p.material);
-      for (const VariantMapping& mapping : p.variants) variantMaterials.insert(mapping.material);
-    }
+  auto valid = [&](int m) { return m >= 0 && size_t(m) < om.materials.size(); };
+  // Groups: union-find over material indices, joined by each primitive's variant mappings.
+  std::map<int, int> parent;
+  auto find = [&](int m) {
+    int r = m;
+    while (parent.count(r) && parent[r] != r) r = parent[r];
+    parent[m] = r;
+    return r;
+  };
+  auto join = [&](int a, int b) {
+    const int ra = find(a), rb = find(b);
+    if (ra != rb) parent[std::max(ra, rb)] = std::min(ra, rb);  // the lowest index leads: no dependence on order
+  };
   for (const OutputPrimitive& p : primitives) {
-    if (p.material < 0 || size_t(p.material) >= om.materials.size() || p.uvs.empty()) continue;
-    if (variantMaterials.count(p.material)) continue;
-    auto [it, fresh] = ranges.emplace(p.material, std::make_pair(glm::dvec2(p.uvs[0]), glm::dvec2(p.uvs[0])));
+    if (!valid(p.material) || p.uvs.empty()) continue;
+    find(p.material);
+    for (const VariantMapping& mapping : p.variants)
+      if (valid(mapping.material)) join(p.material, mapping.material);
+  }
+  std::map<int, std::pair<glm::dvec2, glm::dvec2>> ranges;  // per group
+  for (const OutputPrimitive& p : primitives) {
+    if (!valid(p.material) || p.uvs.empty()) continue;
+    auto [it, fresh] = ranges.emplace(find(p.material), std::make_pair(glm::dvec2(p.uvs[0]), glm::dvec2(p.uvs[0])));
     for (const glm::vec2& uv : p.uvs) {
       it->second.first = glm::min(it->second.first, glm::dvec2(uv));
       it->second.second = glm::max(it->second.second, glm::dvec2(uv));
     }
     (void)fresh;
   }
+  std::map<int, std::vector<int>> members;
+  for (const auto& entry : parent) members[find(entry.first)].push_back(entry.first);
   std::map<int, glm::dvec2> imageSizes;
-  for (const auto& [material, range] : ranges) {
+  for (const auto& [group, range] : ranges) {
     const glm::dvec2 extent = range.second - range.first;
     if (!std::isfinite(extent.x) || !std::isfinite(extent.y)) continue;
-    int bits = options.uvBits, textures = 0;
-    const glm::dvec2 texels = largestTexture(om, material, imageSizes, textures);
-    if (textures == 0) continue;  // no textureInfo could carry the dequantization: floats
-    if (bits <= 0) {
-      bits = texels.x > 0 && texels.y > 0 ? detail::uvBitsFor(extent, texels) : 12;
-      if (bits > 16) continue;  // floats: 16 bits would be coarser than 1/8 texel
+    int bits = 0;
+    bool floats = false;
+    std::vector<int> textured;
+    for (int material : members[group]) {
+      int textures = 0;
+      const glm::dvec2 texels = largestTexture(om, material, imageSizes, textures);
+      if (textures == 0) continue;  // no textureInfo could carry the dequantization, nor needs it
+      textured.push_back(material);
+      int need = options.uvBits;
+      if (need <= 0) {
+        need = texels.x > 0 && texels.y > 0 ? detail::uvBitsFor(extent, texels) : 12;
+        if (need > 16) floats = true;  // 16 bits would be coarser than 1/8 texel
+      }
+      bits = std::max(bits, need);
     }
-    out[material] = detail::uvQuantization(range.first, range.second, std::clamp(bits, 1, 16));
+    if (floats || textured.empty()) continue;
+    const detail::UvQuantization q = detail::uvQuantization(range.first, range.second, std::clamp(bits, 1, 16));
+    for (int material : members[group]) out[material] = q;
   }
 }
 

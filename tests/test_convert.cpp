@@ -1209,6 +1209,51 @@ TEST_CASE("convert: KHR_materials_variants mappings come through, per output pri
   CHECK(file.extensions.at("KHR_materials_variants").Get("variants").ArrayLen() == 2);
   CHECK(std::count(file.extensionsUsed.begin(), file.extensionsUsed.end(), "KHR_materials_variants") == 1);
 
+  // The three materials share the primitives through the mappings, so they share one
+  // quantization: the default file stores the UVs as normalized 16-bit integers, and every
+  // material dequantizes them with the same KHR_texture_transform, which maps them back to the
+  // plane's UVs within 1/8 texel (of the 4 x 4 textures) whichever material draws them.
+  REQUIRE(file.materials.size() == 3);
+  std::vector<double> transform;
+  for (const tinygltf::Material& m : file.materials) {
+    const auto& ext = m.pbrMetallicRoughness.baseColorTexture.extensions;
+    REQUIRE(ext.count("KHR_texture_transform") == 1);
+    const tinygltf::Value& t = ext.at("KHR_texture_transform");
+    REQUIRE(t.Has("offset"));
+    REQUIRE(t.Has("scale"));
+    const std::vector<double> mine = {t.Get("offset").Get(0).GetNumberAsDouble(), t.Get("offset").Get(1).GetNumberAsDouble(),
+                                      t.Get("scale").Get(0).GetNumberAsDouble(), t.Get("scale").Get(1).GetNumberAsDouble()};
+    if (transform.empty()) transform = mine;
+    CHECK(mine == transform);
+  }
+  REQUIRE(transform.size() == 4);
+  REQUIRE(file.meshes.size() == 1);
+  for (const tinygltf::Primitive& prim : file.meshes[0].primitives) {
+    const tinygltf::Accessor& acc = file.accessors.at(size_t(prim.attributes.at("TEXCOORD_0")));
+    CHECK(acc.componentType == TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT);
+    CHECK(acc.normalized);
+  }
+  uvp::LoadedScene quantized;
+  REQUIRE(uvp::loadScene((dir / "out.glb").string(), {}, quantized).ok());
+  size_t checked = 0;
+  for (const uvp::MeshPrimitive& p : quantized.primitives)
+    for (size_t v = 0; v < p.positions.size(); ++v) {
+      const glm::dvec2 uv(transform[0] + transform[2] * p.uvs[v].x, transform[1] + transform[3] * p.uvs[v].y);
+      const glm::dvec2 want = planeUV(glm::dvec3(p.positions[v]));
+      CHECK(std::abs(uv.x - want.x) <= 1.0 / 32 + 1e-3);
+      CHECK(std::abs(uv.y - want.y) <= 1.0 / 32 + 1e-3);
+      ++checked;
+    }
+  CHECK(checked > 50);
+  // With -noq the same file keeps float UVs and no transform.
+  tinygltf::Model floats;
+  REQUIRE_MESSAGE(loadModel((dir / "outnoq.glb").string(), floats, err), err);
+  REQUIRE(floats.materials.size() == 3);
+  for (const tinygltf::Material& m : floats.materials)
+    CHECK(m.pbrMetallicRoughness.baseColorTexture.extensions.count("KHR_texture_transform") == 0);
+  for (const tinygltf::Primitive& prim : floats.meshes.at(0).primitives)
+    CHECK(floats.accessors.at(size_t(prim.attributes.at("TEXCOORD_0"))).componentType == TINYGLTF_COMPONENT_TYPE_FLOAT);
+
   // A mapping naming a material or variant the file does not have is dropped with a warning.
   orig.meshes[0].prims[0].variants = {{7, {0}}, {1, {5}}, {1, {0}}};
   writeScene(orig, (dir / "scene.glb").string());
@@ -1219,6 +1264,46 @@ TEST_CASE("convert: KHR_materials_variants mappings come through, per output pri
   REQUIRE(broken.warnings.size() == 1);
   CHECK(broken.warnings[0].find("2 KHR_materials_variants mapping(s) naming no material or variant of the file; ignored") !=
         std::string::npos);
+}
+
+TEST_CASE("convert: variant materials share one UV quantization, also with a plain default material") {
+  // The shoe's default material is a plain colour (no texture); its colourways (materials 0 and
+  // 1) are textured. The UVs are quantized once for the group; the textured materials carry the
+  // same dequantization, the plain one none (it samples no UVs).
+  const fs::path dir = tempDir("convert-variants-plain");
+  TScene orig;
+  orig.materials = 2;
+  orig.plainMaterials = 1;
+  orig.variantNames = {"leather", "suede"};
+  TPrim whole = toPrim(uvPlane(8, 8, 0, 0, 1, 1), true, 2);
+  whole.variants = {{0, {0}}, {1, {1}}};
+  orig.meshes = {{"Mesh_0", {whole}}};
+  orig.nodes = {{"shoe", 0}};
+  writeScene(orig, (dir / "scene.glb").string());
+  TScene rem;
+  rem.meshes = {{"shoe_remesh", {toPrim(grid(9, 7, 0, 0, 1, 1), false)}}};
+  rem.nodes = {{"shoe_remesh", 0}};
+  writeScene(rem, (dir / "remesh.glb").string());
+  convertEachWayAndValidate(dir, [&](const CliRun&, const uvp::LoadedScene& back) {
+    REQUIRE(back.primitives.size() == 1);
+    CHECK(back.primitives[0].material == 2);
+    CHECK(back.primitives[0].variants == whole.variants);
+  });
+  tinygltf::Model file;
+  std::string err;
+  REQUIRE_MESSAGE(loadModel((dir / "out.glb").string(), file, err), err);
+  REQUIRE(file.materials.size() == 3);
+  const tinygltf::Accessor& acc = file.accessors.at(size_t(file.meshes.at(0).primitives.at(0).attributes.at("TEXCOORD_0")));
+  CHECK(acc.componentType == TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT);
+  CHECK(acc.normalized);
+  for (int m : {0, 1}) {
+    const auto& ext = file.materials[size_t(m)].pbrMetallicRoughness.baseColorTexture.extensions;
+    REQUIRE(ext.count("KHR_texture_transform") == 1);
+    CHECK(ext.at("KHR_texture_transform").Get("scale").Get(0).GetNumberAsDouble() > 0.5);  // the plane's UVs span 0.8
+  }
+  CHECK(file.materials[2].pbrMetallicRoughness.baseColorTexture.index < 0);
+  CHECK(file.materials[0].pbrMetallicRoughness.baseColorTexture.extensions.at("KHR_texture_transform") ==
+        file.materials[1].pbrMetallicRoughness.baseColorTexture.extensions.at("KHR_texture_transform"));
 }
 
 TEST_CASE("convert: an original primitive without TEXCOORD_0 whose material has no texture gets its material without UVs") {
