@@ -318,6 +318,7 @@ Status convertLoaded(const ConvertOptions& options, bool writing, ConvertResult&
     report.warnings.insert(report.warnings.end(), scene->warnings.begin(), scene->warnings.end());
     report.filesRead.insert(report.filesRead.end(), scene->filesRead.begin(), scene->filesRead.end());
   }
+  for (std::string& w : notCarried(original, remesh)) report.warnings.push_back(std::move(w));
   if (original.primitives.empty())
     return Status::error(ErrorKind::InvalidInput, original.path + ": has no triangle primitives");
   if (remesh.primitives.empty())

@@ -1271,6 +1271,39 @@ static Status outputError(const std::string& path, const std::string& reason) {
   return Status::error(ErrorKind::OutputFailed, path + ": " + reason);
 }
 
+std::vector<std::string> notCarried(const LoadedScene& original, const LoadedScene& remesh) {
+  std::vector<std::string> out;
+  auto count = [](size_t n, const char* one, const char* many) {
+    return std::to_string(n) + " " + (n == 1 ? one : many);
+  };
+  for (const LoadedScene* scene : {&original, &remesh}) {
+    if (!scene->document) continue;
+    const tinygltf::Model& m = scene->document->model;
+    const std::string& file = scene->path;
+    size_t skinned = 0, morphed = 0, instanced = 0;
+    for (const tinygltf::Mesh& mesh : m.meshes)
+      for (const tinygltf::Primitive& p : mesh.primitives) {
+        skinned += p.attributes.count("JOINTS_0") > 0 || p.attributes.count("WEIGHTS_0") > 0;
+        morphed += !p.targets.empty();
+      }
+    for (const tinygltf::Node& node : m.nodes) instanced += node.extensions.count("EXT_mesh_gpu_instancing") > 0;
+    if (!m.animations.empty())
+      out.push_back(file + ": " + count(m.animations.size(), "animation", "animations") +
+                    " not carried: the output is a static scene");
+    if (!m.skins.empty() || skinned > 0)
+      out.push_back(file + ": " +
+                    (m.skins.empty() ? std::string("skinning attributes") : count(m.skins.size(), "skin", "skins")) +
+                    (skinned > 0 ? " (JOINTS_0 / WEIGHTS_0 on " + count(skinned, "primitive", "primitives") + ")" : "") +
+                    " not carried: the output's meshes are not skinned");
+    if (morphed > 0)
+      out.push_back(file + ": morph targets of " + count(morphed, "primitive", "primitives") + " not carried");
+    if (scene == &remesh && instanced > 0)
+      out.push_back(file + ": EXT_mesh_gpu_instancing on " + count(instanced, "node", "nodes") +
+                    " not carried: each is written once, at its own transform");
+  }
+  return out;
+}
+
 Status writeFilesAtomically(const std::vector<OutputFile>& files) {
   std::vector<fs::path> temps;
   auto removeTemps = [&](size_t from) {

@@ -90,6 +90,10 @@ struct TScene {
   int plainMaterials = 0;  // more materials after those, a base-colour factor and no texture
   bool normalMap = false;  // the textured materials sample their texture as a normal map too
   std::vector<std::string> variantNames;  // KHR_materials_variants' root list when not empty
+  // What the output does not carry (notCarried): an animation moving node 0, a skin on node 0
+  // (each primitive bound to joint 0), one morph target per primitive, EXT_mesh_gpu_instancing
+  // (two instances) on node 0.
+  bool animated = false, skinned = false, morphed = false, instanced = false;
 };
 
 TPrim toPrim(const uvp::MeshPrimitive& m, bool withUVs, int material = -1) {
@@ -209,6 +213,21 @@ void writeScene(const TScene& sc, const std::string& path) {
         ext["mappings"] = tinygltf::Value(std::move(mappings));
         prim.extensions["KHR_materials_variants"] = tinygltf::Value(std::move(ext));
       }
+      if (sc.skinned) {
+        const std::vector<unsigned char> joints(p.positions.size() * 4, 0);
+        std::vector<glm::vec4> weights(p.positions.size(), glm::vec4(1, 0, 0, 0));
+        prim.attributes["JOINTS_0"] = accessor(view(joints.data(), joints.size(), TINYGLTF_TARGET_ARRAY_BUFFER),
+                                               TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE, p.positions.size(), TINYGLTF_TYPE_VEC4);
+        floats("WEIGHTS_0", weights, TINYGLTF_TYPE_VEC4);
+      }
+      if (sc.morphed) {
+        const std::vector<glm::vec3> offsets(p.positions.size(), glm::vec3(0, 0, 0.01f));
+        const int target = accessor(view(offsets.data(), offsets.size() * 12, TINYGLTF_TARGET_ARRAY_BUFFER),
+                                    TINYGLTF_COMPONENT_TYPE_FLOAT, offsets.size(), TINYGLTF_TYPE_VEC3);
+        model.accessors[size_t(target)].minValues = {0, 0, 0.01};
+        model.accessors[size_t(target)].maxValues = {0, 0, 0.01};
+        prim.targets.push_back({{"POSITION", target}});
+      }
       prim.indices = accessor(view(p.indices.data(), p.indices.size() * 4, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER),
                               TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT, p.indices.size(), TINYGLTF_TYPE_SCALAR);
       mesh.primitives.push_back(prim);
@@ -231,6 +250,43 @@ void writeScene(const TScene& sc, const std::string& path) {
       node.matrix.assign(m, m + 16);
     }
     model.nodes.push_back(node);
+  }
+  if (sc.animated && !model.nodes.empty()) {
+    const float times[2] = {0, 1};
+    const glm::vec3 moves[2] = {glm::vec3(0), glm::vec3(0, 0, 1)};
+    const int input = accessor(view(times, sizeof times, 0), TINYGLTF_COMPONENT_TYPE_FLOAT, 2, TINYGLTF_TYPE_SCALAR);
+    model.accessors[size_t(input)].minValues = {0};
+    model.accessors[size_t(input)].maxValues = {1};
+    const int output = accessor(view(moves, sizeof moves, 0), TINYGLTF_COMPONENT_TYPE_FLOAT, 2, TINYGLTF_TYPE_VEC3);
+    tinygltf::Animation animation;
+    animation.name = "lift";
+    tinygltf::AnimationSampler sampler;
+    sampler.input = input;
+    sampler.output = output;
+    sampler.interpolation = "LINEAR";
+    animation.samplers.push_back(sampler);
+    tinygltf::AnimationChannel channel;
+    channel.sampler = 0;
+    channel.target_node = 0;
+    channel.target_path = "translation";
+    animation.channels.push_back(channel);
+    model.animations.push_back(animation);
+  }
+  if (sc.skinned && !model.nodes.empty()) {
+    tinygltf::Skin skin;
+    skin.joints = {0};
+    model.skins.push_back(skin);
+    model.nodes[0].skin = 0;
+  }
+  if (sc.instanced && !model.nodes.empty()) {
+    const glm::vec3 at[2] = {glm::vec3(0), glm::vec3(2, 0, 0)};
+    const int translations = accessor(view(at, sizeof at, 0), TINYGLTF_COMPONENT_TYPE_FLOAT, 2, TINYGLTF_TYPE_VEC3);
+    tinygltf::Value::Object attributes;
+    attributes["TRANSLATION"] = tinygltf::Value(translations);
+    tinygltf::Value::Object ext;
+    ext["attributes"] = tinygltf::Value(std::move(attributes));
+    model.nodes[0].extensions["EXT_mesh_gpu_instancing"] = tinygltf::Value(std::move(ext));
+    model.extensionsUsed.push_back("EXT_mesh_gpu_instancing");
   }
   tinygltf::Scene scene;
   if (!sc.roots.empty()) scene.nodes = sc.roots;
@@ -1304,6 +1360,61 @@ TEST_CASE("convert: variant materials share one UV quantization, also with a pla
   CHECK(file.materials[2].pbrMetallicRoughness.baseColorTexture.index < 0);
   CHECK(file.materials[0].pbrMetallicRoughness.baseColorTexture.extensions.at("KHR_texture_transform") ==
         file.materials[1].pbrMetallicRoughness.baseColorTexture.extensions.at("KHR_texture_transform"));
+}
+
+TEST_CASE("convert: animations, skins, morph targets and GPU instances the output cannot hold are named in warnings") {
+  // The output is the remesh's node hierarchy as a static scene: what it drops of either file is
+  // said, one line per file and kind, and the file stays valid.
+  const fs::path dir = tempDir("convert-not-carried");
+  TScene orig;
+  orig.materials = 1;
+  orig.animated = true;
+  orig.meshes = {{"Mesh_0", {toPrim(uvPlane(6, 6, 0, 0, 1, 1), true, 0)}}};
+  orig.nodes = {{"figure", 0}};
+  writeScene(orig, (dir / "scene.glb").string());
+  TScene rem;
+  rem.animated = rem.skinned = rem.morphed = rem.instanced = true;
+  rem.meshes = {{"figure_remesh", {toPrim(grid(9, 7, 0, 0, 1, 1), false)}}};
+  rem.nodes = {{"figure_remesh", 0}};
+  writeScene(rem, (dir / "remesh.glb").string());
+
+  uvp::ConvertResult result;
+  REQUIRE(uvp::convertScenes((dir / "scene.glb").string(), (dir / "remesh.glb").string(), {}, result).ok());
+  const std::string scene = (dir / "scene.glb").string(), remesh = (dir / "remesh.glb").string();
+  const std::vector<std::string> expected = {
+      scene + ": 1 animation not carried: the output is a static scene",
+      remesh + ": 1 animation not carried: the output is a static scene",
+      remesh + ": 1 skin (JOINTS_0 / WEIGHTS_0 on 1 primitive) not carried: the output's meshes are not skinned",
+      remesh + ": morph targets of 1 primitive not carried",
+      remesh + ": EXT_mesh_gpu_instancing on 1 node not carried: each is written once, at its own transform"};
+  for (const std::string& w : expected)
+    CHECK_MESSAGE(std::count(result.report.warnings.begin(), result.report.warnings.end(), w) == 1, w);
+  // Nothing else was lost: the UVs are the plane's.
+  REQUIRE(result.primitives.size() == 1);
+  for (size_t v = 0; v < result.primitives[0].positions.size(); ++v) {
+    const glm::dvec2 want = planeUV(glm::dvec3(result.primitives[0].positions[v]));
+    CHECK(std::abs(result.primitives[0].uvs[v].x - want.x) < 1e-5);
+    CHECK(std::abs(result.primitives[0].uvs[v].y - want.y) < 1e-5);
+  }
+  // The CLI prints them, the files validate, and they hold none of it.
+  convertEachWayAndValidate(dir, [&](const CliRun& run, const uvp::LoadedScene&) {
+    for (const std::string& w : expected) CHECK_MESSAGE(run.stderrText.find("warning: " + w) != std::string::npos, w);
+  });
+  tinygltf::Model file;
+  std::string err;
+  REQUIRE_MESSAGE(loadModel((dir / "out.glb").string(), file, err), err);
+  CHECK(file.animations.empty());
+  CHECK(file.skins.empty());
+  for (const tinygltf::Primitive& p : file.meshes.at(0).primitives) CHECK(p.targets.empty());
+  // A file with none of these gives no such warning.
+  TScene still = rem;
+  still.animated = still.skinned = still.morphed = still.instanced = false;
+  writeScene(still, (dir / "remesh.glb").string());
+  orig.animated = false;
+  writeScene(orig, (dir / "scene.glb").string());
+  uvp::ConvertResult quiet;
+  REQUIRE(uvp::convertScenes((dir / "scene.glb").string(), (dir / "remesh.glb").string(), {}, quiet).ok());
+  for (const std::string& w : quiet.report.warnings) CHECK_MESSAGE(w.find("not carried") == std::string::npos, w);
 }
 
 TEST_CASE("convert: an original primitive without TEXCOORD_0 whose material has no texture gets its material without UVs") {

@@ -112,6 +112,13 @@ Status writeScene(const std::string& path, const LoadedScene& original, const Lo
                   const std::vector<OutputPrimitive>& primitives, const WriteOptions& options,
                   WrittenGeometry* written = nullptr);
 
+// notCarried: what of the two inputs no output holds, one message per file and kind, naming the
+// file. writeScene writes the remesh's node hierarchy as a static scene (the new geometry, the
+// original's materials): neither file's animations, skins (and skinning attributes) or morph
+// targets come through, nor the instances of the remesh's EXT_mesh_gpu_instancing nodes (each
+// such node is written once, at its own transform). Empty when there is nothing of the kind.
+std::vector<std::string> notCarried(const LoadedScene& original, const LoadedScene& remesh);
+
 // One file of an output, in memory: the path it goes to and its bytes.
 struct OutputFile {
   std::string path;
