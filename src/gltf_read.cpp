@@ -1665,6 +1665,71 @@ static Status instantiate(const tinygltf::Model& m, const LocalPrimitive& local,
   return Status::success();
 }
 
+// The node channels (translation, rotation, scale) of every animation, decoded. Channels that
+// target no node (KHR_animation_pointer) or morph weights are not read (notCarried counts them);
+// a channel whose sampler is malformed (a bad accessor, counts that disagree, times that go
+// back, values that are not finite) is dropped with a warning: an animation never blocks the
+// transfer.
+static void decodeAnimations(const tinygltf::Model& m, const std::string& file, std::vector<NodeAnimation>& out,
+                             std::vector<std::string>& warnings) {
+  for (size_t a = 0; a < m.animations.size(); ++a) {
+    const tinygltf::Animation& anim = m.animations[a];
+    NodeAnimation decoded;
+    decoded.name = anim.name;
+    decoded.fileIndex = a;
+    std::map<int, int> samplerOf;  // file sampler -> decoded.samplers index
+    for (size_t c = 0; c < anim.channels.size(); ++c) {
+      const tinygltf::AnimationChannel& ch = anim.channels[c];
+      const std::string& path = ch.target_path;
+      if (ch.target_node < 0 || size_t(ch.target_node) >= m.nodes.size()) continue;
+      if (path != "translation" && path != "rotation" && path != "scale") continue;
+      const int components = path == "rotation" ? 4 : 3;
+      const std::string where = file + ": animation " + std::to_string(a) + " channel " + std::to_string(c) + ": ";
+      auto it = samplerOf.find(ch.sampler);
+      if (it == samplerOf.end()) {
+        if (ch.sampler < 0 || size_t(ch.sampler) >= anim.samplers.size()) {
+          warnings.push_back(where + "sampler " + std::to_string(ch.sampler) + " out of range; dropped");
+          continue;
+        }
+        const tinygltf::AnimationSampler& src = anim.samplers[size_t(ch.sampler)];
+        NodeAnimation::Sampler sampler;
+        sampler.components = components;
+        sampler.interpolation = src.interpolation.empty() ? "LINEAR" : src.interpolation;
+        std::string why;
+        const int valueType = components == 4 ? TINYGLTF_TYPE_VEC4 : TINYGLTF_TYPE_VEC3;
+        if (sampler.interpolation != "LINEAR" && sampler.interpolation != "STEP" && sampler.interpolation != "CUBICSPLINE")
+          why = "unknown interpolation " + shortQuote(sampler.interpolation);
+        else if (!readAccessor(m, src.input, TINYGLTF_TYPE_SCALAR, sampler.input, why) ||
+                 !readAccessor(m, src.output, valueType, sampler.output, why))
+          why = why.empty() ? "unreadable accessor" : why;
+        else if (sampler.input.empty())
+          why = "no keys";
+        else if (sampler.output.size() != sampler.input.size() * size_t(components) *
+                                              (sampler.interpolation == "CUBICSPLINE" ? 3 : 1))
+          why = std::to_string(sampler.output.size() / size_t(components)) + " values for " +
+                std::to_string(sampler.input.size()) + " keys";
+        else
+          for (size_t k = 0; k < sampler.input.size() && why.empty(); ++k)
+            if (!std::isfinite(sampler.input[k]) || (k > 0 && sampler.input[k] < sampler.input[k - 1]))
+              why = "key times not finite and non-decreasing";
+        for (float v : sampler.output)
+          if (why.empty() && !std::isfinite(v)) why = "a value is not finite";
+        if (!why.empty()) {
+          warnings.push_back(where + why + "; dropped");
+          continue;
+        }
+        it = samplerOf.emplace(ch.sampler, int(decoded.samplers.size())).first;
+        decoded.samplers.push_back(std::move(sampler));
+      } else if (decoded.samplers[size_t(it->second)].components != components) {
+        warnings.push_back(where + "its sampler also animates another kind of property; dropped");
+        continue;
+      }
+      decoded.channels.push_back({it->second, ch.target_node, path});
+    }
+    if (!decoded.channels.empty()) out.push_back(std::move(decoded));
+  }
+}
+
 // ------------------------------------------------------------------------------------------------
 // Entry points
 
@@ -1785,6 +1850,7 @@ static Status loadImpl(const unsigned char* data, size_t size, const std::string
       out.primitives.push_back(std::move(primitive));
     }
   }
+  decodeAnimations(model, name, out.animations, out.warnings);
   releaseDecodedBuffers(model);
   out.document = std::move(document);
   return Status::success();

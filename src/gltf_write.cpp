@@ -734,11 +734,11 @@ static void chooseUvQuantization(const tinygltf::Model& om, const std::vector<Ou
 
 // The mesh on node `n` stores quantized positions q: local = offset + scale * q. The node's own
 // transform takes the dequantization when it has no children (T' = T + R S offset, S' = S scale;
-// a matrix becomes M * D); otherwise a child node carries the mesh and the dequantization, so the
-// children's transforms are untouched.
-static void addDequantization(tinygltf::Model& m, int n, const detail::PositionQuantization& q) {
+// a matrix becomes M * D); otherwise (or when an animation moves the node) a child node carries
+// the mesh and the dequantization, so the children's transforms and the animation are untouched.
+static void addDequantization(tinygltf::Model& m, int n, const detail::PositionQuantization& q, bool animated) {
   tinygltf::Node& node = m.nodes[size_t(n)];
-  if (!node.children.empty()) {
+  if (!node.children.empty() || animated) {  // (an animation replaces the node's own transform)
     tinygltf::Node child;
     child.name = node.name;
     child.mesh = node.mesh;
@@ -792,7 +792,8 @@ static bool buildScene(const LoadedScene& original, const LoadedScene& remesh,
   m.lights = rm.lights;
   m.extensions = rm.extensions;
   m.extras = rm.extras;
-  // Skins, animations and morph targets reference the remesh's accessors, which are not copied.
+  // Skins and morph targets reference the remesh's accessors, which are not copied (its node
+  // animations are written below, from what the reader decoded).
   for (tinygltf::Node& node : m.nodes) {
     node.mesh = -1;
     node.skin = -1;
@@ -839,6 +840,9 @@ static bool buildScene(const LoadedScene& original, const LoadedScene& remesh,
     byNode[p.remeshNode].push_back(i);
   }
   if (options.quantize) chooseUvQuantization(om, primitives, options, built.uvQuantization);
+  std::set<int> animatedNodes;
+  for (const NodeAnimation& a : remesh.animations)
+    for (const NodeAnimation::Channel& c : a.channels) animatedNodes.insert(c.node);
   GeometrySink sink;
   sink.built = &built;
   sink.options = &options;
@@ -868,7 +872,7 @@ static bool buildScene(const LoadedScene& original, const LoadedScene& remesh,
     }
     m.nodes[size_t(nodeIndex)].mesh = int(m.meshes.size());
     m.meshes.push_back(std::move(mesh));
-    if (options.quantize) addDequantization(m, nodeIndex, positionGrid);
+    if (options.quantize) addDequantization(m, nodeIndex, positionGrid, animatedNodes.count(nodeIndex) > 0);
   }
   if (options.quantize && !m.meshes.empty()) built.extraUsed.push_back("KHR_mesh_quantization");
 
@@ -892,6 +896,46 @@ static bool buildScene(const LoadedScene& original, const LoadedScene& remesh,
     }
     m.images.push_back(std::move(image));
     built.images.push_back(std::move(data));
+  }
+  // The remesh's node animations (its node hierarchy is ours, indices unchanged): float keys and
+  // values in buffer 0, as read.
+  for (const NodeAnimation& a : remesh.animations) {
+    tinygltf::Animation anim;
+    anim.name = a.name;
+    if (a.fileIndex < rm.animations.size()) anim.extras = rm.animations[a.fileIndex].extras;
+    for (const NodeAnimation::Sampler& s : a.samplers) {
+      tinygltf::Accessor input;
+      input.bufferView = appendBufferView(m, built.bin, s.input.data(), s.input.size() * sizeof(float), 0);
+      input.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
+      input.count = s.input.size();
+      input.type = TINYGLTF_TYPE_SCALAR;
+      input.minValues = {double(s.input.front())};  // (the times are non-decreasing: the reader checks)
+      input.maxValues = {double(s.input.back())};
+      m.accessors.push_back(std::move(input));
+      tinygltf::Accessor output;
+      output.bufferView = appendBufferView(m, built.bin, s.output.data(), s.output.size() * sizeof(float), 0);
+      output.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
+      output.count = s.output.size() / size_t(s.components);
+      output.type = s.components == 4 ? TINYGLTF_TYPE_VEC4 : TINYGLTF_TYPE_VEC3;
+      m.accessors.push_back(std::move(output));
+      tinygltf::AnimationSampler sampler;
+      sampler.input = int(m.accessors.size() - 2);
+      sampler.output = int(m.accessors.size() - 1);
+      sampler.interpolation = s.interpolation;
+      anim.samplers.push_back(std::move(sampler));
+    }
+    for (const NodeAnimation::Channel& c : a.channels) {
+      if (c.node < 0 || size_t(c.node) >= m.nodes.size() || c.sampler < 0 || size_t(c.sampler) >= a.samplers.size()) {
+        err = "animation " + std::to_string(a.fileIndex) + ": a channel out of range";
+        return false;
+      }
+      tinygltf::AnimationChannel channel;
+      channel.sampler = c.sampler;
+      channel.target_node = c.node;
+      channel.target_path = c.path;
+      anim.channels.push_back(std::move(channel));
+    }
+    m.animations.push_back(std::move(anim));
   }
   // EXT_meshopt_compression: the encoded views go after everything else in buffer 0.
   for (BuiltScene::CompressedView& c : built.compressed) {
@@ -1287,9 +1331,17 @@ std::vector<std::string> notCarried(const LoadedScene& original, const LoadedSce
         morphed += !p.targets.empty();
       }
     for (const tinygltf::Node& node : m.nodes) instanced += node.extensions.count("EXT_mesh_gpu_instancing") > 0;
-    if (!m.animations.empty())
+    if (scene == &original && !m.animations.empty())
       out.push_back(file + ": " + count(m.animations.size(), "animation", "animations") +
-                    " not carried: the output is a static scene");
+                    " not carried: the output takes the remesh's scene");
+    if (scene == &remesh) {
+      size_t channels = 0, kept = 0;
+      for (const tinygltf::Animation& a : m.animations) channels += a.channels.size();
+      for (const NodeAnimation& a : remesh.animations) kept += a.channels.size();
+      if (channels > kept)
+        out.push_back(file + ": " + count(channels - kept, "animation channel", "animation channels") +
+                      " not carried (only channels that move nodes are)");
+    }
     if (!m.skins.empty() || skinned > 0)
       out.push_back(file + ": " +
                     (m.skins.empty() ? std::string("skinning attributes") : count(m.skins.size(), "skin", "skins")) +

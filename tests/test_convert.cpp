@@ -94,6 +94,7 @@ struct TScene {
   // (each primitive bound to joint 0), one morph target per primitive, EXT_mesh_gpu_instancing
   // (two instances) on node 0.
   bool animated = false, skinned = false, morphed = false, instanced = false;
+  bool backwardsKeys = false;  // the animation's key times go back (invalid)
 };
 
 TPrim toPrim(const uvp::MeshPrimitive& m, bool withUVs, int material = -1) {
@@ -252,7 +253,7 @@ void writeScene(const TScene& sc, const std::string& path) {
     model.nodes.push_back(node);
   }
   if (sc.animated && !model.nodes.empty()) {
-    const float times[2] = {0, 1};
+    const float times[2] = {0, sc.backwardsKeys ? -1.0f : 1.0f};
     const glm::vec3 moves[2] = {glm::vec3(0), glm::vec3(0, 0, 1)};
     const int input = accessor(view(times, sizeof times, 0), TINYGLTF_COMPONENT_TYPE_FLOAT, 2, TINYGLTF_TYPE_SCALAR);
     model.accessors[size_t(input)].minValues = {0};
@@ -270,6 +271,19 @@ void writeScene(const TScene& sc, const std::string& path) {
     channel.target_node = 0;
     channel.target_path = "translation";
     animation.channels.push_back(channel);
+    if (sc.morphed) {  // and the morph target's weight, which the output cannot carry
+      const float weights[2] = {0, 1};
+      tinygltf::AnimationSampler w;
+      w.input = input;
+      w.output = accessor(view(weights, sizeof weights, 0), TINYGLTF_COMPONENT_TYPE_FLOAT, 2, TINYGLTF_TYPE_SCALAR);
+      w.interpolation = "LINEAR";
+      animation.samplers.push_back(w);
+      tinygltf::AnimationChannel wc;
+      wc.sampler = 1;
+      wc.target_node = 0;
+      wc.target_path = "weights";
+      animation.channels.push_back(wc);
+    }
     model.animations.push_back(animation);
   }
   if (sc.skinned && !model.nodes.empty()) {
@@ -1362,9 +1376,11 @@ TEST_CASE("convert: variant materials share one UV quantization, also with a pla
         file.materials[1].pbrMetallicRoughness.baseColorTexture.extensions.at("KHR_texture_transform"));
 }
 
-TEST_CASE("convert: animations, skins, morph targets and GPU instances the output cannot hold are named in warnings") {
-  // The output is the remesh's node hierarchy as a static scene: what it drops of either file is
-  // said, one line per file and kind, and the file stays valid.
+TEST_CASE("convert: the remesh's node animations come through; what the output cannot hold is named in warnings") {
+  // The output is the remesh's node hierarchy: its node animations are carried (the mesh on an
+  // animated node then gets its position dequantization from a child node, which the animation
+  // does not overwrite). What it drops of either file is said, one line per file and kind, and
+  // the file stays valid.
   const fs::path dir = tempDir("convert-not-carried");
   TScene orig;
   orig.materials = 1;
@@ -1382,13 +1398,19 @@ TEST_CASE("convert: animations, skins, morph targets and GPU instances the outpu
   REQUIRE(uvp::convertScenes((dir / "scene.glb").string(), (dir / "remesh.glb").string(), {}, result).ok());
   const std::string scene = (dir / "scene.glb").string(), remesh = (dir / "remesh.glb").string();
   const std::vector<std::string> expected = {
-      scene + ": 1 animation not carried: the output is a static scene",
-      remesh + ": 1 animation not carried: the output is a static scene",
+      scene + ": 1 animation not carried: the output takes the remesh's scene",
+      remesh + ": 1 animation channel not carried (only channels that move nodes are)",
       remesh + ": 1 skin (JOINTS_0 / WEIGHTS_0 on 1 primitive) not carried: the output's meshes are not skinned",
       remesh + ": morph targets of 1 primitive not carried",
       remesh + ": EXT_mesh_gpu_instancing on 1 node not carried: each is written once, at its own transform"};
   for (const std::string& w : expected)
     CHECK_MESSAGE(std::count(result.report.warnings.begin(), result.report.warnings.end(), w) == 1, w);
+  CHECK(result.report.warnings.size() == expected.size());
+  REQUIRE(result.remesh.animations.size() == 1);
+  REQUIRE(result.remesh.animations[0].channels.size() == 1);
+  CHECK(result.remesh.animations[0].channels[0].path == "translation");
+  CHECK(result.remesh.animations[0].samplers[0].input == std::vector<float>{0, 1});
+  CHECK(result.remesh.animations[0].samplers[0].output == std::vector<float>{0, 0, 0, 0, 0, 1});
   // Nothing else was lost: the UVs are the plane's.
   REQUIRE(result.primitives.size() == 1);
   for (size_t v = 0; v < result.primitives[0].positions.size(); ++v) {
@@ -1396,16 +1418,35 @@ TEST_CASE("convert: animations, skins, morph targets and GPU instances the outpu
     CHECK(std::abs(result.primitives[0].uvs[v].x - want.x) < 1e-5);
     CHECK(std::abs(result.primitives[0].uvs[v].y - want.y) < 1e-5);
   }
-  // The CLI prints them, the files validate, and they hold none of it.
-  convertEachWayAndValidate(dir, [&](const CliRun& run, const uvp::LoadedScene&) {
+  // The CLI prints them, the files validate, and each holds the animation and none of the rest;
+  // read back, the mesh is where it was (the dequantization child under the animated node).
+  convertEachWayAndValidate(dir, [&](const CliRun& run, const uvp::LoadedScene& back) {
     for (const std::string& w : expected) CHECK_MESSAGE(run.stderrText.find("warning: " + w) != std::string::npos, w);
+    REQUIRE(back.animations.size() == 1);
+    REQUIRE(back.animations[0].channels.size() == 1);
+    CHECK(back.animations[0].channels[0].node == 0);
+    CHECK(back.animations[0].channels[0].path == "translation");
+    CHECK(back.animations[0].samplers[0].output == std::vector<float>{0, 0, 0, 0, 0, 1});
+    REQUIRE(back.primitives.size() == 1);
+    for (const glm::vec3& p : back.primitives[0].positions) {
+      CHECK(p.x >= -1e-3f);
+      CHECK(p.x <= 1 + 1e-3f);
+      CHECK(std::abs(p.z) < 1e-3f);
+    }
   });
-  tinygltf::Model file;
-  std::string err;
-  REQUIRE_MESSAGE(loadModel((dir / "out.glb").string(), file, err), err);
-  CHECK(file.animations.empty());
-  CHECK(file.skins.empty());
-  for (const tinygltf::Primitive& p : file.meshes.at(0).primitives) CHECK(p.targets.empty());
+  for (const char* name : {"out.glb", "outnoq.glb"}) {
+    tinygltf::Model file;
+    std::string err;
+    REQUIRE_MESSAGE(loadModel((dir / name).string(), file, err), err);
+    CHECK(file.animations.size() == 1);
+    CHECK(file.skins.empty());
+    for (const tinygltf::Primitive& p : file.meshes.at(0).primitives) CHECK(p.targets.empty());
+    // Quantized, the animated node keeps its own transform (none) and a child carries the mesh.
+    const bool quantized = std::string(name) == "out.glb";
+    CHECK((file.nodes.at(0).mesh < 0) == quantized);
+    CHECK(file.nodes.at(0).translation.empty());
+    CHECK(file.nodes.at(0).scale.empty());
+  }
   // A file with none of these gives no such warning.
   TScene still = rem;
   still.animated = still.skinned = still.morphed = still.instanced = false;
@@ -1415,6 +1456,17 @@ TEST_CASE("convert: animations, skins, morph targets and GPU instances the outpu
   uvp::ConvertResult quiet;
   REQUIRE(uvp::convertScenes((dir / "scene.glb").string(), (dir / "remesh.glb").string(), {}, quiet).ok());
   for (const std::string& w : quiet.report.warnings) CHECK_MESSAGE(w.find("not carried") == std::string::npos, w);
+  CHECK(quiet.remesh.animations.empty());
+  // A malformed animation (its key times go back) is dropped with a warning; the job goes on.
+  still.animated = still.backwardsKeys = true;
+  writeScene(still, (dir / "remesh.glb").string());
+  uvp::ConvertResult dropped;
+  REQUIRE(uvp::convertScenes((dir / "scene.glb").string(), (dir / "remesh.glb").string(), {}, dropped).ok());
+  CHECK(dropped.remesh.animations.empty());
+  CHECK(std::count(dropped.report.warnings.begin(), dropped.report.warnings.end(),
+                   remesh + ": animation 0 channel 0: key times not finite and non-decreasing; dropped") == 1);
+  CHECK(std::count(dropped.report.warnings.begin(), dropped.report.warnings.end(),
+                   remesh + ": 1 animation channel not carried (only channels that move nodes are)") == 1);
 }
 
 TEST_CASE("convert: an original primitive without TEXCOORD_0 whose material has no texture gets its material without UVs") {

@@ -21,6 +21,27 @@ struct LoadOptions {
   bool allowExternalUris = false;  // allow absolute URIs and URIs leaving the input's folder
 };
 
+// A node animation of a file: its channels that move nodes (translation, rotation, scale),
+// decoded when the file is read (the buffers are freed after loading). The output carries the
+// remesh's (its node hierarchy is the output's).
+struct NodeAnimation {
+  struct Sampler {
+    std::vector<float> input;   // key times in seconds, non-decreasing
+    std::vector<float> output;  // per key `components` values (3x with CUBICSPLINE: in-tangent, value, out-tangent)
+    int components = 3;         // 3: translation, scale; 4: rotation (x, y, z, w)
+    std::string interpolation = "LINEAR";  // LINEAR, STEP or CUBICSPLINE
+  };
+  struct Channel {
+    int sampler = -1;  // into samplers
+    int node = -1;     // node index in the file
+    std::string path;  // "translation", "rotation" or "scale"
+  };
+  std::string name;
+  std::vector<Sampler> samplers;
+  std::vector<Channel> channels;
+  size_t fileIndex = 0;  // the animation's index in the file
+};
+
 struct LoadedScene {
   std::string path;                                  // the file it came from (for messages)
   std::shared_ptr<const Document> document;
@@ -28,6 +49,7 @@ struct LoadedScene {
   std::vector<MaterialInfo> materials;               // one per document material
   std::vector<std::string> warnings;                 // skipped primitives, unsupported modes, ...
   std::vector<std::string> filesRead;                // the file itself, external buffers and images
+  std::vector<NodeAnimation> animations;             // with at least one node channel each
 };
 
 // loadScene: reads a .glb or .gltf file, its external buffers and images (resolved against its
@@ -113,10 +135,12 @@ Status writeScene(const std::string& path, const LoadedScene& original, const Lo
                   WrittenGeometry* written = nullptr);
 
 // notCarried: what of the two inputs no output holds, one message per file and kind, naming the
-// file. writeScene writes the remesh's node hierarchy as a static scene (the new geometry, the
-// original's materials): neither file's animations, skins (and skinning attributes) or morph
-// targets come through, nor the instances of the remesh's EXT_mesh_gpu_instancing nodes (each
-// such node is written once, at its own transform). Empty when there is nothing of the kind.
+// file. writeScene writes the remesh's node hierarchy (with its node animations) and the new
+// geometry with the original's materials: the original's animations, either file's skins (and
+// skinning attributes) and morph targets, the remesh's animation channels that move no node
+// (morph weights, KHR_animation_pointer) and the instances of its EXT_mesh_gpu_instancing nodes
+// (each such node is written once, at its own transform) do not come through. Empty when there
+// is nothing of the kind.
 std::vector<std::string> notCarried(const LoadedScene& original, const LoadedScene& remesh);
 
 // One file of an output, in memory: the path it goes to and its bytes.
