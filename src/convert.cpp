@@ -15,6 +15,7 @@
 #include <string>
 
 #include "optimize.h"
+#include "skinning.h"
 #include "transfer_internal.h"
 
 namespace uvp {
@@ -475,6 +476,7 @@ Status convertLoaded(const ConvertOptions& options, bool writing, ConvertResult&
       }
       pr.stats = tr.stats;
     }
+    detail::carrySkinning(r, result.primitives, before);
     pr.outputPrimitives = result.primitives.size() - before;
     report.primitives.push_back(std::move(pr));
     if (pairing.originals.size() == 1) {

@@ -1384,6 +1384,8 @@ struct LocalPrimitive {
   std::vector<glm::vec4> colors;                // COLOR_0 as RGBA
   bool colorAlpha = false;
   std::vector<glm::vec4> tangents;              // TANGENT
+  std::vector<glm::u16vec4> joints;             // JOINTS_0
+  std::vector<glm::vec4> weights;               // WEIGHTS_0
   std::vector<uint32_t> indices;  // triangle list
 };
 }  // namespace
@@ -1502,6 +1504,31 @@ static Status decodePrimitive(const tinygltf::Model& m, int meshIndex, int primI
     if (!allFinite(values, bad)) return fail("TANGENT of vertex " + std::to_string(bad / 4) + " is not finite");
     out.tangents = toVectors<glm::vec4>(values);
   }
+  // Skinning, the first set (JOINTS_1 / WEIGHTS_1, beyond 4 influences, are not read): both or
+  // neither.
+  {
+    auto joints = prim.attributes.find("JOINTS_0"), weights = prim.attributes.find("WEIGHTS_0");
+    if ((joints == prim.attributes.end()) != (weights == prim.attributes.end()))
+      return fail(joints == prim.attributes.end() ? "WEIGHTS_0 without JOINTS_0" : "JOINTS_0 without WEIGHTS_0");
+    if (joints != prim.attributes.end()) {
+      std::vector<uint32_t> ids;
+      if (!readAccessor(m, joints->second, TINYGLTF_TYPE_VEC4, ids, why)) return fail("JOINTS_0: " + why);
+      if (ids.size() / 4 != vertexCount)
+        return fail("JOINTS_0 has " + std::to_string(ids.size() / 4) + " elements, POSITION " + std::to_string(vertexCount));
+      if (!readAccessor(m, weights->second, TINYGLTF_TYPE_VEC4, values, why)) return fail("WEIGHTS_0: " + why);
+      if (values.size() / 4 != vertexCount)
+        return fail("WEIGHTS_0 has " + std::to_string(values.size() / 4) + " elements, POSITION " + std::to_string(vertexCount));
+      if (!allFinite(values, bad)) return fail("WEIGHTS_0 of vertex " + std::to_string(bad / 4) + " is not finite");
+      out.joints.resize(vertexCount);
+      for (size_t v = 0; v < vertexCount; ++v)
+        for (int k = 0; k < 4; ++k) {
+          const uint32_t id = ids[4 * v + size_t(k)];
+          if (id > 0xFFFFu) return fail("JOINTS_0 of vertex " + std::to_string(v) + " is over 65535");
+          out.joints[v][k] = uint16_t(id);
+        }
+      out.weights = toVectors<glm::vec4>(values);
+    }
+  }
 
   std::vector<uint32_t> list;
   if (prim.indices >= 0) {
@@ -1615,6 +1642,8 @@ static Status instantiate(const tinygltf::Model& m, const LocalPrimitive& local,
   out.uvSets = local.uvSets;
   out.colors = local.colors;
   out.colorAlpha = local.colorAlpha;
+  out.joints = local.joints;  // (the node's skin is set by the caller)
+  out.weights = local.weights;
   // Tangents are directions on the surface: they take the transform itself (renormalized), and
   // a mirroring one flips their handedness (w) so the bitangent keeps its direction. A singular
   // transform leaves none to keep.
@@ -1663,6 +1692,46 @@ static Status instantiate(const tinygltf::Model& m, const LocalPrimitive& local,
       file + ": " + out.label() + ": " + std::to_string(broken.size()) +
       " normals are zero, not finite or under a singular transform; rebuilt from faces");
   return Status::success();
+}
+
+// Every skin, decoded: joints, skeleton, inverse bind matrices (MAT4, one per joint at least).
+// A skin whose matrices cannot be read is dropped with a warning (its meshes are then read
+// unskinned): skinning never blocks the transfer. skinIndex maps the file's skins to `out`'s.
+static void decodeSkins(const tinygltf::Model& m, const std::string& file, std::vector<SkinInfo>& out,
+                        std::vector<int>& skinIndex, std::vector<std::string>& warnings) {
+  skinIndex.assign(m.skins.size(), -1);
+  for (size_t i = 0; i < m.skins.size(); ++i) {
+    const tinygltf::Skin& skin = m.skins[i];
+    SkinInfo info;
+    info.name = skin.name;
+    info.joints = skin.joints;  // (checkReferences checked them against the nodes)
+    info.skeleton = skin.skeleton;
+    info.fileIndex = i;
+    std::string why;
+    if (info.joints.empty()) why = "no joints";
+    if (why.empty() && skin.inverseBindMatrices >= 0) {
+      std::vector<float> values;
+      if (!readAccessor(m, skin.inverseBindMatrices, TINYGLTF_TYPE_MAT4, values, why)) {
+      } else if (values.size() / 16 < info.joints.size()) {
+        why = std::to_string(values.size() / 16) + " inverse bind matrices for " + std::to_string(info.joints.size()) + " joints";
+      } else {
+        size_t bad = 0;
+        if (!allFinite(values, bad)) why = "an inverse bind matrix is not finite";
+        for (size_t j = 0; j < info.joints.size() && why.empty(); ++j) {
+          glm::mat4 mat;
+          for (int c = 0; c < 4; ++c)
+            for (int r = 0; r < 4; ++r) mat[c][r] = values[16 * j + size_t(4 * c + r)];
+          info.inverseBind.push_back(mat);
+        }
+      }
+    }
+    if (!why.empty()) {
+      warnings.push_back(file + ": skin " + std::to_string(i) + ": " + why + "; its meshes are read unskinned");
+      continue;
+    }
+    skinIndex[i] = int(out.size());
+    out.push_back(std::move(info));
+  }
 }
 
 // The node channels (translation, rotation, scale) of every animation, decoded. Channels that
@@ -1829,6 +1898,8 @@ static Status loadImpl(const unsigned char* data, size_t size, const std::string
   for (const tinygltf::Material& mat : model.materials)
     out.materials.push_back(materialInfo(model, mat));
 
+  std::vector<int> skinIndex;
+  decodeSkins(model, name, out.skins, skinIndex, out.warnings);
   std::vector<Instance> instances;
   if (Status s = collectInstances(model, name, instances); !s) return s;
   std::vector<std::vector<LocalPrimitive>> decoded(model.meshes.size());
@@ -1847,6 +1918,23 @@ static Status loadImpl(const unsigned char* data, size_t size, const std::string
       MeshPrimitive primitive;
       if (Status s = instantiate(model, locals[p], inst, int(p), name, primitive, out.warnings); !s)
         return s;
+      if (!primitive.joints.empty()) {
+        const int fileSkin = model.nodes[size_t(inst.node)].skin;
+        primitive.skin = fileSkin >= 0 && size_t(fileSkin) < skinIndex.size() ? skinIndex[size_t(fileSkin)] : -1;
+        // Every weighted influence must name a joint of the skin; otherwise it is read unskinned.
+        bool fits = primitive.skin >= 0;
+        for (size_t v = 0; v < primitive.joints.size() && fits; ++v)
+          for (int k = 0; k < 4; ++k)
+            if (primitive.weights[v][k] != 0.0f && primitive.joints[v][k] >= out.skins[size_t(primitive.skin)].joints.size())
+              fits = false;
+        if (!fits) {
+          if (primitive.skin >= 0)
+            out.warnings.push_back(name + ": " + primitive.label() + ": JOINTS_0 names a joint its skin does not have; read unskinned");
+          primitive.joints.clear();
+          primitive.weights.clear();
+          primitive.skin = -1;
+        }
+      }
       out.primitives.push_back(std::move(primitive));
     }
   }

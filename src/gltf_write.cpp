@@ -459,6 +459,37 @@ static bool appendPrimitive(const OutputPrimitive& p, size_t index, GeometrySink
     attributes.push_back(storedAttribute("TANGENT", values, 4, 4, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC4, false));
   }
 
+  if (!p.joints.empty() || !p.weights.empty()) {  // skinning: u8 joints where they fit, float weights
+    if (p.joints.size() != vertexCount || p.weights.size() != vertexCount) {
+      err = label + ": " + std::to_string(p.joints.size()) + " joints and " + std::to_string(p.weights.size()) +
+            " weights for " + std::to_string(vertexCount) + " positions";
+      return false;
+    }
+    uint16_t largest = 0;
+    for (const glm::u16vec4& j : p.joints) largest = std::max({largest, j.x, j.y, j.z, j.w});
+    if (largest < 256) {
+      std::vector<uint8_t> small(vertexCount * 4);
+      for (size_t v = 0; v < vertexCount; ++v)
+        for (int k = 0; k < 4; ++k) small[4 * v + size_t(k)] = uint8_t(p.joints[v][k]);
+      attributes.push_back(storedAttribute("JOINTS_0", small, 4, 4, TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE, TINYGLTF_TYPE_VEC4, false));
+    } else {
+      std::vector<uint16_t> wide(vertexCount * 4);
+      for (size_t v = 0; v < vertexCount; ++v)
+        for (int k = 0; k < 4; ++k) wide[4 * v + size_t(k)] = p.joints[v][k];
+      attributes.push_back(storedAttribute("JOINTS_0", wide, 4, 4, TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT, TINYGLTF_TYPE_VEC4, false));
+    }
+    std::vector<float> weights(vertexCount * 4);
+    for (size_t v = 0; v < vertexCount; ++v)
+      for (int k = 0; k < 4; ++k) {
+        if (!std::isfinite(p.weights[v][k])) {
+          err = label + ": non-finite WEIGHTS_0 at vertex " + std::to_string(v);
+          return false;
+        }
+        weights[4 * v + size_t(k)] = p.weights[v][k];
+      }
+    attributes.push_back(storedAttribute("WEIGHTS_0", weights, 4, 4, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC4, false));
+  }
+
   // The reader reversed the winding of mirrored instances so world space is CCW; in local space
   // the original order is the correct one again.
   std::vector<uint32_t> indices = p.indices;
@@ -840,6 +871,7 @@ static bool buildScene(const LoadedScene& original, const LoadedScene& remesh,
     byNode[p.remeshNode].push_back(i);
   }
   if (options.quantize) chooseUvQuantization(om, primitives, options, built.uvQuantization);
+  std::map<int, int> skinOut;  // remesh skin (LoadedScene::skins) -> output skin
   std::set<int> animatedNodes;
   for (const NodeAnimation& a : remesh.animations)
     for (const NodeAnimation::Channel& c : a.channels) animatedNodes.insert(c.node);
@@ -850,9 +882,21 @@ static bool buildScene(const LoadedScene& original, const LoadedScene& remesh,
     std::stable_sort(list.begin(), list.end(), [&](size_t a, size_t b) {
       return primitives[a].remeshPrimitive < primitives[b].remeshPrimitive;
     });
+    // A skinned node: a renderer ignores its transform, where the positions' dequantization would
+    // go, so its mesh keeps float positions (normals and UVs are still quantized).
+    int skin = -1;
+    for (size_t i : list)
+      if (!primitives[i].joints.empty()) skin = primitives[i].skin;
+    if (skin >= 0 && (size_t(skin) >= remesh.skins.size() ||
+                      std::any_of(list.begin(), list.end(), [&](size_t i) { return primitives[i].joints.empty() || primitives[i].skin != skin; }))) {
+      err = "node " + std::to_string(nodeIndex) + ": its output primitives disagree on their skin";
+      return false;
+    }
+    const bool quantizePositions = options.quantize && skin < 0;
+    sink.positions = nullptr;
     // One position grid per mesh (= per node): its bounds in the node's local space.
     detail::PositionQuantization positionGrid;
-    if (options.quantize) {
+    if (quantizePositions) {
       glm::dvec3 lo(0.0), hi(0.0);
       bool any = false;
       for (size_t i : list) localBounds(primitives[i], lo, hi, any);
@@ -872,7 +916,41 @@ static bool buildScene(const LoadedScene& original, const LoadedScene& remesh,
     }
     m.nodes[size_t(nodeIndex)].mesh = int(m.meshes.size());
     m.meshes.push_back(std::move(mesh));
-    if (options.quantize) addDequantization(m, nodeIndex, positionGrid, animatedNodes.count(nodeIndex) > 0);
+    if (skin >= 0) {
+      auto [it, fresh] = skinOut.emplace(skin, int(skinOut.size()));
+      m.nodes[size_t(nodeIndex)].skin = it->second;
+      (void)fresh;
+    }
+    if (quantizePositions) addDequantization(m, nodeIndex, positionGrid, animatedNodes.count(nodeIndex) > 0);
+  }
+  // The remesh's skins its skinned output meshes use, in order of first use; the joints are its
+  // nodes (ours, indices unchanged), the inverse bind matrices as read.
+  m.skins.resize(skinOut.size());
+  for (const auto& [from, to] : skinOut) {
+    const SkinInfo& info = remesh.skins[size_t(from)];
+    tinygltf::Skin& skin = m.skins[size_t(to)];
+    skin.name = info.name;
+    skin.joints = info.joints;
+    skin.skeleton = info.skeleton;
+    if (info.fileIndex < rm.skins.size()) skin.extras = rm.skins[info.fileIndex].extras;
+    for (int j : info.joints)
+      if (j < 0 || size_t(j) >= m.nodes.size()) {
+        err = "skin " + std::to_string(info.fileIndex) + ": joint " + std::to_string(j) + " out of range";
+        return false;
+      }
+    if (!info.inverseBind.empty()) {
+      std::vector<float> matrices;
+      for (const glm::mat4& mat : info.inverseBind)
+        for (int c = 0; c < 4; ++c)
+          for (int r = 0; r < 4; ++r) matrices.push_back(mat[c][r]);
+      tinygltf::Accessor accessor;
+      accessor.bufferView = appendBufferView(m, built.bin, matrices.data(), matrices.size() * sizeof(float), 0);
+      accessor.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
+      accessor.count = info.inverseBind.size();
+      accessor.type = TINYGLTF_TYPE_MAT4;
+      m.accessors.push_back(std::move(accessor));
+      skin.inverseBindMatrices = int(m.accessors.size() - 1);
+    }
   }
   if (options.quantize && !m.meshes.empty()) built.extraUsed.push_back("KHR_mesh_quantization");
 
@@ -1324,10 +1402,11 @@ std::vector<std::string> notCarried(const LoadedScene& original, const LoadedSce
     if (!scene->document) continue;
     const tinygltf::Model& m = scene->document->model;
     const std::string& file = scene->path;
-    size_t skinned = 0, morphed = 0, instanced = 0;
+    size_t skinned = 0, morphed = 0, instanced = 0, extraInfluences = 0;
     for (const tinygltf::Mesh& mesh : m.meshes)
       for (const tinygltf::Primitive& p : mesh.primitives) {
         skinned += p.attributes.count("JOINTS_0") > 0 || p.attributes.count("WEIGHTS_0") > 0;
+        extraInfluences += p.attributes.count("JOINTS_1") > 0 || p.attributes.count("WEIGHTS_1") > 0;
         morphed += !p.targets.empty();
       }
     for (const tinygltf::Node& node : m.nodes) instanced += node.extensions.count("EXT_mesh_gpu_instancing") > 0;
@@ -1342,11 +1421,14 @@ std::vector<std::string> notCarried(const LoadedScene& original, const LoadedSce
         out.push_back(file + ": " + count(channels - kept, "animation channel", "animation channels") +
                       " not carried (only channels that move nodes are)");
     }
-    if (!m.skins.empty() || skinned > 0)
+    if (scene == &original && (!m.skins.empty() || skinned > 0))
       out.push_back(file + ": " +
                     (m.skins.empty() ? std::string("skinning attributes") : count(m.skins.size(), "skin", "skins")) +
                     (skinned > 0 ? " (JOINTS_0 / WEIGHTS_0 on " + count(skinned, "primitive", "primitives") + ")" : "") +
-                    " not carried: the output's meshes are not skinned");
+                    " not carried: the output's skinning is the remesh's, if it has any");
+    if (scene == &remesh && extraInfluences > 0)
+      out.push_back(file + ": JOINTS_1 / WEIGHTS_1 (influences beyond 4) of " +
+                    count(extraInfluences, "primitive", "primitives") + " not carried");
     if (morphed > 0)
       out.push_back(file + ": morph targets of " + count(morphed, "primitive", "primitives") + " not carried");
     if (scene == &remesh && instanced > 0)

@@ -33,6 +33,8 @@ void remapStreamsOnly(OutputPrimitive& p, size_t vertexCount, size_t newCount, c
   for (auto& set : p.uvSets) remapStream(set, vertexCount, newCount, remap);
   remapStream(p.colors, vertexCount, newCount, remap);
   remapStream(p.tangents, vertexCount, newCount, remap);
+  remapStream(p.joints, vertexCount, newCount, remap);
+  remapStream(p.weights, vertexCount, newCount, remap);
 }
 
 void remapAll(OutputPrimitive& p, size_t vertexCount, size_t newCount, const std::vector<unsigned int>& remap) {
@@ -107,6 +109,10 @@ void weldChecked(OutputPrimitive& p) {
     if (set.size() == vertexCount) streams.push_back({set.data(), sizeof(glm::vec2), sizeof(glm::vec2)});
   if (p.colors.size() == vertexCount) streams.push_back({p.colors.data(), sizeof(glm::vec4), sizeof(glm::vec4)});
   if (p.tangents.size() == vertexCount) streams.push_back({p.tangents.data(), sizeof(glm::vec4), sizeof(glm::vec4)});
+  if (p.joints.size() == vertexCount && p.weights.size() == vertexCount) {
+    streams.push_back({p.joints.data(), sizeof(glm::u16vec4), sizeof(glm::u16vec4)});
+    streams.push_back({p.weights.data(), sizeof(glm::vec4), sizeof(glm::vec4)});
+  }
   std::vector<unsigned int> remap(vertexCount);
   const size_t welded = meshopt_generateVertexRemapMulti(remap.data(), p.indices.data(), p.indices.size(), vertexCount,
                                                          streams.data(), streams.size());

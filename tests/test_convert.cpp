@@ -90,9 +90,10 @@ struct TScene {
   int plainMaterials = 0;  // more materials after those, a base-colour factor and no texture
   bool normalMap = false;  // the textured materials sample their texture as a normal map too
   std::vector<std::string> variantNames;  // KHR_materials_variants' root list when not empty
-  // What the output does not carry (notCarried): an animation moving node 0, a skin on node 0
-  // (each primitive bound to joint 0), one morph target per primitive, EXT_mesh_gpu_instancing
-  // (two instances) on node 0.
+  // An animation moving node 0 (with a skin: bone 1); a skin on node 0 whose two joints are two bone nodes added after
+  // the others (each vertex bound to bone 0 with weight 1 - x and to bone 1 with weight x, x its
+  // local position); one morph target per primitive; EXT_mesh_gpu_instancing (two instances)
+  // on node 0.
   bool animated = false, skinned = false, morphed = false, instanced = false;
   bool backwardsKeys = false;  // the animation's key times go back (invalid)
 };
@@ -215,8 +216,12 @@ void writeScene(const TScene& sc, const std::string& path) {
         prim.extensions["KHR_materials_variants"] = tinygltf::Value(std::move(ext));
       }
       if (sc.skinned) {
-        const std::vector<unsigned char> joints(p.positions.size() * 4, 0);
-        std::vector<glm::vec4> weights(p.positions.size(), glm::vec4(1, 0, 0, 0));
+        std::vector<unsigned char> joints(p.positions.size() * 4, 0);
+        std::vector<glm::vec4> weights(p.positions.size());
+        for (size_t v = 0; v < p.positions.size(); ++v) {
+          joints[4 * v + 1] = 1;
+          weights[v] = glm::vec4(1.0f - p.positions[v].x, p.positions[v].x, 0, 0);
+        }
         prim.attributes["JOINTS_0"] = accessor(view(joints.data(), joints.size(), TINYGLTF_TARGET_ARRAY_BUFFER),
                                                TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE, p.positions.size(), TINYGLTF_TYPE_VEC4);
         floats("WEIGHTS_0", weights, TINYGLTF_TYPE_VEC4);
@@ -268,7 +273,7 @@ void writeScene(const TScene& sc, const std::string& path) {
     animation.samplers.push_back(sampler);
     tinygltf::AnimationChannel channel;
     channel.sampler = 0;
-    channel.target_node = 0;
+    channel.target_node = sc.skinned ? int(model.nodes.size()) + 1 : 0;  // a skin's bone1 (added below), else node 0
     channel.target_path = "translation";
     animation.channels.push_back(channel);
     if (sc.morphed) {  // and the morph target's weight, which the output cannot carry
@@ -286,9 +291,22 @@ void writeScene(const TScene& sc, const std::string& path) {
     }
     model.animations.push_back(animation);
   }
+  int boneRoot = -1;
   if (sc.skinned && !model.nodes.empty()) {
     tinygltf::Skin skin;
-    skin.joints = {0};
+    boneRoot = int(model.nodes.size());
+    for (int b = 0; b < 2; ++b) {  // bone1 a child of bone0, one unit along x
+      tinygltf::Node bone;
+      bone.name = "bone" + std::to_string(b);
+      if (b == 1) bone.translation = {1, 0, 0};
+      skin.joints.push_back(int(model.nodes.size()));
+      model.nodes.push_back(bone);
+    }
+    model.nodes[size_t(skin.joints[0])].children = {skin.joints[1]};
+    // Inverse bind matrices: the inverses of the bones' translations.
+    const float ibm[32] = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1,
+                           1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, -1, 0, 0, 1};
+    skin.inverseBindMatrices = accessor(view(ibm, sizeof ibm, 0), TINYGLTF_COMPONENT_TYPE_FLOAT, 2, TINYGLTF_TYPE_MAT4);
     model.skins.push_back(skin);
     model.nodes[0].skin = 0;
   }
@@ -307,6 +325,7 @@ void writeScene(const TScene& sc, const std::string& path) {
   else
     for (int i = 0; i < int(sc.nodes.size()); ++i)
       if (!children.count(i)) scene.nodes.push_back(i);
+  if (boneRoot >= 0) scene.nodes.push_back(boneRoot);
   model.scenes.push_back(scene);
   model.defaultScene = 0;
   if (!sc.variantNames.empty()) {
@@ -1384,12 +1403,12 @@ TEST_CASE("convert: the remesh's node animations come through; what the output c
   const fs::path dir = tempDir("convert-not-carried");
   TScene orig;
   orig.materials = 1;
-  orig.animated = true;
+  orig.animated = orig.skinned = true;
   orig.meshes = {{"Mesh_0", {toPrim(uvPlane(6, 6, 0, 0, 1, 1), true, 0)}}};
   orig.nodes = {{"figure", 0}};
   writeScene(orig, (dir / "scene.glb").string());
   TScene rem;
-  rem.animated = rem.skinned = rem.morphed = rem.instanced = true;
+  rem.animated = rem.morphed = rem.instanced = true;
   rem.meshes = {{"figure_remesh", {toPrim(grid(9, 7, 0, 0, 1, 1), false)}}};
   rem.nodes = {{"figure_remesh", 0}};
   writeScene(rem, (dir / "remesh.glb").string());
@@ -1400,7 +1419,7 @@ TEST_CASE("convert: the remesh's node animations come through; what the output c
   const std::vector<std::string> expected = {
       scene + ": 1 animation not carried: the output takes the remesh's scene",
       remesh + ": 1 animation channel not carried (only channels that move nodes are)",
-      remesh + ": 1 skin (JOINTS_0 / WEIGHTS_0 on 1 primitive) not carried: the output's meshes are not skinned",
+      scene + ": 1 skin (JOINTS_0 / WEIGHTS_0 on 1 primitive) not carried: the output's skinning is the remesh's, if it has any",
       remesh + ": morph targets of 1 primitive not carried",
       remesh + ": EXT_mesh_gpu_instancing on 1 node not carried: each is written once, at its own transform"};
   for (const std::string& w : expected)
@@ -1451,7 +1470,7 @@ TEST_CASE("convert: the remesh's node animations come through; what the output c
   TScene still = rem;
   still.animated = still.skinned = still.morphed = still.instanced = false;
   writeScene(still, (dir / "remesh.glb").string());
-  orig.animated = false;
+  orig.animated = orig.skinned = false;
   writeScene(orig, (dir / "scene.glb").string());
   uvp::ConvertResult quiet;
   REQUIRE(uvp::convertScenes((dir / "scene.glb").string(), (dir / "remesh.glb").string(), {}, quiet).ok());
@@ -1467,6 +1486,81 @@ TEST_CASE("convert: the remesh's node animations come through; what the output c
                    remesh + ": animation 0 channel 0: key times not finite and non-decreasing; dropped") == 1);
   CHECK(std::count(dropped.report.warnings.begin(), dropped.report.warnings.end(),
                    remesh + ": 1 animation channel not carried (only channels that move nodes are)") == 1);
+}
+
+TEST_CASE("convert: a skinned remesh stays skinned: its skin, and its weights carried onto the new vertices") {
+  // A decimated LOD of a rigged character keeps its rig: the remesh's skin (two bones, weights
+  // 1 - x and x, linear across the surface) comes through, and every output vertex, also those
+  // the seam cut and the refinement add inside the remesh's triangles, takes the blend of its
+  // remesh triangle's weights, which reproduces the linear weights exactly. The skinned mesh
+  // keeps float positions (a renderer ignores a skinned node's transform, where their
+  // dequantization would go); the bones' animation comes through too.
+  const fs::path dir = tempDir("convert-skinned-remesh");
+  TScene orig;
+  orig.materials = 1;
+  // Two charts meeting at x = 0.5: the seam cut adds vertices inside the remesh's triangles.
+  TPrim left = toPrim(uvPlane(4, 8, 0, 0, 0.5, 1), true, 0), right = toPrim(uvPlane(4, 8, 0.5, 0, 0.5, 1), true, 0);
+  for (glm::vec2& uv : right.uvs) uv += glm::vec2(0.05f, 0.0f);
+  orig.meshes = {{"Mesh_0", {left, right}}};
+  orig.nodes = {{"figure", 0}};
+  writeScene(orig, (dir / "scene.glb").string());
+  TScene rem;
+  rem.skinned = rem.animated = true;
+  rem.meshes = {{"figure_lod1", {toPrim(grid(7, 5, 0, 0, 1, 1), false)}}};
+  rem.nodes = {{"figure_lod1", 0}};
+  writeScene(rem, (dir / "remesh.glb").string());
+
+  auto checkWeights = [](const std::vector<glm::vec3>& positions, const std::vector<glm::u16vec4>& joints,
+                         const std::vector<glm::vec4>& weights) {
+    REQUIRE(joints.size() == positions.size());
+    REQUIRE(weights.size() == positions.size());
+    for (size_t v = 0; v < positions.size(); ++v) {
+      double onBone1 = 0, total = 0;
+      for (int k = 0; k < 4; ++k) {
+        total += weights[v][k];
+        if (joints[v][k] == 1) onBone1 += weights[v][k];
+        CHECK(joints[v][k] <= 1);
+        if (weights[v][k] == 0.0f) CHECK(joints[v][k] == 0);
+      }
+      CHECK(total == doctest::Approx(1.0).epsilon(1e-6));
+      CHECK(onBone1 == doctest::Approx(positions[v].x).epsilon(1e-5));
+    }
+  };
+  uvp::ConvertResult result;
+  REQUIRE(uvp::convertScenes((dir / "scene.glb").string(), (dir / "remesh.glb").string(), {}, result).ok());
+  for (const std::string& w : result.report.warnings) CHECK_MESSAGE(w.find("not carried") == std::string::npos, w);
+  REQUIRE(!result.primitives.empty());
+  size_t added = 0;  // vertices off the remesh's grid lines x = k / 7: the seam cut's, at x = 0.5
+  for (const uvp::OutputPrimitive& p : result.primitives) {
+    CHECK(p.skin == 0);
+    checkWeights(p.positions, p.joints, p.weights);
+    for (const glm::vec3& v : p.positions) added += std::abs(v.x * 7 - std::round(v.x * 7)) > 1e-4;
+  }
+  CHECK(added > 0);
+
+  convertEachWayAndValidate(dir, [&](const CliRun&, const uvp::LoadedScene& back) {
+    REQUIRE(back.skins.size() == 1);
+    CHECK(back.skins[0].joints.size() == 2);
+    REQUIRE(back.skins[0].inverseBind.size() == 2);
+    CHECK(back.skins[0].inverseBind[1][3][0] == -1.0f);
+    REQUIRE(back.animations.size() == 1);
+    for (const uvp::MeshPrimitive& p : back.primitives) {
+      CHECK(p.skin == 0);
+      checkWeights(p.positions, p.joints, p.weights);
+    }
+  });
+  for (const char* name : {"out.glb", "outnoq.glb"}) {
+    tinygltf::Model file;
+    std::string err;
+    REQUIRE_MESSAGE(loadModel((dir / name).string(), file, err), err);
+    REQUIRE(file.skins.size() == 1);
+    CHECK(file.nodes.at(0).skin == 0);
+    CHECK(file.nodes.at(0).mesh == 0);  // no dequantization child: the positions are floats
+    for (const tinygltf::Primitive& p : file.meshes.at(0).primitives) {
+      CHECK(file.accessors.at(size_t(p.attributes.at("POSITION"))).componentType == TINYGLTF_COMPONENT_TYPE_FLOAT);
+      CHECK(file.accessors.at(size_t(p.attributes.at("JOINTS_0"))).componentType == TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE);
+    }
+  }
 }
 
 TEST_CASE("convert: an original primitive without TEXCOORD_0 whose material has no texture gets its material without UVs") {

@@ -42,6 +42,16 @@ struct NodeAnimation {
   size_t fileIndex = 0;  // the animation's index in the file
 };
 
+// A skin of a file, decoded when it is read: its joints (node indices), skeleton root and
+// inverse bind matrices (one per joint; empty: identities, as glTF defines).
+struct SkinInfo {
+  std::string name;
+  std::vector<int> joints;
+  int skeleton = -1;
+  std::vector<glm::mat4> inverseBind;
+  size_t fileIndex = 0;  // the skin's index in the file
+};
+
 struct LoadedScene {
   std::string path;                                  // the file it came from (for messages)
   std::shared_ptr<const Document> document;
@@ -50,6 +60,7 @@ struct LoadedScene {
   std::vector<std::string> warnings;                 // skipped primitives, unsupported modes, ...
   std::vector<std::string> filesRead;                // the file itself, external buffers and images
   std::vector<NodeAnimation> animations;             // with at least one node channel each
+  std::vector<SkinInfo> skins;                       // the usable ones (MeshPrimitive::skin indexes these)
 };
 
 // loadScene: reads a .glb or .gltf file, its external buffers and images (resolved against its
@@ -79,6 +90,13 @@ struct OutputPrimitive {
   std::vector<glm::vec4> colors;      // COLOR_0 (RGBA), one per position; empty to omit
   bool colorAlpha = false;            // write COLOR_0 with its alpha (VEC4), else as RGB
   std::vector<glm::vec4> tangents;    // TANGENT, world space (as MeshPrimitive's); empty to omit
+  // JOINTS_0 / WEIGHTS_0, one per position (weights summing to 1, joints distinct where weighted),
+  // and the remesh skin (LoadedScene::skins of the remesh) the node is bound to; empty / -1 when
+  // not skinned. The mesh of a skinned node keeps float positions: a renderer ignores the node's
+  // transform, where the positions' dequantization would go.
+  std::vector<glm::u16vec4> joints;
+  std::vector<glm::vec4> weights;
+  int skin = -1;
   std::vector<uint32_t> indices;      // 3 per triangle, counter-clockwise in world space
   int material = -1;                  // material index in the ORIGINAL document, -1 for none
   // KHR_materials_variants mappings, materials and variants of the ORIGINAL document (whose root
@@ -135,12 +153,13 @@ Status writeScene(const std::string& path, const LoadedScene& original, const Lo
                   WrittenGeometry* written = nullptr);
 
 // notCarried: what of the two inputs no output holds, one message per file and kind, naming the
-// file. writeScene writes the remesh's node hierarchy (with its node animations) and the new
-// geometry with the original's materials: the original's animations, either file's skins (and
-// skinning attributes) and morph targets, the remesh's animation channels that move no node
-// (morph weights, KHR_animation_pointer) and the instances of its EXT_mesh_gpu_instancing nodes
-// (each such node is written once, at its own transform) do not come through. Empty when there
-// is nothing of the kind.
+// file. writeScene writes the remesh's node hierarchy (with its node animations and its skins,
+// the skinning carried onto the new vertices) and the new geometry with the original's
+// materials: the original's animations and skins, either file's morph targets, the remesh's
+// animation channels that move no node (morph weights, KHR_animation_pointer), its influences
+// beyond 4 (JOINTS_1 / WEIGHTS_1) and the instances of its EXT_mesh_gpu_instancing nodes (each
+// such node is written once, at its own transform) do not come through. Empty when there is
+// nothing of the kind.
 std::vector<std::string> notCarried(const LoadedScene& original, const LoadedScene& remesh);
 
 // One file of an output, in memory: the path it goes to and its bytes.

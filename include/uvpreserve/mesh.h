@@ -1,6 +1,7 @@
 // Plain, glTF-free geometry structs shared by every stage.
 #pragma once
 #include <glm/glm.hpp>
+#include <glm/gtc/type_precision.hpp>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -35,6 +36,12 @@ struct MeshPrimitive {
   // TANGENT, world space: xyz unit length, w = +1 or -1 (the bitangent is w * cross(normal,
   // xyz), the sign taking a mirroring node transform into account); empty when absent.
   std::vector<glm::vec4> tangents;
+  // Skinning: JOINTS_0 (indices into the skin's joints) and WEIGHTS_0, one per position, as
+  // stored (the first set: up to 4 influences); empty when absent. `skin` is the instancing
+  // node's skin (an index into LoadedScene::skins), -1 for none.
+  std::vector<glm::u16vec4> joints;
+  std::vector<glm::vec4> weights;
+  int skin = -1;
   std::vector<uint32_t> indices;     // 3 per triangle, counter-clockwise in world space
   int material = -1;                 // material index in the source document, -1 for none
   std::vector<VariantMapping> variants;  // KHR_materials_variants mappings; empty when none
