@@ -1319,11 +1319,6 @@ int runParent(const Options& opt) {
           [](const CaseRun& r) { return r.num("default1") / r.num("default2"); }, false, 1.7, true);
   perCase("2 threads >= 1.7x faster than 1 (default transfer), all cases",
           [](const CaseRun& r) { return r.num("default1") / r.num("default2"); }, false, 1.7, false);
-  // Not the measure either (that is the median of repetitions in one process, above):
-  // the CLI's transfer stage, each run a fresh process, whose first transfer finds cold caches
-  // and untouched memory on both cores.
-  perCase("(beside the goal: the CLI's own transfer stage, --threads 1 vs 2, a fresh process per run)",
-          [](const CaseRun& r) { return r.num("cliTransfer1") / r.num("cliTransfer2"); }, false, 1.7, false);
   // Not a goal of its own: the same figure where the host took (almost) nothing from either run,
   // which tells the code's scaling from the machine's sharing.
   perCase("(the line above, counting only the cases whose 1- and 2-thread runs saw under 5% host steal)",
@@ -1331,6 +1326,11 @@ int runParent(const Options& opt) {
             const bool quiet = r.num("default1Steal") < 0.05 && r.num("default2Steal") < 0.05;
             return quiet ? r.num("default1") / r.num("default2") : std::nan("");
           }, false, 1.7, false);
+  // Not the measure either (that is the median of repetitions in one process, above):
+  // the CLI's transfer stage, each run a fresh process, whose first transfer finds cold caches
+  // and untouched memory on both cores.
+  perCase("(beside the goal: the CLI's own transfer stage, --threads 1 vs 2, a fresh process per run)",
+          [](const CaseRun& r) { return r.num("cliTransfer1") / r.num("cliTransfer2"); }, false, 1.7, false);
   {
     Goal g{"4x vertices both sides <= 5x time (default transfer, 1 thread, normalized)", "-", "not measured"};
     if (std::isfinite(scaleNorm)) {
