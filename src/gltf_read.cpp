@@ -1504,32 +1504,40 @@ static Status decodePrimitive(const tinygltf::Model& m, int meshIndex, int primI
     if (!allFinite(values, bad)) return fail("TANGENT of vertex " + std::to_string(bad / 4) + " is not finite");
     out.tangents = toVectors<glm::vec4>(values);
   }
-  // Skinning, the first set (JOINTS_1 / WEIGHTS_1, beyond 4 influences, are not read): both or
-  // neither.
+  // Skinning, the first set (JOINTS_1 / WEIGHTS_1, beyond 4 influences, are not read). Only the
+  // remesh's is used, and broken skinning leaves the geometry usable: a problem with it is a
+  // warning, and the primitive is read unskinned.
   {
     auto joints = prim.attributes.find("JOINTS_0"), weights = prim.attributes.find("WEIGHTS_0");
+    std::string problem;
+    std::vector<uint32_t> ids;
+    std::vector<float> w;
     if ((joints == prim.attributes.end()) != (weights == prim.attributes.end()))
-      return fail(joints == prim.attributes.end() ? "WEIGHTS_0 without JOINTS_0" : "JOINTS_0 without WEIGHTS_0");
-    if (joints != prim.attributes.end()) {
-      std::vector<uint32_t> ids;
-      if (!readAccessor(m, joints->second, TINYGLTF_TYPE_VEC4, ids, why)) return fail("JOINTS_0: " + why);
-      if (ids.size() / 4 != vertexCount)
-        return fail("JOINTS_0 has " + std::to_string(ids.size() / 4) + " elements, POSITION " + std::to_string(vertexCount));
-      if (!readAccessor(m, weights->second, TINYGLTF_TYPE_VEC4, values, why)) return fail("WEIGHTS_0: " + why);
-      if (values.size() / 4 != vertexCount)
-        return fail("WEIGHTS_0 has " + std::to_string(values.size() / 4) + " elements, POSITION " + std::to_string(vertexCount));
-      if (!allFinite(values, bad)) return fail("WEIGHTS_0 of vertex " + std::to_string(bad / 4) + " is not finite");
+      problem = joints == prim.attributes.end() ? "WEIGHTS_0 without JOINTS_0" : "JOINTS_0 without WEIGHTS_0";
+    else if (joints == prim.attributes.end())
+      ;  // not skinned
+    else if (!readAccessor(m, joints->second, TINYGLTF_TYPE_VEC4, ids, why))
+      problem = "JOINTS_0: " + why;
+    else if (ids.size() / 4 != vertexCount)
+      problem = "JOINTS_0 has " + std::to_string(ids.size() / 4) + " elements, POSITION " + std::to_string(vertexCount);
+    else if (!readAccessor(m, weights->second, TINYGLTF_TYPE_VEC4, w, why))
+      problem = "WEIGHTS_0: " + why;
+    else if (w.size() / 4 != vertexCount)
+      problem = "WEIGHTS_0 has " + std::to_string(w.size() / 4) + " elements, POSITION " + std::to_string(vertexCount);
+    else if (!allFinite(w, bad))
+      problem = "WEIGHTS_0 of vertex " + std::to_string(bad / 4) + " is not finite";
+    else
+      for (size_t k = 0; k < ids.size() && problem.empty(); ++k)
+        if (ids[k] > 0xFFFFu) problem = "JOINTS_0 of vertex " + std::to_string(k / 4) + " is over 65535";
+    if (!problem.empty()) {
+      warnings.push_back(where + problem + "; read unskinned");
+    } else if (joints != prim.attributes.end()) {
       out.joints.resize(vertexCount);
       for (size_t v = 0; v < vertexCount; ++v)
-        for (int k = 0; k < 4; ++k) {
-          const uint32_t id = ids[4 * v + size_t(k)];
-          if (id > 0xFFFFu) return fail("JOINTS_0 of vertex " + std::to_string(v) + " is over 65535");
-          out.joints[v][k] = uint16_t(id);
-        }
-      out.weights = toVectors<glm::vec4>(values);
+        for (int k = 0; k < 4; ++k) out.joints[v][k] = uint16_t(ids[4 * v + size_t(k)]);
+      out.weights = toVectors<glm::vec4>(w);
     }
   }
-
   std::vector<uint32_t> list;
   if (prim.indices >= 0) {
     if (!readAccessor(m, prim.indices, TINYGLTF_TYPE_SCALAR, list, why))

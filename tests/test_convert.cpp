@@ -1561,6 +1561,23 @@ TEST_CASE("convert: a skinned remesh stays skinned: its skin, and its weights ca
       CHECK(file.accessors.at(size_t(p.attributes.at("JOINTS_0"))).componentType == TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE);
     }
   }
+  // Broken skinning (JOINTS_0 without WEIGHTS_0) leaves the geometry usable: a warning, and the
+  // remesh is read, and written, unskinned.
+  tinygltf::Model broken;
+  std::string err;
+  REQUIRE_MESSAGE(loadModel((dir / "remesh.glb").string(), broken, err), err);
+  broken.meshes.at(0).primitives.at(0).attributes.erase("WEIGHTS_0");
+  tinygltf::TinyGLTF gltf;
+  REQUIRE(gltf.WriteGltfSceneToFile(&broken, (dir / "remesh.glb").string(), true, true, false, true));
+  uvp::ConvertResult unskinned;
+  REQUIRE(uvp::convertScenes((dir / "scene.glb").string(), (dir / "remesh.glb").string(), {}, unskinned).ok());
+  size_t warned = 0;
+  for (const std::string& w : unskinned.report.warnings) warned += w.find("JOINTS_0 without WEIGHTS_0; read unskinned") != std::string::npos;
+  CHECK(warned == 1);
+  for (const uvp::OutputPrimitive& p : unskinned.primitives) {
+    CHECK(p.joints.empty());
+    CHECK(p.skin == -1);
+  }
 }
 
 TEST_CASE("convert: an original primitive without TEXCOORD_0 whose material has no texture gets its material without UVs") {
