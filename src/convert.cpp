@@ -319,7 +319,6 @@ Status convertLoaded(const ConvertOptions& options, bool writing, ConvertResult&
     report.warnings.insert(report.warnings.end(), scene->warnings.begin(), scene->warnings.end());
     report.filesRead.insert(report.filesRead.end(), scene->filesRead.begin(), scene->filesRead.end());
   }
-  for (std::string& w : notCarried(original, remesh)) report.warnings.push_back(std::move(w));
   if (original.primitives.empty())
     return Status::error(ErrorKind::InvalidInput, original.path + ": has no triangle primitives");
   if (remesh.primitives.empty())
@@ -476,7 +475,7 @@ Status convertLoaded(const ConvertOptions& options, bool writing, ConvertResult&
       }
       pr.stats = tr.stats;
     }
-    detail::carrySkinning(r, result.primitives, before);
+    detail::carrySkinning(r, original, pairing.originals, result.primitives, before, report.warnings);
     pr.outputPrimitives = result.primitives.size() - before;
     report.primitives.push_back(std::move(pr));
     if (pairing.originals.size() == 1) {
@@ -485,6 +484,7 @@ Status convertLoaded(const ConvertOptions& options, bool writing, ConvertResult&
     }
   }
   report.times.transfer = secondsSince(stage);
+  for (std::string& w : notCarried(original, remesh, result.primitives)) report.warnings.push_back(std::move(w));
   // Some remesh primitives far from the original are written without UVs (warned above); when
   // that is every one of them, the two files share no space at all and the run fails.
   bool anyUVs = false, anyTriangles = false;

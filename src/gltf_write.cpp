@@ -800,6 +800,63 @@ static void addDequantization(tinygltf::Model& m, int n, const detail::PositionQ
   node.scale = {s.x, s.y, s.z};
 }
 
+// The original's nodes a skin needs: its joints, its skeleton root, and every ancestor of them
+// (so that their world transforms come out as in the original).
+static std::set<int> skeletonNodes(const tinygltf::Model& om, const SkinInfo& skin) {
+  std::vector<int> parent(om.nodes.size(), -1);
+  for (size_t n = 0; n < om.nodes.size(); ++n)
+    for (int c : om.nodes[n].children)
+      if (c >= 0 && size_t(c) < parent.size() && parent[size_t(c)] < 0) parent[size_t(c)] = int(n);
+  std::set<int> out;
+  std::vector<int> start = skin.joints;
+  if (skin.skeleton >= 0) start.push_back(skin.skeleton);
+  for (int n : start)
+    // (checkReferences refused cycles; the bound guards against one all the same)
+    for (size_t steps = 0; n >= 0 && size_t(n) < om.nodes.size() && steps <= om.nodes.size(); ++steps) {
+      if (!out.insert(n).second) break;
+      n = parent[size_t(n)];
+    }
+  return out;
+}
+
+// Copies the nodes of the original's skeletons that `skins` names (those from the original)
+// into m after its own: names, transforms, extras, children among themselves; no meshes,
+// cameras or extensions. Their roots join every scene. Returns original node -> our node.
+static std::map<int, int> graftSkeletons(const LoadedScene& original, const std::map<std::pair<bool, int>, int>& skins,
+                                         tinygltf::Model& m) {
+  std::map<int, int> grafted;
+  if (!original.document) return grafted;
+  const tinygltf::Model& om = original.document->model;
+  std::set<int> nodes;
+  for (const auto& [key, to] : skins)
+    if (key.first && key.second >= 0 && size_t(key.second) < original.skins.size()) {
+      const std::set<int> these = skeletonNodes(om, original.skins[size_t(key.second)]);
+      nodes.insert(these.begin(), these.end());
+    }
+  for (int n : nodes) grafted[n] = int(m.nodes.size() + grafted.size());
+  std::set<int> children;
+  for (int n : nodes) {
+    const tinygltf::Node& src = om.nodes[size_t(n)];
+    tinygltf::Node node;
+    node.name = src.name;
+    node.translation = src.translation;
+    node.rotation = src.rotation;
+    node.scale = src.scale;
+    node.matrix = src.matrix;
+    node.extras = src.extras;
+    for (int c : src.children)
+      if (auto it = grafted.find(c); it != grafted.end()) {
+        node.children.push_back(it->second);
+        children.insert(c);
+      }
+    m.nodes.push_back(std::move(node));
+  }
+  for (tinygltf::Scene& scene : m.scenes)
+    for (int n : nodes)
+      if (!children.count(n)) scene.nodes.push_back(grafted[n]);
+  return grafted;
+}
+
 static bool buildScene(const LoadedScene& original, const LoadedScene& remesh,
                        const std::vector<OutputPrimitive>& primitives, const WriteOptions& options,
                        bool embedImages, BuiltScene& built, std::string& err) {
@@ -871,7 +928,7 @@ static bool buildScene(const LoadedScene& original, const LoadedScene& remesh,
     byNode[p.remeshNode].push_back(i);
   }
   if (options.quantize) chooseUvQuantization(om, primitives, options, built.uvQuantization);
-  std::map<int, int> skinOut;  // remesh skin (LoadedScene::skins) -> output skin
+  std::map<std::pair<bool, int>, int> skinOut;  // (from the original, LoadedScene::skins index) -> output skin
   std::set<int> animatedNodes;
   for (const NodeAnimation& a : remesh.animations)
     for (const NodeAnimation::Channel& c : a.channels) animatedNodes.insert(c.node);
@@ -885,10 +942,14 @@ static bool buildScene(const LoadedScene& original, const LoadedScene& remesh,
     // A skinned node: a renderer ignores its transform, where the positions' dequantization would
     // go, so its mesh keeps float positions (normals and UVs are still quantized).
     int skin = -1;
+    bool fromOriginal = false;
     for (size_t i : list)
-      if (!primitives[i].joints.empty()) skin = primitives[i].skin;
-    if (skin >= 0 && (size_t(skin) >= remesh.skins.size() ||
-                      std::any_of(list.begin(), list.end(), [&](size_t i) { return primitives[i].joints.empty() || primitives[i].skin != skin; }))) {
+      if (!primitives[i].joints.empty()) skin = primitives[i].skin, fromOriginal = primitives[i].skinFromOriginal;
+    const size_t skinCount = fromOriginal ? original.skins.size() : remesh.skins.size();
+    if (skin >= 0 && (size_t(skin) >= skinCount || std::any_of(list.begin(), list.end(), [&](size_t i) {
+                        return primitives[i].joints.empty() || primitives[i].skin != skin ||
+                               primitives[i].skinFromOriginal != fromOriginal;
+                      }))) {
       err = "node " + std::to_string(nodeIndex) + ": its output primitives disagree on their skin";
       return false;
     }
@@ -917,23 +978,33 @@ static bool buildScene(const LoadedScene& original, const LoadedScene& remesh,
     m.nodes[size_t(nodeIndex)].mesh = int(m.meshes.size());
     m.meshes.push_back(std::move(mesh));
     if (skin >= 0) {
-      auto [it, fresh] = skinOut.emplace(skin, int(skinOut.size()));
+      auto [it, fresh] = skinOut.emplace(std::make_pair(fromOriginal, skin), int(skinOut.size()));
       m.nodes[size_t(nodeIndex)].skin = it->second;
       (void)fresh;
     }
     if (quantizePositions) addDequantization(m, nodeIndex, positionGrid, animatedNodes.count(nodeIndex) > 0);
   }
-  // The remesh's skins its skinned output meshes use, in order of first use; the joints are its
-  // nodes (ours, indices unchanged), the inverse bind matrices as read.
+  // The original's skeletons the skinned output meshes use: their nodes (the joints, skeleton
+  // roots and every ancestor, so their transforms hold) copied into our scene, after the
+  // remesh's nodes, their roots added to every scene.
+  const std::map<int, int> grafted = graftSkeletons(original, skinOut, m);
+  // The skins the skinned output meshes use, in order of first use: the remesh's (its joints are
+  // our nodes, indices unchanged) or the original's (joints moved to the grafted nodes), the
+  // inverse bind matrices as read.
   m.skins.resize(skinOut.size());
   for (const auto& [from, to] : skinOut) {
-    const SkinInfo& info = remesh.skins[size_t(from)];
+    const SkinInfo& info = from.first ? original.skins[size_t(from.second)] : remesh.skins[size_t(from.second)];
+    const tinygltf::Model& source = from.first ? om : rm;
     tinygltf::Skin& skin = m.skins[size_t(to)];
     skin.name = info.name;
     skin.joints = info.joints;
     skin.skeleton = info.skeleton;
-    if (info.fileIndex < rm.skins.size()) skin.extras = rm.skins[info.fileIndex].extras;
-    for (int j : info.joints)
+    if (from.first) {
+      for (int& j : skin.joints) j = grafted.count(j) ? grafted.at(j) : -1;
+      if (skin.skeleton >= 0) skin.skeleton = grafted.count(skin.skeleton) ? grafted.at(skin.skeleton) : -1;
+    }
+    if (info.fileIndex < source.skins.size()) skin.extras = source.skins[info.fileIndex].extras;
+    for (int j : skin.joints)
       if (j < 0 || size_t(j) >= m.nodes.size()) {
         err = "skin " + std::to_string(info.fileIndex) + ": joint " + std::to_string(j) + " out of range";
         return false;
@@ -975,12 +1046,29 @@ static bool buildScene(const LoadedScene& original, const LoadedScene& remesh,
     m.images.push_back(std::move(image));
     built.images.push_back(std::move(data));
   }
-  // The remesh's node animations (its node hierarchy is ours, indices unchanged): float keys and
-  // values in buffer 0, as read.
-  for (const NodeAnimation& a : remesh.animations) {
+  // The node animations: the remesh's (its node hierarchy is ours, indices unchanged), then the
+  // original's channels that move a grafted skeleton node (moved to it). Float keys and values in
+  // buffer 0, as read.
+  std::vector<NodeAnimation> animations = remesh.animations;
+  std::vector<const tinygltf::Model*> animationSource(animations.size(), &rm);
+  if (!grafted.empty())
+    for (const NodeAnimation& a : original.animations) {
+      NodeAnimation moved = a;
+      moved.channels.clear();
+      for (NodeAnimation::Channel c : a.channels)
+        if (auto it = grafted.find(c.node); it != grafted.end()) {
+          c.node = it->second;
+          moved.channels.push_back(c);
+        }
+      if (moved.channels.empty()) continue;
+      animations.push_back(std::move(moved));
+      animationSource.push_back(&om);
+    }
+  for (size_t ai = 0; ai < animations.size(); ++ai) {
+    const NodeAnimation& a = animations[ai];
     tinygltf::Animation anim;
     anim.name = a.name;
-    if (a.fileIndex < rm.animations.size()) anim.extras = rm.animations[a.fileIndex].extras;
+    if (a.fileIndex < animationSource[ai]->animations.size()) anim.extras = animationSource[ai]->animations[a.fileIndex].extras;
     for (const NodeAnimation::Sampler& s : a.samplers) {
       tinygltf::Accessor input;
       input.bufferView = appendBufferView(m, built.bin, s.input.data(), s.input.size() * sizeof(float), 0);
@@ -1393,16 +1481,26 @@ static Status outputError(const std::string& path, const std::string& reason) {
   return Status::error(ErrorKind::OutputFailed, path + ": " + reason);
 }
 
-std::vector<std::string> notCarried(const LoadedScene& original, const LoadedScene& remesh) {
+std::vector<std::string> notCarried(const LoadedScene& original, const LoadedScene& remesh,
+                                    const std::vector<OutputPrimitive>& primitives) {
   std::vector<std::string> out;
   auto count = [](size_t n, const char* one, const char* many) {
     return std::to_string(n) + " " + (n == 1 ? one : many);
   };
+  // The original's skins the output uses, and the skeleton nodes that brings along.
+  std::set<int> usedSkins, skeleton;
+  for (const OutputPrimitive& p : primitives)
+    if (p.skinFromOriginal && p.skin >= 0 && size_t(p.skin) < original.skins.size()) usedSkins.insert(p.skin);
+  if (original.document)
+    for (int s : usedSkins) {
+      const std::set<int> nodes = skeletonNodes(original.document->model, original.skins[size_t(s)]);
+      skeleton.insert(nodes.begin(), nodes.end());
+    }
   for (const LoadedScene* scene : {&original, &remesh}) {
     if (!scene->document) continue;
     const tinygltf::Model& m = scene->document->model;
     const std::string& file = scene->path;
-    size_t skinned = 0, morphed = 0, instanced = 0, extraInfluences = 0;
+    size_t skinned = 0, morphed = 0, instanced = 0, extraInfluences = 0, channels = 0, kept = 0;
     for (const tinygltf::Mesh& mesh : m.meshes)
       for (const tinygltf::Primitive& p : mesh.primitives) {
         skinned += p.attributes.count("JOINTS_0") > 0 || p.attributes.count("WEIGHTS_0") > 0;
@@ -1410,23 +1508,27 @@ std::vector<std::string> notCarried(const LoadedScene& original, const LoadedSce
         morphed += !p.targets.empty();
       }
     for (const tinygltf::Node& node : m.nodes) instanced += node.extensions.count("EXT_mesh_gpu_instancing") > 0;
-    if (scene == &original && !m.animations.empty())
+    for (const tinygltf::Animation& a : m.animations) channels += a.channels.size();
+    for (const NodeAnimation& a : scene->animations)
+      for (const NodeAnimation::Channel& c : a.channels) kept += scene == &remesh || skeleton.count(c.node) > 0;
+    if (scene == &original && !m.animations.empty() && kept == 0)
       out.push_back(file + ": " + count(m.animations.size(), "animation", "animations") +
                     " not carried: the output takes the remesh's scene");
-    if (scene == &remesh) {
-      size_t channels = 0, kept = 0;
-      for (const tinygltf::Animation& a : m.animations) channels += a.channels.size();
-      for (const NodeAnimation& a : remesh.animations) kept += a.channels.size();
-      if (channels > kept)
-        out.push_back(file + ": " + count(channels - kept, "animation channel", "animation channels") +
-                      " not carried (only channels that move nodes are)");
-    }
-    if (scene == &original && (!m.skins.empty() || skinned > 0))
+    else if (scene == &original && channels > kept)
+      out.push_back(file + ": " + count(channels - kept, "animation channel", "animation channels") +
+                    " not carried (only those that move the skeleton the output is bound to are)");
+    if (scene == &remesh && channels > kept)
+      out.push_back(file + ": " + count(channels - kept, "animation channel", "animation channels") +
+                    " not carried (only channels that move nodes are)");
+    if (scene == &original && (!m.skins.empty() || skinned > 0) && usedSkins.empty())
       out.push_back(file + ": " +
                     (m.skins.empty() ? std::string("skinning attributes") : count(m.skins.size(), "skin", "skins")) +
                     (skinned > 0 ? " (JOINTS_0 / WEIGHTS_0 on " + count(skinned, "primitive", "primitives") + ")" : "") +
-                    " not carried: the output's skinning is the remesh's, if it has any");
-    if (scene == &remesh && extraInfluences > 0)
+                    " not carried: no remesh primitive lies on its skinned parts alone, or the remesh has its own");
+    else if (scene == &original && m.skins.size() > usedSkins.size())
+      out.push_back(file + ": " + count(m.skins.size() - usedSkins.size(), "skin", "skins") + " of " +
+                    std::to_string(m.skins.size()) + " not carried (no output mesh is bound to them)");
+    if (extraInfluences > 0 && (scene == &remesh || !usedSkins.empty()))
       out.push_back(file + ": JOINTS_1 / WEIGHTS_1 (influences beyond 4) of " +
                     count(extraInfluences, "primitive", "primitives") + " not carried");
     if (morphed > 0)

@@ -1,10 +1,12 @@
-// The remesh's skinning (JOINTS_0 / WEIGHTS_0) carried onto the output vertices.
+// Skinning (JOINTS_0 / WEIGHTS_0) carried onto the output vertices, from the remesh or the
+// original.
 //
-// Every output vertex lies on the remesh's own surface: its vertices where they are kept, and
-// the points the seam cut and the refinement add on its edges and inside its triangles. So each
-// takes the blend of its remesh triangle's corners at its closest point, weighted by the
+// From the remesh: every output vertex lies on the remesh's own surface (its vertices where
+// they are kept, and the points the seam cut and the refinement add on its edges and inside its
+// triangles). From the original: the output lies near it, as it does for the UVs. Either way a
+// vertex takes the blend of the source triangle's corners at its closest point, weighted by the
 // barycentrics: the weights per joint summed over the three corners, the four largest kept (ties
-// to the lower joint) and scaled to sum to 1. A vertex at a remesh vertex keeps that vertex's
+// to the lower joint) and scaled to sum to 1. A vertex at a source vertex keeps that vertex's
 // influences exactly, in their order. Unused slots (weight 0) name joint 0.
 #include <algorithm>
 #include <array>
@@ -19,7 +21,15 @@ namespace detail {
 
 namespace {
 
-void blendInfluences(const MeshPrimitive& remesh, const SurfaceHit& hit, glm::u16vec4& joints, glm::vec4& weights) {
+// Triangles with one JOINTS_0 / WEIGHTS_0 per position.
+struct SkinSource {
+  std::vector<glm::vec3> positions;
+  std::vector<uint32_t> indices;
+  std::vector<glm::u16vec4> joints;
+  std::vector<glm::vec4> weights;
+};
+
+void blendInfluences(const SkinSource& remesh, const SurfaceHit& hit, glm::u16vec4& joints, glm::vec4& weights) {
   const uint32_t* corner = &remesh.indices[3 * size_t(hit.triangle)];
   for (int k = 0; k < 3; ++k)
     if (hit.barycentric[k] >= 1.0 - 1e-9) {  // at a remesh vertex
@@ -61,16 +71,12 @@ void blendInfluences(const MeshPrimitive& remesh, const SurfaceHit& hit, glm::u1
   }
 }
 
-}  // namespace
-
-void carrySkinning(const MeshPrimitive& remesh, std::vector<OutputPrimitive>& outputs, size_t first) {
-  if (remesh.skin < 0 || remesh.joints.size() != remesh.positions.size() ||
-      remesh.weights.size() != remesh.positions.size() || remesh.indices.empty() || first >= outputs.size())
-    return;
-  const SurfaceIndex index(remesh.positions, remesh.indices);
+void carryFrom(const SkinSource& source, int skin, bool fromOriginal, std::vector<OutputPrimitive>& outputs, size_t first) {
+  const SurfaceIndex index(source.positions, source.indices);
   for (size_t o = first; o < outputs.size(); ++o) {
     OutputPrimitive& p = outputs[o];
-    p.skin = remesh.skin;
+    p.skin = skin;
+    p.skinFromOriginal = fromOriginal;
     p.joints.resize(p.positions.size());
     p.weights.resize(p.positions.size());
     for (size_t v = 0; v < p.positions.size(); ++v) {
@@ -80,9 +86,54 @@ void carrySkinning(const MeshPrimitive& remesh, std::vector<OutputPrimitive>& ou
         p.weights[v] = glm::vec4(1, 0, 0, 0);
         continue;
       }
-      blendInfluences(remesh, hit, p.joints[v], p.weights[v]);
+      blendInfluences(source, hit, p.joints[v], p.weights[v]);
     }
   }
+}
+
+bool skinned(const MeshPrimitive& p) {
+  return p.skin >= 0 && p.joints.size() == p.positions.size() && p.weights.size() == p.positions.size() &&
+         !p.indices.empty();
+}
+
+}  // namespace
+
+void carrySkinning(const MeshPrimitive& remesh, const LoadedScene& original, const std::vector<size_t>& paired,
+                   std::vector<OutputPrimitive>& outputs, size_t first, std::vector<std::string>& warnings) {
+  if (first >= outputs.size()) return;
+  if (skinned(remesh)) {
+    SkinSource source{remesh.positions, remesh.indices, remesh.joints, remesh.weights};
+    carryFrom(source, remesh.skin, false, outputs, first);
+    return;
+  }
+  if (paired.empty()) return;
+  size_t withSkin = 0;
+  for (size_t oi : paired) withSkin += skinned(original.primitives[oi]);
+  if (withSkin == 0) return;
+  const MeshPrimitive& lead = original.primitives[paired[0]];
+  bool one = withSkin == paired.size();
+  for (size_t oi : paired) {
+    const MeshPrimitive& o = original.primitives[oi];
+    one = one && o.skin == lead.skin && o.worldFromLocal == lead.worldFromLocal;
+  }
+  if (!one) {
+    warnings.push_back(original.path + ": the primitives the remesh's " + remesh.label() +
+                       " lies on are not all skinned with one skin under one node transform; their skinning is not carried to it");
+    return;
+  }
+  SkinSource source;
+  for (size_t oi : paired) {
+    const MeshPrimitive& o = original.primitives[oi];
+    const uint32_t base = uint32_t(source.positions.size());
+    source.positions.insert(source.positions.end(), o.positions.begin(), o.positions.end());
+    source.joints.insert(source.joints.end(), o.joints.begin(), o.joints.end());
+    source.weights.insert(source.weights.end(), o.weights.begin(), o.weights.end());
+    for (uint32_t i : o.indices) source.indices.push_back(base + i);
+  }
+  carryFrom(source, lead.skin, true, outputs, first);
+  // The skin's bind space is the original mesh's: the outputs' positions are written there (a
+  // renderer ignores a skinned node's own transform).
+  for (size_t o = first; o < outputs.size(); ++o) outputs[o].worldFromLocal = lead.worldFromLocal;
 }
 
 }  // namespace detail

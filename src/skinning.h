@@ -1,6 +1,7 @@
-// The remesh's skinning carried onto the output (internal; see skinning.cpp).
+// Skinning carried onto the output (internal; see skinning.cpp).
 #pragma once
 #include <cstddef>
+#include <string>
 #include <vector>
 
 #include "uvpreserve/gltf.h"
@@ -9,10 +10,16 @@
 namespace uvp {
 namespace detail {
 
-// The remesh primitive's skinning (when it has JOINTS_0 / WEIGHTS_0 and a skin) onto
-// outputs[first..], the output primitives made from it: each vertex blends its remesh
-// triangle's influences at its closest point; sets their skin. Nothing when it has none.
-void carrySkinning(const MeshPrimitive& remesh, std::vector<OutputPrimitive>& outputs, size_t first);
+// Gives outputs[first..] (the output primitives made from remesh primitive `remesh`) skinning:
+//   * the remesh's own, when it has JOINTS_0 / WEIGHTS_0 and a skin: each output vertex blends
+//     its remesh triangle's influences at its closest point (a decimated LOD keeps its rig);
+//   * otherwise the original's, when every original primitive it was paired with is skinned,
+//     with one skin, under one node transform: each output vertex blends the influences of the
+//     original at its closest point (a voxel remesh, which loses the rig, gets it back), and the
+//     outputs take the original's node transform (the skin's bind space) for their positions.
+// Paired originals with different skins or transforms: no skinning, and a line in `warnings`.
+void carrySkinning(const MeshPrimitive& remesh, const LoadedScene& original, const std::vector<size_t>& paired,
+                   std::vector<OutputPrimitive>& outputs, size_t first, std::vector<std::string>& warnings);
 
 }  // namespace detail
 }  // namespace uvp

@@ -1403,7 +1403,7 @@ TEST_CASE("convert: the remesh's node animations come through; what the output c
   const fs::path dir = tempDir("convert-not-carried");
   TScene orig;
   orig.materials = 1;
-  orig.animated = orig.skinned = true;
+  orig.animated = true;
   orig.meshes = {{"Mesh_0", {toPrim(uvPlane(6, 6, 0, 0, 1, 1), true, 0)}}};
   orig.nodes = {{"figure", 0}};
   writeScene(orig, (dir / "scene.glb").string());
@@ -1419,7 +1419,6 @@ TEST_CASE("convert: the remesh's node animations come through; what the output c
   const std::vector<std::string> expected = {
       scene + ": 1 animation not carried: the output takes the remesh's scene",
       remesh + ": 1 animation channel not carried (only channels that move nodes are)",
-      scene + ": 1 skin (JOINTS_0 / WEIGHTS_0 on 1 primitive) not carried: the output's skinning is the remesh's, if it has any",
       remesh + ": morph targets of 1 primitive not carried",
       remesh + ": EXT_mesh_gpu_instancing on 1 node not carried: each is written once, at its own transform"};
   for (const std::string& w : expected)
@@ -1578,6 +1577,87 @@ TEST_CASE("convert: a skinned remesh stays skinned: its skin, and its weights ca
     CHECK(p.joints.empty());
     CHECK(p.skin == -1);
   }
+}
+
+TEST_CASE("convert: a static remesh of a skinned original gets the original's rig: weights, skeleton, animation") {
+  // A voxel remesh loses the rig; the original (two bones, weights 1 - x and x, an animation on
+  // bone 1) gives it back: every output vertex blends the original's influences at its closest
+  // point (linear weights come out exact), the skeleton's nodes join the output's scene, and the
+  // animation that moves them comes along.
+  const fs::path dir = tempDir("convert-skinned-original");
+  TScene orig;
+  orig.materials = 1;
+  orig.skinned = orig.animated = true;
+  TPrim left = toPrim(uvPlane(4, 8, 0, 0, 0.5, 1), true, 0), right = toPrim(uvPlane(4, 8, 0.5, 0, 0.5, 1), true, 0);
+  for (glm::vec2& uv : right.uvs) uv += glm::vec2(0.05f, 0.0f);
+  orig.meshes = {{"Mesh_0", {left, right}}};
+  orig.nodes = {{"figure", 0}};
+  writeScene(orig, (dir / "scene.glb").string());
+  TScene rem;
+  rem.meshes = {{"figure_voxel", {toPrim(grid(7, 5, 0, 0, 1, 1), false)}}};
+  rem.nodes = {{"figure_voxel", 0}};
+  writeScene(rem, (dir / "remesh.glb").string());
+
+  auto checkWeights = [](const std::vector<glm::vec3>& positions, const std::vector<glm::u16vec4>& joints,
+                         const std::vector<glm::vec4>& weights) {
+    REQUIRE(joints.size() == positions.size());
+    REQUIRE(weights.size() == positions.size());
+    for (size_t v = 0; v < positions.size(); ++v) {
+      double onBone1 = 0, total = 0;
+      for (int k = 0; k < 4; ++k) {
+        total += weights[v][k];
+        if (joints[v][k] == 1) onBone1 += weights[v][k];
+      }
+      CHECK(total == doctest::Approx(1.0).epsilon(1e-6));
+      CHECK(onBone1 == doctest::Approx(positions[v].x).epsilon(1e-5));
+    }
+  };
+  uvp::ConvertResult result;
+  REQUIRE(uvp::convertScenes((dir / "scene.glb").string(), (dir / "remesh.glb").string(), {}, result).ok());
+  for (const std::string& w : result.report.warnings) CHECK_MESSAGE(w.find("not carried") == std::string::npos, w);
+  REQUIRE(!result.primitives.empty());
+  for (const uvp::OutputPrimitive& p : result.primitives) {
+    CHECK(p.skin == 0);
+    CHECK(p.skinFromOriginal);
+    checkWeights(p.positions, p.joints, p.weights);
+  }
+  convertEachWayAndValidate(dir, [&](const CliRun&, const uvp::LoadedScene& back) {
+    REQUIRE(back.skins.size() == 1);
+    REQUIRE(back.skins[0].joints.size() == 2);
+    REQUIRE(back.skins[0].inverseBind.size() == 2);
+    CHECK(back.skins[0].inverseBind[1][3][0] == -1.0f);
+    // The joints are the grafted bones, after the remesh's node; the animation moves bone 1.
+    CHECK(back.skins[0].joints == std::vector<int>{1, 2});
+    REQUIRE(back.animations.size() == 1);
+    REQUIRE(back.animations[0].channels.size() == 1);
+    CHECK(back.animations[0].channels[0].node == 2);
+    for (const uvp::MeshPrimitive& p : back.primitives) {
+      CHECK(p.skin == 0);
+      checkWeights(p.positions, p.joints, p.weights);
+    }
+  });
+  tinygltf::Model file;
+  std::string err;
+  REQUIRE_MESSAGE(loadModel((dir / "out.glb").string(), file, err), err);
+  REQUIRE(file.nodes.size() == 3);
+  CHECK(file.nodes[1].name == "bone0");
+  CHECK(file.nodes[1].children == std::vector<int>{2});
+  CHECK(file.nodes[2].name == "bone1");
+  CHECK(file.nodes[0].skin == 0);
+  CHECK(file.scenes.at(0).nodes == std::vector<int>{0, 1});
+
+  // With a skin of its own, the remesh keeps it, and the original's is said not to come through.
+  rem.skinned = true;
+  writeScene(rem, (dir / "remesh.glb").string());
+  uvp::ConvertResult own;
+  REQUIRE(uvp::convertScenes((dir / "scene.glb").string(), (dir / "remesh.glb").string(), {}, own).ok());
+  for (const uvp::OutputPrimitive& p : own.primitives) CHECK(!p.skinFromOriginal);
+  const std::string scene = (dir / "scene.glb").string();
+  CHECK(std::count(own.report.warnings.begin(), own.report.warnings.end(),
+                   scene + ": 1 skin (JOINTS_0 / WEIGHTS_0 on 2 primitives) not carried: no remesh primitive lies on its "
+                           "skinned parts alone, or the remesh has its own") == 1);
+  CHECK(std::count(own.report.warnings.begin(), own.report.warnings.end(),
+                   scene + ": 1 animation not carried: the output takes the remesh's scene") == 1);
 }
 
 TEST_CASE("convert: an original primitive without TEXCOORD_0 whose material has no texture gets its material without UVs") {

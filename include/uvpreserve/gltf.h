@@ -91,12 +91,16 @@ struct OutputPrimitive {
   bool colorAlpha = false;            // write COLOR_0 with its alpha (VEC4), else as RGB
   std::vector<glm::vec4> tangents;    // TANGENT, world space (as MeshPrimitive's); empty to omit
   // JOINTS_0 / WEIGHTS_0, one per position (weights summing to 1, joints distinct where weighted),
-  // and the remesh skin (LoadedScene::skins of the remesh) the node is bound to; empty / -1 when
-  // not skinned. The mesh of a skinned node keeps float positions: a renderer ignores the node's
+  // and the skin (LoadedScene::skins of the remesh, or of the original with skinFromOriginal)
+  // the node is bound to; empty / -1 when not skinned. The mesh of a skinned node keeps float positions: a renderer ignores the node's
   // transform, where the positions' dequantization would go.
   std::vector<glm::u16vec4> joints;
   std::vector<glm::vec4> weights;
   int skin = -1;
+  // The skin is the ORIGINAL's (LoadedScene::skins of the original; the writer brings its
+  // skeleton, the joints and their ancestors, into the output's scene with the animations that
+  // move it); worldFromLocal is then the original mesh's node transform, the skin's bind space.
+  bool skinFromOriginal = false;
   std::vector<uint32_t> indices;      // 3 per triangle, counter-clockwise in world space
   int material = -1;                  // material index in the ORIGINAL document, -1 for none
   // KHR_materials_variants mappings, materials and variants of the ORIGINAL document (whose root
@@ -152,15 +156,17 @@ Status writeScene(const std::string& path, const LoadedScene& original, const Lo
                   const std::vector<OutputPrimitive>& primitives, const WriteOptions& options,
                   WrittenGeometry* written = nullptr);
 
-// notCarried: what of the two inputs no output holds, one message per file and kind, naming the
-// file. writeScene writes the remesh's node hierarchy (with its node animations and its skins,
-// the skinning carried onto the new vertices) and the new geometry with the original's
-// materials: the original's animations and skins, either file's morph targets, the remesh's
-// animation channels that move no node (morph weights, KHR_animation_pointer), its influences
-// beyond 4 (JOINTS_1 / WEIGHTS_1) and the instances of its EXT_mesh_gpu_instancing nodes (each
-// such node is written once, at its own transform) do not come through. Empty when there is
-// nothing of the kind.
-std::vector<std::string> notCarried(const LoadedScene& original, const LoadedScene& remesh);
+// notCarried: what of the two inputs the output `primitives` (as convertScenes makes them) will
+// not hold once written, one message per file and kind, naming the file. writeScene writes the
+// remesh's node hierarchy with its node animations and skins, and the new geometry with the
+// original's materials; where the output is bound to a skin of the original, that skin's
+// skeleton comes along with the original's animation channels that move it. Not carried: the
+// original's other animations and skins, either file's morph targets, the remesh's animation
+// channels that move no node (morph weights, KHR_animation_pointer), influences beyond 4
+// (JOINTS_1 / WEIGHTS_1) and the instances of the remesh's EXT_mesh_gpu_instancing nodes (each
+// such node is written once, at its own transform). Empty when there is nothing of the kind.
+std::vector<std::string> notCarried(const LoadedScene& original, const LoadedScene& remesh,
+                                    const std::vector<OutputPrimitive>& primitives);
 
 // One file of an output, in memory: the path it goes to and its bytes.
 struct OutputFile {
