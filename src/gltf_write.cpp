@@ -981,6 +981,24 @@ static bool buildScene(const LoadedScene& original, const LoadedScene& remesh,
       auto [it, fresh] = skinOut.emplace(std::make_pair(fromOriginal, skin), int(skinOut.size()));
       m.nodes[size_t(nodeIndex)].skin = it->second;
       (void)fresh;
+      // The original's skin on a remesh node with a transform or a parent (which a renderer
+      // ignores for a skinned mesh, and glTF advises against): the mesh moves to a root node of
+      // its own, named as the remesh's, which stays in place without it.
+      tinygltf::Node& node = m.nodes[size_t(nodeIndex)];
+      const bool transformed = !node.translation.empty() || !node.rotation.empty() || !node.scale.empty() || !node.matrix.empty();
+      const bool child = std::any_of(rm.nodes.begin(), rm.nodes.end(), [&](const tinygltf::Node& n) {
+        return std::find(n.children.begin(), n.children.end(), nodeIndex) != n.children.end();
+      });
+      if (fromOriginal && (transformed || child)) {
+        tinygltf::Node holder;
+        holder.name = node.name;
+        holder.mesh = node.mesh;
+        holder.skin = node.skin;
+        node.mesh = -1;
+        node.skin = -1;
+        m.nodes.push_back(std::move(holder));
+        for (tinygltf::Scene& scene : m.scenes) scene.nodes.push_back(int(m.nodes.size() - 1));
+      }
     }
     if (quantizePositions) addDequantization(m, nodeIndex, positionGrid, animatedNodes.count(nodeIndex) > 0);
   }

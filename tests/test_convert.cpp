@@ -1646,6 +1646,27 @@ TEST_CASE("convert: a static remesh of a skinned original gets the original's ri
   CHECK(file.nodes[0].skin == 0);
   CHECK(file.scenes.at(0).nodes == std::vector<int>{0, 1});
 
+  // A remesh node with a transform (a renderer would ignore it under a skin, and the validator
+  // warns of one): the skinned mesh moves to a root node of its own; the files stay clean.
+  TScene placed = rem;
+  placed.nodes[0].trs = true;  // identity, but stated
+  writeScene(placed, (dir / "remesh.glb").string());
+  convertEachWayAndValidate(dir, [&](const CliRun&, const uvp::LoadedScene& back) {
+    REQUIRE(back.skins.size() == 1);
+    CHECK(back.skins[0].joints == std::vector<int>{2, 3});
+    for (const uvp::MeshPrimitive& p : back.primitives) {
+      CHECK(p.node == 1);
+      checkWeights(p.positions, p.joints, p.weights);
+    }
+  });
+  tinygltf::Model moved;
+  REQUIRE_MESSAGE(loadModel((dir / "out.glb").string(), moved, err), err);
+  REQUIRE(moved.nodes.size() == 4);
+  CHECK(moved.nodes[0].mesh == -1);
+  CHECK(moved.nodes[1].name == moved.nodes[0].name);
+  CHECK(moved.nodes[1].skin == 0);
+  CHECK(moved.nodes[1].translation.empty());
+
   // With a skin of its own, the remesh keeps it, and the original's is said not to come through.
   rem.skinned = true;
   writeScene(rem, (dir / "remesh.glb").string());
