@@ -1487,6 +1487,37 @@ TEST_CASE("convert: the remesh's node animations come through; what the output c
                    remesh + ": 1 animation channel not carried (only channels that move nodes are)") == 1);
 }
 
+// Two charts of one material meeting at x = 0.5 on the unit plane (the seam cut adds vertices
+// inside the remesh's triangles there), the right one shifted in u.
+TScene twoChartPlane() {
+  TScene orig;
+  orig.materials = 1;
+  TPrim left = toPrim(uvPlane(4, 8, 0, 0, 0.5, 1), true, 0), right = toPrim(uvPlane(4, 8, 0.5, 0, 0.5, 1), true, 0);
+  for (glm::vec2& uv : right.uvs) uv += glm::vec2(0.05f, 0.0f);
+  orig.meshes = {{"Mesh_0", {left, right}}};
+  orig.nodes = {{"figure", 0}};
+  return orig;
+}
+
+// The skinning TScene::skinned gives, at any point of the plane: bone 1 weighs x, bone 0 1 - x;
+// unused slots name joint 0.
+void checkLinearWeights(const std::vector<glm::vec3>& positions, const std::vector<glm::u16vec4>& joints,
+                        const std::vector<glm::vec4>& weights) {
+  REQUIRE(joints.size() == positions.size());
+  REQUIRE(weights.size() == positions.size());
+  for (size_t v = 0; v < positions.size(); ++v) {
+    double onBone1 = 0, total = 0;
+    for (int k = 0; k < 4; ++k) {
+      total += weights[v][k];
+      if (joints[v][k] == 1) onBone1 += weights[v][k];
+      CHECK(joints[v][k] <= 1);
+      if (weights[v][k] == 0.0f) CHECK(joints[v][k] == 0);
+    }
+    CHECK(total == doctest::Approx(1.0).epsilon(1e-6));
+    CHECK(onBone1 == doctest::Approx(positions[v].x).epsilon(1e-5));
+  }
+}
+
 TEST_CASE("convert: a skinned remesh stays skinned: its skin, and its weights carried onto the new vertices") {
   // A decimated LOD of a rigged character keeps its rig: the remesh's skin (two bones, weights
   // 1 - x and x, linear across the surface) comes through, and every output vertex, also those
@@ -1495,36 +1526,13 @@ TEST_CASE("convert: a skinned remesh stays skinned: its skin, and its weights ca
   // keeps float positions (a renderer ignores a skinned node's transform, where their
   // dequantization would go); the bones' animation comes through too.
   const fs::path dir = tempDir("convert-skinned-remesh");
-  TScene orig;
-  orig.materials = 1;
-  // Two charts meeting at x = 0.5: the seam cut adds vertices inside the remesh's triangles.
-  TPrim left = toPrim(uvPlane(4, 8, 0, 0, 0.5, 1), true, 0), right = toPrim(uvPlane(4, 8, 0.5, 0, 0.5, 1), true, 0);
-  for (glm::vec2& uv : right.uvs) uv += glm::vec2(0.05f, 0.0f);
-  orig.meshes = {{"Mesh_0", {left, right}}};
-  orig.nodes = {{"figure", 0}};
-  writeScene(orig, (dir / "scene.glb").string());
+  writeScene(twoChartPlane(), (dir / "scene.glb").string());
   TScene rem;
   rem.skinned = rem.animated = true;
   rem.meshes = {{"figure_lod1", {toPrim(grid(7, 5, 0, 0, 1, 1), false)}}};
   rem.nodes = {{"figure_lod1", 0}};
   writeScene(rem, (dir / "remesh.glb").string());
 
-  auto checkWeights = [](const std::vector<glm::vec3>& positions, const std::vector<glm::u16vec4>& joints,
-                         const std::vector<glm::vec4>& weights) {
-    REQUIRE(joints.size() == positions.size());
-    REQUIRE(weights.size() == positions.size());
-    for (size_t v = 0; v < positions.size(); ++v) {
-      double onBone1 = 0, total = 0;
-      for (int k = 0; k < 4; ++k) {
-        total += weights[v][k];
-        if (joints[v][k] == 1) onBone1 += weights[v][k];
-        CHECK(joints[v][k] <= 1);
-        if (weights[v][k] == 0.0f) CHECK(joints[v][k] == 0);
-      }
-      CHECK(total == doctest::Approx(1.0).epsilon(1e-6));
-      CHECK(onBone1 == doctest::Approx(positions[v].x).epsilon(1e-5));
-    }
-  };
   uvp::ConvertResult result;
   REQUIRE(uvp::convertScenes((dir / "scene.glb").string(), (dir / "remesh.glb").string(), {}, result).ok());
   for (const std::string& w : result.report.warnings) CHECK_MESSAGE(w.find("not carried") == std::string::npos, w);
@@ -1532,7 +1540,7 @@ TEST_CASE("convert: a skinned remesh stays skinned: its skin, and its weights ca
   size_t added = 0;  // vertices off the remesh's grid lines x = k / 7: the seam cut's, at x = 0.5
   for (const uvp::OutputPrimitive& p : result.primitives) {
     CHECK(p.skin == 0);
-    checkWeights(p.positions, p.joints, p.weights);
+    checkLinearWeights(p.positions, p.joints, p.weights);
     for (const glm::vec3& v : p.positions) added += std::abs(v.x * 7 - std::round(v.x * 7)) > 1e-4;
   }
   CHECK(added > 0);
@@ -1545,7 +1553,7 @@ TEST_CASE("convert: a skinned remesh stays skinned: its skin, and its weights ca
     REQUIRE(back.animations.size() == 1);
     for (const uvp::MeshPrimitive& p : back.primitives) {
       CHECK(p.skin == 0);
-      checkWeights(p.positions, p.joints, p.weights);
+      checkLinearWeights(p.positions, p.joints, p.weights);
     }
   });
   for (const char* name : {"out.glb", "outnoq.glb"}) {
@@ -1585,33 +1593,14 @@ TEST_CASE("convert: a static remesh of a skinned original gets the original's ri
   // point (linear weights come out exact), the skeleton's nodes join the output's scene, and the
   // animation that moves them comes along.
   const fs::path dir = tempDir("convert-skinned-original");
-  TScene orig;
-  orig.materials = 1;
+  TScene orig = twoChartPlane();
   orig.skinned = orig.animated = true;
-  TPrim left = toPrim(uvPlane(4, 8, 0, 0, 0.5, 1), true, 0), right = toPrim(uvPlane(4, 8, 0.5, 0, 0.5, 1), true, 0);
-  for (glm::vec2& uv : right.uvs) uv += glm::vec2(0.05f, 0.0f);
-  orig.meshes = {{"Mesh_0", {left, right}}};
-  orig.nodes = {{"figure", 0}};
   writeScene(orig, (dir / "scene.glb").string());
   TScene rem;
   rem.meshes = {{"figure_voxel", {toPrim(grid(7, 5, 0, 0, 1, 1), false)}}};
   rem.nodes = {{"figure_voxel", 0}};
   writeScene(rem, (dir / "remesh.glb").string());
 
-  auto checkWeights = [](const std::vector<glm::vec3>& positions, const std::vector<glm::u16vec4>& joints,
-                         const std::vector<glm::vec4>& weights) {
-    REQUIRE(joints.size() == positions.size());
-    REQUIRE(weights.size() == positions.size());
-    for (size_t v = 0; v < positions.size(); ++v) {
-      double onBone1 = 0, total = 0;
-      for (int k = 0; k < 4; ++k) {
-        total += weights[v][k];
-        if (joints[v][k] == 1) onBone1 += weights[v][k];
-      }
-      CHECK(total == doctest::Approx(1.0).epsilon(1e-6));
-      CHECK(onBone1 == doctest::Approx(positions[v].x).epsilon(1e-5));
-    }
-  };
   uvp::ConvertResult result;
   REQUIRE(uvp::convertScenes((dir / "scene.glb").string(), (dir / "remesh.glb").string(), {}, result).ok());
   for (const std::string& w : result.report.warnings) CHECK_MESSAGE(w.find("not carried") == std::string::npos, w);
@@ -1619,7 +1608,7 @@ TEST_CASE("convert: a static remesh of a skinned original gets the original's ri
   for (const uvp::OutputPrimitive& p : result.primitives) {
     CHECK(p.skin == 0);
     CHECK(p.skinFromOriginal);
-    checkWeights(p.positions, p.joints, p.weights);
+    checkLinearWeights(p.positions, p.joints, p.weights);
   }
   convertEachWayAndValidate(dir, [&](const CliRun&, const uvp::LoadedScene& back) {
     REQUIRE(back.skins.size() == 1);
@@ -1633,7 +1622,7 @@ TEST_CASE("convert: a static remesh of a skinned original gets the original's ri
     CHECK(back.animations[0].channels[0].node == 2);
     for (const uvp::MeshPrimitive& p : back.primitives) {
       CHECK(p.skin == 0);
-      checkWeights(p.positions, p.joints, p.weights);
+      checkLinearWeights(p.positions, p.joints, p.weights);
     }
   });
   tinygltf::Model file;
@@ -1656,7 +1645,7 @@ TEST_CASE("convert: a static remesh of a skinned original gets the original's ri
     CHECK(back.skins[0].joints == std::vector<int>{2, 3});
     for (const uvp::MeshPrimitive& p : back.primitives) {
       CHECK(p.node == 1);
-      checkWeights(p.positions, p.joints, p.weights);
+      checkLinearWeights(p.positions, p.joints, p.weights);
     }
   });
   tinygltf::Model moved;
