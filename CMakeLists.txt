@@ -84,7 +84,10 @@ if(UVP_BUILD_TESTS)
     UVP_CLI="$<TARGET_FILE:gltf-uvpreserve>")
   add_dependencies(uvpreserve_tests gltf-uvpreserve)
   include(doctest)
-  doctest_discover_tests(uvpreserve_tests WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+  # A test whose name ctest cannot pass back intact (a ';' splits it) would run nothing and pass:
+  # running no test case fails.
+  doctest_discover_tests(uvpreserve_tests WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}
+                         PROPERTIES FAIL_REGULAR_EXPRESSION "test cases: +0 [|]")
   if(NOT UVP_SANITIZE AND NOT UVP_FUZZ)
     # The whole suite again in the sanitized build (scripts/setup.sh makes it); skipped when absent.
     set(UVP_ASAN_DIR "${CMAKE_CURRENT_SOURCE_DIR}/build-asan" CACHE PATH "Build folder configured with -DUVP_SANITIZE=ON")

@@ -476,6 +476,7 @@ Status convertLoaded(const ConvertOptions& options, bool writing, ConvertResult&
       pr.stats = tr.stats;
     }
     detail::carrySkinning(r, original, pairing.originals, result.primitives, before, report.warnings);
+    detail::carryMorphTargets(r, result.primitives, before);
     pr.outputPrimitives = result.primitives.size() - before;
     report.primitives.push_back(std::move(pr));
     if (pairing.originals.size() == 1) {

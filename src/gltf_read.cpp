@@ -1386,6 +1386,7 @@ struct LocalPrimitive {
   std::vector<glm::vec4> tangents;              // TANGENT
   std::vector<glm::u16vec4> joints;             // JOINTS_0
   std::vector<glm::vec4> weights;               // WEIGHTS_0
+  std::vector<std::vector<glm::vec3>> morphPositions, morphNormals;  // per morph target
   std::vector<uint32_t> indices;  // triangle list
 };
 }  // namespace
@@ -1538,6 +1539,46 @@ static Status decodePrimitive(const tinygltf::Model& m, int meshIndex, int primI
       out.weights = toVectors<glm::vec4>(w);
     }
   }
+  // Morph targets: POSITION displacements (zeros where a target has none), NORMAL ones when
+  // every target has them. A broken target is a warning, and the primitive is read without
+  // targets (its base shape is usable).
+  if (!prim.targets.empty()) {
+    std::string problem;
+    bool normals = true;
+    for (const auto& target : prim.targets) normals = normals && target.count("NORMAL") > 0;
+    std::vector<std::vector<glm::vec3>> positions, normalDeltas;
+    for (size_t t = 0; t < prim.targets.size() && problem.empty(); ++t) {
+      for (const char* name : {"POSITION", "NORMAL"}) {
+        const bool isPosition = std::string(name) == "POSITION";
+        if (!isPosition && !normals) continue;
+        std::vector<glm::vec3> deltas(vertexCount, glm::vec3(0.0f));
+        if (auto it = prim.targets[t].find(name); it != prim.targets[t].end()) {
+          if (!readAccessor(m, it->second, TINYGLTF_TYPE_VEC3, values, why)) {
+            problem = "morph target " + std::to_string(t) + " " + name + ": " + why;
+            break;
+          }
+          if (values.size() / 3 != vertexCount) {
+            problem = "morph target " + std::to_string(t) + " " + name + " has " + std::to_string(values.size() / 3) +
+                      " elements, POSITION " + std::to_string(vertexCount);
+            break;
+          }
+          if (!allFinite(values, bad)) {
+            problem = "morph target " + std::to_string(t) + " " + name + " is not finite";
+            break;
+          }
+          deltas = toVectors<glm::vec3>(values);
+        }
+        (isPosition ? positions : normalDeltas).push_back(std::move(deltas));
+      }
+    }
+    if (!problem.empty()) {
+      warnings.push_back(where + problem + "; read without morph targets");
+    } else {
+      out.morphPositions = std::move(positions);
+      out.morphNormals = std::move(normalDeltas);
+    }
+  }
+
   std::vector<uint32_t> list;
   if (prim.indices >= 0) {
     if (!readAccessor(m, prim.indices, TINYGLTF_TYPE_SCALAR, list, why))
@@ -1652,6 +1693,21 @@ static Status instantiate(const tinygltf::Model& m, const LocalPrimitive& local,
   out.colorAlpha = local.colorAlpha;
   out.joints = local.joints;  // (the node's skin is set by the caller)
   out.weights = local.weights;
+  // Morph displacements are vectors: positions' take the linear part of the transform, normals'
+  // its inverse transpose (the writer takes both back the same way).
+  {
+    const glm::dmat3 lin(inst.world);
+    const double d = glm::determinant(lin);
+    const glm::dmat3 nrm = d != 0.0 && std::isfinite(d) ? glm::transpose(glm::inverse(lin)) : glm::dmat3(0.0);
+    for (const auto& target : local.morphPositions) {
+      out.morphPositions.emplace_back(target.size());
+      for (size_t i = 0; i < target.size(); ++i) out.morphPositions.back()[i] = glm::vec3(lin * glm::dvec3(target[i]));
+    }
+    for (const auto& target : local.morphNormals) {
+      out.morphNormals.emplace_back(target.size());
+      for (size_t i = 0; i < target.size(); ++i) out.morphNormals.back()[i] = glm::vec3(nrm * glm::dvec3(target[i]));
+    }
+  }
   // Tangents are directions on the surface: they take the transform itself (renormalized), and
   // a mirroring one flips their handedness (w) so the bitangent keeps its direction. A singular
   // transform leaves none to keep.
@@ -1742,8 +1798,9 @@ static void decodeSkins(const tinygltf::Model& m, const std::string& file, std::
   }
 }
 
-// The node channels (translation, rotation, scale) of every animation, decoded. Channels that
-// target no node (KHR_animation_pointer) or morph weights are not read (notCarried counts them);
+// The node channels (translation, rotation, scale, and morph weights of the node's mesh) of every
+// animation, decoded. Channels that target no node (KHR_animation_pointer) are not read
+// (notCarried counts them);
 // a channel whose sampler is malformed (a bad accessor, counts that disagree, times that go
 // back, values that are not finite) is dropped with a warning: an animation never blocks the
 // transfer.
@@ -1759,8 +1816,15 @@ static void decodeAnimations(const tinygltf::Model& m, const std::string& file, 
       const tinygltf::AnimationChannel& ch = anim.channels[c];
       const std::string& path = ch.target_path;
       if (ch.target_node < 0 || size_t(ch.target_node) >= m.nodes.size()) continue;
-      if (path != "translation" && path != "rotation" && path != "scale") continue;
-      const int components = path == "rotation" ? 4 : 3;
+      if (path != "translation" && path != "rotation" && path != "scale" && path != "weights") continue;
+      int components = path == "rotation" ? 4 : 3;
+      if (path == "weights") {  // one per morph target of the node's mesh
+        const int mesh = m.nodes[size_t(ch.target_node)].mesh;
+        components = mesh >= 0 && size_t(mesh) < m.meshes.size() && !m.meshes[size_t(mesh)].primitives.empty()
+                         ? int(m.meshes[size_t(mesh)].primitives[0].targets.size())
+                         : 0;
+        if (components == 0) continue;
+      }
       const std::string where = file + ": animation " + std::to_string(a) + " channel " + std::to_string(c) + ": ";
       auto it = samplerOf.find(ch.sampler);
       if (it == samplerOf.end()) {
@@ -1773,7 +1837,7 @@ static void decodeAnimations(const tinygltf::Model& m, const std::string& file, 
         sampler.components = components;
         sampler.interpolation = src.interpolation.empty() ? "LINEAR" : src.interpolation;
         std::string why;
-        const int valueType = components == 4 ? TINYGLTF_TYPE_VEC4 : TINYGLTF_TYPE_VEC3;
+        const int valueType = path == "weights" ? TINYGLTF_TYPE_SCALAR : components == 4 ? TINYGLTF_TYPE_VEC4 : TINYGLTF_TYPE_VEC3;
         if (sampler.interpolation != "LINEAR" && sampler.interpolation != "STEP" && sampler.interpolation != "CUBICSPLINE")
           why = "unknown interpolation " + shortQuote(sampler.interpolation);
         else if (!readAccessor(m, src.input, TINYGLTF_TYPE_SCALAR, sampler.input, why) ||

@@ -226,11 +226,10 @@ static void weldStoredVertices(std::vector<StoredAttribute>& attributes, const s
     positions.swap(moved);
     vertexCount = count;
   };
-  std::vector<meshopt_Stream> streams;
+  std::vector<detail::VertexStream> streams;
   for (const StoredAttribute& a : attributes) streams.push_back({a.bytes.data(), a.size, a.size});
   std::vector<unsigned int> remap(vertexCount);
-  const size_t unique = meshopt_generateVertexRemapMulti(remap.data(), indices.data(), indices.size(), vertexCount,
-                                                         streams.data(), streams.size());
+  const size_t unique = detail::generateVertexRemap(remap.data(), indices.data(), indices.size(), vertexCount, streams);
   // Nothing merged (the optimizer already dropped unused vertices): its order stands, unless the
   // caller left the ordering to this.
   if (unique == vertexCount && !orderAlways) return;
@@ -490,6 +489,35 @@ static bool appendPrimitive(const OutputPrimitive& p, size_t index, GeometrySink
     attributes.push_back(storedAttribute("WEIGHTS_0", weights, 4, 4, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC4, false));
   }
 
+  // Morph targets: displacements back through the transform, as floats; stored beside the
+  // attributes (so the weld compares them too) and written into the primitive's targets.
+  for (const auto* targets : {&p.morphPositions, &p.morphNormals}) {
+    const bool isPosition = targets == &p.morphPositions;
+    for (size_t t = 0; t < targets->size(); ++t) {
+      const std::vector<glm::vec3>& d = (*targets)[t];
+      if (d.size() != vertexCount) {
+        err = label + ": morph target " + std::to_string(t) + " has " + std::to_string(d.size()) + " values for " +
+              std::to_string(vertexCount) + " positions";
+        return false;
+      }
+      // Quantized positions are dequantized by the node's scale, which applies to their
+      // displacements too: those are stored in the grid's units.
+      const double unit = isPosition && sink.positions ? sink.positions->scale : 1.0;
+      std::vector<float> values(vertexCount * 3);
+      for (size_t v = 0; v < vertexCount; ++v) {
+        const glm::dvec3 local3 =
+            isPosition ? glm::inverse(linear) * glm::dvec3(d[v]) / unit : normalToLocal * glm::dvec3(d[v]);
+        if (!allFinite(local3)) {
+          err = label + ": non-finite morph target displacement at vertex " + std::to_string(v);
+          return false;
+        }
+        for (int k = 0; k < 3; ++k) values[3 * v + size_t(k)] = float(local3[k]);
+      }
+      const std::string name = "TARGET" + std::to_string(t) + (isPosition ? ":POSITION" : ":NORMAL");
+      attributes.push_back(storedAttribute(name.c_str(), values, 3, 3, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3, false));
+    }
+  }
+
   // The reader reversed the winding of mirrored instances so world space is CCW; in local space
   // the original order is the correct one again.
   std::vector<uint32_t> indices = p.indices;
@@ -512,7 +540,9 @@ static bool appendPrimitive(const OutputPrimitive& p, size_t index, GeometrySink
       c.filtered = std::move(a.filtered);
       c.filter = a.filter;
     }
-    if (a.name == "POSITION") {
+    const bool target = a.name.rfind("TARGET", 0) == 0;
+    const std::string name = target ? a.name.substr(a.name.find(':') + 1) : a.name;
+    if (name == "POSITION") {
       // min/max must match the stored values exactly (validators compare them).
       std::vector<double> lo, hi;
       if (a.componentType == TINYGLTF_COMPONENT_TYPE_FLOAT) storedBounds<float>(a, vertexCount, lo, hi);
@@ -520,7 +550,13 @@ static bool appendPrimitive(const OutputPrimitive& p, size_t index, GeometrySink
       model.accessors[size_t(accessor)].minValues = lo;
       model.accessors[size_t(accessor)].maxValues = hi;
     }
-    out.attributes[a.name] = accessor;
+    if (target) {
+      const size_t t = size_t(std::stoul(a.name.substr(6, a.name.find(':') - 6)));
+      if (out.targets.size() <= t) out.targets.resize(t + 1);
+      out.targets[t][name] = accessor;
+    } else {
+      out.attributes[a.name] = accessor;
+    }
   }
 
   WrittenGeometry& written = sink.built->written;
@@ -767,7 +803,8 @@ static void chooseUvQuantization(const tinygltf::Model& om, const std::vector<Ou
 // transform takes the dequantization when it has no children (T' = T + R S offset, S' = S scale;
 // a matrix becomes M * D); otherwise (or when an animation moves the node) a child node carries
 // the mesh and the dequantization, so the children's transforms and the animation are untouched.
-static void addDequantization(tinygltf::Model& m, int n, const detail::PositionQuantization& q, bool animated) {
+// Returns the node that holds the mesh.
+static int addDequantization(tinygltf::Model& m, int n, const detail::PositionQuantization& q, bool animated) {
   tinygltf::Node& node = m.nodes[size_t(n)];
   if (!node.children.empty() || animated) {  // (an animation replaces the node's own transform)
     tinygltf::Node child;
@@ -778,7 +815,7 @@ static void addDequantization(tinygltf::Model& m, int n, const detail::PositionQ
     node.mesh = -1;
     m.nodes.push_back(std::move(child));
     m.nodes[size_t(n)].children.push_back(int(m.nodes.size() - 1));
-    return;
+    return int(m.nodes.size() - 1);
   }
   if (node.matrix.size() == 16) {
     glm::dmat4 mat(1.0);
@@ -787,7 +824,7 @@ static void addDequantization(tinygltf::Model& m, int n, const detail::PositionQ
     mat = mat * glm::translate(glm::dmat4(1.0), q.offset) * glm::scale(glm::dmat4(1.0), glm::dvec3(q.scale));
     for (int c = 0; c < 4; ++c)
       for (int r = 0; r < 4; ++r) node.matrix[size_t(4 * c + r)] = mat[c][r];
-    return;
+    return n;
   }
   glm::dvec3 t(0.0), s(1.0);
   glm::dquat r(1.0, 0.0, 0.0, 0.0);
@@ -798,6 +835,7 @@ static void addDequantization(tinygltf::Model& m, int n, const detail::PositionQ
   s *= q.scale;
   node.translation = {t.x, t.y, t.z};
   node.scale = {s.x, s.y, s.z};
+  return n;
 }
 
 // The original's nodes a skin needs: its joints, its skeleton root, and every ancestor of them
@@ -929,6 +967,7 @@ static bool buildScene(const LoadedScene& original, const LoadedScene& remesh,
   }
   if (options.quantize) chooseUvQuantization(om, primitives, options, built.uvQuantization);
   std::map<std::pair<bool, int>, int> skinOut;  // (from the original, LoadedScene::skins index) -> output skin
+  std::map<int, int> meshHolder;  // remesh node -> the child node holding its mesh (dequantization)
   std::set<int> animatedNodes;
   for (const NodeAnimation& a : remesh.animations)
     for (const NodeAnimation::Channel& c : a.channels) animatedNodes.insert(c.node);
@@ -970,10 +1009,38 @@ static bool buildScene(const LoadedScene& original, const LoadedScene& remesh,
       mesh.name = rm.meshes[size_t(source)].name;
       mesh.extras = rm.meshes[size_t(source)].extras;
     }
+    size_t targets = 0;
+    for (size_t i : list) targets = std::max(targets, primitives[i].morphPositions.size());
     for (size_t i : list) {
       tinygltf::Primitive prim;
-      if (!appendPrimitive(primitives[i], i, sink, prim, err)) return false;
+      const OutputPrimitive* p = &primitives[i];
+      OutputPrimitive padded;
+      if (p->morphPositions.size() != targets) {  // (a primitive without the others' targets: zero displacements)
+        if (!p->morphPositions.empty()) {
+          err = "node " + std::to_string(nodeIndex) + ": its output primitives have different morph target counts";
+          return false;
+        }
+        padded = *p;
+        padded.morphPositions.assign(targets, std::vector<glm::vec3>(p->positions.size(), glm::vec3(0.0f)));
+        padded.morphNormals.clear();
+        p = &padded;
+      }
+      if (!appendPrimitive(*p, i, sink, prim, err)) return false;
       mesh.primitives.push_back(std::move(prim));
+    }
+    if (targets > 0) {
+      // The default weights of the remesh's mesh and node, where they name every target.
+      if (source >= 0 && size_t(source) < rm.meshes.size() && rm.meshes[size_t(source)].weights.size() == targets)
+        mesh.weights = rm.meshes[size_t(source)].weights;
+      if (rm.nodes[size_t(nodeIndex)].weights.size() == targets) m.nodes[size_t(nodeIndex)].weights = rm.nodes[size_t(nodeIndex)].weights;
+      // The normal displacements only where every primitive has them (the targets must agree).
+      for (const tinygltf::Primitive& prim : mesh.primitives)
+        for (const auto& t : prim.targets)
+          if (!t.count("NORMAL")) {
+            for (tinygltf::Primitive& q : mesh.primitives)
+              for (auto& u : q.targets) u.erase("NORMAL");
+            break;
+          }
     }
     m.nodes[size_t(nodeIndex)].mesh = int(m.meshes.size());
     m.meshes.push_back(std::move(mesh));
@@ -1000,7 +1067,15 @@ static bool buildScene(const LoadedScene& original, const LoadedScene& remesh,
         for (tinygltf::Scene& scene : m.scenes) scene.nodes.push_back(int(m.nodes.size() - 1));
       }
     }
-    if (quantizePositions) addDequantization(m, nodeIndex, positionGrid, animatedNodes.count(nodeIndex) > 0);
+    if (quantizePositions) {
+      const int holder = addDequantization(m, nodeIndex, positionGrid, animatedNodes.count(nodeIndex) > 0);
+      if (holder != nodeIndex) {
+        meshHolder[nodeIndex] = holder;
+        // The morph weights go with the mesh.
+        m.nodes[size_t(holder)].weights = m.nodes[size_t(nodeIndex)].weights;
+        m.nodes[size_t(nodeIndex)].weights.clear();
+      }
+    }
   }
   // The original's skeletons the skinned output meshes use: their nodes (the joints, skeleton
   // roots and every ancestor, so their transforms hold) copied into our scene, after the
@@ -1099,8 +1174,11 @@ static bool buildScene(const LoadedScene& original, const LoadedScene& remesh,
       tinygltf::Accessor output;
       output.bufferView = appendBufferView(m, built.bin, s.output.data(), s.output.size() * sizeof(float), 0);
       output.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
-      output.count = s.output.size() / size_t(s.components);
-      output.type = s.components == 4 ? TINYGLTF_TYPE_VEC4 : TINYGLTF_TYPE_VEC3;
+      const bool scalar = std::any_of(a.channels.begin(), a.channels.end(), [&](const NodeAnimation::Channel& c) {
+        return c.path == "weights" && &a.samplers[size_t(c.sampler)] == &s;
+      });
+      output.count = scalar ? s.output.size() : s.output.size() / size_t(s.components);
+      output.type = scalar ? TINYGLTF_TYPE_SCALAR : s.components == 4 ? TINYGLTF_TYPE_VEC4 : TINYGLTF_TYPE_VEC3;
       m.accessors.push_back(std::move(output));
       tinygltf::AnimationSampler sampler;
       sampler.input = int(m.accessors.size() - 2);
@@ -1113,13 +1191,21 @@ static bool buildScene(const LoadedScene& original, const LoadedScene& remesh,
         err = "animation " + std::to_string(a.fileIndex) + ": a channel out of range";
         return false;
       }
+      int node = c.node;
+      if (c.path == "weights") {  // onto the node holding the mesh, with as many targets as the keys have weights
+        if (auto it = meshHolder.find(node); it != meshHolder.end()) node = it->second;
+        const int mesh = m.nodes[size_t(node)].mesh;
+        if (mesh < 0 || size_t(mesh) >= m.meshes.size() || m.meshes[size_t(mesh)].primitives.empty() ||
+            m.meshes[size_t(mesh)].primitives[0].targets.size() != size_t(a.samplers[size_t(c.sampler)].components))
+          continue;
+      }
       tinygltf::AnimationChannel channel;
       channel.sampler = c.sampler;
-      channel.target_node = c.node;
+      channel.target_node = node;
       channel.target_path = c.path;
       anim.channels.push_back(std::move(channel));
     }
-    m.animations.push_back(std::move(anim));
+    if (!anim.channels.empty()) m.animations.push_back(std::move(anim));
   }
   // EXT_meshopt_compression: the encoded views go after everything else in buffer 0.
   for (BuiltScene::CompressedView& c : built.compressed) {
@@ -1537,7 +1623,7 @@ std::vector<std::string> notCarried(const LoadedScene& original, const LoadedSce
                     " not carried (only those that move the skeleton the output is bound to are)");
     if (scene == &remesh && channels > kept)
       out.push_back(file + ": " + count(channels - kept, "animation channel", "animation channels") +
-                    " not carried (only channels that move nodes are)");
+                    " not carried (only channels that move nodes or their morph weights are)");
     if (scene == &original && (!m.skins.empty() || skinned > 0) && usedSkins.empty())
       out.push_back(file + ": " +
                     (m.skins.empty() ? std::string("skinning attributes") : count(m.skins.size(), "skin", "skins")) +
@@ -1549,7 +1635,7 @@ std::vector<std::string> notCarried(const LoadedScene& original, const LoadedSce
     if (extraInfluences > 0 && (scene == &remesh || !usedSkins.empty()))
       out.push_back(file + ": JOINTS_1 / WEIGHTS_1 (influences beyond 4) of " +
                     count(extraInfluences, "primitive", "primitives") + " not carried");
-    if (morphed > 0)
+    if (scene == &original && morphed > 0)
       out.push_back(file + ": morph targets of " + count(morphed, "primitive", "primitives") + " not carried");
     if (scene == &remesh && instanced > 0)
       out.push_back(file + ": EXT_mesh_gpu_instancing on " + count(instanced, "node", "nodes") +

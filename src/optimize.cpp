@@ -6,6 +6,9 @@
 #include <meshoptimizer.h>
 
 #include <cstdio>
+#include <cstring>
+#include <string_view>
+#include <unordered_map>
 #include <vector>
 
 #include "transfer_internal.h"  // weldPositions
@@ -35,6 +38,8 @@ void remapStreamsOnly(OutputPrimitive& p, size_t vertexCount, size_t newCount, c
   remapStream(p.tangents, vertexCount, newCount, remap);
   remapStream(p.joints, vertexCount, newCount, remap);
   remapStream(p.weights, vertexCount, newCount, remap);
+  for (auto& target : p.morphPositions) remapStream(target, vertexCount, newCount, remap);
+  for (auto& target : p.morphNormals) remapStream(target, vertexCount, newCount, remap);
 }
 
 void remapAll(OutputPrimitive& p, size_t vertexCount, size_t newCount, const std::vector<unsigned int>& remap) {
@@ -88,6 +93,40 @@ void orthonormalizeTangents(OutputPrimitive& p) {
   }
 }
 
+size_t generateVertexRemap(unsigned int* remap, const uint32_t* indices, size_t indexCount, size_t vertexCount,
+                           const std::vector<VertexStream>& streams) {
+  bool small = !streams.empty() && streams.size() <= 16;
+  for (const VertexStream& s : streams) small = small && s.size > 0 && s.size <= 256;
+  if (small) {
+    std::vector<meshopt_Stream> ms;
+    for (const VertexStream& s : streams) ms.push_back({s.data, s.size, s.stride});
+    return meshopt_generateVertexRemapMulti(remap, indices, indexCount, vertexCount, ms.data(), ms.size());
+  }
+  size_t record = 0;
+  for (const VertexStream& s : streams) record += s.size;
+  std::vector<unsigned char> packed(vertexCount * record);
+  for (size_t v = 0; v < vertexCount; ++v) {
+    size_t at = v * record;
+    for (const VertexStream& s : streams) {
+      std::memcpy(&packed[at], static_cast<const unsigned char*>(s.data) + v * s.stride, s.size);
+      at += s.size;
+    }
+  }
+  auto bytesOf = [&](size_t v) { return std::string_view(reinterpret_cast<const char*>(&packed[v * record]), record); };
+  std::unordered_map<std::string_view, unsigned int> first;
+  first.reserve(vertexCount);
+  for (size_t v = 0; v < vertexCount; ++v) remap[v] = ~0u;
+  unsigned int next = 0;
+  for (size_t i = 0; i < indexCount; ++i) {
+    const uint32_t v = indices[i];
+    if (remap[v] != ~0u) continue;
+    auto [it, fresh] = first.emplace(bytesOf(v), next);
+    remap[v] = it->second;
+    if (fresh) ++next;
+  }
+  return next;
+}
+
 namespace {
 // Whether the primitive is one the optimization may touch (the writer reports anything else).
 bool optimizable(const OutputPrimitive& p) {
@@ -102,7 +141,7 @@ bool optimizable(const OutputPrimitive& p) {
 void weldChecked(OutputPrimitive& p) {
   const size_t vertexCount = p.positions.size();
   const bool normals = p.normals.size() == vertexCount, uvs = p.uvs.size() == vertexCount;
-  std::vector<meshopt_Stream> streams = {{p.positions.data(), sizeof(glm::vec3), sizeof(glm::vec3)}};
+  std::vector<VertexStream> streams = {{p.positions.data(), sizeof(glm::vec3), sizeof(glm::vec3)}};
   if (normals) streams.push_back({p.normals.data(), sizeof(glm::vec3), sizeof(glm::vec3)});
   if (uvs) streams.push_back({p.uvs.data(), sizeof(glm::vec2), sizeof(glm::vec2)});
   for (const auto& set : p.uvSets)
@@ -113,9 +152,11 @@ void weldChecked(OutputPrimitive& p) {
     streams.push_back({p.joints.data(), sizeof(glm::u16vec4), sizeof(glm::u16vec4)});
     streams.push_back({p.weights.data(), sizeof(glm::vec4), sizeof(glm::vec4)});
   }
+  for (const auto* targets : {&p.morphPositions, &p.morphNormals})
+    for (const auto& target : *targets)
+      if (target.size() == vertexCount) streams.push_back({target.data(), sizeof(glm::vec3), sizeof(glm::vec3)});
   std::vector<unsigned int> remap(vertexCount);
-  const size_t welded = meshopt_generateVertexRemapMulti(remap.data(), p.indices.data(), p.indices.size(), vertexCount,
-                                                         streams.data(), streams.size());
+  const size_t welded = generateVertexRemap(remap.data(), p.indices.data(), p.indices.size(), vertexCount, streams);
   remapAll(p, vertexCount, welded, remap);
 }
 }  // namespace

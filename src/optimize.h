@@ -1,6 +1,7 @@
 // Per-primitive mesh optimisation of output primitives (meshoptimizer 0.18). Internal.
 #pragma once
 #include <cstddef>
+#include <cstdint>
 #include <functional>
 #include <string>
 #include <vector>
@@ -43,6 +44,19 @@ std::vector<uint32_t> optimizePrimitiveBeside(OutputPrimitive& primitive, double
 // meshopt_optimizeOverdraw (threshold 1.05) on `positions` (3 floats at `stride` bytes), then the
 // order of first use. Rewrites `indices` and fills `remap` (old vertex -> new, ~0u when unused);
 // returns the number of vertices used. The writer calls it again after its stored weld.
+// One vertex attribute stream for generateVertexRemap: `size` bytes of each vertex, `stride` apart.
+struct VertexStream {
+  const void* data;
+  size_t size, stride;
+};
+
+// meshopt_generateVertexRemapMulti's remap (vertices equal in every stream's bytes become one,
+// numbered in order of first use by `indices`; unused ones get ~0u) without its limits of 16
+// streams of at most 256 bytes (morph targets: two streams each): beyond them the streams are
+// packed into one record per vertex and deduplicated by hashing, the same numbering.
+size_t generateVertexRemap(unsigned int* remap, const uint32_t* indices, size_t indexCount, size_t vertexCount,
+                           const std::vector<VertexStream>& streams);
+
 size_t optimizeDrawOrder(std::vector<uint32_t>& indices, const float* positions, size_t stride, size_t vertexCount,
                          std::vector<unsigned int>& remap, double overdrawThreshold = 1.05);
 

@@ -136,5 +136,27 @@ void carrySkinning(const MeshPrimitive& remesh, const LoadedScene& original, con
   for (size_t o = first; o < outputs.size(); ++o) outputs[o].worldFromLocal = lead.worldFromLocal;
 }
 
+void carryMorphTargets(const MeshPrimitive& remesh, std::vector<OutputPrimitive>& outputs, size_t first) {
+  if (remesh.morphPositions.empty() || remesh.indices.empty() || first >= outputs.size()) return;
+  const SurfaceIndex index(remesh.positions, remesh.indices);
+  for (size_t o = first; o < outputs.size(); ++o) {
+    OutputPrimitive& p = outputs[o];
+    const size_t n = p.positions.size();
+    p.morphPositions.assign(remesh.morphPositions.size(), std::vector<glm::vec3>(n, glm::vec3(0.0f)));
+    p.morphNormals.assign(remesh.morphNormals.size(), std::vector<glm::vec3>(n, glm::vec3(0.0f)));
+    for (size_t v = 0; v < n; ++v) {
+      const SurfaceHit hit = index.closest(glm::dvec3(p.positions[v]));
+      if (hit.triangle == UINT32_MAX) continue;
+      const uint32_t* c = &remesh.indices[3 * size_t(hit.triangle)];
+      auto blend = [&](const std::vector<glm::vec3>& d) {
+        return glm::vec3(glm::dvec3(d[c[0]]) * hit.barycentric.x + glm::dvec3(d[c[1]]) * hit.barycentric.y +
+                         glm::dvec3(d[c[2]]) * hit.barycentric.z);
+      };
+      for (size_t t = 0; t < remesh.morphPositions.size(); ++t) p.morphPositions[t][v] = blend(remesh.morphPositions[t]);
+      for (size_t t = 0; t < remesh.morphNormals.size(); ++t) p.morphNormals[t][v] = blend(remesh.morphNormals[t]);
+    }
+  }
+}
+
 }  // namespace detail
 }  // namespace uvp

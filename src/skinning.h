@@ -1,4 +1,4 @@
-// Skinning carried onto the output (internal; see skinning.cpp).
+// Skinning and morph targets carried onto the output (internal; see skinning.cpp).
 #pragma once
 #include <cstddef>
 #include <string>
@@ -20,6 +20,10 @@ namespace detail {
 // Paired originals with different skins or transforms: no skinning, and a line in `warnings`.
 void carrySkinning(const MeshPrimitive& remesh, const LoadedScene& original, const std::vector<size_t>& paired,
                    std::vector<OutputPrimitive>& outputs, size_t first, std::vector<std::string>& warnings);
+
+// The remesh primitive's morph targets onto outputs[first..]: each vertex's displacements are
+// the blend of its remesh triangle's at its closest point (exact at the remesh's vertices).
+void carryMorphTargets(const MeshPrimitive& remesh, std::vector<OutputPrimitive>& outputs, size_t first);
 
 }  // namespace detail
 }  // namespace uvp

@@ -227,11 +227,16 @@ void writeScene(const TScene& sc, const std::string& path) {
         floats("WEIGHTS_0", weights, TINYGLTF_TYPE_VEC4);
       }
       if (sc.morphed) {
-        const std::vector<glm::vec3> offsets(p.positions.size(), glm::vec3(0, 0, 0.01f));
+        std::vector<glm::vec3> offsets(p.positions.size());
+        float lo = 1e30f, hi = -1e30f;
+        for (size_t v = 0; v < offsets.size(); ++v) {  // a lift of 0.01 x: linear across the surface
+          offsets[v] = glm::vec3(0, 0, 0.01f * p.positions[v].x);
+          lo = std::min(lo, offsets[v].z), hi = std::max(hi, offsets[v].z);
+        }
         const int target = accessor(view(offsets.data(), offsets.size() * 12, TINYGLTF_TARGET_ARRAY_BUFFER),
                                     TINYGLTF_COMPONENT_TYPE_FLOAT, offsets.size(), TINYGLTF_TYPE_VEC3);
-        model.accessors[size_t(target)].minValues = {0, 0, 0.01};
-        model.accessors[size_t(target)].maxValues = {0, 0, 0.01};
+        model.accessors[size_t(target)].minValues = {0, 0, lo};
+        model.accessors[size_t(target)].maxValues = {0, 0, hi};
         prim.targets.push_back({{"POSITION", target}});
       }
       prim.indices = accessor(view(p.indices.data(), p.indices.size() * 4, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER),
@@ -1395,7 +1400,7 @@ TEST_CASE("convert: variant materials share one UV quantization, also with a pla
         file.materials[1].pbrMetallicRoughness.baseColorTexture.extensions.at("KHR_texture_transform"));
 }
 
-TEST_CASE("convert: the remesh's node animations come through; what the output cannot hold is named in warnings") {
+TEST_CASE("convert: the remesh's node animations come through, and what the output cannot hold is named in warnings") {
   // The output is the remesh's node hierarchy: its node animations are carried (the mesh on an
   // animated node then gets its position dequantization from a child node, which the animation
   // does not overwrite). What it drops of either file is said, one line per file and kind, and
@@ -1418,15 +1423,22 @@ TEST_CASE("convert: the remesh's node animations come through; what the output c
   const std::string scene = (dir / "scene.glb").string(), remesh = (dir / "remesh.glb").string();
   const std::vector<std::string> expected = {
       scene + ": 1 animation not carried: the output takes the remesh's scene",
-      remesh + ": 1 animation channel not carried (only channels that move nodes are)",
-      remesh + ": morph targets of 1 primitive not carried",
       remesh + ": EXT_mesh_gpu_instancing on 1 node not carried: each is written once, at its own transform"};
   for (const std::string& w : expected)
     CHECK_MESSAGE(std::count(result.report.warnings.begin(), result.report.warnings.end(), w) == 1, w);
   CHECK(result.report.warnings.size() == expected.size());
   REQUIRE(result.remesh.animations.size() == 1);
-  REQUIRE(result.remesh.animations[0].channels.size() == 1);
+  REQUIRE(result.remesh.animations[0].channels.size() == 2);
   CHECK(result.remesh.animations[0].channels[0].path == "translation");
+  CHECK(result.remesh.animations[0].channels[1].path == "weights");
+  REQUIRE(result.primitives.size() == 1);
+  REQUIRE(result.primitives[0].morphPositions.size() == 1);
+  for (size_t v = 0; v < result.primitives[0].positions.size(); ++v) {  // the lift of 0.01 x, blended exactly
+    const glm::vec3 d = result.primitives[0].morphPositions[0][v];
+    CHECK(d.x == 0.0f);
+    CHECK(d.y == 0.0f);
+    CHECK(d.z == doctest::Approx(0.01 * result.primitives[0].positions[v].x).epsilon(1e-5));
+  }
   CHECK(result.remesh.animations[0].samplers[0].input == std::vector<float>{0, 1});
   CHECK(result.remesh.animations[0].samplers[0].output == std::vector<float>{0, 0, 0, 0, 0, 1});
   // Nothing else was lost: the UVs are the plane's.
@@ -1441,9 +1453,14 @@ TEST_CASE("convert: the remesh's node animations come through; what the output c
   convertEachWayAndValidate(dir, [&](const CliRun& run, const uvp::LoadedScene& back) {
     for (const std::string& w : expected) CHECK_MESSAGE(run.stderrText.find("warning: " + w) != std::string::npos, w);
     REQUIRE(back.animations.size() == 1);
-    REQUIRE(back.animations[0].channels.size() == 1);
+    REQUIRE(back.animations[0].channels.size() == 2);
     CHECK(back.animations[0].channels[0].node == 0);
     CHECK(back.animations[0].channels[0].path == "translation");
+    CHECK(back.animations[0].channels[1].path == "weights");
+    REQUIRE(back.primitives.size() == 1);
+    REQUIRE(back.primitives[0].morphPositions.size() == 1);
+    for (size_t v = 0; v < back.primitives[0].positions.size(); ++v)
+      CHECK(std::abs(back.primitives[0].morphPositions[0][v].z - 0.01f * back.primitives[0].positions[v].x) < 2e-6f);
     CHECK(back.animations[0].samplers[0].output == std::vector<float>{0, 0, 0, 0, 0, 1});
     REQUIRE(back.primitives.size() == 1);
     for (const glm::vec3& p : back.primitives[0].positions) {
@@ -1458,7 +1475,7 @@ TEST_CASE("convert: the remesh's node animations come through; what the output c
     REQUIRE_MESSAGE(loadModel((dir / name).string(), file, err), err);
     CHECK(file.animations.size() == 1);
     CHECK(file.skins.empty());
-    for (const tinygltf::Primitive& p : file.meshes.at(0).primitives) CHECK(p.targets.empty());
+    for (const tinygltf::Primitive& p : file.meshes.at(0).primitives) CHECK(p.targets.size() == 1);
     // Quantized, the animated node keeps its own transform (none) and a child carries the mesh.
     const bool quantized = std::string(name) == "out.glb";
     CHECK((file.nodes.at(0).mesh < 0) == quantized);
@@ -1484,7 +1501,7 @@ TEST_CASE("convert: the remesh's node animations come through; what the output c
   CHECK(std::count(dropped.report.warnings.begin(), dropped.report.warnings.end(),
                    remesh + ": animation 0 channel 0: key times not finite and non-decreasing; dropped") == 1);
   CHECK(std::count(dropped.report.warnings.begin(), dropped.report.warnings.end(),
-                   remesh + ": 1 animation channel not carried (only channels that move nodes are)") == 1);
+                   remesh + ": 1 animation channel not carried (only channels that move nodes or their morph weights are)") == 1);
 }
 
 // Two charts of one material meeting at x = 0.5 on the unit plane (the seam cut adds vertices
@@ -1902,7 +1919,7 @@ TEST_CASE("cli: the shared real remesh cases convert and keep materials and imag
   }
 }
 
-TEST_CASE("pairing: hands over the index built over each original it measured; the meter reuses a matching one") {
+TEST_CASE("pairing: hands over the index built over each original it measured, and the meter reuses a matching one") {
   std::vector<uvp::MeshPrimitive> originals = {grid(6, 6, 0, 0, 1, 1), grid(6, 6, 5, 0, 1, 1, 0.2)};
   std::vector<uvp::MeshPrimitive> remeshed = {grid(5, 7, 0, 0, 1, 1), grid(7, 5, 5, 0, 1, 1, 0.2)};
   std::vector<std::shared_ptr<const uvp::SurfaceIndex>> indices;

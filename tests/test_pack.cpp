@@ -72,6 +72,31 @@ std::multiset<std::vector<Corner>> triangleSet(const OutputPrimitive& p) {
 
 }  // namespace
 
+TEST_CASE("optimize: generateVertexRemap past meshoptimizer's 16 streams numbers vertices as meshoptimizer does") {
+  // 6 vertices, 4 triangles; vertices 1 and 4 equal in every stream, 2 and 5 equal in all but the
+  // last stream, vertex 3 unused. 20 streams of one float (more than meshopt_generateVertexRemapMulti
+  // takes), and the same bytes as one 80-byte stream, which it takes.
+  const size_t n = 6;
+  std::vector<std::vector<float>> streams(20, std::vector<float>(n));
+  for (size_t k = 0; k < streams.size(); ++k)
+    for (size_t v = 0; v < n; ++v) streams[k][v] = float(k * 10 + (v == 4 ? 1 : v == 5 ? 2 : v));
+  streams.back()[5] = 99.0f;
+  const std::vector<uint32_t> indices = {0, 1, 2, 4, 5, 0, 2, 1, 5, 0, 4, 2};
+  std::vector<uvp::detail::VertexStream> many;
+  for (const auto& st : streams) many.push_back({st.data(), sizeof(float), sizeof(float)});
+  std::vector<float> packed;
+  for (size_t v = 0; v < n; ++v)
+    for (const auto& st : streams) packed.push_back(st[v]);
+  const std::vector<uvp::detail::VertexStream> one = {{packed.data(), 20 * sizeof(float), 20 * sizeof(float)}};
+  std::vector<unsigned int> a(n), b(n);
+  const size_t ua = uvp::detail::generateVertexRemap(a.data(), indices.data(), indices.size(), n, many);
+  const size_t ub = uvp::detail::generateVertexRemap(b.data(), indices.data(), indices.size(), n, one);
+  CHECK(ua == 4);  // 0, 1 = 4, 2, 5 (3 unused)
+  CHECK(ua == ub);
+  CHECK(a == b);
+  CHECK(a == std::vector<unsigned int>{0, 1, 2, ~0u, 1, 3});
+}
+
 TEST_CASE("optimize: welds identical vertices and keeps every triangle with its winding") {
   OutputPrimitive p = splitCube();
   const auto before = triangleSet(p);
@@ -84,7 +109,7 @@ TEST_CASE("optimize: welds identical vertices and keeps every triangle with its 
   CHECK(e.acmr <= 1.0);  // 24 vertices for 24 triangles
 }
 
-TEST_CASE("optimize: beside the ordering, the welded triangles; the order's origins map them") {
+TEST_CASE("optimize: beside the ordering, the welded triangles, which the order's origins map") {
   // A grid (many triangles, so the passes do reorder them) with duplicated vertices to weld.
   OutputPrimitive p = splitCube();
   const int n = 24;

@@ -21,20 +21,20 @@ struct LoadOptions {
   bool allowExternalUris = false;  // allow absolute URIs and URIs leaving the input's folder
 };
 
-// A node animation of a file: its channels that move nodes (translation, rotation, scale),
-// decoded when the file is read (the buffers are freed after loading). The output carries the
-// remesh's (its node hierarchy is the output's).
+// A node animation of a file: its channels that move nodes (translation, rotation, scale) or
+// their meshes' morph target weights, decoded when the file is read (the buffers are freed
+// after loading). The output carries the remesh's (its node hierarchy is the output's).
 struct NodeAnimation {
   struct Sampler {
     std::vector<float> input;   // key times in seconds, non-decreasing
     std::vector<float> output;  // per key `components` values (3x with CUBICSPLINE: in-tangent, value, out-tangent)
-    int components = 3;         // 3: translation, scale; 4: rotation (x, y, z, w)
+    int components = 3;         // 3: translation, scale; 4: rotation (x, y, z, w); weights: the target count
     std::string interpolation = "LINEAR";  // LINEAR, STEP or CUBICSPLINE
   };
   struct Channel {
     int sampler = -1;  // into samplers
     int node = -1;     // node index in the file
-    std::string path;  // "translation", "rotation" or "scale"
+    std::string path;  // "translation", "rotation", "scale" or "weights" (of the node's mesh's morph targets)
   };
   std::string name;
   std::vector<Sampler> samplers;
@@ -101,6 +101,9 @@ struct OutputPrimitive {
   // skeleton, the joints and their ancestors, into the output's scene with the animations that
   // move it); worldFromLocal is then the original mesh's node transform, the skin's bind space.
   bool skinFromOriginal = false;
+  // The remesh's morph targets, carried (MeshPrimitive's, one per position each, world space);
+  // empty when none.
+  std::vector<std::vector<glm::vec3>> morphPositions, morphNormals;
   std::vector<uint32_t> indices;      // 3 per triangle, counter-clockwise in world space
   int material = -1;                  // material index in the ORIGINAL document, -1 for none
   // KHR_materials_variants mappings, materials and variants of the ORIGINAL document (whose root
@@ -158,11 +161,11 @@ Status writeScene(const std::string& path, const LoadedScene& original, const Lo
 
 // notCarried: what of the two inputs the output `primitives` (as convertScenes makes them) will
 // not hold once written, one message per file and kind, naming the file. writeScene writes the
-// remesh's node hierarchy with its node animations and skins, and the new geometry with the
-// original's materials; where the output is bound to a skin of the original, that skin's
-// skeleton comes along with the original's animation channels that move it. Not carried: the
-// original's other animations and skins, either file's morph targets, the remesh's animation
-// channels that move no node (morph weights, KHR_animation_pointer), influences beyond 4
+// remesh's node hierarchy with its node animations, skins and morph targets, and the new
+// geometry with the original's materials; where the output is bound to a skin of the original,
+// that skin's skeleton comes along with the original's animation channels that move it. Not
+// carried: the original's other animations and skins and its morph targets, the remesh's
+// animation channels that target no node (KHR_animation_pointer), influences beyond 4
 // (JOINTS_1 / WEIGHTS_1) and the instances of the remesh's EXT_mesh_gpu_instancing nodes (each
 // such node is written once, at its own transform). Empty when there is nothing of the kind.
 std::vector<std::string> notCarried(const LoadedScene& original, const LoadedScene& remesh,

@@ -42,6 +42,10 @@ struct MeshPrimitive {
   std::vector<glm::u16vec4> joints;
   std::vector<glm::vec4> weights;
   int skin = -1;
+  // Morph targets: per target, the POSITION displacement of each vertex (world space: through the
+  // node's linear transform), and the NORMAL displacement when every target has one (empty
+  // otherwise). Empty when the primitive has no targets.
+  std::vector<std::vector<glm::vec3>> morphPositions, morphNormals;
   std::vector<uint32_t> indices;     // 3 per triangle, counter-clockwise in world space
   int material = -1;                 // material index in the source document, -1 for none
   std::vector<VariantMapping> variants;  // KHR_materials_variants mappings; empty when none
