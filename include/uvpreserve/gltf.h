@@ -92,8 +92,8 @@ struct OutputPrimitive {
   std::vector<glm::vec4> tangents;    // TANGENT, world space (as MeshPrimitive's); empty to omit
   // JOINTS_0 / WEIGHTS_0, one per position (weights summing to 1, joints distinct where weighted),
   // and the skin (LoadedScene::skins of the remesh, or of the original with skinFromOriginal)
-  // the node is bound to; empty / -1 when not skinned. The mesh of a skinned node keeps float positions: a renderer ignores the node's
-  // transform, where the positions' dequantization would go.
+  // the node is bound to; empty / -1 when not skinned. The mesh of a skinned node keeps float
+  // positions: a renderer ignores the node's transform, where their dequantization would go.
   std::vector<glm::u16vec4> joints;
   std::vector<glm::vec4> weights;
   int skin = -1;
@@ -151,8 +151,10 @@ struct WrittenGeometry {
   std::vector<size_t> primitiveVertices, primitiveTriangles;  // per output primitive, same order
 };
 
-// Writes the remesh's scene (nodes, names, extras, cameras) with its mesh primitives replaced by
-// `primitives`, and the original's materials, textures, samplers and images (bytes unchanged).
+// Writes the remesh's scene (nodes, names, extras, cameras, node animations) with its mesh
+// primitives replaced by `primitives` (their skins and morph targets with them; an original's
+// skin brings its skeleton and the animation channels that move it), and the original's
+// materials, textures, samplers and images (bytes unchanged). What it leaves out: notCarried.
 // .glb or .gltf (+ .bin and image files beside it) by the extension of `path`.
 // Written to a temporary file in the same folder and renamed: never a half-written output.
 Status writeScene(const std::string& path, const LoadedScene& original, const LoadedScene& remesh,
