@@ -154,3 +154,80 @@ TEST_CASE("real models: Debian's assimp glTF2 models, decimated, convert to outp
     CHECK(counts.at(outputFile).second <= counts.at(originalFile).second);
   }
 }
+
+TEST_CASE("real models: assimp's morph-target cube and skinned mesh, as remeshes, keep their targets, skin and animations") {
+  // AnimatedMorphCube (two morph targets, a weights animation, node scale 100) and simple_skin
+  // (a skin of two joints, a rotation animation, joints used with zero weight) as the remesh of a
+  // textured copy of themselves (planar UVs, no deformation): the outputs hold the remesh's
+  // targets, skin and animations, and validate clean, quantized, not, and compressed.
+  const fs::path root = "/usr/share/assimp/models/glTF2";
+  const std::vector<fs::path> files = {root / "glTF-Sample-Models" / "AnimatedMorphCube-glTF" / "AnimatedMorphCube.gltf",
+                                       root / "simple_skin" / "simple_skin.gltf"};
+  if (!fs::exists(files[0]) || !fs::exists(files[1])) {
+    MESSAGE("skipped: assimp-testmodels is absent (scripts/setup.sh installs it)");
+    return;
+  }
+  const fs::path dir = fs::path(UVP_CLI).parent_path() / "test-tmp" / "real-deforming";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  std::string validate = "node " + uvp_test::shellQuote((fs::path(UVP_SOURCE_DIR) / "tools" / "validate.js").string());
+  size_t outputs = 0;
+  for (const fs::path& file : files) {
+    CAPTURE(file.string());
+    LoadedScene deforming;
+    REQUIRE(loadScene(file.string(), {}, deforming).ok());
+    std::vector<OutputPrimitive> copy;
+    for (const MeshPrimitive& p : deforming.primitives) {
+      OutputPrimitive o;
+      o.remeshNode = p.node;
+      o.remeshMesh = p.mesh;
+      o.remeshPrimitive = p.primitive;
+      o.worldFromLocal = p.worldFromLocal;
+      o.positions = p.positions;
+      o.indices = p.indices;
+      glm::vec3 lo(1e30f), hi(-1e30f);
+      for (const glm::vec3& v : p.positions) lo = glm::min(lo, v), hi = glm::max(hi, v);
+      for (const glm::vec3& v : p.positions)
+        o.uvs.push_back(glm::vec2((v.x - lo.x) / std::max(1e-6f, hi.x - lo.x), (v.y - lo.y) / std::max(1e-6f, hi.y - lo.y)));
+      copy.push_back(std::move(o));
+    }
+    const std::string stem = file.stem().string();
+    const fs::path original = dir / (stem + ".original.glb");
+    REQUIRE(writeScene(original.string(), deforming, deforming, copy, WriteOptions{}).ok());
+    for (int variant = 0; variant < 3; ++variant) {
+      CAPTURE(variant);
+      ConvertOptions options;
+      options.write.quantize = variant != 1;
+      options.write.compress = variant == 2;
+      const fs::path output = dir / (stem + ".out" + std::to_string(variant) + ".glb");
+      ConvertReport report;
+      const Status s = convertFiles(original.string(), file.string(), output.string(), options, report);
+      REQUIRE_MESSAGE(s.ok(), s.message);
+      LoadedScene back;
+      REQUIRE(loadScene(output.string(), {}, back).ok());
+      CHECK(back.animations.size() == deforming.animations.size());
+      CHECK(back.skins.size() == deforming.skins.size());
+      REQUIRE(back.primitives.size() == deforming.primitives.size());
+      for (size_t k = 0; k < back.primitives.size(); ++k) {
+        CHECK(back.primitives[k].uvs.size() == back.primitives[k].positions.size());
+        CHECK(back.primitives[k].morphPositions.size() == deforming.primitives[k].morphPositions.size());
+        CHECK(back.primitives[k].joints.empty() == deforming.primitives[k].joints.empty());
+      }
+      validate += " " + uvp_test::shellQuote(output.string());
+      ++outputs;
+    }
+  }
+  CHECK(outputs == 6);
+  const fs::path log = dir / "validator.txt";
+  std::system((validate + " >" + uvp_test::shellQuote(log.string()) + " 2>&1").c_str());
+  std::ifstream in(log);
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  INFO(text);
+  const auto counts = validatorCounts(text);
+  CHECK(counts.size() == outputs);
+  for (const auto& [file, c] : counts) {
+    CAPTURE(file);
+    CHECK(c.first == 0);
+    CHECK(c.second == 0);
+  }
+}
