@@ -1053,8 +1053,9 @@ static bool buildScene(const LoadedScene& original, const LoadedScene& remesh,
       // its own, named as the remesh's, which stays in place without it.
       tinygltf::Node& node = m.nodes[size_t(nodeIndex)];
       const bool transformed = !node.translation.empty() || !node.rotation.empty() || !node.scale.empty() || !node.matrix.empty();
-      const bool child = std::any_of(rm.nodes.begin(), rm.nodes.end(), [&](const tinygltf::Node& n) {
-        return std::find(n.children.begin(), n.children.end(), nodeIndex) != n.children.end();
+      const int self = nodeIndex;  // (a structured binding cannot be captured before C++20)
+      const bool child = std::any_of(rm.nodes.begin(), rm.nodes.end(), [self](const tinygltf::Node& n) {
+        return std::find(n.children.begin(), n.children.end(), self) != n.children.end();
       });
       if (fromOriginal && (transformed || child)) {
         tinygltf::Node holder;
