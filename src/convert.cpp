@@ -15,7 +15,7 @@
 #include <string>
 
 #include "optimize.h"
-#include "skinning.h"
+#include "deformation.h"
 #include "transfer_internal.h"
 
 namespace uvp {
@@ -475,8 +475,7 @@ Status convertLoaded(const ConvertOptions& options, bool writing, ConvertResult&
       }
       pr.stats = tr.stats;
     }
-    detail::carrySkinning(r, original, pairing.originals, result.primitives, before, report.warnings);
-    detail::carryMorphTargets(r, result.primitives, before);
+    detail::carryDeformation(r, original, pairing.originals, result.primitives, before, report.warnings);
     pr.outputPrimitives = result.primitives.size() - before;
     report.primitives.push_back(std::move(pr));
     if (pairing.originals.size() == 1) {

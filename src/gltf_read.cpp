@@ -1775,19 +1775,15 @@ static void decodeSkins(const tinygltf::Model& m, const std::string& file, std::
     if (info.joints.empty()) why = "no joints";
     if (why.empty() && skin.inverseBindMatrices >= 0) {
       std::vector<float> values;
-      if (!readAccessor(m, skin.inverseBindMatrices, TINYGLTF_TYPE_MAT4, values, why)) {
-      } else if (values.size() / 16 < info.joints.size()) {
+      size_t bad = 0;
+      if (!readAccessor(m, skin.inverseBindMatrices, TINYGLTF_TYPE_MAT4, values, why))
+        why = why.empty() ? "unreadable inverse bind matrices" : why;
+      else if (values.size() / 16 < info.joints.size())
         why = std::to_string(values.size() / 16) + " inverse bind matrices for " + std::to_string(info.joints.size()) + " joints";
-      } else {
-        size_t bad = 0;
-        if (!allFinite(values, bad)) why = "an inverse bind matrix is not finite";
-        for (size_t j = 0; j < info.joints.size() && why.empty(); ++j) {
-          glm::mat4 mat;
-          for (int c = 0; c < 4; ++c)
-            for (int r = 0; r < 4; ++r) mat[c][r] = values[16 * j + size_t(4 * c + r)];
-          info.inverseBind.push_back(mat);
-        }
-      }
+      else if (!allFinite(values, bad))
+        why = "an inverse bind matrix is not finite";
+      for (size_t j = 0; j < info.joints.size() && why.empty(); ++j)  // column-major, as glTF stores them
+        info.inverseBind.push_back(glm::make_mat4(&values[16 * j]));
     }
     if (!why.empty()) {
       warnings.push_back(file + ": skin " + std::to_string(i) + ": " + why + "; its meshes are read unskinned");

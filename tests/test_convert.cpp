@@ -499,6 +499,14 @@ CliRun runCli(const std::string& args, const fs::path& dir) {
 }
 
 // The usual run inside one folder: dir/scene dir/remesh.glb -o dir/out plus extra arguments.
+// convertScenes on dir/scene.glb and dir/remesh.glb with the default options; it must succeed.
+uvp::ConvertResult convertPair(const fs::path& dir) {
+  uvp::ConvertResult result;
+  const uvp::Status s = uvp::convertScenes((dir / "scene.glb").string(), (dir / "remesh.glb").string(), {}, result);
+  REQUIRE_MESSAGE(s.ok(), s.message);
+  return result;
+}
+
 CliRun convertInDir(const fs::path& dir, const std::string& extra, const std::string& scene = "scene.glb",
                     const std::string& out = "out.glb") {
   std::string args = uvp_test::shellQuote((dir / scene).string()) + " " + uvp_test::shellQuote((dir / "remesh.glb").string()) +
@@ -1174,8 +1182,7 @@ TEST_CASE("convert: the original's tangents are carried, orthonormal, with their
   rem.nodes = {{"part_remesh", 0}};
   writeScene(rem, (dir / "remesh.glb").string());
 
-  uvp::ConvertResult result;
-  REQUIRE(uvp::convertScenes((dir / "scene.glb").string(), (dir / "remesh.glb").string(), {}, result).ok());
+  uvp::ConvertResult result = convertPair(dir);
   REQUIRE(result.primitives.size() == 1);
   const uvp::OutputPrimitive& out = result.primitives[0];
   REQUIRE(out.tangents.size() == out.positions.size());
@@ -1236,8 +1243,7 @@ TEST_CASE("convert: the original's tangents are carried, orthonormal, with their
   writeScene(orig, (dir / "scene.glb").string());
   rem.meshes[0].prims[0].tangents.assign(rem.meshes[0].prims[0].positions.size(), glm::vec4(0, 1, 0, 1));
   writeScene(rem, (dir / "remesh.glb").string());
-  uvp::ConvertResult plain;
-  REQUIRE(uvp::convertScenes((dir / "scene.glb").string(), (dir / "remesh.glb").string(), {}, plain).ok());
+  uvp::ConvertResult plain = convertPair(dir);
   for (const uvp::OutputPrimitive& p : plain.primitives) CHECK(p.tangents.empty());
   size_t dropped = 0;
   for (const std::string& w : plain.report.warnings) dropped += w.find("has TANGENT; dropped") != std::string::npos;
@@ -1418,8 +1424,7 @@ TEST_CASE("convert: the remesh's node animations come through, and what the outp
   rem.nodes = {{"figure_remesh", 0}};
   writeScene(rem, (dir / "remesh.glb").string());
 
-  uvp::ConvertResult result;
-  REQUIRE(uvp::convertScenes((dir / "scene.glb").string(), (dir / "remesh.glb").string(), {}, result).ok());
+  uvp::ConvertResult result = convertPair(dir);
   const std::string scene = (dir / "scene.glb").string(), remesh = (dir / "remesh.glb").string();
   const std::vector<std::string> expected = {
       scene + ": 1 animation not carried: the output takes the remesh's scene",
@@ -1488,15 +1493,13 @@ TEST_CASE("convert: the remesh's node animations come through, and what the outp
   writeScene(still, (dir / "remesh.glb").string());
   orig.animated = orig.skinned = false;
   writeScene(orig, (dir / "scene.glb").string());
-  uvp::ConvertResult quiet;
-  REQUIRE(uvp::convertScenes((dir / "scene.glb").string(), (dir / "remesh.glb").string(), {}, quiet).ok());
+  uvp::ConvertResult quiet = convertPair(dir);
   for (const std::string& w : quiet.report.warnings) CHECK_MESSAGE(w.find("not carried") == std::string::npos, w);
   CHECK(quiet.remesh.animations.empty());
   // A malformed animation (its key times go back) is dropped with a warning; the job goes on.
   still.animated = still.backwardsKeys = true;
   writeScene(still, (dir / "remesh.glb").string());
-  uvp::ConvertResult dropped;
-  REQUIRE(uvp::convertScenes((dir / "scene.glb").string(), (dir / "remesh.glb").string(), {}, dropped).ok());
+  uvp::ConvertResult dropped = convertPair(dir);
   CHECK(dropped.remesh.animations.empty());
   CHECK(std::count(dropped.report.warnings.begin(), dropped.report.warnings.end(),
                    remesh + ": animation 0 channel 0: key times not finite and non-decreasing; dropped") == 1);
@@ -1550,8 +1553,7 @@ TEST_CASE("convert: a skinned remesh stays skinned: its skin, and its weights ca
   rem.nodes = {{"figure_lod1", 0}};
   writeScene(rem, (dir / "remesh.glb").string());
 
-  uvp::ConvertResult result;
-  REQUIRE(uvp::convertScenes((dir / "scene.glb").string(), (dir / "remesh.glb").string(), {}, result).ok());
+  uvp::ConvertResult result = convertPair(dir);
   for (const std::string& w : result.report.warnings) CHECK_MESSAGE(w.find("not carried") == std::string::npos, w);
   REQUIRE(!result.primitives.empty());
   size_t added = 0;  // vertices off the remesh's grid lines x = k / 7: the seam cut's, at x = 0.5
@@ -1593,8 +1595,7 @@ TEST_CASE("convert: a skinned remesh stays skinned: its skin, and its weights ca
   broken.meshes.at(0).primitives.at(0).attributes.erase("WEIGHTS_0");
   tinygltf::TinyGLTF gltf;
   REQUIRE(gltf.WriteGltfSceneToFile(&broken, (dir / "remesh.glb").string(), true, true, false, true));
-  uvp::ConvertResult unskinned;
-  REQUIRE(uvp::convertScenes((dir / "scene.glb").string(), (dir / "remesh.glb").string(), {}, unskinned).ok());
+  uvp::ConvertResult unskinned = convertPair(dir);
   size_t warned = 0;
   for (const std::string& w : unskinned.report.warnings) warned += w.find("JOINTS_0 without WEIGHTS_0; read unskinned") != std::string::npos;
   CHECK(warned == 1);
@@ -1618,8 +1619,7 @@ TEST_CASE("convert: a static remesh of a skinned original gets the original's ri
   rem.nodes = {{"figure_voxel", 0}};
   writeScene(rem, (dir / "remesh.glb").string());
 
-  uvp::ConvertResult result;
-  REQUIRE(uvp::convertScenes((dir / "scene.glb").string(), (dir / "remesh.glb").string(), {}, result).ok());
+  uvp::ConvertResult result = convertPair(dir);
   for (const std::string& w : result.report.warnings) CHECK_MESSAGE(w.find("not carried") == std::string::npos, w);
   REQUIRE(!result.primitives.empty());
   for (const uvp::OutputPrimitive& p : result.primitives) {
@@ -1676,8 +1676,7 @@ TEST_CASE("convert: a static remesh of a skinned original gets the original's ri
   // With a skin of its own, the remesh keeps it, and the original's is said not to come through.
   rem.skinned = true;
   writeScene(rem, (dir / "remesh.glb").string());
-  uvp::ConvertResult own;
-  REQUIRE(uvp::convertScenes((dir / "scene.glb").string(), (dir / "remesh.glb").string(), {}, own).ok());
+  uvp::ConvertResult own = convertPair(dir);
   for (const uvp::OutputPrimitive& p : own.primitives) CHECK(!p.skinFromOriginal);
   const std::string scene = (dir / "scene.glb").string();
   CHECK(std::count(own.report.warnings.begin(), own.report.warnings.end(),

@@ -23,16 +23,22 @@ using namespace uvp;
 
 namespace {
 
+// An output primitive in the place of `p` (its node, mesh, primitive and transform), empty.
+OutputPrimitive shellOf(const MeshPrimitive& p) {
+  OutputPrimitive o;
+  o.remeshNode = p.node;
+  o.remeshMesh = p.mesh;
+  o.remeshPrimitive = p.primitive;
+  o.worldFromLocal = p.worldFromLocal;
+  return o;
+}
+
 // Each primitive of `original` decimated to half its triangles (meshopt_simplify, 2% error
 // bound), in the original's own node and mesh structure, without UVs or materials.
 std::vector<OutputPrimitive> decimated(const LoadedScene& original) {
   std::vector<OutputPrimitive> out;
   for (const MeshPrimitive& p : original.primitives) {
-    OutputPrimitive o;
-    o.remeshNode = p.node;
-    o.remeshMesh = p.mesh;
-    o.remeshPrimitive = p.primitive;
-    o.worldFromLocal = p.worldFromLocal;
+    OutputPrimitive o = shellOf(p);
     std::vector<uint32_t> indices(p.indices.size());
     const size_t target = std::max<size_t>(3, p.indices.size() / 6 * 3);
     indices.resize(meshopt_simplify(indices.data(), p.indices.data(), p.indices.size(), &p.positions[0].x,
@@ -46,6 +52,13 @@ std::vector<OutputPrimitive> decimated(const LoadedScene& original) {
     out.push_back(std::move(o));
   }
   return out;
+}
+
+// Runs the validator command line, its output into `log`; returns that output.
+std::string validatorOutput(const std::string& command, const fs::path& log) {
+  std::system((command + " >" + uvp_test::shellQuote(log.string()) + " 2>&1").c_str());
+  std::ifstream in(log);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
 }
 
 // The validator's "FILE: N errors, M warnings" lines, by file.
@@ -139,9 +152,7 @@ TEST_CASE("real models: Debian's assimp glTF2 models, decimated, convert to outp
     return;
   }
   const fs::path log = dir / "validator.txt";
-  std::system((validate + " >" + uvp_test::shellQuote(log.string()) + " 2>&1").c_str());
-  std::ifstream in(log);
-  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::string text = validatorOutput(validate, log);
   INFO(text);
   const auto counts = validatorCounts(text);
   for (const auto& [originalFile, outputFile] : judged) {
@@ -178,11 +189,7 @@ TEST_CASE("real models: assimp's morph-target cube and skinned mesh, as remeshes
     REQUIRE(loadScene(file.string(), {}, deforming).ok());
     std::vector<OutputPrimitive> copy;
     for (const MeshPrimitive& p : deforming.primitives) {
-      OutputPrimitive o;
-      o.remeshNode = p.node;
-      o.remeshMesh = p.mesh;
-      o.remeshPrimitive = p.primitive;
-      o.worldFromLocal = p.worldFromLocal;
+      OutputPrimitive o = shellOf(p);
       o.positions = p.positions;
       o.indices = p.indices;
       glm::vec3 lo(1e30f), hi(-1e30f);
@@ -219,9 +226,7 @@ TEST_CASE("real models: assimp's morph-target cube and skinned mesh, as remeshes
   }
   CHECK(outputs == 6);
   const fs::path log = dir / "validator.txt";
-  std::system((validate + " >" + uvp_test::shellQuote(log.string()) + " 2>&1").c_str());
-  std::ifstream in(log);
-  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::string text = validatorOutput(validate, log);
   INFO(text);
   const auto counts = validatorCounts(text);
   CHECK(counts.size() == outputs);

@@ -1,0 +1,186 @@
+// Skinning (JOINTS_0 / WEIGHTS_0) carried onto the output vertices, from the remesh or the
+// original, and the remesh's morph targets.
+//
+// From the remesh: every output vertex lies on the remesh's own surface (its vertices where
+// they are kept, and the points the seam cut and the refinement add on its edges and inside its
+// triangles). From the original: the output lies near it, as it does for the UVs. Either way a
+// vertex takes the blend of the source triangle's corners at its closest point, weighted by the
+// barycentrics: the weights per joint summed over the three corners, the four largest kept (ties
+// to the lower joint) and scaled to sum to 1. A vertex at a source vertex keeps that vertex's
+// influences exactly, in their order. Unused slots (weight 0) name joint 0. Morph target
+// displacements blend linearly at the same closest points on the remesh.
+#include <algorithm>
+#include <array>
+#include <utility>
+
+#include "deformation.h"
+
+#include "uvpreserve/surface_index.h"
+
+namespace uvp {
+namespace detail {
+
+namespace {
+
+// Triangles' corners with one JOINTS_0 / WEIGHTS_0 per vertex (views of a primitive's arrays).
+struct Influences {
+  const std::vector<uint32_t>& indices;
+  const std::vector<glm::u16vec4>& joints;
+  const std::vector<glm::vec4>& weights;
+};
+
+// Per output primitive from `first` on, each vertex's closest point on the triangles.
+using Hits = std::vector<std::vector<SurfaceHit>>;
+Hits closestHits(const std::vector<glm::vec3>& positions, const std::vector<uint32_t>& indices,
+                 const std::vector<OutputPrimitive>& outputs, size_t first) {
+  const SurfaceIndex index(positions, indices);
+  Hits hits;
+  for (size_t o = first; o < outputs.size(); ++o) {
+    hits.emplace_back();
+    for (const glm::vec3& v : outputs[o].positions) hits.back().push_back(index.closest(glm::dvec3(v)));
+  }
+  return hits;
+}
+
+void blendInfluences(const Influences& remesh, const SurfaceHit& hit, glm::u16vec4& joints, glm::vec4& weights) {
+  const uint32_t* corner = &remesh.indices[3 * size_t(hit.triangle)];
+  for (int k = 0; k < 3; ++k)
+    if (hit.barycentric[k] >= 1.0 - 1e-9) {  // at a remesh vertex
+      joints = remesh.joints[corner[k]];
+      weights = remesh.weights[corner[k]];
+      for (int j = 0; j < 4; ++j)
+        if (weights[j] == 0.0f) joints[j] = 0;  // an unused slot names joint 0 (glTF asks for it)
+      return;
+    }
+  std::array<std::pair<uint16_t, double>, 12> sum{};
+  size_t used = 0;
+  for (int k = 0; k < 3; ++k) {
+    const double b = std::max(0.0, hit.barycentric[k]);
+    for (int j = 0; j < 4; ++j) {
+      const double w = b * double(remesh.weights[corner[k]][j]);
+      if (w <= 0.0) continue;
+      const uint16_t id = remesh.joints[corner[k]][j];
+      size_t i = 0;
+      while (i < used && sum[i].first != id) ++i;
+      if (i == used) sum[used++] = {id, 0.0};
+      sum[i].second += w;
+    }
+  }
+  std::sort(sum.begin(), sum.begin() + long(used), [](const auto& a, const auto& b) {
+    return a.second != b.second ? a.second > b.second : a.first < b.first;
+  });
+  used = std::min<size_t>(used, 4);
+  double total = 0.0;
+  for (size_t i = 0; i < used; ++i) total += sum[i].second;
+  joints = glm::u16vec4(0);
+  weights = glm::vec4(0.0f);
+  if (total <= 0.0) {  // no weight at all around it (a broken input): bound to the first joint
+    weights[0] = 1.0f;
+    return;
+  }
+  for (size_t i = 0; i < used; ++i) {
+    weights[int(i)] = float(sum[i].second / total);
+    if (weights[int(i)] > 0.0f) joints[int(i)] = sum[i].first;  // (a weight too small for a float names joint 0)
+  }
+}
+
+void carryInfluences(const Influences& source, const Hits& hits, int skin, bool fromOriginal,
+                     std::vector<OutputPrimitive>& outputs, size_t first) {
+  for (size_t o = first; o < outputs.size(); ++o) {
+    OutputPrimitive& p = outputs[o];
+    p.skin = skin;
+    p.skinFromOriginal = fromOriginal;
+    p.joints.resize(p.positions.size());
+    p.weights.resize(p.positions.size());
+    for (size_t v = 0; v < p.positions.size(); ++v) {
+      const SurfaceHit& hit = hits[o - first][v];
+      if (hit.triangle == UINT32_MAX) {
+        p.joints[v] = glm::u16vec4(0);
+        p.weights[v] = glm::vec4(1, 0, 0, 0);
+        continue;
+      }
+      blendInfluences(source, hit, p.joints[v], p.weights[v]);
+    }
+  }
+}
+
+void carryMorphs(const MeshPrimitive& remesh, const Hits& hits, std::vector<OutputPrimitive>& outputs, size_t first) {
+  for (size_t o = first; o < outputs.size(); ++o) {
+    OutputPrimitive& p = outputs[o];
+    const size_t n = p.positions.size();
+    p.morphPositions.assign(remesh.morphPositions.size(), std::vector<glm::vec3>(n, glm::vec3(0.0f)));
+    p.morphNormals.assign(remesh.morphNormals.size(), std::vector<glm::vec3>(n, glm::vec3(0.0f)));
+    for (size_t v = 0; v < n; ++v) {
+      const SurfaceHit& hit = hits[o - first][v];
+      if (hit.triangle == UINT32_MAX) continue;
+      const uint32_t* c = &remesh.indices[3 * size_t(hit.triangle)];
+      auto blend = [&](const std::vector<glm::vec3>& d) {
+        return glm::vec3(glm::dvec3(d[c[0]]) * hit.barycentric.x + glm::dvec3(d[c[1]]) * hit.barycentric.y +
+                         glm::dvec3(d[c[2]]) * hit.barycentric.z);
+      };
+      for (size_t t = 0; t < remesh.morphPositions.size(); ++t) p.morphPositions[t][v] = blend(remesh.morphPositions[t]);
+      for (size_t t = 0; t < remesh.morphNormals.size(); ++t) p.morphNormals[t][v] = blend(remesh.morphNormals[t]);
+    }
+  }
+}
+
+bool skinned(const MeshPrimitive& p) {
+  return p.skin >= 0 && p.joints.size() == p.positions.size() && p.weights.size() == p.positions.size() &&
+         !p.indices.empty();
+}
+
+}  // namespace
+
+void carryDeformation(const MeshPrimitive& remesh, const LoadedScene& original, const std::vector<size_t>& paired,
+                      std::vector<OutputPrimitive>& outputs, size_t first, std::vector<std::string>& warnings) {
+  if (first >= outputs.size()) return;
+  // The remesh's own skinning and morph targets share one closest-point pass over it.
+  const bool morphs = !remesh.morphPositions.empty() && !remesh.indices.empty();
+  if (skinned(remesh) || morphs) {
+    const Hits hits = closestHits(remesh.positions, remesh.indices, outputs, first);
+    if (morphs) carryMorphs(remesh, hits, outputs, first);
+    if (skinned(remesh)) {
+      carryInfluences({remesh.indices, remesh.joints, remesh.weights}, hits, remesh.skin, false, outputs, first);
+      return;
+    }
+  }
+  if (paired.empty()) return;
+  size_t withSkin = 0;
+  for (size_t oi : paired) withSkin += skinned(original.primitives[oi]);
+  if (withSkin == 0) return;
+  const MeshPrimitive& lead = original.primitives[paired[0]];
+  bool one = withSkin == paired.size();
+  for (size_t oi : paired) {
+    const MeshPrimitive& o = original.primitives[oi];
+    one = one && o.skin == lead.skin && o.worldFromLocal == lead.worldFromLocal;
+  }
+  if (!one) {
+    warnings.push_back(original.path + ": the primitives the remesh's " + remesh.label() +
+                       " lies on are not all skinned with one skin under one node transform; their skinning is not carried to it");
+    return;
+  }
+  // The paired originals as one set of triangles (one primitive: its own arrays).
+  std::vector<glm::vec3> positions;
+  std::vector<uint32_t> indices;
+  std::vector<glm::u16vec4> joints;
+  std::vector<glm::vec4> weights;
+  if (paired.size() > 1)
+    for (size_t oi : paired) {
+      const MeshPrimitive& o = original.primitives[oi];
+      const uint32_t base = uint32_t(positions.size());
+      positions.insert(positions.end(), o.positions.begin(), o.positions.end());
+      joints.insert(joints.end(), o.joints.begin(), o.joints.end());
+      weights.insert(weights.end(), o.weights.begin(), o.weights.end());
+      for (uint32_t i : o.indices) indices.push_back(base + i);
+    }
+  const bool single = paired.size() == 1;
+  const Hits hits = closestHits(single ? lead.positions : positions, single ? lead.indices : indices, outputs, first);
+  carryInfluences({single ? lead.indices : indices, single ? lead.joints : joints, single ? lead.weights : weights}, hits,
+                  lead.skin, true, outputs, first);
+  // The skin's bind space is the original mesh's: the outputs' positions are written there (a
+  // renderer ignores a skinned node's own transform).
+  for (size_t o = first; o < outputs.size(); ++o) outputs[o].worldFromLocal = lead.worldFromLocal;
+}
+
+}  // namespace detail
+}  // namespace uvp
