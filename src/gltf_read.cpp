@@ -1371,6 +1371,62 @@ static Status collectInstances(const tinygltf::Model& m, const std::string& file
   return Status::success();
 }
 
+// Every node's world transform at rest (its own and its ancestors' transforms), whether or not a
+// scene shows it: a skin's joints need not be in the scene. `ok[i]` is 0 where a transform on the
+// way is malformed. Runs after collectInstances, which refuses cycles and nodes with two parents.
+static void nodeWorldTransforms(const tinygltf::Model& m, std::vector<glm::dmat4>& world, std::vector<char>& ok) {
+  const size_t n = m.nodes.size();
+  std::vector<int> parent(n, -1);
+  for (size_t p = 0; p < n; ++p)
+    for (int c : m.nodes[p].children) parent[size_t(c)] = int(p);
+  world.assign(n, glm::dmat4(1.0));
+  ok.assign(n, 1);
+  std::vector<int> stack;
+  for (size_t i = 0; i < n; ++i)
+    if (parent[i] == -1) stack.push_back(int(i));
+  while (!stack.empty()) {
+    const size_t node = size_t(stack.back());
+    stack.pop_back();
+    glm::dmat4 local;
+    std::string why;
+    const bool fine = localTransform(m.nodes[node], local, why);
+    const glm::dmat4 above = parent[node] >= 0 ? world[size_t(parent[node])] : glm::dmat4(1.0);
+    ok[node] = fine && (parent[node] < 0 || ok[size_t(parent[node])]);
+    world[node] = fine ? above * local : above;
+    for (int c : m.nodes[node].children) stack.push_back(c);
+  }
+}
+
+// Whether every joint of `skin` draws the mesh with one matrix at rest (joint world transform x
+// inverse bind matrix), and which (SkinInfo::restUniform, worldFromBind). The products are
+// compared within a few float roundings of the terms that make them.
+static void restPlacement(SkinInfo& skin, const std::vector<glm::dmat4>& world, const std::vector<char>& ok) {
+  skin.restUniform = false;
+  skin.worldFromBind = glm::dmat4(1.0);
+  std::vector<glm::dmat4> products, magnitudes;
+  for (size_t j = 0; j < skin.joints.size(); ++j) {
+    const size_t node = size_t(skin.joints[j]);
+    if (node >= world.size() || !ok[node]) return;
+    const glm::dmat4 inverseBind = j < skin.inverseBind.size() ? glm::dmat4(skin.inverseBind[j]) : glm::dmat4(1.0);
+    products.push_back(world[node] * inverseBind);
+    glm::dmat4 a(0.0), b(0.0);
+    for (int c = 0; c < 4; ++c)
+      for (int r = 0; r < 4; ++r) a[c][r] = std::abs(world[node][c][r]), b[c][r] = std::abs(inverseBind[c][r]);
+    magnitudes.push_back(a * b);
+  }
+  if (products.empty()) return;
+  for (size_t j = 1; j < products.size(); ++j)
+    for (int c = 0; c < 4; ++c)
+      for (int r = 0; r < 4; ++r) {
+        const double tolerance = 1e-5 * (magnitudes[0][c][r] + magnitudes[j][c][r]) + 1e-12;
+        if (!(std::abs(products[j][c][r] - products[0][c][r]) <= tolerance)) return;
+      }
+  const glm::dmat4& b = products[0];
+  if (!std::isfinite(glm::determinant(glm::dmat3(b))) || glm::determinant(glm::dmat3(b)) == 0.0) return;
+  skin.restUniform = true;
+  skin.worldFromBind = b;
+}
+
 // ------------------------------------------------------------------------------------------------
 // Primitives
 
@@ -1966,10 +2022,17 @@ static Status loadImpl(const unsigned char* data, size_t size, const std::string
   for (const tinygltf::Material& mat : model.materials)
     out.materials.push_back(materialInfo(model, mat));
 
-  std::vector<int> skinIndex;
-  decodeSkins(model, name, out.skins, skinIndex, out.warnings);
   std::vector<Instance> instances;
   if (Status s = collectInstances(model, name, instances); !s) return s;
+  std::vector<int> skinIndex;
+  decodeSkins(model, name, out.skins, skinIndex, out.warnings);
+  {
+    std::vector<glm::dmat4> world;
+    std::vector<char> ok;
+    nodeWorldTransforms(model, world, ok);
+    for (SkinInfo& skin : out.skins) restPlacement(skin, world, ok);
+  }
+  std::vector<char> posedWarned(out.skins.size(), 0);
   std::vector<std::vector<LocalPrimitive>> decoded(model.meshes.size());
   for (const Instance& inst : instances) {
     const int meshIndex = model.nodes[size_t(inst.node)].mesh;
@@ -1983,24 +2046,40 @@ static Status loadImpl(const unsigned char* data, size_t size, const std::string
     }
     for (size_t p = 0; p < locals.size(); ++p) {
       if (!locals[p].usable) continue;
+      const LocalPrimitive& local = locals[p];
+      int skin = -1;
+      bool unfit = false;
+      if (!local.joints.empty()) {
+        const int fileSkin = model.nodes[size_t(inst.node)].skin;
+        skin = fileSkin >= 0 && size_t(fileSkin) < skinIndex.size() ? skinIndex[size_t(fileSkin)] : -1;
+        // Every weighted influence must name a joint of the skin; otherwise it is read unskinned.
+        for (size_t v = 0; v < local.joints.size() && skin >= 0 && !unfit; ++v)
+          for (int k = 0; k < 4; ++k)
+            if (local.weights[v][k] != 0.0f && local.joints[v][k] >= out.skins[size_t(skin)].joints.size()) unfit = true;
+      }
+      // A skinned mesh is placed where a renderer draws it at rest: by its skin, not its node.
+      Instance placed = inst;
+      if (skin >= 0 && !unfit) {
+        const SkinInfo& info = out.skins[size_t(skin)];
+        if (info.restUniform) {
+          placed.world = info.worldFromBind;
+        } else if (!posedWarned[size_t(skin)]) {
+          posedWarned[size_t(skin)] = 1;
+          out.warnings.push_back(name + ": skin " + std::to_string(info.fileIndex) +
+                                 ": its joints at rest do not all undo their inverse bind matrices the same way (a posed "
+                                 "file); its meshes are placed by their node transforms");
+        }
+      }
       MeshPrimitive primitive;
-      if (Status s = instantiate(model, locals[p], inst, int(p), name, primitive, out.warnings); !s)
+      if (Status s = instantiate(model, local, placed, int(p), name, primitive, out.warnings); !s)
         return s;
       if (!primitive.joints.empty()) {
-        const int fileSkin = model.nodes[size_t(inst.node)].skin;
-        primitive.skin = fileSkin >= 0 && size_t(fileSkin) < skinIndex.size() ? skinIndex[size_t(fileSkin)] : -1;
-        // Every weighted influence must name a joint of the skin; otherwise it is read unskinned.
-        bool fits = primitive.skin >= 0;
-        for (size_t v = 0; v < primitive.joints.size() && fits; ++v)
-          for (int k = 0; k < 4; ++k)
-            if (primitive.weights[v][k] != 0.0f && primitive.joints[v][k] >= out.skins[size_t(primitive.skin)].joints.size())
-              fits = false;
-        if (!fits) {
-          if (primitive.skin >= 0)
-            out.warnings.push_back(name + ": " + primitive.label() + ": JOINTS_0 names a joint its skin does not have; read unskinned");
+        primitive.skin = unfit ? -1 : skin;
+        if (unfit)
+          out.warnings.push_back(name + ": " + primitive.label() + ": JOINTS_0 names a joint its skin does not have; read unskinned");
+        if (primitive.skin < 0) {
           primitive.joints.clear();
           primitive.weights.clear();
-          primitive.skin = -1;
         }
       }
       out.primitives.push_back(std::move(primitive));

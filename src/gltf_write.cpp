@@ -974,27 +974,54 @@ static bool buildScene(const LoadedScene& original, const LoadedScene& remesh,
   GeometrySink sink;
   sink.built = &built;
   sink.options = &options;
+  // The skin of each node's mesh: (from the original, LoadedScene::skins index), skin -1 for none.
+  auto skinOf = [&](const std::vector<size_t>& list, std::pair<bool, int>& key) {
+    key = {false, -1};
+    for (size_t i : list)
+      if (!primitives[i].joints.empty()) key = {primitives[i].skinFromOriginal, primitives[i].skin};
+    const size_t skinCount = key.first ? original.skins.size() : remesh.skins.size();
+    return key.second < 0 || (size_t(key.second) < skinCount && std::none_of(list.begin(), list.end(), [&](size_t i) {
+                                return primitives[i].joints.empty() || primitives[i].skin != key.second ||
+                                       primitives[i].skinFromOriginal != key.first;
+                              }));
+  };
+  auto skinInfo = [&](const std::pair<bool, int>& key) -> const SkinInfo& {
+    return key.first ? original.skins[size_t(key.second)] : remesh.skins[size_t(key.second)];
+  };
+  // A renderer ignores a skinned node's transform, where the positions' dequantization would go:
+  // it goes into the skin's inverse bind matrices instead (as gltfpack does), so every mesh bound
+  // to one skin shares one grid, over all of their bounds in the skin's bind space. A skin whose
+  // joints are posed away from their bind matrices (the reader placed its meshes by their nodes)
+  // keeps float positions.
+  std::map<std::pair<bool, int>, detail::PositionQuantization> skinGrid;
+  if (options.quantize) {
+    std::map<std::pair<bool, int>, std::pair<glm::dvec3, glm::dvec3>> bounds;
+    std::map<std::pair<bool, int>, bool> seen;
+    for (const auto& [nodeIndex, list] : byNode) {
+      std::pair<bool, int> key;
+      if (!skinOf(list, key) || key.second < 0 || !skinInfo(key).restUniform) continue;
+      auto& [lo, hi] = bounds[key];
+      bool& any = seen[key];
+      for (size_t i : list) localBounds(primitives[i], lo, hi, any);
+    }
+    for (const auto& [key, box] : bounds)
+      skinGrid[key] = detail::positionQuantization(box.first, box.second, options.positionBits);
+  }
   for (auto& [nodeIndex, list] : byNode) {
     std::stable_sort(list.begin(), list.end(), [&](size_t a, size_t b) {
       return primitives[a].remeshPrimitive < primitives[b].remeshPrimitive;
     });
-    // A skinned node: a renderer ignores its transform, where the positions' dequantization would
-    // go, so its mesh keeps float positions (normals and UVs are still quantized).
-    int skin = -1;
-    bool fromOriginal = false;
-    for (size_t i : list)
-      if (!primitives[i].joints.empty()) skin = primitives[i].skin, fromOriginal = primitives[i].skinFromOriginal;
-    const size_t skinCount = fromOriginal ? original.skins.size() : remesh.skins.size();
-    if (skin >= 0 && (size_t(skin) >= skinCount || std::any_of(list.begin(), list.end(), [&](size_t i) {
-                        return primitives[i].joints.empty() || primitives[i].skin != skin ||
-                               primitives[i].skinFromOriginal != fromOriginal;
-                      }))) {
+    std::pair<bool, int> skinKey;
+    if (!skinOf(list, skinKey)) {
       err = "node " + std::to_string(nodeIndex) + ": its output primitives disagree on their skin";
       return false;
     }
-    const bool quantizePositions = options.quantize && skin < 0;
+    const int skin = skinKey.second;
+    const bool fromOriginal = skinKey.first;
     sink.positions = nullptr;
-    // One position grid per mesh (= per node): its bounds in the node's local space.
+    // One position grid per mesh (= per node): its bounds in the node's local space; a skinned
+    // mesh's is its skin's.
+    const bool quantizePositions = options.quantize && skin < 0;
     detail::PositionQuantization positionGrid;
     if (quantizePositions) {
       glm::dvec3 lo(0.0), hi(0.0);
@@ -1002,6 +1029,8 @@ static bool buildScene(const LoadedScene& original, const LoadedScene& remesh,
       for (size_t i : list) localBounds(primitives[i], lo, hi, any);
       positionGrid = detail::positionQuantization(lo, hi, options.positionBits);
       sink.positions = &positionGrid;
+    } else if (skin >= 0 && skinGrid.count(skinKey)) {
+      sink.positions = &skinGrid.at(skinKey);
     }
     tinygltf::Mesh mesh;
     const int source = primitives[list.front()].remeshMesh;
@@ -1103,15 +1132,22 @@ static bool buildScene(const LoadedScene& original, const LoadedScene& remesh,
         err = "skin " + std::to_string(info.fileIndex) + ": joint " + std::to_string(j) + " out of range";
         return false;
       }
-    if (!info.inverseBind.empty()) {
+    const auto grid = skinGrid.find(from);
+    if (!info.inverseBind.empty() || grid != skinGrid.end()) {
+      // With quantized positions each matrix takes the grid's dequantization on its right.
+      const glm::dmat4 dequantize = grid == skinGrid.end() ? glm::dmat4(1.0)
+                                                           : glm::translate(glm::dmat4(1.0), grid->second.offset) *
+                                                                 glm::scale(glm::dmat4(1.0), glm::dvec3(grid->second.scale));
       std::vector<float> matrices;
-      for (const glm::mat4& mat : info.inverseBind)
+      for (size_t j = 0; j < skin.joints.size(); ++j) {
+        const glm::dmat4 mat = (j < info.inverseBind.size() ? glm::dmat4(info.inverseBind[j]) : glm::dmat4(1.0)) * dequantize;
         for (int c = 0; c < 4; ++c)
-          for (int r = 0; r < 4; ++r) matrices.push_back(mat[c][r]);
+          for (int r = 0; r < 4; ++r) matrices.push_back(float(mat[c][r]));
+      }
       tinygltf::Accessor accessor;
       accessor.bufferView = appendBufferView(m, built.bin, matrices.data(), matrices.size() * sizeof(float), 0);
       accessor.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
-      accessor.count = info.inverseBind.size();
+      accessor.count = skin.joints.size();
       accessor.type = TINYGLTF_TYPE_MAT4;
       m.accessors.push_back(std::move(accessor));
       skin.inverseBindMatrices = int(m.accessors.size() - 1);

@@ -476,6 +476,7 @@ std::vector<WorldPrim> loadWorldPrims(const fs::path& file) {
 struct CliRun {
   int exitCode = -1;
   std::string stderrText;
+  std::string setting;  // convertEachWayAndValidate's option: "", "-noq" or "-c"
 };
 
 // A fresh directory under the build directory (next to the CLI binary).
@@ -548,6 +549,7 @@ void convertEachWayAndValidate(const fs::path& dir,
     CAPTURE(setting);
     const std::string name = std::string("out") + (*setting ? setting + 1 : "") + ".glb";
     CliRun run = convertInDir(dir, setting, "scene.glb", name);
+    run.setting = setting;
     REQUIRE_MESSAGE(run.exitCode == 0, run.stderrText);
     validate += " " + uvp_test::shellQuote((dir / name).string());
     uvp::LoadedScene back;
@@ -1520,9 +1522,10 @@ TScene twoChartPlane() {
 }
 
 // The skinning TScene::skinned gives, at any point of the plane: bone 1 weighs x, bone 0 1 - x;
-// unused slots name joint 0.
+// unused slots name joint 0. `slack`: how far the positions may be from where the weights were
+// made (half a quantization step, read back from a quantized file).
 void checkLinearWeights(const std::vector<glm::vec3>& positions, const std::vector<glm::u16vec4>& joints,
-                        const std::vector<glm::vec4>& weights) {
+                        const std::vector<glm::vec4>& weights, double slack = 0.0) {
   REQUIRE(joints.size() == positions.size());
   REQUIRE(weights.size() == positions.size());
   for (size_t v = 0; v < positions.size(); ++v) {
@@ -1534,17 +1537,44 @@ void checkLinearWeights(const std::vector<glm::vec3>& positions, const std::vect
       if (weights[v][k] == 0.0f) CHECK(joints[v][k] == 0);
     }
     CHECK(total == doctest::Approx(1.0).epsilon(1e-6));
-    CHECK(onBone1 == doctest::Approx(positions[v].x).epsilon(1e-5));
+    CHECK(std::abs(onBone1 - positions[v].x) <= 1e-5 + slack);
+    // On the unit plane z = 0, as the remesh's (and the original's) skin draws it at rest.
+    CHECK(std::abs(positions[v].z) <= 1e-6 + slack);
+    CHECK(positions[v].x >= -1e-6 - slack);
+    CHECK(positions[v].x <= 1 + 1e-6 + slack);
   }
+}
+
+// Half the default 14-bit position grid's step over the unit plane, with float rounding.
+constexpr double kHalfStep = 0.5 / 16383 + 1e-6;
+
+// A skinned output read back: the skin's rest placement (SkinInfo::worldFromBind) is the
+// file's bind-space identity, times the position grid's dequantization where the file is
+// quantized (it goes into the inverse bind matrices, as gltfpack puts it).
+void checkRestPlacement(const CliRun& run, const uvp::LoadedScene& back) {
+  REQUIRE(back.skins.size() == 1);
+  const uvp::SkinInfo& skin = back.skins[0];
+  CHECK(skin.restUniform);
+  const double scale = run.setting == "-noq" ? 1.0 : 1.0 / 16383;
+  for (int c = 0; c < 4; ++c)
+    for (int r = 0; r < 4; ++r) {
+      const double want = c == r ? (c == 3 ? 1.0 : scale) : 0.0;
+      CHECK(skin.worldFromBind[c][r] == doctest::Approx(want).epsilon(1e-6));
+    }
+  REQUIRE(skin.inverseBind.size() == 2);
+  // Bone 1 sits at x = 1: its inverse bind matrix moves the bind space back by 1, then (quantized) scales.
+  CHECK(skin.inverseBind[1][3][0] == doctest::Approx(-1.0).epsilon(1e-6));
+  CHECK(skin.inverseBind[1][0][0] == doctest::Approx(scale).epsilon(1e-6));
 }
 
 TEST_CASE("convert: a skinned remesh stays skinned: its skin, and its weights carried onto the new vertices") {
   // A decimated LOD of a rigged character keeps its rig: the remesh's skin (two bones, weights
   // 1 - x and x, linear across the surface) comes through, and every output vertex, also those
   // the seam cut and the refinement add inside the remesh's triangles, takes the blend of its
-  // remesh triangle's weights, which reproduces the linear weights exactly. The skinned mesh
-  // keeps float positions (a renderer ignores a skinned node's transform, where their
-  // dequantization would go); the bones' animation comes through too.
+  // remesh triangle's weights, which reproduces the linear weights exactly. The skinned mesh's
+  // positions are quantized as any other's, with their dequantization in the skin's inverse bind
+  // matrices (a renderer ignores a skinned node's transform, where it goes otherwise); the
+  // bones' animation comes through too.
   const fs::path dir = tempDir("convert-skinned-remesh");
   writeScene(twoChartPlane(), (dir / "scene.glb").string());
   TScene rem;
@@ -1564,26 +1594,30 @@ TEST_CASE("convert: a skinned remesh stays skinned: its skin, and its weights ca
   }
   CHECK(added > 0);
 
-  convertEachWayAndValidate(dir, [&](const CliRun&, const uvp::LoadedScene& back) {
-    REQUIRE(back.skins.size() == 1);
+  convertEachWayAndValidate(dir, [&](const CliRun& run, const uvp::LoadedScene& back) {
+    checkRestPlacement(run, back);
     CHECK(back.skins[0].joints.size() == 2);
-    REQUIRE(back.skins[0].inverseBind.size() == 2);
-    CHECK(back.skins[0].inverseBind[1][3][0] == -1.0f);
     REQUIRE(back.animations.size() == 1);
     for (const uvp::MeshPrimitive& p : back.primitives) {
       CHECK(p.skin == 0);
-      checkLinearWeights(p.positions, p.joints, p.weights);
+      checkLinearWeights(p.positions, p.joints, p.weights, run.setting == "-noq" ? 0.0 : kHalfStep);
     }
   });
   for (const char* name : {"out.glb", "outnoq.glb"}) {
+    CAPTURE(name);
     tinygltf::Model file;
     std::string err;
     REQUIRE_MESSAGE(loadModel((dir / name).string(), file, err), err);
     REQUIRE(file.skins.size() == 1);
     CHECK(file.nodes.at(0).skin == 0);
-    CHECK(file.nodes.at(0).mesh == 0);  // no dequantization child: the positions are floats
+    CHECK(file.nodes.at(0).mesh == 0);  // no dequantization child or transform on the skinned node
+    CHECK(file.nodes.at(0).translation.empty());
+    CHECK(file.nodes.at(0).scale.empty());
+    CHECK(file.nodes.at(0).matrix.empty());
+    const bool quantized = std::string(name) == "out.glb";
     for (const tinygltf::Primitive& p : file.meshes.at(0).primitives) {
-      CHECK(file.accessors.at(size_t(p.attributes.at("POSITION"))).componentType == TINYGLTF_COMPONENT_TYPE_FLOAT);
+      CHECK(file.accessors.at(size_t(p.attributes.at("POSITION"))).componentType ==
+            (quantized ? TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT : TINYGLTF_COMPONENT_TYPE_FLOAT));
       CHECK(file.accessors.at(size_t(p.attributes.at("JOINTS_0"))).componentType == TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE);
     }
   }
@@ -1627,11 +1661,8 @@ TEST_CASE("convert: a static remesh of a skinned original gets the original's ri
     CHECK(p.skinFromOriginal);
     checkLinearWeights(p.positions, p.joints, p.weights);
   }
-  convertEachWayAndValidate(dir, [&](const CliRun&, const uvp::LoadedScene& back) {
-    REQUIRE(back.skins.size() == 1);
-    REQUIRE(back.skins[0].joints.size() == 2);
-    REQUIRE(back.skins[0].inverseBind.size() == 2);
-    CHECK(back.skins[0].inverseBind[1][3][0] == -1.0f);
+  convertEachWayAndValidate(dir, [&](const CliRun& run, const uvp::LoadedScene& back) {
+    checkRestPlacement(run, back);
     // The joints are the grafted bones, after the remesh's node; the animation moves bone 1.
     CHECK(back.skins[0].joints == std::vector<int>{1, 2});
     REQUIRE(back.animations.size() == 1);
@@ -1639,7 +1670,7 @@ TEST_CASE("convert: a static remesh of a skinned original gets the original's ri
     CHECK(back.animations[0].channels[0].node == 2);
     for (const uvp::MeshPrimitive& p : back.primitives) {
       CHECK(p.skin == 0);
-      checkLinearWeights(p.positions, p.joints, p.weights);
+      checkLinearWeights(p.positions, p.joints, p.weights, run.setting == "-noq" ? 0.0 : kHalfStep);
     }
   });
   tinygltf::Model file;
@@ -1657,12 +1688,12 @@ TEST_CASE("convert: a static remesh of a skinned original gets the original's ri
   TScene placed = rem;
   placed.nodes[0].trs = true;  // identity, but stated
   writeScene(placed, (dir / "remesh.glb").string());
-  convertEachWayAndValidate(dir, [&](const CliRun&, const uvp::LoadedScene& back) {
-    REQUIRE(back.skins.size() == 1);
+  convertEachWayAndValidate(dir, [&](const CliRun& run, const uvp::LoadedScene& back) {
+    checkRestPlacement(run, back);
     CHECK(back.skins[0].joints == std::vector<int>{2, 3});
     for (const uvp::MeshPrimitive& p : back.primitives) {
       CHECK(p.node == 1);
-      checkLinearWeights(p.positions, p.joints, p.weights);
+      checkLinearWeights(p.positions, p.joints, p.weights, run.setting == "-noq" ? 0.0 : kHalfStep);
     }
   });
   tinygltf::Model moved;
@@ -1684,6 +1715,91 @@ TEST_CASE("convert: a static remesh of a skinned original gets the original's ri
                            "skinned parts alone, or the remesh has its own") == 1);
   CHECK(std::count(own.report.warnings.begin(), own.report.warnings.end(),
                    scene + ": 1 animation not carried: the output takes the remesh's scene") == 1);
+}
+
+TEST_CASE("convert: a skinned mesh is placed where its skin draws it at rest, not by its node's transform") {
+  // glTF: a renderer ignores the transform of a node holding a skinned mesh; at rest it draws
+  // each vertex at joint world transform x inverse bind matrix x position. A skinned original
+  // whose node says "5 units along x" is drawn on the unit plane, where the remesh lies: the
+  // reader places it there, and the UVs come across. Before, the node transform placed it 5 units
+  // off the remesh, and no UV could be transferred.
+  const fs::path dir = tempDir("convert-skin-rest");
+  TScene orig = twoChartPlane();
+  orig.skinned = true;
+  orig.nodes[0].trs = true;
+  orig.nodes[0].t = glm::dvec3(5, 0, 0);
+  writeScene(orig, (dir / "scene.glb").string());
+  uvp::LoadedScene read;
+  REQUIRE(uvp::loadScene((dir / "scene.glb").string(), {}, read).ok());
+  REQUIRE(read.skins.size() == 1);
+  CHECK(read.skins[0].restUniform);
+  CHECK(read.skins[0].worldFromBind == glm::dmat4(1.0));
+  CHECK(read.warnings.empty());
+  for (const uvp::MeshPrimitive& p : read.primitives) {
+    CHECK(p.worldFromLocal == glm::dmat4(1.0));
+    for (const glm::vec3& v : p.positions) CHECK(v.x <= 1.0f);
+  }
+  TScene rem;
+  rem.meshes = {{"figure_voxel", {toPrim(grid(7, 5, 0, 0, 1, 1), false)}}};
+  rem.nodes = {{"figure_voxel", 0}};
+  writeScene(rem, (dir / "remesh.glb").string());
+  uvp::ConvertResult result = convertPair(dir);
+  REQUIRE(result.report.qualityMeasured);
+  CHECK(result.report.quality.shareOver1 == 0.0);
+  for (const uvp::OutputPrimitive& p : result.primitives) {
+    CHECK(p.skinFromOriginal);
+    checkLinearWeights(p.positions, p.joints, p.weights);
+  }
+  convertEachWayAndValidate(dir, [&](const CliRun& run, const uvp::LoadedScene& back) {
+    checkRestPlacement(run, back);
+    for (const uvp::MeshPrimitive& p : back.primitives)
+      checkLinearWeights(p.positions, p.joints, p.weights, run.setting == "-noq" ? 0.0 : kHalfStep);
+  });
+
+  // Our quantized output with the dequantization also on the skinned node, as gltfpack writes
+  // it (for viewers that do not skin): read back in the same place (the node's transform is
+  // still ignored; the inverse bind matrices hold the dequantization).
+  tinygltf::Model packed;
+  std::string err;
+  REQUIRE_MESSAGE(loadModel((dir / "out.glb").string(), packed, err), err);
+  const double step = 1.0 / 16383;
+  packed.nodes.at(0).scale = {step, step, step};
+  tinygltf::TinyGLTF gltf;
+  REQUIRE(gltf.WriteGltfSceneToFile(&packed, (dir / "packed.glb").string(), true, true, false, true));
+  uvp::LoadedScene asOut, asPacked;
+  REQUIRE(uvp::loadScene((dir / "out.glb").string(), {}, asOut).ok());
+  REQUIRE(uvp::loadScene((dir / "packed.glb").string(), {}, asPacked).ok());
+  REQUIRE(asOut.primitives.size() == asPacked.primitives.size());
+  for (size_t i = 0; i < asOut.primitives.size(); ++i) CHECK(asOut.primitives[i].positions == asPacked.primitives[i].positions);
+
+  // A posed file (bone 1 moved to x = 2, its inverse bind matrix still undoing x = 1): the joints
+  // disagree on where the mesh is, so it is placed by its node transform, with a warning; the
+  // output keeps that skin's positions as floats (their dequantization could not go into its
+  // matrices), and stays valid.
+  orig.nodes[0].trs = false;
+  writeScene(orig, (dir / "scene.glb").string());
+  tinygltf::Model posed;
+  REQUIRE_MESSAGE(loadModel((dir / "scene.glb").string(), posed, err), err);
+  REQUIRE(posed.nodes.size() == 3);
+  REQUIRE(posed.nodes[2].name == "bone1");
+  posed.nodes[2].translation = {2, 0, 0};
+  REQUIRE(gltf.WriteGltfSceneToFile(&posed, (dir / "scene.glb").string(), true, true, false, true));
+  REQUIRE(uvp::loadScene((dir / "scene.glb").string(), {}, read).ok());
+  REQUIRE(read.skins.size() == 1);
+  CHECK(!read.skins[0].restUniform);
+  const std::string scene = (dir / "scene.glb").string();
+  CHECK(std::count(read.warnings.begin(), read.warnings.end(),
+                   scene + ": skin 0: its joints at rest do not all undo their inverse bind matrices the same way (a posed "
+                           "file); its meshes are placed by their node transforms") == 1);
+  convertEachWayAndValidate(dir, [&](const CliRun&, const uvp::LoadedScene& back) {
+    REQUIRE(back.skins.size() == 1);
+    CHECK(!back.skins[0].restUniform);
+    for (const uvp::MeshPrimitive& p : back.primitives) checkLinearWeights(p.positions, p.joints, p.weights);
+  });
+  tinygltf::Model posedOut;
+  REQUIRE_MESSAGE(loadModel((dir / "out.glb").string(), posedOut, err), err);
+  for (const tinygltf::Primitive& p : posedOut.meshes.at(0).primitives)
+    CHECK(posedOut.accessors.at(size_t(p.attributes.at("POSITION"))).componentType == TINYGLTF_COMPONENT_TYPE_FLOAT);
 }
 
 TEST_CASE("convert: an original primitive without TEXCOORD_0 whose material has no texture gets its material without UVs") {

@@ -225,6 +225,49 @@ TEST_CASE("real models: assimp's morph-target cube and skinned mesh, as remeshes
     }
   }
   CHECK(outputs == 6);
+
+  // gltfpack's own skinned output (its dequantization in the inverse bind matrices and on the
+  // node, which a renderer ignores for a skinned mesh) reads back where the source file's mesh
+  // is drawn: simple_skin's inverse bind matrices move it 0.5 along -x at rest.
+  const fs::path gltfpack = fs::path(UVP_SOURCE_DIR) / "tools" / "node_modules" / "gltfpack" / "cli.js";
+  if (!fs::exists(gltfpack)) {
+    FAIL("gltfpack is not installed: run `npm ci --prefix tools`");
+  } else {
+    LoadedScene source;
+    REQUIRE(loadScene(files[1].string(), {}, source).ok());
+    REQUIRE(source.primitives.size() == 1);
+    REQUIRE(source.skins.size() == 1);
+    CHECK(source.skins[0].restUniform);
+    CHECK(source.skins[0].worldFromBind[3][0] == doctest::Approx(-0.5));
+    for (const char* flags : {"", "-c"}) {
+      CAPTURE(flags);
+      const fs::path packed = dir / (std::string("simple_skin.gltfpack") + flags + ".glb");
+      const std::string command = "node " + uvp_test::shellQuote(gltfpack.string()) + " -i " +
+                                  uvp_test::shellQuote(files[1].string()) + " -o " + uvp_test::shellQuote(packed.string()) +
+                                  " " + flags + " >/dev/null 2>&1";
+      REQUIRE(std::system(command.c_str()) == 0);
+      LoadedScene back;
+      REQUIRE(loadScene(packed.string(), {}, back).ok());
+      REQUIRE(back.primitives.size() == 1);
+      REQUIRE(back.skins.size() == 1);
+      CHECK(back.skins[0].restUniform);
+      // gltfpack welds and reorders vertices: every source vertex has a packed one within a
+      // quantization step (14 bits over the mesh's 2-unit extent), and the other way round.
+      const double tolerance = 2.0 / 16383 + 1e-6;
+      auto near = [&](const std::vector<glm::vec3>& from, const std::vector<glm::vec3>& to) {
+        size_t far = 0;
+        for (const glm::vec3& a : from) {
+          double best = 1e30;
+          for (const glm::vec3& b : to) best = std::min(best, double(glm::length(a - b)));
+          far += best > tolerance;
+        }
+        return far;
+      };
+      CHECK(near(source.primitives[0].positions, back.primitives[0].positions) == 0);
+      CHECK(near(back.primitives[0].positions, source.primitives[0].positions) == 0);
+    }
+  }
+
   const fs::path log = dir / "validator.txt";
   const std::string text = validatorOutput(validate, log);
   INFO(text);

@@ -50,6 +50,14 @@ struct SkinInfo {
   int skeleton = -1;
   std::vector<glm::mat4> inverseBind;
   size_t fileIndex = 0;  // the skin's index in the file
+  // At rest a renderer draws a skinned vertex at sum_j weight_j * joint_j's world transform *
+  // inverseBind_j * position, and ignores the mesh node's own transform. When that product is one
+  // matrix for every joint (a file exported in its bind pose, or one whose inverse bind matrices
+  // hold a position dequantization, as gltfpack's and ours do), the mesh's world placement is
+  // that matrix: restUniform, worldFromBind. Otherwise (a posed file) the reader places the mesh
+  // by its node transform, and the writer keeps its positions as floats.
+  bool restUniform = false;
+  glm::dmat4 worldFromBind{1.0};
 };
 
 struct LoadedScene {
@@ -82,7 +90,7 @@ struct OutputPrimitive {
   int remeshNode = -1;                // node index in the remesh document
   int remeshMesh = -1;                // mesh index in the remesh document
   int remeshPrimitive = -1;           // primitive index in that mesh
-  glm::dmat4 worldFromLocal{1.0};     // that node's world transform
+  glm::dmat4 worldFromLocal{1.0};     // that node's world transform (skinned: the skin's worldFromBind)
   std::vector<glm::vec3> positions;   // world space
   std::vector<glm::vec3> normals;     // world space; empty to omit
   std::vector<glm::vec2> uvs;         // TEXCOORD_0; empty when none could be transferred
@@ -92,14 +100,15 @@ struct OutputPrimitive {
   std::vector<glm::vec4> tangents;    // TANGENT, world space (as MeshPrimitive's); empty to omit
   // JOINTS_0 / WEIGHTS_0, one per position (weights summing to 1, joints distinct where weighted),
   // and the skin (LoadedScene::skins of the remesh, or of the original with skinFromOriginal)
-  // the node is bound to; empty / -1 when not skinned. The mesh of a skinned node keeps float
-  // positions: a renderer ignores the node's transform, where their dequantization would go.
+  // the node is bound to; empty / -1 when not skinned. A renderer ignores a skinned node's
+  // transform, so quantized positions take their dequantization from the skin's inverse bind
+  // matrices (one grid per skin); a skin that is not SkinInfo::restUniform keeps float positions.
   std::vector<glm::u16vec4> joints;
   std::vector<glm::vec4> weights;
   int skin = -1;
   // The skin is the ORIGINAL's (LoadedScene::skins of the original; the writer brings its
   // skeleton, the joints and their ancestors, into the output's scene with the animations that
-  // move it); worldFromLocal is then the original mesh's node transform, the skin's bind space.
+  // move it); worldFromLocal is then the original mesh's placement (its worldFromLocal), the skin's bind space.
   bool skinFromOriginal = false;
   // The remesh's morph targets, carried (MeshPrimitive's, one per position each, world space);
   // empty when none.

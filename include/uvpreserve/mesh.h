@@ -49,7 +49,7 @@ struct MeshPrimitive {
   std::vector<uint32_t> indices;     // 3 per triangle, counter-clockwise in world space
   int material = -1;                 // material index in the source document, -1 for none
   std::vector<VariantMapping> variants;  // KHR_materials_variants mappings; empty when none
-  glm::dmat4 worldFromLocal{1.0};    // the node's world transform
+  glm::dmat4 worldFromLocal{1.0};    // the node's world transform (skinned: its skin's worldFromBind)
   bool windingFlipped = false;       // true when det(worldFromLocal) < 0 and the loader swapped winding
 
   size_t triangleCount() const { return indices.size() / 3; }
