@@ -968,9 +968,10 @@ static bool buildScene(const LoadedScene& original, const LoadedScene& remesh,
   if (options.quantize) chooseUvQuantization(om, primitives, options, built.uvQuantization);
   std::map<std::pair<bool, int>, int> skinOut;  // (from the original, LoadedScene::skins index) -> output skin
   std::map<int, int> meshHolder;  // remesh node -> the child node holding its mesh (dequantization)
-  std::set<int> animatedNodes;
+  std::set<int> animatedNodes;  // those whose transform an animation replaces (not only their morph weights)
   for (const NodeAnimation& a : remesh.animations)
-    for (const NodeAnimation::Channel& c : a.channels) animatedNodes.insert(c.node);
+    for (const NodeAnimation::Channel& c : a.channels)
+      if (c.path != "weights") animatedNodes.insert(c.node);
   GeometrySink sink;
   sink.built = &built;
   sink.options = &options;

@@ -4,6 +4,7 @@
 // and judged by the Khronos validator against its own original.
 #include <doctest/doctest.h>
 #include <meshoptimizer.h>
+#include <tiny_gltf.h>
 
 #include <algorithm>
 #include <cstdio>
@@ -213,6 +214,17 @@ TEST_CASE("real models: assimp's morph-target cube and skinned mesh, as remeshes
       LoadedScene back;
       REQUIRE(loadScene(output.string(), {}, back).ok());
       CHECK(back.animations.size() == deforming.animations.size());
+      // AnimatedMorphCube's animation moves only the morph weights, so its node's own transform
+      // takes the position dequantization: no child node is added for it.
+      if (stem == "AnimatedMorphCube" && !options.write.compress) {  // (tinygltf cannot read -c files)
+        tinygltf::Model source, written;
+        std::string err, warn;
+        tinygltf::TinyGLTF gltf;
+        REQUIRE_MESSAGE(gltf.LoadASCIIFromFile(&source, &err, &warn, file.string()), err);
+        REQUIRE_MESSAGE(gltf.LoadBinaryFromFile(&written, &err, &warn, output.string()), err);
+        CHECK(written.nodes.size() == source.nodes.size());
+        if (options.write.quantize) CHECK(written.nodes.at(0).scale.size() == 3);
+      }
       CHECK(back.skins.size() == deforming.skins.size());
       REQUIRE(back.primitives.size() == deforming.primitives.size());
       for (size_t k = 0; k < back.primitives.size(); ++k) {
