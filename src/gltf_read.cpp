@@ -1397,14 +1397,18 @@ static void nodeWorldTransforms(const tinygltf::Model& m, std::vector<glm::dmat4
   }
 }
 
-// Whether every joint of `skin` draws the mesh with one matrix at rest (joint world transform x
-// inverse bind matrix), and which (SkinInfo::restUniform, worldFromBind). The products are
-// compared within a few float roundings of the terms that make them.
-static void restPlacement(SkinInfo& skin, const std::vector<glm::dmat4>& world, const std::vector<char>& ok) {
+// Whether every joint of `skin` its meshes weight (`used`; all of them when none is) draws the
+// mesh with one matrix at rest (joint world transform x inverse bind matrix), and which
+// (SkinInfo::restUniform, worldFromBind): a helper bone no vertex follows may sit anywhere. The
+// products are compared within a few float roundings of the terms that make them.
+static void restPlacement(SkinInfo& skin, const std::vector<char>& used, const std::vector<glm::dmat4>& world,
+                          const std::vector<char>& ok) {
   skin.restUniform = false;
   skin.worldFromBind = glm::dmat4(1.0);
+  const bool any = std::find(used.begin(), used.end(), char(1)) != used.end();
   std::vector<glm::dmat4> products, magnitudes;
   for (size_t j = 0; j < skin.joints.size(); ++j) {
+    if (any && (j >= used.size() || !used[j])) continue;
     const size_t node = size_t(skin.joints[j]);
     if (node >= world.size() || !ok[node]) return;
     const glm::dmat4 inverseBind = j < skin.inverseBind.size() ? glm::dmat4(skin.inverseBind[j]) : glm::dmat4(1.0);
@@ -2026,13 +2030,6 @@ static Status loadImpl(const unsigned char* data, size_t size, const std::string
   if (Status s = collectInstances(model, name, instances); !s) return s;
   std::vector<int> skinIndex;
   decodeSkins(model, name, out.skins, skinIndex, out.warnings);
-  {
-    std::vector<glm::dmat4> world;
-    std::vector<char> ok;
-    nodeWorldTransforms(model, world, ok);
-    for (SkinInfo& skin : out.skins) restPlacement(skin, world, ok);
-  }
-  std::vector<char> posedWarned(out.skins.size(), 0);
   std::vector<std::vector<LocalPrimitive>> decoded(model.meshes.size());
   for (const Instance& inst : instances) {
     const int meshIndex = model.nodes[size_t(inst.node)].mesh;
@@ -2044,19 +2041,44 @@ static Status loadImpl(const unsigned char* data, size_t size, const std::string
         if (Status s = decodePrimitive(model, meshIndex, int(p), name, locals[p], out.warnings); !s)
           return s;
     }
+  }
+  // The skin (out.skins index, -1: none) a decoded primitive of a node is read with, and whether
+  // its weighted influences name joints its skin lacks (then it is read unskinned).
+  auto skinOf = [&](int node, const LocalPrimitive& local, bool& unfit) {
+    unfit = false;
+    if (local.joints.empty()) return -1;
+    const int fileSkin = model.nodes[size_t(node)].skin;
+    const int skin = fileSkin >= 0 && size_t(fileSkin) < skinIndex.size() ? skinIndex[size_t(fileSkin)] : -1;
+    for (size_t v = 0; v < local.joints.size() && skin >= 0 && !unfit; ++v)
+      for (int k = 0; k < 4; ++k)
+        if (local.weights[v][k] != 0.0f && local.joints[v][k] >= out.skins[size_t(skin)].joints.size()) unfit = true;
+    return skin;
+  };
+  {  // Each skin's placement at rest, over the joints its meshes weight.
+    std::vector<std::vector<char>> used(out.skins.size());
+    for (size_t s = 0; s < out.skins.size(); ++s) used[s].assign(out.skins[s].joints.size(), 0);
+    for (const Instance& inst : instances)
+      for (const LocalPrimitive& local : decoded[size_t(model.nodes[size_t(inst.node)].mesh)]) {
+        bool unfit = false;
+        const int skin = local.usable ? skinOf(inst.node, local, unfit) : -1;
+        if (skin < 0 || unfit) continue;
+        for (size_t v = 0; v < local.joints.size(); ++v)
+          for (int k = 0; k < 4; ++k)
+            if (local.weights[v][k] != 0.0f) used[size_t(skin)][local.joints[v][k]] = 1;
+      }
+    std::vector<glm::dmat4> world;
+    std::vector<char> ok;
+    nodeWorldTransforms(model, world, ok);
+    for (size_t s = 0; s < out.skins.size(); ++s) restPlacement(out.skins[s], used[s], world, ok);
+  }
+  std::vector<char> posedWarned(out.skins.size(), 0);
+  for (const Instance& inst : instances) {
+    const std::vector<LocalPrimitive>& locals = decoded[size_t(model.nodes[size_t(inst.node)].mesh)];
     for (size_t p = 0; p < locals.size(); ++p) {
       if (!locals[p].usable) continue;
       const LocalPrimitive& local = locals[p];
-      int skin = -1;
       bool unfit = false;
-      if (!local.joints.empty()) {
-        const int fileSkin = model.nodes[size_t(inst.node)].skin;
-        skin = fileSkin >= 0 && size_t(fileSkin) < skinIndex.size() ? skinIndex[size_t(fileSkin)] : -1;
-        // Every weighted influence must name a joint of the skin; otherwise it is read unskinned.
-        for (size_t v = 0; v < local.joints.size() && skin >= 0 && !unfit; ++v)
-          for (int k = 0; k < 4; ++k)
-            if (local.weights[v][k] != 0.0f && local.joints[v][k] >= out.skins[size_t(skin)].joints.size()) unfit = true;
-      }
+      const int skin = skinOf(inst.node, local, unfit);
       // A skinned mesh is placed where a renderer draws it at rest: by its skin, not its node.
       Instance placed = inst;
       if (skin >= 0 && !unfit) {

@@ -1772,12 +1772,50 @@ TEST_CASE("convert: a skinned mesh is placed where its skin draws it at rest, no
   REQUIRE(asOut.primitives.size() == asPacked.primitives.size());
   for (size_t i = 0; i < asOut.primitives.size(); ++i) CHECK(asOut.primitives[i].positions == asPacked.primitives[i].positions);
 
+  // A helper joint no vertex follows (at x = 3, its inverse bind matrix the identity) does not
+  // make the file posed: only the joints the mesh weights place it.
+  orig.nodes[0].trs = false;
+  writeScene(orig, (dir / "scene.glb").string());
+  tinygltf::Model helped;
+  REQUIRE_MESSAGE(loadModel((dir / "scene.glb").string(), helped, err), err);
+  REQUIRE(helped.skins.size() == 1);
+  {
+    tinygltf::Node helper;
+    helper.name = "helper";
+    helper.translation = {3, 0, 0};
+    helped.nodes.push_back(helper);
+    helped.scenes.at(0).nodes.push_back(int(helped.nodes.size() - 1));
+    helped.skins[0].joints.push_back(int(helped.nodes.size() - 1));
+    const float ibm[48] = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, -1, 0, 0, 1,
+                           1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
+    std::vector<unsigned char>& data = helped.buffers.at(0).data;
+    while (data.size() % 4) data.push_back(0);
+    tinygltf::BufferView view;
+    view.buffer = 0;
+    view.byteOffset = data.size();
+    view.byteLength = sizeof ibm;
+    data.insert(data.end(), reinterpret_cast<const unsigned char*>(ibm), reinterpret_cast<const unsigned char*>(ibm) + sizeof ibm);
+    helped.bufferViews.push_back(view);
+    tinygltf::Accessor matrices;
+    matrices.bufferView = int(helped.bufferViews.size() - 1);
+    matrices.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
+    matrices.count = 3;
+    matrices.type = TINYGLTF_TYPE_MAT4;
+    helped.accessors.push_back(matrices);
+    helped.skins[0].inverseBindMatrices = int(helped.accessors.size() - 1);
+  }
+  REQUIRE(gltf.WriteGltfSceneToFile(&helped, (dir / "helped.glb").string(), true, true, false, true));
+  REQUIRE(uvp::loadScene((dir / "helped.glb").string(), {}, read).ok());
+  REQUIRE(read.skins.size() == 1);
+  CHECK(read.skins[0].joints.size() == 3);
+  CHECK(read.skins[0].restUniform);
+  CHECK(read.skins[0].worldFromBind == glm::dmat4(1.0));
+  CHECK(read.warnings.empty());
+
   // A posed file (bone 1 moved to x = 2, its inverse bind matrix still undoing x = 1): the joints
   // disagree on where the mesh is, so it is placed by its node transform, with a warning; the
   // output keeps that skin's positions as floats (their dequantization could not go into its
   // matrices), and stays valid.
-  orig.nodes[0].trs = false;
-  writeScene(orig, (dir / "scene.glb").string());
   tinygltf::Model posed;
   REQUIRE_MESSAGE(loadModel((dir / "scene.glb").string(), posed, err), err);
   REQUIRE(posed.nodes.size() == 3);

@@ -51,11 +51,11 @@ struct SkinInfo {
   std::vector<glm::mat4> inverseBind;
   size_t fileIndex = 0;  // the skin's index in the file
   // At rest a renderer draws a skinned vertex at sum_j weight_j * joint_j's world transform *
-  // inverseBind_j * position, and ignores the mesh node's own transform. When that product is one
-  // matrix for every joint (a file exported in its bind pose, or one whose inverse bind matrices
-  // hold a position dequantization, as gltfpack's and ours do), the mesh's world placement is
-  // that matrix: restUniform, worldFromBind. Otherwise (a posed file) the reader places the mesh
-  // by its node transform, and the writer keeps its positions as floats.
+  // inverseBind_j * position, and ignores the mesh node's own transform. When that product is
+  // one matrix for every joint the meshes weight (a file exported in its bind pose, or one whose
+  // inverse bind matrices hold a position dequantization, as gltfpack's and ours do), the mesh's
+  // world placement is that matrix: restUniform, worldFromBind. Otherwise (a posed file) the
+  // reader places the mesh by its node transform, and the writer keeps its positions as floats.
   bool restUniform = false;
   glm::dmat4 worldFromBind{1.0};
 };
