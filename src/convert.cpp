@@ -484,6 +484,7 @@ Status convertLoaded(const ConvertOptions& options, bool writing, ConvertResult&
     }
   }
   report.times.transfer = secondsSince(stage);
+  detail::agreeOnMorphTargets(result.primitives, remesh.path, report.warnings);
   for (std::string& w : notCarried(original, remesh, result.primitives)) report.warnings.push_back(std::move(w));
   // Some remesh primitives far from the original are written without UVs (warned above); when
   // that is every one of them, the two files share no space at all and the run fails.

@@ -8,9 +8,12 @@
 // barycentrics: the weights per joint summed over the three corners, the four largest kept (ties
 // to the lower joint) and scaled to sum to 1. A vertex at a source vertex keeps that vertex's
 // influences exactly, in their order. Unused slots (weight 0) name joint 0. Morph target
-// displacements blend linearly at the same closest points on the remesh.
+// displacements blend linearly at the same closest points, on the remesh or on the original (a
+// remesh without targets over parts of one original node that has them).
 #include <algorithm>
 #include <array>
+#include <map>
+#include <set>
 #include <utility>
 
 #include "deformation.h"
@@ -104,24 +107,42 @@ void carryInfluences(const Influences& source, const Hits& hits, int skin, bool 
   }
 }
 
-void carryMorphs(const MeshPrimitive& remesh, const Hits& hits, std::vector<OutputPrimitive>& outputs, size_t first) {
+// Morph targets: vertices and triangles with displacements (views, as Influences).
+struct Displacements {
+  const std::vector<uint32_t>& indices;
+  const std::vector<std::vector<glm::vec3>>& positions;
+  const std::vector<std::vector<glm::vec3>>& normals;
+};
+
+void carryMorphs(const Displacements& source, const Hits& hits, int fromOriginalNode, std::vector<OutputPrimitive>& outputs,
+                 size_t first) {
   for (size_t o = first; o < outputs.size(); ++o) {
     OutputPrimitive& p = outputs[o];
     const size_t n = p.positions.size();
-    p.morphPositions.assign(remesh.morphPositions.size(), std::vector<glm::vec3>(n, glm::vec3(0.0f)));
-    p.morphNormals.assign(remesh.morphNormals.size(), std::vector<glm::vec3>(n, glm::vec3(0.0f)));
+    p.morphFromOriginalNode = fromOriginalNode;
+    p.morphPositions.assign(source.positions.size(), std::vector<glm::vec3>(n, glm::vec3(0.0f)));
+    p.morphNormals.assign(source.normals.size(), std::vector<glm::vec3>(n, glm::vec3(0.0f)));
     for (size_t v = 0; v < n; ++v) {
       const SurfaceHit& hit = hits[o - first][v];
       if (hit.triangle == UINT32_MAX) continue;
-      const uint32_t* c = &remesh.indices[3 * size_t(hit.triangle)];
+      const uint32_t* c = &source.indices[3 * size_t(hit.triangle)];
       auto blend = [&](const std::vector<glm::vec3>& d) {
         return glm::vec3(glm::dvec3(d[c[0]]) * hit.barycentric.x + glm::dvec3(d[c[1]]) * hit.barycentric.y +
                          glm::dvec3(d[c[2]]) * hit.barycentric.z);
       };
-      for (size_t t = 0; t < remesh.morphPositions.size(); ++t) p.morphPositions[t][v] = blend(remesh.morphPositions[t]);
-      for (size_t t = 0; t < remesh.morphNormals.size(); ++t) p.morphNormals[t][v] = blend(remesh.morphNormals[t]);
+      for (size_t t = 0; t < source.positions.size(); ++t) p.morphPositions[t][v] = blend(source.positions[t]);
+      for (size_t t = 0; t < source.normals.size(); ++t) p.morphNormals[t][v] = blend(source.normals[t]);
     }
   }
+}
+
+bool morphed(const MeshPrimitive& p) {
+  if (p.morphPositions.empty() || p.indices.empty()) return false;
+  for (const auto& d : p.morphPositions)
+    if (d.size() != p.positions.size()) return false;
+  for (const auto& d : p.morphNormals)
+    if (d.size() != p.positions.size()) return false;
+  return true;
 }
 
 bool skinned(const MeshPrimitive& p) {
@@ -135,51 +156,101 @@ void carryDeformation(const MeshPrimitive& remesh, const LoadedScene& original, 
                       std::vector<OutputPrimitive>& outputs, size_t first, std::vector<std::string>& warnings) {
   if (first >= outputs.size()) return;
   // The remesh's own skinning and morph targets share one closest-point pass over it.
-  const bool morphs = !remesh.morphPositions.empty() && !remesh.indices.empty();
-  if (skinned(remesh) || morphs) {
+  const bool ownMorphs = morphed(remesh), ownSkin = skinned(remesh);
+  if (ownSkin || ownMorphs) {
     const Hits hits = closestHits(remesh.positions, remesh.indices, outputs, first);
-    if (morphs) carryMorphs(remesh, hits, outputs, first);
-    if (skinned(remesh)) {
-      carryInfluences({remesh.indices, remesh.joints, remesh.weights}, hits, remesh.skin, false, outputs, first);
-      return;
-    }
+    if (ownMorphs) carryMorphs({remesh.indices, remesh.morphPositions, remesh.morphNormals}, hits, -1, outputs, first);
+    if (ownSkin) carryInfluences({remesh.indices, remesh.joints, remesh.weights}, hits, remesh.skin, false, outputs, first);
   }
-  if (paired.empty()) return;
-  size_t withSkin = 0;
-  for (size_t oi : paired) withSkin += skinned(original.primitives[oi]);
-  if (withSkin == 0) return;
+  if (paired.empty() || (ownSkin && ownMorphs)) return;
+  // What the remesh lacks comes from the original parts it lies on, when they agree on it.
   const MeshPrimitive& lead = original.primitives[paired[0]];
-  bool one = withSkin == paired.size();
-  for (size_t oi : paired) {
-    const MeshPrimitive& o = original.primitives[oi];
-    one = one && o.skin == lead.skin && o.worldFromLocal == lead.worldFromLocal;
+  bool wantSkin = false, wantMorphs = false;
+  if (!ownSkin) {
+    size_t withSkin = 0;
+    for (size_t oi : paired) withSkin += skinned(original.primitives[oi]);
+    bool one = withSkin == paired.size();
+    for (size_t oi : paired) {
+      const MeshPrimitive& o = original.primitives[oi];
+      one = one && o.skin == lead.skin && o.worldFromLocal == lead.worldFromLocal;
+    }
+    if (withSkin > 0 && !one)
+      warnings.push_back(original.path + ": the primitives the remesh's " + remesh.label() +
+                         " lies on are not all skinned with one skin under one node transform; their skinning is not carried to it");
+    wantSkin = withSkin > 0 && one;
   }
-  if (!one) {
-    warnings.push_back(original.path + ": the primitives the remesh's " + remesh.label() +
-                       " lies on are not all skinned with one skin under one node transform; their skinning is not carried to it");
-    return;
+  if (!ownMorphs) {
+    // Morph targets are indexed per mesh: the parts must be one node's, each with the same
+    // targets (glTF gives every primitive of a mesh the same count).
+    size_t withMorphs = 0;
+    bool one = true;
+    for (size_t oi : paired) {
+      const MeshPrimitive& o = original.primitives[oi];
+      withMorphs += morphed(o);
+      one = one && o.node == lead.node && o.morphPositions.size() == lead.morphPositions.size() &&
+            o.morphNormals.size() == lead.morphNormals.size();
+    }
+    one = one && withMorphs == paired.size();
+    if (withMorphs > 0 && !one)
+      warnings.push_back(original.path + ": the primitives the remesh's " + remesh.label() +
+                         " lies on are not all one node's with the same morph targets; their morph targets are not carried to it");
+    wantMorphs = withMorphs > 0 && one;
   }
+  if (!wantSkin && !wantMorphs) return;
   // The paired originals as one set of triangles (one primitive: its own arrays).
+  const bool single = paired.size() == 1;
   std::vector<glm::vec3> positions;
   std::vector<uint32_t> indices;
   std::vector<glm::u16vec4> joints;
   std::vector<glm::vec4> weights;
-  if (paired.size() > 1)
+  std::vector<std::vector<glm::vec3>> morphPositions(wantMorphs ? lead.morphPositions.size() : 0),
+      morphNormals(wantMorphs ? lead.morphNormals.size() : 0);
+  if (!single)
     for (size_t oi : paired) {
       const MeshPrimitive& o = original.primitives[oi];
       const uint32_t base = uint32_t(positions.size());
       positions.insert(positions.end(), o.positions.begin(), o.positions.end());
-      joints.insert(joints.end(), o.joints.begin(), o.joints.end());
-      weights.insert(weights.end(), o.weights.begin(), o.weights.end());
       for (uint32_t i : o.indices) indices.push_back(base + i);
+      if (wantSkin) {
+        joints.insert(joints.end(), o.joints.begin(), o.joints.end());
+        weights.insert(weights.end(), o.weights.begin(), o.weights.end());
+      }
+      for (size_t t = 0; t < morphPositions.size(); ++t)
+        morphPositions[t].insert(morphPositions[t].end(), o.morphPositions[t].begin(), o.morphPositions[t].end());
+      for (size_t t = 0; t < morphNormals.size(); ++t)
+        morphNormals[t].insert(morphNormals[t].end(), o.morphNormals[t].begin(), o.morphNormals[t].end());
     }
-  const bool single = paired.size() == 1;
-  const Hits hits = closestHits(single ? lead.positions : positions, single ? lead.indices : indices, outputs, first);
-  carryInfluences({single ? lead.indices : indices, single ? lead.joints : joints, single ? lead.weights : weights}, hits,
-                  lead.skin, true, outputs, first);
-  // The skin's bind space is the original mesh's: the outputs' positions are written there (a
-  // renderer ignores a skinned node's own transform).
-  for (size_t o = first; o < outputs.size(); ++o) outputs[o].worldFromLocal = lead.worldFromLocal;
+  const std::vector<uint32_t>& triangles = single ? lead.indices : indices;
+  const Hits hits = closestHits(single ? lead.positions : positions, triangles, outputs, first);
+  if (wantMorphs)
+    carryMorphs({triangles, single ? lead.morphPositions : morphPositions, single ? lead.morphNormals : morphNormals}, hits,
+                lead.node, outputs, first);
+  if (wantSkin) {
+    carryInfluences({triangles, single ? lead.joints : joints, single ? lead.weights : weights}, hits, lead.skin, true,
+                    outputs, first);
+    // The skin's bind space is the original mesh's: the outputs' positions are written there (a
+    // renderer ignores a skinned node's own transform).
+    for (size_t o = first; o < outputs.size(); ++o) outputs[o].worldFromLocal = lead.worldFromLocal;
+  }
+}
+
+void agreeOnMorphTargets(std::vector<OutputPrimitive>& outputs, const std::string& remeshPath,
+                         std::vector<std::string>& warnings) {
+  std::map<int, std::pair<int, size_t>> first;  // remesh node -> (source, target count) of its first morphed output
+  std::set<int> warned;
+  for (OutputPrimitive& p : outputs) {
+    if (p.morphPositions.empty()) continue;
+    const auto key = std::make_pair(p.morphFromOriginalNode, p.morphPositions.size());
+    const auto [it, fresh] = first.emplace(p.remeshNode, key);
+    if (fresh || it->second == key) continue;
+    p.morphPositions.clear();
+    p.morphNormals.clear();
+    p.morphFromOriginalNode = -1;
+    if (warned.insert(p.remeshNode).second)
+      warnings.push_back(remeshPath + ": node " + std::to_string(p.remeshNode) +
+                         ": its primitives have, or lie on parts with, different morph targets; only the first's are carried "
+                         "(one mesh has one set)");
+  }
 }
 
 }  // namespace detail

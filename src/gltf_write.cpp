@@ -968,6 +968,7 @@ static bool buildScene(const LoadedScene& original, const LoadedScene& remesh,
   if (options.quantize) chooseUvQuantization(om, primitives, options, built.uvQuantization);
   std::map<std::pair<bool, int>, int> skinOut;  // (from the original, LoadedScene::skins index) -> output skin
   std::map<int, int> meshHolder;  // remesh node -> the child node holding its mesh (dequantization)
+  std::map<int, std::vector<int>> morphTakers;  // original node -> our nodes whose meshes carry its morph targets
   std::set<int> animatedNodes;  // those whose transform an animation replaces (not only their morph weights)
   for (const NodeAnimation& a : remesh.animations)
     for (const NodeAnimation::Channel& c : a.channels)
@@ -1040,7 +1041,21 @@ static bool buildScene(const LoadedScene& original, const LoadedScene& remesh,
       mesh.extras = rm.meshes[size_t(source)].extras;
     }
     size_t targets = 0;
-    for (size_t i : list) targets = std::max(targets, primitives[i].morphPositions.size());
+    int morphSource = -1;  // the original node whose targets these are (-1: the remesh's)
+    for (size_t i : list) {
+      targets = std::max(targets, primitives[i].morphPositions.size());
+      if (!primitives[i].morphPositions.empty()) morphSource = primitives[i].morphFromOriginalNode;
+    }
+    for (size_t i : list)
+      if (!primitives[i].morphPositions.empty() && primitives[i].morphFromOriginalNode != morphSource) {
+        err = "node " + std::to_string(nodeIndex) + ": its output primitives carry morph targets of different meshes";
+        return false;
+      }
+    if (morphSource >= 0 && size_t(morphSource) >= om.nodes.size()) {
+      err = "node " + std::to_string(nodeIndex) + ": morph targets of original node " + std::to_string(morphSource) +
+            ", which the original does not have";
+      return false;
+    }
     for (size_t i : list) {
       tinygltf::Primitive prim;
       const OutputPrimitive* p = &primitives[i];
@@ -1059,10 +1074,16 @@ static bool buildScene(const LoadedScene& original, const LoadedScene& remesh,
       mesh.primitives.push_back(std::move(prim));
     }
     if (targets > 0) {
-      // The default weights of the remesh's mesh and node, where they name every target.
-      if (source >= 0 && size_t(source) < rm.meshes.size() && rm.meshes[size_t(source)].weights.size() == targets)
-        mesh.weights = rm.meshes[size_t(source)].weights;
-      if (rm.nodes[size_t(nodeIndex)].weights.size() == targets) m.nodes[size_t(nodeIndex)].weights = rm.nodes[size_t(nodeIndex)].weights;
+      // The default weights of the targets' mesh and node (the remesh's, or the original's
+      // whose targets these are), where they name every target.
+      const tinygltf::Model& from = morphSource >= 0 ? om : rm;
+      const int fromNode = morphSource >= 0 ? morphSource : nodeIndex;
+      const int fromMesh = morphSource >= 0 ? om.nodes[size_t(morphSource)].mesh : source;
+      if (fromMesh >= 0 && size_t(fromMesh) < from.meshes.size() && from.meshes[size_t(fromMesh)].weights.size() == targets)
+        mesh.weights = from.meshes[size_t(fromMesh)].weights;
+      m.nodes[size_t(nodeIndex)].weights.clear();
+      if (from.nodes[size_t(fromNode)].weights.size() == targets) m.nodes[size_t(nodeIndex)].weights = from.nodes[size_t(fromNode)].weights;
+      if (morphSource >= 0) morphTakers[morphSource].push_back(nodeIndex);
       // The normal displacements only where every primitive has them (the targets must agree).
       for (const tinygltf::Primitive& prim : mesh.primitives)
         for (const auto& t : prim.targets)
@@ -1178,18 +1199,24 @@ static bool buildScene(const LoadedScene& original, const LoadedScene& remesh,
     built.images.push_back(std::move(data));
   }
   // The node animations: the remesh's (its node hierarchy is ours, indices unchanged), then the
-  // original's channels that move a grafted skeleton node (moved to it). Float keys and values in
-  // buffer 0, as read.
+  // original's channels that move a grafted skeleton node (moved to it) or the morph weights of
+  // a node whose targets an output mesh carries (moved to that mesh's node). Float keys and values
+  // in buffer 0, as read.
   std::vector<NodeAnimation> animations = remesh.animations;
   std::vector<const tinygltf::Model*> animationSource(animations.size(), &rm);
-  if (!grafted.empty())
+  if (!grafted.empty() || !morphTakers.empty())
     for (const NodeAnimation& a : original.animations) {
       NodeAnimation moved = a;
       moved.channels.clear();
       for (NodeAnimation::Channel c : a.channels)
-        if (auto it = grafted.find(c.node); it != grafted.end()) {
+        if (auto it = grafted.find(c.node); it != grafted.end() && c.path != "weights") {
           c.node = it->second;
           moved.channels.push_back(c);
+        } else if (auto taker = morphTakers.find(c.node); taker != morphTakers.end() && c.path == "weights") {
+          for (int node : taker->second) {
+            c.node = node;
+            moved.channels.push_back(c);
+          }
         }
       if (moved.channels.empty()) continue;
       animations.push_back(std::move(moved));
@@ -1231,6 +1258,11 @@ static bool buildScene(const LoadedScene& original, const LoadedScene& remesh,
       }
       int node = c.node;
       if (c.path == "weights") {  // onto the node holding the mesh, with as many targets as the keys have weights
+        // (not the remesh's own channels onto the original's targets: they name other targets)
+        if (animationSource[ai] == &rm && std::any_of(morphTakers.begin(), morphTakers.end(), [&](const auto& t) {
+              return std::find(t.second.begin(), t.second.end(), c.node) != t.second.end();
+            }))
+          continue;
         if (auto it = meshHolder.find(node); it != meshHolder.end()) node = it->second;
         const int mesh = m.nodes[size_t(node)].mesh;
         if (mesh < 0 || size_t(mesh) >= m.meshes.size() || m.meshes[size_t(mesh)].primitives.empty() ||
@@ -1638,27 +1670,35 @@ std::vector<std::string> notCarried(const LoadedScene& original, const LoadedSce
       const std::set<int> nodes = skeletonNodes(original.document->model, original.skins[size_t(s)]);
       skeleton.insert(nodes.begin(), nodes.end());
     }
+  // The original's nodes whose morph targets the output carries, and their meshes.
+  std::set<int> morphNodes, morphMeshes;
+  for (const OutputPrimitive& p : primitives)
+    if (p.morphFromOriginalNode >= 0 && !p.morphPositions.empty()) morphNodes.insert(p.morphFromOriginalNode);
+  if (original.document)
+    for (int n : morphNodes)
+      if (size_t(n) < original.document->model.nodes.size()) morphMeshes.insert(original.document->model.nodes[size_t(n)].mesh);
   for (const LoadedScene* scene : {&original, &remesh}) {
     if (!scene->document) continue;
     const tinygltf::Model& m = scene->document->model;
     const std::string& file = scene->path;
     size_t skinned = 0, morphed = 0, instanced = 0, extraInfluences = 0, channels = 0, kept = 0;
-    for (const tinygltf::Mesh& mesh : m.meshes)
-      for (const tinygltf::Primitive& p : mesh.primitives) {
+    for (size_t mi = 0; mi < m.meshes.size(); ++mi)
+      for (const tinygltf::Primitive& p : m.meshes[mi].primitives) {
         skinned += p.attributes.count("JOINTS_0") > 0 || p.attributes.count("WEIGHTS_0") > 0;
         extraInfluences += p.attributes.count("JOINTS_1") > 0 || p.attributes.count("WEIGHTS_1") > 0;
-        morphed += !p.targets.empty();
+        morphed += !p.targets.empty() && !(scene == &original && morphMeshes.count(int(mi)));
       }
     for (const tinygltf::Node& node : m.nodes) instanced += node.extensions.count("EXT_mesh_gpu_instancing") > 0;
     for (const tinygltf::Animation& a : m.animations) channels += a.channels.size();
     for (const NodeAnimation& a : scene->animations)
-      for (const NodeAnimation::Channel& c : a.channels) kept += scene == &remesh || skeleton.count(c.node) > 0;
+      for (const NodeAnimation::Channel& c : a.channels)
+        kept += scene == &remesh || (c.path == "weights" ? morphNodes.count(c.node) > 0 : skeleton.count(c.node) > 0);
     if (scene == &original && !m.animations.empty() && kept == 0)
       out.push_back(file + ": " + count(m.animations.size(), "animation", "animations") +
                     " not carried: the output takes the remesh's scene");
     else if (scene == &original && channels > kept)
       out.push_back(file + ": " + count(channels - kept, "animation channel", "animation channels") +
-                    " not carried (only those that move the skeleton the output is bound to are)");
+                    " not carried (only those that move the skeleton the output is bound to, or the morph weights it carries, are)");
     if (scene == &remesh && channels > kept)
       out.push_back(file + ": " + count(channels - kept, "animation channel", "animation channels") +
                     " not carried (only channels that move nodes or their morph weights are)");

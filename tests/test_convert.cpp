@@ -25,6 +25,7 @@
 #include "uvpreserve/convert.h"
 #include "uvpreserve/pairing.h"
 #include "uvpreserve/quality.h"
+#include "deformation.h"
 
 #include "test_util.h"
 
@@ -1715,6 +1716,97 @@ TEST_CASE("convert: a static remesh of a skinned original gets the original's ri
                            "skinned parts alone, or the remesh has its own") == 1);
   CHECK(std::count(own.report.warnings.begin(), own.report.warnings.end(),
                    scene + ": 1 animation not carried: the output takes the remesh's scene") == 1);
+}
+
+TEST_CASE("convert: a static remesh of a morphed original gets the original's morph targets, weights and their animation") {
+  // A voxel remesh drops blend shapes; the original (one node, two primitives, one target each:
+  // a lift of 0.01 x, linear across the surface; mesh default weight 0.25; an animation of the
+  // weight and of the node's translation) gives them back: every output vertex blends the
+  // original's displacements at its closest point (exact for a linear lift), the mesh keeps the
+  // default weight, and the weights channel moves to the output mesh's node. The translation
+  // channel moves a node the output does not have: said not carried.
+  const fs::path dir = tempDir("convert-morphed-original");
+  TScene orig = twoChartPlane();
+  orig.morphed = orig.animated = true;
+  writeScene(orig, (dir / "scene.glb").string());
+  {
+    tinygltf::Model model;
+    std::string err;
+    REQUIRE_MESSAGE(loadModel((dir / "scene.glb").string(), model, err), err);
+    model.meshes.at(0).weights = {0.25};
+    tinygltf::TinyGLTF gltf;
+    REQUIRE(gltf.WriteGltfSceneToFile(&model, (dir / "scene.glb").string(), true, true, false, true));
+  }
+  TScene rem;
+  rem.meshes = {{"figure_voxel", {toPrim(grid(7, 5, 0, 0, 1, 1), false)}}};
+  rem.nodes = {{"figure_voxel", 0}};
+  writeScene(rem, (dir / "remesh.glb").string());
+
+  uvp::ConvertResult result = convertPair(dir);
+  const std::string scene = (dir / "scene.glb").string();
+  const std::vector<std::string> expected = {
+      scene + ": 1 animation channel not carried (only those that move the skeleton the output is bound to, or the "
+              "morph weights it carries, are)"};
+  CHECK(result.report.warnings == expected);
+  REQUIRE(!result.primitives.empty());
+  for (const uvp::OutputPrimitive& p : result.primitives) {
+    CHECK(p.morphFromOriginalNode == 0);
+    REQUIRE(p.morphPositions.size() == 1);
+    REQUIRE(p.morphPositions[0].size() == p.positions.size());
+    for (size_t v = 0; v < p.positions.size(); ++v) {
+      CHECK(p.morphPositions[0][v].x == 0.0f);
+      CHECK(p.morphPositions[0][v].y == 0.0f);
+      CHECK(p.morphPositions[0][v].z == doctest::Approx(0.01 * p.positions[v].x).epsilon(1e-5));
+    }
+  }
+  convertEachWayAndValidate(dir, [&](const CliRun& run, const uvp::LoadedScene& back) {
+    CHECK(run.stderrText.find("warning: " + expected[0]) != std::string::npos);
+    REQUIRE(back.animations.size() == 1);
+    REQUIRE(back.animations[0].channels.size() == 1);
+    CHECK(back.animations[0].channels[0].path == "weights");
+    CHECK(back.animations[0].samplers[0].output == std::vector<float>{0, 1});
+    for (const uvp::MeshPrimitive& p : back.primitives) {
+      REQUIRE(p.morphPositions.size() == 1);
+      for (size_t v = 0; v < p.positions.size(); ++v)
+        CHECK(std::abs(p.morphPositions[0][v].z - 0.01f * p.positions[v].x) < 2e-6f);
+    }
+  });
+  for (const char* name : {"out.glb", "outnoq.glb"}) {
+    CAPTURE(name);
+    tinygltf::Model file;
+    std::string err;
+    REQUIRE_MESSAGE(loadModel((dir / name).string(), file, err), err);
+    REQUIRE(file.meshes.size() == 1);
+    CHECK(file.meshes[0].weights == std::vector<double>{0.25});
+    REQUIRE(file.animations.size() == 1);
+    REQUIRE(file.animations[0].channels.size() == 1);
+    CHECK(file.nodes.at(size_t(file.animations[0].channels[0].target_node)).mesh == 0);
+  }
+
+  // With targets of its own, the remesh keeps them, and the original's are said not to come through.
+  rem.morphed = true;
+  writeScene(rem, (dir / "remesh.glb").string());
+  uvp::ConvertResult own = convertPair(dir);
+  for (const uvp::OutputPrimitive& p : own.primitives) CHECK(p.morphFromOriginalNode == -1);
+  CHECK(std::count(own.report.warnings.begin(), own.report.warnings.end(),
+                   scene + ": morph targets of 2 primitives not carried") == 1);
+
+  // One mesh has one set of targets: two output primitives of one node carrying different ones
+  // keep the first's.
+  std::vector<uvp::OutputPrimitive> outputs(2);
+  for (size_t i = 0; i < 2; ++i) {
+    outputs[i].remeshNode = 0;
+    outputs[i].positions = {glm::vec3(0), glm::vec3(1, 0, 0), glm::vec3(0, 1, 0)};
+    outputs[i].morphPositions.assign(1, std::vector<glm::vec3>(3, glm::vec3(0.0f)));
+    outputs[i].morphFromOriginalNode = int(i) - 1;  // the remesh's, then an original node's
+  }
+  std::vector<std::string> warnings;
+  uvp::detail::agreeOnMorphTargets(outputs, "r.glb", warnings);
+  CHECK(outputs[0].morphPositions.size() == 1);
+  CHECK(outputs[1].morphPositions.empty());
+  CHECK(outputs[1].morphFromOriginalNode == -1);
+  CHECK(warnings == std::vector<std::string>{"r.glb: node 0: its primitives have, or lie on parts with, different morph "
+                                             "targets; only the first's are carried (one mesh has one set)"});
 }
 
 TEST_CASE("convert: a skinned mesh is placed where its skin draws it at rest, not by its node's transform") {

@@ -110,9 +110,12 @@ struct OutputPrimitive {
   // skeleton, the joints and their ancestors, into the output's scene with the animations that
   // move it); worldFromLocal is then the original mesh's placement (its worldFromLocal), the skin's bind space.
   bool skinFromOriginal = false;
-  // The remesh's morph targets, carried (MeshPrimitive's, one per position each, world space);
-  // empty when none.
+  // The morph targets, carried (MeshPrimitive's, one per position each, world space); empty
+  // when none. They are the remesh's, or, with morphFromOriginalNode >= 0, those of the mesh of
+  // that ORIGINAL node (the writer then takes its default weights and the original's
+  // animations of them).
   std::vector<std::vector<glm::vec3>> morphPositions, morphNormals;
+  int morphFromOriginalNode = -1;
   std::vector<uint32_t> indices;      // 3 per triangle, counter-clockwise in world space
   int material = -1;                  // material index in the ORIGINAL document, -1 for none
   // KHR_materials_variants mappings, materials and variants of the ORIGINAL document (whose root
