@@ -1113,9 +1113,12 @@ static bool buildScene(const LoadedScene& original, const LoadedScene& remesh,
         holder.name = node.name;
         holder.mesh = node.mesh;
         holder.skin = node.skin;
+        holder.weights = std::move(node.weights);  // (the morph weights go with the mesh, as do their channels)
         node.mesh = -1;
         node.skin = -1;
+        node.weights.clear();
         m.nodes.push_back(std::move(holder));
+        meshHolder[nodeIndex] = int(m.nodes.size() - 1);
         for (tinygltf::Scene& scene : m.scenes) scene.nodes.push_back(int(m.nodes.size() - 1));
       }
     }

@@ -544,12 +544,13 @@ void checkValidatorClean(const std::string& validate, const fs::path& dir, size_
 // (dir/out.glb, outnoq.glb, outc.glb): each must succeed, is read back with our loader and
 // handed to `check`, and all three must pass the validator with 0 errors and 0 warnings.
 void convertEachWayAndValidate(const fs::path& dir,
-                               const std::function<void(const CliRun&, const uvp::LoadedScene&)>& check) {
+                               const std::function<void(const CliRun&, const uvp::LoadedScene&)>& check,
+                               const std::string& scene = "scene.glb") {
   std::string validate = "node " + uvp_test::shellQuote((fs::path(UVP_SOURCE_DIR) / "tools" / "validate.js").string());
   for (const char* setting : {"", "-noq", "-c"}) {
     CAPTURE(setting);
     const std::string name = std::string("out") + (*setting ? setting + 1 : "") + ".glb";
-    CliRun run = convertInDir(dir, setting, "scene.glb", name);
+    CliRun run = convertInDir(dir, setting, scene, name);
     run.setting = setting;
     REQUIRE_MESSAGE(run.exitCode == 0, run.stderrText);
     validate += " " + uvp_test::shellQuote((dir / name).string());
@@ -1782,6 +1783,67 @@ TEST_CASE("convert: a static remesh of a morphed original gets the original's mo
     REQUIRE(file.animations[0].channels.size() == 1);
     CHECK(file.nodes.at(size_t(file.animations[0].channels[0].target_node)).mesh == 0);
   }
+
+  // Skinned as well, under a remesh node with a transform: the skinned mesh moves to a root node
+  // of its own (see the skinned original's test), and its morph weights and their channel go with it.
+  TScene rigged = orig;
+  rigged.skinned = true;
+  rigged.animated = false;
+  writeScene(rigged, (dir / "rigged.glb").string());
+  TScene placed = rem;
+  placed.nodes[0].trs = true;
+  writeScene(placed, (dir / "remesh.glb").string());
+  {
+    tinygltf::Model model;
+    std::string err;
+    REQUIRE_MESSAGE(loadModel((dir / "scene.glb").string(), model, err), err);
+    tinygltf::Model skinnedModel;
+    REQUIRE_MESSAGE(loadModel((dir / "rigged.glb").string(), skinnedModel, err), err);
+    skinnedModel.meshes.at(0).weights = {0.25};
+    // The weight animation of the first file, on the skinned copy's mesh node.
+    const tinygltf::Animation& a = model.animations.at(0);
+    tinygltf::Animation weights;
+    for (const tinygltf::AnimationChannel& c : a.channels)
+      if (c.target_path == "weights") {
+        const tinygltf::AnimationSampler& sampler = a.samplers.at(size_t(c.sampler));
+        tinygltf::AnimationSampler copy = sampler;
+        for (int* accessor : {&copy.input, &copy.output}) {
+          const tinygltf::Accessor& from = model.accessors.at(size_t(*accessor));
+          const tinygltf::BufferView& view = model.bufferViews.at(size_t(from.bufferView));
+          std::vector<unsigned char>& data = skinnedModel.buffers.at(0).data;
+          while (data.size() % 4) data.push_back(0);
+          tinygltf::BufferView to = view;
+          to.byteOffset = data.size();
+          const unsigned char* bytes = model.buffers.at(0).data.data() + view.byteOffset;
+          data.insert(data.end(), bytes, bytes + view.byteLength);
+          skinnedModel.bufferViews.push_back(to);
+          tinygltf::Accessor acc = from;
+          acc.bufferView = int(skinnedModel.bufferViews.size() - 1);
+          skinnedModel.accessors.push_back(acc);
+          *accessor = int(skinnedModel.accessors.size() - 1);
+        }
+        weights.samplers.push_back(copy);
+        tinygltf::AnimationChannel channel = c;
+        channel.sampler = 0;
+        weights.channels.push_back(channel);
+      }
+    REQUIRE(weights.channels.size() == 1);
+    skinnedModel.animations.push_back(weights);
+    tinygltf::TinyGLTF gltf;
+    REQUIRE(gltf.WriteGltfSceneToFile(&skinnedModel, (dir / "rigged.glb").string(), true, true, false, true));
+  }
+  convertEachWayAndValidate(dir, [&](const CliRun&, const uvp::LoadedScene& back) {
+    REQUIRE(back.primitives.size() >= 1);
+    for (const uvp::MeshPrimitive& p : back.primitives) {
+      CHECK(p.node == 1);  // the holder, after the remesh's node
+      CHECK(p.skin == 0);
+      CHECK(p.morphPositions.size() == 1);
+    }
+    REQUIRE(back.animations.size() == 1);
+    REQUIRE(back.animations[0].channels.size() == 1);
+    CHECK(back.animations[0].channels[0].node == 1);
+    CHECK(back.animations[0].channels[0].path == "weights");
+  }, "rigged.glb");
 
   // With targets of its own, the remesh keeps them, and the original's are said not to come through.
   rem.morphed = true;
