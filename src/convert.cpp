@@ -10,6 +10,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <functional>
 #include <map>
 #include <string>
@@ -270,6 +271,73 @@ struct DeferredQuality {
   std::vector<std::shared_ptr<const SurfaceIndex>> originalIndices;
 };
 
+// World-space bounds of every primitive of a scene (false: no finite position).
+bool sceneBounds(const LoadedScene& scene, glm::dvec3& lo, glm::dvec3& hi) {
+  bool any = false;
+  for (const MeshPrimitive& p : scene.primitives)
+    for (const glm::vec3& v : p.positions) {
+      const glm::dvec3 d(v);
+      if (!std::isfinite(d.x) || !std::isfinite(d.y) || !std::isfinite(d.z)) continue;
+      lo = any ? glm::min(lo, d) : d;
+      hi = any ? glm::max(hi, d) : d;
+      any = true;
+    }
+  return any;
+}
+
+std::string shortNumber(double v, int digits = 4) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.*g", digits, std::abs(v) < 1e-12 ? 0.0 : v);
+  return text;
+}
+
+// Why two files that share no space may still be one model: the remesh at a unit factor of
+// the original's size (exported in other units), with two axes swapped (a Z-up file against a
+// Y-up one), or moved. Compares the bounding boxes; the generic reason when none fits.
+std::string commonSpaceHint(const LoadedScene& original, const LoadedScene& remesh) {
+  const std::string generic = "not the same model, or moved or scaled";
+  glm::dvec3 olo, ohi, rlo, rhi;
+  if (!sceneBounds(original, olo, ohi) || !sceneBounds(remesh, rlo, rhi)) return generic;
+  const glm::dvec3 eo = ohi - olo, er = rhi - rlo;
+  const double dO = glm::length(eo), dR = glm::length(er);
+  if (!(dO > 0.0) || !(dR > 0.0) || !std::isfinite(dO) || !std::isfinite(dR)) return generic;
+  const double ratio = dR / dO;
+  struct Unit {
+    double factor;
+    const char *small, *large;
+  };
+  static const Unit units[] = {{1000, "millimetres", "metres"}, {100, "centimetres", "metres"},
+                               {10, "millimetres", "centimetres"}, {25.4, "millimetres", "inches"},
+                               {2.54, "centimetres", "inches"},    {39.3701, "inches", "metres"},
+                               {3.28084, "feet", "metres"},        {12, "inches", "feet"},
+                               {30.48, "centimetres", "feet"},     {304.8, "millimetres", "feet"}};
+  for (const Unit& u : units) {
+    if (std::abs(ratio / u.factor - 1.0) <= 0.03)
+      return "the remesh is about " + shortNumber(u.factor) + "x the original's size, as if in " + u.small + " against " +
+             u.large;
+    if (std::abs(ratio * u.factor - 1.0) <= 0.03)
+      return "the remesh is about 1/" + shortNumber(u.factor) + " of the original's size, as if in " + u.large + " against " +
+             u.small;
+  }
+  if (ratio > 1.25 || ratio < 0.8) return "the remesh is " + shortNumber(ratio, 3) + "x the original's size";
+  // The same size: the same extents, or the same with two axes swapped, and where.
+  auto sameExtents = [&](const glm::dvec3& a) { return glm::length(a - er) <= 0.05 * dO; };
+  const char* axis = "xyz";
+  if (!sameExtents(eo))
+    for (int a = 0; a < 3; ++a)
+      for (int b = a + 1; b < 3; ++b) {
+        glm::dvec3 swapped = eo;
+        std::swap(swapped[a], swapped[b]);
+        if (sameExtents(swapped))
+          return std::string("the remesh's extents are the original's with ") + axis[a] + " and " + axis[b] +
+                 " swapped, as if rotated by 90 degrees" + (a == 1 && b == 2 ? " (a Z-up file against a Y-up one)" : "");
+      }
+  if (!sameExtents(eo)) return generic;
+  const glm::dvec3 moved = (rlo + rhi - olo - ohi) * 0.5;
+  return "the remesh is the original's size, moved by (" + shortNumber(moved.x) + ", " + shortNumber(moved.y) + ", " +
+         shortNumber(moved.z) + ")";
+}
+
 // Everything after loading: pair, transfer, split, optimize, measure. `result.original` and
 // `result.remesh` are loaded; the load time is already in the report. `writing`: the caller
 // writes the result with writeOptions(options) next. With two or more threads the measurement
@@ -498,8 +566,8 @@ Status convertLoaded(const ConvertOptions& options, bool writing, ConvertResult&
     return Status::error(ErrorKind::InvalidInput,
                          remesh.path + ": no remesh triangle lies within --max-distance of the original " +
                              original.path +
-                             " (no triangles in common space: not the same model, or moved or scaled; "
-                             "raise --max-distance if this is intended)");
+                             " (no triangles in common space: " + commonSpaceHint(original, remesh) +
+                             "; raise --max-distance if this is intended)");
 
   // 4. Optimize.
   notify(options, "optimize", kTransferEnd);

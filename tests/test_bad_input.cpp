@@ -759,6 +759,36 @@ TEST_CASE("bad input: a remesh with no triangles in common space with the origin
     checkContract("far remesh " + input.string(), o, input.string(), {2}, "no triangles in common space");
     CHECK_MESSAGE(o.err.find(sampleScene().string()) != std::string::npos, o.err);
     CHECK_MESSAGE(o.err.find("--max-distance") != std::string::npos, o.err);
+    // The bounding boxes say how: the same size, moved.
+    CHECK_MESSAGE(o.err.find("the remesh is the original's size, moved by (1000") != std::string::npos, o.err);
+  }
+  // Exported in other units, or with another up axis: the message says which.
+  // (each under a new root node with that transform, over the file's own)
+  auto under = [](json transform) {
+    return [transform](Glb& g) {
+      json root = transform;
+      root["children"] = {0};
+      g.doc["nodes"].push_back(root);
+      g.doc["scenes"][0]["nodes"] = {int(g.doc["nodes"].size()) - 1};
+    };
+  };
+  const double h = std::sqrt(0.5);
+  const std::vector<std::pair<std::function<void(Glb&)>, std::string>> misplaced = {
+      {under({{"scale", {100.0, 100.0, 100.0}}}),
+       "the remesh is about 100x the original's size, as if in centimetres against metres;"},
+      {under({{"scale", {0.001, 0.001, 0.001}}, {"translation", {5.0, 0.0, 0.0}}}),
+       "the remesh is about 1/1000 of the original's size, as if in metres against millimetres;"},
+      {under({{"rotation", {h, 0.0, 0.0, h}}, {"translation", {5.0, 0.0, 0.0}}}),
+       "the remesh's extents are the original's with y and z swapped, as if rotated by 90 degrees (a Z-up file "
+       "against a Y-up one);"},
+      {under({{"scale", {3.0, 3.0, 3.0}}, {"translation", {5.0, 0.0, 0.0}}}), "the remesh is 3x the original's size;"},
+  };
+  for (const auto& [edit, hint] : misplaced) {
+    const fs::path input = dir / "misplaced.glb";
+    writeBytes(input, edited(remesh, edit));
+    const Outcome o = runCli(sampleScene(), input, dir / "out", kFast);
+    checkContract("misplaced remesh " + input.string(), o, input.string(), {2}, "no triangles in common space");
+    CHECK_MESSAGE(o.err.find(hint) != std::string::npos, o.err);
   }
   // One instance near the original and one far away: the run succeeds, the far copy is written
   // without UVs with a warning naming it, the near one has its UVs.
