@@ -5,8 +5,9 @@
 // they are kept, and the points the seam cut and the refinement add on its edges and inside its
 // triangles). From the original: the output lies near it, as it does for the UVs. Either way a
 // vertex takes the blend of the source triangle's corners at its closest point, weighted by the
-// barycentrics: the weights per joint summed over the three corners, the four largest kept (ties
-// to the lower joint) and scaled to sum to 1. A vertex at a source vertex keeps that vertex's
+// barycentrics: the weights per joint summed over the three corners, the eight largest kept (ties
+// to the lower joint; JOINTS_1 / WEIGHTS_1 hold the last four, written only where some vertex
+// has more than four) and scaled to sum to 1. A vertex at a source vertex keeps that vertex's
 // influences exactly, in their order. Unused slots (weight 0) name joint 0. Morph target
 // displacements blend linearly at the same closest points, on the remesh or on the original (a
 // remesh without targets over parts of one original node that has them).
@@ -25,11 +26,21 @@ namespace detail {
 
 namespace {
 
-// Triangles' corners with one JOINTS_0 / WEIGHTS_0 per vertex (views of a primitive's arrays).
+// Triangles' corners with one JOINTS_0 / WEIGHTS_0 per vertex, and JOINTS_1 / WEIGHTS_1 or
+// none (views of a primitive's arrays).
 struct Influences {
   const std::vector<uint32_t>& indices;
   const std::vector<glm::u16vec4>& joints;
   const std::vector<glm::vec4>& weights;
+  const std::vector<glm::u16vec4>& joints1;
+  const std::vector<glm::vec4>& weights1;
+  bool second() const { return joints1.size() == joints.size() && weights1.size() == weights.size(); }
+};
+
+// Up to 8 influences of one vertex: slots 0-3 are set 0, 4-7 set 1.
+struct Eight {
+  std::array<uint16_t, 8> joint{};
+  std::array<float, 8> weight{};
 };
 
 // Per output primitive from `first` on, each vertex's closest point on the triangles.
@@ -45,24 +56,32 @@ Hits closestHits(const std::vector<glm::vec3>& positions, const std::vector<uint
   return hits;
 }
 
-void blendInfluences(const Influences& remesh, const SurfaceHit& hit, glm::u16vec4& joints, glm::vec4& weights) {
-  const uint32_t* corner = &remesh.indices[3 * size_t(hit.triangle)];
+Eight blendInfluences(const Influences& source, const SurfaceHit& hit) {
+  Eight out;
+  const uint32_t* corner = &source.indices[3 * size_t(hit.triangle)];
+  const bool second = source.second();
+  auto influence = [&](uint32_t vertex, int slot, uint16_t& joint, float& weight) {
+    joint = slot < 4 ? source.joints[vertex][slot] : second ? source.joints1[vertex][slot - 4] : 0;
+    weight = slot < 4 ? source.weights[vertex][slot] : second ? source.weights1[vertex][slot - 4] : 0.0f;
+  };
   for (int k = 0; k < 3; ++k)
-    if (hit.barycentric[k] >= 1.0 - 1e-9) {  // at a remesh vertex
-      joints = remesh.joints[corner[k]];
-      weights = remesh.weights[corner[k]];
-      for (int j = 0; j < 4; ++j)
-        if (weights[j] == 0.0f) joints[j] = 0;  // an unused slot names joint 0 (glTF asks for it)
-      return;
+    if (hit.barycentric[k] >= 1.0 - 1e-9) {  // at a source vertex
+      for (int j = 0; j < 8; ++j) {
+        influence(corner[k], j, out.joint[size_t(j)], out.weight[size_t(j)]);
+        if (out.weight[size_t(j)] == 0.0f) out.joint[size_t(j)] = 0;  // an unused slot names joint 0 (glTF asks for it)
+      }
+      return out;
     }
-  std::array<std::pair<uint16_t, double>, 12> sum{};
+  std::array<std::pair<uint16_t, double>, 24> sum{};
   size_t used = 0;
   for (int k = 0; k < 3; ++k) {
     const double b = std::max(0.0, hit.barycentric[k]);
-    for (int j = 0; j < 4; ++j) {
-      const double w = b * double(remesh.weights[corner[k]][j]);
+    for (int j = 0; j < 8; ++j) {
+      uint16_t id = 0;
+      float weight = 0.0f;
+      influence(corner[k], j, id, weight);
+      const double w = b * double(weight);
       if (w <= 0.0) continue;
-      const uint16_t id = remesh.joints[corner[k]][j];
       size_t i = 0;
       while (i < used && sum[i].first != id) ++i;
       if (i == used) sum[used++] = {id, 0.0};
@@ -72,19 +91,18 @@ void blendInfluences(const Influences& remesh, const SurfaceHit& hit, glm::u16ve
   std::sort(sum.begin(), sum.begin() + long(used), [](const auto& a, const auto& b) {
     return a.second != b.second ? a.second > b.second : a.first < b.first;
   });
-  used = std::min<size_t>(used, 4);
+  used = std::min<size_t>(used, 8);
   double total = 0.0;
   for (size_t i = 0; i < used; ++i) total += sum[i].second;
-  joints = glm::u16vec4(0);
-  weights = glm::vec4(0.0f);
   if (total <= 0.0) {  // no weight at all around it (a broken input): bound to the first joint
-    weights[0] = 1.0f;
-    return;
+    out.weight[0] = 1.0f;
+    return out;
   }
   for (size_t i = 0; i < used; ++i) {
-    weights[int(i)] = float(sum[i].second / total);
-    if (weights[int(i)] > 0.0f) joints[int(i)] = sum[i].first;  // (a weight too small for a float names joint 0)
+    out.weight[i] = float(sum[i].second / total);
+    if (out.weight[i] > 0.0f) out.joint[i] = sum[i].first;  // (a weight too small for a float names joint 0)
   }
+  return out;
 }
 
 void carryInfluences(const Influences& source, const Hits& hits, int skin, bool fromOriginal,
@@ -93,16 +111,26 @@ void carryInfluences(const Influences& source, const Hits& hits, int skin, bool 
     OutputPrimitive& p = outputs[o];
     p.skin = skin;
     p.skinFromOriginal = fromOriginal;
-    p.joints.resize(p.positions.size());
-    p.weights.resize(p.positions.size());
+    p.joints.assign(p.positions.size(), glm::u16vec4(0));
+    p.weights.assign(p.positions.size(), glm::vec4(1, 0, 0, 0));
+    p.joints1.assign(p.positions.size(), glm::u16vec4(0));
+    p.weights1.assign(p.positions.size(), glm::vec4(0.0f));
+    bool beyondFour = false;
     for (size_t v = 0; v < p.positions.size(); ++v) {
       const SurfaceHit& hit = hits[o - first][v];
-      if (hit.triangle == UINT32_MAX) {
-        p.joints[v] = glm::u16vec4(0);
-        p.weights[v] = glm::vec4(1, 0, 0, 0);
-        continue;
+      if (hit.triangle == UINT32_MAX) continue;
+      const Eight e = blendInfluences(source, hit);
+      for (int k = 0; k < 4; ++k) {
+        p.joints[v][k] = e.joint[size_t(k)];
+        p.weights[v][k] = e.weight[size_t(k)];
+        p.joints1[v][k] = e.joint[size_t(k) + 4];
+        p.weights1[v][k] = e.weight[size_t(k) + 4];
+        beyondFour = beyondFour || e.weight[size_t(k) + 4] != 0.0f;
       }
-      blendInfluences(source, hit, p.joints[v], p.weights[v]);
+    }
+    if (!beyondFour) {  // (JOINTS_1 / WEIGHTS_1 only where some vertex needs them)
+      p.joints1.clear();
+      p.weights1.clear();
     }
   }
 }
@@ -160,7 +188,9 @@ void carryDeformation(const MeshPrimitive& remesh, const LoadedScene& original, 
   if (ownSkin || ownMorphs) {
     const Hits hits = closestHits(remesh.positions, remesh.indices, outputs, first);
     if (ownMorphs) carryMorphs({remesh.indices, remesh.morphPositions, remesh.morphNormals}, hits, -1, outputs, first);
-    if (ownSkin) carryInfluences({remesh.indices, remesh.joints, remesh.weights}, hits, remesh.skin, false, outputs, first);
+    if (ownSkin)
+      carryInfluences({remesh.indices, remesh.joints, remesh.weights, remesh.joints1, remesh.weights1}, hits, remesh.skin,
+                      false, outputs, first);
   }
   if (paired.empty() || (ownSkin && ownMorphs)) return;
   // What the remesh lacks comes from the original parts it lies on, when they agree on it.
@@ -201,8 +231,8 @@ void carryDeformation(const MeshPrimitive& remesh, const LoadedScene& original, 
   const bool single = paired.size() == 1;
   std::vector<glm::vec3> positions;
   std::vector<uint32_t> indices;
-  std::vector<glm::u16vec4> joints;
-  std::vector<glm::vec4> weights;
+  std::vector<glm::u16vec4> joints, joints1;
+  std::vector<glm::vec4> weights, weights1;
   std::vector<std::vector<glm::vec3>> morphPositions(wantMorphs ? lead.morphPositions.size() : 0),
       morphNormals(wantMorphs ? lead.morphNormals.size() : 0);
   if (!single)
@@ -214,6 +244,13 @@ void carryDeformation(const MeshPrimitive& remesh, const LoadedScene& original, 
       if (wantSkin) {
         joints.insert(joints.end(), o.joints.begin(), o.joints.end());
         weights.insert(weights.end(), o.weights.begin(), o.weights.end());
+        const bool second = o.joints1.size() == o.joints.size() && o.weights1.size() == o.weights.size();
+        joints1.insert(joints1.end(), o.joints.size(), glm::u16vec4(0));
+        weights1.insert(weights1.end(), o.weights.size(), glm::vec4(0.0f));
+        if (second) {
+          std::copy(o.joints1.begin(), o.joints1.end(), joints1.end() - long(o.joints1.size()));
+          std::copy(o.weights1.begin(), o.weights1.end(), weights1.end() - long(o.weights1.size()));
+        }
       }
       for (size_t t = 0; t < morphPositions.size(); ++t)
         morphPositions[t].insert(morphPositions[t].end(), o.morphPositions[t].begin(), o.morphPositions[t].end());
@@ -226,8 +263,9 @@ void carryDeformation(const MeshPrimitive& remesh, const LoadedScene& original, 
     carryMorphs({triangles, single ? lead.morphPositions : morphPositions, single ? lead.morphNormals : morphNormals}, hits,
                 lead.node, outputs, first);
   if (wantSkin) {
-    carryInfluences({triangles, single ? lead.joints : joints, single ? lead.weights : weights}, hits, lead.skin, true,
-                    outputs, first);
+    carryInfluences({triangles, single ? lead.joints : joints, single ? lead.weights : weights, single ? lead.joints1 : joints1,
+                     single ? lead.weights1 : weights1},
+                    hits, lead.skin, true, outputs, first);
     // The skin's bind space is the original mesh's: the outputs' positions are written there (a
     // renderer ignores a skinned node's own transform).
     for (size_t o = first; o < outputs.size(); ++o) outputs[o].worldFromLocal = lead.worldFromLocal;

@@ -1444,8 +1444,8 @@ struct LocalPrimitive {
   std::vector<glm::vec4> colors;                // COLOR_0 as RGBA
   bool colorAlpha = false;
   std::vector<glm::vec4> tangents;              // TANGENT
-  std::vector<glm::u16vec4> joints;             // JOINTS_0
-  std::vector<glm::vec4> weights;               // WEIGHTS_0
+  std::vector<glm::u16vec4> joints, joints1;    // JOINTS_0, JOINTS_1
+  std::vector<glm::vec4> weights, weights1;     // WEIGHTS_0, WEIGHTS_1
   std::vector<std::vector<glm::vec3>> morphPositions, morphNormals;  // per morph target
   std::vector<uint32_t> indices;  // triangle list
 };
@@ -1565,40 +1565,52 @@ static Status decodePrimitive(const tinygltf::Model& m, int meshIndex, int primI
     if (!allFinite(values, bad)) return fail("TANGENT of vertex " + std::to_string(bad / 4) + " is not finite");
     out.tangents = toVectors<glm::vec4>(values);
   }
-  // Skinning, the first set (JOINTS_1 / WEIGHTS_1, beyond 4 influences, are not read). Only the
-  // remesh's is used, and broken skinning leaves the geometry usable: a problem with it is a
-  // warning, and the primitive is read unskinned.
-  {
-    auto joints = prim.attributes.find("JOINTS_0"), weights = prim.attributes.find("WEIGHTS_0");
+  // Skinning: the first two sets (up to 8 influences; JOINTS_2 and on are not read, and the
+  // weights read are scaled back to sum to 1). Broken skinning leaves the geometry usable: a
+  // problem with the first set is a warning, and the primitive is read unskinned; with the
+  // second, it is read with the first set alone.
+  for (int set = 0; set < 2; ++set) {
+    const std::string J = "JOINTS_" + std::to_string(set), W = "WEIGHTS_" + std::to_string(set);
+    auto joints = prim.attributes.find(J), weights = prim.attributes.find(W);
     std::string problem;
     std::vector<uint32_t> ids;
     std::vector<float> w;
     if ((joints == prim.attributes.end()) != (weights == prim.attributes.end()))
-      problem = joints == prim.attributes.end() ? "WEIGHTS_0 without JOINTS_0" : "JOINTS_0 without WEIGHTS_0";
+      problem = joints == prim.attributes.end() ? W + " without " + J : J + " without " + W;
     else if (joints == prim.attributes.end())
-      ;  // not skinned
+      break;  // not skinned, or no more influences
     else if (!readAccessor(m, joints->second, TINYGLTF_TYPE_VEC4, ids, why))
-      problem = "JOINTS_0: " + why;
+      problem = J + ": " + why;
     else if (ids.size() / 4 != vertexCount)
-      problem = "JOINTS_0 has " + std::to_string(ids.size() / 4) + " elements, POSITION " + std::to_string(vertexCount);
+      problem = J + " has " + std::to_string(ids.size() / 4) + " elements, POSITION " + std::to_string(vertexCount);
     else if (!readAccessor(m, weights->second, TINYGLTF_TYPE_VEC4, w, why))
-      problem = "WEIGHTS_0: " + why;
+      problem = W + ": " + why;
     else if (w.size() / 4 != vertexCount)
-      problem = "WEIGHTS_0 has " + std::to_string(w.size() / 4) + " elements, POSITION " + std::to_string(vertexCount);
+      problem = W + " has " + std::to_string(w.size() / 4) + " elements, POSITION " + std::to_string(vertexCount);
     else if (!allFinite(w, bad))
-      problem = "WEIGHTS_0 of vertex " + std::to_string(bad / 4) + " is not finite";
+      problem = W + " of vertex " + std::to_string(bad / 4) + " is not finite";
     else
       for (size_t k = 0; k < ids.size() && problem.empty(); ++k)
-        if (ids[k] > 0xFFFFu) problem = "JOINTS_0 of vertex " + std::to_string(k / 4) + " is over 65535";
+        if (ids[k] > 0xFFFFu) problem = J + " of vertex " + std::to_string(k / 4) + " is over 65535";
     if (!problem.empty()) {
-      warnings.push_back(where + problem + "; read unskinned");
-    } else if (joints != prim.attributes.end()) {
-      out.joints.resize(vertexCount);
-      for (size_t v = 0; v < vertexCount; ++v)
-        for (int k = 0; k < 4; ++k) out.joints[v][k] = uint16_t(ids[4 * v + size_t(k)]);
-      out.weights = toVectors<glm::vec4>(w);
+      warnings.push_back(where + problem + (set == 0 ? "; read unskinned" : "; read with the first 4 influences only"));
+      break;
     }
+    std::vector<glm::u16vec4>& outJoints = set == 0 ? out.joints : out.joints1;
+    outJoints.resize(vertexCount);
+    for (size_t v = 0; v < vertexCount; ++v)
+      for (int k = 0; k < 4; ++k) outJoints[v][k] = uint16_t(ids[4 * v + size_t(k)]);
+    (set == 0 ? out.weights : out.weights1) = toVectors<glm::vec4>(w);
   }
+  // What was read sums to 1 again where influences were left out (a third set, or a broken second).
+  if (!out.weights.empty() && (out.weights1.empty() || prim.attributes.count("JOINTS_2")))
+    for (size_t v = 0; v < vertexCount; ++v) {
+      double total = 0.0;
+      for (int k = 0; k < 4; ++k) total += double(out.weights[v][k]) + (out.weights1.empty() ? 0.0 : double(out.weights1[v][k]));
+      if (!(total > 0.0) || std::abs(total - 1.0) < 1e-6) continue;
+      out.weights[v] = glm::vec4(glm::dvec4(out.weights[v]) / total);
+      if (!out.weights1.empty()) out.weights1[v] = glm::vec4(glm::dvec4(out.weights1[v]) / total);
+    }
   // Morph targets: POSITION displacements (zeros where a target has none), NORMAL ones when
   // every target has them. A broken target is a warning, and the primitive is read without
   // targets (its base shape is usable).
@@ -1753,6 +1765,8 @@ static Status instantiate(const tinygltf::Model& m, const LocalPrimitive& local,
   out.colorAlpha = local.colorAlpha;
   out.joints = local.joints;  // (the node's skin is set by the caller)
   out.weights = local.weights;
+  out.joints1 = local.joints1;
+  out.weights1 = local.weights1;
   // Morph displacements are vectors: positions' take the linear part of the transform, normals'
   // its inverse transpose (the writer takes both back the same way).
   {
@@ -2050,8 +2064,11 @@ static Status loadImpl(const unsigned char* data, size_t size, const std::string
     const int fileSkin = model.nodes[size_t(node)].skin;
     const int skin = fileSkin >= 0 && size_t(fileSkin) < skinIndex.size() ? skinIndex[size_t(fileSkin)] : -1;
     for (size_t v = 0; v < local.joints.size() && skin >= 0 && !unfit; ++v)
-      for (int k = 0; k < 4; ++k)
-        if (local.weights[v][k] != 0.0f && local.joints[v][k] >= out.skins[size_t(skin)].joints.size()) unfit = true;
+      for (int k = 0; k < 8; ++k)
+        if (k < 4 ? local.weights[v][k] != 0.0f && local.joints[v][k] >= out.skins[size_t(skin)].joints.size()
+                  : !local.joints1.empty() && local.weights1[v][k - 4] != 0.0f &&
+                        local.joints1[v][k - 4] >= out.skins[size_t(skin)].joints.size())
+          unfit = true;
     return skin;
   };
   {  // Each skin's placement at rest, over the joints its meshes weight.
@@ -2063,8 +2080,10 @@ static Status loadImpl(const unsigned char* data, size_t size, const std::string
         const int skin = local.usable ? skinOf(inst.node, local, unfit) : -1;
         if (skin < 0 || unfit) continue;
         for (size_t v = 0; v < local.joints.size(); ++v)
-          for (int k = 0; k < 4; ++k)
+          for (int k = 0; k < 4; ++k) {
             if (local.weights[v][k] != 0.0f) used[size_t(skin)][local.joints[v][k]] = 1;
+            if (!local.joints1.empty() && local.weights1[v][k] != 0.0f) used[size_t(skin)][local.joints1[v][k]] = 1;
+          }
       }
     std::vector<glm::dmat4> world;
     std::vector<char> ok;
@@ -2102,6 +2121,8 @@ static Status loadImpl(const unsigned char* data, size_t size, const std::string
         if (primitive.skin < 0) {
           primitive.joints.clear();
           primitive.weights.clear();
+          primitive.joints1.clear();
+          primitive.weights1.clear();
         }
       }
       out.primitives.push_back(std::move(primitive));

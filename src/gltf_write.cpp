@@ -458,35 +458,40 @@ static bool appendPrimitive(const OutputPrimitive& p, size_t index, GeometrySink
     attributes.push_back(storedAttribute("TANGENT", values, 4, 4, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC4, false));
   }
 
-  if (!p.joints.empty() || !p.weights.empty()) {  // skinning: u8 joints where they fit, float weights
-    if (p.joints.size() != vertexCount || p.weights.size() != vertexCount) {
-      err = label + ": " + std::to_string(p.joints.size()) + " joints and " + std::to_string(p.weights.size()) +
-            " weights for " + std::to_string(vertexCount) + " positions";
+  // Skinning: u8 joints where they fit, float weights; the second set where there is one.
+  for (int set = 0; set < 2; ++set) {
+    const std::vector<glm::u16vec4>& joints = set == 0 ? p.joints : p.joints1;
+    const std::vector<glm::vec4>& weightSet = set == 0 ? p.weights : p.weights1;
+    const std::string J = "JOINTS_" + std::to_string(set), W = "WEIGHTS_" + std::to_string(set);
+    if (joints.empty() && weightSet.empty()) break;
+    if (joints.size() != vertexCount || weightSet.size() != vertexCount || (set == 1 && p.joints.size() != vertexCount)) {
+      err = label + ": " + std::to_string(joints.size()) + " " + J + " and " + std::to_string(weightSet.size()) + " " + W +
+            " for " + std::to_string(vertexCount) + " positions" + (set == 1 ? " (and a first set)" : "");
       return false;
     }
     uint16_t largest = 0;
-    for (const glm::u16vec4& j : p.joints) largest = std::max({largest, j.x, j.y, j.z, j.w});
+    for (const glm::u16vec4& j : joints) largest = std::max({largest, j.x, j.y, j.z, j.w});
     if (largest < 256) {
       std::vector<uint8_t> small(vertexCount * 4);
       for (size_t v = 0; v < vertexCount; ++v)
-        for (int k = 0; k < 4; ++k) small[4 * v + size_t(k)] = uint8_t(p.joints[v][k]);
-      attributes.push_back(storedAttribute("JOINTS_0", small, 4, 4, TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE, TINYGLTF_TYPE_VEC4, false));
+        for (int k = 0; k < 4; ++k) small[4 * v + size_t(k)] = uint8_t(joints[v][k]);
+      attributes.push_back(storedAttribute(J.c_str(), small, 4, 4, TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE, TINYGLTF_TYPE_VEC4, false));
     } else {
       std::vector<uint16_t> wide(vertexCount * 4);
       for (size_t v = 0; v < vertexCount; ++v)
-        for (int k = 0; k < 4; ++k) wide[4 * v + size_t(k)] = p.joints[v][k];
-      attributes.push_back(storedAttribute("JOINTS_0", wide, 4, 4, TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT, TINYGLTF_TYPE_VEC4, false));
+        for (int k = 0; k < 4; ++k) wide[4 * v + size_t(k)] = joints[v][k];
+      attributes.push_back(storedAttribute(J.c_str(), wide, 4, 4, TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT, TINYGLTF_TYPE_VEC4, false));
     }
     std::vector<float> weights(vertexCount * 4);
     for (size_t v = 0; v < vertexCount; ++v)
       for (int k = 0; k < 4; ++k) {
-        if (!std::isfinite(p.weights[v][k])) {
-          err = label + ": non-finite WEIGHTS_0 at vertex " + std::to_string(v);
+        if (!std::isfinite(weightSet[v][k])) {
+          err = label + ": non-finite " + W + " at vertex " + std::to_string(v);
           return false;
         }
-        weights[4 * v + size_t(k)] = p.weights[v][k];
+        weights[4 * v + size_t(k)] = weightSet[v][k];
       }
-    attributes.push_back(storedAttribute("WEIGHTS_0", weights, 4, 4, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC4, false));
+    attributes.push_back(storedAttribute(W.c_str(), weights, 4, 4, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC4, false));
   }
 
   // Morph targets: displacements back through the transform, as floats; stored beside the
@@ -1688,7 +1693,7 @@ std::vector<std::string> notCarried(const LoadedScene& original, const LoadedSce
     for (size_t mi = 0; mi < m.meshes.size(); ++mi)
       for (const tinygltf::Primitive& p : m.meshes[mi].primitives) {
         skinned += p.attributes.count("JOINTS_0") > 0 || p.attributes.count("WEIGHTS_0") > 0;
-        extraInfluences += p.attributes.count("JOINTS_1") > 0 || p.attributes.count("WEIGHTS_1") > 0;
+        extraInfluences += p.attributes.count("JOINTS_2") > 0 || p.attributes.count("WEIGHTS_2") > 0;
         morphed += !p.targets.empty() && !(scene == &original && morphMeshes.count(int(mi)));
       }
     for (const tinygltf::Node& node : m.nodes) instanced += node.extensions.count("EXT_mesh_gpu_instancing") > 0;
@@ -1714,7 +1719,7 @@ std::vector<std::string> notCarried(const LoadedScene& original, const LoadedSce
       out.push_back(file + ": " + count(m.skins.size() - usedSkins.size(), "skin", "skins") + " of " +
                     std::to_string(m.skins.size()) + " not carried (no output mesh is bound to them)");
     if (extraInfluences > 0 && (scene == &remesh || !usedSkins.empty()))
-      out.push_back(file + ": JOINTS_1 / WEIGHTS_1 (influences beyond 4) of " +
+      out.push_back(file + ": JOINTS_2 / WEIGHTS_2 and on (influences beyond 8) of " +
                     count(extraInfluences, "primitive", "primitives") + " not carried");
     if (scene == &original && morphed > 0)
       out.push_back(file + ": morph targets of " + count(morphed, "primitive", "primitives") + " not carried");

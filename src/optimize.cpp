@@ -38,6 +38,8 @@ void remapStreamsOnly(OutputPrimitive& p, size_t vertexCount, size_t newCount, c
   remapStream(p.tangents, vertexCount, newCount, remap);
   remapStream(p.joints, vertexCount, newCount, remap);
   remapStream(p.weights, vertexCount, newCount, remap);
+  remapStream(p.joints1, vertexCount, newCount, remap);
+  remapStream(p.weights1, vertexCount, newCount, remap);
   for (auto& target : p.morphPositions) remapStream(target, vertexCount, newCount, remap);
   for (auto& target : p.morphNormals) remapStream(target, vertexCount, newCount, remap);
 }
@@ -151,6 +153,10 @@ void weldChecked(OutputPrimitive& p) {
   if (p.joints.size() == vertexCount && p.weights.size() == vertexCount) {
     streams.push_back({p.joints.data(), sizeof(glm::u16vec4), sizeof(glm::u16vec4)});
     streams.push_back({p.weights.data(), sizeof(glm::vec4), sizeof(glm::vec4)});
+  }
+  if (p.joints1.size() == vertexCount && p.weights1.size() == vertexCount) {
+    streams.push_back({p.joints1.data(), sizeof(glm::u16vec4), sizeof(glm::u16vec4)});
+    streams.push_back({p.weights1.data(), sizeof(glm::vec4), sizeof(glm::vec4)});
   }
   for (const auto* targets : {&p.morphPositions, &p.morphNormals})
     for (const auto& target : *targets)

@@ -1719,6 +1719,125 @@ TEST_CASE("convert: a static remesh of a skinned original gets the original's ri
                    scene + ": 1 animation not carried: the output takes the remesh's scene") == 1);
 }
 
+// Six bones, every one weighing on every point of the plane: w_k(x, y) = (1 + a_k x + b_k y) / 6,
+// linear (so blends reproduce them exactly) and summing to 1; JOINTS_0 / WEIGHTS_0 hold bones
+// 0-3, JOINTS_1 / WEIGHTS_1 bones 4 and 5. Bones at the origin (1-5 children of 0), identity inverse
+// bind matrices.
+const double kSixA[6] = {0.5, -0.5, 0.3, -0.3, 0.2, -0.2}, kSixB[6] = {0.2, 0.2, -0.4, 0.1, -0.3, 0.2};
+double sixWeight(int k, const glm::vec3& p) { return (1.0 + kSixA[k] * p.x + kSixB[k] * p.y) / 6.0; }
+
+void addSixBoneSkin(const fs::path& file) {
+  tinygltf::Model model;
+  std::string err;
+  REQUIRE_MESSAGE(loadModel(file.string(), model, err), err);
+  std::vector<unsigned char>& data = model.buffers.at(0).data;
+  auto append = [&](const void* bytes, size_t size, int componentType, size_t count, int type) {
+    while (data.size() % 4) data.push_back(0);
+    tinygltf::BufferView view;
+    view.buffer = 0;
+    view.byteOffset = data.size();
+    view.byteLength = size;
+    data.insert(data.end(), static_cast<const unsigned char*>(bytes), static_cast<const unsigned char*>(bytes) + size);
+    model.bufferViews.push_back(view);
+    tinygltf::Accessor accessor;
+    accessor.bufferView = int(model.bufferViews.size() - 1);
+    accessor.componentType = componentType;
+    accessor.count = count;
+    accessor.type = type;
+    model.accessors.push_back(accessor);
+    return int(model.accessors.size() - 1);
+  };
+  tinygltf::Skin skin;  // bone 0 the root, bones 1-5 its children
+  for (int b = 0; b < 6; ++b) {
+    tinygltf::Node bone;
+    bone.name = "bone" + std::to_string(b);
+    skin.joints.push_back(int(model.nodes.size()));
+    if (b == 0) model.scenes.at(0).nodes.push_back(int(model.nodes.size()));
+    model.nodes.push_back(bone);
+  }
+  for (int b = 1; b < 6; ++b) model.nodes[size_t(skin.joints[0])].children.push_back(skin.joints[size_t(b)]);
+  model.skins.push_back(skin);
+  model.nodes.at(0).skin = 0;
+  for (tinygltf::Primitive& prim : model.meshes.at(size_t(model.nodes.at(0).mesh)).primitives) {
+    const tinygltf::Accessor& pa = model.accessors.at(size_t(prim.attributes.at("POSITION")));
+    const tinygltf::BufferView& pv = model.bufferViews.at(size_t(pa.bufferView));
+    REQUIRE(pa.componentType == TINYGLTF_COMPONENT_TYPE_FLOAT);
+    std::vector<glm::vec3> positions(pa.count);
+    std::memcpy(positions.data(), data.data() + pv.byteOffset + pa.byteOffset, pa.count * sizeof(glm::vec3));
+    std::vector<unsigned char> j0(pa.count * 4), j1(pa.count * 4, 0);
+    std::vector<float> w0(pa.count * 4), w1(pa.count * 4, 0.0f);
+    for (size_t v = 0; v < pa.count; ++v) {
+      for (int k = 0; k < 4; ++k) j0[4 * v + size_t(k)] = (unsigned char)k, w0[4 * v + size_t(k)] = float(sixWeight(k, positions[v]));
+      for (int k = 0; k < 2; ++k) j1[4 * v + size_t(k)] = (unsigned char)(4 + k), w1[4 * v + size_t(k)] = float(sixWeight(4 + k, positions[v]));
+    }
+    prim.attributes["JOINTS_0"] = append(j0.data(), j0.size(), TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE, pa.count, TINYGLTF_TYPE_VEC4);
+    prim.attributes["WEIGHTS_0"] = append(w0.data(), w0.size() * 4, TINYGLTF_COMPONENT_TYPE_FLOAT, pa.count, TINYGLTF_TYPE_VEC4);
+    prim.attributes["JOINTS_1"] = append(j1.data(), j1.size(), TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE, pa.count, TINYGLTF_TYPE_VEC4);
+    prim.attributes["WEIGHTS_1"] = append(w1.data(), w1.size() * 4, TINYGLTF_COMPONENT_TYPE_FLOAT, pa.count, TINYGLTF_TYPE_VEC4);
+  }
+  tinygltf::TinyGLTF gltf;
+  REQUIRE(gltf.WriteGltfSceneToFile(&model, file.string(), true, true, false, true));
+}
+
+// Every vertex weighs each of the six bones as sixWeight says (within `slack` of its position).
+template <typename P>
+void checkSixBones(const P& p, double slack) {
+  REQUIRE(p.joints.size() == p.positions.size());
+  REQUIRE(p.joints1.size() == p.positions.size());
+  REQUIRE(p.weights1.size() == p.positions.size());
+  for (size_t v = 0; v < p.positions.size(); ++v) {
+    double on[6] = {0, 0, 0, 0, 0, 0}, total = 0;
+    for (int k = 0; k < 8; ++k) {
+      const uint16_t joint = k < 4 ? p.joints[v][k] : p.joints1[v][k - 4];
+      const float weight = k < 4 ? p.weights[v][k] : p.weights1[v][k - 4];
+      REQUIRE(joint < 6);
+      on[joint] += weight;
+      total += weight;
+      if (weight == 0.0f) CHECK(joint == 0);
+    }
+    CHECK(total == doctest::Approx(1.0).epsilon(1e-6));
+    for (int b = 0; b < 6; ++b) CHECK(std::abs(on[b] - sixWeight(b, p.positions[v])) <= 1e-6 + 0.1 * slack);
+  }
+}
+
+TEST_CASE("convert: six influences per vertex (JOINTS_1 / WEIGHTS_1) come through, from the remesh or the original") {
+  // Characters exported with up to 8 influences per vertex: the second set is read, blended with
+  // the first (the eight largest kept), and written where some vertex has more than four. Linear
+  // weights come out exact; the files validate (the validator checks that both sets sum to 1).
+  const fs::path dir = tempDir("convert-six-bones");
+  writeScene(twoChartPlane(), (dir / "scene.glb").string());
+  TScene rem;
+  rem.meshes = {{"figure_lod1", {toPrim(grid(7, 5, 0, 0, 1, 1), false)}}};
+  rem.nodes = {{"figure_lod1", 0}};
+  writeScene(rem, (dir / "remesh.glb").string());
+  addSixBoneSkin(dir / "remesh.glb");
+  uvp::LoadedScene read;
+  REQUIRE(uvp::loadScene((dir / "remesh.glb").string(), {}, read).ok());
+  REQUIRE(read.primitives.size() == 1);
+  checkSixBones(read.primitives[0], 0.0);
+  uvp::ConvertResult result = convertPair(dir);
+  for (const std::string& w : result.report.warnings) CHECK_MESSAGE(w.find("not carried") == std::string::npos, w);
+  for (const uvp::OutputPrimitive& p : result.primitives) {
+    CHECK(!p.skinFromOriginal);
+    checkSixBones(p, 0.0);
+  }
+  convertEachWayAndValidate(dir, [&](const CliRun& run, const uvp::LoadedScene& back) {
+    for (const uvp::MeshPrimitive& p : back.primitives) checkSixBones(p, run.setting == "-noq" ? 0.0 : kHalfStep);
+  });
+
+  // The same skin on the original, a static remesh: the original's six influences.
+  writeScene(rem, (dir / "remesh.glb").string());
+  addSixBoneSkin(dir / "scene.glb");
+  uvp::ConvertResult fromOriginal = convertPair(dir);
+  for (const uvp::OutputPrimitive& p : fromOriginal.primitives) {
+    CHECK(p.skinFromOriginal);
+    checkSixBones(p, 0.0);
+  }
+  convertEachWayAndValidate(dir, [&](const CliRun& run, const uvp::LoadedScene& back) {
+    for (const uvp::MeshPrimitive& p : back.primitives) checkSixBones(p, run.setting == "-noq" ? 0.0 : kHalfStep);
+  });
+}
+
 TEST_CASE("convert: a static remesh of a morphed original gets the original's morph targets, weights and their animation") {
   // A voxel remesh drops blend shapes; the original (one node, two primitives, one target each:
   // a lift of 0.01 x, linear across the surface; mesh default weight 0.25; an animation of the

@@ -103,8 +103,10 @@ struct OutputPrimitive {
   // the node is bound to; empty / -1 when not skinned. A renderer ignores a skinned node's
   // transform, so quantized positions take their dequantization from the skin's inverse bind
   // matrices (one grid per skin); a skin that is not SkinInfo::restUniform keeps float positions.
-  std::vector<glm::u16vec4> joints;
-  std::vector<glm::vec4> weights;
+  // joints1 / weights1: JOINTS_1 / WEIGHTS_1, influences 5 to 8 (the weights of both sets sum to
+  // 1), empty when no vertex has more than 4.
+  std::vector<glm::u16vec4> joints, joints1;
+  std::vector<glm::vec4> weights, weights1;
   int skin = -1;
   // The skin is the ORIGINAL's (LoadedScene::skins of the original; the writer brings its
   // skeleton, the joints and their ancestors, into the output's scene with the animations that
@@ -177,11 +179,12 @@ Status writeScene(const std::string& path, const LoadedScene& original, const Lo
 // not hold once written, one message per file and kind, naming the file. writeScene writes the
 // remesh's node hierarchy with its node animations, skins and morph targets, and the new
 // geometry with the original's materials; where the output is bound to a skin of the original,
-// that skin's skeleton comes along with the original's animation channels that move it. Not
-// carried: the original's other animations and skins and its morph targets, the remesh's
-// animation channels that target no node (KHR_animation_pointer), influences beyond 4
-// (JOINTS_1 / WEIGHTS_1) and the instances of the remesh's EXT_mesh_gpu_instancing nodes (each
-// such node is written once, at its own transform). Empty when there is nothing of the kind.
+// that skin's skeleton comes along with the original's animation channels that move it, and
+// where it carries the original's morph targets, the original's animations of their weights.
+// Not carried: the original's other animations, skins and morph targets, the remesh's
+// animation channels that target no node (KHR_animation_pointer), influences beyond 8
+// (JOINTS_2 / WEIGHTS_2 and on) and the instances of the remesh's EXT_mesh_gpu_instancing nodes
+// (each such node is written once, at its own transform). Empty when there is nothing of the kind.
 std::vector<std::string> notCarried(const LoadedScene& original, const LoadedScene& remesh,
                                     const std::vector<OutputPrimitive>& primitives);
 

@@ -37,10 +37,11 @@ struct MeshPrimitive {
   // xyz), the sign taking a mirroring node transform into account); empty when absent.
   std::vector<glm::vec4> tangents;
   // Skinning: JOINTS_0 (indices into the skin's joints) and WEIGHTS_0, one per position, as
-  // stored (the first set: up to 4 influences); empty when absent. `skin` is the instancing
-  // node's skin (an index into LoadedScene::skins), -1 for none.
-  std::vector<glm::u16vec4> joints;
-  std::vector<glm::vec4> weights;
+  // stored (the first set: up to 4 influences); empty when absent. joints1 / weights1: JOINTS_1
+  // and WEIGHTS_1 (influences 5 to 8), empty when absent. `skin` is the instancing node's skin
+  // (an index into LoadedScene::skins), -1 for none.
+  std::vector<glm::u16vec4> joints, joints1;
+  std::vector<glm::vec4> weights, weights1;
   int skin = -1;
   // Morph targets: per target, the POSITION displacement of each vertex (world space: through the
   // node's linear transform), and the NORMAL displacement when every target has one (empty
