@@ -271,6 +271,14 @@ struct DeferredQuality {
   std::vector<std::shared_ptr<const SurfaceIndex>> originalIndices;
 };
 
+// The original is read with each EXT_mesh_gpu_instancing instance in its place: a remesh may
+// hold them as realized geometry, and each needs its surface.
+LoadOptions originalLoadOptions(const ConvertOptions& options) {
+  LoadOptions load = options.load;
+  load.expandGpuInstances = true;
+  return load;
+}
+
 // World-space bounds of every primitive of a scene (false: no finite position).
 bool sceneBounds(const LoadedScene& scene, glm::dvec3& lo, glm::dvec3& hi) {
   bool any = false;
@@ -367,7 +375,7 @@ Status loadAndConvert(const std::string& originalPath, const std::string& remesh
   // 1. Load.
   const auto stage = Clock::now();
   notify(options, "load", 0.0);
-  if (Status s = loadScene(originalPath, options.load, original); !s) return s;
+  if (Status s = loadScene(originalPath, originalLoadOptions(options), original); !s) return s;
   notify(options, "load", kLoadEnd / 2);
   if (Status s = loadScene(remeshPath, options.load, remesh); !s) {
     report.filesRead = original.filesRead;
@@ -789,7 +797,7 @@ Status convertBuffers(const unsigned char* scene, size_t sceneSize, const unsign
   // 1. Load, from memory: no base folder, so external URIs are refused.
   auto stage = Clock::now();
   notify(options, "load", 0.0);
-  Status s = loadSceneFromMemory(scene, sceneSize, "", "scene buffer", options.load, result.original);
+  Status s = loadSceneFromMemory(scene, sceneSize, "", "scene buffer", originalLoadOptions(options), result.original);
   if (s) {
     notify(options, "load", kLoadEnd / 2);
     s = loadSceneFromMemory(remesh, remeshSize, "", "remesh buffer", options.load, result.remesh);

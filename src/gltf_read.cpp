@@ -18,6 +18,7 @@
 #include <map>
 #include <numeric>
 #include <set>
+#include <tuple>
 #include <type_traits>
 
 #include <stb/stb_image.h>
@@ -78,6 +79,7 @@ std::string MeshPrimitive::label() const {
     out += name.empty() ? " " + std::to_string(index) : " '" + name + "'";
   };
   part("node", nodeName, node);
+  if (gpuInstance >= 0) part("instance", "", gpuInstance);
   part("mesh", meshName, mesh);
   if (primitive >= 0) part("primitive", "", primitive);
   return out.empty() ? "primitive" : out;
@@ -677,7 +679,7 @@ static bool supportedRequiredExtension(const std::string& name) {
   return name.rfind("KHR_materials_", 0) == 0 || name == "KHR_texture_transform" ||
          name == "KHR_mesh_quantization" || name == "KHR_texture_basisu" ||
          name == "EXT_texture_webp" || name == "KHR_lights_punctual" ||
-         name == "EXT_meshopt_compression";
+         name == "EXT_meshopt_compression" || name == "EXT_mesh_gpu_instancing";
 }
 
 // An EXT_meshopt_compression fallback buffer without data: its views are decoded from
@@ -1260,6 +1262,7 @@ namespace {
 struct Instance {
   int node = -1;
   glm::dmat4 world{1.0};
+  int gpuInstance = -1;  // EXT_mesh_gpu_instancing instance, expanded (-1: the node itself)
 };
 }  // namespace
 
@@ -1305,9 +1308,56 @@ static bool localTransform(const tinygltf::Node& node, glm::dmat4& out, std::str
   return true;
 }
 
-// Mesh-carrying nodes of the scene to show, with world transforms, depth first in document order.
-static Status collectInstances(const tinygltf::Model& m, const std::string& file,
-                               std::vector<Instance>& out) {
+static bool allFinite(const std::vector<float>& values, size_t& bad);
+
+// A node's EXT_mesh_gpu_instancing transforms (TRANSLATION, ROTATION, SCALE, each optional, one
+// per instance), as matrices applied before the node's own; empty without the extension.
+// Returns a reason when the extension is there but cannot be read.
+static std::string gpuInstanceTransforms(const tinygltf::Model& m, const tinygltf::Node& node, std::vector<glm::dmat4>& out) {
+  out.clear();
+  auto ext = node.extensions.find("EXT_mesh_gpu_instancing");
+  if (ext == node.extensions.end()) return "";
+  if (!ext->second.Has("attributes") || !ext->second.Get("attributes").IsObject()) return "no attributes";
+  const tinygltf::Value& attributes = ext->second.Get("attributes");
+  std::vector<float> t, r, s;
+  size_t count = 0;
+  bool any = false;
+  for (const auto& [name, values, type, width] :
+       {std::make_tuple("TRANSLATION", &t, TINYGLTF_TYPE_VEC3, 3), std::make_tuple("ROTATION", &r, TINYGLTF_TYPE_VEC4, 4),
+        std::make_tuple("SCALE", &s, TINYGLTF_TYPE_VEC3, 3)}) {
+    if (!attributes.Has(name)) continue;
+    int accessor = -1;
+    std::string why;
+    if (!valueIndex(attributes.Get(name), accessor) || !readAccessor(m, accessor, type, *values, why))
+      return std::string(name) + ": " + (why.empty() ? "not an accessor" : why);
+    size_t bad = 0;
+    if (!allFinite(*values, bad)) return std::string(name) + " is not finite";
+    const size_t n = values->size() / size_t(width);
+    if (any && n != count) return "its attributes have different counts";
+    count = n;
+    any = true;
+  }
+  if (!any || count == 0) return "no instances";
+  out.resize(count);
+  for (size_t i = 0; i < count; ++i) {
+    glm::dmat4 tm(1.0), rm(1.0), sm(1.0);
+    if (!t.empty()) tm = glm::translate(glm::dmat4(1.0), glm::dvec3(t[3 * i], t[3 * i + 1], t[3 * i + 2]));
+    if (!r.empty()) {
+      const glm::dquat q(r[4 * i + 3], r[4 * i], r[4 * i + 1], r[4 * i + 2]);
+      const double length = glm::length(q);
+      if (!(length > 0.0)) return "ROTATION " + std::to_string(i) + " is not a quaternion";
+      rm = glm::mat4_cast(q / length);
+    }
+    if (!s.empty()) sm = glm::scale(glm::dmat4(1.0), glm::dvec3(s[3 * i], s[3 * i + 1], s[3 * i + 2]));
+    out[i] = tm * rm * sm;
+  }
+  return "";
+}
+
+// Mesh-carrying nodes of the scene to show, with world transforms, depth first in document order
+// (with expandGpuInstances, each EXT_mesh_gpu_instancing instance of a node in its place).
+static Status collectInstances(const tinygltf::Model& m, const std::string& file, bool expandGpuInstances,
+                               std::vector<Instance>& out, std::vector<std::string>& warnings) {
   const size_t n = m.nodes.size();
   std::vector<int> parent(n, -1);
   for (size_t p = 0; p < n; ++p)
@@ -1364,7 +1414,16 @@ static Status collectInstances(const tinygltf::Model& m, const std::string& file
     if (!localTransform(node, local, why))
       return invalid(file, "node " + std::to_string(item.node) + ": " + why);
     item.world = item.world * local;
-    if (node.mesh >= 0) out.push_back(item);
+    std::vector<glm::dmat4> gpu;
+    if (node.mesh >= 0 && expandGpuInstances) {
+      if (const std::string why = gpuInstanceTransforms(m, node, gpu); !why.empty()) {
+        warnings.push_back(file + ": node " + std::to_string(item.node) + ": EXT_mesh_gpu_instancing: " + why +
+                           "; read at the node's own transform only");
+        gpu.clear();
+      }
+    }
+    if (node.mesh >= 0 && gpu.empty()) out.push_back(item);
+    for (size_t i = 0; i < gpu.size(); ++i) out.push_back({item.node, item.world * gpu[i], int(i)});
     for (auto c = node.children.rbegin(); c != node.children.rend(); ++c)
       work.push_back({*c, item.world});
   }
@@ -1736,6 +1795,7 @@ static Status instantiate(const tinygltf::Model& m, const LocalPrimitive& local,
   out.node = inst.node;
   out.mesh = node.mesh;
   out.primitive = primIndex;
+  out.gpuInstance = inst.gpuInstance;
   out.material = mesh.primitives[size_t(primIndex)].material;
   out.variants = variantMappings(m, mesh.primitives[size_t(primIndex)], file + ": " + out.label() + ": ", warnings);
   out.worldFromLocal = inst.world;
@@ -2041,7 +2101,7 @@ static Status loadImpl(const unsigned char* data, size_t size, const std::string
     out.materials.push_back(materialInfo(model, mat));
 
   std::vector<Instance> instances;
-  if (Status s = collectInstances(model, name, instances); !s) return s;
+  if (Status s = collectInstances(model, name, options.expandGpuInstances, instances, out.warnings); !s) return s;
   std::vector<int> skinIndex;
   decodeSkins(model, name, out.skins, skinIndex, out.warnings);
   std::vector<std::vector<LocalPrimitive>> decoded(model.meshes.size());

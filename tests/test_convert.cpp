@@ -1800,6 +1800,86 @@ void checkSixBones(const P& p, double slack) {
   }
 }
 
+TEST_CASE("convert: an original's EXT_mesh_gpu_instancing instances are each a surface the remesh can lie on") {
+  // An original with one part drawn twice by GPU instancing (at x = 0 and x = 2); the remesher
+  // saw both copies as geometry, so the remesh has two. Each copy finds its surface and its UVs.
+  // (Read at its node's transform only, the second copy had none near it.)
+  const fs::path dir = tempDir("convert-gpu-instances");
+  TScene orig;
+  orig.materials = 1;
+  orig.instanced = true;
+  orig.meshes = {{"Mesh_0", {toPrim(uvPlane(6, 6, 0, 0, 1, 1), true, 0)}}};
+  orig.nodes = {{"part", 0}};
+  writeScene(orig, (dir / "scene.glb").string());
+  TScene rem;
+  rem.meshes = {{"part_remesh", {toPrim(grid(9, 7, 0, 0, 1, 1), false)}}, {"part_remesh.001", {toPrim(grid(9, 7, 2, 0, 1, 1), false)}}};
+  rem.nodes = {{"part_remesh", 0}, {"part_remesh.001", 1}};
+  writeScene(rem, (dir / "remesh.glb").string());
+
+  uvp::LoadedScene plain, expanded;
+  REQUIRE(uvp::loadScene((dir / "scene.glb").string(), {}, plain).ok());
+  uvp::LoadOptions expand;
+  expand.expandGpuInstances = true;
+  REQUIRE(uvp::loadScene((dir / "scene.glb").string(), expand, expanded).ok());
+  CHECK(plain.primitives.size() == 1);
+  REQUIRE(expanded.primitives.size() == 2);
+  CHECK(expanded.primitives[1].gpuInstance == 1);
+  CHECK(expanded.primitives[1].label() == "node 'part' instance 1 mesh 'Mesh_0' primitive 0");
+  for (const glm::vec3& v : expanded.primitives[1].positions) CHECK(v.x >= 2.0f - 1e-6f);
+
+  uvp::ConvertResult result = convertPair(dir);
+  for (const std::string& w : result.report.warnings) CHECK_MESSAGE(w.find("without UVs") == std::string::npos, w);
+  REQUIRE(result.report.qualityMeasured);
+  CHECK(result.report.quality.shareOver1 == 0.0);
+  size_t onSecond = 0;
+  for (const uvp::OutputPrimitive& p : result.primitives) {
+    REQUIRE(p.uvs.size() == p.positions.size());
+    for (size_t v = 0; v < p.positions.size(); ++v) {
+      const glm::dvec3 at(p.positions[v].x - (p.positions[v].x > 1.5f ? 2.0 : 0.0), p.positions[v].y, p.positions[v].z);
+      const glm::dvec2 want = planeUV(at);
+      CHECK(std::abs(p.uvs[v].x - want.x) < 1e-5);
+      CHECK(std::abs(p.uvs[v].y - want.y) < 1e-5);
+      onSecond += p.positions[v].x > 1.5f;
+    }
+  }
+  CHECK(onSecond > 0);
+  convertEachWayAndValidate(dir, [&](const CliRun&, const uvp::LoadedScene& back) { CHECK(back.primitives.size() == 2); });
+
+  // Instancing the reader cannot use (attributes of different counts) reads the node alone, with a warning.
+  tinygltf::Model model;
+  std::string err;
+  REQUIRE_MESSAGE(loadModel((dir / "scene.glb").string(), model, err), err);
+  tinygltf::Value::Object attributes = model.nodes.at(0).extensions.at("EXT_mesh_gpu_instancing").Get("attributes").Get<tinygltf::Value::Object>();
+  const float one[3] = {1, 1, 1};
+  std::vector<unsigned char>& data = model.buffers.at(0).data;
+  tinygltf::BufferView view;
+  view.buffer = 0;
+  view.byteOffset = data.size();
+  view.byteLength = sizeof one;
+  data.insert(data.end(), reinterpret_cast<const unsigned char*>(one), reinterpret_cast<const unsigned char*>(one) + sizeof one);
+  model.bufferViews.push_back(view);
+  tinygltf::Accessor scale;
+  scale.bufferView = int(model.bufferViews.size() - 1);
+  scale.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
+  scale.count = 1;
+  scale.type = TINYGLTF_TYPE_VEC3;
+  model.accessors.push_back(scale);
+  attributes["SCALE"] = tinygltf::Value(int(model.accessors.size() - 1));
+  tinygltf::Value::Object ext;
+  ext["attributes"] = tinygltf::Value(std::move(attributes));
+  model.nodes.at(0).extensions["EXT_mesh_gpu_instancing"] = tinygltf::Value(std::move(ext));
+  model.extensionsRequired.push_back("EXT_mesh_gpu_instancing");  // (required: still read)
+  tinygltf::TinyGLTF gltf;
+  REQUIRE(gltf.WriteGltfSceneToFile(&model, (dir / "broken.glb").string(), true, true, false, true));
+  uvp::LoadedScene broken;
+  REQUIRE(uvp::loadScene((dir / "broken.glb").string(), expand, broken).ok());
+  CHECK(broken.primitives.size() == 1);
+  CHECK(std::count(broken.warnings.begin(), broken.warnings.end(),
+                   (dir / "broken.glb").string() +
+                       ": node 0: EXT_mesh_gpu_instancing: its attributes have different counts; read at the node's own "
+                       "transform only") == 1);
+}
+
 TEST_CASE("convert: six influences per vertex (JOINTS_1 / WEIGHTS_1) come through, from the remesh or the original") {
   // Characters exported with up to 8 influences per vertex: the second set is read, blended with
   // the first (the eight largest kept), and written where some vertex has more than four. Linear

@@ -19,6 +19,10 @@ struct Document;
 
 struct LoadOptions {
   bool allowExternalUris = false;  // allow absolute URIs and URIs leaving the input's folder
+  // EXT_mesh_gpu_instancing: read each instance of a node as a primitive instance of its own
+  // (MeshPrimitive::gpuInstance), as for the original, whose instances a remesh may hold as
+  // realized geometry; otherwise (the default) the node alone, at its own transform.
+  bool expandGpuInstances = false;
 };
 
 // A node animation of a file: its channels that move nodes (translation, rotation, scale) or

@@ -24,6 +24,7 @@ struct MeshPrimitive {
   int node = -1;          // node index in the source document
   int mesh = -1;          // mesh index in the source document
   int primitive = -1;     // primitive index inside that mesh
+  int gpuInstance = -1;   // its EXT_mesh_gpu_instancing instance (LoadOptions::expandGpuInstances), -1 for none
   std::vector<glm::vec3> positions;  // world space
   std::vector<glm::vec3> normals;    // world space, unit length; empty when absent
   std::vector<glm::vec2> uvs;        // TEXCOORD_0 as stored (raw); empty when absent
