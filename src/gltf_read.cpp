@@ -1310,11 +1310,13 @@ static bool localTransform(const tinygltf::Node& node, glm::dmat4& out, std::str
 
 static bool allFinite(const std::vector<float>& values, size_t& bad);
 
-// A node's EXT_mesh_gpu_instancing transforms (TRANSLATION, ROTATION, SCALE, each optional, one
-// per instance), as matrices applied before the node's own; empty without the extension.
-// Returns a reason when the extension is there but cannot be read.
-static std::string gpuInstanceTransforms(const tinygltf::Model& m, const tinygltf::Node& node, std::vector<glm::dmat4>& out) {
-  out.clear();
+// A node's EXT_mesh_gpu_instancing instances (TRANSLATION, ROTATION, SCALE, each optional, one
+// per instance); out.translation empty without the extension. Returns a reason when the
+// extension is there but cannot be read.
+static std::string decodeGpuInstances(const tinygltf::Model& m, int nodeIndex, GpuInstances& out) {
+  out = GpuInstances{};
+  out.node = nodeIndex;
+  const tinygltf::Node& node = m.nodes[size_t(nodeIndex)];
   auto ext = node.extensions.find("EXT_mesh_gpu_instancing");
   if (ext == node.extensions.end()) return "";
   if (!ext->second.Has("attributes") || !ext->second.Get("attributes").IsObject()) return "no attributes";
@@ -1338,26 +1340,34 @@ static std::string gpuInstanceTransforms(const tinygltf::Model& m, const tinyglt
     any = true;
   }
   if (!any || count == 0) return "no instances";
-  out.resize(count);
+  out.translation.assign(count, glm::vec3(0.0f));
+  out.rotation.assign(count, glm::vec4(0, 0, 0, 1));
+  out.scale.assign(count, glm::vec3(1.0f));
   for (size_t i = 0; i < count; ++i) {
-    glm::dmat4 tm(1.0), rm(1.0), sm(1.0);
-    if (!t.empty()) tm = glm::translate(glm::dmat4(1.0), glm::dvec3(t[3 * i], t[3 * i + 1], t[3 * i + 2]));
+    if (!t.empty()) out.translation[i] = glm::vec3(t[3 * i], t[3 * i + 1], t[3 * i + 2]);
     if (!r.empty()) {
-      const glm::dquat q(r[4 * i + 3], r[4 * i], r[4 * i + 1], r[4 * i + 2]);
+      const glm::dvec4 q(r[4 * i], r[4 * i + 1], r[4 * i + 2], r[4 * i + 3]);
       const double length = glm::length(q);
       if (!(length > 0.0)) return "ROTATION " + std::to_string(i) + " is not a quaternion";
-      rm = glm::mat4_cast(q / length);
+      out.rotation[i] = glm::vec4(q / length);
     }
-    if (!s.empty()) sm = glm::scale(glm::dmat4(1.0), glm::dvec3(s[3 * i], s[3 * i + 1], s[3 * i + 2]));
-    out[i] = tm * rm * sm;
+    if (!s.empty()) out.scale[i] = glm::vec3(s[3 * i], s[3 * i + 1], s[3 * i + 2]);
   }
   return "";
+}
+
+// Instance i's transform, applied before its node's.
+static glm::dmat4 gpuInstanceMatrix(const GpuInstances& g, size_t i) {
+  const glm::dvec4 r(g.rotation[i]);
+  return glm::translate(glm::dmat4(1.0), glm::dvec3(g.translation[i])) * glm::mat4_cast(glm::dquat(r.w, r.x, r.y, r.z)) *
+         glm::scale(glm::dmat4(1.0), glm::dvec3(g.scale[i]));
 }
 
 // Mesh-carrying nodes of the scene to show, with world transforms, depth first in document order
 // (with expandGpuInstances, each EXT_mesh_gpu_instancing instance of a node in its place).
 static Status collectInstances(const tinygltf::Model& m, const std::string& file, bool expandGpuInstances,
-                               std::vector<Instance>& out, std::vector<std::string>& warnings) {
+                               std::vector<Instance>& out, std::vector<GpuInstances>& gpuInstances,
+                               std::vector<std::string>& warnings) {
   const size_t n = m.nodes.size();
   std::vector<int> parent(n, -1);
   for (size_t p = 0; p < n; ++p)
@@ -1414,16 +1424,19 @@ static Status collectInstances(const tinygltf::Model& m, const std::string& file
     if (!localTransform(node, local, why))
       return invalid(file, "node " + std::to_string(item.node) + ": " + why);
     item.world = item.world * local;
-    std::vector<glm::dmat4> gpu;
-    if (node.mesh >= 0 && expandGpuInstances) {
-      if (const std::string why = gpuInstanceTransforms(m, node, gpu); !why.empty()) {
+    GpuInstances gpu;
+    if (node.mesh >= 0) {
+      if (const std::string why = decodeGpuInstances(m, item.node, gpu); !why.empty()) {
         warnings.push_back(file + ": node " + std::to_string(item.node) + ": EXT_mesh_gpu_instancing: " + why +
                            "; read at the node's own transform only");
-        gpu.clear();
+        gpu.translation.clear();
       }
+      if (!gpu.translation.empty()) gpuInstances.push_back(gpu);
     }
-    if (node.mesh >= 0 && gpu.empty()) out.push_back(item);
-    for (size_t i = 0; i < gpu.size(); ++i) out.push_back({item.node, item.world * gpu[i], int(i)});
+    const bool expand = expandGpuInstances && !gpu.translation.empty();
+    if (node.mesh >= 0 && !expand) out.push_back(item);
+    for (size_t i = 0; expand && i < gpu.translation.size(); ++i)
+      out.push_back({item.node, item.world * gpuInstanceMatrix(gpu, i), int(i)});
     for (auto c = node.children.rbegin(); c != node.children.rend(); ++c)
       work.push_back({*c, item.world});
   }
@@ -2101,7 +2114,8 @@ static Status loadImpl(const unsigned char* data, size_t size, const std::string
     out.materials.push_back(materialInfo(model, mat));
 
   std::vector<Instance> instances;
-  if (Status s = collectInstances(model, name, options.expandGpuInstances, instances, out.warnings); !s) return s;
+  if (Status s = collectInstances(model, name, options.expandGpuInstances, instances, out.gpuInstances, out.warnings); !s)
+    return s;
   std::vector<int> skinIndex;
   decodeSkins(model, name, out.skins, skinIndex, out.warnings);
   std::vector<std::vector<LocalPrimitive>> decoded(model.meshes.size());

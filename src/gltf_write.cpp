@@ -21,6 +21,7 @@
 #include <filesystem>
 #include <map>
 #include <set>
+#include <tuple>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -1136,6 +1137,42 @@ static bool buildScene(const LoadedScene& original, const LoadedScene& remesh,
         m.nodes[size_t(nodeIndex)].weights.clear();
       }
     }
+    // The remesh node's EXT_mesh_gpu_instancing instances, on the node holding the mesh (not for
+    // a skinned mesh, for which glTF defines none). That node's transform ends with the
+    // positions' dequantization D = translate(o) * scale(s), which the instances must come
+    // after: each instance T R S becomes D^-1 T R S D, that is translation (t - o + R S o) / s,
+    // the same rotation and scale (s is uniform).
+    if (skin < 0)
+      for (const GpuInstances& g : remesh.gpuInstances) {
+        if (g.node != nodeIndex || g.translation.empty()) continue;
+        const auto holderIt = meshHolder.find(nodeIndex);
+        const int holder = holderIt == meshHolder.end() ? nodeIndex : holderIt->second;
+        const glm::dvec3 offset = quantizePositions ? positionGrid.offset : glm::dvec3(0.0);
+        const double scale = quantizePositions ? positionGrid.scale : 1.0;
+        std::vector<float> t, r, sc;
+        for (size_t i = 0; i < g.translation.size(); ++i) {
+          const glm::dvec4 q(g.rotation[i]);
+          const glm::dquat rotation(q.w, q.x, q.y, q.z);
+          const glm::dvec3 moved = (glm::dvec3(g.translation[i]) - offset + rotation * (glm::dvec3(g.scale[i]) * offset)) / scale;
+          for (int k = 0; k < 3; ++k) t.push_back(float(moved[k])), sc.push_back(g.scale[i][k]);
+          for (int k = 0; k < 4; ++k) r.push_back(g.rotation[i][k]);
+        }
+        tinygltf::Value::Object attributes;
+        for (const auto& [name, values, type] : {std::make_tuple("TRANSLATION", &t, TINYGLTF_TYPE_VEC3),
+                                                 std::make_tuple("ROTATION", &r, TINYGLTF_TYPE_VEC4),
+                                                 std::make_tuple("SCALE", &sc, TINYGLTF_TYPE_VEC3)}) {
+          tinygltf::Accessor accessor;
+          accessor.bufferView = appendBufferView(m, built.bin, values->data(), values->size() * sizeof(float), 0);
+          accessor.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
+          accessor.count = g.translation.size();
+          accessor.type = type;
+          m.accessors.push_back(std::move(accessor));
+          attributes[name] = tinygltf::Value(int(m.accessors.size() - 1));
+        }
+        tinygltf::Value::Object ext;
+        ext["attributes"] = tinygltf::Value(std::move(attributes));
+        m.nodes[size_t(holder)].extensions["EXT_mesh_gpu_instancing"] = tinygltf::Value(std::move(ext));
+      }
   }
   // The original's skeletons the skinned output meshes use: their nodes (the joints, skeleton
   // roots and every ancestor, so their transforms hold) copied into our scene, after the
@@ -1696,7 +1733,18 @@ std::vector<std::string> notCarried(const LoadedScene& original, const LoadedSce
         extraInfluences += p.attributes.count("JOINTS_2") > 0 || p.attributes.count("WEIGHTS_2") > 0;
         morphed += !p.targets.empty() && !(scene == &original && morphMeshes.count(int(mi)));
       }
-    for (const tinygltf::Node& node : m.nodes) instanced += node.extensions.count("EXT_mesh_gpu_instancing") > 0;
+    for (size_t n = 0; n < m.nodes.size(); ++n) {
+      if (!m.nodes[n].extensions.count("EXT_mesh_gpu_instancing")) continue;
+      // Carried: the remesh's readable instances of a node with an unskinned output mesh.
+      const bool carried =
+          scene == &remesh &&
+          std::any_of(remesh.gpuInstances.begin(), remesh.gpuInstances.end(),
+                      [&](const GpuInstances& g) { return g.node == int(n) && !g.translation.empty(); }) &&
+          std::any_of(primitives.begin(), primitives.end(), [&](const OutputPrimitive& p) {
+            return p.remeshNode == int(n) && !p.positions.empty() && !p.indices.empty() && p.joints.empty();
+          });
+      instanced += !carried;
+    }
     for (const tinygltf::Animation& a : m.animations) channels += a.channels.size();
     for (const NodeAnimation& a : scene->animations)
       for (const NodeAnimation::Channel& c : a.channels)
@@ -1725,7 +1773,7 @@ std::vector<std::string> notCarried(const LoadedScene& original, const LoadedSce
       out.push_back(file + ": morph targets of " + count(morphed, "primitive", "primitives") + " not carried");
     if (scene == &remesh && instanced > 0)
       out.push_back(file + ": EXT_mesh_gpu_instancing on " + count(instanced, "node", "nodes") +
-                    " not carried: each is written once, at its own transform");
+                    " not carried (unreadable, or on a skinned mesh): each is written once, at its own transform");
   }
   return out;
 }

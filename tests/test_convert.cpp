@@ -1430,9 +1430,7 @@ TEST_CASE("convert: the remesh's node animations come through, and what the outp
 
   uvp::ConvertResult result = convertPair(dir);
   const std::string scene = (dir / "scene.glb").string(), remesh = (dir / "remesh.glb").string();
-  const std::vector<std::string> expected = {
-      scene + ": 1 animation not carried: the output takes the remesh's scene",
-      remesh + ": EXT_mesh_gpu_instancing on 1 node not carried: each is written once, at its own transform"};
+  const std::vector<std::string> expected = {scene + ": 1 animation not carried: the output takes the remesh's scene"};
   for (const std::string& w : expected)
     CHECK_MESSAGE(std::count(result.report.warnings.begin(), result.report.warnings.end(), w) == 1, w);
   CHECK(result.report.warnings.size() == expected.size());
@@ -1485,11 +1483,28 @@ TEST_CASE("convert: the remesh's node animations come through, and what the outp
     CHECK(file.animations.size() == 1);
     CHECK(file.skins.empty());
     for (const tinygltf::Primitive& p : file.meshes.at(0).primitives) CHECK(p.targets.size() == 1);
-    // Quantized, the animated node keeps its own transform (none) and a child carries the mesh.
+    // Quantized, the animated node keeps its own transform (none) and a child carries the mesh,
+    // with the GPU instances (their translations taken through the child's dequantization).
     const bool quantized = std::string(name) == "out.glb";
     CHECK((file.nodes.at(0).mesh < 0) == quantized);
     CHECK(file.nodes.at(0).translation.empty());
     CHECK(file.nodes.at(0).scale.empty());
+    const tinygltf::Node& holder = quantized ? file.nodes.at(size_t(file.nodes.at(0).children.at(0))) : file.nodes.at(0);
+    CHECK(holder.mesh == 0);
+    CHECK(holder.extensions.count("EXT_mesh_gpu_instancing") == 1);
+    CHECK(std::count(file.extensionsUsed.begin(), file.extensionsUsed.end(), "EXT_mesh_gpu_instancing") == 1);
+    // Read with its instances in place (as an original is), the two copies are where the remesh's were.
+    uvp::LoadOptions expand;
+    expand.expandGpuInstances = true;
+    uvp::LoadedScene back;
+    REQUIRE(uvp::loadScene((dir / name).string(), expand, back).ok());
+    REQUIRE(back.primitives.size() == 2);
+    for (size_t k = 0; k < 2; ++k)
+      for (const glm::vec3& p : back.primitives[k].positions) {
+        CHECK(p.x >= 2.0f * float(k) - 1e-3f);
+        CHECK(p.x <= 2.0f * float(k) + 1 + 1e-3f);
+        CHECK(std::abs(p.z) < 1e-3f);
+      }
   }
   // A file with none of these gives no such warning.
   TScene still = rem;

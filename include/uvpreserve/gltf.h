@@ -64,6 +64,15 @@ struct SkinInfo {
   glm::dmat4 worldFromBind{1.0};
 };
 
+// A node's EXT_mesh_gpu_instancing instances, decoded: one translation, rotation (x, y, z, w)
+// and scale per instance (identity where the file leaves one out), applied before the node's
+// own transform.
+struct GpuInstances {
+  int node = -1;  // node index in the file
+  std::vector<glm::vec3> translation, scale;
+  std::vector<glm::vec4> rotation;
+};
+
 struct LoadedScene {
   std::string path;                                  // the file it came from (for messages)
   std::shared_ptr<const Document> document;
@@ -73,6 +82,7 @@ struct LoadedScene {
   std::vector<std::string> filesRead;                // the file itself, external buffers and images
   std::vector<NodeAnimation> animations;             // with at least one node channel each
   std::vector<SkinInfo> skins;                       // the usable ones (MeshPrimitive::skin indexes these)
+  std::vector<GpuInstances> gpuInstances;            // every mesh node's readable EXT_mesh_gpu_instancing
 };
 
 // loadScene: reads a .glb or .gltf file, its external buffers and images (resolved against its
@@ -169,7 +179,7 @@ struct WrittenGeometry {
   std::vector<size_t> primitiveVertices, primitiveTriangles;  // per output primitive, same order
 };
 
-// Writes the remesh's scene (nodes, names, extras, cameras, node animations) with its mesh
+// Writes the remesh's scene (nodes, names, extras, cameras, node animations, GPU instances) with its mesh
 // primitives replaced by `primitives` (their skins and morph targets with them; an original's
 // skin brings its skeleton and the animation channels that move it), and the original's
 // materials, textures, samplers and images (bytes unchanged). What it leaves out: notCarried.
@@ -187,8 +197,9 @@ Status writeScene(const std::string& path, const LoadedScene& original, const Lo
 // where it carries the original's morph targets, the original's animations of their weights.
 // Not carried: the original's other animations, skins and morph targets, the remesh's
 // animation channels that target no node (KHR_animation_pointer), influences beyond 8
-// (JOINTS_2 / WEIGHTS_2 and on) and the instances of the remesh's EXT_mesh_gpu_instancing nodes
-// (each such node is written once, at its own transform). Empty when there is nothing of the kind.
+// (JOINTS_2 / WEIGHTS_2 and on) and the remesh's EXT_mesh_gpu_instancing instances that are
+// unreadable or on a skinned mesh (each such node is written once, at its own transform); the
+// others are written on the node holding the output mesh. Empty when there is nothing of the kind.
 std::vector<std::string> notCarried(const LoadedScene& original, const LoadedScene& remesh,
                                     const std::vector<OutputPrimitive>& primitives);
 
