@@ -97,8 +97,9 @@ struct ConvertResult {
 };
 
 // convertScenes: loads `originalPath` and `remeshPath` (.glb or .gltf; external buffers and
-// images resolved against each file's folder under options.load), pairs, transfers, optimizes
-// and measures, without writing anything.
+// images resolved against each file's folder under options.load; the original also with
+// LoadOptions::expandGpuInstances), pairs, transfers, optimizes and measures, without writing
+// anything.
 // Needs: both files readable; the original has TEXCOORD_0 on some primitive, and every paired
 // original primitive without it has a material that samples no texture with TEXCOORD_0 (its
 // triangles are then written with that material and no UVs, with a warning).

@@ -179,10 +179,11 @@ struct WrittenGeometry {
   std::vector<size_t> primitiveVertices, primitiveTriangles;  // per output primitive, same order
 };
 
-// Writes the remesh's scene (nodes, names, extras, cameras, node animations, GPU instances) with its mesh
-// primitives replaced by `primitives` (their skins and morph targets with them; an original's
-// skin brings its skeleton and the animation channels that move it), and the original's
-// materials, textures, samplers and images (bytes unchanged). What it leaves out: notCarried.
+// Writes the remesh's scene (nodes, names, extras, cameras, node animations, GPU instances)
+// with its mesh primitives replaced by `primitives` (their skins and morph targets with them;
+// an original's skin brings its skeleton and the animation channels that move it), and the
+// original's materials, textures, samplers and images (bytes unchanged). What it leaves out:
+// notCarried.
 // .glb or .gltf (+ .bin and image files beside it) by the extension of `path`.
 // Written to a temporary file in the same folder and renamed: never a half-written output.
 Status writeScene(const std::string& path, const LoadedScene& original, const LoadedScene& remesh,
