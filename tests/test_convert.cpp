@@ -1774,8 +1774,9 @@ void addSixBoneSkin(const fs::path& file) {
   model.skins.push_back(skin);
   model.nodes.at(0).skin = 0;
   for (tinygltf::Primitive& prim : model.meshes.at(size_t(model.nodes.at(0).mesh)).primitives) {
-    const tinygltf::Accessor& pa = model.accessors.at(size_t(prim.attributes.at("POSITION")));
-    const tinygltf::BufferView& pv = model.bufferViews.at(size_t(pa.bufferView));
+    // (copied out before `append` grows the arrays these would point into)
+    const tinygltf::Accessor pa = model.accessors.at(size_t(prim.attributes.at("POSITION")));
+    const tinygltf::BufferView pv = model.bufferViews.at(size_t(pa.bufferView));
     REQUIRE(pa.componentType == TINYGLTF_COMPONENT_TYPE_FLOAT);
     std::vector<glm::vec3> positions(pa.count);
     std::memcpy(positions.data(), data.data() + pv.byteOffset + pa.byteOffset, pa.count * sizeof(glm::vec3));
