@@ -1920,6 +1920,53 @@ TEST_CASE("convert: six influences per vertex (JOINTS_1 / WEIGHTS_1) come throug
   convertEachWayAndValidate(dir, [&](const CliRun& run, const uvp::LoadedScene& back) {
     for (const uvp::MeshPrimitive& p : back.primitives) checkSixBones(p, run.setting == "-noq" ? 0.0 : kHalfStep);
   });
+  {
+    // A third set (JOINTS_2 / WEIGHTS_2: a fifth of every vertex on bone 0, the two sets read
+    // scaled to 0.8): it is left out with a warning, and what is read sums to 1 again, which
+    // gives back the six linear weights.
+    tinygltf::Model model;
+    std::string err;
+    REQUIRE_MESSAGE(loadModel((dir / "remesh.glb").string(), model, err), err);
+    tinygltf::Primitive& prim = model.meshes.at(0).primitives.at(0);
+    std::vector<unsigned char>& data = model.buffers.at(0).data;
+    const size_t count = model.accessors.at(size_t(prim.attributes.at("WEIGHTS_0"))).count;
+    for (const char* name : {"WEIGHTS_0", "WEIGHTS_1"}) {
+      const tinygltf::Accessor a = model.accessors.at(size_t(prim.attributes.at(name)));
+      const tinygltf::BufferView v = model.bufferViews.at(size_t(a.bufferView));
+      float* w = reinterpret_cast<float*>(data.data() + v.byteOffset + a.byteOffset);
+      for (size_t i = 0; i < 4 * a.count; ++i) w[i] *= 0.8f;
+    }
+    std::vector<unsigned char> j2(count * 4, 0);
+    std::vector<float> w2(count * 4, 0.0f);
+    for (size_t v = 0; v < count; ++v) w2[4 * v] = 0.2f;
+    for (int k = 0; k < 2; ++k) {
+      while (data.size() % 4) data.push_back(0);
+      tinygltf::BufferView view;
+      view.buffer = 0;
+      view.byteOffset = data.size();
+      const unsigned char* bytes = k == 0 ? j2.data() : reinterpret_cast<const unsigned char*>(w2.data());
+      view.byteLength = k == 0 ? j2.size() : w2.size() * 4;
+      data.insert(data.end(), bytes, bytes + view.byteLength);
+      model.bufferViews.push_back(view);
+      tinygltf::Accessor accessor;
+      accessor.bufferView = int(model.bufferViews.size() - 1);
+      accessor.componentType = k == 0 ? TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE : TINYGLTF_COMPONENT_TYPE_FLOAT;
+      accessor.count = count;
+      accessor.type = TINYGLTF_TYPE_VEC4;
+      model.accessors.push_back(accessor);
+      prim.attributes[k == 0 ? "JOINTS_2" : "WEIGHTS_2"] = int(model.accessors.size() - 1);
+    }
+    tinygltf::TinyGLTF gltf;
+    REQUIRE(gltf.WriteGltfSceneToFile(&model, (dir / "third.glb").string(), true, true, false, true));
+    uvp::LoadedScene third;
+    REQUIRE(uvp::loadScene((dir / "third.glb").string(), {}, third).ok());
+    REQUIRE(third.primitives.size() == 1);
+    checkSixBones(third.primitives[0], 0.0);
+    std::vector<uvp::OutputPrimitive> none;
+    const std::vector<std::string> warned = uvp::notCarried(uvp::LoadedScene{}, third, none);
+    CHECK(std::count(warned.begin(), warned.end(),
+                     (dir / "third.glb").string() + ": JOINTS_2 / WEIGHTS_2 and on (influences beyond 8) of 1 primitive not carried") == 1);
+  }
 
   // The same skin on the original, a static remesh: the original's six influences.
   writeScene(rem, (dir / "remesh.glb").string());
