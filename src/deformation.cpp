@@ -244,12 +244,12 @@ void carryDeformation(const MeshPrimitive& remesh, const LoadedScene& original, 
       if (wantSkin) {
         joints.insert(joints.end(), o.joints.begin(), o.joints.end());
         weights.insert(weights.end(), o.weights.begin(), o.weights.end());
-        const bool second = o.joints1.size() == o.joints.size() && o.weights1.size() == o.weights.size();
-        joints1.insert(joints1.end(), o.joints.size(), glm::u16vec4(0));
-        weights1.insert(weights1.end(), o.weights.size(), glm::vec4(0.0f));
-        if (second) {
-          std::copy(o.joints1.begin(), o.joints1.end(), joints1.end() - long(o.joints1.size()));
-          std::copy(o.weights1.begin(), o.weights1.end(), weights1.end() - long(o.weights1.size()));
+        if (o.joints1.size() == o.joints.size() && o.weights1.size() == o.weights.size()) {
+          joints1.insert(joints1.end(), o.joints1.begin(), o.joints1.end());
+          weights1.insert(weights1.end(), o.weights1.begin(), o.weights1.end());
+        } else {  // (four influences at most: an empty second set)
+          joints1.insert(joints1.end(), o.joints.size(), glm::u16vec4(0));
+          weights1.insert(weights1.end(), o.weights.size(), glm::vec4(0.0f));
         }
       }
       for (size_t t = 0; t < morphPositions.size(); ++t)

@@ -1087,7 +1087,6 @@ static bool buildScene(const LoadedScene& original, const LoadedScene& remesh,
       const int fromMesh = morphSource >= 0 ? om.nodes[size_t(morphSource)].mesh : source;
       if (fromMesh >= 0 && size_t(fromMesh) < from.meshes.size() && from.meshes[size_t(fromMesh)].weights.size() == targets)
         mesh.weights = from.meshes[size_t(fromMesh)].weights;
-      m.nodes[size_t(nodeIndex)].weights.clear();
       if (from.nodes[size_t(fromNode)].weights.size() == targets) m.nodes[size_t(nodeIndex)].weights = from.nodes[size_t(fromNode)].weights;
       if (morphSource >= 0) morphTakers[morphSource].push_back(nodeIndex);
       // The normal displacements only where every primitive has them (the targets must agree).
@@ -1142,37 +1141,39 @@ static bool buildScene(const LoadedScene& original, const LoadedScene& remesh,
     // positions' dequantization D = translate(o) * scale(s), which the instances must come
     // after: each instance T R S becomes D^-1 T R S D, that is translation (t - o + R S o) / s,
     // the same rotation and scale (s is uniform).
-    if (skin < 0)
-      for (const GpuInstances& g : remesh.gpuInstances) {
-        if (g.node != nodeIndex || g.translation.empty()) continue;
-        const auto holderIt = meshHolder.find(nodeIndex);
-        const int holder = holderIt == meshHolder.end() ? nodeIndex : holderIt->second;
-        const glm::dvec3 offset = quantizePositions ? positionGrid.offset : glm::dvec3(0.0);
-        const double scale = quantizePositions ? positionGrid.scale : 1.0;
-        std::vector<float> t, r, sc;
-        for (size_t i = 0; i < g.translation.size(); ++i) {
-          const glm::dvec4 q(g.rotation[i]);
-          const glm::dquat rotation(q.w, q.x, q.y, q.z);
-          const glm::dvec3 moved = (glm::dvec3(g.translation[i]) - offset + rotation * (glm::dvec3(g.scale[i]) * offset)) / scale;
-          for (int k = 0; k < 3; ++k) t.push_back(float(moved[k])), sc.push_back(g.scale[i][k]);
-          for (int k = 0; k < 4; ++k) r.push_back(g.rotation[i][k]);
-        }
-        tinygltf::Value::Object attributes;
-        for (const auto& [name, values, type] : {std::make_tuple("TRANSLATION", &t, TINYGLTF_TYPE_VEC3),
-                                                 std::make_tuple("ROTATION", &r, TINYGLTF_TYPE_VEC4),
-                                                 std::make_tuple("SCALE", &sc, TINYGLTF_TYPE_VEC3)}) {
-          tinygltf::Accessor accessor;
-          accessor.bufferView = appendBufferView(m, built.bin, values->data(), values->size() * sizeof(float), 0);
-          accessor.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
-          accessor.count = g.translation.size();
-          accessor.type = type;
-          m.accessors.push_back(std::move(accessor));
-          attributes[name] = tinygltf::Value(int(m.accessors.size() - 1));
-        }
-        tinygltf::Value::Object ext;
-        ext["attributes"] = tinygltf::Value(std::move(attributes));
-        m.nodes[size_t(holder)].extensions["EXT_mesh_gpu_instancing"] = tinygltf::Value(std::move(ext));
+    const auto instanced = std::find_if(remesh.gpuInstances.begin(), remesh.gpuInstances.end(), [&](const GpuInstances& g) {
+      return g.node == nodeIndex && !g.translation.empty();
+    });
+    if (skin < 0 && instanced != remesh.gpuInstances.end()) {
+      const GpuInstances& g = *instanced;
+      const auto holderIt = meshHolder.find(nodeIndex);
+      const int holder = holderIt == meshHolder.end() ? nodeIndex : holderIt->second;
+      const glm::dvec3 offset = quantizePositions ? positionGrid.offset : glm::dvec3(0.0);
+      const double scale = quantizePositions ? positionGrid.scale : 1.0;
+      std::vector<float> t, r, sc;
+      for (size_t i = 0; i < g.translation.size(); ++i) {
+        const glm::dvec4 q(g.rotation[i]);
+        const glm::dquat rotation(q.w, q.x, q.y, q.z);
+        const glm::dvec3 moved = (glm::dvec3(g.translation[i]) - offset + rotation * (glm::dvec3(g.scale[i]) * offset)) / scale;
+        for (int k = 0; k < 3; ++k) t.push_back(float(moved[k])), sc.push_back(g.scale[i][k]);
+        for (int k = 0; k < 4; ++k) r.push_back(g.rotation[i][k]);
       }
+      tinygltf::Value::Object attributes;
+      for (const auto& [name, values, type] : {std::make_tuple("TRANSLATION", &t, TINYGLTF_TYPE_VEC3),
+                                               std::make_tuple("ROTATION", &r, TINYGLTF_TYPE_VEC4),
+                                               std::make_tuple("SCALE", &sc, TINYGLTF_TYPE_VEC3)}) {
+        tinygltf::Accessor accessor;
+        accessor.bufferView = appendBufferView(m, built.bin, values->data(), values->size() * sizeof(float), 0);
+        accessor.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
+        accessor.count = g.translation.size();
+        accessor.type = type;
+        m.accessors.push_back(std::move(accessor));
+        attributes[name] = tinygltf::Value(int(m.accessors.size() - 1));
+      }
+      tinygltf::Value::Object ext;
+      ext["attributes"] = tinygltf::Value(std::move(attributes));
+      m.nodes[size_t(holder)].extensions["EXT_mesh_gpu_instancing"] = tinygltf::Value(std::move(ext));
+    }
   }
   // The original's skeletons the skinned output meshes use: their nodes (the joints, skeleton
   // roots and every ancestor, so their transforms hold) copied into our scene, after the
