@@ -1094,9 +1094,11 @@ int runParent(const Options& opt) {
       run.rec["cliOutputBytes"] = std::to_string(fileSize((fs::path(tmp) / (n + "_out") / "cli.glb").string()));
     }
     runs.push_back(std::move(run));
-    std::error_code ec;
-    fs::remove_all(fs::path(tmp) / n, ec);  // generated inputs: can be large
-    fs::remove_all(fs::path(tmp) / (n + "_out"), ec);
+    if (!opt.keepTmp) {
+      std::error_code ec;
+      fs::remove_all(fs::path(tmp) / n, ec);  // generated inputs: can be large
+      fs::remove_all(fs::path(tmp) / (n + "_out"), ec);
+    }
   }
   if (!opt.keepTmp) {
     std::error_code ec;

@@ -281,7 +281,6 @@ Regions computeRegions(const SourceSurface& s) {
   // Weld by exact position: glTF splits vertices along seams, the surface is still connected.
   size_t weldCount = 0;
   const std::vector<uint32_t> weld = weldPositions(s.positions, weldCount);
-  const CornerEdges edges = groupCornerEdges(s.indices, weld, weldCount, true);
   UnionFind uf(triCount);
   auto groupOf = [&](uint32_t t) { return s.group.empty() ? 0 : s.group[t]; };
   // A corner's UVs at the edge's lower and upper (welded) end.
@@ -289,16 +288,18 @@ Regions computeRegions(const SourceSurface& s) {
     const uint32_t a = s.indices[c], b = s.indices[c - c % 3 + (c % 3 + 1) % 3];
     return weld[a] < weld[b] ? std::make_pair(s.uvs[a], s.uvs[b]) : std::make_pair(s.uvs[b], s.uvs[a]);
   };
-  for (size_t e = 0; e < edges.edgeCount(); ++e) {
-    const uint32_t first = edges.edgeStart[e], last = edges.edgeStart[e + 1];
-    // Two faces on an edge are in one region when their UVs agree at both ends (no seam).
-    for (uint32_t a = first; a < last; ++a)
-      for (uint32_t b = a + 1; b < last; ++b) {
-        const uint32_t ca = edges.corners[a], cb = edges.corners[b];
-        const auto ua = uvsAt(ca), ub = uvsAt(cb);
-        if (groupOf(ca / 3) == groupOf(cb / 3) && sameUV(ua.first, ub.first) && sameUV(ua.second, ub.second))
-          uf.unite(ca / 3, cb / 3);
-      }
+  {
+    std::vector<uint32_t> corners;
+    forEachCornerEdge(s.indices, weld, weldCount, true, corners, [&](uint32_t, uint32_t, uint32_t first, uint32_t last) {
+      // Two faces on an edge are in one region when their UVs agree at both ends (no seam).
+      for (uint32_t a = first; a < last; ++a)
+        for (uint32_t b = a + 1; b < last; ++b) {
+          const uint32_t ca = corners[a], cb = corners[b];
+          const auto ua = uvsAt(ca), ub = uvsAt(cb);
+          if (groupOf(ca / 3) == groupOf(cb / 3) && sameUV(ua.first, ub.first) && sameUV(ua.second, ub.second))
+            uf.unite(ca / 3, cb / 3);
+        }
+    });
   }
   // The junctions: welded positions whose vertices carry three or more distinct UVs.
   {
@@ -418,7 +419,11 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
   };
 
   // Unique undirected edges of the target (degenerate ones too: every corner needs its edge).
-  const CornerEdges edges = groupCornerEdges(target.indices, {}, target.positions.size(), false);
+  CornerEdges edges = groupCornerEdges(target.indices, {}, target.positions.size(), false);
+  // (Only the ends of each edge and each corner's edge are read below: the corners grouped by
+  // edge go now, before the output grows beside them.)
+  release(edges.corners);
+  release(edges.edgeStart);
   const std::vector<uint32_t>& triEdges = edges.edgeOfCorner;
 
   // Where each edge crosses a seam: sample the closest face along it (lo -> hi), then bisect

@@ -88,6 +88,68 @@ struct CornerEdges {
 CornerEdges groupCornerEdges(const std::vector<uint32_t>& indices, const std::vector<uint32_t>& ids, size_t idCount,
                              bool skipDegenerate);
 
+// The same edges without the per-edge and per-corner arrays: visit(lo, hi, first, last) for each
+// edge in groupCornerEdges' order, its corners being corners[first .. last) (ascending). What a
+// caller that reads each edge once needs: the bucketed corners and one bucket array (about a
+// third of CornerEdges' memory; the original's region build at 1.6M triangles held 95 MB in it).
+template <typename Visit>
+void forEachCornerEdge(const std::vector<uint32_t>& indices, const std::vector<uint32_t>& ids, size_t idCount,
+                       bool skipDegenerate, std::vector<uint32_t>& corners, Visit&& visit) {
+  const size_t triangles = indices.size() / 3;
+  auto idOf = [&](uint32_t v) { return ids.empty() ? v : ids[v]; };
+  // Calls f(corner, lo) for every corner kept, in ascending corner order: a triangle at a time,
+  // its three ids read once.
+  auto forEachCorner = [&](auto&& f) {
+    for (size_t t = 0; t < triangles; ++t) {
+      uint32_t id[3];
+      for (int k = 0; k < 3; ++k) id[k] = idOf(indices[3 * t + size_t(k)]);
+      for (int k = 0; k < 3; ++k) {
+        const uint32_t a = id[k], b = id[(k + 1) % 3];
+        if (skipDegenerate && a == b) continue;
+        f(uint32_t(3 * t + size_t(k)), std::min(a, b));
+      }
+    }
+  };
+  // 1. Bucket the corners by their lower endpoint, in ascending corner order, straight into
+  //    `corners` (a separate bucket array was the largest fresh memory of the seam cut, and
+  //    fresh pages cost some 10 microseconds each on the machines here).
+  std::vector<uint32_t> bucketStart(idCount + 1, 0);
+  forEachCorner([&](uint32_t, uint32_t lo) { ++bucketStart[lo + 1]; });
+  for (size_t i = 0; i < idCount; ++i) bucketStart[i + 1] += bucketStart[i];
+  corners.resize(bucketStart[idCount]);
+  {
+    std::vector<uint32_t> fill(bucketStart.begin(), bucketStart.end() - 1);
+    forEachCorner([&](uint32_t c, uint32_t lo) { corners[fill[lo]++] = c; });
+  }
+  // 2. Within a bucket, sorted by (upper endpoint, corner); runs of one upper endpoint are edges,
+  //    their corners ascending.
+  auto upperEnd = [&](uint32_t c) {
+    const uint32_t a = idOf(indices[c]), b = idOf(indices[c - c % 3 + (c % 3 + 1) % 3]);
+    return std::max(a, b);
+  };
+  std::vector<std::pair<uint32_t, uint32_t>> run;  // (hi, corner) of one bucket
+  for (size_t lo = 0; lo < idCount; ++lo) {
+    const uint32_t first = bucketStart[lo], last = bucketStart[lo + 1];
+    if (first == last) continue;
+    run.clear();
+    for (uint32_t i = first; i < last; ++i) run.push_back({upperEnd(corners[i]), corners[i]});
+    if (run.size() < 16) {
+      // A vertex has a handful of edges: insertion sort.
+      for (size_t i = 1; i < run.size(); ++i)
+        for (size_t j = i; j > 0 && run[j] < run[j - 1]; --j) std::swap(run[j], run[j - 1]);
+    } else {
+      std::sort(run.begin(), run.end());
+    }
+    for (size_t i = 0; i < run.size(); ++i) corners[first + i] = run[i].second;
+    for (size_t i = 0; i < run.size();) {
+      size_t j = i + 1;
+      while (j < run.size() && run[j].first == run[i].first) ++j;
+      visit(uint32_t(lo), run[i].first, first + uint32_t(i), first + uint32_t(j));
+      i = j;
+    }
+  }
+}
+
 // Disjoint sets over 0..n-1; a set's root is its smallest member.
 struct UnionFind {
   std::vector<uint32_t> parent;

@@ -73,3 +73,47 @@ TEST_CASE("topology: groupCornerEdges lists each undirected edge once with the c
   CHECK(welded.lo == std::vector<uint32_t>{0, 0, 1});
   CHECK(welded.hi == std::vector<uint32_t>{1, 2, 2});
 }
+
+TEST_CASE("topology: forEachCornerEdge visits groupCornerEdges' edges in its order, with the same corners") {
+  // A fan of four triangles around vertex 0, one repeated with the other winding (an edge with
+  // four corners), a degenerate one, and ids welding 5 onto 1.
+  const std::vector<uint32_t> indices = {0, 1, 2, 0, 2, 3, 0, 3, 4, 0, 4, 5, 2, 1, 0, 3, 3, 1};
+  const std::vector<uint32_t> ids = {0, 1, 2, 3, 4, 1};
+  for (const bool weld : {false, true})
+    for (const bool skip : {false, true}) {
+      CAPTURE(weld);
+      CAPTURE(skip);
+      const std::vector<uint32_t> none;
+      const std::vector<uint32_t>& use = weld ? ids : none;
+      const size_t idCount = weld ? 5 : 6;
+      const detail::CornerEdges edges = detail::groupCornerEdges(indices, use, idCount, skip);
+      std::vector<uint32_t> lo, hi, edgeStart, corners;
+      std::vector<std::vector<uint32_t>> perEdge;
+      detail::forEachCornerEdge(indices, use, idCount, skip, corners, [&](uint32_t l, uint32_t h, uint32_t first, uint32_t last) {
+        lo.push_back(l);
+        hi.push_back(h);
+        edgeStart.push_back(first);
+        perEdge.emplace_back(corners.begin() + first, corners.begin() + last);
+      });
+      edgeStart.push_back(uint32_t(corners.size()));
+      CHECK(lo == edges.lo);
+      CHECK(hi == edges.hi);
+      CHECK(edgeStart == edges.edgeStart);
+      CHECK(corners == edges.corners);
+      // Each edge's corners as the visit saw them (the array was final by then).
+      for (size_t e = 0; e < perEdge.size(); ++e)
+        CHECK(perEdge[e] == std::vector<uint32_t>(edges.corners.begin() + edges.edgeStart[e],
+                                                  edges.corners.begin() + edges.edgeStart[e + 1]));
+    }
+  // Known answers, welded: edge 0-1 first, with corners 0 (0 -> 1), 11 (5 -> 0, 5 being 1) and
+  // 13 (1 -> 0); edge 0-2 with corners 2, 3 and 14 (both windings of triangle 0 1 2).
+  std::vector<uint32_t> corners;
+  std::vector<std::vector<uint32_t>> firstTwo;
+  detail::forEachCornerEdge(indices, ids, 5, true, corners, [&](uint32_t l, uint32_t h, uint32_t first, uint32_t last) {
+    if (firstTwo.size() < 2) {
+      firstTwo.push_back({l, h});
+      firstTwo.back().insert(firstTwo.back().end(), corners.begin() + first, corners.begin() + last);
+    }
+  });
+  CHECK(firstTwo == std::vector<std::vector<uint32_t>>{{0, 1, 0, 11, 13}, {0, 2, 2, 3, 14}});
+}
