@@ -219,12 +219,15 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
     }
   });
 
-  // Unknowns: vertices not lying on the original. Exact ones are constants.
-  std::vector<int64_t> unknown(nv, -1);
+  // Unknowns: vertices not lying on the original. Exact ones are constants. (32-bit row numbers:
+  // the output's indices are 32-bit, and beyond 2^31 vertices, some 60 GB of output, the UVs are
+  // left as matched.)
+  if (nv >= (size_t(1) << 31)) return;
+  std::vector<int32_t> unknown(nv, -1);
   size_t nu = 0;
   for (size_t v = 0; v < nv; ++v) {
     bool exact = out.matchDistance[v] >= 0 && out.matchDistance[v] <= exactDistance;
-    if (!exact) unknown[v] = int64_t(nu++);
+    if (!exact) unknown[v] = int32_t(nu++);
   }
   if (nu == 0) return;
   // The system falls apart into connected components (unknowns linked through triangles: the
@@ -235,9 +238,9 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
   {
     UnionFind sets(nu);  // a set's root is its first unknown
     for (size_t t = 0; t < nt; ++t) {
-      int64_t first = -1;
+      int32_t first = -1;
       for (int i = 0; i < 3; ++i) {
-        const int64_t u = unknown[out.indices[3 * t + size_t(i)]];
+        const int32_t u = unknown[out.indices[3 * t + size_t(i)]];
         if (u < 0) continue;
         if (first < 0) first = u;
         else sets.unite(uint32_t(first), uint32_t(u));
@@ -255,7 +258,7 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
       }
     componentStart.push_back(next);
     for (size_t v = 0; v < nv; ++v)
-      if (unknown[v] >= 0) unknown[v] = int64_t(slot[sets.find(uint32_t(unknown[v]))]++);
+      if (unknown[v] >= 0) unknown[v] = int32_t(slot[sets.find(uint32_t(unknown[v]))]++);
   }
   // Largest components first, so the threads run out of work together.
   std::vector<uint32_t> byCost(componentStart.size() - 1);
@@ -269,14 +272,14 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
   std::vector<uint32_t> incidenceStart(nu + 1, 0), incidence;
   for (size_t t = 0; t < nt; ++t)
     for (int i = 0; i < 3; ++i)
-      if (int64_t u = unknown[out.indices[3 * t + size_t(i)]]; u >= 0) ++incidenceStart[size_t(u) + 1];
+      if (int32_t u = unknown[out.indices[3 * t + size_t(i)]]; u >= 0) ++incidenceStart[size_t(u) + 1];
   for (size_t r = 0; r < nu; ++r) incidenceStart[r + 1] += incidenceStart[r];
   incidence.resize(incidenceStart[nu]);
   {
     std::vector<uint32_t> fill(incidenceStart.begin(), incidenceStart.end() - 1);
     for (size_t t = 0; t < nt; ++t)
       for (int i = 0; i < 3; ++i)
-        if (int64_t u = unknown[out.indices[3 * t + size_t(i)]]; u >= 0) incidence[fill[size_t(u)]++] = uint32_t(3 * t + size_t(i));
+        if (int32_t u = unknown[out.indices[3 * t + size_t(i)]]; u >= 0) incidence[fill[size_t(u)]++] = uint32_t(3 * t + size_t(i));
   }
   std::vector<uint32_t> rowVertex(nu);
   for (size_t v = 0; v < nv; ++v)
@@ -323,7 +326,7 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
       for (uint32_t k = incidenceStart[r]; k < incidenceStart[r + 1]; ++k) {
         const size_t t = incidence[k] / 3;
         for (int j = 0; j < 3; ++j)
-          if (int64_t u = unknown[out.indices[3 * t + size_t(j)]]; u >= 0) cols.push_back(uint32_t(size_t(u) - first));
+          if (int32_t u = unknown[out.indices[3 * t + size_t(j)]]; u >= 0) cols.push_back(uint32_t(size_t(u) - first));
       }
       std::sort(cols.begin(), cols.end());
       cols.erase(std::unique(cols.begin(), cols.end()), cols.end());
@@ -333,7 +336,7 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
         const size_t t = incidence[k] / 3, c = incidence[k] % 3, local = localOf[t];
         cornerRow[3 * local + c] = uint32_t(i);
         for (int j = 0; j < 3; ++j)
-          if (int64_t u = unknown[out.indices[3 * t + size_t(j)]]; u >= 0)
+          if (int32_t u = unknown[out.indices[3 * t + size_t(j)]]; u >= 0)
             cornerSlot[9 * local + 3 * c + size_t(j)] = slotIn[size_t(u) - first];
       }
       A.col.insert(A.col.end(), cols.begin(), cols.end());
