@@ -80,7 +80,13 @@ class Originals {
   const Box& all() const { return all_; }
   std::vector<std::shared_ptr<const SurfaceIndex>> takeIndices() { return std::move(index_); }
   const SurfaceIndex& index(size_t i) {
-    if (!index_[i]) index_[i] = std::make_shared<const SurfaceIndex>(prims_[i].positions, validIndices(prims_[i]), threads_);
+    if (!index_[i]) {
+      // (A copy of the indices only where some triangle must be left out: at 1.6M triangles the
+      // copy was 19 MB of the peak, held through the index build.)
+      const MeshPrimitive& m = prims_[i];
+      index_[i] = allIndicesValid(m) ? std::make_shared<const SurfaceIndex>(m.positions, m.indices, threads_)
+                                     : std::make_shared<const SurfaceIndex>(m.positions, validIndices(m), threads_);
+    }
     return *index_[i];
   }
   // Distance from p to original i, or +inf when it has no triangles.
@@ -106,6 +112,12 @@ class Originals {
   }
 
  private:
+  static bool allIndicesValid(const MeshPrimitive& m) {
+    if (m.indices.size() % 3 != 0) return false;
+    for (const uint32_t v : m.indices)
+      if (v >= m.positions.size()) return false;
+    return true;
+  }
   static std::vector<uint32_t> validIndices(const MeshPrimitive& m) {
     std::vector<uint32_t> out;
     out.reserve(m.indices.size());
