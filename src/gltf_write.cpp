@@ -1534,7 +1534,9 @@ static void putU32(Bytes& out, uint32_t v) {
 }
 
 // The GLB container: header, JSON chunk padded with spaces, BIN chunk padded with zeros.
-static bool makeGlb(const std::string& json, const Bytes& bin, Bytes& out, std::string& err) {
+// The GLB around `bin`, built in bin's own buffer (the header and JSON chunk moved in ahead of
+// it, in place where its capacity allows): the binary chunk, the output's bulk, is not held twice.
+static bool makeGlb(const std::string& json, Bytes&& bin, Bytes& out, std::string& err) {
   const size_t jsonLength = alignUp4(json.size());
   const size_t binLength = alignUp4(bin.size());
   const size_t total = 12 + 8 + jsonLength + (bin.empty() ? 0 : 8 + binLength);
@@ -1542,21 +1544,24 @@ static bool makeGlb(const std::string& json, const Bytes& bin, Bytes& out, std::
     err = "the scene is too large for a GLB file (" + std::to_string(total) + " bytes)";
     return false;
   }
-  out.clear();
-  out.reserve(total);
-  putU32(out, 0x46546C67);  // "glTF"
-  putU32(out, 2);
-  putU32(out, uint32_t(total));
-  putU32(out, uint32_t(jsonLength));
-  putU32(out, 0x4E4F534A);  // "JSON"
-  out.insert(out.end(), json.begin(), json.end());
-  out.resize(12 + 8 + jsonLength, ' ');
-  if (!bin.empty()) {
-    putU32(out, uint32_t(binLength));
-    putU32(out, 0x004E4942);  // "BIN\0"
-    out.insert(out.end(), bin.begin(), bin.end());
-    out.resize(total, 0);
+  Bytes head;
+  head.reserve(12 + 8 + jsonLength + 8);
+  putU32(head, 0x46546C67);  // "glTF"
+  putU32(head, 2);
+  putU32(head, uint32_t(total));
+  putU32(head, uint32_t(jsonLength));
+  putU32(head, 0x4E4F534A);  // "JSON"
+  head.insert(head.end(), json.begin(), json.end());
+  head.resize(12 + 8 + jsonLength, ' ');
+  if (bin.empty()) {
+    out = std::move(head);
+    return true;
   }
+  putU32(head, uint32_t(binLength));
+  putU32(head, 0x004E4942);  // "BIN\0"
+  bin.resize(binLength, 0);
+  bin.insert(bin.begin(), head.begin(), head.end());
+  out = std::move(bin);
   return true;
 }
 
@@ -1568,7 +1573,7 @@ static bool buildGlb(const LoadedScene& original, const LoadedScene& remesh,
   std::string json;
   const bool ok = buildScene(original, remesh, primitives, options, true, built, err) &&
                   serializeJson(built, "", j, err) && dumpJson(j, -1, json, err) &&
-                  makeGlb(json, built.bin, out, err);
+                  makeGlb(json, std::move(built.bin), out, err);
   written = built.written;
   return ok;
 }
