@@ -155,4 +155,10 @@ if(UVP_BUILD_TESTS)
   add_test(NAME install_consumer COMMAND ${CMAKE_COMMAND}
     -DUVP_BUILD_DIR=${CMAKE_CURRENT_BINARY_DIR} -DUVP_SOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}
     -DUVP_CXX=${CMAKE_CXX_COMPILER} -P ${CMAKE_CURRENT_SOURCE_DIR}/tests/consumer/run.cmake)
+  # The library and CLI built once more with clang, warnings as errors (tests/build_with_clang.sh;
+  # skipped without clang++).
+  add_test(NAME "build-with-clang-cxx17"
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tests/build_with_clang.sh ${CMAKE_CURRENT_SOURCE_DIR}
+                   ${CMAKE_CURRENT_BINARY_DIR}/clang-build)
+  set_tests_properties("build-with-clang-cxx17" PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
 endif()

@@ -1141,8 +1141,11 @@ static bool buildScene(const LoadedScene& original, const LoadedScene& remesh,
     // positions' dequantization D = translate(o) * scale(s), which the instances must come
     // after: each instance T R S becomes D^-1 T R S D, that is translation (t - o + R S o) / s,
     // the same rotation and scale (s is uniform).
+    // (The node's index copied for the lambda: C++17 lambdas cannot capture a structured
+    // binding, and clang refuses it.)
+    const int instancedNode = nodeIndex;
     const auto instanced = std::find_if(remesh.gpuInstances.begin(), remesh.gpuInstances.end(), [&](const GpuInstances& g) {
-      return g.node == nodeIndex && !g.translation.empty();
+      return g.node == instancedNode && !g.translation.empty();
     });
     if (skin < 0 && instanced != remesh.gpuInstances.end()) {
       const GpuInstances& g = *instanced;

@@ -754,7 +754,9 @@ void writePlaneAndGrid(const fs::path& dir, int n, int gx, int gy, const std::st
 // The scenes in a convert's result are the files as loaded: the arrays lent to the transfer
 // (the remesh primitive's, and a single paired original's) came back.
 void checkScenesAsLoaded(const uvp::ConvertResult& result, const fs::path& dir) {
-  for (const auto& [file, scene] : {std::make_pair("scene.glb", &result.original), std::make_pair("remesh.glb", &result.remesh)}) {
+  for (const auto& entry : {std::make_pair("scene.glb", &result.original), std::make_pair("remesh.glb", &result.remesh)}) {
+    const auto& file = entry.first;  // (not a structured binding: CAPTURE's lambda cannot take one)
+    const auto& scene = entry.second;
     CAPTURE(file);
     uvp::LoadedScene again;
     REQUIRE(uvp::loadScene((dir / file).string(), {}, again).ok());

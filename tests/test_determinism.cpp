@@ -28,7 +28,9 @@ TEST_CASE("determinism: identical output bytes for 1 and 2 threads and repeated 
   const fs::path cases = fs::path(UVP_SHARED_DIR) / "cases";
   if (fs::is_directory(cases / "mrfixit_qflow"))
     inputs.push_back({(cases / "mrfixit_qflow" / "scene.glb").string(), (cases / "mrfixit_qflow" / "remesh.glb").string()});
-  for (const auto& [scene, remesh] : inputs) {
+  for (const auto& input : inputs) {
+    const auto& scene = input.first;  // (not a structured binding: CAPTURE's lambda cannot take one)
+    const auto& remesh = input.second;
     CAPTURE(remesh);
     std::vector<std::string> outputs;
     for (const char* threads : {"1", "2", "2", "0"}) {

@@ -139,8 +139,11 @@ uvp::LoadedScene makeOriginal() {
   m.images = {a, b};
 
   tinygltf::Buffer buffer;
-  buffer.data = {1, 2, 3, 4, 5, 6, 7, 8};  // something before the image, as geometry would be
-  buffer.data.insert(buffer.data.end(), kPngB.begin(), kPngB.end());
+  // Something before the image, as geometry would be. (Filled by copy: an insert after the
+  // eight bytes made GCC 12 warn of a read of size 0 inside the library, -Wstringop-overread.)
+  buffer.data.resize(8 + kPngB.size());
+  for (unsigned char i = 0; i < 8; ++i) buffer.data[i] = static_cast<unsigned char>(i + 1);
+  std::copy(kPngB.begin(), kPngB.end(), buffer.data.begin() + 8);
   m.buffers.push_back(buffer);
   tinygltf::BufferView view;
   view.buffer = 0;
@@ -812,7 +815,9 @@ TEST_CASE("write: quantized and compressed outputs load back with the same world
     // as 16-bit x, y, z); nothing else does.
     for (const auto& mesh : j["meshes"])
       for (const auto& primitive : mesh["primitives"])
-        for (const auto& [name, index] : primitive["attributes"].items()) {
+        for (const auto& attribute : primitive["attributes"].items()) {
+          const std::string name = attribute.key();  // (CAPTURE's lambda cannot take a structured binding)
+          const auto& index = attribute.value();
           CAPTURE(name);
           const auto& accessor = j["accessors"][index.get<size_t>()];
           const auto& view = j["bufferViews"][accessor["bufferView"].get<size_t>()];

@@ -25,7 +25,9 @@ TEST_CASE("quality: the shared cases reach a tenth of Blender's share over 1 tex
   REQUIRE(blender.size() == 15);
   size_t checked = 0, atATenth = 0;
   size_t samples = 0, over1 = 0, checkSamples = 0, checkOver1 = 0;
-  for (const auto& [name, figures] : blender) {
+  for (const auto& entry : blender) {
+    const auto& name = entry.first;  // (not a structured binding: CAPTURE's lambda cannot take one)
+    const auto& figures = entry.second;
     const double anchor = figures.over1Share();
     CAPTURE(name);
     const fs::path dir = cases / name;

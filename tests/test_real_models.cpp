@@ -156,7 +156,9 @@ TEST_CASE("real models: Debian's assimp glTF2 models, decimated, convert to outp
   const std::string text = validatorOutput(validate, log);
   INFO(text);
   const auto counts = validatorCounts(text);
-  for (const auto& [originalFile, outputFile] : judged) {
+  for (const auto& entry : judged) {
+    const auto& originalFile = entry.first;  // (not a structured binding: CAPTURE's lambda cannot take one)
+    const auto& outputFile = entry.second;
     CAPTURE(outputFile);
     REQUIRE(counts.count(originalFile) == 1);
     REQUIRE(counts.count(outputFile) == 1);
@@ -285,7 +287,9 @@ TEST_CASE("real models: assimp's morph-target cube and skinned mesh, as remeshes
   INFO(text);
   const auto counts = validatorCounts(text);
   CHECK(counts.size() == outputs);
-  for (const auto& [file, c] : counts) {
+  for (const auto& entry : counts) {
+    const auto& file = entry.first;  // (not a structured binding: CAPTURE's lambda cannot take one)
+    const auto& c = entry.second;
     CAPTURE(file);
     CHECK(c.first == 0);
     CHECK(c.second == 0);
