@@ -36,7 +36,7 @@ constexpr double kOwnUVWeight = 0.03;
 struct ComponentSystem {
   std::vector<uint32_t> start, col, diagonalSlot;
   std::vector<double> val, diag, b[2], x[2];
-  std::vector<double> work;  // the solver's vectors, 8 per row
+  std::vector<double> work;  // the solver's vectors, 6 per row
 };
 
 // Jacobi-preconditioned conjugate gradient for the u and the v right-hand side at once (one
@@ -51,12 +51,14 @@ struct ComponentSystem {
 // iteration.)
 void solveComponent(ComponentSystem& A) {
   const size_t m = A.diag.size();
-  A.work.resize(8 * m);
+  // z = r / diag lives in q's storage: q = A p is read only by the update of r, and z is written
+  // there right after, row by row (a quarter less memory for the largest arrays of the fit).
+  A.work.resize(6 * m);
   double* const work = A.work.data();
   double* r[2] = {work, work + m};
-  double* z[2] = {work + 2 * m, work + 3 * m};
-  double* p[2] = {work + 4 * m, work + 5 * m};
-  double* q[2] = {work + 6 * m, work + 7 * m};
+  double* p[2] = {work + 2 * m, work + 3 * m};
+  double* q[2] = {work + 4 * m, work + 5 * m};
+  double* const* z = q;
   double tolerance[2], rzOld[2], rrNow[2];
   bool running[2];
   // r = b - A x, z = r / diag, p = z.
@@ -316,7 +318,11 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
     // assembly. Per triangle: the row of each corner (UINT32_MAX for an exact one) and where
     // corner c's row takes corner j's column, set as each row's columns are laid out, rather
     // than searched for once per reweighting.
-    std::vector<uint32_t> cornerRow(3 * triangles.size(), UINT32_MAX), cornerSlot(9 * triangles.size(), UINT32_MAX);
+    std::vector<uint32_t> cornerRow(3 * triangles.size(), UINT32_MAX);
+    uint32_t mostIncidences = 0;  // (a row's incidences: the triangles its vertex lies in)
+    for (size_t r = first; r < last; ++r) mostIncidences = std::max(mostIncidences, incidenceStart[r + 1] - incidenceStart[r]);
+    CornerColumns cornerColumn;
+    cornerColumn.reset(9 * triangles.size(), CornerColumns::needsWide(mostIncidences));
     // Row i's columns, ascending: i and every unknown it shares a triangle with; slotIn[c]:
     // column c's slot in the row being laid out.
     std::vector<uint32_t> cols, slotIn(m);
@@ -337,7 +343,7 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
         cornerRow[3 * local + c] = uint32_t(i);
         for (int j = 0; j < 3; ++j)
           if (int32_t u = unknown[out.indices[3 * t + size_t(j)]]; u >= 0)
-            cornerSlot[9 * local + 3 * c + size_t(j)] = slotIn[size_t(u) - first];
+            cornerColumn.set(9 * local + 3 * c + size_t(j), slotIn[size_t(u) - first] - A.start[i]);
       }
       A.col.insert(A.col.end(), cols.begin(), cols.end());
       A.start[i + 1] = uint32_t(A.col.size());
@@ -348,7 +354,6 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
     // The vertices' own closest-point UVs, before the reweightings move them.
     std::vector<glm::vec2> pointUVs(m);
     for (size_t i = 0; i < m; ++i) pointUVs[i] = out.uvs[rowVertex[first + i]];
-    std::vector<glm::dvec2> rowRhs(m);
 
     // Iteratively reweighted least squares. Plain least squares lets a few samples whose closest
     // point jumps to another part of the surface (a thin feature's far side) drag whole patches
@@ -393,7 +398,8 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
       // unknown corner and recompute its samples each time).
       bool flat = true;
       std::fill(A.val.begin(), A.val.end(), 0.0);
-      std::fill(rowRhs.begin(), rowRhs.end(), glm::dvec2(0.0));
+      // (The right-hand sides are summed in b itself, the own-UV term added last.)
+      for (int c = 0; c < 2; ++c) std::fill(A.b[c].begin(), A.b[c].end(), 0.0);
       for (size_t k = 0; k < triangles.size(); ++k) {
         const size_t t = triangles[k];
         const glm::dvec2 scale = texels(t);
@@ -426,7 +432,6 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
         for (int corner = 0; corner < 3; ++corner) {
           const uint32_t row = rows[corner];
           if (row == UINT32_MAX) continue;
-          const uint32_t* slots = &cornerSlot[9 * k + size_t(3 * corner)];
           double mass[3] = {0.0, 0.0, 0.0};
           glm::dvec2 cornerRhs(0.0);
           for (int s = 0; s < kSampleCount; ++s) {
@@ -434,17 +439,19 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
             cornerRhs += weighted[s][corner] * rhs[s];
             for (int j = 0; j < 3; ++j) mass[j] += weighted[s][corner] * b[j];
           }
-          rowRhs[row] += cornerRhs;
+          A.b[0][row] += cornerRhs.x;
+          A.b[1][row] += cornerRhs.y;
           for (int j = 0; j < 3; ++j)
-            if (slots[j] != UINT32_MAX) A.val[slots[j]] += mass[j];
+            if (const uint32_t column = cornerColumn.get(9 * k + size_t(3 * corner + j)); column != UINT32_MAX)
+              A.val[A.start[row] + column] += mass[j];
         }
       }
       for (size_t i = 0; i < m; ++i) {
         // The vertex's own closest-point UV enters as one more (light) sample: it keeps the
         // system well posed where a vertex has no usable samples.
         A.val[A.diagonalSlot[i]] += kOwnUVWeight;
-        A.b[0][i] = rowRhs[i].x + kOwnUVWeight * double(pointUVs[i].x);
-        A.b[1][i] = rowRhs[i].y + kOwnUVWeight * double(pointUVs[i].y);
+        A.b[0][i] += kOwnUVWeight * double(pointUVs[i].x);
+        A.b[1][i] += kOwnUVWeight * double(pointUVs[i].y);
         A.diag[i] = A.val[A.diagonalSlot[i]];
       }
       for (size_t i = 0; i < m; ++i) {

@@ -316,6 +316,33 @@ void buildCut(const SeamContext& ctx, TransferResult& result, std::vector<uint32
 constexpr int kTriangleSampleCount = 7;
 extern const glm::dvec3 kTriangleSamples[kTriangleSampleCount];
 
+// The fit's (fit.cpp) map of where each corner's row of a component takes each corner's column:
+// an offset into that row, UINT32_MAX where the column's corner is exact (a constant). Nine per
+// triangle, the fit's largest per-triangle array at 32 bits, so 16 bits where every row is short
+// enough: a row holds its own column and at most two more per triangle its vertex lies in, so
+// rows whose vertices lie in fewer than 32,767 triangles all fit (UINT16_MAX means none).
+struct CornerColumns {
+  static bool needsWide(uint32_t mostTrianglesAtVertex) { return 1 + 2 * uint64_t(mostTrianglesAtVertex) >= UINT16_MAX; }
+  bool wide = false;
+  std::vector<uint16_t> narrow;
+  std::vector<uint32_t> full;
+  void reset(size_t n, bool useWide) {
+    wide = useWide;
+    release(narrow);
+    release(full);
+    if (wide) full.assign(n, UINT32_MAX);
+    else narrow.assign(n, UINT16_MAX);
+  }
+  void set(size_t i, uint32_t offset) {
+    if (wide) full[i] = offset;
+    else narrow[i] = uint16_t(offset);
+  }
+  uint32_t get(size_t i) const {
+    if (wide) return full[i];
+    return narrow[i] == UINT16_MAX ? UINT32_MAX : narrow[i];
+  }
+};
+
 // The fit's targets, per output triangle: the original's UV at the closest point of each
 // sample point (kTriangleSamples). Refinement keeps those of the triangles it leaves as they are
 // (most of them); the region vote finds the others (fresh rows) and moves triangles onto the

@@ -468,6 +468,64 @@ TEST_CASE("transfer: the L2 fit gives the same UVs on 1, 2, 3 and 4 threads when
   CHECK(far == 0);
 }
 
+TEST_CASE("fit: CornerColumns keeps 16-bit offsets below 32,767 triangles at a vertex, 32-bit from there") {
+  // A row holds its own column and at most two more per triangle its vertex lies in.
+  CHECK_FALSE(detail::CornerColumns::needsWide(0));
+  CHECK_FALSE(detail::CornerColumns::needsWide(32766));  // at most 65,533 columns: offsets up to 65,532
+  CHECK(detail::CornerColumns::needsWide(32767));        // 65,535 columns would reach the marker 65,535
+  CHECK(detail::CornerColumns::needsWide(UINT32_MAX));   // (no overflow)
+  for (const bool wide : {false, true}) {
+    CAPTURE(wide);
+    detail::CornerColumns c;
+    c.reset(4, true);
+    c.set(0, 7);
+    c.reset(5, wide);  // (a second component's: the first's entries are gone)
+    CHECK(c.get(0) == UINT32_MAX);
+    c.set(1, 0);
+    c.set(2, 65534);
+    if (wide) c.set(3, 1000000);
+    CHECK(c.get(1) == 0);
+    CHECK(c.get(2) == 65534);
+    CHECK(c.get(3) == (wide ? 1000000u : UINT32_MAX));
+    CHECK(c.get(4) == UINT32_MAX);
+    CHECK(c.narrow.size() == (wide ? 0u : 5u));  // 2 bytes an entry where they fit
+    CHECK(c.full.size() == (wide ? 5u : 0u));
+  }
+}
+
+TEST_CASE("transfer: the L2 fit solves a fan whose centre lies in tens of thousands of triangles") {
+  // The fit's column offsets are 16-bit unless a vertex of the component lies in 32,767
+  // triangles or more (CornerColumns): a fan of 30,000 triangles takes the first, one of 33,000
+  // the second, end to end. Floating 0.002 over a plane with UV = (x, y), every vertex is an
+  // unknown and the plane's UVs are the exact answer. (The closest points already give it, so
+  // this shows the two layouts run and keep it; the offsets themselves are checked above.)
+  SourceSurface s;
+  s.positions = {{-1, -1, 0}, {2, -1, 0}, {2, 2, 0}, {-1, 2, 0}};
+  s.uvs = {{-1, -1}, {2, -1}, {2, 2}, {-1, 2}};
+  s.indices = {0, 1, 2, 0, 2, 3};
+  for (const int rim : {30000, 33000}) {
+    CAPTURE(rim);
+    TargetMesh t;
+    t.positions.push_back(glm::vec3(0.5f, 0.5f, 0.002f));
+    for (int i = 0; i < rim; ++i) {
+      const double a = 2.0 * testsurf::kPi * i / rim;
+      t.positions.push_back(testsurf::detail::v3(0.5 + 0.4 * std::cos(a), 0.5 + 0.4 * std::sin(a), 0.002));
+    }
+    for (int i = 0; i < rim; ++i) t.indices.insert(t.indices.end(), {0u, uint32_t(1 + i), uint32_t(1 + (i + 1) % rim)});
+    TransferOptions o;
+    o.threads = 2;
+    TransferResult r;
+    REQUIRE(transferUVs(s, t, o, r).ok());
+    REQUIRE(r.positions.size() == t.positions.size());  // one chart: nothing cut or refined
+    double worst = 0;
+    for (size_t i = 0; i < r.positions.size(); ++i)
+      worst = std::max(worst, double(glm::length(r.uvs[i] - glm::vec2(r.positions[i].x, r.positions[i].y))));
+    CHECK(worst < 1e-5);
+    // (The fit ran: every vertex floats, so every one is an unknown of it.)
+    CHECK(r.stats.meanDistance > 0.0019);
+  }
+}
+
 TEST_CASE("transfer: the fit reuses refinement's closest points on the triangles it leaves, and gets the UVs it gets without them") {
   // A remesh floating off a surface of 4 x 4 UV charts: refinement splits the triangles whose
   // linear UVs drift from the texture and leaves the others; the fit's sample points are
