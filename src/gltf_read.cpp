@@ -2130,6 +2130,13 @@ static Status loadImpl(const unsigned char* data, size_t size, const std::string
           return s;
     }
   }
+  // Calls f(joint) for each influence of vertex v with a non-zero weight, of both sets read.
+  auto forEachWeightedJoint = [](const LocalPrimitive& local, size_t v, const auto& f) {
+    for (int k = 0; k < 4; ++k) {
+      if (local.weights[v][k] != 0.0f) f(local.joints[v][k]);
+      if (!local.joints1.empty() && local.weights1[v][k] != 0.0f) f(local.joints1[v][k]);
+    }
+  };
   // The skin (out.skins index, -1: none) a decoded primitive of a node is read with, and whether
   // its weighted influences name joints its skin lacks (then it is read unskinned).
   auto skinOf = [&](int node, const LocalPrimitive& local, bool& unfit) {
@@ -2138,11 +2145,7 @@ static Status loadImpl(const unsigned char* data, size_t size, const std::string
     const int fileSkin = model.nodes[size_t(node)].skin;
     const int skin = fileSkin >= 0 && size_t(fileSkin) < skinIndex.size() ? skinIndex[size_t(fileSkin)] : -1;
     for (size_t v = 0; v < local.joints.size() && skin >= 0 && !unfit; ++v)
-      for (int k = 0; k < 8; ++k)
-        if (k < 4 ? local.weights[v][k] != 0.0f && local.joints[v][k] >= out.skins[size_t(skin)].joints.size()
-                  : !local.joints1.empty() && local.weights1[v][k - 4] != 0.0f &&
-                        local.joints1[v][k - 4] >= out.skins[size_t(skin)].joints.size())
-          unfit = true;
+      forEachWeightedJoint(local, v, [&](uint16_t joint) { unfit = unfit || joint >= out.skins[size_t(skin)].joints.size(); });
     return skin;
   };
   {  // Each skin's placement at rest, over the joints its meshes weight.
@@ -2154,10 +2157,7 @@ static Status loadImpl(const unsigned char* data, size_t size, const std::string
         const int skin = local.usable ? skinOf(inst.node, local, unfit) : -1;
         if (skin < 0 || unfit) continue;
         for (size_t v = 0; v < local.joints.size(); ++v)
-          for (int k = 0; k < 4; ++k) {
-            if (local.weights[v][k] != 0.0f) used[size_t(skin)][local.joints[v][k]] = 1;
-            if (!local.joints1.empty() && local.weights1[v][k] != 0.0f) used[size_t(skin)][local.joints1[v][k]] = 1;
-          }
+          forEachWeightedJoint(local, v, [&](uint16_t joint) { used[size_t(skin)][joint] = 1; });
       }
     std::vector<glm::dmat4> world;
     std::vector<char> ok;

@@ -901,6 +901,14 @@ static std::map<int, int> graftSkeletons(const LoadedScene& original, const std:
   return grafted;
 }
 
+// The node's EXT_mesh_gpu_instancing instances as the reader decoded them, or null where it
+// has none that could be read (the writer carries these; notCarried names the others).
+static const GpuInstances* readableGpuInstances(const LoadedScene& scene, int node) {
+  for (const GpuInstances& g : scene.gpuInstances)
+    if (g.node == node && !g.translation.empty()) return &g;
+  return nullptr;
+}
+
 static bool buildScene(const LoadedScene& original, const LoadedScene& remesh,
                        const std::vector<OutputPrimitive>& primitives, const WriteOptions& options,
                        bool embedImages, BuiltScene& built, std::string& err) {
@@ -1141,13 +1149,7 @@ static bool buildScene(const LoadedScene& original, const LoadedScene& remesh,
     // positions' dequantization D = translate(o) * scale(s), which the instances must come
     // after: each instance T R S becomes D^-1 T R S D, that is translation (t - o + R S o) / s,
     // the same rotation and scale (s is uniform).
-    // (The node's index copied for the lambda: C++17 lambdas cannot capture a structured
-    // binding, and clang refuses it.)
-    const int instancedNode = nodeIndex;
-    const auto instanced = std::find_if(remesh.gpuInstances.begin(), remesh.gpuInstances.end(), [&](const GpuInstances& g) {
-      return g.node == instancedNode && !g.translation.empty();
-    });
-    if (skin < 0 && instanced != remesh.gpuInstances.end()) {
+    if (const GpuInstances* instanced = readableGpuInstances(remesh, nodeIndex); skin < 0 && instanced) {
       const GpuInstances& g = *instanced;
       const auto holderIt = meshHolder.find(nodeIndex);
       const int holder = holderIt == meshHolder.end() ? nodeIndex : holderIt->second;
@@ -1747,8 +1749,7 @@ std::vector<std::string> notCarried(const LoadedScene& original, const LoadedSce
       // Carried: the remesh's readable instances of a node with an unskinned output mesh.
       const bool carried =
           scene == &remesh &&
-          std::any_of(remesh.gpuInstances.begin(), remesh.gpuInstances.end(),
-                      [&](const GpuInstances& g) { return g.node == int(n) && !g.translation.empty(); }) &&
+          readableGpuInstances(remesh, int(n)) &&
           std::any_of(primitives.begin(), primitives.end(), [&](const OutputPrimitive& p) {
             return p.remeshNode == int(n) && !p.positions.empty() && !p.indices.empty() && p.joints.empty();
           });
