@@ -299,16 +299,13 @@ std::string shortNumber(double v, int digits = 4) {
   return text;
 }
 
-// Why two files that share no space may still be one model: the remesh at a unit factor of
-// the original's size (exported in other units), with two axes swapped (a Z-up file against a
-// Y-up one), or moved. Compares the bounding boxes; the generic reason when none fits.
-std::string commonSpaceHint(const LoadedScene& original, const LoadedScene& remesh) {
-  const std::string generic = "not the same model, or moved or scaled";
-  glm::dvec3 olo, ohi, rlo, rhi;
-  if (!sceneBounds(original, olo, ohi) || !sceneBounds(remesh, rlo, rhi)) return generic;
+// Why two things that should coincide (a remesh and its original) do not, from their bounding
+// boxes: the remesh at a unit factor of the original's size (exported in other units), with two
+// axes swapped (a Z-up file against a Y-up one), or moved. Empty when none of these fits.
+std::string boundsHint(const glm::dvec3& olo, const glm::dvec3& ohi, const glm::dvec3& rlo, const glm::dvec3& rhi) {
   const glm::dvec3 eo = ohi - olo, er = rhi - rlo;
   const double dO = glm::length(eo), dR = glm::length(er);
-  if (!(dO > 0.0) || !(dR > 0.0) || !std::isfinite(dO) || !std::isfinite(dR)) return generic;
+  if (!(dO > 0.0) || !(dR > 0.0) || !std::isfinite(dO) || !std::isfinite(dR)) return {};
   const double ratio = dR / dO;
   struct Unit {
     double factor;
@@ -340,10 +337,72 @@ std::string commonSpaceHint(const LoadedScene& original, const LoadedScene& reme
           return std::string("the remesh's extents are the original's with ") + axis[a] + " and " + axis[b] +
                  " swapped, as if rotated by 90 degrees" + (a == 1 && b == 2 ? " (a Z-up file against a Y-up one)" : "");
       }
-  if (!sameExtents(eo)) return generic;
+  if (!sameExtents(eo)) return {};
   const glm::dvec3 moved = (rlo + rhi - olo - ohi) * 0.5;
+  if (glm::length(moved) <= 0.05 * dO) return {};  // (the same box, as far as boxes tell)
   return "the remesh is the original's size, moved by (" + shortNumber(moved.x) + ", " + shortNumber(moved.y) + ", " +
          shortNumber(moved.z) + ")";
+}
+
+// Why two files that share no space may still be one model (boundsHint over both scenes); the
+// generic reason when the boxes tell nothing.
+std::string commonSpaceHint(const LoadedScene& original, const LoadedScene& remesh) {
+  const std::string generic = "not the same model, or moved or scaled";
+  glm::dvec3 olo, ohi, rlo, rhi;
+  if (!sceneBounds(original, olo, ohi) || !sceneBounds(remesh, rlo, rhi)) return generic;
+  const std::string hint = boundsHint(olo, ohi, rlo, rhi);
+  return hint.empty() ? generic : hint;
+}
+
+// A remesh lies on its original: within a fraction of its own edge length of the surface. On
+// the shared pairs the mean distance of its vertices is at most 0.14 of the remesh's median edge
+// and 0.35% of the original's diagonal, and none lies beyond --max-distance. One placed
+// differently (another up axis, unit or placement) that still overlaps the original converts,
+// with no error, into UVs that mean nothing. The warning for that: the vertices lie on average
+// 0.5% of the diagonal or more from the surface, and half an edge or more (or 2% of the
+// diagonal: a coarse remesh's long edges). Otherwise, 1% or more of the vertices with no surface
+// within --max-distance get a milder warning: that may be geometry the original lacks (a hole the
+// remesher closed) as well as a partly misplaced remesh. The shared pairs' remeshes under a
+// root node turned or scaled about the origin: turned 90 degrees about x, "lies off" on 15 of
+// 15; 45 degrees about y, 10 plus 5 milder; 20 degrees, 9 plus 5; scaled by 1.1, 11 plus 1; by
+// 0.9, 9 (the rest: their vertices, on average, near enough to the surface for their edges).
+// `about`: the primitive and its originals, as the warnings name them. Empty when neither applies.
+std::string placementWarning(const std::string& about, const MeshPrimitive& remesh, const SourceSurface& surface,
+                             const TransferStats& stats, double maxDistanceOption) {
+  if (stats.targetVertices == 0 || stats.unmatchedCorners >= stats.targetVertices || remesh.indices.empty() ||
+      surface.positions.empty())
+    return {};
+  std::vector<double> edges;
+  edges.reserve(remesh.indices.size());
+  for (size_t t = 0; t + 2 < remesh.indices.size(); t += 3)
+    for (int k = 0; k < 3; ++k)
+      edges.push_back(glm::length(glm::dvec3(remesh.positions[remesh.indices[t + size_t(k)]]) -
+                                  glm::dvec3(remesh.positions[remesh.indices[t + size_t((k + 1) % 3)]])));
+  std::nth_element(edges.begin(), edges.begin() + long(edges.size() / 2), edges.end());
+  const double medianEdge = edges[edges.size() / 2];
+  glm::dvec3 lo(surface.positions[0]), hi = lo, rlo(remesh.positions[0]), rhi = rlo;
+  for (const glm::vec3& v : surface.positions) lo = glm::min(lo, glm::dvec3(v)), hi = glm::max(hi, glm::dvec3(v));
+  for (const glm::vec3& v : remesh.positions) rlo = glm::min(rlo, glm::dvec3(v)), rhi = glm::max(rhi, glm::dvec3(v));
+  const double diag = glm::length(hi - lo), mean = stats.meanDistance;
+  const double unmatchedShare = double(stats.unmatchedCorners) / double(stats.targetVertices);
+  const bool off = mean >= 0.005 * diag && (mean >= 0.5 * medianEdge || mean >= 0.02 * diag);
+  const std::string unmatched = std::to_string(stats.unmatchedCorners) + " of its " +
+                                std::to_string(stats.targetVertices) + " vertices (" +
+                                shortNumber(100.0 * unmatchedShare, 3) + "%) have no surface within --max-distance (" +
+                                shortNumber(maxDistanceOption >= 0 ? maxDistanceOption : 0.05 * diag, 3) + ")";
+  if (!off) {
+    if (unmatchedShare < 0.01) return {};
+    return about + ": " + unmatched +
+           "; their UVs are filled from their neighbours (geometry the original lacks, such as a hole the remesher "
+           "closed, or a remesh partly moved off the original)";
+  }
+  std::string text = about + " lies off the original surface: ";
+  if (stats.unmatchedCorners > 0) text += unmatched + " and the others lie ";
+  else text += "its vertices lie ";
+  text += shortNumber(mean, 3) + " from it on average (" + shortNumber(medianEdge > 0 ? mean / medianEdge : 0.0, 3) +
+          " times its median edge; a remesh lies within a fraction of an edge), so its UVs are unreliable";
+  const std::string hint = boundsHint(lo, hi, rlo, rhi);
+  return text + (hint.empty() ? "; check that both files use the same up axis, units and placement" : ": " + hint);
 }
 
 // Everything after loading: pair, transfer, split, optimize, measure. `result.original` and
@@ -547,6 +606,15 @@ Status convertLoaded(const ConvertOptions& options, bool writing, ConvertResult&
         result.primitives.push_back(std::move(p));
         outputWithoutUVs.push_back(false);
       } else {
+        // (Not for the paper's method, whose distances are to a face of the nearest vertex's
+        // ring: on the shared pairs up to 0.63 of an edge.)
+        if (options.transfer.method == Method::Exact) {
+          std::string originals;
+          for (const std::string& label : pr.originals) originals += (originals.empty() ? "" : ", ") + label;
+          const std::string about = remesh.path + ": " + r.label() + " (paired with " + originals + " in " + original.path + ")";
+          if (std::string w = placementWarning(about, r, paired.surface(), tr.stats, options.transfer.maxDistance); !w.empty())
+            report.warnings.push_back(std::move(w));
+        }
         splitByGroup(r, tr, paired, result.primitives, outputWithoutUVs);
       }
       pr.stats = tr.stats;

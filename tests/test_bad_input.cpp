@@ -811,6 +811,46 @@ TEST_CASE("bad input: a remesh with no triangles in common space with the origin
   CHECK(without >= 1);
 }
 
+TEST_CASE("bad input: a remesh turned or scaled against the original, still overlapping it, converts with a warning "
+          "that says so") {
+  const fs::path dir = freshDir("off-surface");
+  const Bytes remesh = uvp_test::readFileBytes(sampleRemesh());
+  // The sample as it is: no placement warning.
+  {
+    const Outcome o = runCli(sampleScene(), sampleRemesh(), dir / "out", kFast);
+    REQUIRE_MESSAGE(o.code == 0, describe(sampleRemesh().string(), o));
+    CHECK_MESSAGE(o.err.find("lies off") == std::string::npos, o.err);
+    CHECK_MESSAGE(o.err.find("have no surface within") == std::string::npos, o.err);
+  }
+  // Under a root node turned 90 degrees about x (a Z-up export against a Y-up one) or scaled by
+  // 1.1, about the origin: part of the remesh still lies within --max-distance, so the run
+  // converts (exit 0, an output written), and a warning names the remesh, says its UVs are
+  // unreliable and, where the bounding boxes tell, why.
+  const double h = std::sqrt(0.5);
+  const std::vector<std::pair<json, std::string>> misplaced = {
+      {{{"rotation", {h, 0.0, 0.0, h}}},
+       "so its UVs are unreliable: the remesh's extents are the original's with y and z swapped, as if rotated by 90 "
+       "degrees (a Z-up file against a Y-up one)"},
+      {{{"scale", {1.1, 1.1, 1.1}}}, "so its UVs are unreliable; check that both files use the same up axis, units and placement"},
+  };
+  for (const auto& [transform, hint] : misplaced) {
+    const fs::path input = dir / "turned.glb";
+    writeBytes(input, edited(remesh, [transform = transform](Glb& g) {
+                 json root = transform;
+                 root["children"] = {0};
+                 g.doc["nodes"].push_back(root);
+                 g.doc["scenes"][0]["nodes"] = {int(g.doc["nodes"].size()) - 1};
+               }));
+    const Outcome o = runCli(sampleScene(), input, dir / "out", kFast);
+    REQUIRE_MESSAGE(o.code == 0, describe(input.string(), o));
+    CHECK(fs::exists(dir / "out" / "out.glb"));
+    CHECK_MESSAGE(o.err.find("gltf-uvpreserve: warning: " + input.string() + ": node 'last' mesh 'last_remesh' primitive 0 "
+                             "(paired with node 'last' mesh 'last' primitive 0 in " + sampleScene().string() +
+                             ") lies off the original surface: ") != std::string::npos, o.err);
+    CHECK_MESSAGE(o.err.find(hint) != std::string::npos, o.err);
+  }
+}
+
 TEST_CASE("bad input: KTX2 and WebP images pass through as raw bytes") {
   const fs::path dir = freshDir("images");
   Bytes ktx2 = {0xAB, 'K', 'T', 'X', ' ', '2', '0', 0xBB, '\r', '\n', 0x1A, '\n'};

@@ -1145,6 +1145,102 @@ TEST_CASE("convert: an unmatched remesh primitive is written without UVs and a w
   CHECK(std::isfinite(result.report.primitives[0].quality.max));
 }
 
+TEST_CASE("convert: a remesh that lies off its original, or partly beyond --max-distance, is named in a warning") {
+  const fs::path dir = tempDir("convert-placement");
+  // The original: the unit square z = 0 (diagonal 1.41, so the default --max-distance is 0.0707).
+  TScene orig;
+  orig.materials = 1;
+  orig.meshes = {{"Mesh_0", {toPrim(uvPlane(8, 8, 0, 0, 1, 1), true, 0)}}};
+  orig.nodes = {{"<MS3DRoot>", 0}};
+  writeScene(orig, (dir / "scene.glb").string());
+  // The remesh: a 20 x 20 grid of the square (edges 0.05), moved by `move`, plus `extra`
+  // appended to the same primitive.
+  auto convertWith = [&](const std::function<glm::vec3(glm::vec3)>& move, const uvp::MeshPrimitive* extra) {
+    uvp::MeshPrimitive g = grid(20, 20, 0, 0, 1, 1);
+    for (glm::vec3& p : g.positions) p = move(p);
+    if (extra) {
+      const uint32_t base = uint32_t(g.positions.size());
+      g.positions.insert(g.positions.end(), extra->positions.begin(), extra->positions.end());
+      g.uvs.insert(g.uvs.end(), extra->uvs.begin(), extra->uvs.end());
+      for (uint32_t i : extra->indices) g.indices.push_back(base + i);
+    }
+    TScene rem;
+    rem.meshes = {{"remeshed", {toPrim(g, false)}}};
+    rem.nodes = {{"<MS3DRoot>", 0}};
+    writeScene(rem, (dir / "remesh.glb").string());
+    uvp::ConvertResult result;
+    const uvp::Status s = uvp::convertScenes((dir / "scene.glb").string(), (dir / "remesh.glb").string(), {}, result);
+    REQUIRE_MESSAGE(s.ok(), s.message);
+    REQUIRE(result.report.primitives.size() == 1);
+    return result.report;
+  };
+  auto warningWith = [](const uvp::ConvertReport& report, const std::string& text) {
+    for (const std::string& w : report.warnings)
+      if (w.find(text) != std::string::npos) return w;
+    return std::string();
+  };
+  const std::string off = " lies off the original surface: ", partly = " have no surface within --max-distance";
+
+  // On the surface, or a tenth of an edge above it (0.005: 0.35% of the diagonal): no warning.
+  for (float lift : {0.0f, 0.005f}) {
+    CAPTURE(lift);
+    const uvp::ConvertReport report = convertWith([lift](glm::vec3 p) { return p + glm::vec3(0, 0, lift); }, nullptr);
+    CHECK(report.primitives[0].stats.unmatchedCorners == 0);
+    CHECK_MESSAGE(warningWith(report, off).empty(), warningWith(report, off));
+    CHECK_MESSAGE(warningWith(report, partly).empty(), warningWith(report, partly));
+  }
+  // Lifted by 0.04 (0.8 of an edge, 2.8% of the diagonal), all within --max-distance: lies off.
+  {
+    const uvp::ConvertReport report = convertWith([](glm::vec3 p) { return p + glm::vec3(0, 0, 0.04f); }, nullptr);
+    CHECK(report.primitives[0].stats.unmatchedCorners == 0);
+    const std::string w = warningWith(report, off);
+    CHECK_MESSAGE(w.find("node '<MS3DRoot>' mesh 'remeshed' primitive 0 (paired with node '<MS3DRoot>' mesh 'Mesh_0' "
+                         "primitive 0 in ") != std::string::npos, w);
+    CHECK_MESSAGE(w.find("its vertices lie 0.04 from it on average (0.8 times its median edge") != std::string::npos, w);
+    CHECK_MESSAGE(w.find("so its UVs are unreliable") != std::string::npos, w);
+  }
+  // Tilted by 20 degrees about the square's middle line: the far ends are beyond --max-distance
+  // (0.17 from the plane), the rest 0.03 away on average: lies off, with both figures.
+  {
+    const double a = glm::radians(20.0);
+    const uvp::ConvertReport report = convertWith([a](glm::vec3 p) {
+      const double x = p.x - 0.5;
+      return glm::vec3(float(0.5 + x * std::cos(a)), p.y, float(x * std::sin(a)));
+    }, nullptr);
+    const uvp::TransferStats& st = report.primitives[0].stats;
+    CHECK(st.unmatchedCorners > 0);
+    const std::string w = warningWith(report, off);
+    CHECK_MESSAGE(w.find(std::to_string(st.unmatchedCorners) + " of its 441 vertices (") != std::string::npos, w);
+    CHECK_MESSAGE(w.find("%) have no surface within --max-distance (0.0707) and the others lie ") != std::string::npos, w);
+  }
+  // On the surface, with a flap of 9 vertices (2% of them) 0.5 above it, beyond --max-distance
+  // (as a patch closing a hole of the original would be): the milder warning.
+  {
+    const uvp::MeshPrimitive flap = grid(2, 2, 0.4, 0.4, 0.2, 0.2, 0.5);
+    const uvp::ConvertReport report = convertWith([](glm::vec3 p) { return p; }, &flap);
+    CHECK(report.primitives[0].stats.unmatchedCorners == 9);
+    CHECK_MESSAGE(warningWith(report, off).empty(), warningWith(report, off));
+    const std::string w = warningWith(report, partly);
+    CHECK_MESSAGE(w.find("(paired with node '<MS3DRoot>' mesh 'Mesh_0' primitive 0 in ") != std::string::npos, w);
+    CHECK_MESSAGE(w.find(": 9 of its 450 vertices (2%) have no surface within --max-distance (0.0707); their UVs are "
+                         "filled from their neighbours") != std::string::npos, w);
+  }
+  // The paper's method measures its distances to a face of the nearest vertex's ring: no such
+  // warning there.
+  {
+    uvp::MeshPrimitive g = grid(20, 20, 0, 0, 1, 1, 0.04);
+    TScene rem;
+    rem.meshes = {{"remeshed", {toPrim(g, false)}}};
+    rem.nodes = {{"<MS3DRoot>", 0}};
+    writeScene(rem, (dir / "remesh.glb").string());
+    uvp::ConvertOptions options;
+    options.transfer.method = uvp::Method::Paper;
+    uvp::ConvertResult result;
+    REQUIRE(uvp::convertScenes((dir / "scene.glb").string(), (dir / "remesh.glb").string(), options, result).ok());
+    CHECK(warningWith(result.report, off).empty());
+  }
+}
+
 TEST_CASE("convert: an original primitive without TEXCOORD_0 is invalid input") {
   const fs::path dir = tempDir("convert-no-uvs");
   TScene orig;

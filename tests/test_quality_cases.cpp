@@ -35,6 +35,11 @@ TEST_CASE("quality: the shared cases reach a tenth of Blender's share over 1 tex
     ConvertResult r;
     REQUIRE(convertScenes((dir / "scene.glb").string(), (dir / "remesh.glb").string(), options, r).ok());
     REQUIRE(r.report.qualityMeasured);
+    // Every remesh lies on its original: no placement warning (convert.cpp, placementWarning).
+    for (const std::string& w : r.report.warnings) {
+      CHECK_MESSAGE(w.find(" lies off the original surface") == std::string::npos, w);
+      CHECK_MESSAGE(w.find(" have no surface within --max-distance") == std::string::npos, w);
+    }
     const TexelErrorStats& q = r.report.quality;
     MESSAGE(name << ": " << 100 * q.shareOver1 << "% over 1 texel (Blender " << 100 * anchor << "%), p99 " << q.p99);
     // The cases README's goal is a tenth of Blender's share on every case; 14 of 15 reach it
