@@ -114,10 +114,62 @@ void carryAttributes(const SourceSurface& source, const SurfaceIndex& index, con
   });
 }
 
+// Which way the remesh faces against the original, read off the vertices' matches. A remesh
+// exported inside out (its winding reversed, or its normals) turns the fold tests around: they
+// prefer faces that face the way the remesh does, so inside out they prefer the original's far
+// sheets wherever it has two close together (with its winding reversed, sydney_vox10000 went
+// from 0.6% of samples over 1 texel to 2.9%, jeep_vox10000 from 1.7% to 3.4%). Votes: each
+// triangle whose corners all matched, its winding's normal against the sum of its corners' face
+// normals, weighted by its area; each vertex with a normal of its own (given, not computed from
+// the winding), that normal against its face's. Only clear votes count (|cos| >= 0.5), and
+// "reversed" needs three times as many against as for: on a sheet whose two sides lie together
+// the vote is a coin's, and nothing turns.
+struct Orientation {
+  bool windingReversed = false, normalsReversed = false;
+};
+Orientation orientationAgainst(const detail::Matcher& matcher, const TargetMesh& target,
+                               const std::vector<detail::Match>& matches) {
+  Orientation o;
+  double windingFor = 0, windingAgainst = 0;
+  for (size_t t = 0; t + 2 < target.indices.size(); t += 3) {
+    const uint32_t* v = &target.indices[t];
+    glm::dvec3 faces(0.0);
+    bool all = true;
+    for (int k = 0; k < 3 && all; ++k) {
+      all = matches[v[k]].valid();
+      if (all) faces += matcher.faceNormal(matches[v[k]].triangle);  // (unit, or 0 for a degenerate face)
+    }
+    if (!all) continue;
+    const glm::dvec3 a(target.positions[v[0]]), b(target.positions[v[1]]), c(target.positions[v[2]]);
+    const glm::dvec3 n = glm::cross(b - a, c - a);
+    const double area = glm::length(n), facesLength = glm::length(faces);
+    if (!(area > 0) || !(facesLength > 0)) continue;
+    const double cosine = glm::dot(n, faces) / (area * facesLength);
+    if (cosine >= 0.5) windingFor += area;
+    else if (cosine <= -0.5) windingAgainst += area;
+  }
+  o.windingReversed = windingAgainst > 0 && windingAgainst >= 3 * windingFor;
+  if (target.normals.size() == target.positions.size()) {
+    size_t normalsFor = 0, normalsAgainst = 0;
+    for (size_t i = 0; i < target.normals.size(); ++i) {
+      if (!matches[i].valid()) continue;
+      const glm::dvec3 n(target.normals[i]), &fn = matcher.faceNormal(matches[i].triangle);
+      const double length = glm::length(n);
+      if (!(length > 0) || !std::isfinite(length)) continue;
+      const double cosine = glm::dot(n, fn) / length;  // (fn: unit, or 0)
+      normalsFor += cosine >= 0.5;
+      normalsAgainst += cosine <= -0.5;
+    }
+    o.normalsReversed = normalsAgainst > 0 && normalsAgainst >= 3 * normalsFor;
+  }
+  return o;
+}
+
 // The transfer, over `prebuilt` (an index over exactly the source's triangles) or an index of its
-// own when that is null.
+// own when that is null. `oriented`: the remesh's orientation was already put right (the second
+// call below).
 Status transfer(const SourceSurface& source, const SurfaceIndex* prebuilt, const TargetMesh& target,
-                const TransferOptions& options, TransferResult& result) {
+                const TransferOptions& options, TransferResult& result, bool oriented = false) {
   result = TransferResult{};
   if (Status s = checkMesh("original", source.positions.size(), source.indices); !s) return s;
   if (Status s = checkMesh("remesh", target.positions.size(), target.indices); !s) return s;
@@ -204,6 +256,31 @@ Status transfer(const SourceSurface& source, const SurfaceIndex* prebuilt, const
       }
       if (matches[i].valid()) uvs[i] = detail::interpolateUV(source, matches[i].triangle, matches[i].barycentric);
     }, buildRegions);
+  }
+  // An inside-out remesh: transferred again as the outward one (winding and normals turned
+  // around), and the result turned back, so the output keeps the remesh's own orientation. Only
+  // such a remesh pays for the second matching (and a copy of itself).
+  if (!paper && !oriented) {
+    const Orientation o = orientationAgainst(matcher, target, matches);
+    if (o.windingReversed || o.normalsReversed) {
+      detail::release(points);
+      TargetMesh outward;
+      outward.positions = target.positions;
+      outward.indices = target.indices;
+      outward.normals = target.normals;
+      if (o.windingReversed)
+        for (size_t t = 0; t + 2 < outward.indices.size(); t += 3) std::swap(outward.indices[t + 1], outward.indices[t + 2]);
+      if (o.normalsReversed)
+        for (glm::vec3& n : outward.normals) n = -n;
+      if (Status s = transfer(source, &index, outward, options, result, true); !s) return s;
+      if (o.windingReversed)
+        for (size_t t = 0; t + 2 < result.indices.size(); t += 3) std::swap(result.indices[t + 1], result.indices[t + 2]);
+      if (o.normalsReversed)
+        for (glm::vec3& n : result.normals) n = -n;
+      result.stats.windingReversed = o.windingReversed;
+      result.stats.normalsReversed = o.normalsReversed;
+      return Status::success();
+    }
   }
   detail::release(points);  // the matches are what the rest reads
   const size_t vertexCount = matches.size();

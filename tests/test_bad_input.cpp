@@ -851,6 +851,65 @@ TEST_CASE("bad input: a remesh turned or scaled against the original, still over
   }
 }
 
+TEST_CASE("bad input: an inside-out remesh (winding or normals reversed) converts as well as the outward one, with a "
+          "warning") {
+  const fs::path dir = freshDir("inside-out");
+  const Bytes remesh = uvp_test::readFileBytes(sampleRemesh());
+  auto p99Of = [](const fs::path& report) {
+    return json::parse(uvp_test::readFileBytes(report))["quality"]["p99"].get<double>();
+  };
+  const std::string reportArg = " --report " + uvp_test::shellQuote((dir / "report.json").string());
+  const Outcome plain = runCli(sampleScene(), sampleRemesh(), dir / "out", reportArg);
+  REQUIRE_MESSAGE(plain.code == 0, describe(sampleRemesh().string(), plain));
+  CHECK_MESSAGE(plain.err.find("inside out") == std::string::npos, plain.err);
+  CHECK_MESSAGE(plain.err.find("normals reversed") == std::string::npos, plain.err);
+  const double plainP99 = p99Of(dir / "report.json");
+  // The primitive's accessor bytes, to turn its triangles or normals around in place.
+  auto accessorBytes = [](Glb& g, const json& accessor, size_t& stride) -> uint8_t* {
+    const json& view = g.doc["bufferViews"][accessor["bufferView"].get<size_t>()];
+    stride = view.value("byteStride", size_t(0));
+    return g.bin.data() + view.value("byteOffset", size_t(0)) + accessor.value("byteOffset", size_t(0));
+  };
+  for (int variant = 0; variant < 3; ++variant) {
+    const bool winding = variant != 1, normals = variant != 0;
+    CAPTURE(winding);
+    CAPTURE(normals);
+    const fs::path input = dir / "inside-out.glb";
+    writeBytes(input, edited(remesh, [&](Glb& g) {
+                 const json& primitive = g.doc["meshes"][0]["primitives"][0];
+                 if (winding) {
+                   const json& accessor = g.doc["accessors"][primitive["indices"].get<size_t>()];
+                   REQUIRE(accessor["componentType"] == 5125);  // (32-bit indices in the sample)
+                   size_t stride = 0;
+                   uint8_t* at = accessorBytes(g, accessor, stride);
+                   for (size_t t = 0; t < accessor["count"].get<size_t>() / 3; ++t)
+                     std::swap_ranges(at + 12 * t + 4, at + 12 * t + 8, at + 12 * t + 8);
+                 }
+                 if (normals) {
+                   const json& accessor = g.doc["accessors"][primitive["attributes"]["NORMAL"].get<size_t>()];
+                   size_t stride = 0;
+                   uint8_t* at = accessorBytes(g, accessor, stride);
+                   for (size_t v = 0; v < accessor["count"].get<size_t>(); ++v)
+                     for (int k = 0; k < 3; ++k) {
+                       float x;
+                       std::memcpy(&x, at + v * (stride ? stride : 12) + 4 * k, 4);
+                       x = -x;
+                       std::memcpy(at + v * (stride ? stride : 12) + 4 * k, &x, 4);
+                     }
+                 }
+               }));
+    const Outcome o = runCli(sampleScene(), input, dir / "out", reportArg);
+    REQUIRE_MESSAGE(o.code == 0, describe(input.string(), o));
+    CHECK_MESSAGE((o.err.find(" is inside out against the original (its triangles wound the other way, facing in): its "
+                              "UVs were transferred as for the outward mesh") != std::string::npos) == winding, o.err);
+    CHECK_MESSAGE((o.err.find(" has its normals reversed against the original's (pointing in)") != std::string::npos) ==
+                      normals, o.err);
+    // As good as the outward remesh (the same transfer, turned around: the writer's ordering of
+    // the turned triangles can move the figure a little).
+    CHECK(p99Of(dir / "report.json") <= 1.05 * plainP99 + 0.01);
+  }
+}
+
 TEST_CASE("bad input: KTX2 and WebP images pass through as raw bytes") {
   const fs::path dir = freshDir("images");
   Bytes ktx2 = {0xAB, 'K', 'T', 'X', ' ', '2', '0', 0xBB, '\r', '\n', 0x1A, '\n'};

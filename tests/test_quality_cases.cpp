@@ -169,3 +169,63 @@ TEST_CASE("quality: the check points lie where they say, and errorsAt measures t
   REQUIRE(standardErrors.size() == 4);
   for (int s = 0; s < 4; ++s) CHECK(standardErrors[size_t(s)] == doctest::Approx(0.001 * standard[s].y * 2048).epsilon(1e-3));
 }
+
+TEST_CASE("quality: an inside-out remesh of a shared pair (winding or normals reversed) transfers as well as the outward one") {
+  // sydney_vox10000: a scan whose fingers, armpits and thighs bring two sides of the surface
+  // close together, where the fold tests decide which side a point takes its UV from. Before the
+  // transfer read the remesh's orientation off its matches, its winding reversed took the share
+  // of samples over 1 texel from 0.6% to 2.9% (whole CLI job).
+  const fs::path dir = fs::path(UVP_SHARED_DIR) / "cases" / "sydney_vox10000";
+  if (!fs::is_directory(dir)) {
+    MESSAGE("no shared case at " << dir.string() << ": skipped");
+    return;
+  }
+  LoadedScene original, remesh;
+  REQUIRE(loadScene((dir / "scene.glb").string(), {}, original).ok());
+  REQUIRE(loadScene((dir / "remesh.glb").string(), {}, remesh).ok());
+  REQUIRE(original.primitives.size() == 1);
+  REQUIRE(remesh.primitives.size() == 1);
+  const MeshPrimitive& o = original.primitives[0];
+  const MeshPrimitive& r = remesh.primitives[0];
+  REQUIRE(r.normals.size() == r.positions.size());
+  const SourceSurface source{o.positions, o.uvs, o.indices, {}};
+  TextureSpace space;
+  space.width = original.materials.at(size_t(o.material)).baseColorWidth;
+  space.height = original.materials.at(size_t(o.material)).baseColorHeight;
+  REQUIRE(space.width > 0);
+  TransferOptions options;
+  options.groupTextureSize = {glm::dvec2(space.width, space.height)};
+  auto shareOver1 = [&](const TargetMesh& target, TransferResult& result) {
+    REQUIRE(transferUVs(source, target, options, result).ok());
+    const std::vector<double> errors = sampleTexelErrors(source, {space}, result.positions, result.uvs, result.indices, 0);
+    return summarizeTexelErrors(errors).shareOver1;
+  };
+  const TargetMesh outward{r.positions, r.indices, r.normals};
+  TransferResult base;
+  const double baseShare = shareOver1(outward, base);
+  CHECK_FALSE(base.stats.windingReversed);
+  CHECK_FALSE(base.stats.normalsReversed);
+  MESSAGE("outward: " << 100 * baseShare << "% over 1 texel");
+  for (int variant = 0; variant < 3; ++variant) {
+    const bool winding = variant != 1, normals = variant != 0;
+    CAPTURE(winding);
+    CAPTURE(normals);
+    TargetMesh t = outward;
+    if (winding)
+      for (size_t i = 0; i + 2 < t.indices.size(); i += 3) std::swap(t.indices[i + 1], t.indices[i + 2]);
+    if (normals)
+      for (glm::vec3& n : t.normals) n = -n;
+    TransferResult result;
+    const double share = shareOver1(t, result);
+    MESSAGE("reversed: " << 100 * share << "% over 1 texel");
+    CHECK(result.stats.windingReversed == winding);
+    CHECK(result.stats.normalsReversed == normals);
+    // The same transfer as the outward remesh's, turned back: the same UVs, and the figure
+    // within noise (the measure's points on a turned triangle are the same points summed in
+    // another order: near a seam an ulp decides which side's UV is the truth; 0.009 points
+    // here).
+    CHECK(result.uvs == base.uvs);
+    CHECK(share <= baseShare + 0.0005);
+    CHECK(result.indices.size() == base.indices.size());
+  }
+}

@@ -156,6 +156,78 @@ TEST_CASE("folds: thin shell, each remesh sheet takes its UVs from its own sheet
   }
 }
 
+TEST_CASE("folds: an inside-out remesh of a thin shell still takes each sheet's UVs, and keeps its orientation") {
+  const double gap = 0.005;
+  const SourceSurface s = toSource(ts::thinShell(10, gap));
+  ts::Target shell = ts::thinShellRemesh(7, gap);
+  const size_t perSheet = shell.positions.size() / 2;
+  // Near x = 0 each remesh sheet floats 0.6 gap towards the other original sheet, as in the test
+  // above (where its nearest point lies on the wrong sheet, which faces the other way); elsewhere
+  // it lies on its own sheet, as most of a real remesh does (where the two sides are far apart).
+  // Its outward orientation: sheet 0 (z > 0) faces +z, its vertex normals too.
+  for (size_t v = 0; v < shell.positions.size(); ++v)
+    if (shell.positions[v].x < 0.15f) shell.positions[v].z += float(v < perSheet ? -0.6 * gap : 0.6 * gap);
+  const TargetMesh outward = toTarget(shell);
+  auto faceZ = [](const std::vector<glm::vec3>& pos, const uint32_t* v) {
+    const glm::dvec3 a(pos[v[0]]), b(pos[v[1]]), c(pos[v[2]]);
+    return glm::cross(b - a, c - a).z;
+  };
+  std::vector<glm::vec3> outwardNormals(outward.positions.size());
+  for (size_t v = 0; v < outwardNormals.size(); ++v) outwardNormals[v] = glm::vec3(0, 0, v < perSheet ? 1 : -1);
+  struct Variant {
+    const char* name;
+    bool reverseWinding, withNormals, reverseNormals;
+  };
+  for (const Variant& variant : {Variant{"winding reversed", true, false, false},
+                                 Variant{"winding reversed, normals given outward", true, true, false},
+                                 Variant{"normals reversed", false, true, true},
+                                 Variant{"winding and normals reversed", true, true, true},
+                                 Variant{"outward, with normals", false, true, false}}) {
+    CAPTURE(variant.name);
+    TargetMesh t = outward;
+    if (variant.reverseWinding)
+      for (size_t i = 0; i + 2 < t.indices.size(); i += 3) std::swap(t.indices[i + 1], t.indices[i + 2]);
+    if (variant.withNormals) {
+      t.normals = outwardNormals;
+      if (variant.reverseNormals)
+        for (glm::vec3& n : t.normals) n = -n;
+    }
+    // Without the orientation check, the fold tests turned around and took the other sheet
+    // (the nearest one) nearly everywhere.
+    const TransferResult r = run(s, t, Seams::Cut, Fit::L2);
+    CHECK(r.stats.windingReversed == variant.reverseWinding);
+    CHECK(r.stats.normalsReversed == variant.reverseNormals);
+    size_t checked = 0, wrong = 0;
+    for (size_t v = 0; v < r.positions.size(); ++v) {
+      if (r.sourceVertex[v] == UINT32_MAX) continue;
+      const glm::vec3& p = r.positions[v];
+      const glm::vec2 expect = ts::thinShellSheetUV(r.sourceVertex[v] < perSheet ? 0 : 1, p.x, p.y);
+      ++checked;
+      wrong += glm::length(r.uvs[v] - expect) >= 1e-4f;
+    }
+    CHECK(checked == outward.positions.size());
+    CHECK(wrong == 0);
+    // The output keeps the remesh's orientation: every triangle faces as the target's triangles
+    // of its sheet do, and the normals are the target's.
+    size_t turned = 0;
+    for (size_t tri = 0; tri < r.indices.size() / 3; ++tri) {
+      const uint32_t* v = &r.indices[3 * tri];
+      // (the sheet by its UVs, checked above: sheet 0's u is below 0.5, sheet 1's above)
+      const bool sheet0 = r.uvs[v[0]].x + r.uvs[v[1]].x + r.uvs[v[2]].x < 1.5f;
+      const bool facesUp = faceZ(r.positions, v) > 0;
+      turned += facesUp != (sheet0 != variant.reverseWinding);
+    }
+    CHECK(turned == 0);
+    if (variant.withNormals) {
+      REQUIRE(r.normals.size() == r.positions.size());
+      for (size_t v = 0; v < r.positions.size(); ++v) {
+        if (r.sourceVertex[v] == UINT32_MAX) continue;
+        CHECK(r.normals[v] == t.normals[r.sourceVertex[v]]);
+      }
+    }
+  }
+}
+
 TEST_CASE("folds: a hairpin fold, each remesh vertex takes its UV from its own leg") {
   const SourceSurface s = toSource(ts::fold(80));
   ts::Target f = ts::foldRemesh(57);

@@ -70,6 +70,10 @@ struct TransferStats {
   size_t trianglesMovedByRegionVote = 0;  // output triangles moved onto the region under most of them
   size_t unmatchedCorners = 0;         // corners without an acceptable match (filled from neighbours)
   double meanDistance = 0.0, maxDistance = 0.0;  // target vertex -> original surface
+  // The target faced the original inside out (Method::Exact): its winding, or its normals, mostly
+  // against the original's faces under it. It was transferred as if it faced outward; the
+  // result keeps the target's own winding and normals.
+  bool windingReversed = false, normalsReversed = false;
 };
 
 struct TransferResult {
