@@ -68,6 +68,8 @@ std::string reportToJson(const ConvertReport& r, const ReportFiles& files) {
     e["triangles_moved_by_region_vote"] = s.trianglesMovedByRegionVote;
     e["unmatched_corners"] = s.unmatchedCorners;
     e["distance"] = {{"mean", s.meanDistance}, {"max", s.maxDistance}};
+    e["winding_reversed"] = s.windingReversed;
+    e["normals_reversed"] = s.normalsReversed;
     e["quality"] = r.qualityMeasured ? qualityJson(p.quality) : Json(nullptr);
     Json outs = Json::array();
     for (const OutputReport& o : p.outputs) {

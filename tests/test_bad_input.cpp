@@ -905,8 +905,11 @@ TEST_CASE("bad input: an inside-out remesh (winding or normals reversed) convert
     CHECK_MESSAGE((o.err.find(" has its normals reversed against the original's (pointing in)") != std::string::npos) ==
                       normals, o.err);
     // As good as the outward remesh (the same transfer, turned around: the writer's ordering of
-    // the turned triangles can move the figure a little).
+    // the turned triangles can move the figure a little), and the report says what was turned.
     CHECK(p99Of(dir / "report.json") <= 1.05 * plainP99 + 0.01);
+    const json report = json::parse(uvp_test::readFileBytes(dir / "report.json"));
+    CHECK(report["primitives"][0]["winding_reversed"] == winding);
+    CHECK(report["primitives"][0]["normals_reversed"] == normals);
   }
 }
 

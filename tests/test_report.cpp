@@ -51,6 +51,8 @@ TEST_CASE("report: the JSON report follows the documented schema") {
   REQUIRE(p.contains("triangles_moved_by_region_vote"));
   CHECK(p["triangles_moved_by_region_vote"].get<size_t>() <= p["triangles_out"].get<size_t>());
   CHECK(p["distance"]["max"].get<double>() >= p["distance"]["mean"].get<double>());
+  CHECK(p["winding_reversed"] == false);  // (the sample faces outward; an inside-out one: test_bad_input.cpp)
+  CHECK(p["normals_reversed"] == false);
   checkQuality(p["quality"]);
   REQUIRE(p["outputs"].size() == 1);
   CHECK(p["outputs"][0]["material_name"] == "leather");
