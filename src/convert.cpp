@@ -372,9 +372,12 @@ std::string placementWarning(const std::string& about, const MeshPrimitive& reme
   if (stats.targetVertices == 0 || stats.unmatchedCorners >= stats.targetVertices || remesh.indices.empty() ||
       surface.positions.empty())
     return {};
+  // The median edge of a spread sample of the triangles (at most 16,384 of them: no copy of a
+  // large remesh's edges).
+  const size_t triangles = remesh.indices.size() / 3, stride = std::max<size_t>(1, triangles / 16384);
   std::vector<double> edges;
-  edges.reserve(remesh.indices.size());
-  for (size_t t = 0; t + 2 < remesh.indices.size(); t += 3)
+  edges.reserve(3 * (triangles / stride + 1));
+  for (size_t t = 0; t + 2 < remesh.indices.size(); t += 3 * stride)
     for (int k = 0; k < 3; ++k)
       edges.push_back(glm::length(glm::dvec3(remesh.positions[remesh.indices[t + size_t(k)]]) -
                                   glm::dvec3(remesh.positions[remesh.indices[t + size_t((k + 1) % 3)]])));
