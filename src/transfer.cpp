@@ -263,7 +263,13 @@ Status transfer(const SourceSurface& source, const SurfaceIndex* prebuilt, const
   if (!paper && !oriented) {
     const Orientation o = orientationAgainst(matcher, target, matches);
     if (o.windingReversed || o.normalsReversed) {
+      // (This call's matching is done with: only the index is kept for the second.)
       detail::release(points);
+      detail::release(normals);
+      detail::release(matches);
+      detail::release(uvs);
+      detail::release(vertexAlone);
+      regions = detail::Regions{};
       TargetMesh outward;
       outward.positions = target.positions;
       outward.indices = target.indices;
