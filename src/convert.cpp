@@ -614,19 +614,21 @@ Status convertLoaded(const ConvertOptions& options, bool writing, ConvertResult&
         if (options.transfer.method == Method::Exact) {
           std::string originals;
           for (const std::string& label : pr.originals) originals += (originals.empty() ? "" : ", ") + label;
-          const std::string about = remesh.path + ": " + r.label() + " (paired with " + originals + " in " + original.path + ")";
-          if (std::string w = placementWarning(about, r, paired.surface(), tr.stats, options.transfer.maxDistance); !w.empty())
-            report.warnings.push_back(std::move(w));
+          const std::string about =
+              remesh.path + ": " + r.label() + " (paired with " + originals + " in " + original.path + ")";
+          std::string w = placementWarning(about, r, paired.surface(), tr.stats, options.transfer.maxDistance);
+          if (!w.empty()) report.warnings.push_back(std::move(w));
         }
         if (tr.stats.windingReversed)
           report.warnings.push_back(remesh.path + ": " + r.label() +
-                                    " is inside out against the original (its triangles wound the other way, facing in): "
-                                    "its UVs were transferred as for the outward mesh, and it is written with its own "
-                                    "winding (a viewer that culls back faces shows its inside)");
+                                    " is inside out against the original (its triangles wound the other way, facing "
+                                    "in): its UVs were transferred as for the outward mesh, and it is written with its "
+                                    "own winding (a viewer that culls back faces shows its inside)");
         if (tr.stats.normalsReversed)
           report.warnings.push_back(remesh.path + ": " + r.label() +
-                                    " has its normals reversed against the original's (pointing in): its UVs were transferred as for "
-                                    "outward normals, and it is written with its own (lit from the inside)");
+                                    " has its normals reversed against the original's (pointing in): its UVs were "
+                                    "transferred as for outward normals, and it is written with its own (lit from the "
+                                    "inside)");
         splitByGroup(r, tr, paired, result.primitives, outputWithoutUVs);
       }
       pr.stats = tr.stats;

@@ -275,12 +275,14 @@ Status transfer(const SourceSurface& source, const SurfaceIndex* prebuilt, const
       outward.indices = target.indices;
       outward.normals = target.normals;
       if (o.windingReversed)
-        for (size_t t = 0; t + 2 < outward.indices.size(); t += 3) std::swap(outward.indices[t + 1], outward.indices[t + 2]);
+        for (size_t t = 0; t + 2 < outward.indices.size(); t += 3)
+          std::swap(outward.indices[t + 1], outward.indices[t + 2]);
       if (o.normalsReversed)
         for (glm::vec3& n : outward.normals) n = -n;
       if (Status s = transfer(source, &index, outward, options, result, true); !s) return s;
       if (o.windingReversed)
-        for (size_t t = 0; t + 2 < result.indices.size(); t += 3) std::swap(result.indices[t + 1], result.indices[t + 2]);
+        for (size_t t = 0; t + 2 < result.indices.size(); t += 3)
+          std::swap(result.indices[t + 1], result.indices[t + 2]);
       if (o.normalsReversed)
         for (glm::vec3& n : result.normals) n = -n;
       result.stats.windingReversed = o.windingReversed;
