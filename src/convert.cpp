@@ -619,16 +619,23 @@ Status convertLoaded(const ConvertOptions& options, bool writing, ConvertResult&
           std::string w = placementWarning(about, r, paired.surface(), tr.stats, options.transfer.maxDistance);
           if (!w.empty()) report.warnings.push_back(std::move(w));
         }
+        // (which parts, when only some of a remesh of several connected parts are)
+        auto ofParts = [&](size_t reversed) {
+          return reversed == tr.stats.remeshParts ? std::string()
+                                                  : " in " + std::to_string(reversed) + " of its " +
+                                                        std::to_string(tr.stats.remeshParts) + " connected parts";
+        };
         if (tr.stats.windingReversed)
-          report.warnings.push_back(remesh.path + ": " + r.label() +
-                                    " is inside out against the original (its triangles wound the other way, facing "
-                                    "in): its UVs were transferred as for the outward mesh, and it is written with its "
-                                    "own winding (a viewer that culls back faces shows its inside)");
+          report.warnings.push_back(remesh.path + ": " + r.label() + " is inside out against the original" +
+                                    ofParts(tr.stats.partsWindingReversed) +
+                                    " (its triangles wound the other way, facing in): its UVs were transferred as for "
+                                    "the outward mesh, and it is written with its own winding (a viewer that culls "
+                                    "back faces shows its inside)");
         if (tr.stats.normalsReversed)
-          report.warnings.push_back(remesh.path + ": " + r.label() +
-                                    " has its normals reversed against the original's (pointing in): its UVs were "
-                                    "transferred as for outward normals, and it is written with its own (lit from the "
-                                    "inside)");
+          report.warnings.push_back(remesh.path + ": " + r.label() + " has its normals reversed against the original's" +
+                                    ofParts(tr.stats.partsNormalsReversed) +
+                                    " (pointing in): its UVs were transferred as for outward normals, and it is "
+                                    "written with its own (lit from the inside)");
         splitByGroup(r, tr, paired, result.primitives, outputWithoutUVs);
       }
       pr.stats = tr.stats;

@@ -114,23 +114,48 @@ void carryAttributes(const SourceSurface& source, const SurfaceIndex& index, con
   });
 }
 
-// Which way the remesh faces against the original, read off the vertices' matches. A remesh
-// exported inside out (its winding reversed, or its normals) turns the fold tests around: they
-// prefer faces that face the way the remesh does, so inside out they prefer the original's far
-// sheets wherever it has two close together (with its winding reversed, sydney_vox10000 went
-// from 0.6% of samples over 1 texel to 2.9%, jeep_vox10000 from 1.7% to 3.4%). Votes: each
-// triangle whose corners all matched, its winding's normal against the sum of its corners' face
-// normals, weighted by its area; each vertex with a normal of its own (given, not computed from
-// the winding), that normal against its face's. Only clear votes count (|cos| >= 0.5), and
+// Which way each connected part of the remesh faces against the original, read off the
+// vertices' matches. A remesh exported inside out (its winding reversed, or its normals) turns
+// the fold tests around: they prefer faces that face the way the remesh does, so inside out they
+// prefer the original's far sheets wherever it has two close together (with its winding
+// reversed, sydney_vox10000 went from 0.6% of samples over 1 texel to 2.9%, jeep_vox10000 from
+// 1.7% to 3.4%). Per part (triangles joined by shared vertices), as a merged remesh may hold one
+// object inside out among others (Blender's applied negative scale). Votes: each triangle whose
+// corners all matched, its winding's normal against the sum of its corners' face normals,
+// weighted by its area; each vertex with a normal of its own (given, not computed from the
+// winding), that normal against its face's. Only clear votes count (|cos| >= 0.5), and
 // "reversed" needs three times as many against as for: on a sheet whose two sides lie together
 // the vote is a coin's, and nothing turns.
 struct Orientation {
-  bool windingReversed = false, normalsReversed = false;
+  std::vector<uint32_t> partOf;  // per target vertex
+  std::vector<uint8_t> windingReversed, normalsReversed;  // per part
+  size_t parts = 0, windingParts = 0, normalParts = 0;   // parts, and those reversed
+  bool any() const { return windingParts > 0 || normalParts > 0; }
 };
 Orientation orientationAgainst(const detail::Matcher& matcher, const TargetMesh& target,
                                const std::vector<detail::Match>& matches) {
   Orientation o;
-  double windingFor = 0, windingAgainst = 0;
+  const size_t nv = target.positions.size();
+  // Parts: union-find over the vertices, numbered in order of their lowest vertex.
+  std::vector<uint32_t> parent(nv);
+  for (size_t v = 0; v < nv; ++v) parent[v] = uint32_t(v);
+  auto root = [&](uint32_t v) {
+    while (parent[v] != v) v = parent[v] = parent[parent[v]];
+    return v;
+  };
+  for (size_t t = 0; t + 2 < target.indices.size(); t += 3)
+    for (int k = 1; k < 3; ++k) {
+      const uint32_t a = root(target.indices[t]), b = root(target.indices[t + size_t(k)]);
+      if (a != b) parent[std::max(a, b)] = std::min(a, b);
+    }
+  o.partOf.assign(nv, 0);
+  std::vector<uint32_t> partOfRoot(nv, UINT32_MAX);
+  for (size_t v = 0; v < nv; ++v) {
+    uint32_t& part = partOfRoot[root(uint32_t(v))];
+    if (part == UINT32_MAX) part = uint32_t(o.parts++);
+    o.partOf[v] = part;
+  }
+  std::vector<double> windingFor(o.parts, 0.0), windingAgainst(o.parts, 0.0);
   for (size_t t = 0; t + 2 < target.indices.size(); t += 3) {
     const uint32_t* v = &target.indices[t];
     glm::dvec3 faces(0.0);
@@ -145,22 +170,43 @@ Orientation orientationAgainst(const detail::Matcher& matcher, const TargetMesh&
     const double area = glm::length(n), facesLength = glm::length(faces);
     if (!(area > 0) || !(facesLength > 0)) continue;
     const double cosine = glm::dot(n, faces) / (area * facesLength);
-    if (cosine >= 0.5) windingFor += area;
-    else if (cosine <= -0.5) windingAgainst += area;
+    if (cosine >= 0.5) windingFor[o.partOf[v[0]]] += area;
+    else if (cosine <= -0.5) windingAgainst[o.partOf[v[0]]] += area;
   }
-  o.windingReversed = windingAgainst > 0 && windingAgainst >= 3 * windingFor;
-  if (target.normals.size() == target.positions.size()) {
-    size_t normalsFor = 0, normalsAgainst = 0;
-    for (size_t i = 0; i < target.normals.size(); ++i) {
+  std::vector<size_t> normalsFor(o.parts, 0), normalsAgainst(o.parts, 0);
+  if (target.normals.size() == nv)
+    for (size_t i = 0; i < nv; ++i) {
       if (!matches[i].valid()) continue;
       const glm::dvec3 n(target.normals[i]), &fn = matcher.faceNormal(matches[i].triangle);
       const double length = glm::length(n);
       if (!(length > 0) || !std::isfinite(length)) continue;
       const double cosine = glm::dot(n, fn) / length;  // (fn: unit, or 0)
-      normalsFor += cosine >= 0.5;
-      normalsAgainst += cosine <= -0.5;
+      normalsFor[o.partOf[i]] += cosine >= 0.5;
+      normalsAgainst[o.partOf[i]] += cosine <= -0.5;
     }
-    o.normalsReversed = normalsAgainst > 0 && normalsAgainst >= 3 * normalsFor;
+  // A part decides by its own votes when it holds a tenth of them or more; the rest follow the
+  // votes of the whole remesh. Real remeshes have small loose parts (sydney_vox30k_dec: 27, most
+  // of a few triangles, bubbles inside the body among them) whose few votes say little.
+  const auto reversed = [](double against, double forIt) { return against > 0 && against >= 3 * forIt; };
+  double windingForAll = 0, windingAgainstAll = 0;
+  size_t normalsForAll = 0, normalsAgainstAll = 0;
+  for (size_t p = 0; p < o.parts; ++p) {
+    windingForAll += windingFor[p], windingAgainstAll += windingAgainst[p];
+    normalsForAll += normalsFor[p], normalsAgainstAll += normalsAgainst[p];
+  }
+  const bool windingAll = reversed(windingAgainstAll, windingForAll);
+  const bool normalsAll = reversed(double(normalsAgainstAll), double(normalsForAll));
+  const double windingVotes = windingForAll + windingAgainstAll;
+  const double normalVotes = double(normalsForAll + normalsAgainstAll);
+  o.windingReversed.assign(o.parts, 0);
+  o.normalsReversed.assign(o.parts, 0);
+  for (size_t p = 0; p < o.parts; ++p) {
+    const double wv = windingFor[p] + windingAgainst[p], nv = double(normalsFor[p] + normalsAgainst[p]);
+    o.windingReversed[p] = wv >= 0.1 * windingVotes && wv > 0 ? reversed(windingAgainst[p], windingFor[p]) : windingAll;
+    o.normalsReversed[p] =
+        nv >= 0.1 * normalVotes && nv > 0 ? reversed(double(normalsAgainst[p]), double(normalsFor[p])) : normalsAll;
+    o.windingParts += o.windingReversed[p];
+    o.normalParts += o.normalsReversed[p];
   }
   return o;
 }
@@ -261,8 +307,8 @@ Status transfer(const SourceSurface& source, const SurfaceIndex* prebuilt, const
   // around), and the result turned back, so the output keeps the remesh's own orientation. Only
   // such a remesh pays for the second matching (and a copy of itself).
   if (!paper && !oriented) {
-    const Orientation o = orientationAgainst(matcher, target, matches);
-    if (o.windingReversed || o.normalsReversed) {
+    Orientation o = orientationAgainst(matcher, target, matches);
+    if (o.any()) {
       // (This call's matching is done with: only the index is kept for the second.)
       detail::release(points);
       detail::release(normals);
@@ -274,19 +320,45 @@ Status transfer(const SourceSurface& source, const SurfaceIndex* prebuilt, const
       outward.positions = target.positions;
       outward.indices = target.indices;
       outward.normals = target.normals;
-      if (o.windingReversed)
-        for (size_t t = 0; t + 2 < outward.indices.size(); t += 3)
-          std::swap(outward.indices[t + 1], outward.indices[t + 2]);
-      if (o.normalsReversed)
-        for (glm::vec3& n : outward.normals) n = -n;
+      for (size_t t = 0; t + 2 < outward.indices.size(); t += 3)
+        if (o.windingReversed[o.partOf[outward.indices[t]]]) std::swap(outward.indices[t + 1], outward.indices[t + 2]);
+      for (size_t v = 0; v < outward.normals.size(); ++v)
+        if (o.normalsReversed[o.partOf[v]]) outward.normals[v] = -outward.normals[v];
       if (Status s = transfer(source, &index, outward, options, result, true); !s) return s;
-      if (o.windingReversed)
-        for (size_t t = 0; t + 2 < result.indices.size(); t += 3)
-          std::swap(result.indices[t + 1], result.indices[t + 2]);
-      if (o.normalsReversed)
-        for (glm::vec3& n : result.normals) n = -n;
-      result.stats.windingReversed = o.windingReversed;
-      result.stats.normalsReversed = o.normalsReversed;
+      // Turned back, part by part. When every part turned alike (a remesh of one part, or all
+      // its parts inside out) that is every triangle or normal; otherwise each output triangle
+      // and new vertex is put on its part by the remesh triangle it lies on (the nearest to its
+      // centre, or to it: the output lies on the remesh), found in an index of the remesh.
+      const bool allWinding = o.windingParts == o.parts, allNormals = o.normalParts == o.parts;
+      std::optional<SurfaceIndex> parts;
+      auto partAt = [&](const glm::dvec3& p) {
+        if (!parts) parts.emplace(outward.positions, outward.indices, options.threads);
+        const SurfaceHit h = parts->closest(p);
+        return h.valid() ? o.partOf[outward.indices[3 * size_t(h.triangle)]] : 0u;
+      };
+      if (o.windingParts > 0)
+        for (size_t t = 0; t + 2 < result.indices.size(); t += 3) {
+          const uint32_t* v = &result.indices[t];
+          bool turn = allWinding;
+          if (!turn) {
+            const glm::dvec3 centre =
+                (glm::dvec3(result.positions[v[0]]) + glm::dvec3(result.positions[v[1]]) + glm::dvec3(result.positions[v[2]])) / 3.0;
+            turn = o.windingReversed[partAt(centre)];
+          }
+          if (turn) std::swap(result.indices[t + 1], result.indices[t + 2]);
+        }
+      if (o.normalParts > 0)
+        for (size_t v = 0; v < result.normals.size(); ++v) {
+          const uint32_t source = v < result.sourceVertex.size() ? result.sourceVertex[v] : UINT32_MAX;
+          const bool turn = allNormals || o.normalsReversed[source != UINT32_MAX ? o.partOf[source]
+                                                                                  : partAt(glm::dvec3(result.positions[v]))];
+          if (turn) result.normals[v] = -result.normals[v];
+        }
+      result.stats.windingReversed = o.windingParts > 0;
+      result.stats.normalsReversed = o.normalParts > 0;
+      result.stats.remeshParts = o.parts;
+      result.stats.partsWindingReversed = o.windingParts;
+      result.stats.partsNormalsReversed = o.normalParts;
       return Status::success();
     }
   }

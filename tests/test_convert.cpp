@@ -1241,6 +1241,59 @@ TEST_CASE("convert: a remesh that lies off its original, or partly beyond --max-
   }
 }
 
+TEST_CASE("convert: a remesh with one of its two parts inside out is named in a warning, and keeps its winding") {
+  const fs::path dir = tempDir("convert-part-inside-out");
+  // Two squares 5 apart, both facing +z, in one primitive of the original and of the remesh;
+  // the remesh's second square wound the other way (an object of a merged remesh exported
+  // inside out).
+  auto merged = [](const uvp::MeshPrimitive& a, const uvp::MeshPrimitive& b) {
+    uvp::MeshPrimitive m = a;
+    const uint32_t base = uint32_t(m.positions.size());
+    m.positions.insert(m.positions.end(), b.positions.begin(), b.positions.end());
+    m.uvs.insert(m.uvs.end(), b.uvs.begin(), b.uvs.end());
+    for (uint32_t i : b.indices) m.indices.push_back(base + i);
+    return m;
+  };
+  TScene orig;
+  orig.materials = 1;
+  orig.meshes = {{"Mesh_0", {toPrim(merged(uvPlane(8, 8, 0, 0, 1, 1), uvPlane(8, 8, 5, 0, 1, 1)), true, 0)}}};
+  orig.nodes = {{"<MS3DRoot>", 0}};
+  writeScene(orig, (dir / "scene.glb").string());
+  uvp::MeshPrimitive second = grid(12, 12, 5, 0, 1, 1);
+  for (size_t i = 0; i + 2 < second.indices.size(); i += 3) std::swap(second.indices[i + 1], second.indices[i + 2]);
+  const uvp::MeshPrimitive remeshed = merged(grid(12, 12, 0, 0, 1, 1), second);
+  TScene rem;
+  rem.meshes = {{"remeshed", {toPrim(remeshed, false)}}};
+  rem.nodes = {{"<MS3DRoot>", 0}};
+  writeScene(rem, (dir / "remesh.glb").string());
+  uvp::ConvertResult result;
+  REQUIRE(uvp::convertScenes((dir / "scene.glb").string(), (dir / "remesh.glb").string(), {}, result).ok());
+  REQUIRE(result.report.primitives.size() == 1);
+  const uvp::TransferStats& st = result.report.primitives[0].stats;
+  CHECK(st.windingReversed);
+  CHECK_FALSE(st.normalsReversed);
+  CHECK(st.remeshParts == 2);
+  CHECK(st.partsWindingReversed == 1);
+  bool warned = false;
+  for (const std::string& w : result.report.warnings)
+    warned = warned || w.find("mesh 'remeshed' primitive 0 is inside out against the original in 1 of its 2 connected "
+                              "parts (its triangles wound the other way, facing in)") != std::string::npos;
+  CHECK(warned);
+  // Each square keeps its winding (the first faces +z, the second -z) and its exact UVs.
+  REQUIRE(result.primitives.size() == 1);
+  const uvp::OutputPrimitive& p = result.primitives[0];
+  size_t wrongWay = 0;
+  double worst = 0;
+  for (size_t t = 0; t + 2 < p.indices.size(); t += 3) {
+    const glm::dvec3 a(p.positions[p.indices[t]]), b(p.positions[p.indices[t + 1]]), c(p.positions[p.indices[t + 2]]);
+    const bool secondSquare = a.x + b.x + c.x > 7.5;
+    wrongWay += (glm::cross(b - a, c - a).z > 0) == secondSquare;
+  }
+  for (size_t v = 0; v < p.positions.size(); ++v) worst = std::max(worst, glm::length(glm::dvec2(p.uvs[v]) - planeUV(glm::dvec3(p.positions[v]))));
+  CHECK(wrongWay == 0);
+  CHECK(worst < 1e-4);
+}
+
 TEST_CASE("convert: an original primitive without TEXCOORD_0 is invalid input") {
   const fs::path dir = tempDir("convert-no-uvs");
   TScene orig;

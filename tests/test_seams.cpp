@@ -174,56 +174,77 @@ TEST_CASE("folds: an inside-out remesh of a thin shell still takes each sheet's 
   };
   std::vector<glm::vec3> outwardNormals(outward.positions.size());
   for (size_t v = 0; v < outwardNormals.size(); ++v) outwardNormals[v] = glm::vec3(0, 0, v < perSheet ? 1 : -1);
+  // Which sheets (bit 0: sheet 0, bit 1: sheet 1; each sheet is a connected part of the remesh)
+  // have their winding, and their normals, reversed.
   struct Variant {
     const char* name;
-    bool reverseWinding, withNormals, reverseNormals;
+    int windingSheets;
+    bool withNormals;
+    int normalSheets;
   };
-  for (const Variant& variant : {Variant{"winding reversed", true, false, false},
-                                 Variant{"winding reversed, normals given outward", true, true, false},
-                                 Variant{"normals reversed", false, true, true},
-                                 Variant{"winding and normals reversed", true, true, true},
-                                 Variant{"outward, with normals", false, true, false}}) {
-    CAPTURE(variant.name);
+  for (const Variant& variant : {Variant{"winding reversed", 3, false, 0},
+                                 Variant{"winding reversed, normals given outward", 3, true, 0},
+                                 Variant{"normals reversed", 0, true, 3},
+                                 Variant{"winding and normals reversed", 3, true, 3},
+                                 Variant{"outward, with normals", 0, true, 0},
+                                 Variant{"one sheet's winding reversed (one part of two)", 2, false, 0},
+                                 Variant{"one sheet's normals reversed", 0, true, 1},
+                                 Variant{"one sheet's winding, the other's normals reversed", 1, true, 2}}) {
+    const std::string name = variant.name;
+    CAPTURE(name);
+    auto sheetOf = [&](uint32_t vertex) { return vertex < perSheet ? 0 : 1; };
     TargetMesh t = outward;
-    if (variant.reverseWinding)
-      for (size_t i = 0; i + 2 < t.indices.size(); i += 3) std::swap(t.indices[i + 1], t.indices[i + 2]);
+    for (size_t i = 0; i + 2 < t.indices.size(); i += 3)
+      if (variant.windingSheets >> sheetOf(t.indices[i]) & 1) std::swap(t.indices[i + 1], t.indices[i + 2]);
     if (variant.withNormals) {
       t.normals = outwardNormals;
-      if (variant.reverseNormals)
-        for (glm::vec3& n : t.normals) n = -n;
+      for (size_t v = 0; v < t.normals.size(); ++v)
+        if (variant.normalSheets >> sheetOf(uint32_t(v)) & 1) t.normals[v] = -t.normals[v];
     }
     // Without the orientation check, the fold tests turned around and took the other sheet
-    // (the nearest one) nearly everywhere.
+    // (the nearest one) where the remesh floats towards it.
     const TransferResult r = run(s, t, Seams::Cut, Fit::L2);
-    CHECK(r.stats.windingReversed == variant.reverseWinding);
-    CHECK(r.stats.normalsReversed == variant.reverseNormals);
+    auto bits = [](int mask) { return size_t(mask & 1) + size_t(mask >> 1 & 1); };
+    CHECK(r.stats.windingReversed == (variant.windingSheets != 0));
+    CHECK(r.stats.normalsReversed == (variant.normalSheets != 0));
+    CHECK(r.stats.partsWindingReversed == bits(variant.windingSheets));
+    CHECK(r.stats.partsNormalsReversed == bits(variant.normalSheets));
+    if (variant.windingSheets || variant.normalSheets) CHECK(r.stats.remeshParts == 2);
     size_t checked = 0, wrong = 0;
     for (size_t v = 0; v < r.positions.size(); ++v) {
       if (r.sourceVertex[v] == UINT32_MAX) continue;
       const glm::vec3& p = r.positions[v];
-      const glm::vec2 expect = ts::thinShellSheetUV(r.sourceVertex[v] < perSheet ? 0 : 1, p.x, p.y);
+      const glm::vec2 expect = ts::thinShellSheetUV(sheetOf(r.sourceVertex[v]), p.x, p.y);
       ++checked;
       wrong += glm::length(r.uvs[v] - expect) >= 1e-4f;
     }
     CHECK(checked == outward.positions.size());
     CHECK(wrong == 0);
     // The output keeps the remesh's orientation: every triangle faces as the target's triangles
-    // of its sheet do, and the normals are the target's.
+    // of its sheet do (outward, sheet 0 faces +z and sheet 1 -z), and the normals are the
+    // target's, new vertices' too.
+    // (the sheet of an output triangle or vertex by its UVs, checked above: sheet 0's u is
+    // below 0.5, sheet 1's above)
+    auto up = [](int sheet, int reversedSheets) { return (sheet == 0) != bool(reversedSheets >> sheet & 1); };
     size_t turned = 0;
     for (size_t tri = 0; tri < r.indices.size() / 3; ++tri) {
       const uint32_t* v = &r.indices[3 * tri];
-      // (the sheet by its UVs, checked above: sheet 0's u is below 0.5, sheet 1's above)
-      const bool sheet0 = r.uvs[v[0]].x + r.uvs[v[1]].x + r.uvs[v[2]].x < 1.5f;
-      const bool facesUp = faceZ(r.positions, v) > 0;
-      turned += facesUp != (sheet0 != variant.reverseWinding);
+      const int sheet = r.uvs[v[0]].x + r.uvs[v[1]].x + r.uvs[v[2]].x < 1.5f ? 0 : 1;
+      turned += (faceZ(r.positions, v) > 0) != up(sheet, variant.windingSheets);
     }
     CHECK(turned == 0);
     if (variant.withNormals) {
       REQUIRE(r.normals.size() == r.positions.size());
+      size_t newTurned = 0;
       for (size_t v = 0; v < r.positions.size(); ++v) {
-        if (r.sourceVertex[v] == UINT32_MAX) continue;
-        CHECK(r.normals[v] == t.normals[r.sourceVertex[v]]);
+        if (r.sourceVertex[v] != UINT32_MAX) {
+          CHECK(r.normals[v] == t.normals[r.sourceVertex[v]]);
+        } else {
+          const int sheet = r.uvs[v].x < 0.5f ? 0 : 1;
+          newTurned += (r.normals[v].z > 0) != up(sheet, variant.normalSheets);
+        }
       }
+      CHECK(newTurned == 0);
     }
   }
 }

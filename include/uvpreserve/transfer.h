@@ -71,9 +71,12 @@ struct TransferStats {
   size_t unmatchedCorners = 0;         // corners without an acceptable match (filled from neighbours)
   double meanDistance = 0.0, maxDistance = 0.0;  // target vertex -> original surface
   // The target faced the original inside out (Method::Exact): its winding, or its normals, mostly
-  // against the original's faces under it. It was transferred as if it faced outward; the
-  // result keeps the target's own winding and normals.
+  // against the original's faces under it, in all or some of its connected parts. It was
+  // transferred as if it faced outward; the result keeps the target's own winding and normals.
   bool windingReversed = false, normalsReversed = false;
+  // When it did: its connected parts (triangles joined by shared vertices), and how many of them
+  // were inside out by their winding, by their normals.
+  size_t remeshParts = 0, partsWindingReversed = 0, partsNormalsReversed = 0;
 };
 
 struct TransferResult {
