@@ -115,13 +115,14 @@ struct Builder {
   static std::vector<unsigned char> makeGlb(std::string text, std::vector<unsigned char> data) {
     while (text.size() % 4) text += ' ';
     while (data.size() % 4) data.push_back(0);
-    std::vector<unsigned char> out;
+    // (The magic as the vector's first elements: GCC 12 took an insert into the empty vector
+    // for an overflow, -Wstringop-overflow.)
+    std::vector<unsigned char> out = {'g', 'l', 'T', 'F'};
     auto u32 = [&out](uint32_t v) {
       for (int k = 0; k < 4; ++k) out.push_back((v >> (8 * k)) & 0xFF);
     };
     const uint32_t total =
         12 + 8 + uint32_t(text.size()) + (data.empty() ? 0 : 8 + uint32_t(data.size()));
-    out.insert(out.end(), {'g', 'l', 'T', 'F'});
     u32(2);
     u32(total);
     u32(uint32_t(text.size()));
@@ -1053,7 +1054,7 @@ TEST_CASE("gltf read: malformed containers and JSON") {
   };
   auto patched = [&](size_t at, uint32_t value) {
     std::vector<unsigned char> b = good;
-    for (int k = 0; k < 4; ++k) b[at + size_t(k)] = (value >> (8 * k)) & 0xFF;
+    for (int k = 0; k < 4; ++k) b.at(at + size_t(k)) = (value >> (8 * k)) & 0xFF;  // (at: GCC 12's -Wstringop-overflow)
     return b;
   };
   {
