@@ -280,16 +280,21 @@ LoadOptions originalLoadOptions(const ConvertOptions& options) {
 }
 
 // World-space bounds of every primitive of a scene (false: no finite position).
+// Widens [lo, hi] by the finite positions (`any`: whether it holds one yet); false while none.
+bool growBounds(const std::vector<glm::vec3>& positions, glm::dvec3& lo, glm::dvec3& hi, bool any = false) {
+  for (const glm::vec3& v : positions) {
+    const glm::dvec3 d(v);
+    if (!std::isfinite(d.x) || !std::isfinite(d.y) || !std::isfinite(d.z)) continue;
+    lo = any ? glm::min(lo, d) : d;
+    hi = any ? glm::max(hi, d) : d;
+    any = true;
+  }
+  return any;
+}
+
 bool sceneBounds(const LoadedScene& scene, glm::dvec3& lo, glm::dvec3& hi) {
   bool any = false;
-  for (const MeshPrimitive& p : scene.primitives)
-    for (const glm::vec3& v : p.positions) {
-      const glm::dvec3 d(v);
-      if (!std::isfinite(d.x) || !std::isfinite(d.y) || !std::isfinite(d.z)) continue;
-      lo = any ? glm::min(lo, d) : d;
-      hi = any ? glm::max(hi, d) : d;
-      any = true;
-    }
+  for (const MeshPrimitive& p : scene.primitives) any = growBounds(p.positions, lo, hi, any);
   return any;
 }
 
@@ -383,9 +388,8 @@ std::string placementWarning(const std::string& about, const MeshPrimitive& reme
                                   glm::dvec3(remesh.positions[remesh.indices[t + size_t((k + 1) % 3)]])));
   std::nth_element(edges.begin(), edges.begin() + long(edges.size() / 2), edges.end());
   const double medianEdge = edges[edges.size() / 2];
-  glm::dvec3 lo(surface.positions[0]), hi = lo, rlo(remesh.positions[0]), rhi = rlo;
-  for (const glm::vec3& v : surface.positions) lo = glm::min(lo, glm::dvec3(v)), hi = glm::max(hi, glm::dvec3(v));
-  for (const glm::vec3& v : remesh.positions) rlo = glm::min(rlo, glm::dvec3(v)), rhi = glm::max(rhi, glm::dvec3(v));
+  glm::dvec3 lo, hi, rlo, rhi;
+  if (!growBounds(surface.positions, lo, hi) || !growBounds(remesh.positions, rlo, rhi)) return {};
   const double diag = glm::length(hi - lo), mean = stats.meanDistance;
   const double unmatchedShare = double(stats.unmatchedCorners) / double(stats.targetVertices);
   const bool off = mean >= 0.005 * diag && (mean >= 0.5 * medianEdge || mean >= 0.02 * diag);
