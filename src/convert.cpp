@@ -479,6 +479,30 @@ Status convertLoaded(const ConvertOptions& options, bool writing, ConvertResult&
   const std::vector<Pairing> pairings =
       pairPrimitives(original.primitives, remesh.primitives, pairingOptions, originalIndices);
   report.times.pair = secondsSince(stage);
+  // An original primitive no remesh primitive lies on is not in the output at all (a part the
+  // user left out of the remesh, or a remesh exported without it): say so, since its material
+  // and texture vanish with it. One line per primitive, or one line for many.
+  {
+    std::vector<char> paired(original.primitives.size(), 0);
+    for (const Pairing& p : pairings)
+      for (size_t oi : p.originals) paired[oi] = 1;
+    std::vector<std::string> left;
+    for (size_t i = 0; i < original.primitives.size(); ++i)
+      if (!paired[i] && !original.primitives[i].indices.empty()) left.push_back(original.primitives[i].label());
+    const char* why = " (no remesh primitive lies on it, and none is paired with it by name or --pair): "
+                      "nothing of it is in the output";
+    if (left.size() <= 3) {
+      for (const std::string& label : left)
+        report.warnings.push_back(original.path + ": " + label + " is paired with no remesh primitive" + why);
+    } else {
+      std::string names;
+      for (size_t k = 0; k < 3; ++k) names += (k ? ", " : "") + left[k];
+      report.warnings.push_back(original.path + ": " + std::to_string(left.size()) +
+                                " primitives are paired with no remesh primitive (no remesh primitive lies on "
+                                "them, and none is paired with them by name or --pair): nothing of them is in the "
+                                "output: " + names + " and " + std::to_string(left.size() - 3) + " more");
+    }
+  }
   // An original primitive without TEXCOORD_0 is fine where its material samples no texture with
   // it (a plain-colour part of a textured scene): the remesh triangles over it get the material
   // and no UVs. An original with no TEXCOORD_0 anywhere is not the textured original (the two
@@ -540,6 +564,7 @@ Status convertLoaded(const ConvertOptions& options, bool writing, ConvertResult&
     PrimitiveReport pr;
     pr.remeshLabel = r.label();
     pr.rule = pairing.rule;
+    pr.originalsJoined = pairing.joined;
     for (size_t oi : pairing.originals) pr.originals.push_back(original.primitives[oi].label());
     if (!r.uvs.empty())
       report.warnings.push_back(remesh.path + ": " + r.label() + " already has TEXCOORD_0; it is replaced");

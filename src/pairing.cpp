@@ -6,6 +6,9 @@
 //   3. same position in the list, when both scenes have as many primitives, and the pair is
 //      plausible (mean sample distance under 5% of the pair's bounding-box diagonal);
 //   4. geometry: sampled remesh vertices vote for the original primitive closest to them.
+// Then originals that no rule gave to any remesh primitive are joined to the one that lies on
+// them (see joinUncovered): a remesher that merged a scene of many parts, or an object joined
+// in Blender under one part's name, leaves every part but one unpaired otherwise.
 // Names are tried first because they are cheap and the user's intent; geometry decides when the
 // remesher renamed everything (Blender calls its output "remesh", the mesh "src.NNN").
 #include "uvpreserve/pairing.h"
@@ -24,6 +27,12 @@ namespace {
 constexpr double kOrderPlausibleShare = 0.05;   // of the pair's bbox diagonal
 constexpr double kGeometryRangeShare = 0.10;    // of the combined originals' bbox diagonal
 constexpr double kGeometryVoteShare = 0.02;     // of the samples within range
+// Joining unpaired originals: samples of the remesh per original that could be joined, and the
+// most in all; a sample counts for one when it lies at under this share of its distance to the
+// remesh primitive's paired surface (clearly on the unpaired one, not just beside it).
+constexpr size_t kJoinSamplesPerCandidate = 64;
+constexpr size_t kJoinSamplesMax = 65536;
+constexpr double kJoinCloserShare = 0.5;
 
 struct Box {
   glm::dvec3 lo{std::numeric_limits<double>::infinity()};
@@ -36,6 +45,10 @@ struct Box {
   double diagonal() const { return empty() ? 0.0 : glm::length(hi - lo); }
   double distanceSquared(const glm::dvec3& p) const {
     glm::dvec3 d = glm::max(glm::max(lo - p, p - hi), glm::dvec3(0.0));
+    return glm::dot(d, d);
+  }
+  double distanceSquared(const Box& b) const {  // the gap between two boxes, squared
+    glm::dvec3 d = glm::max(glm::max(lo - b.hi, b.lo - hi), glm::dvec3(0.0));
     return glm::dot(d, d);
   }
 };
@@ -96,13 +109,22 @@ class Originals {
     return std::sqrt(idx.closest(p).distanceSquared);
   }
   // The closest original among `candidates` (all when empty); ties go to the lowest index.
-  std::pair<size_t, double> closest(const glm::dvec3& p, const std::vector<size_t>* candidates = nullptr) {
+  // `hint` (an original, or SIZE_MAX) is measured first: the previous sample's answer, for samples
+  // that follow each other over the surface, bounds the search so that the boxes of most others
+  // are passed over. The answer is the same with any hint.
+  std::pair<size_t, double> closest(const glm::dvec3& p, const std::vector<size_t>* candidates = nullptr,
+                                    size_t hint = SIZE_MAX) {
     size_t best = SIZE_MAX;
     double bestD2 = std::numeric_limits<double>::infinity();
+    if (hint < prims_.size() && !boxes_[hint].empty() && !index(hint).empty()) {
+      best = hint;
+      bestD2 = index(hint).closest(p).distanceSquared;
+    }
     const size_t n = candidates ? candidates->size() : prims_.size();
     for (size_t k = 0; k < n; ++k) {
       const size_t i = candidates ? (*candidates)[k] : k;
       if (boxes_[i].empty() || boxes_[i].distanceSquared(p) > bestD2) continue;
+      if (i == hint) continue;
       const SurfaceIndex& idx = index(i);
       if (idx.empty()) continue;
       const double d2 = idx.closest(p).distanceSquared;
@@ -153,8 +175,64 @@ double meanDistance(Originals& originals, const std::vector<glm::dvec3>& samples
                     const std::vector<size_t>& chosen) {
   if (samples.empty() || chosen.empty()) return 0.0;
   double sum = 0;
-  for (const auto& p : samples) sum += originals.closest(p, &chosen).second;
+  size_t previous = SIZE_MAX;
+  for (const auto& p : samples) {
+    const auto [best, d] = originals.closest(p, &chosen, previous);
+    sum += d;
+    previous = best;
+  }
   return sum / double(samples.size());
+}
+
+// Originals that no rule paired with any remesh primitive (and that have triangles) join the
+// remesh primitive whose vertices lie on them. With a scene of many parts merged into one
+// remesh, each part gets a small share of the geometry rule's samples (256 over 100 parts:
+// two or three each, under its 2% floor, and some none), and a joined object keeps one part's
+// name, so the name rule pairs it with that part alone: every other part's surface, material
+// and UVs were lost to the nearest paired one. A remesh vertex speaks for an unpaired original
+// when it lies clearly closer to it (under kJoinCloserShare of the distance) than to the
+// remesh primitive's paired surface, so a remesh that only lies beside an unpaired original
+// (an unremeshed part on it, a neighbour touching it) takes nothing from it, and a duplicate
+// of a paired surface (a second LOD, a coincident sheet) is never joined. Explicit pairs are
+// the user's word and stay as given.
+void joinUncovered(Originals& orig, const std::vector<MeshPrimitive>& originals,
+                   const std::vector<MeshPrimitive>& remeshed, size_t minSamples, std::vector<Pairing>& pairs) {
+  std::vector<char> paired(originals.size(), 0);
+  for (const Pairing& p : pairs)
+    for (size_t i : p.originals) paired[i] = 1;
+  std::vector<size_t> unpaired;
+  for (size_t i = 0; i < originals.size(); ++i)
+    if (!paired[i] && !orig.box(i).empty()) unpaired.push_back(i);
+  if (unpaired.empty()) return;
+  const double range = kGeometryRangeShare * orig.all().diagonal();
+  const double range2 = range * range;
+  // The candidates are fixed before any remesh primitive is joined to, so the result does not
+  // depend on the remesh primitives' order; an original two remesh primitives lie on joins both.
+  for (Pairing& p : pairs) {
+    if (p.originals.empty() || p.rule == PairingRule::Explicit) continue;
+    const MeshPrimitive& rm = remeshed[p.remesh];
+    const Box box = boxOf(rm);
+    std::vector<size_t> near;
+    for (size_t i : unpaired)
+      if (orig.box(i).distanceSquared(box) <= range2) near.push_back(i);
+    if (near.empty()) continue;
+    const size_t count = std::min(kJoinSamplesMax, std::max(minSamples, kJoinSamplesPerCandidate * near.size()));
+    std::vector<char> joins(originals.size(), 0);
+    size_t joined = 0;
+    size_t previous = SIZE_MAX;
+    for (const glm::dvec3& s : samplesOf(rm, count)) {
+      const auto [candidate, d] = orig.closest(s, &near, previous);
+      previous = candidate;
+      if (candidate == SIZE_MAX || d > range || joins[candidate]) continue;
+      if (d < kJoinCloserShare * orig.closest(s, &p.originals).second) joins[candidate] = 1, ++joined;
+    }
+    if (joined == 0) continue;
+    for (size_t i : near)
+      if (joins[i]) p.originals.push_back(i);
+    std::sort(p.originals.begin(), p.originals.end());
+    p.joined = joined;
+    p.meanDistance = meanDistance(orig, samplesOf(rm, minSamples), p.originals);
+  }
 }
 
 }  // namespace
@@ -227,10 +305,18 @@ std::vector<Pairing> pairPrimitives(const std::vector<MeshPrimitive>& originals,
 
     // 4. By geometry: each sample votes for the original closest to it.
     const double range = kGeometryRangeShare * orig.all().diagonal();
+    // Only originals within range of the remesh primitive's box can take a vote (a scene of
+    // thousands of parts: each sample would pass every other part's box).
+    const Box box = boxOf(rm);
+    std::vector<size_t> near;
+    for (size_t i = 0; i < originals.size(); ++i)
+      if (!orig.box(i).empty() && orig.box(i).distanceSquared(box) <= range * range) near.push_back(i);
     std::vector<size_t> votes(originals.size(), 0);
     size_t inRange = 0;
+    size_t previous = SIZE_MAX;
     for (const auto& s : samples) {
-      auto [best, d] = orig.closest(s);
+      auto [best, d] = orig.closest(s, &near, previous);
+      if (best != SIZE_MAX) previous = best;
       if (best == SIZE_MAX || d > range) continue;
       votes[best]++;
       inRange++;
@@ -245,6 +331,7 @@ std::vector<Pairing> pairPrimitives(const std::vector<MeshPrimitive>& originals,
     }
     out.push_back(std::move(p));
   }
+  joinUncovered(orig, originals, remeshed, sampleCount, out);
   indices = orig.takeIndices();
   return out;
 }

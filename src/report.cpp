@@ -56,6 +56,7 @@ std::string reportToJson(const ConvertReport& r, const ReportFiles& files) {
     e["remesh"] = p.remeshLabel;
     e["originals"] = p.originals;
     e["pairing"] = pairingRuleName(p.rule);
+    e["originals_joined"] = p.originalsJoined;
     const TransferStats& s = p.stats;
     e["vertices_in"] = s.targetVertices;
     e["vertices_out"] = s.outputVertices;

@@ -22,6 +22,8 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "uvpreserve/convert.h"
 #include "uvpreserve/pairing.h"
 #include "uvpreserve/quality.h"
@@ -701,6 +703,100 @@ TEST_CASE("pairing: by geometry a merged remesh over two originals pairs with bo
   CHECK(pairs[0].originals == std::vector<size_t>{1});
 }
 
+// One primitive holding all of `parts` (a remesher's merged output).
+uvp::MeshPrimitive mergedPrimitive(const std::vector<uvp::MeshPrimitive>& parts, const std::string& node,
+                                   const std::string& mesh) {
+  uvp::MeshPrimitive m;
+  m.nodeName = node;
+  m.meshName = mesh;
+  for (const auto& part : parts) {
+    const uint32_t base = uint32_t(m.positions.size());
+    m.positions.insert(m.positions.end(), part.positions.begin(), part.positions.end());
+    for (uint32_t i : part.indices) m.indices.push_back(base + i);
+  }
+  return m;
+}
+
+TEST_CASE("pairing: originals no rule paired join the remesh primitive that lies on them") {
+  // 60 separate parts, 0.8 wide, 1 apart: each holds under 2% of a merged remesh, so the
+  // geometry rule's vote alone keeps one of them (before: originals.size() == 1), and a remesh
+  // joined under part 0's name paired with part 0 alone.
+  std::vector<uvp::MeshPrimitive> originals, remeshParts;
+  for (int k = 0; k < 60; ++k) {
+    const double x = (k % 10) * 1.0, y = (k / 10) * 1.0;
+    originals.push_back(grid(2, 2, x, y, 0.8, 0.8, 0, "Part" + std::to_string(k), "part" + std::to_string(k)));
+    remeshParts.push_back(grid(5, 4, x, y, 0.8, 0.8, 0.002));
+  }
+  std::vector<size_t> all(60);
+  for (size_t k = 0; k < 60; ++k) all[k] = k;
+  SUBCASE("merged, renamed: geometry, then the others joined") {
+    const auto pairs = uvp::pairPrimitives(originals, {mergedPrimitive(remeshParts, "remesh", "src.001")}, {});
+    REQUIRE(pairs.size() == 1);
+    CHECK(pairs[0].rule == uvp::PairingRule::ByGeometry);
+    CHECK(pairs[0].originals == all);
+    CHECK(pairs[0].joined == 59);
+    CHECK(pairs[0].meanDistance == doctest::Approx(0.002).epsilon(1e-3));
+  }
+  SUBCASE("joined under one part's name (Blender's Ctrl+J keeps the active object's)") {
+    const auto pairs = uvp::pairPrimitives(originals, {mergedPrimitive(remeshParts, "Part7", "part7")}, {});
+    REQUIRE(pairs.size() == 1);
+    CHECK(pairs[0].rule == uvp::PairingRule::ByName);
+    CHECK(pairs[0].originals == all);
+    CHECK(pairs[0].joined == 59);
+  }
+  SUBCASE("a remesh of some parts joins those, not the others") {
+    const std::vector<uvp::MeshPrimitive> first(remeshParts.begin(), remeshParts.begin() + 25);
+    const auto pairs = uvp::pairPrimitives(originals, {mergedPrimitive(first, "Part0", "part0")}, {});
+    REQUIRE(pairs.size() == 1);
+    CHECK(pairs[0].originals == std::vector<size_t>(all.begin(), all.begin() + 25));
+    CHECK(pairs[0].joined == 24);
+  }
+  SUBCASE("explicit pairs stay as given") {
+    uvp::PairingOptions opt;
+    opt.explicitPairs = {{"remesh", "Part3"}};
+    const auto pairs = uvp::pairPrimitives(originals, {mergedPrimitive(remeshParts, "remesh", "src.001")}, opt);
+    CHECK(pairs[0].rule == uvp::PairingRule::Explicit);
+    CHECK(pairs[0].originals == std::vector<size_t>{3});
+    CHECK(pairs[0].joined == 0);
+  }
+  SUBCASE("an original paired with another remesh primitive is not joined") {
+    // Each part remeshed on its own, in another order and with other names: geometry pairs
+    // each with its part, and nothing is left to join.
+    std::vector<uvp::MeshPrimitive> separate;
+    for (int k = 59; k >= 0; --k) separate.push_back(remeshParts[size_t(k)]);
+    const auto pairs = uvp::pairPrimitives(originals, separate, {});
+    REQUIRE(pairs.size() == 60);
+    for (size_t r = 0; r < 60; ++r) {
+      CHECK(pairs[r].originals == std::vector<size_t>{59 - r});
+      CHECK(pairs[r].joined == 0);
+    }
+  }
+}
+
+TEST_CASE("pairing: an unpaired original beside the remesh is not joined, one the remesh lies on is") {
+  // A plate and a small patch lying 0.01 above it (a label, an unremeshed part); the remesh
+  // keeps the plate's name.
+  std::vector<uvp::MeshPrimitive> originals = {grid(8, 8, 0, 0, 1, 1, 0, "Plate", "plate"),
+                                               grid(2, 2, 0.4, 0.4, 0.2, 0.2, 0.01, "Label", "label"),
+                                               // a coincident copy of the plate (a second LOD)
+                                               grid(4, 4, 0, 0, 1, 1, 0, "PlateLOD1", "plate_lod1")};
+  // The remesh lies on the plate only: under the patch it is 0.01 away from it, on the plate.
+  uvp::MeshPrimitive flat = grid(10, 10, 0, 0, 1, 1, 0, "Plate", "plate");
+  auto pairs = uvp::pairPrimitives(originals, {flat}, {});
+  REQUIRE(pairs.size() == 1);
+  CHECK(pairs[0].rule == uvp::PairingRule::ByName);
+  CHECK(pairs[0].originals == std::vector<size_t>{0});
+  CHECK(pairs[0].joined == 0);
+  // A remesh that took the patch in (its vertices there on the patch, 0.01 over the plate)
+  // joins it; the coincident copy, as close as the plate everywhere, never.
+  uvp::MeshPrimitive bump = flat;
+  for (auto& p : bump.positions)
+    if (p.x >= 0.4f && p.x <= 0.6f && p.y >= 0.4f && p.y <= 0.6f) p.z = 0.01f;
+  pairs = uvp::pairPrimitives(originals, {bump}, {});
+  CHECK(pairs[0].originals == std::vector<size_t>{0, 1});
+  CHECK(pairs[0].joined == 1);
+}
+
 TEST_CASE("pairing: a remesh far from every original is unmatched") {
   std::vector<uvp::MeshPrimitive> originals = {grid(4, 4, 0, 0, 1, 1, 0, "a", "m")};
   std::vector<uvp::MeshPrimitive> remeshed = {grid(4, 4, 0, 0, 1, 1, 0, "near", ""),
@@ -1003,6 +1099,84 @@ TEST_CASE("convert: UVs stay right when the remesh node has another transform th
     worst = std::max(worst, glm::length(prims[0].uvs[i] - planeUV(local)));
   }
   CHECK(worst < 1e-4);
+}
+
+TEST_CASE("convert: a scene of many parts merged into one remesh keeps every part's material and UVs") {
+  // 30 parts of 3 materials, each its own mesh and node; the remesher merged them into one
+  // primitive named after part 0 (Blender's join keeps the active object's name). Before, the
+  // name rule paired it with part 0 alone and 29 parts came out with part 0's material and UVs
+  // off their own surface.
+  const fs::path dir = tempDir("convert-many-parts-merged");
+  TScene orig;
+  orig.materials = 3;
+  std::vector<uvp::MeshPrimitive> remeshParts;
+  for (int k = 0; k < 30; ++k) {
+    const double x = (k % 6) * 1.0, y = (k / 6) * 1.0;
+    orig.meshes.push_back({"part" + std::to_string(k), {toPrim(uvPlane(2, 2, x, y, 0.8, 0.8), true, k % 3)}});
+    orig.nodes.push_back({"Part" + std::to_string(k), k});
+    remeshParts.push_back(grid(5, 4, x, y, 0.8, 0.8));
+  }
+  writeScene(orig, (dir / "scene.glb").string());
+  auto writeRemesh = [&](size_t parts) {
+    TScene rem;
+    const uvp::MeshPrimitive merged =
+        mergedPrimitive({remeshParts.begin(), remeshParts.begin() + long(parts)}, "Part0", "part0");
+    rem.meshes = {{"part0", {toPrim(merged, false)}}};
+    rem.nodes = {{"Part0", 0}};
+    writeScene(rem, (dir / "remesh.glb").string());
+  };
+  // The part under a point, and its material.
+  auto materialClassAt = [](const glm::dvec3& p) { return (int(std::floor(p.y)) * 6 + int(std::floor(p.x))) % 3; };
+  SUBCASE("every part") {
+    writeRemesh(30);
+    convertEachWayAndValidate(dir, [&](const CliRun& run, const uvp::LoadedScene& back) {
+      CHECK(run.stderrText.find("paired with no remesh primitive") == std::string::npos);
+      REQUIRE(back.primitives.size() == 3);  // one per material
+      std::set<int> classes;
+      for (const auto& prim : back.primitives) {
+        std::set<int> here;
+        for (size_t t = 0; t < prim.indices.size(); t += 3) {
+          glm::dvec3 c(0.0);
+          for (int j = 0; j < 3; ++j) c += glm::dvec3(prim.positions[prim.indices[t + size_t(j)]]) / 3.0;
+          here.insert(materialClassAt(c));
+        }
+        CHECK(here.size() == 1);
+        if (!here.empty()) classes.insert(*here.begin());
+        if (run.setting != "-noq") continue;  // float UVs: exact
+        REQUIRE(prim.uvs.size() == prim.positions.size());
+        double worst = 0;
+        for (size_t i = 0; i < prim.positions.size(); ++i)
+          worst = std::max(worst, glm::length(glm::dvec2(prim.uvs[i]) - planeUV(glm::dvec3(prim.positions[i]))));
+        CHECK(worst < 1e-4);
+      }
+      CHECK(classes == std::set<int>{0, 1, 2});
+    });
+    // The report says which originals were joined.
+    const CliRun run = convertInDir(dir, "-q --report " + uvp_test::shellQuote((dir / "report.json").string()));
+    REQUIRE_MESSAGE(run.exitCode == 0, run.stderrText);
+    std::ifstream in(dir / "report.json");
+    const nlohmann::json report = nlohmann::json::parse(in);
+    CHECK(report["primitives"][0]["pairing"] == "name");
+    CHECK(report["primitives"][0]["originals"].size() == 30);
+    CHECK(report["primitives"][0]["originals_joined"] == 29);
+  }
+  SUBCASE("some parts left out of the remesh are named in a warning") {
+    writeRemesh(28);
+    CliRun run = convertInDir(dir, "");
+    REQUIRE_MESSAGE(run.exitCode == 0, run.stderrText);
+    CHECK(run.stderrText.find("node 'Part28' mesh 'part28' primitive 0 is paired with no remesh primitive") !=
+          std::string::npos);
+    CHECK(run.stderrText.find("node 'Part29' mesh 'part29' primitive 0 is paired with no remesh primitive") !=
+          std::string::npos);
+    CHECK(run.stderrText.find("Part27' mesh 'part27' primitive 0 is paired with no") == std::string::npos);
+    writeRemesh(20);
+    run = convertInDir(dir, "");
+    REQUIRE_MESSAGE(run.exitCode == 0, run.stderrText);
+    CHECK(run.stderrText.find("scene.glb: 10 primitives are paired with no remesh primitive") != std::string::npos);
+    CHECK(run.stderrText.find("node 'Part20' mesh 'part20' primitive 0, node 'Part21' mesh 'part21' primitive 0, "
+                              "node 'Part22' mesh 'part22' primitive 0 and 7 more") != std::string::npos);
+    CHECK(countLines(run.stderrText) == 2);  // the warning and the summary
+  }
 }
 
 TEST_CASE("convert: meshes instanced by two nodes") {

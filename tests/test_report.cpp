@@ -42,6 +42,7 @@ TEST_CASE("report: the JSON report follows the documented schema") {
   REQUIRE(j["primitives"].size() == 1);
   const auto& p = j["primitives"][0];
   CHECK(p["pairing"] == "name");
+  CHECK(p["originals_joined"] == 0);  // (a merged scene joined under one name: test_convert.cpp)
   CHECK(p["vertices_in"] == 2402);
   CHECK(p["triangles_in"] == 4800);
   CHECK(p["vertices_out"].get<size_t>() == p["vertices_in"].get<size_t>() + p["vertices_added_by_seams"].get<size_t>());

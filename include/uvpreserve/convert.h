@@ -64,6 +64,7 @@ struct PrimitiveReport {
   std::string remeshLabel;             // MeshPrimitive::label() of the remeshed primitive
   std::vector<std::string> originals;  // labels of the original primitives it was paired with
   PairingRule rule = PairingRule::None;
+  size_t originalsJoined = 0;          // of `originals`, those joined because it lies on them (Pairing::joined)
   TransferStats stats;
   size_t outputPrimitives = 0;         // after splitting by material
   std::vector<OutputReport> outputs;   // those output primitives

@@ -16,7 +16,10 @@ struct Pairing {
   size_t remesh = 0;                 // index into the remesh's primitives
   std::vector<size_t> originals;     // indices into the original's primitives (empty: unmatched)
   PairingRule rule = PairingRule::None;
-  double meanDistance = 0.0;         // ByGeometry: mean sample distance to the chosen surface
+  double meanDistance = 0.0;         // mean sample distance to the chosen surface
+  // Of `originals`, how many no rule paired with any remesh primitive and were joined to this one
+  // because its vertices lie on them (a merged scene, an object joined under one part's name).
+  size_t joined = 0;
 };
 
 struct PairingOptions {
@@ -29,7 +32,10 @@ struct PairingOptions {
 // Rules, in order: explicit pairs; same node or mesh name; same order when the primitive counts
 // match; else by geometry. A remeshed primitive whose samples lie over several original
 // primitives (a remesher that merged the scene) is paired with all of them: the transfer then
-// gives each triangle the material of the surface it lies on.
+// gives each triangle the material of the surface it lies on. Then an original that no rule
+// paired with any remesh primitive joins each non-explicit pairing whose remesh vertices lie on
+// it, clearly closer to it than to the surface already paired (Pairing::joined): so a scene of
+// many parts merged into one remesh, or joined under one part's name, keeps every part.
 std::vector<Pairing> pairPrimitives(const std::vector<MeshPrimitive>& originals,
                                     const std::vector<MeshPrimitive>& remeshed,
                                     const PairingOptions& options);

@@ -302,8 +302,14 @@ void printVerbose(const Args& a, const uvp::ConvertReport& r) {
   for (const auto& p : r.primitives) {
     std::string line = "remesh " + p.remeshLabel + " <- ";
     if (p.originals.empty()) line += "nothing";
-    for (size_t i = 0; i < p.originals.size(); ++i) line += (i ? ", " : "") + p.originals[i];
-    line += std::string(" (") + uvp::pairingRuleName(p.rule) + ")";
+    // A merged scene can pair with hundreds of originals: the first few name it.
+    const size_t shown = p.originals.size() <= 8 ? p.originals.size() : 6;
+    for (size_t i = 0; i < shown; ++i) line += (i ? ", " : "") + p.originals[i];
+    if (shown < p.originals.size()) line += " and " + std::to_string(p.originals.size() - shown) + " more";
+    line += std::string(" (") + uvp::pairingRuleName(p.rule);
+    if (p.originalsJoined)
+      line += ", " + std::to_string(p.originalsJoined) + " of them joined: no rule paired them, and the remesh lies on them";
+    line += ")";
     if (p.outputPrimitives != 1) line += ", " + plural(p.outputPrimitives, "output primitive");
     std::fprintf(stderr, "%s\n", line.c_str());
     const auto& s = p.stats;
