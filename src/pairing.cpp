@@ -7,7 +7,7 @@
 //      plausible (mean sample distance under 5% of the pair's bounding-box diagonal);
 //   4. geometry: sampled remesh vertices vote for the original primitive closest to them.
 // Then originals that no rule gave to any remesh primitive are joined to the one that lies on
-// them (see joinUncovered): a remesher that merged a scene of many parts, or an object joined
+// them (see joinUnpairedOriginals): a remesher that merged a scene of many parts, or an object joined
 // in Blender under one part's name, leaves every part but one unpaired otherwise.
 // Names are tried first because they are cheap and the user's intent; geometry decides when the
 // remesher renamed everything (Blender calls its output "remesh", the mesh "src.NNN").
@@ -27,12 +27,15 @@ namespace {
 constexpr double kOrderPlausibleShare = 0.05;   // of the pair's bbox diagonal
 constexpr double kGeometryRangeShare = 0.10;    // of the combined originals' bbox diagonal
 constexpr double kGeometryVoteShare = 0.02;     // of the samples within range
-// Joining unpaired originals: samples of the remesh per original that could be joined, and the
-// most in all; a sample counts for one when it lies at under this share of its distance to the
-// remesh primitive's paired surface (clearly on the unpaired one, not just beside it).
-constexpr size_t kJoinSamplesPerCandidate = 64;
-constexpr size_t kJoinSamplesMax = 65536;
+// Joining unpaired originals: the remesh vertices sampled (all of them up to this many: a small
+// part, a button on a shoe, holds a few hundredths of a percent of them); a sample counts for
+// an original when it lies at under kJoinCloserShare of its distance to the remesh primitive's
+// paired surface (clearly on the unpaired one, not just beside it).
+constexpr size_t kJoinSamples = 65536;
 constexpr double kJoinCloserShare = 0.5;
+// ... and when it lies off that surface by this share of the originals' diagonal at least: a
+// vertex on it (a coincident copy's distances differ from its own by rounding) speaks for none.
+constexpr double kJoinOffShare = 1e-5;
 
 struct Box {
   glm::dvec3 lo{std::numeric_limits<double>::infinity()};
@@ -195,7 +198,7 @@ double meanDistance(Originals& originals, const std::vector<glm::dvec3>& samples
 // (an unremeshed part on it, a neighbour touching it) takes nothing from it, and a duplicate
 // of a paired surface (a second LOD, a coincident sheet) is never joined. Explicit pairs are
 // the user's word and stay as given.
-void joinUncovered(Originals& orig, const std::vector<MeshPrimitive>& originals,
+void joinUnpairedOriginals(Originals& orig, const std::vector<MeshPrimitive>& originals,
                    const std::vector<MeshPrimitive>& remeshed, size_t minSamples, std::vector<Pairing>& pairs) {
   std::vector<char> paired(originals.size(), 0);
   for (const Pairing& p : pairs)
@@ -206,6 +209,7 @@ void joinUncovered(Originals& orig, const std::vector<MeshPrimitive>& originals,
   if (unpaired.empty()) return;
   const double range = kGeometryRangeShare * orig.all().diagonal();
   const double range2 = range * range;
+  const double offFloor = kJoinOffShare * orig.all().diagonal();
   // The candidates are fixed before any remesh primitive is joined to, so the result does not
   // depend on the remesh primitives' order; an original two remesh primitives lie on joins both.
   for (Pairing& p : pairs) {
@@ -216,15 +220,15 @@ void joinUncovered(Originals& orig, const std::vector<MeshPrimitive>& originals,
     for (size_t i : unpaired)
       if (orig.box(i).distanceSquared(box) <= range2) near.push_back(i);
     if (near.empty()) continue;
-    const size_t count = std::min(kJoinSamplesMax, std::max(minSamples, kJoinSamplesPerCandidate * near.size()));
     std::vector<char> joins(originals.size(), 0);
     size_t joined = 0;
     size_t previous = SIZE_MAX;
-    for (const glm::dvec3& s : samplesOf(rm, count)) {
+    for (const glm::dvec3& s : samplesOf(rm, std::max(minSamples, kJoinSamples))) {
       const auto [candidate, d] = orig.closest(s, &near, previous);
       previous = candidate;
       if (candidate == SIZE_MAX || d > range || joins[candidate]) continue;
-      if (d < kJoinCloserShare * orig.closest(s, &p.originals).second) joins[candidate] = 1, ++joined;
+      const double off = orig.closest(s, &p.originals).second;
+      if (off > offFloor && d < kJoinCloserShare * off) joins[candidate] = 1, ++joined;
     }
     if (joined == 0) continue;
     for (size_t i : near)
@@ -331,7 +335,7 @@ std::vector<Pairing> pairPrimitives(const std::vector<MeshPrimitive>& originals,
     }
     out.push_back(std::move(p));
   }
-  joinUncovered(orig, originals, remeshed, sampleCount, out);
+  joinUnpairedOriginals(orig, originals, remeshed, sampleCount, out);
   indices = orig.takeIndices();
   return out;
 }

@@ -795,6 +795,17 @@ TEST_CASE("pairing: an unpaired original beside the remesh is not joined, one th
   pairs = uvp::pairPrimitives(originals, {bump}, {});
   CHECK(pairs[0].originals == std::vector<size_t>{0, 1});
   CHECK(pairs[0].joined == 1);
+  // A part as small as a button (0.02 square: 25 of a dense remesh's 40,401 vertices, which 256
+  // samples would miss) is joined too.
+  originals[1] = grid(1, 1, 0.4, 0.4, 0.02, 0.02, 0.01, "Button", "button");
+  uvp::MeshPrimitive dense = grid(200, 200, 0, 0, 1, 1, 0, "Plate", "plate");
+  size_t onButton = 0;
+  for (auto& p : dense.positions)
+    if (p.x >= 0.4f && p.x <= 0.42f && p.y >= 0.4f && p.y <= 0.42f) p.z = 0.01f, ++onButton;
+  CHECK(onButton == 25);
+  pairs = uvp::pairPrimitives(originals, {dense}, {});
+  CHECK(pairs[0].originals == std::vector<size_t>{0, 1});
+  CHECK(pairs[0].joined == 1);
 }
 
 TEST_CASE("pairing: a remesh far from every original is unmatched") {
