@@ -276,6 +276,15 @@ struct DeferredQuality {
 LoadOptions originalLoadOptions(const ConvertOptions& options) {
   LoadOptions load = options.load;
   load.expandGpuInstances = true;
+  load.originNearScene = true;
+  return load;
+}
+
+// The remesh is read at the original's origin, so both are in one world space.
+LoadOptions remeshLoadOptions(const ConvertOptions& options, const LoadedScene& original) {
+  LoadOptions load = options.load;
+  load.origin = original.origin;
+  load.originNearScene = false;
   return load;
 }
 
@@ -443,7 +452,7 @@ Status loadAndConvert(const std::string& originalPath, const std::string& remesh
   notify(options, "load", 0.0);
   if (Status s = loadScene(originalPath, originalLoadOptions(options), original); !s) return s;
   notify(options, "load", kLoadEnd / 2);
-  if (Status s = loadScene(remeshPath, options.load, remesh); !s) {
+  if (Status s = loadScene(remeshPath, remeshLoadOptions(options, original), remesh); !s) {
     report.filesRead = original.filesRead;
     return s;
   }
@@ -918,7 +927,7 @@ Status convertBuffers(const unsigned char* scene, size_t sceneSize, const unsign
   Status s = loadSceneFromMemory(scene, sceneSize, "", "scene buffer", originalLoadOptions(options), result.original);
   if (s) {
     notify(options, "load", kLoadEnd / 2);
-    s = loadSceneFromMemory(remesh, remeshSize, "", "remesh buffer", options.load, result.remesh);
+    s = loadSceneFromMemory(remesh, remeshSize, "", "remesh buffer", remeshLoadOptions(options, result.original), result.remesh);
   }
   DeferredQuality deferred;
   if (s) {

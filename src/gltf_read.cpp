@@ -2033,6 +2033,19 @@ static void releaseDecodedBuffers(tinygltf::Model& model) {
     if (!needed[b]) detail::release(model.buffers[b].data);
 }
 
+// LoadOptions::originNearScene: the centre of the scene's bounds [lo, hi], on a grid of the power
+// of two at or above their diagonal (so a file moved a little keeps its origin), when it lies
+// farther from (0, 0, 0) than kFarOrigin diagonals; else (0, 0, 0), and the scene is read as before.
+// kFarOrigin diagonals away a float's step is 1e-6 of the model (a 4096 texture's 1/250 texel).
+static constexpr double kFarOrigin = 16.0;
+static glm::dvec3 farOrigin(const glm::dvec3& lo, const glm::dvec3& hi) {
+  const double diagonal = glm::length(hi - lo);
+  const glm::dvec3 centre = (lo + hi) * 0.5;
+  if (!std::isfinite(diagonal) || !(glm::length(centre) > kFarOrigin * diagonal)) return glm::dvec3(0.0);
+  const double step = diagonal > 0 ? std::exp2(std::ceil(std::log2(diagonal))) : 1.0;
+  return glm::round(centre / step) * step;
+}
+
 static Status loadImpl(const unsigned char* data, size_t size, const std::string& baseDir,
                        const std::string& name, const std::string& inputFile,
                        const LoadOptions& options, LoadedScene& out) {
@@ -2164,6 +2177,35 @@ static Status loadImpl(const unsigned char* data, size_t size, const std::string
     nodeWorldTransforms(model, world, ok);
     for (size_t s = 0; s < out.skins.size(); ++s) restPlacement(out.skins[s], used[s], world, ok);
   }
+  // A skinned mesh is placed where a renderer draws it at rest: by its skin, not its node.
+  auto placement = [&](const Instance& inst, const LocalPrimitive& local) {
+    bool unfit = false;
+    const int skin = skinOf(inst.node, local, unfit);
+    return skin >= 0 && !unfit && out.skins[size_t(skin)].restUniform ? out.skins[size_t(skin)].worldFromBind : inst.world;
+  };
+  // World space less out.origin (LoadOptions): floats hold the model's positions as precisely as
+  // they would at (0, 0, 0), where the file places it far away (a float's step at 5,000,000 is 0.5).
+  out.origin = options.origin;
+  if (options.originNearScene) {
+    glm::dvec3 lo(std::numeric_limits<double>::infinity()), hi(-std::numeric_limits<double>::infinity());
+    for (const Instance& inst : instances)
+      for (const LocalPrimitive& local : decoded[size_t(model.nodes[size_t(inst.node)].mesh)]) {
+        if (!local.usable || local.positions.empty()) continue;
+        glm::dvec3 llo(local.positions[0]), lhi(local.positions[0]);
+        for (const glm::vec3& q : local.positions) llo = glm::min(llo, glm::dvec3(q)), lhi = glm::max(lhi, glm::dvec3(q));
+        const glm::dmat4 world = placement(inst, local);
+        for (int c = 0; c < 8; ++c) {
+          const glm::dvec3 corner(c & 1 ? lhi.x : llo.x, c & 2 ? lhi.y : llo.y, c & 4 ? lhi.z : llo.z);
+          const glm::dvec3 w(world * glm::dvec4(corner, 1.0));
+          lo = glm::min(lo, w), hi = glm::max(hi, w);
+        }
+      }
+    out.origin = farOrigin(lo, hi);
+  }
+  const bool shifted = out.origin != glm::dvec3(0.0);
+  const glm::dmat4 shift = glm::translate(glm::dmat4(1.0), -out.origin);
+  if (shifted)
+    for (SkinInfo& info : out.skins) info.worldFromBind = shift * info.worldFromBind;
   std::vector<char> posedWarned(out.skins.size(), 0);
   for (const Instance& inst : instances) {
     const std::vector<LocalPrimitive>& locals = decoded[size_t(model.nodes[size_t(inst.node)].mesh)];
@@ -2172,8 +2214,8 @@ static Status loadImpl(const unsigned char* data, size_t size, const std::string
       const LocalPrimitive& local = locals[p];
       bool unfit = false;
       const int skin = skinOf(inst.node, local, unfit);
-      // A skinned mesh is placed where a renderer draws it at rest: by its skin, not its node.
       Instance placed = inst;
+      if (shifted) placed.world = shift * placed.world;
       if (skin >= 0 && !unfit) {
         const SkinInfo& info = out.skins[size_t(skin)];
         if (info.restUniform) {

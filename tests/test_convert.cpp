@@ -2317,6 +2317,136 @@ TEST_CASE("convert: six influences per vertex (JOINTS_1 / WEIGHTS_1) come throug
   });
 }
 
+// The file at `from` with its scene's roots under a new root node at `translation` (a scan
+// geo-referenced by its root node), written to `to`.
+void placeFarAway(const fs::path& from, const fs::path& to, const glm::dvec3& translation) {
+  tinygltf::Model model;
+  std::string err;
+  REQUIRE_MESSAGE(loadModel(from.string(), model, err), err);
+  tinygltf::Node root;
+  root.name = "geo_reference";
+  root.translation = {translation.x, translation.y, translation.z};
+  tinygltf::Scene& scene = model.scenes.at(size_t(std::max(model.defaultScene, 0)));
+  root.children = scene.nodes;
+  model.nodes.push_back(root);
+  scene.nodes = {int(model.nodes.size() - 1)};
+  tinygltf::TinyGLTF gltf;
+  REQUIRE(gltf.WriteGltfSceneToFile(&model, to.string(), true, true, false, true));
+}
+
+// Every POSITION and TEXCOORD_0 value of a float (-noq) output, as stored, in file order.
+std::vector<double> storedPositionsAndUVs(const fs::path& file) {
+  tinygltf::Model model;
+  std::string err;
+  REQUIRE_MESSAGE(loadModel(file.string(), model, err), err);
+  std::vector<double> out;
+  for (const tinygltf::Mesh& mesh : model.meshes)
+    for (const tinygltf::Primitive& p : mesh.primitives)
+      for (const char* name : {"POSITION", "TEXCOORD_0"}) {
+        int comps = 0;
+        const std::vector<double> values = readAccessor(model, p.attributes.at(name), comps);
+        out.insert(out.end(), values.begin(), values.end());
+      }
+  return out;
+}
+
+TEST_CASE("load: a scene far from the origin is read near itself, at one origin for both files") {
+  const fs::path dir = tempDir("load-far-origin");
+  writePlaneAndGrid(dir, 6, 9, 7, "plane", "grid", "grid");
+  const glm::dvec3 far(5000000.25, -3000000.0, 200.0);
+  placeFarAway(dir / "scene.glb", dir / "far_scene.glb", far);
+  uvp::LoadedScene near, asIs, nearItself;
+  REQUIRE(uvp::loadScene((dir / "scene.glb").string(), {}, near).ok());
+  REQUIRE(uvp::loadScene((dir / "far_scene.glb").string(), {}, asIs).ok());
+  uvp::LoadOptions nearScene;
+  nearScene.originNearScene = true;
+  REQUIRE(uvp::loadScene((dir / "far_scene.glb").string(), nearScene, nearItself).ok());
+  CHECK(near.origin == glm::dvec3(0.0));
+  CHECK(asIs.origin == glm::dvec3(0.0));
+  // The bounds' centre (far + (0.5, 0.5, 0)) on the grid of 2, the power of two at or above
+  // their diagonal (1.41).
+  CHECK(nearItself.origin == glm::dvec3(5000000.0, -3000000.0, 200.0));
+  REQUIRE(nearItself.primitives.size() == 1);
+  const uvp::MeshPrimitive &a = near.primitives[0], &b = nearItself.primitives[0], &c = asIs.primitives[0];
+  double worstNear = 0, worstAsIs = 0;
+  for (size_t v = 0; v < a.positions.size(); ++v) {
+    // b's positions are the file's less the origin: the plane moved by (0.25, 0, 0).
+    worstNear = std::max(worstNear, glm::length(glm::dvec3(b.positions[v]) - glm::dvec3(a.positions[v]) -
+                                                glm::dvec3(0.25, 0, 0)));
+    worstAsIs = std::max(worstAsIs, glm::length(glm::dvec3(c.positions[v]) - far - glm::dvec3(a.positions[v])));
+  }
+  CHECK(worstNear < 1e-7);
+  CHECK(worstAsIs > 0.01);  // read as is, on a float grid of 0.5 at 5,000,000
+  const glm::dvec3 back = glm::dvec3(b.worldFromLocal * glm::dvec4(0.0, 0.0, 0.0, 1.0)) + nearItself.origin;
+  CHECK(glm::length(back - far) < 1e-9);
+  // A scene near the origin is read as before.
+  uvp::LoadedScene again;
+  REQUIRE(uvp::loadScene((dir / "scene.glb").string(), nearScene, again).ok());
+  CHECK(again.origin == glm::dvec3(0.0));
+  CHECK(again.primitives[0].positions == a.positions);
+  // A given origin is used as it is.
+  uvp::LoadOptions given;
+  given.origin = glm::dvec3(5000000.0, -3000000.0, 0.0);
+  REQUIRE(uvp::loadScene((dir / "far_scene.glb").string(), given, again).ok());
+  CHECK(again.origin == given.origin);
+  CHECK(std::abs(again.primitives[0].positions[0].z - 200.0f) < 1e-4);
+}
+
+TEST_CASE("convert: a pair placed far from the origin (geo-referenced) converts as it does at the origin") {
+  // Both files under a root node at (5,000,000, -3,000,000, 200): read in world space as floats,
+  // the positions fell on a 0.5 grid there, and the output's geometry and UVs with them (the
+  // skinned original below: 70 vertices -> 26, positions off by 0.76, UVs by 0.57). Now the
+  // output stores the same numbers as the pair at the origin: plain, with the original's
+  // skin, and with its morph targets.
+  const glm::dvec3 far(5000000.0, -3000000.0, 200.0);
+  auto compareFar = [&](const fs::path& dir) {
+    placeFarAway(dir / "scene.glb", dir / "far_scene.glb", far);
+    placeFarAway(dir / "remesh.glb", dir / "far_remesh.glb", far);
+    CliRun run = convertInDir(dir, "-noq", "scene.glb", "near.glb");
+    REQUIRE_MESSAGE(run.exitCode == 0, run.stderrText);
+    fs::copy_file(dir / "remesh.glb", dir / "near_remesh.glb", fs::copy_options::overwrite_existing);
+    fs::copy_file(dir / "far_remesh.glb", dir / "remesh.glb", fs::copy_options::overwrite_existing);
+    run = convertInDir(dir, "-noq", "far_scene.glb", "far.glb");
+    REQUIRE_MESSAGE(run.exitCode == 0, run.stderrText);
+    const std::vector<double> nearValues = storedPositionsAndUVs(dir / "near.glb"),
+                              farValues = storedPositionsAndUVs(dir / "far.glb");
+    REQUIRE(nearValues.size() == farValues.size());
+    double worst = 0;
+    for (size_t i = 0; i < nearValues.size(); ++i) worst = std::max(worst, std::abs(nearValues[i] - farValues[i]));
+    CHECK(worst < 1e-6);
+    // The far pair's files, every way, pass the validator.
+    fs::copy_file(dir / "far_scene.glb", dir / "scene.glb", fs::copy_options::overwrite_existing);
+    convertEachWayAndValidate(dir, [](const CliRun&, const uvp::LoadedScene&) {});
+  };
+  SUBCASE("plain") {
+    const fs::path dir = tempDir("convert-far-plain");
+    writePlaneAndGrid(dir, 6, 9, 7, "plane", "grid", "grid");
+    compareFar(dir);
+  }
+  SUBCASE("the original's skin") {
+    const fs::path dir = tempDir("convert-far-skinned");
+    TScene orig = twoChartPlane();
+    orig.skinned = orig.animated = true;
+    writeScene(orig, (dir / "scene.glb").string());
+    TScene rem;
+    rem.meshes = {{"figure_voxel", {toPrim(grid(7, 5, 0, 0, 1, 1), false)}}};
+    rem.nodes = {{"figure_voxel", 0}};
+    writeScene(rem, (dir / "remesh.glb").string());
+    compareFar(dir);
+  }
+  SUBCASE("the original's morph targets") {
+    const fs::path dir = tempDir("convert-far-morphed");
+    TScene orig = twoChartPlane();
+    orig.morphed = true;
+    writeScene(orig, (dir / "scene.glb").string());
+    TScene rem;
+    rem.meshes = {{"figure_voxel", {toPrim(grid(7, 5, 0, 0, 1, 1), false)}}};
+    rem.nodes = {{"figure_voxel", 0}};
+    writeScene(rem, (dir / "remesh.glb").string());
+    compareFar(dir);
+  }
+}
+
 TEST_CASE("convert: a static remesh of a morphed original gets the original's morph targets, weights and their animation") {
   // A voxel remesh drops blend shapes; the original (one node, two primitives, one target each:
   // a lift of 0.01 x, linear across the surface; mesh default weight 0.25; an animation of the

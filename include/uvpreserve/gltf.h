@@ -23,6 +23,16 @@ struct LoadOptions {
   // (MeshPrimitive::gpuInstance), as for the original, whose instances a remesh may hold as
   // realized geometry; otherwise (the default) the node alone, at its own transform.
   bool expandGpuInstances = false;
+  // Where world space is measured from: the primitives' positions, their worldFromLocal and the
+  // skins' worldFromBind are the file's world coordinates less this point (LoadedScene::origin).
+  // Float positions are as precise as the model is far from (0, 0, 0): a scan geo-referenced by
+  // its root node at 5,000,000 would be read on a 0.5 grid. Two scenes compared with each other
+  // (an original and its remesh) must be read at one origin.
+  glm::dvec3 origin{0.0};
+  // Instead of `origin`: near the scene itself, where it lies far from (0, 0, 0) (its bounds'
+  // centre more than 16 times their diagonal away), else (0, 0, 0). convertScenes reads the
+  // original this way and the remesh at the original's origin.
+  bool originNearScene = false;
 };
 
 // A node animation of a file: its channels that move nodes (translation, rotation, scale) or
@@ -76,7 +86,8 @@ struct GpuInstances {
 struct LoadedScene {
   std::string path;                                  // the file it came from (for messages)
   std::shared_ptr<const Document> document;
-  std::vector<MeshPrimitive> primitives;             // every triangle primitive instance, world space
+  std::vector<MeshPrimitive> primitives;             // every triangle primitive instance, world space (less origin)
+  glm::dvec3 origin{0.0};                            // the world point (0, 0, 0) stands for (LoadOptions::origin)
   std::vector<MaterialInfo> materials;               // one per document material
   std::vector<std::string> warnings;                 // skipped primitives, unsupported modes, ...
   std::vector<std::string> filesRead;                // the file itself, external buffers and images

@@ -8,7 +8,9 @@
 
 namespace uvp {
 
-// One glTF primitive instance, flattened into world space: a triangle list.
+// One glTF primitive instance, flattened into world space: a triangle list. (World space as the
+// scene was read: the file's world coordinates less LoadedScene::origin, which is (0, 0, 0)
+// unless the scene was read near itself, gltf.h's LoadOptions.)
 // The loader fills it; nothing downstream knows about glTF types.
 // KHR_materials_variants: the material a primitive is drawn with under some of the document's
 // variants (indices into its root "variants" list).
