@@ -2043,7 +2043,8 @@ static glm::dvec3 farOrigin(const glm::dvec3& lo, const glm::dvec3& hi) {
   const glm::dvec3 centre = (lo + hi) * 0.5;
   if (!std::isfinite(diagonal) || !(glm::length(centre) > kFarOrigin * diagonal)) return glm::dvec3(0.0);
   const double step = diagonal > 0 ? std::exp2(std::ceil(std::log2(diagonal))) : 1.0;
-  return glm::round(centre / step) * step;
+  const glm::dvec3 origin = glm::round(centre / step) * step;
+  return std::isfinite(origin.x) && std::isfinite(origin.y) && std::isfinite(origin.z) ? origin : glm::dvec3(0.0);
 }
 
 static Status loadImpl(const unsigned char* data, size_t size, const std::string& baseDir,
