@@ -4,7 +4,8 @@
 //   1. explicit --pair REMESH=ORIGINAL (node or mesh names);
 //   2. same node name, else same mesh name (non-empty);
 //   3. same position in the list, when both scenes have as many primitives, and the pair is
-//      plausible (mean sample distance under 5% of the pair's bounding-box diagonal);
+//      plausible (mean sample distance under 5% of the pair's bounding-box diagonal, and most
+//      samples not clearly closer to another original);
 //   4. geometry: sampled remesh vertices vote for the original primitive closest to them.
 // Then originals that no rule gave to any remesh primitive are joined to the one that lies on
 // them (see joinUnpairedOriginals): a remesher that merged a scene of many parts, or an object joined
@@ -187,6 +188,27 @@ double meanDistance(Originals& originals, const std::vector<glm::dvec3>& samples
   return sum / double(samples.size());
 }
 
+// Whether most of the samples of remesh primitive `rm` lie clearly closer (under
+// kJoinCloserShare of the distance, and off original `r` by kJoinOffShare of the diagonal or
+// more) to some other original than to original `r`. A coincident copy of `r` is never closer.
+bool liesOnAnother(Originals& orig, const MeshPrimitive& rm, const std::vector<glm::dvec3>& samples, size_t r) {
+  const double range = kGeometryRangeShare * orig.all().diagonal();
+  const double offFloor = kJoinOffShare * orig.all().diagonal();
+  const Box box = boxOf(rm);
+  std::vector<size_t> others;
+  for (size_t i = 0; i < orig.size(); ++i)
+    if (i != r && !orig.box(i).empty() && orig.box(i).distanceSquared(box) <= range * range) others.push_back(i);
+  if (others.empty()) return false;
+  size_t elsewhere = 0, previous = SIZE_MAX;
+  for (const glm::dvec3& s : samples) {
+    const double own = orig.distance(r, s);
+    const auto [other, d] = orig.closest(s, &others, previous);
+    previous = other;
+    if (other != SIZE_MAX && own > offFloor && d < kJoinCloserShare * own) ++elsewhere;
+  }
+  return 2 * elsewhere > samples.size();
+}
+
 // Originals that no rule paired with any remesh primitive (and that have triangles) join the
 // remesh primitive whose vertices lie on them. With a scene of many parts merged into one
 // remesh, each part gets a small share of the geometry rule's samples (256 over 100 parts:
@@ -293,12 +315,16 @@ std::vector<Pairing> pairPrimitives(const std::vector<MeshPrimitive>& originals,
       continue;
     }
 
-    // 3. By order, when it is geometrically plausible.
+    // 3. By order, when it is geometrically plausible: near the original of its place, and not
+    //    lying on another one instead (a lining's remesh 2% of the size inside the upper's, the
+    //    remesher having swapped the two: near enough to the upper for the distance test, it
+    //    took the upper's UVs, every sample 128 texels off).
     if (sameCount) {
       Box pair = orig.box(r);
       pair.add(boxOf(rm));
       const double mean = meanDistance(orig, samples, {r});
-      if (!orig.box(r).empty() && mean < kOrderPlausibleShare * pair.diagonal()) {
+      if (!orig.box(r).empty() && mean < kOrderPlausibleShare * pair.diagonal() &&
+          !liesOnAnother(orig, rm, samples, r)) {
         p.originals = {r};
         p.rule = PairingRule::ByOrder;
         p.meanDistance = mean;

@@ -681,6 +681,37 @@ TEST_CASE("pairing: by order when counts match and the pair is plausible or else
   }
 }
 
+TEST_CASE("pairing: order is not taken for a remesh that lies on another original (two sheets the remesher swapped)") {
+  // An upper and its lining 0.02 apart (2% of the size): the remesh holds them the other way
+  // round. Each is near enough to the other's original for the order rule's distance test,
+  // which paired each with the wrong sheet (every sample 128 texels off on such a pair).
+  std::vector<uvp::MeshPrimitive> originals = {grid(8, 8, 0, 0, 1, 1, 0.0, "Upper", "upper"),
+                                               grid(8, 8, 0, 0, 1, 1, 0.02, "Lining", "lining")};
+  std::vector<uvp::MeshPrimitive> swapped = {grid(11, 9, 0, 0, 1, 1, 0.02, "src.001", "src.001"),
+                                             grid(11, 9, 0, 0, 1, 1, 0.0, "src.000", "src.000")};
+  auto pairs = uvp::pairPrimitives(originals, swapped, {});
+  REQUIRE(pairs.size() == 2);
+  CHECK(pairs[0].rule == uvp::PairingRule::ByGeometry);
+  CHECK(pairs[0].originals == std::vector<size_t>{1});
+  CHECK(pairs[1].rule == uvp::PairingRule::ByGeometry);
+  CHECK(pairs[1].originals == std::vector<size_t>{0});
+  // In their order, order pairs them.
+  std::swap(swapped[0], swapped[1]);
+  pairs = uvp::pairPrimitives(originals, swapped, {});
+  CHECK(pairs[0].rule == uvp::PairingRule::ByOrder);
+  CHECK(pairs[0].originals == std::vector<size_t>{0});
+  CHECK(pairs[1].rule == uvp::PairingRule::ByOrder);
+  CHECK(pairs[1].originals == std::vector<size_t>{1});
+  // Two coincident originals (a second copy of one sheet): neither lies clearly closer, and
+  // order stands.
+  originals[1] = grid(4, 4, 0, 0, 1, 1, 0.0, "UpperCopy", "upper_copy");
+  swapped[1] = grid(11, 9, 0, 0, 1, 1, 0.0, "src.001", "src.001");
+  pairs = uvp::pairPrimitives(originals, swapped, {});
+  CHECK(pairs[0].rule == uvp::PairingRule::ByOrder);
+  CHECK(pairs[1].rule == uvp::PairingRule::ByOrder);
+  CHECK(pairs[1].originals == std::vector<size_t>{1});
+}
+
 TEST_CASE("pairing: by geometry a merged remesh over two originals pairs with both") {
   // Two halves of a plane with different materials; the remesher merged them (different names,
   // as Blender's "remesh"/"src.NNN" never match "<MS3DRoot>"/"Mesh_0").
