@@ -116,13 +116,16 @@ class Originals {
   // `hint` (an original, or SIZE_MAX) is measured first: the previous sample's answer, for samples
   // that follow each other over the surface, bounds the search so that the boxes of most others
   // are passed over. The answer is the same with any hint.
+  // `within`: only originals closer than that are looked for (none found: SIZE_MAX).
   std::pair<size_t, double> closest(const glm::dvec3& p, const std::vector<size_t>* candidates = nullptr,
-                                    size_t hint = SIZE_MAX) {
+                                    size_t hint = SIZE_MAX,
+                                    double within = std::numeric_limits<double>::infinity()) {
     size_t best = SIZE_MAX;
-    double bestD2 = std::numeric_limits<double>::infinity();
-    if (hint < prims_.size() && !boxes_[hint].empty() && !index(hint).empty()) {
-      best = hint;
-      bestD2 = index(hint).closest(p).distanceSquared;
+    double bestD2 = within * within;
+    if (hint < prims_.size() && !boxes_[hint].empty() && boxes_[hint].distanceSquared(p) <= bestD2 &&
+        !index(hint).empty()) {
+      const double d2 = index(hint).closest(p).distanceSquared;
+      if (d2 < bestD2) best = hint, bestD2 = d2;
     }
     const size_t n = candidates ? candidates->size() : prims_.size();
     for (size_t k = 0; k < n; ++k) {
@@ -132,8 +135,9 @@ class Originals {
       const SurfaceIndex& idx = index(i);
       if (idx.empty()) continue;
       const double d2 = idx.closest(p).distanceSquared;
-      if (d2 < bestD2 || (d2 == bestD2 && i < best)) { best = i; bestD2 = d2; }
+      if (d2 < bestD2 || (d2 == bestD2 && best != SIZE_MAX && i < best)) { best = i; bestD2 = d2; }
     }
+    if (best == SIZE_MAX) return {SIZE_MAX, std::numeric_limits<double>::infinity()};
     return {best, std::sqrt(bestD2)};
   }
 
@@ -188,10 +192,12 @@ double meanDistance(Originals& originals, const std::vector<glm::dvec3>& samples
   return sum / double(samples.size());
 }
 
-// Whether most of the samples of remesh primitive `rm` lie clearly closer (under
-// kJoinCloserShare of the distance, and off original `r` by kJoinOffShare of the diagonal or
-// more) to some other original than to original `r`. A coincident copy of `r` is never closer.
-bool liesOnAnother(Originals& orig, const MeshPrimitive& rm, const std::vector<glm::dvec3>& samples, size_t r) {
+// Whether most of the samples of remesh primitive `rm` (distanceToR[k]: sample k's distance to
+// original `r`) lie clearly closer to some other original than to `r`: under kJoinCloserShare of
+// that distance, and off `r` by kJoinOffShare of the diagonal or more. A coincident copy of `r`
+// is never closer.
+bool liesOnAnother(Originals& orig, const MeshPrimitive& rm, const std::vector<glm::dvec3>& samples,
+                   const std::vector<double>& distanceToR, size_t r) {
   const double range = kGeometryRangeShare * orig.all().diagonal();
   const double offFloor = kJoinOffShare * orig.all().diagonal();
   const Box box = boxOf(rm);
@@ -199,12 +205,17 @@ bool liesOnAnother(Originals& orig, const MeshPrimitive& rm, const std::vector<g
   for (size_t i = 0; i < orig.size(); ++i)
     if (i != r && !orig.box(i).empty() && orig.box(i).distanceSquared(box) <= range * range) others.push_back(i);
   if (others.empty()) return false;
+  // Only originals closer than kJoinCloserShare of the sample's distance to `r` are looked for
+  // (most boxes are passed over), and the count stops once the answer is known.
   size_t elsewhere = 0, previous = SIZE_MAX;
-  for (const glm::dvec3& s : samples) {
-    const double own = orig.distance(r, s);
-    const auto [other, d] = orig.closest(s, &others, previous);
+  for (size_t k = 0; k < samples.size(); ++k) {
+    if (2 * elsewhere > samples.size() || 2 * (elsewhere + samples.size() - k) <= samples.size()) break;
+    const double own = distanceToR[k];
+    if (!(own > offFloor)) continue;
+    const auto [other, d] = orig.closest(samples[k], &others, previous, kJoinCloserShare * own);
+    if (other == SIZE_MAX) continue;
     previous = other;
-    if (other != SIZE_MAX && own > offFloor && d < kJoinCloserShare * own) ++elsewhere;
+    if (d < kJoinCloserShare * own) ++elsewhere;
   }
   return 2 * elsewhere > samples.size();
 }
@@ -322,9 +333,12 @@ std::vector<Pairing> pairPrimitives(const std::vector<MeshPrimitive>& originals,
     if (sameCount) {
       Box pair = orig.box(r);
       pair.add(boxOf(rm));
-      const double mean = meanDistance(orig, samples, {r});
+      std::vector<double> own(samples.size());
+      double sum = 0;
+      for (size_t k = 0; k < samples.size(); ++k) sum += own[k] = orig.distance(r, samples[k]);
+      const double mean = sum / double(samples.size());  // (meanDistance over {r})
       if (!orig.box(r).empty() && mean < kOrderPlausibleShare * pair.diagonal() &&
-          !liesOnAnother(orig, rm, samples, r)) {
+          !liesOnAnother(orig, rm, samples, own, r)) {
         p.originals = {r};
         p.rule = PairingRule::ByOrder;
         p.meanDistance = mean;
