@@ -784,9 +784,14 @@ static Status preCheck(const json& root, const Container& container, const std::
     for (const json& ext : *it) {
       if (!ext.is_string()) return invalid(file, "'extensionsRequired' contains a non-string");
       const std::string name = ext.get<std::string>();
+      // Draco is what web exports most often carry (Blender's and Sketchfab's compression
+      // option): the way out is a file without it.
       if (!supportedRequiredExtension(name))
         return Status::error(ErrorKind::Unsupported,
-                             file + ": requires unsupported extension " + name);
+                             file + ": requires unsupported extension " + name +
+                                 (name == "KHR_draco_mesh_compression"
+                                      ? " (Draco-compressed meshes: export the file without Draco compression)"
+                                      : ""));
     }
   }
 

@@ -1005,7 +1005,10 @@ TEST_CASE("gltf read: required extensions") {
     LoadedScene scene;
     const Status s = loadText(b.gltf(), scene);
     CHECK(s.kind == ErrorKind::Unsupported);
-    CHECK(s.message == std::string("test.gltf: requires unsupported extension ") + ext);
+    CHECK(s.message == std::string("test.gltf: requires unsupported extension ") + ext +
+                           (std::string(ext) == "KHR_draco_mesh_compression"
+                                ? " (Draco-compressed meshes: export the file without Draco compression)"
+                                : ""));
   }
   Builder b = triangle();
   b.doc["extensionsRequired"] = {"KHR_texture_transform", "KHR_mesh_quantization",
@@ -1395,6 +1398,8 @@ TEST_CASE("gltf read: Debian's assimp glTF2 test models load or fail cleanly") {
     const Status s = uvp::loadScene(draco.string(), {}, scene);
     CHECK(s.kind == ErrorKind::Unsupported);
     CHECK(s.message ==
-          draco.string() + ": requires unsupported extension KHR_draco_mesh_compression");
+          draco.string() +
+              ": requires unsupported extension KHR_draco_mesh_compression (Draco-compressed meshes: export the file "
+              "without Draco compression)");
   }
 }
