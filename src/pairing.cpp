@@ -257,11 +257,15 @@ void joinUnpairedOriginals(Originals& orig, const std::vector<MeshPrimitive>& or
     size_t joined = 0;
     size_t previous = SIZE_MAX;
     for (const glm::dvec3& s : samplesOf(rm, std::max(minSamples, kJoinSamples))) {
-      const auto [candidate, d] = orig.closest(s, &near, previous);
+      // The closest candidate within range (a sample beyond every candidate's box by more costs
+      // a pass over the boxes), then whether it lies clearly closer than the paired surface.
+      const auto [candidate, d] = orig.closest(s, &near, previous, range);
+      if (candidate == SIZE_MAX) continue;
       previous = candidate;
-      if (candidate == SIZE_MAX || d > range || joins[candidate]) continue;
+      if (joins[candidate]) continue;
       const double off = orig.closest(s, &p.originals).second;
       if (off > offFloor && d < kJoinCloserShare * off) joins[candidate] = 1, ++joined;
+      if (joined == near.size()) break;
     }
     if (joined == 0) continue;
     for (size_t i : near)
