@@ -8,8 +8,8 @@
 //      samples not clearly closer to another original);
 //   4. geometry: sampled remesh vertices vote for the original primitive closest to them.
 // Then originals that no rule gave to any remesh primitive are joined to the one that lies on
-// them (see joinUnpairedOriginals): a remesher that merged a scene of many parts, or an object joined
-// in Blender under one part's name, leaves every part but one unpaired otherwise.
+// them (see joinUnpairedOriginals): a remesher that merged a scene of many parts, or an object
+// joined in Blender under one part's name, leaves every part but one unpaired otherwise.
 // Names are tried first because they are cheap and the user's intent; geometry decides when the
 // remesher renamed everything (Blender calls its output "remesh", the mesh "src.NNN").
 #include "uvpreserve/pairing.h"
@@ -112,7 +112,18 @@ class Originals {
     if (idx.empty()) return std::numeric_limits<double>::infinity();
     return std::sqrt(idx.closest(p).distanceSquared);
   }
-  // The closest original among `candidates` (all when empty); ties go to the lowest index.
+  // The originals among `among` (all when null) with triangles whose boxes lie within `range` of
+  // `box`: the only ones a sample of a remesh primitive in `box` can find within range.
+  std::vector<size_t> near(const Box& box, double range, const std::vector<size_t>* among = nullptr) const {
+    std::vector<size_t> out;
+    const size_t n = among ? among->size() : prims_.size();
+    for (size_t k = 0; k < n; ++k) {
+      const size_t i = among ? (*among)[k] : k;
+      if (!boxes_[i].empty() && boxes_[i].distanceSquared(box) <= range * range) out.push_back(i);
+    }
+    return out;
+  }
+  // The closest original among `candidates` (all when null); ties go to the lowest index.
   // `hint` (an original, or SIZE_MAX) is measured first: the previous sample's answer, for samples
   // that follow each other over the surface, bounds the search so that the boxes of most others
   // are passed over. The answer is the same with any hint.
@@ -200,10 +211,8 @@ bool liesOnAnother(Originals& orig, const MeshPrimitive& rm, const std::vector<g
                    const std::vector<double>& distanceToR, size_t r) {
   const double range = kGeometryRangeShare * orig.all().diagonal();
   const double offFloor = kJoinOffShare * orig.all().diagonal();
-  const Box box = boxOf(rm);
-  std::vector<size_t> others;
-  for (size_t i = 0; i < orig.size(); ++i)
-    if (i != r && !orig.box(i).empty() && orig.box(i).distanceSquared(box) <= range * range) others.push_back(i);
+  std::vector<size_t> others = orig.near(boxOf(rm), range);
+  others.erase(std::remove(others.begin(), others.end(), r), others.end());
   if (others.empty()) return false;
   // Only originals closer than kJoinCloserShare of the sample's distance to `r` are looked for
   // (most boxes are passed over), and the count stops once the answer is known.
@@ -232,7 +241,8 @@ bool liesOnAnother(Originals& orig, const MeshPrimitive& rm, const std::vector<g
 // of a paired surface (a second LOD, a coincident sheet) is never joined. Explicit pairs are
 // the user's word and stay as given.
 void joinUnpairedOriginals(Originals& orig, const std::vector<MeshPrimitive>& originals,
-                   const std::vector<MeshPrimitive>& remeshed, size_t minSamples, std::vector<Pairing>& pairs) {
+                           const std::vector<MeshPrimitive>& remeshed, size_t minSamples,
+                           std::vector<Pairing>& pairs) {
   std::vector<char> paired(originals.size(), 0);
   for (const Pairing& p : pairs)
     for (size_t i : p.originals) paired[i] = 1;
@@ -241,17 +251,13 @@ void joinUnpairedOriginals(Originals& orig, const std::vector<MeshPrimitive>& or
     if (!paired[i] && !orig.box(i).empty()) unpaired.push_back(i);
   if (unpaired.empty()) return;
   const double range = kGeometryRangeShare * orig.all().diagonal();
-  const double range2 = range * range;
   const double offFloor = kJoinOffShare * orig.all().diagonal();
   // The candidates are fixed before any remesh primitive is joined to, so the result does not
   // depend on the remesh primitives' order; an original two remesh primitives lie on joins both.
   for (Pairing& p : pairs) {
     if (p.originals.empty() || p.rule == PairingRule::Explicit) continue;
     const MeshPrimitive& rm = remeshed[p.remesh];
-    const Box box = boxOf(rm);
-    std::vector<size_t> near;
-    for (size_t i : unpaired)
-      if (orig.box(i).distanceSquared(box) <= range2) near.push_back(i);
+    const std::vector<size_t> near = orig.near(boxOf(rm), range, &unpaired);
     if (near.empty()) continue;
     std::vector<char> joins(originals.size(), 0);
     size_t joined = 0;
@@ -355,10 +361,7 @@ std::vector<Pairing> pairPrimitives(const std::vector<MeshPrimitive>& originals,
     const double range = kGeometryRangeShare * orig.all().diagonal();
     // Only originals within range of the remesh primitive's box can take a vote (a scene of
     // thousands of parts: each sample would pass every other part's box).
-    const Box box = boxOf(rm);
-    std::vector<size_t> near;
-    for (size_t i = 0; i < originals.size(); ++i)
-      if (!orig.box(i).empty() && orig.box(i).distanceSquared(box) <= range * range) near.push_back(i);
+    const std::vector<size_t> near = orig.near(boxOf(rm), range);
     std::vector<size_t> votes(originals.size(), 0);
     size_t inRange = 0;
     size_t previous = SIZE_MAX;
