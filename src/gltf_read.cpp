@@ -2210,8 +2210,6 @@ static Status loadImpl(const unsigned char* data, size_t size, const std::string
   }
   const bool shifted = out.origin != glm::dvec3(0.0);
   const glm::dmat4 shift = glm::translate(glm::dmat4(1.0), -out.origin);
-  if (shifted)
-    for (SkinInfo& info : out.skins) info.worldFromBind = shift * info.worldFromBind;
   std::vector<char> posedWarned(out.skins.size(), 0);
   for (const Instance& inst : instances) {
     const std::vector<LocalPrimitive>& locals = decoded[size_t(model.nodes[size_t(inst.node)].mesh)];
@@ -2221,17 +2219,13 @@ static Status loadImpl(const unsigned char* data, size_t size, const std::string
       bool unfit = false;
       const int skin = skinOf(inst.node, local, unfit);
       Instance placed = inst;
+      placed.world = placement(inst, local);
       if (shifted) placed.world = shift * placed.world;
-      if (skin >= 0 && !unfit) {
-        const SkinInfo& info = out.skins[size_t(skin)];
-        if (info.restUniform) {
-          placed.world = info.worldFromBind;
-        } else if (!posedWarned[size_t(skin)]) {
-          posedWarned[size_t(skin)] = 1;
-          out.warnings.push_back(name + ": skin " + std::to_string(info.fileIndex) +
-                                 ": its joints at rest do not all undo their inverse bind matrices the same way (a posed "
-                                 "file); its meshes are placed by their node transforms");
-        }
+      if (skin >= 0 && !unfit && !out.skins[size_t(skin)].restUniform && !posedWarned[size_t(skin)]) {
+        posedWarned[size_t(skin)] = 1;
+        out.warnings.push_back(name + ": skin " + std::to_string(out.skins[size_t(skin)].fileIndex) +
+                               ": its joints at rest do not all undo their inverse bind matrices the same way (a posed "
+                               "file); its meshes are placed by their node transforms");
       }
       MeshPrimitive primitive;
       if (Status s = instantiate(model, local, placed, int(p), name, primitive, out.warnings); !s)
@@ -2250,6 +2244,9 @@ static Status loadImpl(const unsigned char* data, size_t size, const std::string
       out.primitives.push_back(std::move(primitive));
     }
   }
+  // The skins' rest placement in the same world space (placement() above read them unshifted).
+  if (shifted)
+    for (SkinInfo& info : out.skins) info.worldFromBind = shift * info.worldFromBind;
   decodeAnimations(model, name, out.animations, out.warnings);
   releaseDecodedBuffers(model);
   out.document = std::move(document);
