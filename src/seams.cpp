@@ -5,6 +5,7 @@
 //   split: give every remesh triangle all its corner UVs from one region, splitting vertices, or
 //   cut:   split remesh triangles along the original's seams so each piece lies in one region.
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <tuple>
 #include <unordered_map>
@@ -405,6 +406,17 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
   // enters and leaves an edge between its ends is still seen.
   const double spacing = std::max(meanEdge * 0.5, 1e-12);
 
+  // A point this close to an edge two faces share lies on it (onSide's tie): the bisection's
+  // tolerance for a crossing, and room for double rounding at the coordinates' magnitude. (A
+  // remesh whose vertices are the original's, a UV-stripped copy or a decimation, puts its edges
+  // on the original's within about 1e-16 of them. One whose floats were rounded otherwise, by
+  // baking a transform, is off by about 1e-7 of them: no tie, its edges are sampled as any
+  // other's. A tolerance that wide would also swallow the seams between faces closer than that
+  // together, as a mirrored model's halves meeting at the mirror plane are.)
+  double coordinateScale = 0;
+  for (const glm::dvec3& bound : {idx.boundsMin(), idx.boundsMax()})
+    for (int axis = 0; axis < 3; ++axis) coordinateScale = std::max(coordinateScale, std::abs(bound[axis]));
+  const double tieTolerance = 1e-7 * meanEdge + 1e-9 * coordinateScale;
   // UV of face f's affine map at p (extended beyond the face).
   auto faceUV = [&](uint32_t f, const glm::dvec3& p) {
     return interpolateUV(ctx.source, f, planeBarycentric(p, idx.corner(f, 0), idx.corner(f, 1), idx.corner(f, 2)));
@@ -416,6 +428,42 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
     if (f == g) return true;
     if (regionOf[f] != regionOf[g]) return false;
     return glm::length(faceUV(f, p) - faceUV(g, p)) <= 0.5 * std::max(uvDiam[f], uvDiam[g]) + 1e-12;
+  };
+
+  // Face `found` (the closest to p), or, when a face on `side`'s side of the seams is as close and
+  // p lies on an edge both faces share (a tie), that one: a point on a seam edge lies on both
+  // sides, and an edge that runs along a seam (a remesh whose edges are the original's) must not
+  // be seen crossing it wherever rounding picks the other side's face. Two faces that overlap (a
+  // mirrored model's halves, both reaching a little past the mirror plane) are no tie: p lies
+  // inside both, and the closest stays. Nor is a point off the surface over a convex seam edge,
+  // where both faces' closest points are that edge: the crossing lies between (bracketCrossing's
+  // planes). (The other side's search only where `found` lies across a seam from `side`.)
+  auto onSide = [&](const glm::dvec3& p, uint32_t found, uint32_t side) {
+    if (found == UINT32_MAX || side == UINT32_MAX || continuous(side, found, p)) return found;
+    auto closestOn = [&](uint32_t f) { return closestPointOnTriangle(p, idx.corner(f, 0), idx.corner(f, 1), idx.corner(f, 2)); };
+    // Whether the closest point lies on the face's boundary (within the tolerance of its edges).
+    auto onBoundary = [&](uint32_t f, const TrianglePoint& cp) {
+      const glm::dvec3 c[3] = {idx.corner(f, 0), idx.corner(f, 1), idx.corner(f, 2)};
+      const double twiceArea = glm::length(glm::cross(c[1] - c[0], c[2] - c[0]));
+      for (int i = 0; i < 3; ++i) {
+        const double opposite = glm::length(c[(i + 2) % 3] - c[(i + 1) % 3]);
+        if (!(opposite > 0) || cp.barycentric[i] * twiceArea <= tieTolerance * opposite) return true;
+      }
+      return false;
+    };
+    const TrianglePoint atFound = closestOn(found);
+    const double distance = std::sqrt(atFound.distanceSquared);
+    if (distance > tieTolerance || !onBoundary(found, atFound)) return found;
+    auto ties = [&](uint32_t f) {
+      const TrianglePoint cp = closestOn(f);
+      return std::sqrt(cp.distanceSquared) <= distance + tieTolerance && glm::length(cp.point - atFound.point) <= tieTolerance &&
+             onBoundary(f, cp);
+    };
+    if (ties(side)) return side;  // (`side` itself first: no search)
+    const uint32_t sideRegion = regionOf[side];
+    const Match tie = ctx.matcher.matchIf(
+        p, [&](uint32_t f) { return regionOf[f] == sideRegion && continuous(side, f, p); }, distance + tieTolerance);
+    return tie.valid() && ties(tie.triangle) ? tie.triangle : found;
   };
 
   // Unique undirected edges of the target (degenerate ones too: every corner needs its edge).
@@ -512,10 +560,10 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
       const double tc = glm::dot(p0 - a, m) / den;
       const double lo = tc - half, hi = tc + half;
       if (!(lo > tl && hi < th)) continue;
-      const uint32_t fLo = faceAt(lo);
+      const uint32_t fLo = faceAt(lo, fl);
       if (fLo != UINT32_MAX && !continuous(fl, fLo, a + (b - a) * lo)) continue;
       const uint32_t left = fLo != UINT32_MAX ? fLo : fl;
-      const uint32_t fHi = faceAt(hi);
+      const uint32_t fHi = faceAt(hi, left);
       if (fHi == UINT32_MAX || continuous(left, fHi, a + (b - a) * hi)) continue;
       tl = lo, fl = left, th = hi, fh = fHi;
       return true;
@@ -528,9 +576,11 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
     glm::dvec3 a, b, n;
     if (!sampleLine(e, a, b, n)) return;
     auto at = [&](double t) { return a + (b - a) * t; };
-    auto faceAt = [&](double t) {
-      Match m = ctx.matcher.match(at(t), n);
-      return m.valid() ? m.triangle : UINT32_MAX;
+    // The face at t, on `side`'s side of the seams where that is a tie (onSide).
+    auto faceAt = [&](double t, uint32_t side) {
+      const glm::dvec3 p = at(t);
+      const Match m = ctx.matcher.match(p, n);
+      return onSide(p, m.valid() ? m.triangle : UINT32_MAX, side);
     };
     const int steps = int(std::clamp(std::ceil(glm::length(b - a) / spacing), 1.0, 32.0));
     const uint32_t fa = insetFace[2 * e], fb = insetFace[2 * e + 1];
@@ -542,9 +592,11 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
     seq[seqSize++] = {0.0, edgeEnds[e].first};
     for (int i = 1; i < steps; ++i) {
       double t = double(i) / steps;
-      uint32_t f = faceAt(t);
+      uint32_t f = faceAt(t, seq[seqSize - 1].face);
       if (f != UINT32_MAX) seq[seqSize++] = {t, f};
     }
+    // The face just inside the hi end, on the last sample's side when it is as close.
+    if (fb != UINT32_MAX) edgeEnds[e].second = onSide(at(1 - kSeamInset), fb, seq[seqSize - 1].face);
     seq[seqSize++] = {1.0, edgeEnds[e].second};
     for (size_t i = 0; i + 1 < seqSize && list.size() < 32; ++i) {
       double tl = seq[i].t;
@@ -563,7 +615,7 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
             if (bracketCrossing(a, b, tl, fl, th, fh, faceAt)) break;
           }
           double mid = 0.5 * (tl + th);
-          uint32_t fm = faceAt(mid);
+          uint32_t fm = faceAt(mid, fl);
           if (fm == UINT32_MAX || continuous(fl, fm, at(mid))) { tl = mid; if (fm != UINT32_MAX) fl = fm; }
           else { th = mid; fh = fm; }
         }
@@ -674,28 +726,94 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
   // plainFace: such a triangle's face, as the loop would find it (after its first corner).
   std::vector<char> plainTriangle(target.indices.size() / 3, 0);
   std::vector<uint32_t> plainFace(plainTriangle.size());
+  // (2: no seam crosses its edges, but the faces before and after a corner lie across one.)
   parallelFor(plainTriangle.size(), ctx.options.threads, [&](size_t tri) {
     const size_t t = 3 * tri;
     for (int k = 0; k < 3; ++k) {
       const uint32_t e = triEdges[t + size_t(k)];
       if (crossingStart[e + 1] != crossingStart[e]) return;
     }
+    bool cut = false, own = true;
     for (int k = 0; k < 3; ++k) {
       const uint32_t a = target.indices[t + size_t(k)];
       const glm::dvec3 pa(target.positions[a]);
       const auto [before, after] = facesAtCorner(t, k);
-      if (cutAtCorner(before, after, pa) || !keepsOwnUV(a, after, pa)) return;
+      cut = cut || cutAtCorner(before, after, pa);
+      own = own && keepsOwnUV(a, after, pa);
       if (k == 0) plainFace[tri] = after;
     }
-    plainTriangle[tri] = 1;
+    plainTriangle[tri] = cut ? 2 : own ? 1 : 0;
   });
+  // A triangle no seam crosses whose corners still see different sides: one of its edges may run
+  // along a seam (a remesh whose edges are the original's, a UV-stripped copy or a decimation),
+  // where the edge's faces are one side's, the side its sampling started on, and the triangle
+  // lies on the other. Seen from just inside the triangle, each edge end is taken on the side of
+  // the face there where that is a tie (onSide); when every corner then agrees, the triangle lies
+  // whole on one side (plainTriangle 3, sideFaces: the face after each corner). Otherwise it is
+  // cut as before: cutting it along its own edge would leave slivers, or a centre vertex and a
+  // fan where two or three of its edges run along seams.
+  std::vector<uint32_t> sideCandidates;
+  for (size_t tri = 0; tri < plainTriangle.size(); ++tri)
+    if (plainTriangle[tri] == 2) sideCandidates.push_back(uint32_t(tri));
+  std::vector<std::array<uint32_t, 3>> sideFaces(sideCandidates.size());
+  parallelFor(sideCandidates.size(), ctx.options.threads, [&](size_t i) {
+    const size_t t = 3 * size_t(sideCandidates[i]);
+    const uint32_t* v = &target.indices[t];
+    const glm::dvec3 p[3] = {glm::dvec3(target.positions[v[0]]), glm::dvec3(target.positions[v[1]]),
+                             glm::dvec3(target.positions[v[2]])};
+    const glm::dvec3 centroid = (p[0] + p[1] + p[2]) / 3.0, normal = triangleNormal(p[0], p[1], p[2]);
+    // Edge k's faces near its corner k (start) and near corner k + 1 (end), from inside, and
+    // whether either changed.
+    uint32_t start[3], end[3];
+    bool moved[3];
+    glm::dvec3 startAt[3], endAt[3];
+    for (int k = 0; k < 3; ++k) {
+      const uint32_t e = triEdges[t + size_t(k)];
+      const bool forward = edges.lo[e] == v[k];
+      const auto [fromK, fromNext] = forward ? edgeEnds[e] : std::make_pair(edgeEnds[e].second, edgeEnds[e].first);
+      const glm::dvec3 &a = p[k], &b = p[(k + 1) % 3];
+      auto inside = [&](uint32_t found, const glm::dvec3& onEdge) {
+        const Match m = ctx.matcher.match(onEdge + (centroid - onEdge) * kSeamInset, normal);
+        return onSide(onEdge, found, m.valid() ? m.triangle : UINT32_MAX);
+      };
+      startAt[k] = a + (b - a) * kSeamInset, endAt[k] = b + (a - b) * kSeamInset;
+      start[k] = inside(fromK, startAt[k]);
+      end[k] = inside(fromNext, endAt[k]);
+      moved[k] = start[k] != fromK || end[k] != fromNext;
+    }
+    // Every corner on one side, and along each edge whose ends moved, its two faces continuous
+    // where one of them was found (an edge whose ends stayed is continuous by its sampling).
+    for (int k = 0; k < 3; ++k) {
+      if (start[k] == UINT32_MAX || end[k] == UINT32_MAX) return;
+      if (moved[k] && !continuous(start[k], end[k], startAt[k]) && !continuous(start[k], end[k], endAt[k])) return;
+      if (!continuous(end[(k + 2) % 3], start[k], p[k])) return;
+    }
+    plainTriangle[sideCandidates[i]] = 3;
+    sideFaces[i] = {start[0], start[1], start[2]};
+  });
+  size_t nextCandidate = 0;
 
   for (size_t t = 0; t + 2 < target.indices.size(); t += 3) {
     const uint32_t* v = &target.indices[t];
-    if (plainTriangle[t / 3]) {
+    if (plainTriangle[t / 3] == 1) {
       uint32_t id[3];
       for (int k = 2; k >= 0; --k) id[k] = ownCorner(v[k]);  // last corner first, as everywhere below
       emit(id[0], id[1], id[2], plainFace[t / 3]);
+      continue;
+    }
+    // (Candidates come in triangle order: the next one is this triangle's.)
+    const std::array<uint32_t, 3>* candidate = plainTriangle[t / 3] >= 2 ? &sideFaces[nextCandidate++] : nullptr;
+    if (plainTriangle[t / 3] == 3) {
+      const std::array<uint32_t, 3>& faces = *candidate;
+      uint32_t id[3];
+      for (int k = 2; k >= 0; --k) {
+        const glm::dvec3 pk(target.positions[v[k]]);
+        const glm::dvec3 nk = withNormals ? glm::dvec3(target.normals[v[k]]) : glm::dvec3(0.0);
+        id[k] = keepsOwnUV(v[k], faces[k], pk)
+                    ? ownCorner(v[k])
+                    : builder.add({3, v[k], faces[k]}, pk, nk, v[k], nullptr, -1.0f, true, faces[k]);
+      }
+      emit(id[0], id[1], id[2], faces[0]);
       continue;
     }
     loop.clear();

@@ -229,3 +229,34 @@ TEST_CASE("quality: an inside-out remesh of a shared pair (winding or normals re
     CHECK(result.indices.size() == base.indices.size());
   }
 }
+
+TEST_CASE("quality: a shared original as its own remesh (its UVs stripped) comes out exact, without slivers along its seams") {
+  // The remesh's edges are the original's, seam edges included: both sides' faces lie at distance
+  // 0 along them. Before the seam cut took such an edge on the side of the triangle it bounds, it
+  // laid slivers with the other side's UVs along the seams: jeep_dec35 2,030 -> 2,358 triangles
+  // and 0.05% of samples over 1 texel, sydney_dec35 679 -> 749 and 0.17%, mrfixit_dec35 2,988 ->
+  // 3,154 and 0.008%. (The remesh's own TEXCOORD_0 is ignored: the scene serves as the remesh.)
+  const fs::path cases = fs::path(UVP_SHARED_DIR) / "cases";
+  if (!fs::is_directory(cases)) {
+    MESSAGE("no shared cases at " << cases.string() << ": skipped");
+    return;
+  }
+  for (const char* name : {"jeep_dec35", "sydney_dec35", "mrfixit_dec35"}) {
+    const std::string caseName = name;
+    CAPTURE(caseName);
+    const std::string scene = (cases / name / "scene.glb").string();
+    ConvertOptions options;
+    ConvertResult r;
+    REQUIRE(convertScenes(scene, scene, options, r).ok());
+    REQUIRE(r.report.qualityMeasured);
+    size_t in = 0, added = 0;
+    for (const PrimitiveReport& p : r.report.primitives) in += p.stats.targetTriangles, added += p.stats.trianglesAddedBySeams;
+    MESSAGE(caseName << " as its own remesh: " << in << " triangles, " << added << " added by the seam cut, "
+                 << 100 * r.report.quality.shareOver1 << "% of samples over 1 texel, p99 " << r.report.quality.p99);
+    CHECK(r.report.quality.shareOver1 == 0.0);
+    CHECK(r.report.quality.p99 < 0.001);
+    // jeep_dec35 keeps 22 of them (1.1%), where two of its faces with different UVs overlap: both
+    // lie at distance 0 from the remesh over an area, not along a seam edge they share.
+    CHECK(double(added) <= 0.015 * double(in));
+  }
+}

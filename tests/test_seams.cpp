@@ -4,7 +4,9 @@
 #include <doctest/doctest.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <map>
 
 #include "test_surfaces.h"
 #include "uvpreserve/quality.h"
@@ -514,6 +516,83 @@ TEST_CASE("seams: a remesh triangle over the point where three charts meet is fa
       for (const glm::vec3& p : r.positions)
         if (glm::length(glm::dvec3(p) - glm::dvec3(0.4, 0.5, 0.0)) < 1e-6) ++atJunction;
       CHECK(atJunction >= 3);
+    }
+  }
+}
+
+TEST_CASE("seams: a remesh that is the original itself (its UVs stripped) comes out exact, no triangle cut along its seams") {
+  // A UV-stripped copy, or a decimator that keeps the seam edges, puts remesh edges on the
+  // original's seam edges: the faces of both sides lie at distance 0 along them. Such an edge must
+  // not be seen crossing its seam wherever rounding picks the other side (slivers along every
+  // seam, each with the other side's UVs), and a triangle with two or three edges on seams (a
+  // cube face's corner cell) must not be fanned from a centre vertex.
+  struct Named {
+    const char* name;
+    ts::Surface surface;
+  };
+  for (const Named& n : {Named{"cube", ts::cube(6)}, Named{"cylinder", ts::cylinder(24, 6)}}) {
+    const SourceSurface s = toSource(n.surface);
+    // As stored (vertices split along the seams), and welded by position (one vertex per point:
+    // the seam edges then belong to a triangle on each side).
+    TargetMesh split{s.positions, s.indices, {}}, welded;
+    {
+      std::vector<uint32_t> remap(s.positions.size());
+      for (size_t v = 0; v < s.positions.size(); ++v) {
+        size_t first = 0;
+        while (s.positions[first] != s.positions[v]) ++first;
+        if (first == v) {
+          remap[v] = uint32_t(welded.positions.size());
+          welded.positions.push_back(s.positions[v]);
+        } else {
+          remap[v] = remap[first];
+        }
+      }
+      for (uint32_t i : s.indices) welded.indices.push_back(remap[i]);
+    }
+    REQUIRE(welded.positions.size() < split.positions.size());
+    for (const TargetMesh* t : {&split, &welded}) {
+      for (Fit fit : {Fit::Point, Fit::L2}) {
+        const std::string name = n.name;
+        CAPTURE(name);
+        CAPTURE(t == &welded);
+        CAPTURE(int(fit));
+        const TransferResult r = run(s, *t, Seams::Cut, fit);
+        CHECK(r.stats.trianglesAddedBySeams == 0);
+        CHECK(r.indices.size() == t->indices.size());
+        CHECK(texelError(s, r).max < 0.01);
+        // Each output triangle is an original triangle (the same three corners), with its UVs.
+        auto cornersOf = [](const std::vector<glm::vec3>& positions, const std::vector<glm::vec2>& uvs,
+                            const std::vector<uint32_t>& indices, size_t tri) {
+          std::vector<std::pair<std::array<float, 3>, glm::vec2>> c;
+          for (int k = 0; k < 3; ++k) {
+            const uint32_t v = indices[3 * tri + size_t(k)];
+            c.push_back({{positions[v].x, positions[v].y, positions[v].z}, uvs[v]});
+          }
+          std::sort(c.begin(), c.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+          return c;
+        };
+        std::map<std::array<float, 9>, size_t> originalAt;
+        for (size_t tri = 0; tri < s.indices.size() / 3; ++tri) {
+          const auto c = cornersOf(s.positions, s.uvs, s.indices, tri);
+          originalAt[{c[0].first[0], c[0].first[1], c[0].first[2], c[1].first[0], c[1].first[1], c[1].first[2],
+                      c[2].first[0], c[2].first[1], c[2].first[2]}] = tri;
+        }
+        size_t unmatched = 0;
+        double worst = 0;
+        for (size_t tri = 0; tri < r.indices.size() / 3; ++tri) {
+          const auto c = cornersOf(r.positions, r.uvs, r.indices, tri);
+          const auto it = originalAt.find({c[0].first[0], c[0].first[1], c[0].first[2], c[1].first[0], c[1].first[1],
+                                           c[1].first[2], c[2].first[0], c[2].first[1], c[2].first[2]});
+          if (it == originalAt.end()) {
+            ++unmatched;
+            continue;
+          }
+          const auto o = cornersOf(s.positions, s.uvs, s.indices, it->second);
+          for (int k = 0; k < 3; ++k) worst = std::max(worst, double(glm::length(c[k].second - o[k].second)));
+        }
+        CHECK(unmatched == 0);
+        CHECK(worst < 1e-5);
+      }
     }
   }
 }
