@@ -284,24 +284,40 @@ Regions computeRegions(const SourceSurface& s) {
   const std::vector<uint32_t> weld = weldPositions(s.positions, weldCount);
   UnionFind uf(triCount);
   auto groupOf = [&](uint32_t t) { return s.group.empty() ? 0 : s.group[t]; };
-  // A corner's UVs at the edge's lower and upper (welded) end.
-  auto uvsAt = [&](uint32_t c) {
+  // The UV sets whose seams bound the regions: TEXCOORD_0 and each further set (a lightmap's or
+  // an occlusion map's TEXCOORD_1 has seams of its own, and the cut must not interpolate it
+  // across them either).
+  std::vector<const std::vector<glm::vec2>*> sets{&s.uvs};
+  for (const auto& set : s.uvSets)
+    if (set.size() == s.positions.size()) sets.push_back(&set);
+  // A corner's UVs in one set at the edge's lower and upper (welded) end.
+  auto uvsAt = [&](const std::vector<glm::vec2>& uv, uint32_t c) {
     const uint32_t a = s.indices[c], b = s.indices[c - c % 3 + (c % 3 + 1) % 3];
-    return weld[a] < weld[b] ? std::make_pair(s.uvs[a], s.uvs[b]) : std::make_pair(s.uvs[b], s.uvs[a]);
+    return weld[a] < weld[b] ? std::make_pair(uv[a], uv[b]) : std::make_pair(uv[b], uv[a]);
   };
   {
     std::vector<uint32_t> corners;
     forEachCornerEdge(s.indices, weld, weldCount, true, corners, [&](uint32_t, uint32_t, uint32_t first, uint32_t last) {
-      // Two faces on an edge are in one region when their UVs agree at both ends (no seam).
+      // Two faces on an edge are in one region when every set's UVs agree at both ends (no seam).
       for (uint32_t a = first; a < last; ++a)
         for (uint32_t b = a + 1; b < last; ++b) {
           const uint32_t ca = corners[a], cb = corners[b];
-          const auto ua = uvsAt(ca), ub = uvsAt(cb);
-          if (groupOf(ca / 3) == groupOf(cb / 3) && sameUV(ua.first, ub.first) && sameUV(ua.second, ub.second))
-            uf.unite(ca / 3, cb / 3);
+          if (groupOf(ca / 3) != groupOf(cb / 3)) continue;
+          bool same = true;
+          for (size_t k = 0; k < sets.size() && same; ++k) {
+            const auto ua = uvsAt(*sets[k], ca), ub = uvsAt(*sets[k], cb);
+            same = sameUV(ua.first, ub.first) && sameUV(ua.second, ub.second);
+          }
+          if (same) uf.unite(ca / 3, cb / 3);
         }
     });
   }
+  // Whether two vertices carry the same UVs in every set.
+  auto sameUVs = [&](uint32_t a, uint32_t b) {
+    for (const auto* set : sets)
+      if (!sameUV((*set)[a], (*set)[b])) return false;
+    return true;
+  };
   // The junctions: welded positions whose vertices carry three or more distinct UVs.
   {
     std::vector<uint32_t> start(weldCount + 1, 0), members(s.positions.size());
@@ -316,7 +332,7 @@ Regions computeRegions(const SourceSurface& s) {
       int distinct = 0;
       for (uint32_t i = start[w]; i < start[w + 1] && distinct < 3; ++i) {
         bool seen = false;
-        for (uint32_t j = start[w]; j < i && !seen; ++j) seen = sameUV(s.uvs[members[i]], s.uvs[members[j]]);
+        for (uint32_t j = start[w]; j < i && !seen; ++j) seen = sameUVs(members[i], members[j]);
         distinct += seen ? 0 : 1;
       }
       if (distinct >= 3) regions.junctions.push_back(glm::dvec3(s.positions[members[start[w]]]));
@@ -402,6 +418,18 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
   for (double p : perimeter) meanEdge += p;
   release(perimeter);
   meanEdge /= std::max<double>(1, 3.0 * idx.triangleCount());
+  // The same UV diameters for each further UV set (computeRegions' seams are every set's).
+  std::vector<const std::vector<glm::vec2>*> furtherSets;
+  for (const auto& set : ctx.source.uvSets)
+    if (set.size() == ctx.source.positions.size()) furtherSets.push_back(&set);
+  std::vector<std::vector<double>> furtherDiam(furtherSets.size(), std::vector<double>(idx.triangleCount()));
+  for (size_t k = 0; k < furtherSets.size(); ++k)
+    parallelFor(idx.triangleCount(), ctx.options.threads, [&](size_t t) {
+      const uint32_t* v = &ctx.source.indices[3 * t];
+      const std::vector<glm::vec2>& uv = *furtherSets[k];
+      glm::dvec2 a(uv[v[0]]), b(uv[v[1]]), c(uv[v[2]]);
+      furtherDiam[k][t] = std::max({glm::length(b - a), glm::length(c - b), glm::length(a - c)});
+    }, 1024);
   // Sample spacing along remesh edges: half the original's mean edge length, so a seam that
   // enters and leaves an edge between its ends is still seen.
   const double spacing = std::max(meanEdge * 0.5, 1e-12);
@@ -422,12 +450,22 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
     return interpolateUV(ctx.source, f, planeBarycentric(p, idx.corner(f, 0), idx.corner(f, 1), idx.corner(f, 2)));
   };
   // Two faces are on one side of every seam when they share a region and their UV maps agree
-  // where they meet. The second test also catches a cut inside one chart (a cylinder unrolled
-  // into one rectangle), which region ids alone cannot see.
+  // where they meet (every set's). The second test also catches a cut inside one chart (a
+  // cylinder unrolled into one rectangle), which region ids alone cannot see.
   auto continuous = [&](uint32_t f, uint32_t g, const glm::dvec3& p) {
     if (f == g) return true;
     if (regionOf[f] != regionOf[g]) return false;
-    return glm::length(faceUV(f, p) - faceUV(g, p)) <= 0.5 * std::max(uvDiam[f], uvDiam[g]) + 1e-12;
+    if (!(glm::length(faceUV(f, p) - faceUV(g, p)) <= 0.5 * std::max(uvDiam[f], uvDiam[g]) + 1e-12)) return false;
+    for (size_t k = 0; k < furtherSets.size(); ++k) {
+      const std::vector<glm::vec2>& uv = *furtherSets[k];
+      auto setUV = [&](uint32_t face) {
+        const uint32_t* v = &ctx.source.indices[3 * size_t(face)];
+        const glm::dvec3 w = planeBarycentric(p, idx.corner(face, 0), idx.corner(face, 1), idx.corner(face, 2));
+        return glm::dvec2(uv[v[0]]) * w.x + glm::dvec2(uv[v[1]]) * w.y + glm::dvec2(uv[v[2]]) * w.z;
+      };
+      if (!(glm::length(setUV(f) - setUV(g)) <= 0.5 * std::max(furtherDiam[k][f], furtherDiam[k][g]) + 1e-12)) return false;
+    }
+    return true;
   };
 
   // Face `found` (the closest to p), or, when a face on `side`'s side of the seams is as close and

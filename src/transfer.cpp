@@ -61,10 +61,13 @@ size_t fillUnmatched(const TargetMesh& target, std::vector<detail::Match>& match
 }
 
 // The source's further UV sets, vertex colours and tangents at each output vertex's closest point on the
-// faces of its group (the group of the first triangle using it: the seam cut leaves a vertex in
-// one region, so in one group). They get no seam handling of their own: where a set's seams
-// differ from TEXCOORD_0's, a triangle across one interpolates across it.
+// faces of its region (the region of the first triangle using it: the seam cut leaves a vertex in
+// one region, and the regions are bounded by every set's seams, computeRegions), else of its
+// group. So a vertex the cut made on one side of a seam takes the further sets of that side, not
+// of whichever side's face lies closest (at the seam, both do). Without seam handling (Seams::Off,
+// the paper's method) a triangle across a seam interpolates across it, in every set.
 void carryAttributes(const SourceSurface& source, const SurfaceIndex& index, const detail::Matcher& matcher,
+                     const std::vector<uint32_t>& triangleRegion, const std::vector<uint32_t>& regionOf,
                      TransferResult& result, int threads) {
   result.uvSets.assign(source.uvSets.size(), {});
   result.colors.clear();
@@ -72,22 +75,34 @@ void carryAttributes(const SourceSurface& source, const SurfaceIndex& index, con
   if (source.uvSets.empty() && source.colors.empty() && source.tangents.empty()) return;
   const size_t nv = result.positions.size();
   std::vector<int> groupOfVertex(nv, -1);
+  std::vector<uint32_t> regionOfVertex(nv, UINT32_MAX);
   for (size_t t = 0; t < result.indices.size() / 3; ++t)
     for (int k = 0; k < 3; ++k) {
-      int& g = groupOfVertex[result.indices[3 * t + size_t(k)]];
-      if (g < 0) g = t < result.group.size() ? result.group[t] : 0;
+      const uint32_t v = result.indices[3 * t + size_t(k)];
+      if (groupOfVertex[v] >= 0) continue;
+      groupOfVertex[v] = t < result.group.size() ? result.group[t] : 0;
+      if (t < triangleRegion.size()) regionOfVertex[v] = triangleRegion[t];
     }
   for (auto& set : result.uvSets) set.assign(nv, glm::vec2(0.0f));
   if (!source.colors.empty()) result.colors.assign(nv, glm::vec4(1.0f));
   if (!source.tangents.empty()) result.tangents.assign(nv, glm::vec4(1.0f, 0.0f, 0.0f, 1.0f));
   const bool withNormals = result.normals.size() == nv;
+  // Faces this much farther than the closest are as close (the rounding of a point on an edge
+  // both share).
+  const double tieRadius = 1e-7 * glm::length(index.boundsMax() - index.boundsMin());
   detail::parallelFor(nv, threads, [&](size_t v) {
     const glm::dvec3 p(result.positions[v]);
     const int g = groupOfVertex[v];
     auto inGroup = [&](uint32_t tri) { return source.group.empty() ? g <= 0 : source.group[tri] == g; };
+    const uint32_t region = regionOfVertex[v];
     detail::Match m;
-    if (source.group.empty() && g <= 0) m = matcher.match(p, withNormals ? glm::dvec3(result.normals[v]) : glm::dvec3(0.0));
-    else m = matcher.matchIf(p, inGroup);
+    if (region != UINT32_MAX) m = matcher.matchIf(p, [&](uint32_t tri) { return regionOf[tri] == region; });
+    if (m.valid()) {
+    } else if (source.group.empty() && g <= 0) {
+      m = matcher.match(p, withNormals ? glm::dvec3(result.normals[v]) : glm::dvec3(0.0));
+    } else {
+      m = matcher.matchIf(p, inGroup);
+    }
     uint32_t tri;
     glm::dvec3 bary;
     if (m.valid()) {
@@ -98,6 +113,22 @@ void carryAttributes(const SourceSurface& source, const SurfaceIndex& index, con
       if (!h.valid()) h = index.closest(p);
       if (!h.valid()) return;
       tri = h.triangle, bary = h.barycentric;
+    }
+    // Where several faces are as close (the vertex lies on a seam: the cut made a copy of it for
+    // each side, all at one point), the one whose TEXCOORD_0 at the point is the vertex's own: the
+    // side the vertex is on. (Only there: a face strictly closest stays.)
+    if (result.uvs.size() == nv) {
+      const glm::dvec3 q = glm::dvec3(source.positions[source.indices[3 * size_t(tri)]]) * bary.x +
+                           glm::dvec3(source.positions[source.indices[3 * size_t(tri) + 1]]) * bary.y +
+                           glm::dvec3(source.positions[source.indices[3 * size_t(tri) + 2]]) * bary.z;
+      const double distance = glm::length(q - p);
+      const glm::dvec2 own(result.uvs[v]);
+      double best = glm::length(detail::interpolateUV(source, tri, bary) - own);
+      index.forEachWithin(p, distance + tieRadius, [&](const SurfaceHit& h) {
+        if (h.triangle == tri || !(region == UINT32_MAX ? inGroup(h.triangle) : regionOf[h.triangle] == region)) return;
+        const double d = glm::length(detail::interpolateUV(source, h.triangle, h.barycentric) - own);
+        if (d < best || (d == best && h.triangle < tri)) best = d, tri = h.triangle, bary = h.barycentric;
+      });
     }
     const uint32_t* c = &source.indices[3 * size_t(tri)];
     // The face's three values blended in double, stored back in the attribute's float type.
@@ -482,13 +513,15 @@ Status transfer(const SourceSurface& source, const SurfaceIndex* prebuilt, const
       if (fresh && flat) continue;
       for (int k = 0; k < 3; ++k) result.indices[3 * kept + k] = v[k];
       result.group[kept] = result.group[t];
+      if (t < triangleRegion.size()) triangleRegion[kept] = triangleRegion[t];
       ++kept;
     }
     result.stats.trianglesAddedBySeams -= std::min(result.stats.trianglesAddedBySeams, result.indices.size() / 3 - kept);
     result.indices.resize(3 * kept);
     result.group.resize(kept);
+    if (triangleRegion.size() > kept) triangleRegion.resize(kept);
   }
-  carryAttributes(source, index, matcher, result, options.threads);
+  carryAttributes(source, index, matcher, triangleRegion, regions.ofTriangle, result, options.threads);
   result.stats.outputVertices = result.positions.size();
   result.stats.outputTriangles = result.indices.size() / 3;
   detail::traceMark("end");

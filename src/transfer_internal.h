@@ -268,7 +268,8 @@ glm::dvec2 paperUV(const glm::dvec2& pct, const glm::dvec2& ua, const glm::dvec2
 
 // Regions of the original: parts of a UV chart reachable without crossing a seam edge. Built on
 // welded positions, so glTF's duplicated seam vertices connect their triangles geometrically;
-// an edge is a seam when the two triangles' UVs at its ends disagree.
+// an edge is a seam when the two triangles' UVs at its ends disagree, in TEXCOORD_0 or in any
+// further UV set (SourceSurface::uvSets: a lightmap's TEXCOORD_1 has seams of its own).
 struct Regions {
   std::vector<uint32_t> ofTriangle;  // region id per original triangle
   uint32_t count = 0;

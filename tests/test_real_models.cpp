@@ -7,6 +7,7 @@
 #include <tiny_gltf.h>
 
 #include <algorithm>
+#include <array>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -18,6 +19,7 @@
 #include "test_util.h"
 #include "uvpreserve/convert.h"
 #include "uvpreserve/gltf.h"
+#include "uvpreserve/surface_index.h"
 
 namespace fs = std::filesystem;
 using namespace uvp;
@@ -293,5 +295,131 @@ TEST_CASE("real models: assimp's morph-target cube and skinned mesh, as remeshes
     CAPTURE(file);
     CHECK(c.first == 0);
     CHECK(c.second == 0);
+  }
+}
+
+TEST_CASE("real models: assimp's BoxTexcoords (its metallic-roughness map on TEXCOORD_1) gets both UV sets back on either side of every seam") {
+  // The box's two UV sets have their seams on its edges, where the cut makes a copy of each
+  // remesh vertex for each side. Every copy used to take TEXCOORD_1 at its closest point, on
+  // whichever side's face came first: TEXCOORD_1's p99 error was 0.67 of the UV square on the
+  // box as its own remesh (58% of the samples off by more than 1/1024), 0.55 on a 7 x 7 lattice.
+  const fs::path file = "/usr/share/assimp/models/glTF2/BoxTexcoords-glTF/boxTexcoords.gltf";
+  if (!fs::exists(file)) {
+    MESSAGE("skipped: assimp-testmodels is absent (scripts/setup.sh installs it)");
+    return;
+  }
+  const fs::path dir = fs::path(UVP_CLI).parent_path() / "test-tmp" / "real-texcoords";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  LoadedScene box;
+  REQUIRE(loadScene(file.string(), {}, box).ok());
+  REQUIRE(box.primitives.size() == 1);
+  const MeshPrimitive& original = box.primitives[0];
+  REQUIRE(original.uvSets.size() == 1);
+  // A welded m x m lattice on each face of the box's bounds, positions and triangles only.
+  glm::vec3 lo(1e30f), hi(-1e30f);
+  for (const glm::vec3& v : original.positions) lo = glm::min(lo, v), hi = glm::max(hi, v);
+  const int m = 7;
+  OutputPrimitive lattice = shellOf(original);
+  std::map<std::array<int, 3>, uint32_t> ids;
+  auto vertex = [&](std::array<int, 3> c) {
+    auto it = ids.find(c);
+    if (it != ids.end()) return it->second;
+    const uint32_t id = uint32_t(lattice.positions.size());
+    glm::vec3 p;
+    for (int k = 0; k < 3; ++k) p[k] = lo[k] + (hi[k] - lo[k]) * float(c[size_t(k)]) / float(m);
+    lattice.positions.push_back(p);
+    return ids[c] = id;
+  };
+  for (int axis = 0; axis < 3; ++axis)
+    for (int side = 0; side < 2; ++side) {
+      const int u = (axis + 1) % 3, v = (axis + 2) % 3;
+      for (int b = 0; b < m; ++b)
+        for (int a = 0; a < m; ++a) {
+          auto at = [&](int i, int j) {
+            std::array<int, 3> c{};
+            c[size_t(axis)] = side * m, c[size_t(u)] = i, c[size_t(v)] = j;
+            return vertex(c);
+          };
+          // (Diagonals alternating, so remesh triangles lie across the box faces' own diagonals.)
+          const int r = (a + b) & 1;
+          const uint32_t q[4] = {at(a, b), at(a + 1, b), at(a + 1, b + 1), at(a, b + 1)};
+          const uint32_t t0[3] = {q[r], q[r + 1], q[(r + 2) % 4]}, t1[3] = {q[r], q[(r + 2) % 4], q[(r + 3) % 4]};
+          for (const uint32_t* tri : {t0, t1}) {
+            if (side == 1) lattice.indices.insert(lattice.indices.end(), {tri[0], tri[1], tri[2]});
+            else lattice.indices.insert(lattice.indices.end(), {tri[0], tri[2], tri[1]});
+          }
+        }
+    }
+  const fs::path latticeFile = dir / "lattice.glb";
+  REQUIRE(writeScene(latticeFile.string(), box, box, {lattice}, WriteOptions{}).ok());
+
+  // Each set at the measure's four points of every output triangle, against the original's value
+  // at the closest point, in 1/1024 of the UV square.
+  SurfaceIndex index(original.positions, original.indices);
+  auto errors = [&](const ConvertResult& r, int set) {
+    std::vector<double> e;
+    const glm::dvec3 kSample[4] = {{1.0 / 3, 1.0 / 3, 1.0 / 3}, {0.6, 0.2, 0.2}, {0.2, 0.6, 0.2}, {0.2, 0.2, 0.6}};
+    const std::vector<glm::vec2>& want = set == 0 ? original.uvs : original.uvSets[0];
+    for (const OutputPrimitive& p : r.primitives) {
+      REQUIRE(p.uvSets.size() == 1);
+      const std::vector<glm::vec2>& got = set == 0 ? p.uvs : p.uvSets[0];
+      REQUIRE(got.size() == p.positions.size());
+      for (size_t t = 0; t + 2 < p.indices.size(); t += 3)
+        for (const glm::dvec3& w : kSample) {
+          glm::dvec3 x(0.0);
+          glm::dvec2 uv(0.0);
+          for (int k = 0; k < 3; ++k) {
+            x += w[k] * glm::dvec3(p.positions[p.indices[t + size_t(k)]]);
+            uv += w[k] * glm::dvec2(got[p.indices[t + size_t(k)]]);
+          }
+          const SurfaceHit h = index.closest(x);
+          glm::dvec2 truth(0.0);
+          for (int k = 0; k < 3; ++k) truth += h.barycentric[k] * glm::dvec2(want[original.indices[3 * size_t(h.triangle) + size_t(k)]]);
+          e.push_back(1024.0 * glm::length(uv - truth));
+        }
+    }
+    std::sort(e.begin(), e.end());
+    return e;
+  };
+  std::vector<std::string> outputs;
+  for (const fs::path& remesh : {file, latticeFile}) {
+    CAPTURE(remesh.string());
+    ConvertOptions options;
+    ConvertResult r;
+    REQUIRE(convertScenes(file.string(), remesh.string(), options, r).ok());
+    for (int set = 0; set < 2; ++set) {
+      CAPTURE(set);
+      const std::vector<double> e = errors(r, set);
+      REQUIRE(!e.empty());
+      const double p99 = e[size_t(0.99 * double(e.size() - 1))];
+      MESSAGE(remesh.filename().string() << " TEXCOORD_" << set << ": p99 " << p99 << ", max " << e.back()
+                                         << " (1/1024 of the UV square), " << e.size() << " samples");
+      if (remesh == file) {
+        CHECK(e.back() < 0.01);  // the box itself: exact
+      } else {
+        CHECK(p99 < 1.0);  // within a texel of a 1024 texture nearly everywhere
+        CHECK(e.back() < 2.0);
+      }
+    }
+    const fs::path out = dir / (remesh.stem().string() + ".out.glb");
+    REQUIRE(writeScene(out.string(), r.original, r.remesh, r.primitives, WriteOptions{}).ok());
+    outputs.push_back(out.string());
+  }
+  // Both outputs are valid glTF (TEXCOORD_1 there for the material that samples it).
+  const fs::path tools = fs::path(UVP_SOURCE_DIR) / "tools";
+  if (!fs::exists(tools / "node_modules" / "gltf-validator" / "package.json")) {
+    FAIL("the glTF validator is not installed: run `npm ci --prefix tools`");
+    return;
+  }
+  std::string validate = "node " + uvp_test::shellQuote((tools / "validate.js").string());
+  for (const std::string& out : outputs) validate += " " + uvp_test::shellQuote(out);
+  const std::string text = validatorOutput(validate, dir / "validator.txt");
+  INFO(text);
+  const auto counts = validatorCounts(text);
+  for (const std::string& out : outputs) {
+    CAPTURE(out);
+    REQUIRE(counts.count(out) == 1);
+    CHECK(counts.at(out) == std::make_pair(0, 0));
   }
 }

@@ -596,3 +596,75 @@ TEST_CASE("seams: a remesh that is the original itself (its UVs stripped) comes 
     }
   }
 }
+
+TEST_CASE("seams: a seam of TEXCOORD_1 alone (a lightmap's chart boundary) is cut too, TEXCOORD_0 staying continuous across it") {
+  // A flat 8 x 8 grid over [0,1]^2: TEXCOORD_0 is one chart, (x, y); TEXCOORD_1 has two, split at
+  // x = 1/2 (the right half moved by 1/4 in u), so the vertices on that line are duplicated with
+  // one TEXCOORD_0 and two TEXCOORD_1 values. The remesh, a welded 5 x 5 grid, straddles the line.
+  auto set1 = [](double x, bool right) { return glm::vec2(float(0.5 * x + (right ? 0.25 : 0.0)), 0.0f); };
+  SourceSurface s;
+  const int n = 8;
+  std::vector<glm::vec2> uv1;
+  std::vector<uint32_t> at(size_t(n + 1) * (n + 1) * 2, UINT32_MAX);  // (i, j, side) -> vertex
+  auto vertex = [&](int i, int j, bool right) {
+    const bool onLine = 2 * i == n;
+    uint32_t& slot = at[(size_t(j) * (n + 1) + size_t(i)) * 2 + (onLine && right ? 1 : 0)];
+    if (slot == UINT32_MAX) {
+      slot = uint32_t(s.positions.size());
+      const double x = double(i) / n, y = double(j) / n;
+      s.positions.push_back(glm::vec3(float(x), float(y), 0.0f));
+      s.uvs.push_back(glm::vec2(float(x), float(y)));
+      uv1.push_back(set1(x, right) + glm::vec2(0.0f, float(y)));
+    }
+    return slot;
+  };
+  for (int j = 0; j < n; ++j)
+    for (int i = 0; i < n; ++i) {
+      const bool right = 2 * i >= n;
+      const uint32_t a = vertex(i, j, right), b = vertex(i + 1, j, right), c = vertex(i + 1, j + 1, right),
+                     d = vertex(i, j + 1, right);
+      s.indices.insert(s.indices.end(), {a, b, c, a, c, d});
+    }
+  s.uvSets.push_back(uv1);
+  TargetMesh t;
+  const int m = 5;
+  for (int j = 0; j <= m; ++j)
+    for (int i = 0; i <= m; ++i) t.positions.push_back(glm::vec3(float(i) / m, float(j) / m, 0.0f));
+  for (int j = 0; j < m; ++j)
+    for (int i = 0; i < m; ++i) {
+      const uint32_t a = uint32_t(j * (m + 1) + i), b = a + 1, c = a + uint32_t(m + 2), d = a + uint32_t(m + 1);
+      t.indices.insert(t.indices.end(), {a, b, c, a, c, d});
+    }
+  for (Fit fit : {Fit::Point, Fit::L2}) {
+    CAPTURE(int(fit));
+    const TransferResult r = run(s, t, Seams::Cut, fit);
+    REQUIRE(r.uvSets.size() == 1);
+    REQUIRE(r.uvSets[0].size() == r.positions.size());
+    // The line x = 1/2 crosses the middle column of remesh triangles: they are cut along it.
+    CHECK(r.stats.trianglesAddedBySeams > 0);
+    // Each output triangle lies on one side of the line, and both its UV sets are that side's maps.
+    double worst0 = 0, worst1 = 0;
+    const glm::dvec3 kSample[4] = {{1.0 / 3, 1.0 / 3, 1.0 / 3}, {0.6, 0.2, 0.2}, {0.2, 0.6, 0.2}, {0.2, 0.2, 0.6}};
+    for (size_t tri = 0; tri < r.indices.size() / 3; ++tri)
+      for (const glm::dvec3& w : kSample) {
+        glm::dvec3 p(0.0);
+        glm::dvec2 u0(0.0), u1(0.0);
+        for (int k = 0; k < 3; ++k) {
+          const uint32_t v = r.indices[3 * tri + size_t(k)];
+          p += w[k] * glm::dvec3(r.positions[v]);
+          u0 += w[k] * glm::dvec2(r.uvs[v]);
+          u1 += w[k] * glm::dvec2(r.uvSets[0][v]);
+        }
+        worst0 = std::max(worst0, glm::length(u0 - glm::dvec2(p.x, p.y)));
+        worst1 = std::max(worst1, glm::length(u1 - glm::dvec2(glm::vec2(set1(p.x, p.x > 0.5)) + glm::vec2(0.0f, float(p.y)))));
+      }
+    CHECK(worst0 < 1e-5);
+    CHECK(worst1 < 1e-5);
+    // TEXCOORD_0 has no seam there: the copies the cut made on the line share their TEXCOORD_0.
+    double jump = 0;
+    for (size_t a = 0; a < r.positions.size(); ++a)
+      for (size_t b = a + 1; b < r.positions.size(); ++b)
+        if (r.positions[a] == r.positions[b]) jump = std::max(jump, double(glm::length(r.uvs[a] - r.uvs[b])));
+    CHECK(jump < 1e-5);
+  }
+}

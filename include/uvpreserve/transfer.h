@@ -27,8 +27,9 @@ struct SourceSurface {
   std::vector<glm::vec2> uvs;        // one per position
   std::vector<uint32_t> indices;     // 3 per triangle
   std::vector<int> group;            // one per triangle; empty means all 0
-  // Further UV sets (TEXCOORD_1, ...), each one per position: carried to the output vertices at
-  // their closest points on their own group's faces (no seam handling of their own).
+  // Further UV sets (TEXCOORD_1, ...), each one per position: their seams bound the regions
+  // like TEXCOORD_0's (Seams::Cut and Split follow them too), and each output vertex takes them
+  // at its closest point on its own region's faces, on the side of a seam its TEXCOORD_0 is on.
   std::vector<std::vector<glm::vec2>> uvSets;
   std::vector<glm::vec4> colors;     // vertex colours (COLOR_0), carried like uvSets; empty when none
   std::vector<glm::vec4> tangents;   // TANGENT (xyz, w = +-1), carried like uvSets; empty when none
