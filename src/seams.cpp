@@ -476,7 +476,10 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
   // inside both, and the closest stays. Nor is a point off the surface over a convex seam edge,
   // where both faces' closest points are that edge: the crossing lies between (bracketCrossing's
   // planes). (The other side's search only where `found` lies across a seam from `side`.)
-  auto onSide = [&](const glm::dvec3& p, uint32_t found, uint32_t side) {
+  // (farFromFound: p's distance from `found` where the caller knows it, else -1; well beyond the
+  // tie's tolerance, the answer is `found` without a test.)
+  auto onSide = [&](const glm::dvec3& p, uint32_t found, uint32_t side, double farFromFound = -1) {
+    if (farFromFound > 2 * tieTolerance) return found;
     if (found == UINT32_MAX || side == UINT32_MAX || continuous(side, found, p)) return found;
     auto closestOn = [&](uint32_t f) { return closestPointOnTriangle(p, idx.corner(f, 0), idx.corner(f, 1), idx.corner(f, 2)); };
     // Whether the closest point lies on the face's boundary (within the tolerance of its edges).
@@ -618,7 +621,7 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
     auto faceAt = [&](double t, uint32_t side) {
       const glm::dvec3 p = at(t);
       const Match m = ctx.matcher.match(p, n);
-      return onSide(p, m.valid() ? m.triangle : UINT32_MAX, side);
+      return m.valid() ? onSide(p, m.triangle, side, m.distance) : UINT32_MAX;
     };
     const int steps = int(std::clamp(std::ceil(glm::length(b - a) / spacing), 1.0, 32.0));
     const uint32_t fa = insetFace[2 * e], fb = insetFace[2 * e + 1];
@@ -811,6 +814,11 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
       const auto [fromK, fromNext] = forward ? edgeEnds[e] : std::make_pair(edgeEnds[e].second, edgeEnds[e].first);
       const glm::dvec3 &a = p[k], &b = p[(k + 1) % 3];
       auto inside = [&](uint32_t found, const glm::dvec3& onEdge) {
+        // (No tie off the surface, onSide's first test: then no search for the face inside.)
+        if (found == UINT32_MAX ||
+            std::sqrt(closestPointOnTriangle(onEdge, idx.corner(found, 0), idx.corner(found, 1), idx.corner(found, 2))
+                          .distanceSquared) > tieTolerance)
+          return found;
         const Match m = ctx.matcher.match(onEdge + (centroid - onEdge) * kSeamInset, normal);
         return onSide(onEdge, found, m.valid() ? m.triangle : UINT32_MAX);
       };
