@@ -355,14 +355,29 @@ void buildSplit(const SeamContext& ctx, TransferResult& out, std::vector<uint32_
   const std::vector<uint32_t> groups = regionGroups(ctx);
   OutputBuilder builder(ctx, out);
   double scale = 1e-6 * glm::length(ctx.index.boundsMax() - ctx.index.boundsMin());
+  // The region under each triangle's centre (in parallel: a search each): the triangle's region.
+  // Its corners lie on seams wherever the remesh follows them (a remesh whose vertices are the
+  // original's: each corner's own match is either side's), and a vote of the corners' regions
+  // then picks a neighbouring chart for a triangle with two corners on its seam (the original as
+  // its own remesh: jeep_dec35 20% of samples over 1 texel, against 0.99% by the centre; on the
+  // shared pairs the centre is better on all 15, jeep_vox30k_dec 49% -> 32%).
+  std::vector<uint32_t> centreRegion(target.indices.size() / 3, kNoRegion);
+  parallelFor(centreRegion.size(), ctx.options.threads, [&](size_t tri) {
+    glm::dvec3 P[3];
+    for (int k = 0; k < 3; ++k) P[k] = glm::dvec3(target.positions[target.indices[3 * tri + size_t(k)]]);
+    const Match m = ctx.matcher.match((P[0] + P[1] + P[2]) / 3.0, triangleNormal(P[0], P[1], P[2]));
+    if (m.valid()) centreRegion[tri] = ctx.regions.ofTriangle[m.triangle];
+  });
   for (size_t t = 0; t + 2 < target.indices.size(); t += 3) {
     const uint32_t* v = &target.indices[t];
     glm::dvec3 nT = triangleNormal(glm::dvec3(target.positions[v[0]]), glm::dvec3(target.positions[v[1]]),
                                    glm::dvec3(target.positions[v[2]]));
-    // Vote: corners close to the original and facing the same way count most.
-    uint32_t chosen = kNoRegion;
+    // Where the centre has no match (beyond --max-distance), a vote: corners close to the
+    // original and facing the same way count most.
+    uint32_t chosen = centreRegion[t / 3];
+    const bool byCentre = chosen != kNoRegion;
     double bestWeight = -1;
-    for (int k = 0; k < 3; ++k) {
+    for (int k = 0; k < 3 && !byCentre; ++k) {
       uint32_t r = vreg[v[k]];
       if (r == kNoRegion) continue;
       double w = 0;

@@ -593,6 +593,14 @@ TEST_CASE("seams: a remesh that is the original itself (its UVs stripped) comes 
         CHECK(unmatched == 0);
         CHECK(worst < 1e-5);
       }
+      // Split takes each triangle's region from its centre, not a vote of its corners (which lie
+      // on seams, either side's): on the cube every triangle keeps its own face's UVs. (On the
+      // cylinder the cut lies inside its one region, which split cannot tell apart.)
+      if (n.name == std::string("cube")) {
+        const TransferResult r = run(s, *t, Seams::Split, Fit::Point);
+        CHECK(r.indices.size() == t->indices.size());
+        CHECK(texelError(s, r).max < 0.01);
+      }
     }
   }
 }
