@@ -284,12 +284,7 @@ Regions computeRegions(const SourceSurface& s) {
   const std::vector<uint32_t> weld = weldPositions(s.positions, weldCount);
   UnionFind uf(triCount);
   auto groupOf = [&](uint32_t t) { return s.group.empty() ? 0 : s.group[t]; };
-  // The UV sets whose seams bound the regions: TEXCOORD_0 and each further set (a lightmap's or
-  // an occlusion map's TEXCOORD_1 has seams of its own, and the cut must not interpolate it
-  // across them either).
-  std::vector<const std::vector<glm::vec2>*> sets{&s.uvs};
-  for (const auto& set : s.uvSets)
-    if (set.size() == s.positions.size()) sets.push_back(&set);
+  const std::vector<const std::vector<glm::vec2>*> sets = seamUVSets(s);
   // A corner's UVs in one set at the edge's lower and upper (welded) end.
   auto uvsAt = [&](const std::vector<glm::vec2>& uv, uint32_t c) {
     const uint32_t a = s.indices[c], b = s.indices[c - c % 3 + (c % 3 + 1) % 3];
@@ -417,14 +412,19 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
   const std::vector<uint32_t> groups = regionGroups(ctx);
   const bool withNormals = target.normals.size() == target.positions.size();
 
-  // Per original face: its UV diameter (how far UVs move across it), and the mean edge length.
-  // (The lengths in parallel, the perimeters summed in triangle order on one thread: the same
-  // sum for any thread count.)
-  std::vector<double> uvDiam(idx.triangleCount()), perimeter(idx.triangleCount());
+  // Per original face: its UV diameter in each seam set (how far UVs move across it), and the
+  // mean edge length. (The lengths in parallel, the perimeters summed in triangle order on one
+  // thread: the same sum for any thread count.)
+  const std::vector<const std::vector<glm::vec2>*> sets = seamUVSets(ctx.source);
+  std::vector<std::vector<double>> uvDiam(sets.size(), std::vector<double>(idx.triangleCount()));
+  std::vector<double> perimeter(idx.triangleCount());
   parallelFor(idx.triangleCount(), ctx.options.threads, [&](size_t t) {
     const uint32_t* v = &ctx.source.indices[3 * t];
-    glm::dvec2 a(ctx.source.uvs[v[0]]), b(ctx.source.uvs[v[1]]), c(ctx.source.uvs[v[2]]);
-    uvDiam[t] = std::max({glm::length(b - a), glm::length(c - b), glm::length(a - c)});
+    for (size_t k = 0; k < sets.size(); ++k) {
+      const std::vector<glm::vec2>& uv = *sets[k];
+      glm::dvec2 a(uv[v[0]]), b(uv[v[1]]), c(uv[v[2]]);
+      uvDiam[k][t] = std::max({glm::length(b - a), glm::length(c - b), glm::length(a - c)});
+    }
     const uint32_t f = uint32_t(t);
     perimeter[t] = glm::length(idx.corner(f, 1) - idx.corner(f, 0)) + glm::length(idx.corner(f, 2) - idx.corner(f, 1)) +
                    glm::length(idx.corner(f, 0) - idx.corner(f, 2));
@@ -433,18 +433,6 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
   for (double p : perimeter) meanEdge += p;
   release(perimeter);
   meanEdge /= std::max<double>(1, 3.0 * idx.triangleCount());
-  // The same UV diameters for each further UV set (computeRegions' seams are every set's).
-  std::vector<const std::vector<glm::vec2>*> furtherSets;
-  for (const auto& set : ctx.source.uvSets)
-    if (set.size() == ctx.source.positions.size()) furtherSets.push_back(&set);
-  std::vector<std::vector<double>> furtherDiam(furtherSets.size(), std::vector<double>(idx.triangleCount()));
-  for (size_t k = 0; k < furtherSets.size(); ++k)
-    parallelFor(idx.triangleCount(), ctx.options.threads, [&](size_t t) {
-      const uint32_t* v = &ctx.source.indices[3 * t];
-      const std::vector<glm::vec2>& uv = *furtherSets[k];
-      glm::dvec2 a(uv[v[0]]), b(uv[v[1]]), c(uv[v[2]]);
-      furtherDiam[k][t] = std::max({glm::length(b - a), glm::length(c - b), glm::length(a - c)});
-    }, 1024);
   // Sample spacing along remesh edges: half the original's mean edge length, so a seam that
   // enters and leaves an edge between its ends is still seen.
   const double spacing = std::max(meanEdge * 0.5, 1e-12);
@@ -460,25 +448,19 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
   for (const glm::dvec3& bound : {idx.boundsMin(), idx.boundsMax()})
     for (int axis = 0; axis < 3; ++axis) coordinateScale = std::max(coordinateScale, std::abs(bound[axis]));
   const double tieTolerance = 1e-7 * meanEdge + 1e-9 * coordinateScale;
-  // UV of face f's affine map at p (extended beyond the face).
-  auto faceUV = [&](uint32_t f, const glm::dvec3& p) {
-    return interpolateUV(ctx.source, f, planeBarycentric(p, idx.corner(f, 0), idx.corner(f, 1), idx.corner(f, 2)));
-  };
   // Two faces are on one side of every seam when they share a region and their UV maps agree
-  // where they meet (every set's). The second test also catches a cut inside one chart (a
-  // cylinder unrolled into one rectangle), which region ids alone cannot see.
+  // where they meet, in every seam set (each face's affine maps extended beyond it). The second
+  // test also catches a cut inside one chart (a cylinder unrolled into one rectangle), which
+  // region ids alone cannot see.
   auto continuous = [&](uint32_t f, uint32_t g, const glm::dvec3& p) {
     if (f == g) return true;
     if (regionOf[f] != regionOf[g]) return false;
-    if (!(glm::length(faceUV(f, p) - faceUV(g, p)) <= 0.5 * std::max(uvDiam[f], uvDiam[g]) + 1e-12)) return false;
-    for (size_t k = 0; k < furtherSets.size(); ++k) {
-      const std::vector<glm::vec2>& uv = *furtherSets[k];
-      auto setUV = [&](uint32_t face) {
-        const uint32_t* v = &ctx.source.indices[3 * size_t(face)];
-        const glm::dvec3 w = planeBarycentric(p, idx.corner(face, 0), idx.corner(face, 1), idx.corner(face, 2));
-        return glm::dvec2(uv[v[0]]) * w.x + glm::dvec2(uv[v[1]]) * w.y + glm::dvec2(uv[v[2]]) * w.z;
-      };
-      if (!(glm::length(setUV(f) - setUV(g)) <= 0.5 * std::max(furtherDiam[k][f], furtherDiam[k][g]) + 1e-12)) return false;
+    const glm::dvec3 wf = planeBarycentric(p, idx.corner(f, 0), idx.corner(f, 1), idx.corner(f, 2));
+    const glm::dvec3 wg = planeBarycentric(p, idx.corner(g, 0), idx.corner(g, 1), idx.corner(g, 2));
+    for (size_t k = 0; k < sets.size(); ++k) {
+      const glm::dvec2 uf = interpolateUV(*sets[k], ctx.source.indices, f, wf);
+      const glm::dvec2 ug = interpolateUV(*sets[k], ctx.source.indices, g, wg);
+      if (!(glm::length(uf - ug) <= 0.5 * std::max(uvDiam[k][f], uvDiam[k][g]) + 1e-12)) return false;
     }
     return true;
   };

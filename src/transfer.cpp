@@ -95,37 +95,33 @@ void carryAttributes(const SourceSurface& source, const SurfaceIndex& index, con
     const int g = groupOfVertex[v];
     auto inGroup = [&](uint32_t tri) { return source.group.empty() ? g <= 0 : source.group[tri] == g; };
     const uint32_t region = regionOfVertex[v];
+    // The faces a vertex may take its attributes from: its region's, else its group's.
+    auto onItsSide = [&](uint32_t tri) { return region == UINT32_MAX ? inGroup(tri) : regionOf[tri] == region; };
     detail::Match m;
-    if (region != UINT32_MAX) m = matcher.matchIf(p, [&](uint32_t tri) { return regionOf[tri] == region; });
-    if (m.valid()) {
-    } else if (source.group.empty() && g <= 0) {
-      m = matcher.match(p, withNormals ? glm::dvec3(result.normals[v]) : glm::dvec3(0.0));
-    } else {
-      m = matcher.matchIf(p, inGroup);
-    }
+    if (region != UINT32_MAX) m = matcher.matchIf(p, onItsSide);
+    if (!m.valid())
+      m = source.group.empty() && g <= 0 ? matcher.match(p, withNormals ? glm::dvec3(result.normals[v]) : glm::dvec3(0.0))
+                                         : matcher.matchIf(p, inGroup);
     uint32_t tri;
     glm::dvec3 bary;
+    double distance;
     if (m.valid()) {
-      tri = m.triangle, bary = m.barycentric;
+      tri = m.triangle, bary = m.barycentric, distance = m.distance;
     } else {
       // Beyond the matching's reach (an unmatched vertex): the group's nearest face all the same.
       SurfaceHit h = index.closestIf(p, inGroup);
       if (!h.valid()) h = index.closest(p);
       if (!h.valid()) return;
-      tri = h.triangle, bary = h.barycentric;
+      tri = h.triangle, bary = h.barycentric, distance = std::sqrt(h.distanceSquared);
     }
     // Where several faces are as close (the vertex lies on a seam: the cut made a copy of it for
     // each side, all at one point), the one whose TEXCOORD_0 at the point is the vertex's own: the
     // side the vertex is on. (Only there: a face strictly closest stays.)
     if (result.uvs.size() == nv) {
-      const glm::dvec3 q = glm::dvec3(source.positions[source.indices[3 * size_t(tri)]]) * bary.x +
-                           glm::dvec3(source.positions[source.indices[3 * size_t(tri) + 1]]) * bary.y +
-                           glm::dvec3(source.positions[source.indices[3 * size_t(tri) + 2]]) * bary.z;
-      const double distance = glm::length(q - p);
       const glm::dvec2 own(result.uvs[v]);
       double best = glm::length(detail::interpolateUV(source, tri, bary) - own);
       index.forEachWithin(p, distance + tieRadius, [&](const SurfaceHit& h) {
-        if (h.triangle == tri || !(region == UINT32_MAX ? inGroup(h.triangle) : regionOf[h.triangle] == region)) return;
+        if (h.triangle == tri || !onItsSide(h.triangle)) return;
         const double d = glm::length(detail::interpolateUV(source, h.triangle, h.barycentric) - own);
         if (d < best || (d == best && h.triangle < tri)) best = d, tri = h.triangle, bary = h.barycentric;
       });

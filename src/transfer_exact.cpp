@@ -16,9 +16,20 @@ const glm::dvec3 kTriangleSamples[kTriangleSampleCount] = {
     {0.5, 0.5, 0.0},             {0.0, 0.5, 0.5}, {0.5, 0.0, 0.5}};
 
 glm::dvec2 interpolateUV(const SourceSurface& s, uint32_t triangle, const glm::dvec3& bary) {
-  const uint32_t* t = &s.indices[3 * size_t(triangle)];
-  return glm::dvec2(s.uvs[t[0]]) * bary.x + glm::dvec2(s.uvs[t[1]]) * bary.y +
-         glm::dvec2(s.uvs[t[2]]) * bary.z;
+  return interpolateUV(s.uvs, s.indices, triangle, bary);
+}
+
+glm::dvec2 interpolateUV(const std::vector<glm::vec2>& uvs, const std::vector<uint32_t>& indices, uint32_t triangle,
+                         const glm::dvec3& bary) {
+  const uint32_t* t = &indices[3 * size_t(triangle)];
+  return glm::dvec2(uvs[t[0]]) * bary.x + glm::dvec2(uvs[t[1]]) * bary.y + glm::dvec2(uvs[t[2]]) * bary.z;
+}
+
+std::vector<const std::vector<glm::vec2>*> seamUVSets(const SourceSurface& s) {
+  std::vector<const std::vector<glm::vec2>*> sets{&s.uvs};
+  for (const auto& set : s.uvSets)
+    if (set.size() == s.positions.size()) sets.push_back(&set);
+  return sets;
 }
 
 glm::dvec3 triangleNormal(const glm::dvec3& a, const glm::dvec3& b, const glm::dvec3& c) {

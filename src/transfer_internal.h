@@ -175,6 +175,13 @@ struct Match {
 
 // UV of the original at barycentric coordinates of one of its triangles (unclamped allowed).
 glm::dvec2 interpolateUV(const SourceSurface& s, uint32_t triangle, const glm::dvec3& bary);
+// The same for any UV set of the source (one UV per position).
+glm::dvec2 interpolateUV(const std::vector<glm::vec2>& uvs, const std::vector<uint32_t>& indices, uint32_t triangle,
+                         const glm::dvec3& bary);
+// The UV sets whose seams bound the regions (computeRegions) and the seam cut's continuity:
+// TEXCOORD_0, then each further set (a lightmap's or an occlusion map's TEXCOORD_1 has seams of
+// its own) that holds one UV per position.
+std::vector<const std::vector<glm::vec2>*> seamUVSets(const SourceSurface& s);
 
 // Area-weighted per-vertex normals of a triangle mesh (unit length; zero for isolated vertices).
 std::vector<glm::dvec3> vertexNormals(const std::vector<glm::vec3>& positions,

@@ -603,6 +603,17 @@ void checkSameQuality(const uvp::TexelErrorStats& a, const uvp::TexelErrorStats&
   CHECK(a.shareOver10 == b.shareOver10);
 }
 
+// Every remesh primitive i paired by `rule` with exactly the originals expected[i].
+void checkPairs(const std::vector<uvp::Pairing>& pairs, uvp::PairingRule rule,
+                const std::vector<std::vector<size_t>>& expected) {
+  REQUIRE(pairs.size() == expected.size());
+  for (size_t i = 0; i < pairs.size(); ++i) {
+    CAPTURE(i);
+    CHECK(pairs[i].rule == rule);
+    CHECK(pairs[i].originals == expected[i]);
+  }
+}
+
 // A summary of several output primitives' samples pooled, from the per-output errors.
 uvp::TexelErrorStats pooledQuality(const std::vector<std::vector<double>>& errors) {
   std::vector<double> all;
@@ -621,11 +632,7 @@ TEST_CASE("pairing: by node name then by mesh name") {
   std::vector<uvp::MeshPrimitive> remeshed = {grid(3, 3, 0, 0, 1, 1, 0, "b", "other"),
                                               grid(3, 3, 5, 0, 1, 1, 0, "x", "ma")};
   auto pairs = uvp::pairPrimitives(originals, remeshed, {});
-  REQUIRE(pairs.size() == 2);
-  CHECK(pairs[0].rule == uvp::PairingRule::ByName);
-  CHECK(pairs[0].originals == std::vector<size_t>{1});
-  CHECK(pairs[1].rule == uvp::PairingRule::ByName);
-  CHECK(pairs[1].originals == std::vector<size_t>{0});
+  checkPairs(pairs, uvp::PairingRule::ByName, {{1}, {0}});
   CHECK(std::string(uvp::pairingRuleName(uvp::PairingRule::ByName)) == "name");
 }
 
@@ -652,11 +659,7 @@ TEST_CASE("pairing: by order when counts match and the pair is plausible or else
   std::vector<uvp::MeshPrimitive> originals = {grid(4, 4, 0, 0, 1, 1), grid(4, 4, 5, 0, 1, 1)};
   std::vector<uvp::MeshPrimitive> remeshed = {grid(3, 5, 0, 0, 1, 1), grid(5, 3, 5, 0, 1, 1)};
   auto pairs = uvp::pairPrimitives(originals, remeshed, {});
-  REQUIRE(pairs.size() == 2);
-  CHECK(pairs[0].rule == uvp::PairingRule::ByOrder);
-  CHECK(pairs[0].originals == std::vector<size_t>{0});
-  CHECK(pairs[1].rule == uvp::PairingRule::ByOrder);
-  CHECK(pairs[1].originals == std::vector<size_t>{1});
+  checkPairs(pairs, uvp::PairingRule::ByOrder, {{0}, {1}});
   CHECK(pairs[0].meanDistance == doctest::Approx(0.0).epsilon(1e-6));
 
   // The remesher reordered its output: order is implausible, geometry finds the right ones.
@@ -690,11 +693,7 @@ TEST_CASE("pairing: order is not taken for a remesh that lies on another origina
   std::vector<uvp::MeshPrimitive> swapped = {grid(11, 9, 0, 0, 1, 1, 0.02, "src.001", "src.001"),
                                              grid(11, 9, 0, 0, 1, 1, 0.0, "src.000", "src.000")};
   auto pairs = uvp::pairPrimitives(originals, swapped, {});
-  REQUIRE(pairs.size() == 2);
-  CHECK(pairs[0].rule == uvp::PairingRule::ByGeometry);
-  CHECK(pairs[0].originals == std::vector<size_t>{1});
-  CHECK(pairs[1].rule == uvp::PairingRule::ByGeometry);
-  CHECK(pairs[1].originals == std::vector<size_t>{0});
+  checkPairs(pairs, uvp::PairingRule::ByGeometry, {{1}, {0}});
   // In their order, order pairs them.
   std::swap(swapped[0], swapped[1]);
   pairs = uvp::pairPrimitives(originals, swapped, {});

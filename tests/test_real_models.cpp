@@ -7,7 +7,6 @@
 #include <tiny_gltf.h>
 
 #include <algorithm>
-#include <array>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -16,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "test_surfaces.h"
 #include "test_util.h"
 #include "uvpreserve/convert.h"
 #include "uvpreserve/gltf.h"
@@ -301,8 +301,8 @@ TEST_CASE("real models: assimp's morph-target cube and skinned mesh, as remeshes
 TEST_CASE("real models: assimp's BoxTexcoords (its metallic-roughness map on TEXCOORD_1) gets both UV sets back on either side of every seam") {
   // The box's two UV sets have their seams on its edges, where the cut makes a copy of each
   // remesh vertex for each side. Every copy used to take TEXCOORD_1 at its closest point, on
-  // whichever side's face came first: TEXCOORD_1's p99 error was 0.67 of the UV square on the
-  // box as its own remesh (58% of the samples off by more than 1/1024), 0.55 on a 7 x 7 lattice.
+  // whichever side's face came first: TEXCOORD_1's p99 error was 0.61-0.67 of the UV square
+  // on the box as its own remesh (most samples off by more than 1/1024), 0.55 on a 7 x 7 lattice.
   const fs::path file = "/usr/share/assimp/models/glTF2/BoxTexcoords-glTF/boxTexcoords.gltf";
   if (!fs::exists(file)) {
     MESSAGE("skipped: assimp-testmodels is absent (scripts/setup.sh installs it)");
@@ -316,41 +316,14 @@ TEST_CASE("real models: assimp's BoxTexcoords (its metallic-roughness map on TEX
   REQUIRE(box.primitives.size() == 1);
   const MeshPrimitive& original = box.primitives[0];
   REQUIRE(original.uvSets.size() == 1);
-  // A welded m x m lattice on each face of the box's bounds, positions and triangles only.
+  // A welded 7 x 7 lattice on each face of the box's bounds (the unit cube's, test_surfaces.h,
+  // diagonals alternating), positions and triangles only.
   glm::vec3 lo(1e30f), hi(-1e30f);
   for (const glm::vec3& v : original.positions) lo = glm::min(lo, v), hi = glm::max(hi, v);
-  const int m = 7;
+  const uvp::testsurf::Target cube = uvp::testsurf::cubeRemesh(7);
   OutputPrimitive lattice = shellOf(original);
-  std::map<std::array<int, 3>, uint32_t> ids;
-  auto vertex = [&](std::array<int, 3> c) {
-    auto it = ids.find(c);
-    if (it != ids.end()) return it->second;
-    const uint32_t id = uint32_t(lattice.positions.size());
-    glm::vec3 p;
-    for (int k = 0; k < 3; ++k) p[k] = lo[k] + (hi[k] - lo[k]) * float(c[size_t(k)]) / float(m);
-    lattice.positions.push_back(p);
-    return ids[c] = id;
-  };
-  for (int axis = 0; axis < 3; ++axis)
-    for (int side = 0; side < 2; ++side) {
-      const int u = (axis + 1) % 3, v = (axis + 2) % 3;
-      for (int b = 0; b < m; ++b)
-        for (int a = 0; a < m; ++a) {
-          auto at = [&](int i, int j) {
-            std::array<int, 3> c{};
-            c[size_t(axis)] = side * m, c[size_t(u)] = i, c[size_t(v)] = j;
-            return vertex(c);
-          };
-          // (Diagonals alternating, so remesh triangles lie across the box faces' own diagonals.)
-          const int r = (a + b) & 1;
-          const uint32_t q[4] = {at(a, b), at(a + 1, b), at(a + 1, b + 1), at(a, b + 1)};
-          const uint32_t t0[3] = {q[r], q[r + 1], q[(r + 2) % 4]}, t1[3] = {q[r], q[(r + 2) % 4], q[(r + 3) % 4]};
-          for (const uint32_t* tri : {t0, t1}) {
-            if (side == 1) lattice.indices.insert(lattice.indices.end(), {tri[0], tri[1], tri[2]});
-            else lattice.indices.insert(lattice.indices.end(), {tri[0], tri[2], tri[1]});
-          }
-        }
-    }
+  for (const glm::vec3& p : cube.positions) lattice.positions.push_back(lo + (p + glm::vec3(0.5f)) * (hi - lo));
+  lattice.indices = cube.indices;
   const fs::path latticeFile = dir / "lattice.glb";
   REQUIRE(writeScene(latticeFile.string(), box, box, {lattice}, WriteOptions{}).ok());
 

@@ -9,6 +9,7 @@
 #include <map>
 
 #include "test_surfaces.h"
+#include "transfer_internal.h"
 #include "uvpreserve/quality.h"
 #include "uvpreserve/surface_index.h"
 #include "uvpreserve/transfer.h"
@@ -536,18 +537,11 @@ TEST_CASE("seams: a remesh that is the original itself (its UVs stripped) comes 
     // the seam edges then belong to a triangle on each side).
     TargetMesh split{s.positions, s.indices, {}}, welded;
     {
-      std::vector<uint32_t> remap(s.positions.size());
-      for (size_t v = 0; v < s.positions.size(); ++v) {
-        size_t first = 0;
-        while (s.positions[first] != s.positions[v]) ++first;
-        if (first == v) {
-          remap[v] = uint32_t(welded.positions.size());
-          welded.positions.push_back(s.positions[v]);
-        } else {
-          remap[v] = remap[first];
-        }
-      }
-      for (uint32_t i : s.indices) welded.indices.push_back(remap[i]);
+      size_t count = 0;
+      const std::vector<uint32_t> id = detail::weldPositions(s.positions, count);
+      welded.positions.resize(count);
+      for (size_t v = 0; v < s.positions.size(); ++v) welded.positions[id[v]] = s.positions[v];
+      for (uint32_t i : s.indices) welded.indices.push_back(id[i]);
     }
     REQUIRE(welded.positions.size() < split.positions.size());
     for (const TargetMesh* t : {&split, &welded}) {
