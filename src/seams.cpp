@@ -26,7 +26,9 @@ bool sameUV(const glm::vec2& a, const glm::vec2& b) {
 
 // Output vertices are created once per (kind, id, region) and numbered in creation order.
 struct VertexKey {
-  uint8_t kind;  // 0 corner (id = target vertex), 1 edge crossing (id = edge*64+j), 2 centre (id = triangle)
+  // 0 corner (id = target vertex), 1 edge crossing (id = edge*64+j), 2 centre (id = triangle),
+  // 3 corner reached across a cut inside its region (split; id = target vertex)
+  uint8_t kind;
   uint64_t id;
   uint32_t region;
   bool operator==(const VertexKey& o) const { return kind == o.kind && id == o.id && region == o.region; }
@@ -209,6 +211,62 @@ class JunctionGrid {
   std::vector<std::pair<uint64_t, uint32_t>> cells_;
 };
 
+// Whether two original faces are on one side of every seam at a point: they share a region and
+// their UV maps agree there, in every seam set (each face's affine maps extended beyond it). The
+// second test also catches a cut inside one chart (a cylinder unrolled into one rectangle), which
+// region ids alone cannot see.
+class SeamContinuity {
+ public:
+  explicit SeamContinuity(const SeamContext& ctx)
+      : ctx_(ctx), idx_(ctx.index), sets_(seamUVSets(ctx.source)),
+        uvDiam_(sets_.size(), std::vector<double>(ctx.index.triangleCount())) {
+    // Per original face: its UV diameter in each seam set (how far UVs move across it), and the
+    // mean edge length. (The lengths in parallel, the perimeters summed in triangle order on one
+    // thread: the same sum for any thread count.)
+    std::vector<double> perimeter(idx_.triangleCount());
+    parallelFor(idx_.triangleCount(), ctx.options.threads, [&](size_t t) {
+      const uint32_t* v = &ctx.source.indices[3 * t];
+      for (size_t k = 0; k < sets_.size(); ++k) {
+        const std::vector<glm::vec2>& uv = *sets_[k];
+        glm::dvec2 a(uv[v[0]]), b(uv[v[1]]), c(uv[v[2]]);
+        uvDiam_[k][t] = std::max({glm::length(b - a), glm::length(c - b), glm::length(a - c)});
+      }
+      const uint32_t f = uint32_t(t);
+      perimeter[t] = glm::length(idx_.corner(f, 1) - idx_.corner(f, 0)) +
+                     glm::length(idx_.corner(f, 2) - idx_.corner(f, 1)) + glm::length(idx_.corner(f, 0) - idx_.corner(f, 2));
+    }, 1024);
+    for (double p : perimeter) meanEdge_ += p;
+    meanEdge_ /= std::max<double>(1, 3.0 * idx_.triangleCount());
+  }
+
+  bool operator()(uint32_t f, uint32_t g, const glm::dvec3& p) const {
+    if (f == g) return true;
+    const auto& regionOf = ctx_.regions.ofTriangle;
+    if (regionOf[f] != regionOf[g]) return false;
+    const glm::dvec3 wf = planeBarycentric(p, idx_.corner(f, 0), idx_.corner(f, 1), idx_.corner(f, 2));
+    const glm::dvec3 wg = planeBarycentric(p, idx_.corner(g, 0), idx_.corner(g, 1), idx_.corner(g, 2));
+    for (size_t k = 0; k < sets_.size(); ++k) {
+      const glm::dvec2 uf = interpolateUV(*sets_[k], ctx_.source.indices, f, wf);
+      const glm::dvec2 ug = interpolateUV(*sets_[k], ctx_.source.indices, g, wg);
+      if (!(glm::length(uf - ug) <= 0.5 * std::max(uvDiam_[k][f], uvDiam_[k][g]) + 1e-12)) return false;
+    }
+    return true;
+  }
+
+  // The original's mean edge length.
+  double meanEdge() const { return meanEdge_; }
+  // Spacing of the samples along a remesh line: half the mean edge, so a seam that enters and
+  // leaves the line between two samples is still seen.
+  double spacing() const { return std::max(meanEdge_ * 0.5, 1e-12); }
+
+ private:
+  const SeamContext& ctx_;
+  const SurfaceIndex& idx_;
+  std::vector<const std::vector<glm::vec2>*> sets_;
+  std::vector<std::vector<double>> uvDiam_;
+  double meanEdge_ = 0;
+};
+
 std::vector<uint32_t> regionGroups(const SeamContext& ctx) {
   std::vector<uint32_t> g(ctx.regions.count, 0);
   for (size_t t = 0; t < ctx.regions.ofTriangle.size(); ++t)
@@ -356,12 +414,45 @@ void buildSplit(const SeamContext& ctx, TransferResult& out, std::vector<uint32_
   // then picks a neighbouring chart for a triangle with two corners on its seam (the original as
   // its own remesh: jeep_dec35 20% of samples over 1 texel, against 0.99% by the centre; on the
   // shared pairs the centre is better on all 15, jeep_vox30k_dec 49% -> 32%).
+  //
+  // A region may also hold a cut of its own (a cylinder's chart, unrolled into one rectangle: the
+  // faces either side of its wrap-around edge are one region, their UVs a period apart), which
+  // region ids cannot see: a triangle across it would take the corners' own UVs and smear the
+  // whole texture (the paper's Figure 10). So the line from the centre to each corner is walked
+  // as the cut samples a remesh edge; where the UV maps break along it (and the corner's own map
+  // disagrees with the last face before the break), the corner takes the map of that face,
+  // extended to it. A corner in another chart is reached the same way (the chart's face nearest
+  // to the corner, used before, can lie across a cut of its own or far along the chart: the walk
+  // is better on 14 of the 15 shared pairs, e.g. jeep_dec35 58.3% -> 54.7% of samples over 1
+  // texel with the point fit, and on sydney_dec35 61.3% -> 62.4%).
+  const SeamContinuity continuous(ctx);
+  const double spacing = continuous.spacing();
+  const auto& regionOf = ctx.regions.ofTriangle;
   std::vector<uint32_t> centreRegion(target.indices.size() / 3, kNoRegion);
+  std::vector<std::array<uint32_t, 3>> acrossFace(target.indices.size() / 3, {UINT32_MAX, UINT32_MAX, UINT32_MAX});
   parallelFor(centreRegion.size(), ctx.options.threads, [&](size_t tri) {
     glm::dvec3 P[3];
     for (int k = 0; k < 3; ++k) P[k] = glm::dvec3(target.positions[target.indices[3 * tri + size_t(k)]]);
-    const Match m = ctx.matcher.match((P[0] + P[1] + P[2]) / 3.0, triangleNormal(P[0], P[1], P[2]));
-    if (m.valid()) centreRegion[tri] = ctx.regions.ofTriangle[m.triangle];
+    const glm::dvec3 centre = (P[0] + P[1] + P[2]) / 3.0, n = triangleNormal(P[0], P[1], P[2]);
+    const Match m = ctx.matcher.match(centre, n);
+    if (!m.valid()) return;
+    centreRegion[tri] = regionOf[m.triangle];
+    for (int k = 0; k < 3; ++k) {
+      const Match& own = ctx.vertexMatches[target.indices[3 * tri + size_t(k)]];
+      if (!own.valid() || own.triangle == m.triangle) continue;
+      const int steps = int(std::clamp(std::ceil(glm::length(P[k] - centre) / spacing), 1.0, 32.0));
+      uint32_t previous = m.triangle;
+      for (int i = 1; i <= steps; ++i) {
+        const glm::dvec3 p = centre + (P[k] - centre) * (double(i) / steps);
+        const Match s = i == steps ? own : ctx.matcher.match(p, n);
+        if (!s.valid()) continue;
+        if (!continuous(previous, s.triangle, p)) {
+          if (!continuous(previous, own.triangle, P[k])) acrossFace[tri][size_t(k)] = previous;
+          break;
+        }
+        previous = s.triangle;
+      }
+    }
   });
   for (size_t t = 0; t + 2 < target.indices.size(); t += 3) {
     const uint32_t* v = &target.indices[t];
@@ -389,7 +480,9 @@ void buildSplit(const SeamContext& ctx, TransferResult& out, std::vector<uint32_
       uint32_t r = chosen == kNoRegion ? kNoRegion : chosen;
       glm::dvec3 p(target.positions[v[k]]);
       glm::dvec3 n = builder.withNormals ? glm::dvec3(target.normals[v[k]]) : glm::dvec3(0.0);
-      if (vreg[v[k]] == r || r == kNoRegion) {
+      if (const uint32_t face = acrossFace[t / 3][size_t(k)]; face != UINT32_MAX) {
+        tri[k] = builder.add({uint8_t(vreg[v[k]] == r ? 3 : 0), v[k], r}, p, n, v[k], nullptr, -1.0f, true, face);
+      } else if (vreg[v[k]] == r || r == kNoRegion) {
         glm::dvec2 uv = vertexUV(ctx, v[k]);
         tri[k] = builder.add({0, v[k], r}, p, n, v[k], &uv, vertexDistance(ctx, v[k]), false);
       } else {
@@ -412,30 +505,11 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
   const std::vector<uint32_t> groups = regionGroups(ctx);
   const bool withNormals = target.normals.size() == target.positions.size();
 
-  // Per original face: its UV diameter in each seam set (how far UVs move across it), and the
-  // mean edge length. (The lengths in parallel, the perimeters summed in triangle order on one
-  // thread: the same sum for any thread count.)
-  const std::vector<const std::vector<glm::vec2>*> sets = seamUVSets(ctx.source);
-  std::vector<std::vector<double>> uvDiam(sets.size(), std::vector<double>(idx.triangleCount()));
-  std::vector<double> perimeter(idx.triangleCount());
-  parallelFor(idx.triangleCount(), ctx.options.threads, [&](size_t t) {
-    const uint32_t* v = &ctx.source.indices[3 * t];
-    for (size_t k = 0; k < sets.size(); ++k) {
-      const std::vector<glm::vec2>& uv = *sets[k];
-      glm::dvec2 a(uv[v[0]]), b(uv[v[1]]), c(uv[v[2]]);
-      uvDiam[k][t] = std::max({glm::length(b - a), glm::length(c - b), glm::length(a - c)});
-    }
-    const uint32_t f = uint32_t(t);
-    perimeter[t] = glm::length(idx.corner(f, 1) - idx.corner(f, 0)) + glm::length(idx.corner(f, 2) - idx.corner(f, 1)) +
-                   glm::length(idx.corner(f, 0) - idx.corner(f, 2));
-  }, 1024);
-  double meanEdge = 0;
-  for (double p : perimeter) meanEdge += p;
-  release(perimeter);
-  meanEdge /= std::max<double>(1, 3.0 * idx.triangleCount());
+  const SeamContinuity continuous(ctx);
+  const double meanEdge = continuous.meanEdge();
   // Sample spacing along remesh edges: half the original's mean edge length, so a seam that
   // enters and leaves an edge between its ends is still seen.
-  const double spacing = std::max(meanEdge * 0.5, 1e-12);
+  const double spacing = continuous.spacing();
 
   // A point this close to an edge two faces share lies on it (onSide's tie): the bisection's
   // tolerance for a crossing, and room for double rounding at the coordinates' magnitude. (A
@@ -448,23 +522,6 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
   for (const glm::dvec3& bound : {idx.boundsMin(), idx.boundsMax()})
     for (int axis = 0; axis < 3; ++axis) coordinateScale = std::max(coordinateScale, std::abs(bound[axis]));
   const double tieTolerance = 1e-7 * meanEdge + 1e-9 * coordinateScale;
-  // Two faces are on one side of every seam when they share a region and their UV maps agree
-  // where they meet, in every seam set (each face's affine maps extended beyond it). The second
-  // test also catches a cut inside one chart (a cylinder unrolled into one rectangle), which
-  // region ids alone cannot see.
-  auto continuous = [&](uint32_t f, uint32_t g, const glm::dvec3& p) {
-    if (f == g) return true;
-    if (regionOf[f] != regionOf[g]) return false;
-    const glm::dvec3 wf = planeBarycentric(p, idx.corner(f, 0), idx.corner(f, 1), idx.corner(f, 2));
-    const glm::dvec3 wg = planeBarycentric(p, idx.corner(g, 0), idx.corner(g, 1), idx.corner(g, 2));
-    for (size_t k = 0; k < sets.size(); ++k) {
-      const glm::dvec2 uf = interpolateUV(*sets[k], ctx.source.indices, f, wf);
-      const glm::dvec2 ug = interpolateUV(*sets[k], ctx.source.indices, g, wg);
-      if (!(glm::length(uf - ug) <= 0.5 * std::max(uvDiam[k][f], uvDiam[k][g]) + 1e-12)) return false;
-    }
-    return true;
-  };
-
   // Face `found` (the closest to p), or, when a face on `side`'s side of the seams is as close and
   // p lies on an edge both faces share (a tie), that one: a point on a seam edge lies on both
   // sides, and an edge that runs along a seam (a remesh whose edges are the original's) must not

@@ -126,6 +126,43 @@ TEST_CASE("seams: cylinder with a wrap-around cut is split along the cut") {
   }
 }
 
+TEST_CASE("seams: split takes no triangle across a cut inside one chart (a cylinder's wrap-around)") {
+  // The cylinder's chart is one region: its faces either side of the wrap-around edge are
+  // connected the long way round, so region ids alone cannot tell a triangle across the cut.
+  const SourceSurface s = toSource(ts::cylinder(24, 6));
+  const TargetMesh t = toTarget(ts::cylinderRemesh(67, 4));
+  const detail::Regions regions = detail::computeRegions(s);
+  REQUIRE(regions.count == 1);
+  for (Fit fit : {Fit::Point, Fit::L2}) {
+    CAPTURE(int(fit));
+    const TransferResult split = run(s, t, Seams::Split, fit);
+    // No triangle is cut, only vertices are split: the corners of the triangles across the cut
+    // take the UVs of the centre's side, extended past it.
+    CHECK(split.indices.size() == t.indices.size());
+    CHECK(split.stats.verticesAddedBySeams > 0);
+    size_t across = 0;
+    for (size_t tri = 0; tri < split.indices.size() / 3; ++tri) {
+      double spread = 0;
+      for (int k = 0; k < 3; ++k)
+        spread = std::max(spread, double(std::abs(split.uvs[split.indices[3 * tri + k]].x -
+                                                  split.uvs[split.indices[3 * tri + (k + 1) % 3]].x)));
+      // One remesh triangle spans under a tenth of the way round: its u spread is under 0.1.
+      CHECK(spread < 0.1);
+      across += spread >= 0.1;
+    }
+    CHECK(across == 0);
+    // A sample on the far side of the cut inside a triangle across it would be a period off (the
+    // corners' UVs are the centre's side's); here every sample lies on its triangle's centre side.
+    // (Before: 1.5% of the samples over 10 texels, the worst 614, the triangles across the cut
+    // interpolating u from 1 back to 0.)
+    const TexelErrorStats q = texelError(s, split);
+    MESSAGE("cylinder split: " << 100 * q.shareOver10 << "% of samples over 10 texels, max " << q.max
+                               << "; vertices " << t.positions.size() << " -> " << split.positions.size());
+    CHECK(q.shareOver10 == 0);
+    CHECK(q.max < 1.0);
+  }
+}
+
 TEST_CASE("folds: thin shell, each remesh sheet takes its UVs from its own sheet") {
   const double gap = 0.005;
   const SourceSurface s = toSource(ts::thinShell(10, gap));
