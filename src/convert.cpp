@@ -611,17 +611,16 @@ Status convertLoaded(const ConvertOptions& options, bool writing, ConvertResult&
       pr.stats.targetTriangles = pr.stats.outputTriangles = r.indices.size() / 3;
     } else {
       // The fit and the refinement weigh errors in texels of each group's base-colour texture
-      // (2048 x 2048 without one, as the quality definition says).
+      // (2048 x 2048 without one, as the quality definition says), per unit of the UVs as stored:
+      // through the material's texture transform, which the measure applies (an original that
+      // gltfpack quantized stores UVs 16 times smaller, scaled back by its transform).
       const PairedSurface paired(original, pairing.originals);
       const std::vector<int>& groupMaterial = paired.groupMaterial();
       TransferOptions transfer = options.transfer;
       transfer.groupTextureSize.clear();
-      for (int m : groupMaterial) {
-        glm::dvec2 size(2048.0);
-        if (m >= 0 && size_t(m) < original.materials.size() && original.materials[size_t(m)].baseColorWidth > 0)
-          size = glm::dvec2(original.materials[size_t(m)].baseColorWidth, original.materials[size_t(m)].baseColorHeight);
-        transfer.groupTextureSize.push_back(size);
-      }
+      for (int m : groupMaterial)
+        transfer.groupTextureSize.push_back(texelsPerUV(
+            m >= 0 && size_t(m) < original.materials.size() ? textureSpaceOf(original.materials[size_t(m)]) : TextureSpace{}));
       TransferResult tr;
       Status transferred;
       {
@@ -745,9 +744,18 @@ Status convertLoaded(const ConvertOptions& options, bool writing, ConvertResult&
       }
     }
   }
+  // Texture periods per unit of an output primitive's stored UVs, through its material's
+  // texture transform.
+  auto periodsPerUV = [&](int material) {
+    if (material < 0 || size_t(material) >= original.materials.size()) return glm::dvec2(1.0);
+    TextureSpace space = textureSpaceOf(original.materials[size_t(material)]);
+    space.width = space.height = 1;
+    return texelsPerUV(space);
+  };
   if (options.write.quantize)
     for (const OutputPrimitive& p : result.primitives)
-      if (std::string w = detail::uvRangeWarning(p); !w.empty()) report.warnings.push_back(remesh.path + ": " + w);
+      if (std::string w = detail::uvRangeWarning(p, periodsPerUV(p.material)); !w.empty())
+        report.warnings.push_back(remesh.path + ": " + w);
   report.times.optimize = secondsSince(stage);
 
   // 5. Quality, per output primitive (texel error, quality.h): the outputs are listed here, and

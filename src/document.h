@@ -14,4 +14,10 @@ struct Document {
   std::string baseDir;    // folder external URIs resolve against
 };
 
+namespace detail {
+// KHR_texture_transform's object as the 3x3 matrix it applies to UVs (T * R * S; missing members
+// at their defaults).
+glm::dmat3 textureTransformMatrix(const tinygltf::Value& ext);
+}  // namespace detail
+
 }  // namespace uvp

@@ -1141,7 +1141,7 @@ static std::string checkReferences(const tinygltf::Model& m) {
 // KHR_texture_transform as the 3x3 matrix T * R * S applied to (u, v, 1). R has rows
 // [cos sin; -sin cos]: the rotation the extension's prose, example and sample model describe
 // (KhronosGroup/glTF#1563: its GLSL listing, read column-major, turns the other way).
-static glm::dmat3 textureTransformMatrix(const tinygltf::Value& ext) {
+glm::dmat3 detail::textureTransformMatrix(const tinygltf::Value& ext) {
   double offset[2] = {0.0, 0.0}, scale[2] = {1.0, 1.0}, rotation = 0.0;
   auto pair = [&ext](const char* key, double* out) {
     if (!ext.Has(key)) return;
@@ -1255,7 +1255,7 @@ static MaterialInfo materialInfo(const tinygltf::Model& m, const tinygltf::Mater
   }
   if (transform != nullptr && transform->IsObject()) {
     info.hasTextureTransform = true;
-    info.textureTransform = textureTransformMatrix(*transform);
+    info.textureTransform = detail::textureTransformMatrix(*transform);
   }
   return info;
 }

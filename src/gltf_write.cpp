@@ -40,6 +40,7 @@
 #include "release.h"
 #include "transfer_internal.h"
 #include "uvpreserve/gltf.h"
+#include "uvpreserve/quality.h"
 
 namespace uvp {
 
@@ -691,30 +692,46 @@ static void localBounds(const OutputPrimitive& p, glm::dvec3& lo, glm::dvec3& hi
   }
 }
 
-// Texture indices of every textureInfo in a material's extensions (keys ending in "Texture").
-static void extensionTextures(const tinygltf::Value& v, const std::string& key, std::vector<int>& out) {
+// Every textureInfo in a material's extensions (keys ending in "Texture"): its texture index and
+// its KHR_texture_transform object (nullptr: none).
+static void extensionTextures(const tinygltf::Value& v, const std::string& key,
+                              std::vector<std::pair<int, const tinygltf::Value*>>& out) {
   if (v.IsObject()) {
     const bool isTextureInfo = key.size() >= 7 && key.compare(key.size() - 7, 7, "Texture") == 0;
-    if (isTextureInfo && v.Has("index") && v.Get("index").IsNumber())
-      out.push_back(int(v.Get("index").GetNumberAsDouble()));
+    if (isTextureInfo && v.Has("index") && v.Get("index").IsNumber()) {
+      const tinygltf::Value* transform = nullptr;
+      if (v.Has("extensions") && v.Get("extensions").Has("KHR_texture_transform"))
+        transform = &v.Get("extensions").Get("KHR_texture_transform");
+      out.push_back({int(v.Get("index").GetNumberAsDouble()), transform});
+    }
     for (const std::string& k : v.Keys()) extensionTextures(v.Get(k), k, out);
   } else if (v.IsArray()) {
     for (size_t i = 0; i < v.ArrayLen(); ++i) extensionTextures(v.Get(int(i)), key, out);
   }
 }
 
-// The largest width and height among the textures material `mi` samples (0 x 0: none known).
-static glm::dvec2 largestTexture(const tinygltf::Model& om, int mi, std::map<int, glm::dvec2>& imageSizes,
-                                 int& textureCount) {
+// Texels per unit of stored UV of the textures material `mi` samples, the most along each axis
+// (0 x 0: none known): each image's size through its textureInfo's KHR_texture_transform. An
+// original whose UVs gltfpack quantized keeps them 16 times smaller under a transform scaling
+// them back: a stored unit is 16 times as many texels, and quantizing under it needs 4 bits more.
+static glm::dvec2 largestTexels(const tinygltf::Model& om, int mi, std::map<int, glm::dvec2>& imageSizes,
+                                int& textureCount) {
   const tinygltf::Material& mat = om.materials[size_t(mi)];
-  std::vector<int> textures = {mat.pbrMetallicRoughness.baseColorTexture.index,
-                               mat.pbrMetallicRoughness.metallicRoughnessTexture.index,
-                               mat.normalTexture.index, mat.occlusionTexture.index,
-                               mat.emissiveTexture.index};
+  auto transformOf = [](const tinygltf::ExtensionMap& extensions) -> const tinygltf::Value* {
+    const auto it = extensions.find("KHR_texture_transform");
+    return it == extensions.end() ? nullptr : &it->second;
+  };
+  std::vector<std::pair<int, const tinygltf::Value*>> textures = {
+      {mat.pbrMetallicRoughness.baseColorTexture.index, transformOf(mat.pbrMetallicRoughness.baseColorTexture.extensions)},
+      {mat.pbrMetallicRoughness.metallicRoughnessTexture.index,
+       transformOf(mat.pbrMetallicRoughness.metallicRoughnessTexture.extensions)},
+      {mat.normalTexture.index, transformOf(mat.normalTexture.extensions)},
+      {mat.occlusionTexture.index, transformOf(mat.occlusionTexture.extensions)},
+      {mat.emissiveTexture.index, transformOf(mat.emissiveTexture.extensions)}};
   for (const auto& [name, ext] : mat.extensions) extensionTextures(ext, name, textures);
-  glm::dvec2 size(0.0);
+  glm::dvec2 most(0.0);
   textureCount = 0;
-  for (int t : textures) {
+  for (const auto& [t, transform] : textures) {
     if (t < 0 || size_t(t) >= om.textures.size()) continue;
     ++textureCount;
     std::vector<int> sources = {om.textures[size_t(t)].source};
@@ -730,10 +747,17 @@ static glm::dvec2 largestTexture(const tinygltf::Model& om, int mi, std::map<int
         if (collectImage(om, size_t(image), data, ignored)) detail::encodedImageSize(data.bytes, w, h);
         it = imageSizes.emplace(image, glm::dvec2(w, h)).first;
       }
-      size = glm::max(size, it->second);
+      TextureSpace space;
+      space.width = it->second.x;
+      space.height = it->second.y;
+      if (transform && transform->IsObject()) {
+        space.hasTransform = true;
+        space.transform = detail::textureTransformMatrix(*transform);
+      }
+      most = glm::max(most, texelsPerUV(space));
     }
   }
-  return size;
+  return most;
 }
 
 // Per material: the UV range of every primitive that uses it, and the bits (WriteOptions::uvBits,
@@ -789,7 +813,7 @@ static void chooseUvQuantization(const tinygltf::Model& om, const std::vector<Ou
     std::vector<int> textured;
     for (int material : members[group]) {
       int textures = 0;
-      const glm::dvec2 texels = largestTexture(om, material, imageSizes, textures);
+      const glm::dvec2 texels = largestTexels(om, material, imageSizes, textures);
       if (textures == 0) continue;  // no textureInfo could carry the dequantization, nor needs it
       textured.push_back(material);
       int need = options.uvBits;

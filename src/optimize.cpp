@@ -287,14 +287,14 @@ MeshEfficiency analyzeEfficiency(const std::vector<glm::vec3>& positions, const 
   return e;
 }
 
-std::string uvRangeWarning(const OutputPrimitive& p) {
+std::string uvRangeWarning(const OutputPrimitive& p, const glm::dvec2& periodsPerUV) {
   if (p.uvs.empty()) return "";
   glm::vec2 lo = p.uvs[0], hi = p.uvs[0];
   for (const glm::vec2& uv : p.uvs) {
     lo = glm::min(lo, uv);
     hi = glm::max(hi, uv);
   }
-  const glm::vec2 span = hi - lo;
+  const glm::vec2 span = (hi - lo) * glm::vec2(periodsPerUV);
   if (!(span.x > 16.0f || span.y > 16.0f)) return "";
   char buf[200];
   std::snprintf(buf, sizeof buf, "%.1f x %.1f texture periods", double(span.x), double(span.y));

@@ -72,8 +72,9 @@ struct MeshEfficiency {
 MeshEfficiency analyzeEfficiency(const std::vector<glm::vec3>& positions, const std::vector<uint32_t>& indices);
 
 // A warning line when p's TEXCOORD_0 spans more than 16 texture periods on an axis (quantized
-// UVs then need many bits or lose precision), else "".
-std::string uvRangeWarning(const OutputPrimitive& p);
+// UVs then need many bits or lose precision), else "". periodsPerUV: texture periods per unit of
+// stored UV along each axis (its material's KHR_texture_transform scales them; 1 without one).
+std::string uvRangeWarning(const OutputPrimitive& p, const glm::dvec2& periodsPerUV = glm::dvec2(1.0));
 
 }  // namespace detail
 }  // namespace uvp

@@ -140,6 +140,27 @@ struct TexelErrorMeter::Impl {
   std::shared_ptr<const SurfaceIndex> index;
 };
 
+TextureSpace textureSpaceOf(const MaterialInfo& m) {
+  TextureSpace ts;
+  if (m.baseColorWidth > 0 && m.baseColorHeight > 0) {
+    ts.width = m.baseColorWidth;
+    ts.height = m.baseColorHeight;
+  }
+  ts.repeatU = m.repeatU;
+  ts.repeatV = m.repeatV;
+  ts.hasTransform = m.hasTextureTransform;
+  ts.transform = m.textureTransform;
+  return ts;
+}
+
+glm::dvec2 texelsPerUV(const TextureSpace& ts) {
+  if (!ts.hasTransform) return {ts.width, ts.height};
+  // glm is column-major: transform[c] is the image of UV axis c (its x and y, then 0).
+  const glm::dvec2 u(ts.width * ts.transform[0][0], ts.height * ts.transform[0][1]);
+  const glm::dvec2 v(ts.width * ts.transform[1][0], ts.height * ts.transform[1][1]);
+  return {glm::length(u), glm::length(v)};
+}
+
 TexelErrorMeter::TexelErrorMeter(const LoadedScene& original, int threads) : TexelErrorMeter(original, threads, {}) {}
 
 TexelErrorMeter::TexelErrorMeter(const LoadedScene& original, int threads,
@@ -154,19 +175,7 @@ TexelErrorMeter::TexelErrorMeter(const LoadedScene& original, int threads,
                                                                                        : original.materials.size();
     if (groupOfMaterial[slot] < 0) {
       groupOfMaterial[slot] = int(spaces.size());
-      TextureSpace ts;
-      if (slot < original.materials.size()) {
-        const MaterialInfo& m = original.materials[slot];
-        if (m.baseColorWidth > 0 && m.baseColorHeight > 0) {
-          ts.width = m.baseColorWidth;
-          ts.height = m.baseColorHeight;
-        }
-        ts.repeatU = m.repeatU;
-        ts.repeatV = m.repeatV;
-        ts.hasTransform = m.hasTextureTransform;
-        ts.transform = m.textureTransform;
-      }
-      spaces.push_back(ts);
+      spaces.push_back(slot < original.materials.size() ? textureSpaceOf(original.materials[slot]) : TextureSpace{});
     }
     uint32_t base = uint32_t(source.positions.size());
     source.positions.insert(source.positions.end(), p.positions.begin(), p.positions.end());

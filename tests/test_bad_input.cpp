@@ -55,50 +55,11 @@ const char* const kFast = "--refine 0 --fit point";
 // ------------------------------------------------------------------------------------------------
 // GLB bytes
 
-uint32_t u32At(const Bytes& b, size_t at) {
-  return uint32_t(b[at]) | uint32_t(b[at + 1]) << 8 | uint32_t(b[at + 2]) << 16 | uint32_t(b[at + 3]) << 24;
-}
-void setU32(Bytes& b, size_t at, uint32_t v) {
-  for (int k = 0; k < 4; ++k) b[at + size_t(k)] = (v >> (8 * k)) & 0xFF;
-}
-
-struct Glb {
-  json doc;
-  Bytes bin;
-};
-
-Glb parseGlb(const Bytes& bytes) {
-  Glb g;
-  const uint32_t jsonLength = u32At(bytes, 12);
-  g.doc = json::parse(bytes.begin() + 20, bytes.begin() + 20 + jsonLength);
-  const size_t binAt = 20 + jsonLength;
-  if (binAt + 8 <= bytes.size()) {
-    const uint32_t binLength = u32At(bytes, binAt);
-    g.bin.assign(bytes.begin() + long(binAt + 8), bytes.begin() + long(binAt + 8 + binLength));
-  }
-  return g;
-}
-
-Bytes makeGlb(const json& doc, const Bytes& bin) {
-  std::string text = doc.dump();
-  while (text.size() % 4) text += ' ';
-  Bytes padded = bin;
-  while (padded.size() % 4) padded.push_back(0);
-  Bytes out(12, 0);
-  std::memcpy(out.data(), "glTF", 4);
-  setU32(out, 4, 2);
-  auto chunk = [&out](uint32_t type, const unsigned char* data, size_t n) {
-    Bytes header(8, 0);
-    setU32(header, 0, uint32_t(n));
-    setU32(header, 4, type);
-    out.insert(out.end(), header.begin(), header.end());
-    out.insert(out.end(), data, data + n);
-  };
-  chunk(0x4E4F534Au, reinterpret_cast<const unsigned char*>(text.data()), text.size());
-  if (!padded.empty()) chunk(0x004E4942u, padded.data(), padded.size());
-  setU32(out, 8, uint32_t(out.size()));
-  return out;
-}
+using uvp_test::Glb;
+using uvp_test::makeGlb;
+using uvp_test::parseGlb;
+using uvp_test::setU32;
+using uvp_test::u32At;
 
 // Appends bytes to the BIN chunk (4-byte aligned), adds a bufferView for them, fixes byteLength.
 int appendView(Glb& g, const Bytes& data) {

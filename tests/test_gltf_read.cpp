@@ -19,6 +19,7 @@
 #include "accessor.h"
 #include "document.h"
 #include "uvpreserve/gltf.h"
+#include "uvpreserve/quality.h"
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -954,6 +955,13 @@ TEST_CASE("gltf read: materials: texture size, wrap modes, KHR_texture_transform
     CHECK(corners[k].x == doctest::Approx(expected[k].x).epsilon(1e-9));
     CHECK(corners[k].y == doctest::Approx(expected[k].y).epsilon(1e-9));
   }
+  // Texels per unit of stored UV (what the transfer and the UV bits weigh): u runs along the
+  // texture's height (32 texels) at half scale, v along its width (64) at half scale.
+  const glm::dvec2 atlasTexels = uvp::texelsPerUV(uvp::textureSpaceOf(atlas));
+  CHECK(atlasTexels.x == doctest::Approx(16).epsilon(1e-12));
+  CHECK(atlasTexels.y == doctest::Approx(32).epsilon(1e-12));
+  CHECK(uvp::texelsPerUV(uvp::textureSpaceOf(clamped)) == glm::dvec2(64, 32));
+  CHECK(uvp::texelsPerUV(uvp::textureSpaceOf(scene.materials[3])) == glm::dvec2(2048, 2048));  // none: the default
 
   const uvp::MaterialInfo& basis = scene.materials[2];
   CHECK(basis.baseColorWidth == 256);  // read from the KTX2 header, never decoded

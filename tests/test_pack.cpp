@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <map>
 #include <set>
 #include <tuple>
@@ -15,6 +16,7 @@
 #include "pack.h"
 #include "uvpreserve/convert.h"
 #include "uvpreserve/quality.h"
+#include "test_util.h"
 
 namespace fs = std::filesystem;
 using namespace uvp;
@@ -518,6 +520,94 @@ TEST_CASE("pack: on the shared cases compressed outputs decode to the uncompress
                  << "; whole quantized output " << q.p99 << "; bytes -noq " << bytes[0] << " default " << bytes[1]
                  << " -noq -c " << bytes[2] << " -c " << bytes[3]);
   }
+}
+
+TEST_CASE("pack: an original whose UVs are stored 16 times smaller under a texture transform (as gltfpack leaves them) transfers and quantizes as the plain one") {
+  // gltfpack stores 12-bit UVs in 16-bit integers and scales them back by about 16 with
+  // KHR_texture_transform: a unit of stored UV is then 16 times as many texels. Made here from a
+  // shared original (its UVs divided by 16, a transform scaling them by 16 on its materials).
+  const fs::path dir = fs::path(UVP_SHARED_DIR) / "cases" / "mrfixit_vox2500";
+  if (!fs::exists(dir / "scene.glb")) {
+    MESSAGE("no shared case at " << dir.string() << ": skipped");
+    return;
+  }
+  uvp_test::Glb g = uvp_test::parseGlb(uvp_test::readFileBytes(dir / "scene.glb"));
+  std::set<int> scaled;
+  for (const auto& mesh : g.doc["meshes"])
+    for (const auto& prim : mesh["primitives"]) {
+      const int a = prim["attributes"]["TEXCOORD_0"].get<int>();
+      if (!scaled.insert(a).second) continue;
+      auto& accessor = g.doc["accessors"][size_t(a)];
+      REQUIRE(accessor["componentType"].get<int>() == 5126);
+      const auto& view = g.doc["bufferViews"][accessor["bufferView"].get<size_t>()];
+      const size_t stride = view.value("byteStride", size_t(8));
+      const size_t at = view.value("byteOffset", size_t(0)) + accessor.value("byteOffset", size_t(0));
+      for (size_t v = 0; v < accessor["count"].get<size_t>(); ++v)
+        for (size_t c = 0; c < 2; ++c) {
+          float x;
+          std::memcpy(&x, &g.bin[at + v * stride + 4 * c], 4);
+          x /= 16.0f;  // exact: a power of two
+          std::memcpy(&g.bin[at + v * stride + 4 * c], &x, 4);
+        }
+      accessor.erase("min");
+      accessor.erase("max");
+    }
+  REQUIRE(!scaled.empty());
+  for (auto& material : g.doc["materials"])
+    material["pbrMetallicRoughness"]["baseColorTexture"]["extensions"]["KHR_texture_transform"] = {{"scale", {16.0, 16.0}}};
+  g.doc["extensionsUsed"].push_back("KHR_texture_transform");
+  const fs::path tmp = fs::path(UVP_CLI).parent_path() / "test-tmp" / "pack-transformed";
+  fs::remove_all(tmp);
+  fs::create_directories(tmp);
+  {
+    const std::vector<unsigned char> bytes = uvp_test::makeGlb(g.doc, g.bin);
+    std::ofstream out(tmp / "scene.glb", std::ios::binary);
+    out.write(reinterpret_cast<const char*>(bytes.data()), std::streamsize(bytes.size()));
+  }
+  ConvertResult plain, transformed;
+  REQUIRE(convertScenes((dir / "scene.glb").string(), (dir / "remesh.glb").string(), {}, plain).ok());
+  REQUIRE(convertScenes((tmp / "scene.glb").string(), (dir / "remesh.glb").string(), {}, transformed).ok());
+  // The refinement and the fit weigh texels through the transform, as the measure does: the same
+  // share over 1 texel (before: 21.5% against 3.1%, the refinement 16 times too lenient).
+  MESSAGE("over 1 texel: plain " << 100 * plain.report.quality.shareOver1 << "%, transformed "
+                                 << 100 * transformed.report.quality.shareOver1 << "%");
+  CHECK(std::abs(transformed.report.quality.shareOver1 - plain.report.quality.shareOver1) < 0.002);
+  CHECK(std::abs(transformed.report.quality.p99 - plain.report.quality.p99) < 0.5);
+  // Quantized UVs keep 1/8 texel through the transform (before: 4 bits fewer, up to 2 texels off).
+  for (const ConvertResult* r : {&plain, &transformed}) {
+    LoadedScene loaded[2];
+    for (int k = 0; k < 2; ++k) {
+      WriteOptions w;
+      w.quantize = k == 1;
+      w.weldStored = false;
+      std::vector<unsigned char> glb;
+      REQUIRE(writeSceneGlbToMemory(r->original, r->remesh, r->primitives, w, glb).ok());
+      REQUIRE(loadSceneFromMemory(glb.data(), glb.size(), "", "out.glb", {}, loaded[k]).ok());
+    }
+    const TexelErrorStats noq = measureTexelError(r->original, asOutputs(loaded[0], r->original));
+    std::vector<OutputPrimitive> uvOnly = asOutputs(loaded[0], r->original);
+    const std::vector<OutputPrimitive> quantized = asOutputs(loaded[1], r->original);
+    REQUIRE(uvOnly.size() == quantized.size());
+    for (size_t i = 0; i < uvOnly.size(); ++i) uvOnly[i].uvs = quantized[i].uvs;
+    const TexelErrorStats q = measureTexelError(r->original, uvOnly);
+    CHECK(q.p99 <= noq.p99 + 0.1);
+    // Each quantized UV within half a step (1/16 texel) on each axis of its float, through the
+    // transform: sqrt(2) / 16 texel at most.
+    const std::vector<OutputPrimitive> floats = asOutputs(loaded[0], r->original);
+    double worst = 0;
+    for (size_t i = 0; i < floats.size(); ++i) {
+      REQUIRE(floats[i].uvs.size() == quantized[i].uvs.size());
+      const int m = floats[i].material;
+      REQUIRE(m >= 0);
+      const glm::dvec2 texels = texelsPerUV(textureSpaceOf(r->original.materials[size_t(m)]));
+      for (size_t v = 0; v < floats[i].uvs.size(); ++v)
+        worst = std::max(worst, glm::length((glm::dvec2(quantized[i].uvs[v]) - glm::dvec2(floats[i].uvs[v])) * texels));
+    }
+    MESSAGE(std::string(r == &plain ? "plain" : "transformed") << ": p99 -noq " << noq.p99 << ", quantized UVs "
+                                                               << q.p99 << "; worst quantized UV " << worst << " texel");
+    CHECK(worst <= 1.0 / 16 * 1.5);
+  }
+  fs::remove_all(tmp);
 }
 
 TEST_CASE("optimize: --overdraw 0 keeps the vertex-cache order, 1.05 trades ACMR for less overdraw") {

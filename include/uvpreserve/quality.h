@@ -31,6 +31,15 @@ struct TextureSpace {
   glm::dmat3 transform{1.0};
 };
 
+// The texture space of a material's base-colour texture (the defaults above where it has none).
+TextureSpace textureSpaceOf(const MaterialInfo& material);
+
+// Texels per unit of stored UV, along u and along v: the texture's size through the linear part
+// of its KHR_texture_transform (the length of the image of each UV axis in texels). A transform
+// that scales UVs up, as gltfpack's dequantization of 12-bit UVs does (by about 16), makes a
+// stored unit that many times as many texels.
+glm::dvec2 texelsPerUV(const TextureSpace& space);
+
 // Texel error of every sample of a mesh (positions/uvs/indices; uvs may be empty = no UVs)
 // against `source`. groupSpaces[g] is the texture space of source group g (missing: default).
 std::vector<double> sampleTexelErrors(const SourceSurface& source, const std::vector<TextureSpace>& groupSpaces,
