@@ -182,7 +182,8 @@ Match Matcher::fromNearest(const glm::dvec3& p, const glm::dvec3& n, const Surfa
   // may be just behind it. The nearest agreeing face is taken instead when it is nearly as close
   // (within 1.5 times the nearest distance, a tolerance relative to it and nothing more) and is
   // another sheet: facing away from the nearest face, touching it nowhere, and on the other side
-  // of the point, which lies between the two. Anything else keeps the closest point: a face of
+  // of the point, which lies between the two; or the other side of a double-sided sheet, at the
+  // same place (otherSide). Anything else keeps the closest point: a face of
   // flipped winding beside the nearest, the other face of a sharp edge, a part lying across.
   // (On the shared cases each of these rules lowered the share of samples over 1 texel: an
   // absolute reach of 1e-3 of the diagonal reached faces many times farther away, sydney_vox30k_dec
@@ -190,8 +191,20 @@ Match Matcher::fromNearest(const glm::dvec3& p, const glm::dvec3& n, const Surfa
   // test.)
   const double radius = std::min(d * 1.5 * (1 + 1e-9) + roundingSlack_, maxDistance_);
   const SurfaceHit alt = index_.closestWithin(p, radius, agrees);
-  if (alt.valid() && std::sqrt(alt.distanceSquared) <= radius && anotherSheet(nearest, alt, p)) return toMatch(alt);
+  if (alt.valid() && std::sqrt(alt.distanceSquared) <= radius &&
+      (anotherSheet(nearest, alt, p) || otherSide(nearest, alt)))
+    return toMatch(alt);
   return toMatch(nearest);
+}
+
+bool Matcher::otherSide(const SurfaceHit& nearest, const SurfaceHit& alt) const {
+  // A sheet modelled double-sided (each face twice, once each way: leaves, cloth, paper, a
+  // lining on its upper) puts both sides' faces at one place: the point's closest points on
+  // them coincide and the faces are antiparallel. The side facing the point is its side.
+  const glm::dvec3 &fa = faceNormals_[nearest.triangle], &fb = faceNormals_[alt.triangle];
+  const double lengths = std::sqrt(glm::dot(fa, fa) * glm::dot(fb, fb));
+  const double tolerance = 1e-6 * std::sqrt(nearest.distanceSquared) + roundingSlack_;
+  return lengths > 0 && glm::dot(fa, fb) < -0.999 * lengths && glm::length(alt.point - nearest.point) <= tolerance;
 }
 
 bool Matcher::anotherSheet(const SurfaceHit& nearest, const SurfaceHit& alt, const glm::dvec3& p) const {

@@ -247,6 +247,9 @@ class Matcher {
   Match fromNearest(const glm::dvec3& p, const glm::dvec3& normal, const SurfaceHit& nearest) const;
   // Whether `alt` is the other sheet of a thin shell or fold around p, `nearest` being one.
   bool anotherSheet(const SurfaceHit& nearest, const SurfaceHit& alt, const glm::dvec3& p) const;
+  // Whether `alt` is the other side of a double-sided sheet `nearest` lies on: antiparallel, the
+  // point's closest points on both the same.
+  bool otherSide(const SurfaceHit& nearest, const SurfaceHit& alt) const;
 
   const SurfaceIndex& index_;
   double maxDistance_;

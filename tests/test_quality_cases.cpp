@@ -251,9 +251,54 @@ TEST_CASE("quality: a shared original as its own remesh (its UVs stripped) comes
     REQUIRE(r.report.qualityMeasured);
     size_t in = 0, added = 0;
     for (const PrimitiveReport& p : r.report.primitives) in += p.stats.targetTriangles, added += p.stats.trianglesAddedBySeams;
+    // A sample over 1 texel by the measure must still be exact against a face as close as the
+    // closest: where two faces lie together (sydney_dec35's faces 485 and 508, coplanar,
+    // overlapping, one facing each way), the measure takes one of them, and each remesh
+    // triangle, a copy of one, takes its own (the side it faces, Matcher::otherSide).
+    std::vector<glm::vec3> positions;
+    std::vector<glm::vec2> uvs;
+    std::vector<uint32_t> indices;
+    std::vector<glm::dvec2> texels;  // per triangle
+    for (const MeshPrimitive& m : r.original.primitives) {
+      if (m.uvs.size() != m.positions.size()) continue;
+      const uint32_t base = uint32_t(positions.size());
+      positions.insert(positions.end(), m.positions.begin(), m.positions.end());
+      uvs.insert(uvs.end(), m.uvs.begin(), m.uvs.end());
+      for (uint32_t i : m.indices) indices.push_back(base + i);
+      const MaterialInfo material = m.material >= 0 ? r.original.materials[size_t(m.material)] : MaterialInfo{};
+      texels.insert(texels.end(), m.indices.size() / 3, texelsPerUV(textureSpaceOf(material)));
+    }
+    const SurfaceIndex index(positions, indices);
+    const double tie = 1e-7 * glm::length(index.boundsMax() - index.boundsMin());
+    const glm::dvec3 kSample[4] = {{1.0 / 3, 1.0 / 3, 1.0 / 3}, {0.6, 0.2, 0.2}, {0.2, 0.6, 0.2}, {0.2, 0.2, 0.6}};
+    size_t over1 = 0, tied = 0;
+    for (size_t o = 0; o < r.primitives.size(); ++o) {
+      const OutputPrimitive& p = r.primitives[o];
+      for (size_t t = 0; 3 * t < p.indices.size(); ++t)
+        for (int k = 0; k < 4; ++k) {
+          if (!(r.sampleErrors[o][4 * t + size_t(k)] > 1.0)) continue;
+          ++over1;
+          glm::dvec3 at(0.0);
+          glm::dvec2 uv(0.0);
+          for (int c = 0; c < 3; ++c) {
+            at += kSample[k][c] * glm::dvec3(p.positions[p.indices[3 * t + size_t(c)]]);
+            uv += kSample[k][c] * glm::dvec2(p.uvs[p.indices[3 * t + size_t(c)]]);
+          }
+          const double nearest = std::sqrt(index.closest(at).distanceSquared);
+          bool exact = false;
+          index.forEachWithin(at, nearest + tie, [&](const SurfaceHit& h) {
+            glm::dvec2 truth(0.0);
+            for (int c = 0; c < 3; ++c) truth += h.barycentric[c] * glm::dvec2(uvs[indices[3 * size_t(h.triangle) + size_t(c)]]);
+            exact = exact || glm::length((truth - uv) * texels[h.triangle]) <= 1e-3;
+          });
+          tied += exact;
+        }
+    }
     MESSAGE(caseName << " as its own remesh: " << in << " triangles, " << added << " added by the seam cut, "
-                 << 100 * r.report.quality.shareOver1 << "% of samples over 1 texel, p99 " << r.report.quality.p99);
-    CHECK(r.report.quality.shareOver1 == 0.0);
+                 << 100 * r.report.quality.shareOver1 << "% of samples over 1 texel (" << tied << " of " << over1
+                 << " exact on a face as close as the closest), p99 " << r.report.quality.p99);
+    CHECK(tied == over1);
+    CHECK(r.report.quality.shareOver1 <= 0.002);
     CHECK(r.report.quality.p99 < 0.001);
     // jeep_dec35 keeps 22 of them (1.1%), where two of its faces with different UVs overlap: both
     // lie at distance 0 from the remesh over an area, not along a seam edge they share.

@@ -316,6 +316,63 @@ TEST_CASE("folds: a hairpin fold, each remesh vertex takes its UV from its own l
   CHECK(wrongLeg(r) == 0);
 }
 
+TEST_CASE("folds: a double-sided sheet (each face twice, once each way) gives each side of a thin remesh that side's UVs") {
+  // Leaves, cloth, paper: a sheet modelled with both sides, the back a reversed copy of the front
+  // at the same positions, its UVs in the other half of the atlas (front u in [0.05, 0.45], back
+  // u in [0.55, 0.95]). A voxel remesher wraps it in a thin shell: a top facing +z just above, a
+  // bottom facing -z just below. Every point's closest points on both sides coincide, so the
+  // side facing the point is its side (before: both sides took the front's UVs, and the bottom
+  // was reported inside out).
+  SourceSurface s;
+  const int n = 8;
+  for (int side = 0; side < 2; ++side) {
+    const uint32_t base = uint32_t(s.positions.size());
+    for (int j = 0; j <= n; ++j)
+      for (int i = 0; i <= n; ++i) {
+        const float x = float(i) / n, y = float(j) / n;
+        s.positions.push_back(glm::vec3(x, y, 0.0f));
+        s.uvs.push_back(glm::vec2(0.05f + 0.4f * x + 0.5f * float(side), 0.05f + 0.9f * y));
+      }
+    const size_t first = s.indices.size();
+    // The back's cells split along the other diagonal every other cell (its own triangulation),
+    // and wound the other way.
+    ts::detail::gridTriangles(s.indices, base, n, n, side == 1);
+    if (side == 1)
+      for (size_t k = first; k < s.indices.size(); k += 3) std::swap(s.indices[k + 1], s.indices[k + 2]);
+  }
+  const glm::dvec3 front = detail::triangleNormal(glm::dvec3(s.positions[s.indices[0]]), glm::dvec3(s.positions[s.indices[1]]),
+                                          glm::dvec3(s.positions[s.indices[2]]));
+  REQUIRE(front.z > 0.99);
+  const size_t half = s.indices.size() / 2;
+  REQUIRE(detail::triangleNormal(glm::dvec3(s.positions[s.indices[half]]), glm::dvec3(s.positions[s.indices[half + 1]]),
+                         glm::dvec3(s.positions[s.indices[half + 2]])).z < -0.99);
+  TargetMesh t;
+  const int m = 5;
+  for (int side = 0; side < 2; ++side) {
+    const uint32_t base = uint32_t(t.positions.size());
+    for (int j = 0; j <= m; ++j)
+      for (int i = 0; i <= m; ++i)
+        t.positions.push_back(glm::vec3(float(i) / m * 0.98f + 0.01f, float(j) / m * 0.98f + 0.01f, side == 0 ? 0.004f : -0.004f));
+    const size_t first = t.indices.size();
+    ts::detail::gridTriangles(t.indices, base, m, m, false);
+    if (side == 1)
+      for (size_t k = first; k < t.indices.size(); k += 3) std::swap(t.indices[k + 1], t.indices[k + 2]);
+  }
+  for (Seams seams : {Seams::Cut, Seams::Off})
+    for (Fit fit : {Fit::Point, Fit::L2}) {
+      CAPTURE(int(seams));
+      CAPTURE(int(fit));
+      const TransferResult r = run(s, t, seams, fit);
+      CHECK_FALSE(r.stats.windingReversed);
+      for (size_t v = 0; v < r.positions.size(); ++v) {
+        CAPTURE(v);
+        const double x = r.positions[v].x, z = r.positions[v].z;
+        const double expected = 0.05 + 0.4 * x + (z < 0 ? 0.5 : 0.0);
+        CHECK(r.uvs[v].x == doctest::Approx(expected).epsilon(1e-4));
+      }
+    }
+}
+
 TEST_CASE("folds: an opposing face under the point is kept when the agreeing one is no other sheet") {
   // A flat sheet (z = 0, facing +z) in two charts side by side, the seam at x = 0.5; the left
   // chart's column of cells along the seam has flipped winding (an export defect: those faces
