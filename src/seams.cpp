@@ -237,6 +237,8 @@ class SeamContinuity {
     }, 1024);
     for (double p : perimeter) meanEdge_ += p;
     meanEdge_ /= std::max<double>(1, 3.0 * idx_.triangleCount());
+    for (const glm::dvec3& bound : {idx_.boundsMin(), idx_.boundsMax()})
+      for (int axis = 0; axis < 3; ++axis) coordinateScale_ = std::max(coordinateScale_, std::abs(bound[axis]));
   }
 
   bool operator()(uint32_t f, uint32_t g, const glm::dvec3& p) const {
@@ -253,8 +255,24 @@ class SeamContinuity {
     return true;
   }
 
+  // Whether the two faces' maps give p the same UVs, in every seam set, to float rounding (the
+  // regions' test of UVs at a shared vertex, computeRegions' sameUV).
+  bool sameAt(uint32_t f, uint32_t g, const glm::dvec3& p) const {
+    if (f == g) return true;
+    const glm::dvec3 wf = planeBarycentric(p, idx_.corner(f, 0), idx_.corner(f, 1), idx_.corner(f, 2));
+    const glm::dvec3 wg = planeBarycentric(p, idx_.corner(g, 0), idx_.corner(g, 1), idx_.corner(g, 2));
+    for (const auto* set : sets_)
+      if (!sameUV(glm::vec2(interpolateUV(*set, ctx_.source.indices, f, wf)),
+                  glm::vec2(interpolateUV(*set, ctx_.source.indices, g, wg))))
+        return false;
+    return true;
+  }
+
   // The original's mean edge length.
   double meanEdge() const { return meanEdge_; }
+  // A point this close to a face lies on it: 1e-7 of the mean edge and 1e-9 of the coordinates'
+  // magnitude (room for double rounding there).
+  double tieTolerance() const { return 1e-7 * meanEdge_ + 1e-9 * coordinateScale_; }
   // Spacing of the samples along a remesh line: half the mean edge, so a seam that enters and
   // leaves the line between two samples is still seen.
   double spacing() const { return std::max(meanEdge_ * 0.5, 1e-12); }
@@ -264,7 +282,7 @@ class SeamContinuity {
   const SurfaceIndex& idx_;
   std::vector<const std::vector<glm::vec2>*> sets_;
   std::vector<std::vector<double>> uvDiam_;
-  double meanEdge_ = 0;
+  double meanEdge_ = 0, coordinateScale_ = 0;
 };
 
 std::vector<uint32_t> regionGroups(const SeamContext& ctx) {
@@ -427,6 +445,8 @@ void buildSplit(const SeamContext& ctx, TransferResult& out, std::vector<uint32_
   // texel with the point fit, and on sydney_dec35 61.3% -> 62.4%).
   const SeamContinuity continuous(ctx);
   const double spacing = continuous.spacing();
+  const double tieTolerance = continuous.tieTolerance();
+  const SurfaceIndex& idx = ctx.index;
   const auto& regionOf = ctx.regions.ofTriangle;
   std::vector<uint32_t> centreRegion(target.indices.size() / 3, kNoRegion);
   std::vector<std::array<uint32_t, 3>> acrossFace(target.indices.size() / 3, {UINT32_MAX, UINT32_MAX, UINT32_MAX});
@@ -440,14 +460,25 @@ void buildSplit(const SeamContext& ctx, TransferResult& out, std::vector<uint32_
     for (int k = 0; k < 3; ++k) {
       const Match& own = ctx.vertexMatches[target.indices[3 * tri + size_t(k)]];
       if (!own.valid() || own.triangle == m.triangle) continue;
+      // Whether the corner's own map continues face f's there. A corner on the original (a remesh
+      // keeping its vertices) lies on both faces, whose maps then agree at it exactly unless a
+      // seam passes there: a jump at a seam vertex smaller than half the faces' UV diameter
+      // passes the continuity test, which is made for the walk's neighbouring samples.
+      auto ownContinues = [&](uint32_t f) {
+        if (own.distance <= tieTolerance &&
+            closestPointOnTriangle(P[k], idx.corner(f, 0), idx.corner(f, 1), idx.corner(f, 2)).distanceSquared <=
+                tieTolerance * tieTolerance)
+          return continuous.sameAt(f, own.triangle, P[k]);
+        return continuous(f, own.triangle, P[k]);
+      };
       const int steps = int(std::clamp(std::ceil(glm::length(P[k] - centre) / spacing), 1.0, 32.0));
       uint32_t previous = m.triangle;
       for (int i = 1; i <= steps; ++i) {
         const glm::dvec3 p = centre + (P[k] - centre) * (double(i) / steps);
         const Match s = i == steps ? own : ctx.matcher.match(p, n);
         if (!s.valid()) continue;
-        if (!continuous(previous, s.triangle, p)) {
-          if (!continuous(previous, own.triangle, P[k])) acrossFace[tri][size_t(k)] = previous;
+        if (i == steps ? !ownContinues(previous) : !continuous(previous, s.triangle, p)) {
+          if (!ownContinues(previous)) acrossFace[tri][size_t(k)] = previous;
           break;
         }
         previous = s.triangle;
@@ -518,10 +549,7 @@ void buildCut(const SeamContext& ctx, TransferResult& out, std::vector<uint32_t>
   // baking a transform, is off by about 1e-7 of them: no tie, its edges are sampled as any
   // other's. A tolerance that wide would also swallow the seams between faces closer than that
   // together, as a mirrored model's halves meeting at the mirror plane are.)
-  double coordinateScale = 0;
-  for (const glm::dvec3& bound : {idx.boundsMin(), idx.boundsMax()})
-    for (int axis = 0; axis < 3; ++axis) coordinateScale = std::max(coordinateScale, std::abs(bound[axis]));
-  const double tieTolerance = 1e-7 * meanEdge + 1e-9 * coordinateScale;
+  const double tieTolerance = continuous.tieTolerance();
   // Face `found` (the closest to p), or, when a face on `side`'s side of the seams is as close and
   // p lies on an edge both faces share (a tie), that one: a point on a seam edge lies on both
   // sides, and an edge that runs along a seam (a remesh whose edges are the original's) must not

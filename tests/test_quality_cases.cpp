@@ -241,11 +241,18 @@ TEST_CASE("quality: a shared original as its own remesh (its UVs stripped) comes
     MESSAGE("no shared cases at " << cases.string() << ": skipped");
     return;
   }
+  // Also with --seams split, whose corners lie on the original's vertices here: a corner whose
+  // own match is across a seam that jumps at it by less than half the faces' UV diameter passed
+  // split's continuity test (mrfixit_dec35: 16 samples 10-18 texels off, 10.0% over 1 texel at
+  // the start of the session that added the walk to split).
+  for (const Seams seams : {Seams::Cut, Seams::Split})
   for (const char* name : {"jeep_dec35", "sydney_dec35", "mrfixit_dec35"}) {
     const std::string caseName = name;
     CAPTURE(caseName);
+    CAPTURE(int(seams));
     const std::string scene = (cases / name / "scene.glb").string();
     ConvertOptions options;
+    options.transfer.seams = seams;
     ConvertResult r;
     REQUIRE(convertScenes(scene, scene, options, r).ok());
     REQUIRE(r.report.qualityMeasured);
@@ -294,7 +301,7 @@ TEST_CASE("quality: a shared original as its own remesh (its UVs stripped) comes
           tied += exact;
         }
     }
-    MESSAGE(caseName << " as its own remesh: " << in << " triangles, " << added << " added by the seam cut, "
+    MESSAGE(std::string(caseName + (seams == Seams::Split ? " (split)" : "")) << " as its own remesh: " << in << " triangles, " << added << " added by the seam cut, "
                  << 100 * r.report.quality.shareOver1 << "% of samples over 1 texel (" << tied << " of " << over1
                  << " exact on a face as close as the closest), p99 " << r.report.quality.p99);
     CHECK(tied == over1);
@@ -302,6 +309,6 @@ TEST_CASE("quality: a shared original as its own remesh (its UVs stripped) comes
     CHECK(r.report.quality.p99 < 0.001);
     // jeep_dec35 keeps 22 of them (1.1%), where two of its faces with different UVs overlap: both
     // lie at distance 0 from the remesh over an area, not along a seam edge they share.
-    CHECK(double(added) <= 0.015 * double(in));
+    CHECK(double(added) <= (seams == Seams::Split ? 0.0 : 0.015 * double(in)));
   }
 }
