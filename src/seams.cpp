@@ -245,27 +245,18 @@ class SeamContinuity {
     if (f == g) return true;
     const auto& regionOf = ctx_.regions.ofTriangle;
     if (regionOf[f] != regionOf[g]) return false;
-    const glm::dvec3 wf = planeBarycentric(p, idx_.corner(f, 0), idx_.corner(f, 1), idx_.corner(f, 2));
-    const glm::dvec3 wg = planeBarycentric(p, idx_.corner(g, 0), idx_.corner(g, 1), idx_.corner(g, 2));
-    for (size_t k = 0; k < sets_.size(); ++k) {
-      const glm::dvec2 uf = interpolateUV(*sets_[k], ctx_.source.indices, f, wf);
-      const glm::dvec2 ug = interpolateUV(*sets_[k], ctx_.source.indices, g, wg);
-      if (!(glm::length(uf - ug) <= 0.5 * std::max(uvDiam_[k][f], uvDiam_[k][g]) + 1e-12)) return false;
-    }
-    return true;
+    return mapsAgree(f, g, p, [&](size_t k, const glm::dvec2& uf, const glm::dvec2& ug) {
+      return glm::length(uf - ug) <= 0.5 * std::max(uvDiam_[k][f], uvDiam_[k][g]) + 1e-12;
+    });
   }
 
   // Whether the two faces' maps give p the same UVs, in every seam set, to float rounding (the
   // regions' test of UVs at a shared vertex, computeRegions' sameUV).
   bool sameAt(uint32_t f, uint32_t g, const glm::dvec3& p) const {
     if (f == g) return true;
-    const glm::dvec3 wf = planeBarycentric(p, idx_.corner(f, 0), idx_.corner(f, 1), idx_.corner(f, 2));
-    const glm::dvec3 wg = planeBarycentric(p, idx_.corner(g, 0), idx_.corner(g, 1), idx_.corner(g, 2));
-    for (const auto* set : sets_)
-      if (!sameUV(glm::vec2(interpolateUV(*set, ctx_.source.indices, f, wf)),
-                  glm::vec2(interpolateUV(*set, ctx_.source.indices, g, wg))))
-        return false;
-    return true;
+    return mapsAgree(f, g, p, [](size_t, const glm::dvec2& uf, const glm::dvec2& ug) {
+      return sameUV(glm::vec2(uf), glm::vec2(ug));
+    });
   }
 
   // The original's mean edge length.
@@ -278,6 +269,18 @@ class SeamContinuity {
   double spacing() const { return std::max(meanEdge_ * 0.5, 1e-12); }
 
  private:
+  // agree(set, f's UV, g's UV) for each seam set, both faces' affine maps evaluated at p (each
+  // face's plane barycentrics computed once for every set); false at the first set that fails.
+  template <typename Agree>
+  bool mapsAgree(uint32_t f, uint32_t g, const glm::dvec3& p, const Agree& agree) const {
+    const glm::dvec3 wf = planeBarycentric(p, idx_.corner(f, 0), idx_.corner(f, 1), idx_.corner(f, 2));
+    const glm::dvec3 wg = planeBarycentric(p, idx_.corner(g, 0), idx_.corner(g, 1), idx_.corner(g, 2));
+    for (size_t k = 0; k < sets_.size(); ++k)
+      if (!agree(k, interpolateUV(*sets_[k], ctx_.source.indices, f, wf), interpolateUV(*sets_[k], ctx_.source.indices, g, wg)))
+        return false;
+    return true;
+  }
+
   const SeamContext& ctx_;
   const SurfaceIndex& idx_;
   std::vector<const std::vector<glm::vec2>*> sets_;
@@ -477,8 +480,10 @@ void buildSplit(const SeamContext& ctx, TransferResult& out, std::vector<uint32_
         const glm::dvec3 p = centre + (P[k] - centre) * (double(i) / steps);
         const Match s = i == steps ? own : ctx.matcher.match(p, n);
         if (!s.valid()) continue;
-        if (i == steps ? !ownContinues(previous) : !continuous(previous, s.triangle, p)) {
-          if (!ownContinues(previous)) acrossFace[tri][size_t(k)] = previous;
+        // (At the last step s is the corner's own match: the break is its own test.)
+        const bool last = i == steps;
+        if (last ? !ownContinues(previous) : !continuous(previous, s.triangle, p)) {
+          if (last || !ownContinues(previous)) acrossFace[tri][size_t(k)] = previous;
           break;
         }
         previous = s.triangle;
