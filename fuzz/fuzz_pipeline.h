@@ -2,12 +2,13 @@
 // replays every input that ever crashed or hung through it): loadSceneFromMemory ->
 // pairPrimitives -> transferUVs -> writeSceneGlbToMemory -> read the output back. The fuzzed
 // bytes are one input; the bundled sample is the other. Byte 0 picks the role (bit 0: the fuzzed
-// file is the scene; bit 1: it is named .glb) and the transfer options (bits 2-7); the rest is
+// file is the scene; bit 1: it is named .glb, or .obj when it lacks the GLB magic) and the transfer options (bits 2-7); the rest is
 // the file.
 #pragma once
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <fstream>
 #include <iterator>
 #include <string>
@@ -61,8 +62,11 @@ inline std::string runFuzzPipeline(const uint8_t* data, size_t size) {
   if (size < 1) return "";
   const uint8_t control = data[0];
   const bool fuzzIsScene = (control & 1) != 0;
-  const bool named = (control & 2) != 0;  // pass the name as .glb (GLB expected) or .gltf
-  const std::string name = named ? "fuzz.glb" : "fuzz.gltf";
+  // Bit 1: pass the name as .glb (GLB expected) or .gltf; named .glb without the GLB magic (which
+  // would only be refused at once) it is named .obj, and read as Wavefront OBJ.
+  const bool named = (control & 2) != 0;
+  const bool glbMagic = size >= 5 && std::memcmp(data + 1, "glTF", 4) == 0;
+  const std::string name = named ? (glbMagic ? "fuzz.glb" : "fuzz.obj") : "fuzz.gltf";
 
   uvp::LoadedScene fuzzed;
   // baseDir "" refuses every external URI: the fuzzer never opens files.

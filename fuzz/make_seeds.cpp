@@ -1,6 +1,6 @@
 // Writes the small generated part of fuzz_convert's seed corpus into the folder given: tiny
 // .gltf (data URI) and .glb scenes with and without UVs, strips, sparse, quantized and node
-// graphs. Each file starts with fuzz_convert's control byte (see fuzz_convert.cpp).
+// graphs, and OBJ grids. Each file starts with fuzz_convert's control byte (see fuzz_convert.cpp).
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
@@ -132,6 +132,34 @@ std::vector<unsigned char> gltf(json j, const std::vector<unsigned char>& bin) {
   return std::vector<unsigned char>(text.begin(), text.end());
 }
 
+// A (size + 1)^2 grid as Wavefront OBJ text, its cells quads or triangle pairs, with texture
+// coordinates and normals when asked, and the statements a real file has (objects, comments,
+// materials, relative indices, a continued line).
+std::vector<unsigned char> objGrid(int size, bool uvs, bool normals, bool quads) {
+  std::string t = "# fuzz seed\nmtllib seed.mtl\no grid\n";
+  for (int y = 0; y <= size; ++y)
+    for (int x = 0; x <= size; ++x) {
+      t += "v " + std::to_string(0.1 * x) + " " + std::to_string(0.1 * y) + " 0\n";
+      if (uvs) t += "vt " + std::to_string(double(x) / size) + " " + std::to_string(double(y) / size) + "\n";
+    }
+  if (normals) t += "vn 0 0 1\n";
+  t += "usemtl seed\ns 1\n";
+  auto corner = [&](int x, int y) {
+    const std::string v = std::to_string(y * (size + 1) + x + 1);
+    return " " + v + (uvs ? "/" + v : normals ? "/" : "") + (normals ? "/1" : "");
+  };
+  for (int y = 0; y < size; ++y)
+    for (int x = 0; x < size; ++x) {
+      if (quads)
+        t += "f" + corner(x, y) + corner(x + 1, y) + corner(x + 1, y + 1) + corner(x, y + 1) + "\n";
+      else
+        t += "f" + corner(x, y) + corner(x + 1, y) + " \\\n" + corner(x + 1, y + 1) + "\nf" + corner(x, y) +
+             corner(x + 1, y + 1) + corner(x, y + 1) + "\n";
+    }
+  t += "v 1 1 1\nv 2 1 1\nv 1 2 1\nf -3 -2 -1\nl 1 2\n";
+  return std::vector<unsigned char>(t.begin(), t.end());
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -153,6 +181,10 @@ int main(int argc, char** argv) {
       }
     }
   }
+  // OBJ: named .glb without the GLB magic is read as OBJ (fuzz_pipeline.h).
+  for (bool uvs : {true, false})
+    for (bool normals : {true, false})
+      for (bool quads : {true, false}) write(dir + "/gen" + std::to_string(n++) + ".obj", (uvs ? 1 : 0) | 2, objGrid(3, uvs, normals, quads));
   std::printf("%d seeds written to %s\n", n, dir.c_str());
   return 0;
 }

@@ -29,6 +29,7 @@
 
 #include "accessor.h"
 #include "document.h"
+#include "obj_read.h"
 #include "pack.h"
 #include "release.h"
 #include "uvpreserve/gltf.h"
@@ -377,12 +378,13 @@ static uint32_t readU32(const unsigned char* p) {
   return uint32_t(p[0]) | uint32_t(p[1]) << 8 | uint32_t(p[2]) << 16 | uint32_t(p[3]) << 24;
 }
 
-static bool hasGlbExtension(const std::string& name) {
+static bool hasExtension(const std::string& name, const char* lowerCaseExtension) {
   std::string ext = fs::path(name).extension().string();
   std::transform(ext.begin(), ext.end(), ext.begin(),
                  [](unsigned char c) { return char(std::tolower(c)); });
-  return ext == ".glb";
+  return ext == lowerCaseExtension;
 }
+static bool hasGlbExtension(const std::string& name) { return hasExtension(name, ".glb"); }
 
 // Returns "" or the reason the bytes are not a usable GLB / glTF container.
 static std::string parseContainer(const unsigned char* data, size_t size, bool expectGlb,
@@ -2055,6 +2057,27 @@ static glm::dvec3 farOrigin(const glm::dvec3& lo, const glm::dvec3& hi) {
 static Status loadImpl(const unsigned char* data, size_t size, const std::string& baseDir,
                        const std::string& name, const std::string& inputFile,
                        const LoadOptions& options, LoadedScene& out) {
+  const bool glbMagic = size >= 4 && std::memcmp(data, "glTF", 4) == 0;
+  if (hasExtension(name, ".obj") && !glbMagic) {
+    // Read as the GLB it makes; the document and the messages keep the .obj's name.
+    std::vector<unsigned char> glb;
+    std::vector<std::string> notes;
+    if (std::string why = detail::objToGlb(data, size, glb, notes); !why.empty()) return invalid(name, why);
+    const Status status = loadImpl(glb.data(), glb.size(), baseDir, name, inputFile, options, out);
+    for (const std::string& note : notes) out.warnings.push_back(name + ": " + note);
+    return status;
+  }
+  // Another format given by mistake (a remesher's PLY, an image) is named, instead of a JSON
+  // parser's complaint about its first byte.
+  if (!glbMagic) {
+    size_t first = 0;
+    if (size >= 3 && std::memcmp(data, "\xEF\xBB\xBF", 3) == 0) first = 3;  // a UTF-8 byte order mark
+    while (first < size && std::isspace(data[first])) ++first;
+    if (first >= size || data[first] != '{')
+      if (const std::string what = detail::describeForeignFile(data, size); !what.empty())
+        return invalid(name, "not a glTF file: it looks like " + what +
+                                 "; this tool reads glTF 2.0 (.gltf, .glb) and Wavefront OBJ (.obj)");
+  }
   Container container;
   if (std::string why = parseContainer(data, size, hasGlbExtension(name), container); !why.empty())
     return invalid(name, why);

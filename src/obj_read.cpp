@@ -1,0 +1,449 @@
+// Wavefront OBJ read as a glTF document (obj_read.h).
+#include "obj_read.h"
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <limits>
+#include <map>
+#include <string_view>
+#include <tuple>
+
+#include <glm/glm.hpp>
+#include <nlohmann/json.hpp>
+
+namespace uvp {
+namespace detail {
+namespace {
+
+using nlohmann::json;
+
+bool isBlank(char c) { return c == ' ' || c == '\t' || c == '\v' || c == '\f' || c == '\r'; }
+
+// The next whitespace-separated token of `s` from `at` (empty at the end).
+std::string_view nextToken(std::string_view s, size_t& at) {
+  while (at < s.size() && isBlank(s[at])) ++at;
+  const size_t begin = at;
+  while (at < s.size() && !isBlank(s[at])) ++at;
+  return s.substr(begin, at - begin);
+}
+
+std::string_view trimmed(std::string_view s) {
+  while (!s.empty() && isBlank(s.front())) s.remove_prefix(1);
+  while (!s.empty() && isBlank(s.back())) s.remove_suffix(1);
+  return s;
+}
+
+// A whole token as a number. std::from_chars, not strtod: the library may run in a program whose
+// locale writes decimals with a comma.
+bool parseNumber(std::string_view token, double& value) {
+  if (!token.empty() && token.front() == '+') token.remove_prefix(1);
+  if (token.empty()) return false;
+  const auto [end, error] = std::from_chars(token.data(), token.data() + token.size(), value);
+  return error == std::errc() && end == token.data() + token.size();
+}
+
+bool parseIndex(std::string_view token, int64_t& value) {
+  if (!token.empty() && token.front() == '+') token.remove_prefix(1);
+  if (token.empty()) return false;
+  const auto [end, error] = std::from_chars(token.data(), token.data() + token.size(), value);
+  return error == std::errc() && end == token.data() + token.size();
+}
+
+// A face corner's position, UV and normal indices, 0-based (-1: absent).
+struct Corner {
+  int64_t v = -1, t = -1, n = -1;
+  bool operator==(const Corner& o) const { return v == o.v && t == o.t && n == o.n; }
+};
+
+struct Face {
+  uint32_t firstCorner = 0, cornerCount = 0;
+  uint32_t object = 0, group = 0;  // the `o` and `g` in force at the face (0: none yet)
+};
+
+struct Parsed {
+  std::vector<glm::dvec3> positions, normals;
+  std::vector<glm::dvec2> uvs;
+  std::vector<Corner> corners;
+  std::vector<Face> faces;
+  std::vector<std::string> objectNames{""}, groupNames{""};  // index 0: before any o / g
+  // Counted for the notes: what the file holds that a glTF mesh here has no place for.
+  size_t linesAndPoints = 0, freeForm = 0, shortFaces = 0, colouredVertices = 0;
+  bool materials = false;
+  std::string unknownKeyword;
+};
+
+std::string atLine(size_t line, const std::string& what) { return "line " + std::to_string(line) + ": " + what; }
+
+// One statement (comments and continuations already removed). Returns "" or the error.
+std::string parseStatement(std::string_view s, size_t lineNumber, Parsed& p) {
+  size_t at = 0;
+  const std::string_view keyword = nextToken(s, at);
+  if (keyword.empty()) return "";
+  auto numbers = [&](double* out, int least, int most, int& count) -> std::string {
+    count = 0;
+    for (std::string_view token = nextToken(s, at); !token.empty(); token = nextToken(s, at)) {
+      double value = 0;
+      if (!parseNumber(token, value))
+        return atLine(lineNumber, "'" + std::string(keyword) + "' has a value that is not a number: '" + std::string(token) + "'");
+      if (!std::isfinite(value) || std::fabs(value) > double(std::numeric_limits<float>::max()))
+        return atLine(lineNumber, "'" + std::string(keyword) + "' has a value out of range: '" + std::string(token) + "'");
+      if (count < most) out[count] = value;
+      ++count;
+    }
+    if (count < least)
+      return atLine(lineNumber, "'" + std::string(keyword) + "' needs " + std::to_string(least) + " numbers, has " + std::to_string(count));
+    return "";
+  };
+  if (keyword == "v") {
+    double xyz[3];
+    int count = 0;
+    if (std::string why = numbers(xyz, 3, 3, count); !why.empty()) return why;
+    if (count >= 6) ++p.colouredVertices;  // x y z r g b: a common extension (MeshLab, ZBrush)
+    p.positions.emplace_back(xyz[0], xyz[1], xyz[2]);
+  } else if (keyword == "vt") {
+    double uv[2] = {0, 0};
+    int count = 0;
+    if (std::string why = numbers(uv, 1, 2, count); !why.empty()) return why;
+    p.uvs.emplace_back(uv[0], uv[1]);
+  } else if (keyword == "vn") {
+    double n[3];
+    int count = 0;
+    if (std::string why = numbers(n, 3, 3, count); !why.empty()) return why;
+    p.normals.emplace_back(n[0], n[1], n[2]);
+  } else if (keyword == "f") {
+    Face face;
+    face.firstCorner = uint32_t(p.corners.size());
+    face.object = uint32_t(p.objectNames.size() - 1);
+    face.group = uint32_t(p.groupNames.size() - 1);
+    if (p.corners.size() >= size_t(std::numeric_limits<uint32_t>::max()) - 1024)
+      return atLine(lineNumber, "more face corners than 2^32");
+    for (std::string_view token = nextToken(s, at); !token.empty(); token = nextToken(s, at)) {
+      // v, v/vt, v//vn or v/vt/vn; a negative index counts back from the last element read.
+      std::string_view part[3];
+      int parts = 0;
+      size_t from = 0;
+      for (;;) {
+        const size_t slash = token.find('/', from);
+        if (parts == 3) return atLine(lineNumber, "face corner '" + std::string(token) + "' has more than three indices");
+        part[parts++] = token.substr(from, slash == std::string_view::npos ? std::string_view::npos : slash - from);
+        if (slash == std::string_view::npos) break;
+        from = slash + 1;
+      }
+      const size_t counts[3] = {p.positions.size(), p.uvs.size(), p.normals.size()};
+      int64_t resolved[3] = {-1, -1, -1};
+      for (int k = 0; k < parts; ++k) {
+        if (part[k].empty()) {
+          if (k == 0) return atLine(lineNumber, "face corner '" + std::string(token) + "' has no position index");
+          continue;
+        }
+        int64_t index = 0;
+        if (!parseIndex(part[k], index) || index == 0)
+          return atLine(lineNumber, "face corner '" + std::string(token) + "' has a bad index");
+        // Positive indices may refer ahead (checked once the file is read); negative ones are
+        // relative to what has been read so far.
+        if (index < 0) {
+          if (-index > int64_t(counts[k]))
+            return atLine(lineNumber, "face corner '" + std::string(token) + "' refers before the first element");
+          resolved[k] = int64_t(counts[k]) + index;
+        } else {
+          resolved[k] = index - 1;
+        }
+      }
+      p.corners.push_back({resolved[0], resolved[1], resolved[2]});
+      ++face.cornerCount;
+    }
+    if (face.cornerCount < 3) {
+      p.corners.resize(face.firstCorner);
+      ++p.shortFaces;
+    } else {
+      p.faces.push_back(face);
+    }
+  } else if (keyword == "o" || keyword == "g") {
+    const std::string name(trimmed(s.substr(at)));
+    (keyword == "o" ? p.objectNames : p.groupNames).push_back(name);
+  } else if (keyword == "usemtl" || keyword == "mtllib" || keyword == "usemap" || keyword == "maplib") {
+    p.materials = true;
+  } else if (keyword == "l" || keyword == "p") {
+    ++p.linesAndPoints;
+  } else if (keyword == "vp" || keyword == "cstype" || keyword == "deg" || keyword == "bmat" || keyword == "step" ||
+             keyword == "curv" || keyword == "curv2" || keyword == "surf" || keyword == "parm" || keyword == "trim" ||
+             keyword == "hole" || keyword == "scrv" || keyword == "sp" || keyword == "end" || keyword == "con") {
+    ++p.freeForm;
+  } else if (keyword == "s" || keyword == "mg" || keyword == "lod" || keyword == "bevel" || keyword == "c_interp" ||
+             keyword == "d_interp" || keyword == "shadow_obj" || keyword == "trace_obj" || keyword == "ctech" ||
+             keyword == "stech" || keyword == "call" || keyword == "csh") {
+    // Display and rendering hints: nothing to carry.
+  } else if (p.unknownKeyword.empty()) {
+    p.unknownKeyword = std::string(keyword.substr(0, 32));
+  }
+  return "";
+}
+
+std::string parseObj(const unsigned char* data, size_t size, Parsed& p) {
+  const std::string_view text(reinterpret_cast<const char*>(data), size);
+  std::string joined;  // a statement continued over lines with a trailing backslash
+  size_t lineNumber = 0, statementLine = 0;
+  for (size_t at = 0; at < text.size();) {
+    size_t end = text.find('\n', at);
+    if (end == std::string_view::npos) end = text.size();
+    std::string_view line = text.substr(at, end - at);
+    at = end + 1;
+    ++lineNumber;
+    if (const size_t hash = line.find('#'); hash != std::string_view::npos) line = line.substr(0, hash);
+    line = trimmed(line);
+    if (!line.empty() && line.back() == '\\') {
+      if (joined.empty()) statementLine = lineNumber;
+      joined.append(line.substr(0, line.size() - 1)).push_back(' ');
+      continue;
+    }
+    size_t number = lineNumber;
+    if (!joined.empty()) {
+      joined.append(line);
+      line = joined;
+      number = statementLine;
+    }
+    if (std::string why = parseStatement(line, number, p); !why.empty()) return why;
+    joined.clear();
+  }
+  if (!joined.empty())
+    if (std::string why = parseStatement(joined, statementLine, p); !why.empty()) return why;
+  for (const Corner& c : p.corners)
+    if (c.v >= int64_t(p.positions.size()) || c.t >= int64_t(p.uvs.size()) || c.n >= int64_t(p.normals.size()))
+      return "a face refers to " +
+             std::string(c.v >= int64_t(p.positions.size()) ? "vertex " + std::to_string(c.v + 1) + " of " + std::to_string(p.positions.size())
+                         : c.t >= int64_t(p.uvs.size()) ? "texture coordinate " + std::to_string(c.t + 1) + " of " + std::to_string(p.uvs.size())
+                                                        : "normal " + std::to_string(c.n + 1) + " of " + std::to_string(p.normals.size()));
+  return "";
+}
+
+// A growing binary buffer and the JSON that describes it.
+struct GlbBuilder {
+  json doc;
+  std::vector<unsigned char> bin;
+
+  int accessor(const void* values, size_t count, size_t elementBytes, int componentType, const char* type,
+               int target, const json& minMax = json()) {
+    while (bin.size() % 4) bin.push_back(0);
+    const size_t offset = bin.size();
+    const auto* bytes = static_cast<const unsigned char*>(values);
+    bin.insert(bin.end(), bytes, bytes + count * elementBytes);
+    doc["bufferViews"].push_back({{"buffer", 0}, {"byteOffset", offset}, {"byteLength", count * elementBytes}, {"target", target}});
+    json a = {{"bufferView", doc["bufferViews"].size() - 1}, {"componentType", componentType}, {"count", count}, {"type", type}};
+    if (!minMax.is_null()) a.update(minMax);
+    doc["accessors"].push_back(a);
+    return int(doc["accessors"].size() - 1);
+  }
+};
+
+}  // namespace
+
+std::string objToGlb(const unsigned char* data, size_t size, std::vector<unsigned char>& glb,
+                     std::vector<std::string>& notes) {
+  glb.clear();
+  Parsed p;
+  if (std::string why = parseObj(data, size, p); !why.empty()) return why;
+  if (p.faces.empty()) {
+    if (!p.unknownKeyword.empty() && p.positions.empty())
+      return "not an OBJ file (no faces; the first unknown statement is '" + p.unknownKeyword + "')";
+    return "no faces (f lines)";
+  }
+
+  // Objects: `o` where the file names any (Blender's export), else `g` (Maya's, 3ds Max's), else
+  // the whole file; in the order of their first face.
+  const bool byObject = p.objectNames.size() > 1;
+  const bool byGroup = !byObject && p.groupNames.size() > 1;
+  std::vector<uint32_t> objectOf(p.faces.size());
+  std::vector<std::string> names;
+  {
+    std::map<std::pair<uint32_t, std::string>, uint32_t> ids;  // keyed by name too: `g a` twice is one object
+    for (size_t f = 0; f < p.faces.size(); ++f) {
+      const uint32_t key = byObject ? p.faces[f].object : byGroup ? p.faces[f].group : 0;
+      const std::string& name = byObject ? p.objectNames[key] : byGroup ? p.groupNames[key] : p.objectNames[0];
+      // Objects are told apart by `o` line (two objects may share a name), groups by name.
+      const auto id = ids.emplace(std::make_pair(byGroup ? 0u : key, name), uint32_t(names.size()));
+      if (id.second) names.push_back(name);
+      objectOf[f] = id.first->second;
+    }
+  }
+
+  GlbBuilder out;
+  out.doc = {{"asset", {{"version", "2.0"}, {"generator", "gltf-uvpreserve OBJ reader"}}},
+             {"scene", 0}, {"scenes", json::array({json::object({{"nodes", json::array()}})})},
+             {"nodes", json::array()}, {"meshes", json::array()}, {"buffers", json::array()},
+             {"bufferViews", json::array()}, {"accessors", json::array()}};
+  size_t droppedNormals = 0, partialUVs = 0, partialNormals = 0;
+  for (uint32_t object = 0; object < names.size(); ++object) {
+    bool allUVs = true, allNormals = true, anyUVs = false, anyNormals = false;
+    for (size_t f = 0; f < p.faces.size(); ++f) {
+      if (objectOf[f] != object) continue;
+      for (uint32_t k = 0; k < p.faces[f].cornerCount; ++k) {
+        const Corner& c = p.corners[p.faces[f].firstCorner + k];
+        allUVs &= c.t >= 0, anyUVs |= c.t >= 0;
+        allNormals &= c.n >= 0, anyNormals |= c.n >= 0;
+      }
+    }
+    partialUVs += anyUVs && !allUVs;
+    partialNormals += anyNormals && !allNormals;
+    // The object's vertices: its distinct corners, in the order of their position (then UV and
+    // normal) indices, so that an OBJ written from a glTF mesh reads back with its vertex order
+    // (the transfer breaks ties by vertex index).
+    std::vector<Corner> distinct;
+    for (size_t f = 0; f < p.faces.size(); ++f) {
+      if (objectOf[f] != object) continue;
+      for (uint32_t k = 0; k < p.faces[f].cornerCount; ++k) {
+        Corner c = p.corners[p.faces[f].firstCorner + k];
+        if (!allUVs) c.t = -1;
+        if (!allNormals) c.n = -1;
+        distinct.push_back(c);
+      }
+    }
+    auto byIndices = [](const Corner& a, const Corner& b) { return std::tie(a.v, a.t, a.n) < std::tie(b.v, b.t, b.n); };
+    std::sort(distinct.begin(), distinct.end(), byIndices);
+    distinct.erase(std::unique(distinct.begin(), distinct.end()), distinct.end());
+    if (distinct.size() >= size_t(std::numeric_limits<uint32_t>::max()))
+      return "more than 2^32 - 1 vertices in one object";
+    std::vector<glm::vec3> positions, normals;
+    std::vector<glm::vec2> uvs;
+    std::vector<uint32_t> indices;
+    bool normalsUsable = allNormals;
+    for (const Corner& c : distinct) {
+      positions.push_back(glm::vec3(p.positions[size_t(c.v)]));
+      if (allUVs) uvs.emplace_back(float(p.uvs[size_t(c.t)].x), float(1.0 - p.uvs[size_t(c.t)].y));
+      if (allNormals) {
+        const glm::dvec3 n = p.normals[size_t(c.n)];
+        const double length = glm::length(n);
+        if (!(length > 1e-30) || !std::isfinite(length)) normalsUsable = false;
+        // Unit ones (to float precision) are kept bit for bit: an OBJ written from a glTF mesh
+        // reads back with its normals.
+        normals.push_back(!normalsUsable ? glm::vec3(0.0f) : std::fabs(length - 1.0) <= 1e-6 ? glm::vec3(n) : glm::vec3(n / length));
+      }
+    }
+    auto vertex = [&](Corner c) -> uint32_t {
+      if (!allUVs) c.t = -1;
+      if (!allNormals) c.n = -1;
+      return uint32_t(std::lower_bound(distinct.begin(), distinct.end(), c, byIndices) - distinct.begin());
+    };
+    for (size_t f = 0; f < p.faces.size(); ++f) {
+      if (objectOf[f] != object) continue;
+      const Corner* c = &p.corners[p.faces[f].firstCorner];
+      const uint32_t n = p.faces[f].cornerCount;
+      auto triangle = [&](uint32_t a, uint32_t b, uint32_t d) {
+        indices.push_back(vertex(c[a]));
+        indices.push_back(vertex(c[b]));
+        indices.push_back(vertex(c[d]));
+      };
+      if (n == 4) {
+        // The shorter diagonal: the better-shaped pair of triangles, and on a bent quad the one
+        // nearer the surface the remesher meant.
+        const double d02 = glm::length(p.positions[size_t(c[0].v)] - p.positions[size_t(c[2].v)]);
+        const double d13 = glm::length(p.positions[size_t(c[1].v)] - p.positions[size_t(c[3].v)]);
+        if (d13 < d02) {
+          triangle(0, 1, 3);
+          triangle(1, 2, 3);
+        } else {
+          triangle(0, 1, 2);
+          triangle(0, 2, 3);
+        }
+      } else {
+        for (uint32_t k = 1; k + 1 < n; ++k) triangle(0, k, k + 1);
+      }
+    }
+    if (allNormals && !normalsUsable) {
+      normals.clear();
+      ++droppedNormals;
+    }
+    glm::vec3 lo(std::numeric_limits<float>::infinity()), hi(-std::numeric_limits<float>::infinity());
+    for (const glm::vec3& v : positions) lo = glm::min(lo, v), hi = glm::max(hi, v);
+    json primitive = {{"mode", 4}, {"attributes", json::object()}};
+    primitive["indices"] = out.accessor(indices.data(), indices.size(), 4, 5125, "SCALAR", 34963);
+    primitive["attributes"]["POSITION"] =
+        out.accessor(positions.data(), positions.size(), 12, 5126, "VEC3", 34962,
+                     {{"min", {lo.x, lo.y, lo.z}}, {"max", {hi.x, hi.y, hi.z}}});
+    if (!normals.empty()) primitive["attributes"]["NORMAL"] = out.accessor(normals.data(), normals.size(), 12, 5126, "VEC3", 34962);
+    if (!uvs.empty()) primitive["attributes"]["TEXCOORD_0"] = out.accessor(uvs.data(), uvs.size(), 8, 5126, "VEC2", 34962);
+    if (out.bin.size() > size_t(std::numeric_limits<uint32_t>::max()) - 4096) return "too large for a GLB (over 4 GiB of geometry)";
+    json mesh = {{"primitives", json::array({primitive})}};
+    json node = {{"mesh", out.doc["meshes"].size()}};
+    if (!names[object].empty()) mesh["name"] = node["name"] = names[object];
+    out.doc["meshes"].push_back(mesh);
+    out.doc["scenes"][0]["nodes"].push_back(out.doc["nodes"].size());
+    out.doc["nodes"].push_back(node);
+  }
+  while (out.bin.size() % 4) out.bin.push_back(0);
+  out.doc["buffers"].push_back({{"byteLength", out.bin.size()}});
+
+  if (p.materials) notes.push_back("OBJ materials (mtllib / usemtl) are not read");
+  if (p.linesAndPoints) notes.push_back(std::to_string(p.linesAndPoints) + " line and point elements skipped");
+  if (p.freeForm) notes.push_back(std::to_string(p.freeForm) + " free-form curve and surface statements skipped");
+  if (p.shortFaces) notes.push_back(std::to_string(p.shortFaces) + " faces with fewer than 3 corners skipped");
+  if (p.colouredVertices) notes.push_back("vertex colours (v x y z r g b) are not read");
+  if (partialUVs) notes.push_back(std::to_string(partialUVs) + " object(s) with texture coordinates on only some face corners: read without them");
+  if (partialNormals + droppedNormals)
+    notes.push_back(std::to_string(partialNormals + droppedNormals) +
+                    " object(s) with normals missing or of zero length on some face corners: read without normals");
+  if (!p.unknownKeyword.empty()) notes.push_back("unknown statements skipped (the first: '" + p.unknownKeyword + "')");
+
+  std::string text = out.doc.dump();
+  while (text.size() % 4) text.push_back(' ');
+  const uint64_t total = 12 + 8 + uint64_t(text.size()) + 8 + out.bin.size();
+  if (total > std::numeric_limits<uint32_t>::max()) return "too large for a GLB (over 4 GiB)";
+  glb.reserve(size_t(total));
+  auto u32 = [&](uint64_t v) {
+    for (int k = 0; k < 4; ++k) glb.push_back((unsigned char)(v >> (8 * k)));
+  };
+  u32(0x46546C67);
+  u32(2);
+  u32(total);
+  u32(text.size());
+  u32(0x4E4F534A);
+  glb.insert(glb.end(), text.begin(), text.end());
+  u32(out.bin.size());
+  u32(0x004E4942);
+  glb.insert(glb.end(), out.bin.begin(), out.bin.end());
+  return "";
+}
+
+std::string describeForeignFile(const unsigned char* data, size_t size) {
+  const std::string_view s(reinterpret_cast<const char*>(data), std::min<size_t>(size, 4096));
+  auto starts = [&](std::string_view prefix) { return s.substr(0, prefix.size()) == prefix; };
+  if (starts("ply\n") || starts("ply\r\n")) return "a PLY file";
+  if (starts("Kaydara FBX Binary")) return "a binary FBX file";
+  if (starts("; FBX")) return "an ASCII FBX file";
+  if (starts("BLENDER")) return "a Blender .blend file (export glTF 2.0 from Blender)";
+  if (starts("\x89PNG")) return "a PNG image";
+  if (starts("\xFF\xD8\xFF")) return "a JPEG image";
+  if (starts("PK\x03\x04")) return "a ZIP archive (a .usdz, .3mf or .zip)";
+  if (starts("#usda")) return "a USD file";
+  if (starts("PXR-USDC")) return "a binary USD file";
+  if (starts("#VRML")) return "a VRML file";
+  if (starts("OFF\n") || starts("OFF\r\n")) return "an OFF file";
+  if (starts("<?xml") && s.find("COLLADA") != std::string_view::npos) return "a COLLADA (.dae) file";
+  if (starts("solid") && (s.find("facet") != std::string_view::npos || s.find("endsolid") != std::string_view::npos))
+    return "an ASCII STL file";
+  if (size >= 84) {
+    const uint32_t count = uint32_t(data[80]) | uint32_t(data[81]) << 8 | uint32_t(data[82]) << 16 | uint32_t(data[83]) << 24;
+    if (uint64_t(84) + uint64_t(count) * 50 == size) return "a binary STL file";
+  }
+  // OBJ text: the first statement is one of OBJ's own.
+  size_t at = 0;
+  while (at < s.size()) {
+    size_t end = s.find('\n', at);
+    if (end == std::string_view::npos) end = s.size();
+    const std::string_view line = trimmed(s.substr(at, end - at));
+    at = end + 1;
+    if (line.empty() || line.front() == '#') continue;
+    size_t k = 0;
+    const std::string_view keyword = nextToken(line, k);
+    if (keyword == "v" || keyword == "vn" || keyword == "vt" || keyword == "o" || keyword == "g" ||
+        keyword == "mtllib" || keyword == "f" || keyword == "usemtl" || keyword == "s")
+      return "a Wavefront OBJ file (name it .obj to read it as one)";
+    break;
+  }
+  return "";
+}
+
+}  // namespace detail
+}  // namespace uvp

@@ -1,0 +1,324 @@
+// Wavefront OBJ inputs (src/obj_read.cpp): what remeshers write, read as the glTF it stands for.
+#include <doctest/doctest.h>
+
+#include <algorithm>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <iterator>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include "uvpreserve/convert.h"
+#include "uvpreserve/gltf.h"
+#include "test_util.h"
+
+namespace fs = std::filesystem;
+using uvp::ErrorKind;
+using uvp::LoadedScene;
+using uvp::LoadOptions;
+using uvp::Status;
+
+namespace {
+
+Status loadText(const std::string& text, LoadedScene& scene, const std::string& name = "remesh.obj") {
+  return uvp::loadSceneFromMemory(reinterpret_cast<const unsigned char*>(text.data()), text.size(), "", name,
+                                  LoadOptions{}, scene);
+}
+
+bool hasWarning(const LoadedScene& scene, const std::string& part) {
+  for (const std::string& w : scene.warnings)
+    if (w.find(part) != std::string::npos) return true;
+  return false;
+}
+
+fs::path scratch(const std::string& name) {
+  const fs::path dir = fs::path(UVP_CLI).parent_path() / "test-tmp" / "obj" / name;
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir;
+}
+
+}  // namespace
+
+TEST_CASE("obj: a quad, a pentagon and a triangle with every corner form, negative indices and continuations") {
+  // A unit quad in z = 0 whose 0-2 diagonal is the longer one (corner 2 pulled out), a pentagon in
+  // its own object, and a triangle written with relative indices over a continued line.
+  const std::string text =
+      "# a comment\n"
+      "mtllib shoe.mtl\n"
+      "o Quad\n"
+      "v 0 0 0\nv 1 0 0\nv 2 2 0   # trailing comment\nv 0 1 0\n"
+      "vt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\n"
+      "vn 0 0 2\n"  // not unit: read as (0, 0, 1)
+      "usemtl leather\n"
+      "f 1/1/1 2/2/1 3/3/1 4/4/1\n"
+      "o Pentagon\n"
+      "v 0 0 1\nv 1 0 1\nv 1.5 1 1\nv 0.5 1.5 1\nv -0.5 1 1\n"
+      "f 5 6 7 8 9\r\n"
+      "v 3 0 0\nv 4 0 0\nv 3 1 0\n"
+      "f -3 \\\n -2 -1\n"
+      "l 1 2\n";
+  LoadedScene scene;
+  const Status s = loadText(text, scene);
+  REQUIRE_MESSAGE(s.ok(), s.message);
+  REQUIRE(scene.primitives.size() == 2);
+  const auto& quad = scene.primitives[0];
+  CHECK(quad.nodeName == "Quad");
+  CHECK(quad.meshName == "Quad");
+  REQUIRE(quad.positions.size() == 4);
+  // The shorter diagonal 1-3 (length sqrt 2 against sqrt 8): triangles (0, 1, 3) and (1, 2, 3).
+  CHECK(quad.indices == std::vector<uint32_t>{0, 1, 3, 1, 2, 3});
+  REQUIRE(quad.uvs.size() == 4);
+  CHECK(quad.uvs[2].x == doctest::Approx(1.0));
+  CHECK(quad.uvs[2].y == doctest::Approx(0.0));  // OBJ's v = 1 is glTF's top row
+  CHECK(quad.uvs[0].y == doctest::Approx(1.0));
+  REQUIRE(quad.normals.size() == 4);
+  CHECK(quad.normals[0].z == doctest::Approx(1.0));
+  const auto& pentagon = scene.primitives[1];
+  CHECK(pentagon.nodeName == "Pentagon");
+  // A fan from its first corner, then the triangle of relative indices (vertices 10, 11, 12).
+  REQUIRE(pentagon.indices.size() == 12);
+  CHECK(std::vector<uint32_t>(pentagon.indices.begin(), pentagon.indices.begin() + 9) ==
+        std::vector<uint32_t>{0, 1, 2, 0, 2, 3, 0, 3, 4});
+  CHECK(pentagon.positions[pentagon.indices[9]] == glm::vec3(3, 0, 0));
+  CHECK(pentagon.positions[pentagon.indices[11]] == glm::vec3(3, 1, 0));
+  CHECK(pentagon.uvs.empty());
+  CHECK(pentagon.normals.empty());
+  CHECK(hasWarning(scene, "remesh.obj: OBJ materials (mtllib / usemtl) are not read"));
+  CHECK(hasWarning(scene, "1 line and point elements skipped"));
+}
+
+TEST_CASE("obj: corners that share a position but not a UV are two vertices, and groups name objects when there is no o") {
+  const std::string text =
+      "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\n"
+      "vt 0 0\nvt 0.5 0\nvt 0.5 1\nvt 0 1\nvt 1 0\nvt 1 1\n"
+      "g Upper\n"
+      "f 1/1 2/2 3/3\n"
+      "g Sole\n"
+      "f 1/4 3/6 4/5\n"
+      "g Upper\n"
+      "f 3/3 2/2 1/1\n";
+  LoadedScene scene;
+  const Status s = loadText(text, scene);
+  REQUIRE_MESSAGE(s.ok(), s.message);
+  REQUIRE(scene.primitives.size() == 2);
+  CHECK(scene.primitives[0].nodeName == "Upper");
+  CHECK(scene.primitives[0].positions.size() == 3);  // both faces of Upper share their three corners
+  CHECK(scene.primitives[0].indices == std::vector<uint32_t>{0, 1, 2, 2, 1, 0});
+  CHECK(scene.primitives[1].nodeName == "Sole");
+  CHECK(scene.primitives[1].positions.size() == 3);
+}
+
+TEST_CASE("obj: UVs or normals on only some corners are dropped for that object, with a warning") {
+  const std::string text =
+      "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nvt 0 0\nvn 0 0 1\nvn 0 0 0\n"
+      "o A\nf 1/1 2/1 3/1\nf 2 4 3\n"
+      "o B\nf 1//1 2//2 3//1\n";
+  LoadedScene scene;
+  REQUIRE(loadText(text, scene).ok());
+  REQUIRE(scene.primitives.size() == 2);
+  CHECK(scene.primitives[0].uvs.empty());
+  CHECK(scene.primitives[1].normals.empty());  // a zero-length normal
+  CHECK(hasWarning(scene, "1 object(s) with texture coordinates on only some face corners"));
+  CHECK(hasWarning(scene, "1 object(s) with normals missing or of zero length"));
+}
+
+TEST_CASE("obj: malformed files are refused with the line and the reason") {
+  struct Bad {
+    const char* text;
+    const char* reason;
+  };
+  const Bad cases[] = {
+      {"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 0\n", "line 4: face corner '0' has a bad index"},
+      {"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 4\n", "a face refers to vertex 4 of 3"},
+      {"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1/2 2/1 3/1\nvt 0 0\n", "a face refers to texture coordinate 2 of 1"},
+      {"v 0 0 0\nv 1 0 0\nf -3 -2 -1\n", "line 3: face corner '-3' refers before the first element"},
+      {"v 0 0 zero\n", "line 1: 'v' has a value that is not a number: 'zero'"},
+      {"v 0 0 1e39\n", "line 1: 'v' has a value out of range: '1e39'"},
+      {"v 0 0 nan\n", "line 1: 'v' has a value out of range: 'nan'"},
+      {"v 0 0\n", "line 1: 'v' needs 3 numbers, has 2"},
+      {"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1/1/1/1 2 3\n", "line 4: face corner '1/1/1/1' has more than three indices"},
+      {"v 0 0 0\nv 1 0 0\nv 0 1 0\nf /1 2 3\n", "line 4: face corner '/1' has no position index"},
+      {"v 0 0 0\nv 1 0 0\nv 0 1 0\n", "no faces (f lines)"},
+      {"", "no faces (f lines)"},
+      {"MZ\x90\x00garbage\n", "not an OBJ file (no faces; the first unknown statement is 'MZ"},
+  };
+  for (const Bad& bad : cases) {
+    INFO("text: " << bad.text);
+    LoadedScene scene;
+    const Status s = loadText(std::string(bad.text, bad.text + std::strlen(bad.text)), scene);
+    REQUIRE(!s.ok());
+    CHECK(s.kind == ErrorKind::InvalidInput);
+    CHECK_MESSAGE(s.message.rfind("remesh.obj: ", 0) == 0, s.message);
+    CHECK_MESSAGE(s.message.find(bad.reason) != std::string::npos, s.message);
+    CHECK(scene.primitives.empty());
+  }
+}
+
+TEST_CASE("obj: other formats given by mistake are named in the error") {
+  struct Foreign {
+    std::string bytes, name, looks;
+  };
+  std::string stl(84, '\0');
+  stl[80] = 1;
+  stl += std::string(50, '\0');
+  const Foreign cases[] = {
+      {"ply\nformat binary_little_endian 1.0\nelement vertex 3\nend_header\n", "remesh.ply", "a PLY file"},
+      {stl, "remesh.stl", "a binary STL file"},
+      {"solid remesh\n facet normal 0 0 1\n", "remesh.stl", "an ASCII STL file"},
+      {std::string("Kaydara FBX Binary  \0\x1a\0", 23), "remesh.fbx", "a binary FBX file"},
+      {"\x89PNG\r\n\x1a\n", "remesh.glb", "a PNG image"},
+      {"# Blender OBJ\nv 0 0 0\n", "remesh.txt", "a Wavefront OBJ file (name it .obj to read it as one)"},
+  };
+  for (const Foreign& f : cases) {
+    INFO(f.name << ": " << f.looks);
+    LoadedScene scene;
+    const Status s = loadText(f.bytes, scene, f.name);
+    REQUIRE(!s.ok());
+    CHECK(s.kind == ErrorKind::InvalidInput);
+    CHECK_MESSAGE(s.message == f.name + ": not a glTF file: it looks like " + f.looks +
+                                   "; this tool reads glTF 2.0 (.gltf, .glb) and Wavefront OBJ (.obj)",
+                  s.message);
+  }
+  // glTF JSON is still read as such, a byte order mark and leading blank lines included.
+  LoadedScene scene;
+  const Status s = loadText("\xEF\xBB\xBF\n {\"asset\": {\"version\": \"2.0\"}}", scene, "empty.gltf");
+  CHECK_MESSAGE(s.ok(), s.message);
+}
+
+TEST_CASE("obj: a remesh written as OBJ converts exactly as the same remesh in glTF, and passes the validator") {
+  // The sample's remesh (under a rotated, scaled root node) and one shared pair's, written as OBJ
+  // in world space: the same triangles, corners and normals give the same output geometry.
+  struct Pair {
+    fs::path scene, remesh;
+  };
+  std::vector<Pair> pairs = {{fs::path(UVP_SOURCE_DIR) / "assets" / "sample_scene.glb",
+                              fs::path(UVP_SOURCE_DIR) / "assets" / "sample_remesh.glb"}};
+  const fs::path shared = fs::path(UVP_SHARED_DIR) / "cases" / "mrfixit_qflow";
+  if (fs::exists(shared / "remesh.glb"))
+    pairs.push_back({shared / "scene.glb", shared / "remesh.glb"});
+  else
+    MESSAGE("no shared case mrfixit_qflow: the sample only");
+  const fs::path dir = scratch("roundtrip");
+  std::vector<std::string> outputs;
+  for (size_t k = 0; k < pairs.size(); ++k) {
+    INFO("pair " << pairs[k].remesh);
+    LoadedScene remesh;
+    REQUIRE(uvp::loadScene(pairs[k].remesh.string(), LoadOptions{}, remesh).ok());
+    const fs::path obj = dir / ("remesh" + std::to_string(k) + ".obj");
+    {
+      std::ofstream out(obj);
+      out.precision(9);
+      size_t base = 1;
+      for (const auto& p : remesh.primitives) {
+        out << "o " << p.nodeName << "\n";
+        for (const glm::vec3& v : p.positions) out << "v " << v.x << " " << v.y << " " << v.z << "\n";
+        for (const glm::vec3& n : p.normals) out << "vn " << n.x << " " << n.y << " " << n.z << "\n";
+        for (size_t t = 0; t < p.indices.size(); t += 3) {
+          out << "f";
+          for (int c = 0; c < 3; ++c) {
+            const size_t i = base + p.indices[t + c];
+            out << " " << i;
+            if (!p.normals.empty()) out << "//" << i;
+          }
+          out << "\n";
+        }
+        base += p.positions.size();
+        REQUIRE(p.normals.size() == p.positions.size());
+      }
+    }
+    uvp::ConvertOptions options;
+    options.transfer.threads = 1;
+    uvp::ConvertResult fromGltf, fromObj;
+    REQUIRE(uvp::convertScenes(pairs[k].scene.string(), pairs[k].remesh.string(), options, fromGltf).ok());
+    const Status s = uvp::convertScenes(pairs[k].scene.string(), obj.string(), options, fromObj);
+    REQUIRE_MESSAGE(s.ok(), s.message);
+    REQUIRE(fromObj.primitives.size() == fromGltf.primitives.size());
+    for (size_t i = 0; i < fromObj.primitives.size(); ++i) {
+      const auto &a = fromObj.primitives[i], &b = fromGltf.primitives[i];
+      CHECK(a.indices == b.indices);
+      CHECK(a.positions == b.positions);
+      CHECK(a.uvs == b.uvs);
+      // Normals are made unit length again once read (world space), which can move the last bit.
+      REQUIRE(a.normals.size() == b.normals.size());
+      float normalDifference = 0;
+      for (size_t v = 0; v < a.normals.size(); ++v) normalDifference = std::max(normalDifference, glm::length(a.normals[v] - b.normals[v]));
+      CHECK(normalDifference < 1e-6f);
+      CHECK(a.material == b.material);
+    }
+    CHECK(fromObj.report.warnings == fromGltf.report.warnings);
+    // The CLI: the output, and a depfile naming the OBJ as an input.
+    const fs::path result = dir / ("out" + std::to_string(k) + ".glb");
+    const std::string cmd = uvp_test::shellQuote(UVP_CLI) + " " + uvp_test::shellQuote(pairs[k].scene.string()) + " " +
+                            uvp_test::shellQuote(obj.string()) + " -o " + uvp_test::shellQuote(result.string()) +
+                            " -q --depfile " + uvp_test::shellQuote((dir / "out.d").string());
+    REQUIRE(std::system(cmd.c_str()) == 0);
+    outputs.push_back(result.string());
+    std::ifstream dep(dir / "out.d");
+    const std::string depText((std::istreambuf_iterator<char>(dep)), std::istreambuf_iterator<char>());
+    CHECK_MESSAGE(depText.find(obj.filename().string()) != std::string::npos, depText);
+  }
+  const fs::path validator = fs::path(UVP_SOURCE_DIR) / "tools" / "validate.js";
+  REQUIRE(fs::exists(validator));
+  std::string cmd = "node " + uvp_test::shellQuote(validator.string());
+  for (const std::string& o : outputs) cmd += " " + uvp_test::shellQuote(o);
+  cmd += " > " + uvp_test::shellQuote((dir / "validator.txt").string()) + " 2>&1";
+  CHECK(std::system(cmd.c_str()) == 0);
+  std::ifstream report(dir / "validator.txt");
+  size_t clean = 0;
+  for (std::string line; std::getline(report, line);) {
+    INFO(line);
+    if (line.rfind("  ", 0) == 0) continue;
+    CHECK(line.find(": 0 errors, 0 warnings") != std::string::npos);
+    clean += line.find(": 0 errors, 0 warnings") != std::string::npos;
+  }
+  CHECK(clean == outputs.size());
+}
+
+TEST_CASE("obj: a quad remesh (as Instant Meshes and QuadriFlow write) converts with each quad as two triangles") {
+  // The sample's remesh again, each pair of triangles sharing an edge written as one quad where
+  // they make one (a remesher's quads, triangulated by the glTF remesh): the reader splits each
+  // along its shorter diagonal, and the conversion stays as good as the triangulated file's.
+  LoadedScene remesh;
+  REQUIRE(uvp::loadScene((fs::path(UVP_SOURCE_DIR) / "assets" / "sample_remesh.glb").string(), LoadOptions{}, remesh).ok());
+  REQUIRE(remesh.primitives.size() == 1);
+  const auto& p = remesh.primitives[0];
+  const fs::path dir = scratch("quads");
+  const fs::path obj = dir / "remesh.obj";
+  size_t quads = 0, triangles = 0;
+  {
+    std::ofstream out(obj);
+    out.precision(9);
+    for (const glm::vec3& v : p.positions) out << "v " << v.x << " " << v.y << " " << v.z << "\n";
+    // Consecutive triangles (a, b, c), (a, c, d) of the file: the quad a b c d.
+    for (size_t t = 0; t < p.indices.size(); t += 3) {
+      const uint32_t* f = &p.indices[t];
+      if (t + 3 < p.indices.size() && p.indices[t + 3] == f[0] && p.indices[t + 4] == f[2]) {
+        out << "f " << f[0] + 1 << " " << f[1] + 1 << " " << f[2] + 1 << " " << p.indices[t + 5] + 1 << "\n";
+        ++quads;
+        t += 3;
+      } else {
+        out << "f " << f[0] + 1 << " " << f[1] + 1 << " " << f[2] + 1 << "\n";
+        ++triangles;
+      }
+    }
+  }
+  MESSAGE(quads << " quads and " << triangles << " triangles written");
+  REQUIRE(quads > 0);
+  uvp::ConvertOptions options;
+  uvp::ConvertResult fromGltf, fromObj;
+  REQUIRE(uvp::convertScenes((fs::path(UVP_SOURCE_DIR) / "assets" / "sample_scene.glb").string(),
+                             (fs::path(UVP_SOURCE_DIR) / "assets" / "sample_remesh.glb").string(), options, fromGltf)
+              .ok());
+  const Status s = uvp::convertScenes((fs::path(UVP_SOURCE_DIR) / "assets" / "sample_scene.glb").string(), obj.string(),
+                                      options, fromObj);
+  REQUIRE_MESSAGE(s.ok(), s.message);
+  CHECK(fromObj.remesh.primitives[0].indices.size() == p.indices.size());
+  const auto& a = fromObj.report.quality;
+  const auto& b = fromGltf.report.quality;
+  MESSAGE("over 1 texel: OBJ quads " << a.shareOver1 << ", glTF triangles " << b.shareOver1 << "; p99 " << a.p99 << " / " << b.p99);
+  CHECK(a.shareOver1 <= b.shareOver1 * 1.25 + 1e-4);
+  CHECK(a.p99 <= b.p99 * 1.25 + 0.05);
+}
