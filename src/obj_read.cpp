@@ -52,9 +52,10 @@ bool parseIndex(std::string_view token, int64_t& value) {
   return error == std::errc() && end == token.data() + token.size();
 }
 
-// A face corner's position, UV and normal indices, 0-based (-1: absent).
+// A face corner's position, UV and normal indices, 0-based (-1: absent). 32 bits: a scan's OBJ
+// holds millions of corners, and a glTF mesh cannot index more than 2^32 vertices anyway.
 struct Corner {
-  int64_t v = -1, t = -1, n = -1;
+  int32_t v = -1, t = -1, n = -1;
   bool operator==(const Corner& o) const { return v == o.v && t == o.t && n == o.n; }
 };
 
@@ -64,8 +65,9 @@ struct Face {
 };
 
 struct Parsed {
-  std::vector<glm::dvec3> positions, normals;
-  std::vector<glm::dvec2> uvs;
+  std::vector<glm::vec3> positions;  // as glTF stores them
+  std::vector<glm::dvec3> normals;   // made unit length once the file is read
+  std::vector<glm::dvec2> uvs;       // v flipped once the file is read
   std::vector<Corner> corners;
   std::vector<Face> faces;
   std::vector<std::string> objectNames{""}, groupNames{""};  // index 0: before any o / g
@@ -97,6 +99,9 @@ std::string parseStatement(std::string_view s, size_t lineNumber, Parsed& p) {
       return atLine(lineNumber, "'" + std::string(keyword) + "' needs " + std::to_string(least) + " numbers, has " + std::to_string(count));
     return "";
   };
+  if ((keyword == "v" || keyword == "vt" || keyword == "vn") &&
+      std::max({p.positions.size(), p.uvs.size(), p.normals.size()}) >= size_t(std::numeric_limits<int32_t>::max()))
+    return atLine(lineNumber, "more than 2^31 - 1 elements of one kind");
   if (keyword == "v") {
     double xyz[3];
     int count = 0;
@@ -149,10 +154,12 @@ std::string parseStatement(std::string_view s, size_t lineNumber, Parsed& p) {
             return atLine(lineNumber, "face corner '" + std::string(token) + "' refers before the first element");
           resolved[k] = int64_t(counts[k]) + index;
         } else {
+          if (index > std::numeric_limits<int32_t>::max())
+            return atLine(lineNumber, "face corner '" + std::string(token) + "' has an index beyond 2^31");
           resolved[k] = index - 1;
         }
       }
-      p.corners.push_back({resolved[0], resolved[1], resolved[2]});
+      p.corners.push_back({int32_t(resolved[0]), int32_t(resolved[1]), int32_t(resolved[2])});
       ++face.cornerCount;
     }
     if (face.cornerCount < 3) {
@@ -310,7 +317,7 @@ std::string objToGlb(const unsigned char* data, size_t size, std::vector<unsigne
     std::vector<uint32_t> indices;
     bool normalsUsable = allNormals;
     for (const Corner& c : distinct) {
-      positions.push_back(glm::vec3(p.positions[size_t(c.v)]));
+      positions.push_back(p.positions[size_t(c.v)]);
       if (allUVs) uvs.emplace_back(float(p.uvs[size_t(c.t)].x), float(1.0 - p.uvs[size_t(c.t)].y));
       if (allNormals) {
         const glm::dvec3 n = p.normals[size_t(c.n)];
@@ -338,8 +345,8 @@ std::string objToGlb(const unsigned char* data, size_t size, std::vector<unsigne
       if (n == 4) {
         // The shorter diagonal: the better-shaped pair of triangles, and on a bent quad the one
         // nearer the surface the remesher meant.
-        const double d02 = glm::length(p.positions[size_t(c[0].v)] - p.positions[size_t(c[2].v)]);
-        const double d13 = glm::length(p.positions[size_t(c[1].v)] - p.positions[size_t(c[3].v)]);
+        auto at = [&](int k) { return glm::dvec3(p.positions[size_t(c[k].v)]); };
+        const double d02 = glm::length(at(0) - at(2)), d13 = glm::length(at(1) - at(3));
         if (d13 < d02) {
           triangle(0, 1, 3);
           triangle(1, 2, 3);
