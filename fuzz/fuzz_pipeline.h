@@ -2,7 +2,7 @@
 // replays every input that ever crashed or hung through it): loadSceneFromMemory ->
 // pairPrimitives -> transferUVs -> writeSceneGlbToMemory -> read the output back. The fuzzed
 // bytes are one input; the bundled sample is the other. Byte 0 picks the role (bit 0: the fuzzed
-// file is the scene; bit 1: it is named .glb, or .obj when it lacks the GLB magic) and the transfer options (bits 2-7); the rest is
+// file is the scene; bit 1: it is named .glb, or .ply / .obj when it lacks the GLB magic) and the transfer options (bits 2-7); the rest is
 // the file.
 #pragma once
 #include <cstdint>
@@ -63,10 +63,11 @@ inline std::string runFuzzPipeline(const uint8_t* data, size_t size) {
   const uint8_t control = data[0];
   const bool fuzzIsScene = (control & 1) != 0;
   // Bit 1: pass the name as .glb (GLB expected) or .gltf; named .glb without the GLB magic (which
-  // would only be refused at once) it is named .obj, and read as Wavefront OBJ.
+  // would only be refused at once) it is named .ply when it starts as PLY does, else .obj.
   const bool named = (control & 2) != 0;
   const bool glbMagic = size >= 5 && std::memcmp(data + 1, "glTF", 4) == 0;
-  const std::string name = named ? (glbMagic ? "fuzz.glb" : "fuzz.obj") : "fuzz.gltf";
+  const bool plyMagic = size >= 4 && std::memcmp(data + 1, "ply", 3) == 0;
+  const std::string name = named ? (glbMagic ? "fuzz.glb" : plyMagic ? "fuzz.ply" : "fuzz.obj") : "fuzz.gltf";
 
   uvp::LoadedScene fuzzed;
   // baseDir "" refuses every external URI: the fuzzer never opens files.

@@ -1,6 +1,6 @@
 // Writes the small generated part of fuzz_convert's seed corpus into the folder given: tiny
 // .gltf (data URI) and .glb scenes with and without UVs, strips, sparse, quantized and node
-// graphs, and OBJ grids. Each file starts with fuzz_convert's control byte (see fuzz_convert.cpp).
+// graphs, and OBJ and PLY grids. Each file starts with fuzz_convert's control byte (see fuzz_convert.cpp).
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
@@ -160,6 +160,40 @@ std::vector<unsigned char> objGrid(int size, bool uvs, bool normals, bool quads)
   return std::vector<unsigned char>(t.begin(), t.end());
 }
 
+// The same grid as PLY (ASCII or binary little-endian), with normals and a colour.
+std::vector<unsigned char> plyGrid(int size, bool ascii) {
+  const int n = (size + 1) * (size + 1);
+  std::string t = "ply\nformat " + std::string(ascii ? "ascii" : "binary_little_endian") + " 1.0\nelement vertex " +
+                  std::to_string(n) + "\nproperty float x\nproperty float y\nproperty float z\nproperty float nx\n"
+                  "property float ny\nproperty float nz\nproperty uchar red\nelement face " + std::to_string(size * size) +
+                  "\nproperty list uchar int vertex_indices\nend_header\n";
+  auto put = [&](const void* p, size_t bytes) { t.append(static_cast<const char*>(p), bytes); };
+  for (int y = 0; y <= size; ++y)
+    for (int x = 0; x <= size; ++x) {
+      const float v[6] = {0.1f * x, 0.1f * y, 0.0f, 0.0f, 0.0f, 1.0f};
+      if (ascii) {
+        for (float f : v) t += std::to_string(f) + " ";
+        t += "7\n";
+      } else {
+        put(v, sizeof v);
+        t.push_back(7);
+      }
+    }
+  for (int y = 0; y < size; ++y)
+    for (int x = 0; x < size; ++x) {
+      const int32_t q[4] = {y * (size + 1) + x, y * (size + 1) + x + 1, (y + 1) * (size + 1) + x + 1, (y + 1) * (size + 1) + x};
+      if (ascii) {
+        t += "4";
+        for (int32_t i : q) t += " " + std::to_string(i);
+        t += "\n";
+      } else {
+        t.push_back(4);
+        put(q, sizeof q);
+      }
+    }
+  return std::vector<unsigned char>(t.begin(), t.end());
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -185,6 +219,7 @@ int main(int argc, char** argv) {
   for (bool uvs : {true, false})
     for (bool normals : {true, false})
       for (bool quads : {true, false}) write(dir + "/gen" + std::to_string(n++) + ".obj", (uvs ? 1 : 0) | 2, objGrid(3, uvs, normals, quads));
+  for (bool ascii : {true, false}) write(dir + "/gen" + std::to_string(n++) + ".ply", 2, plyGrid(3, ascii));
   std::printf("%d seeds written to %s\n", n, dir.c_str());
   return 0;
 }

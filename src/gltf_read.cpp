@@ -29,7 +29,7 @@
 
 #include "accessor.h"
 #include "document.h"
-#include "obj_read.h"
+#include "mesh_files.h"
 #include "pack.h"
 #include "release.h"
 #include "uvpreserve/gltf.h"
@@ -2058,11 +2058,13 @@ static Status loadImpl(const unsigned char* data, size_t size, const std::string
                        const std::string& name, const std::string& inputFile,
                        const LoadOptions& options, LoadedScene& out) {
   const bool glbMagic = size >= 4 && std::memcmp(data, "glTF", 4) == 0;
-  if (hasExtension(name, ".obj") && !glbMagic) {
-    // Read as the GLB it makes; the document and the messages keep the .obj's name.
+  if (!glbMagic && (hasExtension(name, ".obj") || hasExtension(name, ".ply"))) {
+    // Read as the GLB it makes; the document and the messages keep the file's name.
     std::vector<unsigned char> glb;
     std::vector<std::string> notes;
-    if (std::string why = detail::objToGlb(data, size, glb, notes); !why.empty()) return invalid(name, why);
+    const std::string why = hasExtension(name, ".obj") ? detail::objToGlb(data, size, glb, notes)
+                                                       : detail::plyToGlb(data, size, glb, notes);
+    if (!why.empty()) return invalid(name, why);
     const Status status = loadImpl(glb.data(), glb.size(), baseDir, name, inputFile, options, out);
     for (const std::string& note : notes) out.warnings.push_back(name + ": " + note);
     return status;
@@ -2076,7 +2078,7 @@ static Status loadImpl(const unsigned char* data, size_t size, const std::string
     if (first >= size || data[first] != '{')
       if (const std::string what = detail::describeForeignFile(data, size); !what.empty())
         return invalid(name, "not a glTF file: it looks like " + what +
-                                 "; this tool reads glTF 2.0 (.gltf, .glb) and Wavefront OBJ (.obj)");
+                                 "; this tool reads glTF 2.0 (.gltf, .glb), Wavefront OBJ (.obj) and PLY (.ply)");
   }
   Container container;
   if (std::string why = parseContainer(data, size, hasGlbExtension(name), container); !why.empty())

@@ -1,5 +1,5 @@
-// Wavefront OBJ read as a glTF document (obj_read.h).
-#include "obj_read.h"
+// Wavefront OBJ read as a glTF document (mesh_files.h).
+#include "mesh_files.h"
 
 #include <algorithm>
 #include <charconv>
@@ -12,13 +12,10 @@
 #include <tuple>
 
 #include <glm/glm.hpp>
-#include <nlohmann/json.hpp>
 
 namespace uvp {
 namespace detail {
 namespace {
-
-using nlohmann::json;
 
 bool isBlank(char c) { return c == ' ' || c == '\t' || c == '\v' || c == '\f' || c == '\r'; }
 
@@ -226,25 +223,6 @@ std::string parseObj(const unsigned char* data, size_t size, Parsed& p) {
   return "";
 }
 
-// A growing binary buffer and the JSON that describes it.
-struct GlbBuilder {
-  json doc;
-  std::vector<unsigned char> bin;
-
-  int accessor(const void* values, size_t count, size_t elementBytes, int componentType, const char* type,
-               int target, const json& minMax = json()) {
-    while (bin.size() % 4) bin.push_back(0);
-    const size_t offset = bin.size();
-    const auto* bytes = static_cast<const unsigned char*>(values);
-    bin.insert(bin.end(), bytes, bytes + count * elementBytes);
-    doc["bufferViews"].push_back({{"buffer", 0}, {"byteOffset", offset}, {"byteLength", count * elementBytes}, {"target", target}});
-    json a = {{"bufferView", doc["bufferViews"].size() - 1}, {"componentType", componentType}, {"count", count}, {"type", type}};
-    if (!minMax.is_null()) a.update(minMax);
-    doc["accessors"].push_back(a);
-    return int(doc["accessors"].size() - 1);
-  }
-};
-
 }  // namespace
 
 std::string objToGlb(const unsigned char* data, size_t size, std::vector<unsigned char>& glb,
@@ -276,111 +254,77 @@ std::string objToGlb(const unsigned char* data, size_t size, std::vector<unsigne
     }
   }
 
-  GlbBuilder out;
-  out.doc = {{"asset", {{"version", "2.0"}, {"generator", "gltf-uvpreserve OBJ reader"}}},
-             {"scene", 0}, {"scenes", json::array({json::object({{"nodes", json::array()}})})},
-             {"nodes", json::array()}, {"meshes", json::array()}, {"buffers", json::array()},
-             {"bufferViews", json::array()}, {"accessors", json::array()}};
+  // Faces bucketed by object (a counting sort: one pass, whatever the number of objects).
+  std::vector<uint32_t> objectStart(names.size() + 1, 0), facesByObject(p.faces.size());
+  for (const uint32_t o : objectOf) ++objectStart[o + 1];
+  for (size_t o = 0; o < names.size(); ++o) objectStart[o + 1] += objectStart[o];
+  {
+    std::vector<uint32_t> next(objectStart.begin(), objectStart.end() - 1);
+    for (size_t f = 0; f < p.faces.size(); ++f) facesByObject[next[objectOf[f]]++] = uint32_t(f);
+  }
+
+  std::vector<PlainMesh> meshes(names.size());
   size_t droppedNormals = 0, partialUVs = 0, partialNormals = 0;
   for (uint32_t object = 0; object < names.size(); ++object) {
+    const uint32_t* faces = &facesByObject[objectStart[object]];
+    const size_t faceCount = objectStart[object + 1] - objectStart[object];
     bool allUVs = true, allNormals = true, anyUVs = false, anyNormals = false;
-    for (size_t f = 0; f < p.faces.size(); ++f) {
-      if (objectOf[f] != object) continue;
-      for (uint32_t k = 0; k < p.faces[f].cornerCount; ++k) {
-        const Corner& c = p.corners[p.faces[f].firstCorner + k];
+    size_t cornerCount = 0;
+    for (size_t i = 0; i < faceCount; ++i) {
+      const Face& face = p.faces[faces[i]];
+      cornerCount += face.cornerCount;
+      for (uint32_t k = 0; k < face.cornerCount; ++k) {
+        const Corner& c = p.corners[face.firstCorner + k];
         allUVs &= c.t >= 0, anyUVs |= c.t >= 0;
         allNormals &= c.n >= 0, anyNormals |= c.n >= 0;
       }
     }
     partialUVs += anyUVs && !allUVs;
     partialNormals += anyNormals && !allNormals;
+    auto kept = [&](Corner c) {
+      if (!allUVs) c.t = -1;
+      if (!allNormals) c.n = -1;
+      return c;
+    };
     // The object's vertices: its distinct corners, in the order of their position (then UV and
     // normal) indices, so that an OBJ written from a glTF mesh reads back with its vertex order
     // (the transfer breaks ties by vertex index).
     std::vector<Corner> distinct;
-    for (size_t f = 0; f < p.faces.size(); ++f) {
-      if (objectOf[f] != object) continue;
-      for (uint32_t k = 0; k < p.faces[f].cornerCount; ++k) {
-        Corner c = p.corners[p.faces[f].firstCorner + k];
-        if (!allUVs) c.t = -1;
-        if (!allNormals) c.n = -1;
-        distinct.push_back(c);
-      }
+    distinct.reserve(cornerCount);
+    for (size_t i = 0; i < faceCount; ++i) {
+      const Face& face = p.faces[faces[i]];
+      for (uint32_t k = 0; k < face.cornerCount; ++k) distinct.push_back(kept(p.corners[face.firstCorner + k]));
     }
     auto byIndices = [](const Corner& a, const Corner& b) { return std::tie(a.v, a.t, a.n) < std::tie(b.v, b.t, b.n); };
     std::sort(distinct.begin(), distinct.end(), byIndices);
     distinct.erase(std::unique(distinct.begin(), distinct.end()), distinct.end());
-    if (distinct.size() >= size_t(std::numeric_limits<uint32_t>::max()))
-      return "more than 2^32 - 1 vertices in one object";
-    std::vector<glm::vec3> positions, normals;
-    std::vector<glm::vec2> uvs;
-    std::vector<uint32_t> indices;
+    PlainMesh& mesh = meshes[object];
+    mesh.name = names[object];
     bool normalsUsable = allNormals;
     for (const Corner& c : distinct) {
-      positions.push_back(p.positions[size_t(c.v)]);
-      if (allUVs) uvs.emplace_back(float(p.uvs[size_t(c.t)].x), float(1.0 - p.uvs[size_t(c.t)].y));
-      if (allNormals) {
-        const glm::dvec3 n = p.normals[size_t(c.n)];
-        const double length = glm::length(n);
-        if (!(length > 1e-30) || !std::isfinite(length)) normalsUsable = false;
-        // Unit ones (to float precision) are kept bit for bit: an OBJ written from a glTF mesh
-        // reads back with its normals.
-        normals.push_back(!normalsUsable ? glm::vec3(0.0f) : std::fabs(length - 1.0) <= 1e-6 ? glm::vec3(n) : glm::vec3(n / length));
-      }
-    }
-    auto vertex = [&](Corner c) -> uint32_t {
-      if (!allUVs) c.t = -1;
-      if (!allNormals) c.n = -1;
-      return uint32_t(std::lower_bound(distinct.begin(), distinct.end(), c, byIndices) - distinct.begin());
-    };
-    for (size_t f = 0; f < p.faces.size(); ++f) {
-      if (objectOf[f] != object) continue;
-      const Corner* c = &p.corners[p.faces[f].firstCorner];
-      const uint32_t n = p.faces[f].cornerCount;
-      auto triangle = [&](uint32_t a, uint32_t b, uint32_t d) {
-        indices.push_back(vertex(c[a]));
-        indices.push_back(vertex(c[b]));
-        indices.push_back(vertex(c[d]));
-      };
-      if (n == 4) {
-        // The shorter diagonal: the better-shaped pair of triangles, and on a bent quad the one
-        // nearer the surface the remesher meant.
-        auto at = [&](int k) { return glm::dvec3(p.positions[size_t(c[k].v)]); };
-        const double d02 = glm::length(at(0) - at(2)), d13 = glm::length(at(1) - at(3));
-        if (d13 < d02) {
-          triangle(0, 1, 3);
-          triangle(1, 2, 3);
-        } else {
-          triangle(0, 1, 2);
-          triangle(0, 2, 3);
-        }
-      } else {
-        for (uint32_t k = 1; k + 1 < n; ++k) triangle(0, k, k + 1);
+      mesh.positions.push_back(p.positions[size_t(c.v)]);
+      if (allUVs) mesh.uvs.emplace_back(float(p.uvs[size_t(c.t)].x), float(1.0 - p.uvs[size_t(c.t)].y));
+      if (normalsUsable) {
+        glm::vec3 unit;
+        normalsUsable = unitNormal(p.normals[size_t(c.n)], unit);
+        mesh.normals.push_back(unit);
       }
     }
     if (allNormals && !normalsUsable) {
-      normals.clear();
+      mesh.normals.clear();
       ++droppedNormals;
     }
-    glm::vec3 lo(std::numeric_limits<float>::infinity()), hi(-std::numeric_limits<float>::infinity());
-    for (const glm::vec3& v : positions) lo = glm::min(lo, v), hi = glm::max(hi, v);
-    json primitive = {{"mode", 4}, {"attributes", json::object()}};
-    primitive["indices"] = out.accessor(indices.data(), indices.size(), 4, 5125, "SCALAR", 34963);
-    primitive["attributes"]["POSITION"] =
-        out.accessor(positions.data(), positions.size(), 12, 5126, "VEC3", 34962,
-                     {{"min", {lo.x, lo.y, lo.z}}, {"max", {hi.x, hi.y, hi.z}}});
-    if (!normals.empty()) primitive["attributes"]["NORMAL"] = out.accessor(normals.data(), normals.size(), 12, 5126, "VEC3", 34962);
-    if (!uvs.empty()) primitive["attributes"]["TEXCOORD_0"] = out.accessor(uvs.data(), uvs.size(), 8, 5126, "VEC2", 34962);
-    if (out.bin.size() > size_t(std::numeric_limits<uint32_t>::max()) - 4096) return "too large for a GLB (over 4 GiB of geometry)";
-    json mesh = {{"primitives", json::array({primitive})}};
-    json node = {{"mesh", out.doc["meshes"].size()}};
-    if (!names[object].empty()) mesh["name"] = node["name"] = names[object];
-    out.doc["meshes"].push_back(mesh);
-    out.doc["scenes"][0]["nodes"].push_back(out.doc["nodes"].size());
-    out.doc["nodes"].push_back(node);
+    mesh.polygonSizes.reserve(faceCount);
+    mesh.corners.reserve(cornerCount);
+    for (size_t i = 0; i < faceCount; ++i) {
+      const Face& face = p.faces[faces[i]];
+      mesh.polygonSizes.push_back(face.cornerCount);
+      for (uint32_t k = 0; k < face.cornerCount; ++k)
+        mesh.corners.push_back(uint32_t(
+            std::lower_bound(distinct.begin(), distinct.end(), kept(p.corners[face.firstCorner + k]), byIndices) -
+            distinct.begin()));
+    }
   }
-  while (out.bin.size() % 4) out.bin.push_back(0);
-  out.doc["buffers"].push_back({{"byteLength", out.bin.size()}});
 
   if (p.materials) notes.push_back("OBJ materials (mtllib / usemtl) are not read");
   if (p.linesAndPoints) notes.push_back(std::to_string(p.linesAndPoints) + " line and point elements skipped");
@@ -392,64 +336,8 @@ std::string objToGlb(const unsigned char* data, size_t size, std::vector<unsigne
     notes.push_back(std::to_string(partialNormals + droppedNormals) +
                     " object(s) with normals missing or of zero length on some face corners: read without normals");
   if (!p.unknownKeyword.empty()) notes.push_back("unknown statements skipped (the first: '" + p.unknownKeyword + "')");
-
-  std::string text = out.doc.dump();
-  while (text.size() % 4) text.push_back(' ');
-  const uint64_t total = 12 + 8 + uint64_t(text.size()) + 8 + out.bin.size();
-  if (total > std::numeric_limits<uint32_t>::max()) return "too large for a GLB (over 4 GiB)";
-  glb.reserve(size_t(total));
-  auto u32 = [&](uint64_t v) {
-    for (int k = 0; k < 4; ++k) glb.push_back((unsigned char)(v >> (8 * k)));
-  };
-  u32(0x46546C67);
-  u32(2);
-  u32(total);
-  u32(text.size());
-  u32(0x4E4F534A);
-  glb.insert(glb.end(), text.begin(), text.end());
-  u32(out.bin.size());
-  u32(0x004E4942);
-  glb.insert(glb.end(), out.bin.begin(), out.bin.end());
-  return "";
-}
-
-std::string describeForeignFile(const unsigned char* data, size_t size) {
-  const std::string_view s(reinterpret_cast<const char*>(data), std::min<size_t>(size, 4096));
-  auto starts = [&](std::string_view prefix) { return s.substr(0, prefix.size()) == prefix; };
-  if (starts("ply\n") || starts("ply\r\n")) return "a PLY file";
-  if (starts("Kaydara FBX Binary")) return "a binary FBX file";
-  if (starts("; FBX")) return "an ASCII FBX file";
-  if (starts("BLENDER")) return "a Blender .blend file (export glTF 2.0 from Blender)";
-  if (starts("\x89PNG")) return "a PNG image";
-  if (starts("\xFF\xD8\xFF")) return "a JPEG image";
-  if (starts("PK\x03\x04")) return "a ZIP archive (a .usdz, .3mf or .zip)";
-  if (starts("#usda")) return "a USD file";
-  if (starts("PXR-USDC")) return "a binary USD file";
-  if (starts("#VRML")) return "a VRML file";
-  if (starts("OFF\n") || starts("OFF\r\n")) return "an OFF file";
-  if (starts("<?xml") && s.find("COLLADA") != std::string_view::npos) return "a COLLADA (.dae) file";
-  if (starts("solid") && (s.find("facet") != std::string_view::npos || s.find("endsolid") != std::string_view::npos))
-    return "an ASCII STL file";
-  if (size >= 84) {
-    const uint32_t count = uint32_t(data[80]) | uint32_t(data[81]) << 8 | uint32_t(data[82]) << 16 | uint32_t(data[83]) << 24;
-    if (uint64_t(84) + uint64_t(count) * 50 == size) return "a binary STL file";
-  }
-  // OBJ text: the first statement is one of OBJ's own.
-  size_t at = 0;
-  while (at < s.size()) {
-    size_t end = s.find('\n', at);
-    if (end == std::string_view::npos) end = s.size();
-    const std::string_view line = trimmed(s.substr(at, end - at));
-    at = end + 1;
-    if (line.empty() || line.front() == '#') continue;
-    size_t k = 0;
-    const std::string_view keyword = nextToken(line, k);
-    if (keyword == "v" || keyword == "vn" || keyword == "vt" || keyword == "o" || keyword == "g" ||
-        keyword == "mtllib" || keyword == "f" || keyword == "usemtl" || keyword == "s")
-      return "a Wavefront OBJ file (name it .obj to read it as one)";
-    break;
-  }
-  return "";
+  p = Parsed{};  // the file's arrays are not needed to write the GLB
+  return plainMeshesToGlb(meshes, "gltf-uvpreserve OBJ reader", glb);
 }
 
 }  // namespace detail

@@ -1,4 +1,5 @@
-// Wavefront OBJ inputs (src/obj_read.cpp): what remeshers write, read as the glTF it stands for.
+// Wavefront OBJ and PLY inputs (src/obj_read.cpp, src/ply_read.cpp): what remeshers write, read
+// as the glTF they stand for.
 #include <doctest/doctest.h>
 
 #include <algorithm>
@@ -6,6 +7,7 @@
 #include <cstring>
 #include <filesystem>
 #include <iterator>
+#include <sstream>
 #include <fstream>
 #include <string>
 #include <vector>
@@ -165,7 +167,7 @@ TEST_CASE("obj: other formats given by mistake are named in the error") {
   stl[80] = 1;
   stl += std::string(50, '\0');
   const Foreign cases[] = {
-      {"ply\nformat binary_little_endian 1.0\nelement vertex 3\nend_header\n", "remesh.ply", "a PLY file"},
+      {"ply\nformat binary_little_endian 1.0\nelement vertex 3\nend_header\n", "remesh.glb", "a PLY file (name it .ply to read it as one)"},
       {stl, "remesh.stl", "a binary STL file"},
       {"solid remesh\n facet normal 0 0 1\n", "remesh.stl", "an ASCII STL file"},
       {std::string("Kaydara FBX Binary  \0\x1a\0", 23), "remesh.fbx", "a binary FBX file"},
@@ -179,7 +181,7 @@ TEST_CASE("obj: other formats given by mistake are named in the error") {
     REQUIRE(!s.ok());
     CHECK(s.kind == ErrorKind::InvalidInput);
     CHECK_MESSAGE(s.message == f.name + ": not a glTF file: it looks like " + f.looks +
-                                   "; this tool reads glTF 2.0 (.gltf, .glb) and Wavefront OBJ (.obj)",
+                                   "; this tool reads glTF 2.0 (.gltf, .glb), Wavefront OBJ (.obj) and PLY (.ply)",
                   s.message);
   }
   // glTF JSON is still read as such, a byte order mark and leading blank lines included.
@@ -188,7 +190,139 @@ TEST_CASE("obj: other formats given by mistake are named in the error") {
   CHECK_MESSAGE(s.ok(), s.message);
 }
 
-TEST_CASE("obj: a remesh written as OBJ converts exactly as the same remesh in glTF, and passes the validator") {
+namespace {
+
+// A PLY file of positions (and normals) and polygons in the encoding asked, with the extra
+// properties a real file has (colours, a quality, a per-face flag) around the ones read.
+std::string plyFile(const std::string& format, const std::vector<glm::vec3>& positions, const std::vector<glm::vec3>& normals,
+                    const std::vector<glm::vec2>& uvs, const std::vector<std::vector<uint32_t>>& polygons) {
+  std::string t = "ply\nformat " + format + " 1.0\ncomment made by the test\nelement vertex " + std::to_string(positions.size()) +
+                  "\nproperty float x\nproperty float y\nproperty float z\n";
+  if (!normals.empty()) t += "property float nx\nproperty float ny\nproperty float nz\n";
+  t += "property uchar red\nproperty uchar green\nproperty uchar blue\n";
+  if (!uvs.empty()) t += "property double s\nproperty double t\n";
+  t += "element face " + std::to_string(polygons.size()) + "\nproperty list uchar int vertex_indices\nproperty uchar flags\n";
+  t += "element edge 0\nproperty int vertex1\nproperty int vertex2\nend_header\n";
+  const bool ascii = format == "ascii", big = format == "binary_big_endian";
+  auto put = [&](const void* value, size_t bytes) {
+    unsigned char b[8];
+    std::memcpy(b, value, bytes);
+    if (big) std::reverse(b, b + bytes);
+    t.append(reinterpret_cast<const char*>(b), bytes);
+  };
+  std::ostringstream text;
+  text.precision(9);
+  for (size_t v = 0; v < positions.size(); ++v) {
+    std::vector<float> f = {positions[v].x, positions[v].y, positions[v].z};
+    if (!normals.empty()) f.insert(f.end(), {normals[v].x, normals[v].y, normals[v].z});
+    const unsigned char rgb[3] = {200, 100, 50};
+    if (ascii) {
+      for (float x : f) text << x << " ";
+      text << "200 100 50";
+      if (!uvs.empty()) text << " " << double(uvs[v].x) << " " << double(uvs[v].y);
+      text << "\n";
+    } else {
+      for (float x : f) put(&x, 4);
+      t.append(reinterpret_cast<const char*>(rgb), 3);
+      if (!uvs.empty()) {
+        const double st[2] = {uvs[v].x, uvs[v].y};
+        put(&st[0], 8);
+        put(&st[1], 8);
+      }
+    }
+  }
+  for (const auto& polygon : polygons) {
+    if (ascii) {
+      text << polygon.size();
+      for (uint32_t c : polygon) text << " " << c;
+      text << " 0\n";
+    } else {
+      t.push_back(char(polygon.size()));
+      for (uint32_t c : polygon) {
+        const int32_t i = int32_t(c);
+        put(&i, 4);
+      }
+      t.push_back(0);
+    }
+  }
+  return ascii ? t + text.str() : t;
+}
+
+}  // namespace
+
+TEST_CASE("ply: ASCII, little- and big-endian files give the same mesh: quads split along the shorter diagonal, v flipped") {
+  const std::vector<glm::vec3> positions = {{0, 0, 0}, {1, 0, 0}, {2, 2, 0}, {0, 1, 0}, {3, 0, 0}};
+  const std::vector<glm::vec3> normals = {{0, 0, 1}, {0, 0, 1}, {0, 0, 1}, {0, 0, 1}, {0, 0, 1}};
+  const std::vector<glm::vec2> uvs = {{0, 0}, {1, 0}, {1, 1}, {0, 1}, {0.5f, 0.25f}};
+  const std::vector<std::vector<uint32_t>> polygons = {{0, 1, 2, 3}, {1, 4, 2}};
+  for (const char* format : {"ascii", "binary_little_endian", "binary_big_endian"}) {
+    INFO(format);
+    LoadedScene scene;
+    const Status s = loadText(plyFile(format, positions, normals, uvs, polygons), scene, "remesh.ply");
+    REQUIRE_MESSAGE(s.ok(), s.message);
+    REQUIRE(scene.primitives.size() == 1);
+    const auto& p = scene.primitives[0];
+    CHECK(p.positions == positions);
+    CHECK(p.indices == std::vector<uint32_t>{0, 1, 3, 1, 2, 3, 1, 4, 2});
+    REQUIRE(p.normals.size() == 5);
+    CHECK(p.normals[4] == glm::vec3(0, 0, 1));
+    REQUIRE(p.uvs.size() == 5);
+    CHECK(p.uvs[4].x == doctest::Approx(0.5));
+    CHECK(p.uvs[4].y == doctest::Approx(0.75));
+    CHECK(hasWarning(scene, "remesh.ply: PLY elements not read: edge"));
+    CHECK(hasWarning(scene, "PLY properties not read: vertex.red, vertex.green, vertex.blue, face.flags"));
+  }
+}
+
+TEST_CASE("ply: malformed files are refused with the reason, before allocating for counts they cannot hold") {
+  const std::string head = "ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+                           "element face 1\nproperty list uchar uint vertex_indices\nend_header\n";
+  auto floats = [](std::vector<float> v) { return std::string(reinterpret_cast<const char*>(v.data()), v.size() * 4); };
+  const std::string vertices = floats({0, 0, 0, 1, 0, 0, 0, 1, 0});
+  auto face = [](std::vector<uint32_t> c) {
+    std::string f(1, char(c.size()));
+    return f + std::string(reinterpret_cast<const char*>(c.data()), c.size() * 4);
+  };
+  struct Bad {
+    std::string bytes, reason;
+  };
+  const Bad cases[] = {
+      {"ply\nformat ascii 1.0\nelement vertex 3\n", "the header has no end_header line"},
+      {"ply\nformat binary_middle_endian 1.0\nend_header\n", "header line 2: unknown format 'binary_middle_endian'"},
+      {"ply\nformat ascii 1.0\nelement vertex 1\nproperty half x\nend_header\n", "header line 4: unknown property type 'half'"},
+      {"ply\nformat ascii 1.0\nelement vertex 1\nproperty list float int x\nend_header\n", "header line 4: bad list property"},
+      {"ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nend_header\n0 0\n",
+       "the vertex element has no x, y and z properties"},
+      {"ply\nformat binary_little_endian 1.0\nelement vertex 5000000000\nproperty float x\nproperty float y\nproperty float z\nend_header\n" + vertices,
+       "more than 2^32 - 1 vertices"},
+      {"ply\nformat binary_little_endian 1.0\nelement vertex 300000000\nproperty float x\nproperty float y\nproperty float z\nend_header\n" + vertices,
+       "the vertex element declares 300000000 records, more than the file holds"},
+      {head + vertices.substr(0, 32), "record 2 of the vertex element is cut short or not a number (property z)"},
+      {head + vertices + face({0, 1, 3}), "a face refers to vertex 3 of 3 (0-based)"},
+      {head + vertices + std::string(1, char(200)) + "abc", "record 0 of the face element is cut short"},
+      {head + vertices, "the face element declares 1 records, more than the file holds"},
+      {"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\n"
+       "property list uchar int vertex_indices\nend_header\n0 0 0\n1 0 nan\n0 1 0\n3 0 1 2\n",
+       "vertex 1 has a value out of range"},
+      {"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\n"
+       "property list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 -1 2\n",
+       "face 0 has a bad vertex index"},
+      {"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nend_header\n0 0 0\n1 0 0\n0 1 0\n",
+       "no faces"},
+      {"plyx\n", "not a PLY file"},
+  };
+  for (const Bad& bad : cases) {
+    INFO("reason: " << bad.reason);
+    LoadedScene scene;
+    const Status s = loadText(bad.bytes, scene, "remesh.ply");
+    REQUIRE(!s.ok());
+    CHECK(s.kind == ErrorKind::InvalidInput);
+    CHECK_MESSAGE(s.message.rfind("remesh.ply: ", 0) == 0, s.message);
+    CHECK_MESSAGE(s.message.find(bad.reason) != std::string::npos, s.message);
+  }
+}
+
+TEST_CASE("obj, ply: a remesh written as OBJ or PLY converts exactly as the same remesh in glTF, and passes the validator") {
   // The sample's remesh (under a rotated, scaled root node) and one shared pair's, written as OBJ
   // in world space: the same triangles, corners and normals give the same output geometry.
   struct Pair {
@@ -229,36 +363,53 @@ TEST_CASE("obj: a remesh written as OBJ converts exactly as the same remesh in g
         REQUIRE(p.normals.size() == p.positions.size());
       }
     }
+    // The same remesh as a binary PLY, where it is one mesh (PLY holds one).
+    std::vector<fs::path> files = {obj};
+    if (remesh.primitives.size() == 1) {
+      const auto& p = remesh.primitives[0];
+      std::vector<std::vector<uint32_t>> triangles;
+      for (size_t t = 0; t < p.indices.size(); t += 3) triangles.push_back({p.indices[t], p.indices[t + 1], p.indices[t + 2]});
+      files.push_back(dir / ("remesh" + std::to_string(k) + ".ply"));
+      std::ofstream(files.back(), std::ios::binary) << plyFile("binary_little_endian", p.positions, p.normals, {}, triangles);
+    }
     uvp::ConvertOptions options;
     options.transfer.threads = 1;
-    uvp::ConvertResult fromGltf, fromObj;
+    uvp::ConvertResult fromGltf;
     REQUIRE(uvp::convertScenes(pairs[k].scene.string(), pairs[k].remesh.string(), options, fromGltf).ok());
-    const Status s = uvp::convertScenes(pairs[k].scene.string(), obj.string(), options, fromObj);
-    REQUIRE_MESSAGE(s.ok(), s.message);
-    REQUIRE(fromObj.primitives.size() == fromGltf.primitives.size());
-    for (size_t i = 0; i < fromObj.primitives.size(); ++i) {
-      const auto &a = fromObj.primitives[i], &b = fromGltf.primitives[i];
-      CHECK(a.indices == b.indices);
-      CHECK(a.positions == b.positions);
-      CHECK(a.uvs == b.uvs);
-      // Normals are made unit length again once read (world space), which can move the last bit.
-      REQUIRE(a.normals.size() == b.normals.size());
-      float normalDifference = 0;
-      for (size_t v = 0; v < a.normals.size(); ++v) normalDifference = std::max(normalDifference, glm::length(a.normals[v] - b.normals[v]));
-      CHECK(normalDifference < 1e-6f);
-      CHECK(a.material == b.material);
+    for (const fs::path& file : files) {
+      INFO("as " << file);
+      uvp::ConvertResult fromFile;
+      const Status s = uvp::convertScenes(pairs[k].scene.string(), file.string(), options, fromFile);
+      REQUIRE_MESSAGE(s.ok(), s.message);
+      REQUIRE(fromFile.primitives.size() == fromGltf.primitives.size());
+      for (size_t i = 0; i < fromFile.primitives.size(); ++i) {
+        const auto &a = fromFile.primitives[i], &b = fromGltf.primitives[i];
+        CHECK(a.indices == b.indices);
+        CHECK(a.positions == b.positions);
+        CHECK(a.uvs == b.uvs);
+        // Normals are made unit length again once read (world space), which can move the last bit.
+        REQUIRE(a.normals.size() == b.normals.size());
+        float normalDifference = 0;
+        for (size_t v = 0; v < a.normals.size(); ++v) normalDifference = std::max(normalDifference, glm::length(a.normals[v] - b.normals[v]));
+        CHECK(normalDifference < 1e-6f);
+        CHECK(a.material == b.material);
+      }
+      // The same warnings, but for what the PLY writer adds (its colours, flags and edges).
+      std::vector<std::string> warnings;
+      for (const std::string& w : fromFile.report.warnings)
+        if (w.find("PLY ") == std::string::npos) warnings.push_back(w);
+      CHECK(warnings == fromGltf.report.warnings);
+      // The CLI: the output, and a depfile naming the file as an input.
+      const fs::path result = dir / ("out" + std::to_string(k) + file.extension().string() + ".glb");
+      const std::string cmd = uvp_test::shellQuote(UVP_CLI) + " " + uvp_test::shellQuote(pairs[k].scene.string()) + " " +
+                              uvp_test::shellQuote(file.string()) + " -o " + uvp_test::shellQuote(result.string()) +
+                              " -q --depfile " + uvp_test::shellQuote((dir / "out.d").string());
+      REQUIRE(std::system(cmd.c_str()) == 0);
+      outputs.push_back(result.string());
+      std::ifstream dep(dir / "out.d");
+      const std::string depText((std::istreambuf_iterator<char>(dep)), std::istreambuf_iterator<char>());
+      CHECK_MESSAGE(depText.find(file.filename().string()) != std::string::npos, depText);
     }
-    CHECK(fromObj.report.warnings == fromGltf.report.warnings);
-    // The CLI: the output, and a depfile naming the OBJ as an input.
-    const fs::path result = dir / ("out" + std::to_string(k) + ".glb");
-    const std::string cmd = uvp_test::shellQuote(UVP_CLI) + " " + uvp_test::shellQuote(pairs[k].scene.string()) + " " +
-                            uvp_test::shellQuote(obj.string()) + " -o " + uvp_test::shellQuote(result.string()) +
-                            " -q --depfile " + uvp_test::shellQuote((dir / "out.d").string());
-    REQUIRE(std::system(cmd.c_str()) == 0);
-    outputs.push_back(result.string());
-    std::ifstream dep(dir / "out.d");
-    const std::string depText((std::istreambuf_iterator<char>(dep)), std::istreambuf_iterator<char>());
-    CHECK_MESSAGE(depText.find(obj.filename().string()) != std::string::npos, depText);
   }
   const fs::path validator = fs::path(UVP_SOURCE_DIR) / "tools" / "validate.js";
   REQUIRE(fs::exists(validator));

@@ -1,0 +1,163 @@
+// What the OBJ and PLY readers share (mesh_files.h): their meshes written as a GLB, and the
+// description of a file in neither format.
+#include "mesh_files.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string_view>
+
+#include <nlohmann/json.hpp>
+
+namespace uvp {
+namespace detail {
+
+using nlohmann::json;
+
+bool unitNormal(const glm::dvec3& n, glm::vec3& unit) {
+  const double length = glm::length(n);
+  if (!(length > 1e-30) || !std::isfinite(length)) return false;
+  unit = std::fabs(length - 1.0) <= 1e-6 ? glm::vec3(n) : glm::vec3(n / length);
+  return true;
+}
+
+namespace {
+
+// A growing binary buffer and the JSON that describes it.
+struct GlbBuilder {
+  json doc;
+  std::vector<unsigned char> bin;
+
+  int accessor(const void* values, size_t count, size_t elementBytes, int componentType, const char* type, int target,
+               const json& minMax = json()) {
+    while (bin.size() % 4) bin.push_back(0);
+    const size_t offset = bin.size();
+    const auto* bytes = static_cast<const unsigned char*>(values);
+    bin.insert(bin.end(), bytes, bytes + count * elementBytes);
+    doc["bufferViews"].push_back({{"buffer", 0}, {"byteOffset", offset}, {"byteLength", count * elementBytes}, {"target", target}});
+    json a = {{"bufferView", doc["bufferViews"].size() - 1}, {"componentType", componentType}, {"count", count}, {"type", type}};
+    if (!minMax.is_null()) a.update(minMax);
+    doc["accessors"].push_back(a);
+    return int(doc["accessors"].size() - 1);
+  }
+};
+
+std::vector<uint32_t> triangulate(const PlainMesh& mesh) {
+  std::vector<uint32_t> indices;
+  indices.reserve(3 * (mesh.corners.size() - std::min(mesh.corners.size(), 2 * mesh.polygonSizes.size())));
+  size_t first = 0;
+  for (const uint32_t n : mesh.polygonSizes) {
+    const uint32_t* c = &mesh.corners[first];
+    first += n;
+    auto triangle = [&](uint32_t a, uint32_t b, uint32_t d) { indices.insert(indices.end(), {c[a], c[b], c[d]}); };
+    if (n == 4) {
+      auto at = [&](int k) { return glm::dvec3(mesh.positions[c[k]]); };
+      if (glm::length(at(1) - at(3)) < glm::length(at(0) - at(2))) {
+        triangle(0, 1, 3);
+        triangle(1, 2, 3);
+      } else {
+        triangle(0, 1, 2);
+        triangle(0, 2, 3);
+      }
+    } else {
+      for (uint32_t k = 1; k + 1 < n; ++k) triangle(0, k, k + 1);
+    }
+  }
+  return indices;
+}
+
+}  // namespace
+
+std::string plainMeshesToGlb(const std::vector<PlainMesh>& meshes, const std::string& generator,
+                             std::vector<unsigned char>& glb) {
+  glb.clear();
+  GlbBuilder out;
+  out.doc = {{"asset", {{"version", "2.0"}, {"generator", generator}}},
+             {"scene", 0}, {"scenes", json::array({json::object({{"nodes", json::array()}})})},
+             {"nodes", json::array()}, {"meshes", json::array()}, {"buffers", json::array()},
+             {"bufferViews", json::array()}, {"accessors", json::array()}};
+  for (const PlainMesh& mesh : meshes) {
+    if (mesh.polygonSizes.empty()) continue;
+    const std::vector<uint32_t> indices = triangulate(mesh);
+    glm::vec3 lo(std::numeric_limits<float>::infinity()), hi(-std::numeric_limits<float>::infinity());
+    for (const glm::vec3& v : mesh.positions) lo = glm::min(lo, v), hi = glm::max(hi, v);
+    json primitive = {{"mode", 4}, {"attributes", json::object()}};
+    primitive["indices"] = out.accessor(indices.data(), indices.size(), 4, 5125, "SCALAR", 34963);
+    primitive["attributes"]["POSITION"] = out.accessor(mesh.positions.data(), mesh.positions.size(), 12, 5126, "VEC3", 34962,
+                                                       {{"min", {lo.x, lo.y, lo.z}}, {"max", {hi.x, hi.y, hi.z}}});
+    if (!mesh.normals.empty())
+      primitive["attributes"]["NORMAL"] = out.accessor(mesh.normals.data(), mesh.normals.size(), 12, 5126, "VEC3", 34962);
+    if (!mesh.uvs.empty())
+      primitive["attributes"]["TEXCOORD_0"] = out.accessor(mesh.uvs.data(), mesh.uvs.size(), 8, 5126, "VEC2", 34962);
+    if (out.bin.size() > size_t(std::numeric_limits<uint32_t>::max()) - 4096) return "too large for a GLB (over 4 GiB of geometry)";
+    json gltfMesh = {{"primitives", json::array({primitive})}};
+    json node = {{"mesh", out.doc["meshes"].size()}};
+    if (!mesh.name.empty()) gltfMesh["name"] = node["name"] = mesh.name;
+    out.doc["meshes"].push_back(gltfMesh);
+    out.doc["scenes"][0]["nodes"].push_back(out.doc["nodes"].size());
+    out.doc["nodes"].push_back(node);
+  }
+  while (out.bin.size() % 4) out.bin.push_back(0);
+  out.doc["buffers"].push_back({{"byteLength", out.bin.size()}});
+
+  std::string text = out.doc.dump();
+  while (text.size() % 4) text.push_back(' ');
+  const uint64_t total = 12 + 8 + uint64_t(text.size()) + 8 + out.bin.size();
+  if (total > std::numeric_limits<uint32_t>::max()) return "too large for a GLB (over 4 GiB)";
+  glb.reserve(size_t(total));
+  auto u32 = [&](uint64_t v) {
+    for (int k = 0; k < 4; ++k) glb.push_back((unsigned char)(v >> (8 * k)));
+  };
+  u32(0x46546C67);
+  u32(2);
+  u32(total);
+  u32(text.size());
+  u32(0x4E4F534A);
+  glb.insert(glb.end(), text.begin(), text.end());
+  u32(out.bin.size());
+  u32(0x004E4942);
+  glb.insert(glb.end(), out.bin.begin(), out.bin.end());
+  return "";
+}
+
+std::string describeForeignFile(const unsigned char* data, size_t size) {
+  const std::string_view s(reinterpret_cast<const char*>(data), std::min<size_t>(size, 4096));
+  auto starts = [&](std::string_view prefix) { return s.substr(0, prefix.size()) == prefix; };
+  if (starts("ply\n") || starts("ply\r\n")) return "a PLY file (name it .ply to read it as one)";
+  if (starts("Kaydara FBX Binary")) return "a binary FBX file";
+  if (starts("; FBX")) return "an ASCII FBX file";
+  if (starts("BLENDER")) return "a Blender .blend file (export glTF 2.0 from Blender)";
+  if (starts("\x89PNG")) return "a PNG image";
+  if (starts("\xFF\xD8\xFF")) return "a JPEG image";
+  if (starts("PK\x03\x04")) return "a ZIP archive (a .usdz, .3mf or .zip)";
+  if (starts("#usda")) return "a USD file";
+  if (starts("PXR-USDC")) return "a binary USD file";
+  if (starts("#VRML")) return "a VRML file";
+  if (starts("OFF\n") || starts("OFF\r\n")) return "an OFF file";
+  if (starts("<?xml") && s.find("COLLADA") != std::string_view::npos) return "a COLLADA (.dae) file";
+  if (starts("solid") && (s.find("facet") != std::string_view::npos || s.find("endsolid") != std::string_view::npos))
+    return "an ASCII STL file";
+  if (size >= 84) {
+    const uint32_t count = uint32_t(data[80]) | uint32_t(data[81]) << 8 | uint32_t(data[82]) << 16 | uint32_t(data[83]) << 24;
+    if (uint64_t(84) + uint64_t(count) * 50 == size) return "a binary STL file";
+  }
+  // OBJ text: the first statement is one of OBJ's own.
+  size_t at = 0;
+  while (at < s.size()) {
+    size_t end = s.find('\n', at);
+    if (end == std::string_view::npos) end = s.size();
+    std::string_view line = s.substr(at, end - at);
+    at = end + 1;
+    while (!line.empty() && std::isspace((unsigned char)line.front())) line.remove_prefix(1);
+    if (line.empty() || line.front() == '#') continue;
+    const std::string_view keyword = line.substr(0, std::min(line.find_first_of(" \t\r"), line.size()));
+    if (keyword == "v" || keyword == "vn" || keyword == "vt" || keyword == "o" || keyword == "g" ||
+        keyword == "mtllib" || keyword == "f" || keyword == "usemtl" || keyword == "s")
+      return "a Wavefront OBJ file (name it .obj to read it as one)";
+    break;
+  }
+  return "";
+}
+
+}  // namespace detail
+}  // namespace uvp
