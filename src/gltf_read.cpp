@@ -2062,11 +2062,32 @@ static Status loadImpl(const unsigned char* data, size_t size, const std::string
     // Read as the GLB it makes; the document and the messages keep the file's name.
     std::vector<unsigned char> glb;
     std::vector<std::string> notes;
-    const std::string why = hasExtension(name, ".obj") ? detail::objToGlb(data, size, glb, notes)
+    // An OBJ's MTL libraries and textures, beside it: read under the rules of glTF URIs.
+    std::vector<std::string> libraries;
+    const detail::ReadBeside readBeside = [&](const std::string& relative, std::vector<unsigned char>* bytes) -> std::string {
+      FileAccess scratch;
+      std::string path;
+      if (std::string why = allowExternalUri(detail::uriFromPath(relative), baseDir, options, scratch, path); !why.empty())
+        return why;
+      std::error_code ec;
+      if (!fs::is_regular_file(path, ec)) return "no such file";
+      if (!bytes) return "";
+      const uintmax_t fileSize = fs::file_size(path, ec);
+      if (ec || fileSize > (uintmax_t(1) << 30)) return "cannot read it";
+      std::ifstream in(path, std::ios::binary);
+      bytes->resize(size_t(fileSize));
+      if (!in || (fileSize > 0 && !in.read(reinterpret_cast<char*>(bytes->data()), std::streamsize(fileSize))))
+        return "cannot read it";
+      libraries.push_back(path);
+      return "";
+    };
+    const std::string why = hasExtension(name, ".obj") ? detail::objToGlb(data, size, readBeside, glb, notes)
                                                        : detail::plyToGlb(data, size, glb, notes);
     if (!why.empty()) return invalid(name, why);
     const Status status = loadImpl(glb.data(), glb.size(), baseDir, name, inputFile, options, out);
     for (const std::string& note : notes) out.warnings.push_back(name + ": " + note);
+    // The libraries read count as read by the load (a Makefile's dependencies), after the file.
+    out.filesRead.insert(out.filesRead.begin() + std::min<size_t>(out.filesRead.size(), 1), libraries.begin(), libraries.end());
     return status;
   }
   // Another format given by mistake (a remesher's PLY, an image) is named, instead of a JSON

@@ -3,6 +3,7 @@
 #include "mesh_files.h"
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <limits>
 #include <string_view>
@@ -19,6 +20,18 @@ bool unitNormal(const glm::dvec3& n, glm::vec3& unit) {
   if (!(length > 1e-30) || !std::isfinite(length)) return false;
   unit = std::fabs(length - 1.0) <= 1e-6 ? glm::vec3(n) : glm::vec3(n / length);
   return true;
+}
+
+std::string uriFromPath(const std::string& path) {
+  static const char* kHex = "0123456789ABCDEF";
+  std::string uri;
+  for (const char c : path) {
+    const unsigned char u = (unsigned char)c;
+    if (c == '\\') uri += '/';
+    else if (std::isalnum(u) || c == '-' || c == '.' || c == '_' || c == '~' || c == '/') uri += c;
+    else uri += {'%', kHex[u >> 4], kHex[u & 15]};
+  }
+  return uri;
 }
 
 namespace {
@@ -42,13 +55,15 @@ struct GlbBuilder {
   }
 };
 
-std::vector<uint32_t> triangulate(const PlainMesh& mesh) {
+// The triangles of the polygons whose material is `material`.
+std::vector<uint32_t> triangulate(const PlainMesh& mesh, int material) {
   std::vector<uint32_t> indices;
-  indices.reserve(3 * (mesh.corners.size() - std::min(mesh.corners.size(), 2 * mesh.polygonSizes.size())));
   size_t first = 0;
-  for (const uint32_t n : mesh.polygonSizes) {
+  for (size_t polygon = 0; polygon < mesh.polygonSizes.size(); ++polygon) {
+    const uint32_t n = mesh.polygonSizes[polygon];
     const uint32_t* c = &mesh.corners[first];
     first += n;
+    if ((mesh.polygonMaterials.empty() ? -1 : mesh.polygonMaterials[polygon]) != material) continue;
     auto triangle = [&](uint32_t a, uint32_t b, uint32_t d) { indices.insert(indices.end(), {c[a], c[b], c[d]}); };
     if (n == 4) {
       auto at = [&](int k) { return glm::dvec3(mesh.positions[c[k]]); };
@@ -68,29 +83,65 @@ std::vector<uint32_t> triangulate(const PlainMesh& mesh) {
 
 }  // namespace
 
-std::string plainMeshesToGlb(const std::vector<PlainMesh>& meshes, const std::string& generator,
-                             std::vector<unsigned char>& glb) {
+std::string plainMeshesToGlb(const std::vector<PlainMesh>& meshes, const std::vector<PlainMaterial>& materials,
+                             const std::string& generator, std::vector<unsigned char>& glb) {
   glb.clear();
   GlbBuilder out;
   out.doc = {{"asset", {{"version", "2.0"}, {"generator", generator}}},
              {"scene", 0}, {"scenes", json::array({json::object({{"nodes", json::array()}})})},
              {"nodes", json::array()}, {"meshes", json::array()}, {"buffers", json::array()},
              {"bufferViews", json::array()}, {"accessors", json::array()}};
+  // Materials as glTF ones, in the order of their first use, each texture with its own image.
+  std::vector<int> gltfMaterial(materials.size(), -1);
+  auto materialIndex = [&](int m) -> int {
+    if (m < 0 || size_t(m) >= materials.size()) return -1;
+    if (gltfMaterial[size_t(m)] >= 0) return gltfMaterial[size_t(m)];
+    const PlainMaterial& pm = materials[size_t(m)];
+    json pbr = {{"metallicFactor", 0.0}, {"roughnessFactor", 1.0}};
+    if (pm.baseColor != glm::vec4(1.0f)) pbr["baseColorFactor"] = {pm.baseColor.r, pm.baseColor.g, pm.baseColor.b, pm.baseColor.a};
+    if (!pm.baseColorUri.empty()) {
+      if (!out.doc.contains("images")) out.doc["images"] = json::array(), out.doc["textures"] = json::array(), out.doc["samplers"] = json::array();
+      out.doc["images"].push_back({{"uri", pm.baseColorUri}});
+      const int wrap = pm.clamp ? 33071 : 10497;
+      out.doc["samplers"].push_back({{"wrapS", wrap}, {"wrapT", wrap}});
+      out.doc["textures"].push_back({{"source", out.doc["images"].size() - 1}, {"sampler", out.doc["samplers"].size() - 1}});
+      json info = {{"index", out.doc["textures"].size() - 1}};
+      if (pm.uvScale != glm::vec2(1.0f) || pm.uvOffset != glm::vec2(0.0f)) {
+        info["extensions"]["KHR_texture_transform"] = {{"scale", {pm.uvScale.x, pm.uvScale.y}}, {"offset", {pm.uvOffset.x, pm.uvOffset.y}}};
+        if (!out.doc.contains("extensionsUsed")) out.doc["extensionsUsed"] = json::array({"KHR_texture_transform"});
+      }
+      pbr["baseColorTexture"] = info;
+    }
+    json material = {{"pbrMetallicRoughness", pbr}};
+    if (!pm.name.empty()) material["name"] = pm.name;
+    if (!out.doc.contains("materials")) out.doc["materials"] = json::array();
+    out.doc["materials"].push_back(material);
+    return gltfMaterial[size_t(m)] = int(out.doc["materials"].size() - 1);
+  };
   for (const PlainMesh& mesh : meshes) {
     if (mesh.polygonSizes.empty()) continue;
-    const std::vector<uint32_t> indices = triangulate(mesh);
     glm::vec3 lo(std::numeric_limits<float>::infinity()), hi(-std::numeric_limits<float>::infinity());
     for (const glm::vec3& v : mesh.positions) lo = glm::min(lo, v), hi = glm::max(hi, v);
-    json primitive = {{"mode", 4}, {"attributes", json::object()}};
-    primitive["indices"] = out.accessor(indices.data(), indices.size(), 4, 5125, "SCALAR", 34963);
-    primitive["attributes"]["POSITION"] = out.accessor(mesh.positions.data(), mesh.positions.size(), 12, 5126, "VEC3", 34962,
-                                                       {{"min", {lo.x, lo.y, lo.z}}, {"max", {hi.x, hi.y, hi.z}}});
-    if (!mesh.normals.empty())
-      primitive["attributes"]["NORMAL"] = out.accessor(mesh.normals.data(), mesh.normals.size(), 12, 5126, "VEC3", 34962);
-    if (!mesh.uvs.empty())
-      primitive["attributes"]["TEXCOORD_0"] = out.accessor(mesh.uvs.data(), mesh.uvs.size(), 8, 5126, "VEC2", 34962);
+    // One set of vertex accessors, shared by the mesh's primitives (one per material).
+    json attributes = json::object();
+    attributes["POSITION"] = out.accessor(mesh.positions.data(), mesh.positions.size(), 12, 5126, "VEC3", 34962,
+                                          {{"min", {lo.x, lo.y, lo.z}}, {"max", {hi.x, hi.y, hi.z}}});
+    if (!mesh.normals.empty()) attributes["NORMAL"] = out.accessor(mesh.normals.data(), mesh.normals.size(), 12, 5126, "VEC3", 34962);
+    if (!mesh.uvs.empty()) attributes["TEXCOORD_0"] = out.accessor(mesh.uvs.data(), mesh.uvs.size(), 8, 5126, "VEC2", 34962);
+    std::vector<int> used;  // materials in the order of their first polygon
+    if (mesh.polygonMaterials.empty()) used.push_back(-1);
+    for (const int m : mesh.polygonMaterials)
+      if (std::find(used.begin(), used.end(), m) == used.end()) used.push_back(m);
+    json primitives = json::array();
+    for (const int m : used) {
+      const std::vector<uint32_t> indices = triangulate(mesh, m);
+      json primitive = {{"mode", 4}, {"attributes", attributes}};
+      primitive["indices"] = out.accessor(indices.data(), indices.size(), 4, 5125, "SCALAR", 34963);
+      if (const int g = materialIndex(m); g >= 0) primitive["material"] = g;
+      primitives.push_back(primitive);
+    }
     if (out.bin.size() > size_t(std::numeric_limits<uint32_t>::max()) - 4096) return "too large for a GLB (over 4 GiB of geometry)";
-    json gltfMesh = {{"primitives", json::array({primitive})}};
+    json gltfMesh = {{"primitives", primitives}};
     json node = {{"mesh", out.doc["meshes"].size()}};
     if (!mesh.name.empty()) gltfMesh["name"] = node["name"] = mesh.name;
     out.doc["meshes"].push_back(gltfMesh);

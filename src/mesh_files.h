@@ -2,10 +2,12 @@
 // what remeshers write (Instant Meshes: OBJ and PLY; QuadriFlow: OBJ). Internal: gltf_read.cpp's
 // loader calls them for files named .obj and .ply, so such a file goes through the same checks,
 // world-space flattening and pairing as a glTF file. Without them a user converted every remesh
-// first, and a converter that triangulates quads its own way could move the surface.
+// first, and a converter that triangulates quads its own way could move the surface; a scan's
+// OBJ + MTL + JPEG (the usual photogrammetry export) is an original with its photo texture.
 #pragma once
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -14,8 +16,18 @@
 namespace uvp {
 namespace detail {
 
-// One mesh of such a file: its vertices and polygons, becoming one node and one triangle
-// primitive.
+// A material of such a file (an OBJ's MTL): a diffuse colour or texture, as a glTF material that
+// is not metallic and fully rough (glTF's defaults would draw it as polished metal).
+struct PlainMaterial {
+  std::string name;
+  glm::vec4 baseColor{1.0f};
+  std::string baseColorUri;          // the texture's image, a URI relative to the file's folder; "" for none
+  bool clamp = false;                // clamp to edge instead of repeating
+  glm::vec2 uvScale{1.0f}, uvOffset{0.0f};  // a glTF KHR_texture_transform, when not the identity
+};
+
+// One mesh of such a file: its vertices and polygons, becoming one node and one mesh with a
+// triangle primitive per material.
 struct PlainMesh {
   std::string name;                  // the node's and the mesh's ("" for none)
   std::vector<glm::vec3> positions;
@@ -23,7 +35,12 @@ struct PlainMesh {
   std::vector<glm::vec2> uvs;        // empty, or one per position; glTF's v (downwards)
   std::vector<uint32_t> polygonSizes;  // corners of each polygon (3 or more)
   std::vector<uint32_t> corners;       // vertex indices, polygon after polygon
+  std::vector<int> polygonMaterials;   // empty (no material), or each polygon's index into the materials (-1: none)
 };
+
+// A file path as a relative URI: backslashes as slashes, and every byte a URI may not hold as
+// is (spaces, '%', '+', non-ASCII) percent-encoded, so the loader's URI decoding gives it back.
+std::string uriFromPath(const std::string& path);
 
 // A normal made unit length; one already unit to float precision is kept bit for bit (a file
 // written from a glTF mesh reads back with its normals). False for a zero or non-finite one.
@@ -32,18 +49,27 @@ bool unitNormal(const glm::dvec3& n, glm::vec3& unit);
 // The meshes as a GLB in memory, each polygon triangulated: a quad along its shorter diagonal
 // (the better-shaped pair of triangles, and on a bent quad the one nearer the surface the
 // remesher meant), a larger polygon as a fan from its first corner. Returns "" or the reason.
-std::string plainMeshesToGlb(const std::vector<PlainMesh>& meshes, const std::string& generator,
-                             std::vector<unsigned char>& glb);
+std::string plainMeshesToGlb(const std::vector<PlainMesh>& meshes, const std::vector<PlainMaterial>& materials,
+                             const std::string& generator, std::vector<unsigned char>& glb);
+
+// Reads a file named relative to the OBJ's folder (an MTL library), under the loader's URI rules
+// (no absolute paths or paths out of the folder unless allowed); with `bytes` null it only checks
+// that the file may be read and exists (a texture the loader will read). Returns "" or why not.
+using ReadBeside = std::function<std::string(const std::string& relativePath, std::vector<unsigned char>* bytes)>;
 
 // Wavefront OBJ text: one mesh per object (`o` lines; else `g` groups by name; else the whole
 // file); positions, normals and texture coordinates (v flipped: OBJ's v runs up the image,
 // glTF's down), the last two only where every face corner of the object has one; corners
 // sharing position, UV and normal indices are one vertex, numbered in the order of those
-// indices. Negative (relative) indices are resolved as the format defines. What has no place
-// here (materials, lines, points, free-form geometry, vertex colours) is skipped and named in
-// `notes`. Returns "" or the reason the text is not usable OBJ (with its line number).
-std::string objToGlb(const unsigned char* data, size_t size, std::vector<unsigned char>& glb,
-                     std::vector<std::string>& notes);
+// indices. Negative (relative) indices are resolved as the format defines. The MTL libraries
+// (read through `readBeside`; none when it is empty) give each `usemtl` material its diffuse
+// colour (Kd) and texture (map_Kd, with its -s, -o and -clamp options), as a scan's OBJ + MTL +
+// JPEG holds its photo texture; a texture named by an absolute or missing path is looked for
+// beside the MTL (exporters write the path of the machine they ran on). What has no place here
+// (other material maps, lines, points, free-form geometry, vertex colours) is skipped and named
+// in `notes`. Returns "" or the reason the text is not usable OBJ (with its line number).
+std::string objToGlb(const unsigned char* data, size_t size, const ReadBeside& readBeside,
+                     std::vector<unsigned char>& glb, std::vector<std::string>& notes);
 
 // PLY (ASCII, binary little- or big-endian): the `vertex` element's x, y, z, its nx, ny, nz
 // where it has all three, its texture coordinates (s, t / u, v / texture_u, texture_v; v

@@ -59,6 +59,7 @@ struct Corner {
 struct Face {
   uint32_t firstCorner = 0, cornerCount = 0;
   uint32_t object = 0, group = 0;  // the `o` and `g` in force at the face (0: none yet)
+  uint32_t material = 0;           // the `usemtl` in force (an index into materialNames; 0: none)
 };
 
 struct Parsed {
@@ -68,9 +69,13 @@ struct Parsed {
   std::vector<Corner> corners;
   std::vector<Face> faces;
   std::vector<std::string> objectNames{""}, groupNames{""};  // index 0: before any o / g
+  std::vector<std::string> materialNames{""};                 // index 0: no usemtl yet
+  std::map<std::string, uint32_t> materialIds;
+  uint32_t material = 0;
+  std::vector<std::string> libraries;  // mtllib file names, in order
   // Counted for the notes: what the file holds that a glTF mesh here has no place for.
   size_t linesAndPoints = 0, freeForm = 0, shortFaces = 0, colouredVertices = 0;
-  bool materials = false;
+  bool textureMaps = false;  // usemap / maplib
   std::string unknownKeyword;
 };
 
@@ -120,6 +125,7 @@ std::string parseStatement(std::string_view s, size_t lineNumber, Parsed& p) {
     face.firstCorner = uint32_t(p.corners.size());
     face.object = uint32_t(p.objectNames.size() - 1);
     face.group = uint32_t(p.groupNames.size() - 1);
+    face.material = p.material;
     if (p.corners.size() >= size_t(std::numeric_limits<uint32_t>::max()) - 1024)
       return atLine(lineNumber, "more face corners than 2^32");
     for (std::string_view token = nextToken(s, at); !token.empty(); token = nextToken(s, at)) {
@@ -168,8 +174,17 @@ std::string parseStatement(std::string_view s, size_t lineNumber, Parsed& p) {
   } else if (keyword == "o" || keyword == "g") {
     const std::string name(trimmed(s.substr(at)));
     (keyword == "o" ? p.objectNames : p.groupNames).push_back(name);
-  } else if (keyword == "usemtl" || keyword == "mtllib" || keyword == "usemap" || keyword == "maplib") {
-    p.materials = true;
+  } else if (keyword == "usemtl") {
+    const std::string name(trimmed(s.substr(at)));
+    const auto id = p.materialIds.emplace(name, uint32_t(p.materialNames.size()));
+    if (id.second) p.materialNames.push_back(name);
+    p.material = name.empty() ? 0 : id.first->second;
+  } else if (keyword == "mtllib") {
+    // The whole rest of the line: exporters keep spaces in file names (the format would split
+    // them into several libraries; readLibraries tries that when the whole name is missing).
+    if (std::string name(trimmed(s.substr(at))); !name.empty()) p.libraries.push_back(name);
+  } else if (keyword == "usemap" || keyword == "maplib") {
+    p.textureMaps = true;
   } else if (keyword == "l" || keyword == "p") {
     ++p.linesAndPoints;
   } else if (keyword == "vp" || keyword == "cstype" || keyword == "deg" || keyword == "bmat" || keyword == "step" ||
@@ -223,10 +238,154 @@ std::string parseObj(const unsigned char* data, size_t size, Parsed& p) {
   return "";
 }
 
+// The directory part of a relative path, with its slash ("" for none).
+std::string folderOf(const std::string& path) {
+  const size_t slash = path.find_last_of("/\\");
+  return slash == std::string::npos ? "" : path.substr(0, slash + 1);
+}
+
+// An MTL library's materials: newmtl, Kd and map_Kd (with -s, -o and -clamp); `folder` is the
+// library's folder relative to the OBJ's, where its texture paths start. Other maps are named in
+// `skippedMaps`; a texture that cannot be found is dropped and named in `notes`.
+void parseMtl(std::string_view text, const std::string& folder, const ReadBeside& readBeside,
+              std::vector<PlainMaterial>& materials, std::vector<std::string>& skippedMaps, std::vector<std::string>& notes) {
+  for (size_t at = 0; at < text.size();) {
+    size_t end = text.find('\n', at);
+    if (end == std::string_view::npos) end = text.size();
+    std::string_view line = text.substr(at, end - at);
+    at = end + 1;
+    if (const size_t hash = line.find('#'); hash != std::string_view::npos) line = line.substr(0, hash);
+    line = trimmed(line);
+    size_t pos = 0;
+    const std::string_view keyword = nextToken(line, pos);
+    if (keyword == "newmtl") {
+      materials.push_back(PlainMaterial{});
+      materials.back().name = std::string(trimmed(line.substr(pos)));
+      materials.back().baseColor = glm::vec4(0.8f, 0.8f, 0.8f, 1.0f);  // the format's usual default
+      continue;
+    }
+    if (materials.empty()) continue;
+    PlainMaterial& m = materials.back();
+    if (keyword == "Kd") {
+      double rgb[3] = {0.8, 0.8, 0.8};
+      int k = 0;
+      for (std::string_view token = nextToken(line, pos); !token.empty() && k < 3; token = nextToken(line, pos))
+        if (!parseNumber(token, rgb[k++])) k = 4;
+      if (k == 1) rgb[1] = rgb[2] = rgb[0];  // "Kd r" stands for grey
+      if (k == 1 || k == 3) {
+        if (m.baseColorUri.empty())  // (a texture stands alone: below)
+          for (int c = 0; c < 3; ++c) m.baseColor[c] = float(std::clamp(std::isfinite(rgb[c]) ? rgb[c] : 0.8, 0.0, 1.0));
+      }
+    } else if (keyword == "map_Kd") {
+      // Options, then the file name (the rest of the line: names may hold spaces).
+      glm::dvec2 scale(1.0), offset(0.0);
+      bool clamp = false;
+      for (;;) {
+        const size_t before = pos;
+        const std::string_view option = nextToken(line, pos);
+        if (option.size() < 2 || option[0] != '-' || std::isdigit((unsigned char)option[1])) {
+          pos = before;
+          break;
+        }
+        // Each option's values: as many numbers (or on/off) as follow it.
+        std::vector<double> values;
+        std::string flag;
+        for (;;) {
+          const size_t valueAt = pos;
+          const std::string_view value = nextToken(line, pos);
+          double number = 0;
+          if (!value.empty() && parseNumber(value, number)) {
+            values.push_back(number);
+          } else if (value == "on" || value == "off") {
+            flag = std::string(value);
+          } else if (option == "-imfchan" && value.size() == 1) {
+            flag = std::string(value);
+          } else {
+            pos = valueAt;
+            break;
+          }
+          if (!flag.empty()) break;
+        }
+        if (option == "-s" && !values.empty()) scale = glm::dvec2(values[0], values.size() > 1 ? values[1] : 1.0);
+        else if (option == "-o" && !values.empty()) offset = glm::dvec2(values[0], values.size() > 1 ? values[1] : 0.0);
+        else if (option == "-clamp") clamp = flag == "on";
+      }
+      const std::string file(trimmed(line.substr(pos)));
+      if (file.empty()) continue;
+      // The path as written, else the file of that name beside the library: exporters write
+      // absolute paths of the machine they ran on (C:\Users\...\scan.jpg).
+      std::string found, why;
+      const std::string name = file.substr(file.find_last_of("/\\") == std::string::npos ? 0 : file.find_last_of("/\\") + 1);
+      for (const std::string& candidate : {folder + file, file, folder + name}) {
+        why = readBeside(candidate, nullptr);
+        if (why.empty()) {
+          found = candidate;
+          break;
+        }
+      }
+      if (found.empty()) {
+        notes.push_back("material '" + m.name + "': texture '" + file + "' not found beside the MTL (" + why + "): read without it");
+        continue;
+      }
+      m.baseColorUri = uriFromPath(found);
+      // The texture alone, as Blender's and obj2gltf's importers take it: exporters write Kd 0.64
+      // or 0.8 beside a photo texture meant to be seen as it is.
+      m.baseColor = glm::vec4(1.0f);
+      m.clamp = clamp;
+      // OBJ's texture coordinate u' = s u + o (v upwards); in glTF's v, downwards:
+      // v'_gltf = 1 - (s (1 - v_gltf) + o) = s v_gltf + (1 - s - o).
+      m.uvScale = glm::vec2(float(scale.x), float(scale.y));
+      m.uvOffset = glm::vec2(float(offset.x), float(1.0 - scale.y - offset.y));
+    } else if (keyword.substr(0, 4) == "map_" || keyword == "bump" || keyword == "norm" || keyword == "disp" ||
+               keyword == "decal" || keyword == "refl") {
+      const std::string k(keyword);
+      if (std::find(skippedMaps.begin(), skippedMaps.end(), k) == skippedMaps.end()) skippedMaps.push_back(k);
+    }
+  }
+}
+
+// Every library the OBJ names, read through readBeside; materials in library order.
+std::vector<PlainMaterial> readLibraries(const Parsed& p, const ReadBeside& readBeside, std::vector<std::string>& notes) {
+  std::vector<PlainMaterial> materials;
+  std::vector<std::string> skippedMaps;
+  auto read = [&](const std::string& name, std::vector<unsigned char>& bytes) {
+    return readBeside ? readBeside(name, &bytes) : std::string("no folder to read it from");
+  };
+  for (const std::string& library : p.libraries) {
+    std::vector<std::pair<std::string, std::vector<unsigned char>>> found(1);
+    if (std::string why = read(library, found[0].second); why.empty()) {
+      found[0].first = library;
+    } else if (library.find(' ') != std::string::npos && readBeside) {
+      // "mtllib a.mtl b.mtl": several libraries, as the format defines.
+      found.clear();
+      size_t pos = 0;
+      for (std::string_view token = nextToken(library, pos); !token.empty(); token = nextToken(library, pos)) {
+        std::vector<unsigned char> bytes;
+        if (std::string whyNot = read(std::string(token), bytes); whyNot.empty())
+          found.emplace_back(std::string(token), std::move(bytes));
+        else
+          notes.push_back("material library '" + std::string(token) + "' cannot be read (" + whyNot + "): its materials are left out");
+      }
+    } else {
+      notes.push_back("material library '" + library + "' cannot be read (" + why + "): its materials are left out");
+      found.clear();
+    }
+    for (const auto& [name, bytes] : found)
+      parseMtl(std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()), folderOf(name), readBeside, materials,
+               skippedMaps, notes);
+  }
+  if (!skippedMaps.empty()) {
+    std::string list;
+    for (const std::string& k : skippedMaps) list += (list.empty() ? "" : ", ") + k;
+    notes.push_back("material maps not read: " + list + " (only map_Kd)");
+  }
+  return materials;
+}
+
 }  // namespace
 
-std::string objToGlb(const unsigned char* data, size_t size, std::vector<unsigned char>& glb,
-                     std::vector<std::string>& notes) {
+std::string objToGlb(const unsigned char* data, size_t size, const ReadBeside& readBeside,
+                     std::vector<unsigned char>& glb, std::vector<std::string>& notes) {
   glb.clear();
   Parsed p;
   if (std::string why = parseObj(data, size, p); !why.empty()) return why;
@@ -262,6 +421,22 @@ std::string objToGlb(const unsigned char* data, size_t size, std::vector<unsigne
     std::vector<uint32_t> next(objectStart.begin(), objectStart.end() - 1);
     for (size_t f = 0; f < p.faces.size(); ++f) facesByObject[next[objectOf[f]]++] = uint32_t(f);
   }
+
+  // Each usemtl name's material (-1: none, or not in any library).
+  const std::vector<PlainMaterial> materials = readLibraries(p, readBeside, notes);
+  std::vector<int> materialOf(p.materialNames.size(), -1);
+  std::vector<std::string> undefined;
+  for (size_t k = 1; k < p.materialNames.size(); ++k) {
+    for (size_t m = 0; m < materials.size(); ++m)
+      if (materials[m].name == p.materialNames[k]) materialOf[k] = int(m);
+    if (materialOf[k] < 0 && !p.libraries.empty()) undefined.push_back(p.materialNames[k]);
+  }
+  if (!undefined.empty()) {
+    std::string list;
+    for (size_t k = 0; k < undefined.size() && k < 6; ++k) list += (k ? ", " : "") + undefined[k];
+    notes.push_back("materials not defined in the MTL libraries read (their faces get none): " + list + (undefined.size() > 6 ? ", ..." : ""));
+  }
+  if (p.libraries.empty() && p.materialNames.size() > 1) notes.push_back("usemtl without an mtllib: the faces get no material");
 
   std::vector<PlainMesh> meshes(names.size());
   size_t droppedNormals = 0, partialUVs = 0, partialNormals = 0;
@@ -319,6 +494,7 @@ std::string objToGlb(const unsigned char* data, size_t size, std::vector<unsigne
     for (size_t i = 0; i < faceCount; ++i) {
       const Face& face = p.faces[faces[i]];
       mesh.polygonSizes.push_back(face.cornerCount);
+      mesh.polygonMaterials.push_back(materialOf[face.material]);
       for (uint32_t k = 0; k < face.cornerCount; ++k)
         mesh.corners.push_back(uint32_t(
             std::lower_bound(distinct.begin(), distinct.end(), kept(p.corners[face.firstCorner + k]), byIndices) -
@@ -326,7 +502,7 @@ std::string objToGlb(const unsigned char* data, size_t size, std::vector<unsigne
     }
   }
 
-  if (p.materials) notes.push_back("OBJ materials (mtllib / usemtl) are not read");
+  if (p.textureMaps) notes.push_back("usemap / maplib texture maps are not read");
   if (p.linesAndPoints) notes.push_back(std::to_string(p.linesAndPoints) + " line and point elements skipped");
   if (p.freeForm) notes.push_back(std::to_string(p.freeForm) + " free-form curve and surface statements skipped");
   if (p.shortFaces) notes.push_back(std::to_string(p.shortFaces) + " faces with fewer than 3 corners skipped");
@@ -337,7 +513,7 @@ std::string objToGlb(const unsigned char* data, size_t size, std::vector<unsigne
                     " object(s) with normals missing or of zero length on some face corners: read without normals");
   if (!p.unknownKeyword.empty()) notes.push_back("unknown statements skipped (the first: '" + p.unknownKeyword + "')");
   p = Parsed{};  // the file's arrays are not needed to write the GLB
-  return plainMeshesToGlb(meshes, "gltf-uvpreserve OBJ reader", glb);
+  return plainMeshesToGlb(meshes, materials, "gltf-uvpreserve OBJ reader", glb);
 }
 
 }  // namespace detail

@@ -301,7 +301,7 @@ std::string plyToGlb(const unsigned char* data, size_t size, std::vector<unsigne
   if (!skippedElements.empty()) notes.push_back("PLY elements not read: " + list(skippedElements));
   if (!skippedProperties.empty()) notes.push_back("PLY properties not read: " + list(skippedProperties));
   if (shortFaces) notes.push_back(std::to_string(shortFaces) + " faces with fewer than 3 corners skipped");
-  return plainMeshesToGlb({mesh}, "gltf-uvpreserve PLY reader", glb);
+  return plainMeshesToGlb({mesh}, {}, "gltf-uvpreserve PLY reader", glb);
 }
 
 }  // namespace detail

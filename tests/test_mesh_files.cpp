@@ -88,7 +88,7 @@ TEST_CASE("obj: a quad, a pentagon and a triangle with every corner form, negati
   CHECK(pentagon.positions[pentagon.indices[11]] == glm::vec3(3, 1, 0));
   CHECK(pentagon.uvs.empty());
   CHECK(pentagon.normals.empty());
-  CHECK(hasWarning(scene, "remesh.obj: OBJ materials (mtllib / usemtl) are not read"));
+  CHECK(hasWarning(scene, "remesh.obj: material library 'shoe.mtl' cannot be read"));  // no folder to read from
   CHECK(hasWarning(scene, "1 line and point elements skipped"));
 }
 
@@ -472,4 +472,93 @@ TEST_CASE("obj: a quad remesh (as Instant Meshes and QuadriFlow write) converts 
   MESSAGE("over 1 texel: OBJ quads " << a.shareOver1 << ", glTF triangles " << b.shareOver1 << "; p99 " << a.p99 << " / " << b.p99);
   CHECK(a.shareOver1 <= b.shareOver1 * 1.25 + 1e-4);
   CHECK(a.p99 <= b.p99 * 1.25 + 0.05);
+}
+
+TEST_CASE("obj: an original as OBJ + MTL + texture (a scan's export) converts as its glTF, its texture carried") {
+  // The sample's original written as a photogrammetry tool writes a scan: scene.obj with vt,
+  // usemtl and an mtllib whose map_Kd names the texture by an absolute path of another machine
+  // (the file itself beside the MTL, its name with a space), with a bump map not read.
+  const fs::path sceneGlb = fs::path(UVP_SOURCE_DIR) / "assets" / "sample_scene.glb";
+  const fs::path remeshGlb = fs::path(UVP_SOURCE_DIR) / "assets" / "sample_remesh.glb";
+  LoadedScene scene;
+  REQUIRE(uvp::loadScene(sceneGlb.string(), LoadOptions{}, scene).ok());
+  REQUIRE(scene.primitives.size() == 1);
+  const auto& p = scene.primitives[0];
+  REQUIRE(p.uvs.size() == p.positions.size());
+  const fs::path dir = scratch("scan");
+  {
+    const uvp_test::Glb glb = uvp_test::parseGlb(uvp_test::readFileBytes(sceneGlb));
+    const nlohmann::json& view = glb.doc["bufferViews"][glb.doc["images"][0]["bufferView"].get<size_t>()];
+    const size_t offset = view.value("byteOffset", size_t(0)), length = view["byteLength"].get<size_t>();
+    std::ofstream(dir / "leather basecolor.png", std::ios::binary)
+        .write(reinterpret_cast<const char*>(glb.bin.data() + offset), std::streamsize(length));
+    std::ofstream(dir / "scan.mtl") << "# exported\nnewmtl leather\nKd 0.64 0.64 0.64\nNs 10\n"
+                                       "map_Kd C:\\Users\\operator\\scans\\leather basecolor.png\nmap_Bump bump.png\n";
+    std::ofstream obj(dir / "scan.obj");
+    obj.precision(17);  // every float, and 1 - v, back exactly
+    obj << "mtllib scan.mtl\no " << p.nodeName << "\n";
+    for (const glm::vec3& v : p.positions) obj << "v " << v.x << " " << v.y << " " << v.z << "\n";
+    for (const glm::vec2& t : p.uvs) obj << "vt " << t.x << " " << 1.0 - double(t.y) << "\n";
+    obj << "usemtl leather\n";
+    for (size_t t = 0; t < p.indices.size(); t += 3)
+      obj << "f " << p.indices[t] + 1 << "/" << p.indices[t] + 1 << " " << p.indices[t + 1] + 1 << "/" << p.indices[t + 1] + 1
+          << " " << p.indices[t + 2] + 1 << "/" << p.indices[t + 2] + 1 << "\n";
+  }
+  uvp::ConvertOptions options;
+  options.transfer.threads = 1;
+  uvp::ConvertResult fromGltf, fromObj;
+  REQUIRE(uvp::convertScenes(sceneGlb.string(), remeshGlb.string(), options, fromGltf).ok());
+  const Status s = uvp::convertScenes((dir / "scan.obj").string(), remeshGlb.string(), options, fromObj);
+  REQUIRE_MESSAGE(s.ok(), s.message);
+  // The material: the texture alone (Kd beside a photo texture is not a tint), not metallic.
+  REQUIRE(fromObj.original.materials.size() == 1);
+  CHECK(fromObj.original.materials[0].baseColorWidth == fromGltf.original.materials[0].baseColorWidth);
+  CHECK(fromObj.original.materials[0].baseColorHeight == fromGltf.original.materials[0].baseColorHeight);
+  CHECK(fromObj.original.materials[0].baseColorWidth > 0);
+  REQUIRE(fromObj.primitives.size() == fromGltf.primitives.size());
+  for (size_t i = 0; i < fromObj.primitives.size(); ++i) {
+    CHECK(fromObj.primitives[i].material == 0);
+    CHECK(fromObj.primitives[i].indices == fromGltf.primitives[i].indices);
+    CHECK(fromObj.primitives[i].positions == fromGltf.primitives[i].positions);
+    CHECK(fromObj.primitives[i].uvs == fromGltf.primitives[i].uvs);
+  }
+  bool bumpNoted = false;
+  for (const std::string& w : fromObj.report.warnings) bumpNoted |= w.find("material maps not read: map_Bump") != std::string::npos;
+  CHECK(bumpNoted);
+  // The CLI: the texture's bytes in the output unchanged, the MTL and the texture in the depfile.
+  const fs::path result = dir / "out.glb";
+  const std::string cmd = uvp_test::shellQuote(UVP_CLI) + " " + uvp_test::shellQuote((dir / "scan.obj").string()) + " " +
+                          uvp_test::shellQuote(remeshGlb.string()) + " -o " + uvp_test::shellQuote(result.string()) +
+                          " -q --depfile " + uvp_test::shellQuote((dir / "out.d").string());
+  REQUIRE(std::system(cmd.c_str()) == 0);
+  const uvp_test::Glb out = uvp_test::parseGlb(uvp_test::readFileBytes(result));
+  REQUIRE(out.doc.contains("images"));
+  const nlohmann::json& view = out.doc["bufferViews"][out.doc["images"][0]["bufferView"].get<size_t>()];
+  const std::vector<unsigned char> texture = uvp_test::readFileBytes(dir / "leather basecolor.png");
+  REQUIRE(view["byteLength"].get<size_t>() == texture.size());
+  CHECK(std::memcmp(out.bin.data() + view.value("byteOffset", size_t(0)), texture.data(), texture.size()) == 0);
+  CHECK(out.doc["materials"][0]["pbrMetallicRoughness"]["metallicFactor"] == 0.0);
+  std::ifstream dep(dir / "out.d");
+  const std::string depText((std::istreambuf_iterator<char>(dep)), std::istreambuf_iterator<char>());
+  CHECK_MESSAGE(depText.find("scan.mtl") != std::string::npos, depText);
+  CHECK_MESSAGE(depText.find("leather\\ basecolor.png") != std::string::npos, depText);
+
+  // Without its texture, or without its library, it still converts: the material without the
+  // texture, or no material, each with a warning naming what is missing.
+  fs::remove(dir / "leather basecolor.png");
+  uvp::ConvertResult noTexture;
+  REQUIRE(uvp::convertScenes((dir / "scan.obj").string(), remeshGlb.string(), options, noTexture).ok());
+  CHECK(noTexture.original.materials.size() == 1);
+  CHECK(noTexture.original.materials[0].baseColorWidth == 0);
+  bool textureNoted = false;
+  for (const std::string& w : noTexture.report.warnings)
+    textureNoted |= w.find("material 'leather': texture 'C:\\Users\\operator\\scans\\leather basecolor.png' not found") != std::string::npos;
+  CHECK(textureNoted);
+  fs::remove(dir / "scan.mtl");
+  uvp::ConvertResult noLibrary;
+  REQUIRE(uvp::convertScenes((dir / "scan.obj").string(), remeshGlb.string(), options, noLibrary).ok());
+  CHECK(noLibrary.original.materials.empty());
+  bool libraryNoted = false;
+  for (const std::string& w : noLibrary.report.warnings) libraryNoted |= w.find("material library 'scan.mtl' cannot be read") != std::string::npos;
+  CHECK(libraryNoted);
 }
