@@ -5,10 +5,13 @@
 // first, and a converter that triangulates quads its own way could move the surface; a scan's
 // OBJ + MTL + JPEG (the usual photogrammetry export) is an original with its photo texture.
 #pragma once
+#include <charconv>
 #include <cstddef>
 #include <cstdint>
 #include <functional>
 #include <string>
+#include <string_view>
+#include <system_error>
 #include <vector>
 
 #include <glm/glm.hpp>
@@ -41,6 +44,31 @@ struct PlainMesh {
 // A file path as a relative URI: backslashes as slashes, and every byte a URI may not hold as
 // is (spaces, '%', '+', non-ASCII) percent-encoded, so the loader's URI decoding gives it back.
 std::string uriFromPath(const std::string& path);
+
+// Text scanning both readers share. Blanks are spaces, tabs, form feeds and carriage returns
+// (a CRLF file's lines end in one).
+inline bool isBlank(char c) { return c == ' ' || c == '\t' || c == '\v' || c == '\f' || c == '\r'; }
+// The next token of `s` from `at` (empty at the end); `at` moves past it.
+inline std::string_view nextToken(std::string_view s, size_t& at) {
+  while (at < s.size() && isBlank(s[at])) ++at;
+  const size_t begin = at;
+  while (at < s.size() && !isBlank(s[at])) ++at;
+  return s.substr(begin, at - begin);
+}
+inline std::string_view trimmed(std::string_view s) {
+  while (!s.empty() && isBlank(s.front())) s.remove_prefix(1);
+  while (!s.empty() && isBlank(s.back())) s.remove_suffix(1);
+  return s;
+}
+// A whole token as a number (a leading '+' allowed). std::from_chars, not strtod: the library may
+// run in a program whose locale writes decimals with a comma.
+template <typename T>
+bool parseWhole(std::string_view token, T& value) {
+  if (!token.empty() && token.front() == '+') token.remove_prefix(1);
+  if (token.empty()) return false;
+  const auto [end, error] = std::from_chars(token.data(), token.data() + token.size(), value);
+  return error == std::errc() && end == token.data() + token.size();
+}
 
 // A normal made unit length; one already unit to float precision is kept bit for bit (a file
 // written from a glTF mesh reads back with its normals). False for a zero or non-finite one.

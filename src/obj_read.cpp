@@ -17,38 +17,6 @@ namespace uvp {
 namespace detail {
 namespace {
 
-bool isBlank(char c) { return c == ' ' || c == '\t' || c == '\v' || c == '\f' || c == '\r'; }
-
-// The next whitespace-separated token of `s` from `at` (empty at the end).
-std::string_view nextToken(std::string_view s, size_t& at) {
-  while (at < s.size() && isBlank(s[at])) ++at;
-  const size_t begin = at;
-  while (at < s.size() && !isBlank(s[at])) ++at;
-  return s.substr(begin, at - begin);
-}
-
-std::string_view trimmed(std::string_view s) {
-  while (!s.empty() && isBlank(s.front())) s.remove_prefix(1);
-  while (!s.empty() && isBlank(s.back())) s.remove_suffix(1);
-  return s;
-}
-
-// A whole token as a number. std::from_chars, not strtod: the library may run in a program whose
-// locale writes decimals with a comma.
-bool parseNumber(std::string_view token, double& value) {
-  if (!token.empty() && token.front() == '+') token.remove_prefix(1);
-  if (token.empty()) return false;
-  const auto [end, error] = std::from_chars(token.data(), token.data() + token.size(), value);
-  return error == std::errc() && end == token.data() + token.size();
-}
-
-bool parseIndex(std::string_view token, int64_t& value) {
-  if (!token.empty() && token.front() == '+') token.remove_prefix(1);
-  if (token.empty()) return false;
-  const auto [end, error] = std::from_chars(token.data(), token.data() + token.size(), value);
-  return error == std::errc() && end == token.data() + token.size();
-}
-
 // A face corner's position, UV and normal indices, 0-based (-1: absent). 32 bits: a scan's OBJ
 // holds millions of corners, and a glTF mesh cannot index more than 2^32 vertices anyway.
 struct Corner {
@@ -90,7 +58,7 @@ std::string parseStatement(std::string_view s, size_t lineNumber, Parsed& p) {
     count = 0;
     for (std::string_view token = nextToken(s, at); !token.empty(); token = nextToken(s, at)) {
       double value = 0;
-      if (!parseNumber(token, value))
+      if (!parseWhole(token, value))
         return atLine(lineNumber, "'" + std::string(keyword) + "' has a value that is not a number: '" + std::string(token) + "'");
       if (!std::isfinite(value) || std::fabs(value) > double(std::numeric_limits<float>::max()))
         return atLine(lineNumber, "'" + std::string(keyword) + "' has a value out of range: '" + std::string(token) + "'");
@@ -148,7 +116,7 @@ std::string parseStatement(std::string_view s, size_t lineNumber, Parsed& p) {
           continue;
         }
         int64_t index = 0;
-        if (!parseIndex(part[k], index) || index == 0)
+        if (!parseWhole(part[k], index) || index == 0)
           return atLine(lineNumber, "face corner '" + std::string(token) + "' has a bad index");
         // Positive indices may refer ahead (checked once the file is read); negative ones are
         // relative to what has been read so far.
@@ -270,7 +238,7 @@ void parseMtl(std::string_view text, const std::string& folder, const ReadBeside
       double rgb[3] = {0.8, 0.8, 0.8};
       int k = 0;
       for (std::string_view token = nextToken(line, pos); !token.empty() && k < 3; token = nextToken(line, pos))
-        if (!parseNumber(token, rgb[k++])) k = 4;
+        if (!parseWhole(token, rgb[k++])) k = 4;
       if (k == 1) rgb[1] = rgb[2] = rgb[0];  // "Kd r" stands for grey
       if (k == 1 || k == 3) {
         if (m.baseColorUri.empty())  // (a texture stands alone: below)
@@ -294,7 +262,7 @@ void parseMtl(std::string_view text, const std::string& folder, const ReadBeside
           const size_t valueAt = pos;
           const std::string_view value = nextToken(line, pos);
           double number = 0;
-          if (!value.empty() && parseNumber(value, number)) {
+          if (!value.empty() && parseWhole(value, number)) {
             values.push_back(number);
           } else if (value == "on" || value == "off") {
             flag = std::string(value);

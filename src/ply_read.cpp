@@ -45,17 +45,10 @@ struct Element {
   std::vector<Property> properties;
 };
 
-bool isBlank(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\v' || c == '\f'; }
-
 std::vector<std::string_view> words(std::string_view line) {
   std::vector<std::string_view> out;
   size_t at = 0;
-  while (at < line.size()) {
-    while (at < line.size() && isBlank(line[at])) ++at;
-    const size_t begin = at;
-    while (at < line.size() && !isBlank(line[at])) ++at;
-    if (at > begin) out.push_back(line.substr(begin, at - begin));
-  }
+  for (std::string_view w = nextToken(line, at); !w.empty(); w = nextToken(line, at)) out.push_back(w);
   return out;
 }
 
@@ -71,11 +64,7 @@ class BodyReader {
       const size_t begin = at_;
       while (at_ < size_ && !isBlank(char(data_[at_])) && data_[at_] != '\n') ++at_;
       if (at_ == begin) return false;
-      const char* first = reinterpret_cast<const char*>(data_ + begin);
-      const char* last = reinterpret_cast<const char*>(data_ + at_);
-      if (*first == '+') ++first;
-      const auto [end, error] = std::from_chars(first, last, value);
-      return error == std::errc() && end == last;
+      return parseWhole(std::string_view(reinterpret_cast<const char*>(data_ + begin), at_ - begin), value);
     }
     if (size_ - at_ < size_t(type.bytes)) return false;
     unsigned char b[8];
@@ -145,7 +134,7 @@ std::string plyToGlb(const unsigned char* data, size_t size, std::vector<unsigne
       haveFormat = true;
     } else if (w[0] == "element") {
       uint64_t count = 0;
-      if (w.size() != 3 || std::from_chars(w[2].data(), w[2].data() + w[2].size(), count).ptr != w[2].data() + w[2].size())
+      if (w.size() != 3 || !parseWhole(w[2], count))
         return bad("bad element line '" + std::string(line) + "'");
       elements.push_back({std::string(w[1]), count, {}});
     } else if (w[0] == "property") {
