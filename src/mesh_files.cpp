@@ -22,6 +22,61 @@ bool unitNormal(const glm::dvec3& n, glm::vec3& unit) {
   return true;
 }
 
+namespace {
+// Valid UTF-8 (RFC 3629: no overlong forms, no surrogates, nothing above U+10FFFF).
+bool isUtf8(const std::string& s) {
+  static const uint32_t kLeast[4] = {0, 0x80, 0x800, 0x10000};
+  for (size_t i = 0; i < s.size();) {
+    const unsigned char c = (unsigned char)s[i];
+    size_t extra = 0;
+    uint32_t code = c;
+    if (c < 0x80) {
+      ++i;
+      continue;
+    }
+    if ((c >> 5) == 0x6) extra = 1, code = c & 0x1F;
+    else if ((c >> 4) == 0xE) extra = 2, code = c & 0x0F;
+    else if ((c >> 3) == 0x1E) extra = 3, code = c & 0x07;
+    else return false;
+    if (i + extra >= s.size()) return false;
+    for (size_t k = 1; k <= extra; ++k) {
+      const unsigned char d = (unsigned char)s[i + k];
+      if ((d >> 6) != 0x2) return false;
+      code = code << 6 | (d & 0x3F);
+    }
+    if (code < kLeast[extra] || code > 0x10FFFF || (code >= 0xD800 && code <= 0xDFFF)) return false;
+    i += extra + 1;
+  }
+  return true;
+}
+}  // namespace
+
+std::string asUtf8(const std::string& name) {
+  if (isUtf8(name)) return name;
+  std::string out;
+  for (const char c : name) {
+    const unsigned char u = (unsigned char)c;
+    if (u < 0x80) out += c;
+    else out += {char(0xC0 | (u >> 6)), char(0x80 | (u & 0x3F))};
+  }
+  return out;
+}
+
+std::string printable(std::string_view text, size_t most) {
+  std::string out;
+  for (size_t i = 0; i < text.size() && i < most; ++i)
+    out += (text[i] >= 0x20 && text[i] < 0x7F) ? text[i] : '?';
+  return out;
+}
+
+std::string textEncoding(const unsigned char* data, size_t size, size_t& at) {
+  at = 0;
+  if (size >= 3 && data[0] == 0xEF && data[1] == 0xBB && data[2] == 0xBF) at = 3;
+  if (size >= 2 && ((data[0] == 0xFE && data[1] == 0xFF) || (data[0] == 0xFF && data[1] == 0xFE)))
+    return "UTF-16 text (save it as UTF-8 or ASCII)";
+  return "";
+}
+
 std::string uriFromPath(const std::string& path) {
   static const char* kHex = "0123456789ABCDEF";
   std::string uri;
@@ -113,7 +168,7 @@ std::string plainMeshesToGlb(const std::vector<PlainMesh>& meshes, const std::ve
       pbr["baseColorTexture"] = info;
     }
     json material = {{"pbrMetallicRoughness", pbr}};
-    if (!pm.name.empty()) material["name"] = pm.name;
+    if (!pm.name.empty()) material["name"] = asUtf8(pm.name);
     if (!out.doc.contains("materials")) out.doc["materials"] = json::array();
     out.doc["materials"].push_back(material);
     return gltfMaterial[size_t(m)] = int(out.doc["materials"].size() - 1);
@@ -143,7 +198,7 @@ std::string plainMeshesToGlb(const std::vector<PlainMesh>& meshes, const std::ve
     if (out.bin.size() > size_t(std::numeric_limits<uint32_t>::max()) - 4096) return "too large for a GLB (over 4 GiB of geometry)";
     json gltfMesh = {{"primitives", primitives}};
     json node = {{"mesh", out.doc["meshes"].size()}};
-    if (!mesh.name.empty()) gltfMesh["name"] = node["name"] = mesh.name;
+    if (!mesh.name.empty()) gltfMesh["name"] = node["name"] = asUtf8(mesh.name);
     out.doc["meshes"].push_back(gltfMesh);
     out.doc["scenes"][0]["nodes"].push_back(out.doc["nodes"].size());
     out.doc["nodes"].push_back(node);

@@ -70,6 +70,15 @@ bool parseWhole(std::string_view token, T& value) {
   return error == std::errc() && end == token.data() + token.size();
 }
 
+// Names as glTF's JSON needs them, UTF-8: a name that is not (an old exporter's Latin-1 or
+// Windows-1252, "Terraind\xe6k") is read as Latin-1.
+std::string asUtf8(const std::string& name);
+// A short piece of a file's text fit for a one-line message: printable ASCII, others as '?'.
+std::string printable(std::string_view text, size_t most = 32);
+// What a text file's first bytes say of its encoding: "" for UTF-8 or ASCII (a UTF-8 byte order
+// mark is skipped: `at` moves past it), else why it cannot be read ("UTF-16 text").
+std::string textEncoding(const unsigned char* data, size_t size, size_t& at);
+
 // A normal made unit length; one already unit to float precision is kept bit for bit (a file
 // written from a glTF mesh reads back with its normals). False for a zero or non-finite one.
 bool unitNormal(const glm::dvec3& n, glm::vec3& unit);

@@ -164,13 +164,15 @@ std::string parseStatement(std::string_view s, size_t lineNumber, Parsed& p) {
              keyword == "stech" || keyword == "call" || keyword == "csh") {
     // Display and rendering hints: nothing to carry.
   } else if (p.unknownKeyword.empty()) {
-    p.unknownKeyword = std::string(keyword.substr(0, 32));
+    p.unknownKeyword = printable(keyword);
   }
   return "";
 }
 
 std::string parseObj(const unsigned char* data, size_t size, Parsed& p) {
-  const std::string_view text(reinterpret_cast<const char*>(data), size);
+  size_t start = 0;
+  if (std::string why = textEncoding(data, size, start); !why.empty()) return why;
+  const std::string_view text(reinterpret_cast<const char*>(data + start), size - start);
   std::string joined;  // a statement continued over lines with a trailing backslash
   size_t lineNumber = 0, statementLine = 0;
   for (size_t at = 0; at < text.size();) {
@@ -338,9 +340,15 @@ std::vector<PlainMaterial> readLibraries(const Parsed& p, const ReadBeside& read
       notes.push_back("material library '" + library + "' cannot be read (" + why + "): its materials are left out");
       found.clear();
     }
-    for (const auto& [name, bytes] : found)
-      parseMtl(std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()), folderOf(name), readBeside, materials,
-               skippedMaps, notes);
+    for (const auto& [name, bytes] : found) {
+      size_t start = 0;
+      if (std::string why = textEncoding(bytes.data(), bytes.size(), start); !why.empty()) {
+        notes.push_back("material library '" + name + "' is " + why + ": its materials are left out");
+        continue;
+      }
+      parseMtl(std::string_view(reinterpret_cast<const char*>(bytes.data() + start), bytes.size() - start), folderOf(name), readBeside,
+               materials, skippedMaps, notes);
+    }
   }
   if (!skippedMaps.empty()) {
     std::string list;

@@ -107,6 +107,8 @@ std::string plyToGlb(const unsigned char* data, size_t size, std::vector<unsigne
   size_t at = 0, lineNumber = 0;
   Encoding encoding = Encoding::Ascii;
   bool haveFormat = false, ended = false;
+  size_t unknownHeaderLines = 0;
+  std::string firstUnknownHeaderLine;
   std::vector<Element> elements;
   while (at < text.size()) {
     size_t end = text.find('\n', at);
@@ -156,7 +158,9 @@ std::string plyToGlb(const unsigned char* data, size_t size, std::vector<unsigne
       }
       elements.back().properties.push_back(property);
     } else {
-      return bad("unknown header keyword '" + std::string(w[0].substr(0, 32)) + "'");
+      // Not PLY, but written by exporters (Blender 2.4's "Created by ..." without "comment"):
+      // skipped, and named.
+      if (unknownHeaderLines++ == 0) firstUnknownHeaderLine = printable(line, 40);
     }
   }
   if (!ended) return "the header has no end_header line";
@@ -250,9 +254,10 @@ std::string plyToGlb(const unsigned char* data, size_t size, std::vector<unsigne
         }
       }
       if (isVertex) {
-        for (int r = 0; r < 8; ++r)
+        // Positions and UVs must be numbers a float holds; a normal that is not is dropped below.
+        for (const int r : {0, 1, 2, 6, 7})
           if (!std::isfinite(values[r]) || std::fabs(values[r]) > double(std::numeric_limits<float>::max()))
-            return "vertex " + std::to_string(record) + " has a value out of range";
+            return "vertex " + std::to_string(record) + " has a position or texture coordinate out of range";
         mesh.positions.emplace_back(values[0], values[1], values[2]);
         if (haveNormals) normals.emplace_back(values[3], values[4], values[5]);
         if (haveUVs) mesh.uvs.emplace_back(float(values[6]), float(1.0 - values[7]));
@@ -276,7 +281,7 @@ std::string plyToGlb(const unsigned char* data, size_t size, std::vector<unsigne
       glm::vec3 unit;
       if (!unitNormal(n, unit)) {
         mesh.normals.clear();
-        notes.push_back("normals of zero length on some vertices: read without normals");
+        notes.push_back("normals of zero length or not numbers on some vertices: read without normals");
         break;
       }
       mesh.normals.push_back(unit);
@@ -287,6 +292,8 @@ std::string plyToGlb(const unsigned char* data, size_t size, std::vector<unsigne
     for (size_t k = 0; k < names.size() && k < 6; ++k) s += (k ? ", " : "") + names[k];
     return names.size() > 6 ? s + ", ..." : s;
   };
+  if (unknownHeaderLines)
+    notes.push_back(std::to_string(unknownHeaderLines) + " header line(s) not PLY skipped (the first: '" + firstUnknownHeaderLine + "')");
   if (!skippedElements.empty()) notes.push_back("PLY elements not read: " + list(skippedElements));
   if (!skippedProperties.empty()) notes.push_back("PLY properties not read: " + list(skippedProperties));
   if (shortFaces) notes.push_back(std::to_string(shortFaces) + " faces with fewer than 3 corners skipped");

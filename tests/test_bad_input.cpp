@@ -248,7 +248,7 @@ Bytes edited(const Bytes& glb, const std::function<void(Glb&)>& edit) {
 
 // ------------------------------------------------------------------------------------------------
 
-TEST_CASE("bad input: every glTF and GLB file of Debian's assimp-testmodels") {
+TEST_CASE("bad input: every glTF, GLB, OBJ and PLY file of Debian's assimp-testmodels") {
   std::vector<fs::path> files;
   std::error_code ec;
   for (auto it = fs::recursive_directory_iterator("/usr/share/assimp", ec); !ec && it != fs::end(it);
@@ -256,7 +256,7 @@ TEST_CASE("bad input: every glTF and GLB file of Debian's assimp-testmodels") {
     if (!it->is_regular_file(ec)) continue;
     std::string ext = it->path().extension().string();
     std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
-    if (ext == ".gltf" || ext == ".glb") files.push_back(it->path());
+    if (ext == ".gltf" || ext == ".glb" || ext == ".obj" || ext == ".ply") files.push_back(it->path());
   }
   std::sort(files.begin(), files.end());
   REQUIRE_MESSAGE(!files.empty(), "assimp-testmodels is not installed (scripts/setup.sh installs it)");
@@ -266,7 +266,7 @@ TEST_CASE("bad input: every glTF and GLB file of Debian's assimp-testmodels") {
     asScene.add(checkContract("SCENE " + f.string(), runCli(f, sampleRemesh(), dir / "out", kFast), f.string()));
     asRemesh.add(checkContract("REMESH " + f.string(), runCli(sampleScene(), f, dir / "out", kFast), f.string()));
   }
-  MESSAGE(files.size(), " assimp-testmodels glTF/GLB files; as SCENE: ", asScene.text(), "; as REMESH: ",
+  MESSAGE(files.size(), " assimp-testmodels glTF/GLB/OBJ/PLY files; as SCENE: ", asScene.text(), "; as REMESH: ",
           asRemesh.text());
 }
 

@@ -303,7 +303,7 @@ TEST_CASE("ply: malformed files are refused with the reason, before allocating f
       {head + vertices, "the face element declares 1 records, more than the file holds"},
       {"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\n"
        "property list uchar int vertex_indices\nend_header\n0 0 0\n1 0 nan\n0 1 0\n3 0 1 2\n",
-       "vertex 1 has a value out of range"},
+       "vertex 1 has a position or texture coordinate out of range"},
       {"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\n"
        "property list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 -1 2\n",
        "face 0 has a bad vertex index"},
@@ -561,4 +561,47 @@ TEST_CASE("obj: an original as OBJ + MTL + texture (a scan's export) converts as
   bool libraryNoted = false;
   for (const std::string& w : noLibrary.report.warnings) libraryNoted |= w.find("material library 'scan.mtl' cannot be read") != std::string::npos;
   CHECK(libraryNoted);
+}
+
+TEST_CASE("obj, ply: real files of Debian's assimp-testmodels: Latin-1 names, a header Blender 2.4 broke, UTF-16 text") {
+  const fs::path models = "/usr/share/assimp/models";
+  REQUIRE_MESSAGE(fs::exists(models / "OBJ" / "regr01.obj"), "assimp-testmodels is not installed (scripts/setup.sh installs it)");
+  {
+    // Material names in Latin-1 ("Terraind\xe6k", 3ds Max's Max2Mtl): read as such, written as UTF-8.
+    LoadedScene scene;
+    const Status s = uvp::loadScene((models / "OBJ" / "regr01.obj").string(), LoadOptions{}, scene);
+    REQUIRE_MESSAGE(s.ok(), s.message);
+    bool found = false;
+    for (const auto& m : scene.materials) found |= m.name == "Terraind\xc3\xa6k";
+    CHECK(found);
+    CHECK(scene.primitives.size() > 10);
+    CHECK(scene.filesRead.size() == 2);  // the OBJ and its MTL
+  }
+  {
+    // "Created by Blender3D 247 ..." as a header line of its own: skipped with a warning.
+    LoadedScene scene;
+    const Status s = uvp::loadScene((models / "PLY" / "Wuson.ply").string(), LoadOptions{}, scene);
+    REQUIRE_MESSAGE(s.ok(), s.message);
+    REQUIRE(scene.primitives.size() == 1);
+    CHECK(scene.primitives[0].positions.size() == 11184);
+    CHECK(scene.primitives[0].normals.size() == 11184);
+    CHECK(hasWarning(scene, "1 header line(s) not PLY skipped (the first: 'Created by Blender3D 247"));
+  }
+  {
+    LoadedScene scene;
+    const Status s = uvp::loadScene((models / "OBJ" / "box_UTF16BE.obj").string(), LoadOptions{}, scene);
+    CHECK(s.message == (models / "OBJ" / "box_UTF16BE.obj").string() + ": UTF-16 text (save it as UTF-8 or ASCII)");
+  }
+  {
+    // The same box with and without a last line ending, and with a line of 10,000 characters.
+    LoadedScene box, noEnd, longLine;
+    REQUIRE(uvp::loadScene((models / "OBJ" / "box.obj").string(), LoadOptions{}, box).ok());
+    REQUIRE(uvp::loadScene((models / "OBJ" / "box_without_lineending.obj").string(), LoadOptions{}, noEnd).ok());
+    REQUIRE(uvp::loadScene((models / "OBJ" / "box_longline.obj").string(), LoadOptions{}, longLine).ok());
+    REQUIRE(box.primitives.size() == 1);
+    REQUIRE(noEnd.primitives.size() == 1);
+    REQUIRE(longLine.primitives.size() == 1);
+    CHECK(noEnd.primitives[0].indices == box.primitives[0].indices);
+    CHECK(longLine.primitives[0].positions == box.primitives[0].positions);
+  }
 }
