@@ -110,6 +110,70 @@ struct GlbBuilder {
   }
 };
 
+// A polygon's corners c[0..n) as triangles: a convex quad along its shorter diagonal (the
+// better-shaped pair, and on a bent quad the one nearer the surface the remesher meant), another
+// convex polygon as a fan from its first corner, a concave one (a LightWave n-gon, a dart-shaped
+// quad) by ear clipping in its plane (Newell's normal), so its triangles lie inside it; a fan
+// where no ear is found (a polygon crossing itself or with no area).
+void triangulatePolygon(const std::vector<glm::vec3>& positions, const uint32_t* c, uint32_t n, std::vector<uint32_t>& out) {
+  auto at = [&](uint32_t k) { return glm::dvec3(positions[c[k]]); };
+  auto fan = [&] {
+    for (uint32_t k = 1; k + 1 < n; ++k) out.insert(out.end(), {c[0], c[k], c[k + 1]});
+  };
+  if (n == 3) {
+    out.insert(out.end(), {c[0], c[1], c[2]});
+    return;
+  }
+  glm::dvec3 normal(0.0);
+  for (uint32_t k = 0; k < n; ++k) {
+    const glm::dvec3 a = at(k), b = at((k + 1) % n);
+    normal += glm::dvec3((a.y - b.y) * (a.z + b.z), (a.z - b.z) * (a.x + b.x), (a.x - b.x) * (a.y + b.y));
+  }
+  const double length = glm::length(normal);
+  if (!(length > 0) || !std::isfinite(length)) return fan();
+  normal /= length;
+  // The 2D corners, in the plane's frame; the signed area of corners (a, b, d) there.
+  const glm::dvec3 u = glm::normalize(std::fabs(normal.x) < 0.9 ? glm::cross(normal, glm::dvec3(1, 0, 0)) : glm::cross(normal, glm::dvec3(0, 1, 0)));
+  const glm::dvec3 v = glm::cross(normal, u);
+  std::vector<glm::dvec2> q(n);
+  for (uint32_t k = 0; k < n; ++k) q[k] = glm::dvec2(glm::dot(at(k), u), glm::dot(at(k), v));
+  auto area = [&](uint32_t a, uint32_t b, uint32_t d) {
+    return (q[b].x - q[a].x) * (q[d].y - q[a].y) - (q[d].x - q[a].x) * (q[b].y - q[a].y);
+  };
+  bool convex = true;
+  for (uint32_t k = 0; k < n; ++k) convex &= area(k, (k + 1) % n, (k + 2) % n) > 0;
+  if (convex && n == 4) {
+    if (glm::length(at(1) - at(3)) < glm::length(at(0) - at(2))) out.insert(out.end(), {c[0], c[1], c[3], c[1], c[2], c[3]});
+    else out.insert(out.end(), {c[0], c[1], c[2], c[0], c[2], c[3]});
+    return;
+  }
+  if (convex) return fan();  // (a convex polygon's fan from any corner lies inside it)
+  std::vector<uint32_t> left(n);
+  for (uint32_t k = 0; k < n; ++k) left[k] = k;
+  std::vector<uint32_t> ears;
+  while (left.size() > 3) {
+    const size_t m = left.size();
+    bool clipped = false;
+    for (size_t k = 0; k < m && !clipped; ++k) {
+      const uint32_t a = left[(k + m - 1) % m], b = left[k], d = left[(k + 1) % m];
+      if (!(area(a, b, d) > 0)) continue;  // reflex or flat: not an ear
+      bool empty = true;  // no other corner inside (or on) the ear
+      for (size_t j = 0; j < m && empty; ++j) {
+        const uint32_t x = left[j];
+        if (x == a || x == b || x == d) continue;
+        empty = !(area(a, b, x) >= 0 && area(b, d, x) >= 0 && area(d, a, x) >= 0);
+      }
+      if (!empty) continue;
+      ears.insert(ears.end(), {a, b, d});
+      left.erase(left.begin() + std::ptrdiff_t(k));
+      clipped = true;
+    }
+    if (!clipped) return fan();
+  }
+  ears.insert(ears.end(), {left[0], left[1], left[2]});
+  for (const uint32_t k : ears) out.push_back(c[k]);
+}
+
 // The triangles of the polygons whose material is `material`.
 std::vector<uint32_t> triangulate(const PlainMesh& mesh, int material) {
   std::vector<uint32_t> indices;
@@ -118,20 +182,7 @@ std::vector<uint32_t> triangulate(const PlainMesh& mesh, int material) {
     const uint32_t n = mesh.polygonSizes[polygon];
     const uint32_t* c = &mesh.corners[first];
     first += n;
-    if ((mesh.polygonMaterials.empty() ? -1 : mesh.polygonMaterials[polygon]) != material) continue;
-    auto triangle = [&](uint32_t a, uint32_t b, uint32_t d) { indices.insert(indices.end(), {c[a], c[b], c[d]}); };
-    if (n == 4) {
-      auto at = [&](int k) { return glm::dvec3(mesh.positions[c[k]]); };
-      if (glm::length(at(1) - at(3)) < glm::length(at(0) - at(2))) {
-        triangle(0, 1, 3);
-        triangle(1, 2, 3);
-      } else {
-        triangle(0, 1, 2);
-        triangle(0, 2, 3);
-      }
-    } else {
-      for (uint32_t k = 1; k + 1 < n; ++k) triangle(0, k, k + 1);
-    }
+    if ((mesh.polygonMaterials.empty() ? -1 : mesh.polygonMaterials[polygon]) == material) triangulatePolygon(mesh.positions, c, n, indices);
   }
   return indices;
 }

@@ -83,9 +83,9 @@ std::string textEncoding(const unsigned char* data, size_t size, size_t& at);
 // written from a glTF mesh reads back with its normals). False for a zero or non-finite one.
 bool unitNormal(const glm::dvec3& n, glm::vec3& unit);
 
-// The meshes as a GLB in memory, each polygon triangulated: a quad along its shorter diagonal
-// (the better-shaped pair of triangles, and on a bent quad the one nearer the surface the
-// remesher meant), a larger polygon as a fan from its first corner. Returns "" or the reason.
+// The meshes as a GLB in memory, each polygon triangulated: a convex quad along its shorter
+// diagonal, another convex polygon as a fan, a concave one by ear clipping in its plane (its
+// triangles inside it). Returns "" or the reason.
 std::string plainMeshesToGlb(const std::vector<PlainMesh>& meshes, const std::vector<PlainMaterial>& materials,
                              const std::string& generator, std::vector<unsigned char>& glb);
 

@@ -92,6 +92,31 @@ TEST_CASE("obj: a quad, a pentagon and a triangle with every corner form, negati
   CHECK(hasWarning(scene, "1 line and point elements skipped"));
 }
 
+TEST_CASE("obj: concave polygons are cut into triangles inside them (an L-shaped hexagon, a dart-shaped quad)") {
+  // The L: corners counter-clockwise from (2, 0), area 3 (a 2 x 2 square less a 1 x 1 corner): a
+  // fan from its first corner would cover the missing corner. The dart: area 2.1, its reflex
+  // corner the second; its shorter diagonal, first to third, runs outside it.
+  const std::string text =
+      "o L\nv 0 0 0\nv 2 0 0\nv 2 1 0\nv 1 1 0\nv 1 2 0\nv 0 2 0\nf 2 3 4 5 6 1\n"
+      "o Dart\nv 10 0 0\nv 11 0.9 0\nv 12 0 0\nv 11 3 0\nf 7 8 9 10\n";
+  LoadedScene scene;
+  REQUIRE(loadText(text, scene).ok());
+  REQUIRE(scene.primitives.size() == 2);
+  for (size_t k = 0; k < 2; ++k) {
+    const auto& p = scene.primitives[k];
+    INFO(p.nodeName);
+    REQUIRE(p.indices.size() == 3 * (p.positions.size() - 2));
+    double total = 0;
+    for (size_t t = 0; t < p.indices.size(); t += 3) {
+      const glm::vec3 a = p.positions[p.indices[t]], b = p.positions[p.indices[t + 1]], c = p.positions[p.indices[t + 2]];
+      const double z = double((b - a).x) * (c - a).y - double((c - a).x) * (b - a).y;
+      CHECK(z > 0);  // counter-clockwise like the polygon: no triangle folded over
+      total += 0.5 * z;
+    }
+    CHECK(total == doctest::Approx(k == 0 ? 3.0 : 2.1));
+  }
+}
+
 TEST_CASE("obj: corners that share a position but not a UV are two vertices, and groups name objects when there is no o") {
   const std::string text =
       "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\n"
