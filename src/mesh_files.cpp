@@ -147,7 +147,10 @@ void triangulatePolygon(const std::vector<glm::vec3>& positions, const uint32_t*
     else out.insert(out.end(), {c[0], c[1], c[2], c[0], c[2], c[3]});
     return;
   }
-  if (convex) return fan();  // (a convex polygon's fan from any corner lies inside it)
+  // (A convex polygon's fan from any corner lies inside it. Ear clipping here costs up to n^3
+  // steps: beyond kMostClipped corners, a file crafted to stall the reader would; a fan then.)
+  constexpr uint32_t kMostClipped = 256;
+  if (convex || n > kMostClipped) return fan();
   std::vector<uint32_t> left(n);
   for (uint32_t k = 0; k < n; ++k) left[k] = k;
   std::vector<uint32_t> ears;
