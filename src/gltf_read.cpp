@@ -2062,7 +2062,8 @@ static Status loadImpl(const unsigned char* data, size_t size, const std::string
     // Read as the GLB it makes; the document and the messages keep the file's name.
     std::vector<unsigned char> glb;
     std::vector<std::string> notes;
-    // An OBJ's MTL libraries and textures, beside it: read under the rules of glTF URIs.
+    // An OBJ's MTL libraries and textures, a PLY's texture, beside it: read under the rules of
+    // glTF URIs.
     std::vector<std::string> libraries;
     const detail::ReadBeside readBeside = [&](const std::string& relative, std::vector<unsigned char>* bytes) -> std::string {
       FileAccess scratch;
@@ -2082,7 +2083,7 @@ static Status loadImpl(const unsigned char* data, size_t size, const std::string
       return "";
     };
     const std::string why = hasExtension(name, ".obj") ? detail::objToGlb(data, size, readBeside, glb, notes)
-                                                       : detail::plyToGlb(data, size, glb, notes);
+                                                       : detail::plyToGlb(data, size, readBeside, glb, notes);
     if (!why.empty()) return invalid(name, why);
     const Status status = loadImpl(glb.data(), glb.size(), baseDir, name, inputFile, options, out);
     for (const std::string& note : notes) out.warnings.push_back(name + ": " + note);

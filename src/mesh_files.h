@@ -111,9 +111,12 @@ std::string objToGlb(const unsigned char* data, size_t size, const ReadBeside& r
 // PLY (ASCII, binary little- or big-endian): the `vertex` element's x, y, z, its nx, ny, nz
 // where it has all three, its texture coordinates (s, t / u, v / texture_u, texture_v; v
 // flipped as OBJ's) and the `face` element's vertex_indices (or vertex_index) lists, as one mesh;
-// other elements and properties are skipped and named in `notes`. Returns "" or the reason.
-std::string plyToGlb(const unsigned char* data, size_t size, std::vector<unsigned char>& glb,
-                     std::vector<std::string>& notes);
+// MeshLab's textured PLY too: per-corner UVs in the faces' `texcoord` lists (each distinct vertex
+// and UV a vertex) and the image named by "comment TextureFile" (read through `readBeside`, as
+// the base colour texture of one material). Other elements and properties are skipped and named
+// in `notes`. Returns "" or the reason.
+std::string plyToGlb(const unsigned char* data, size_t size, const ReadBeside& readBeside,
+                     std::vector<unsigned char>& glb, std::vector<std::string>& notes);
 
 // A short description of a file that is not glTF ("a PLY file", "a PNG image", ...) from its
 // first bytes, or "" when it does not look like any format this knows. The loader puts it in the

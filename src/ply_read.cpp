@@ -6,6 +6,7 @@
 #include <cstring>
 #include <limits>
 #include <string_view>
+#include <tuple>
 
 #include "mesh_files.h"
 
@@ -99,8 +100,8 @@ bool isWholeNumber(double v) { return std::isfinite(v) && v == std::floor(v); }
 
 }  // namespace
 
-std::string plyToGlb(const unsigned char* data, size_t size, std::vector<unsigned char>& glb,
-                     std::vector<std::string>& notes) {
+std::string plyToGlb(const unsigned char* data, size_t size, const ReadBeside& readBeside,
+                     std::vector<unsigned char>& glb, std::vector<std::string>& notes) {
   glb.clear();
   // The header: text lines up to end_header.
   const std::string_view text(reinterpret_cast<const char*>(data), size);
@@ -108,7 +109,7 @@ std::string plyToGlb(const unsigned char* data, size_t size, std::vector<unsigne
   Encoding encoding = Encoding::Ascii;
   bool haveFormat = false, ended = false;
   size_t unknownHeaderLines = 0;
-  std::string firstUnknownHeaderLine;
+  std::string firstUnknownHeaderLine, textureFile;
   std::vector<Element> elements;
   while (at < text.size()) {
     size_t end = text.find('\n', at);
@@ -121,6 +122,13 @@ std::string plyToGlb(const unsigned char* data, size_t size, std::vector<unsigne
     if (lineNumber == 1) {
       if (w.size() != 1 || w[0] != "ply") return "not a PLY file (it does not start with 'ply')";
       continue;
+    }
+    // MeshLab names a textured mesh's image in a comment: "comment TextureFile scan.jpg".
+    if (w.size() >= 3 && w[0] == "comment" && w[1] == "TextureFile") {
+      size_t after = 0;
+      nextToken(line, after);
+      nextToken(line, after);
+      textureFile = std::string(trimmed(line.substr(after)));
     }
     if (w.empty() || w[0] == "comment" || w[0] == "obj_info") continue;
     if (w[0] == "end_header") {
@@ -173,6 +181,8 @@ std::string plyToGlb(const unsigned char* data, size_t size, std::vector<unsigne
   std::vector<std::string> skippedElements, skippedProperties;
   bool haveVertices = false, haveFaces = false, haveNormals = false, haveUVs = false;
   uint64_t shortFaces = 0;
+  std::vector<glm::vec2> cornerUVs;  // per face corner (the face element's texcoord lists), v flipped
+  bool cornerUVsBroken = false;
   BodyReader body(data, size, std::min(at, size), encoding);
   for (const Element& element : elements) {
     const bool isVertex = element.name == "vertex" && !haveVertices;
@@ -180,7 +190,7 @@ std::string plyToGlb(const unsigned char* data, size_t size, std::vector<unsigne
     // Slots of the vertex properties read: x y z, nx ny nz, u v (-1: absent).
     int slot[8];
     std::fill(slot, slot + 8, -1);
-    int faceList = -1;
+    int faceList = -1, faceTexcoords = -1;
     for (size_t k = 0; k < element.properties.size(); ++k) {
       const Property& pr = element.properties[k];
       int role = -1;
@@ -195,6 +205,8 @@ std::string plyToGlb(const unsigned char* data, size_t size, std::vector<unsigne
       if (role >= 0) slot[role] = int(k);
       else if (isFace && pr.list && (pr.name == "vertex_indices" || pr.name == "vertex_index") && faceList < 0 && !pr.type.isFloat)
         faceList = int(k);
+      else if (isFace && pr.list && pr.name == "texcoord" && faceTexcoords < 0)  // MeshLab's per-corner UVs
+        faceTexcoords = int(k);
       else if (isVertex || isFace)
         skippedProperties.push_back(element.name + "." + pr.name);
     }
@@ -223,10 +235,12 @@ std::string plyToGlb(const unsigned char* data, size_t size, std::vector<unsigne
     }
     if (isFace) mesh.polygonSizes.reserve(size_t(element.count));
     std::vector<uint32_t> polygon;
+    std::vector<double> polygonUVs;
     const uint64_t records = element.properties.empty() ? 0 : element.count;  // no bytes to read
     for (uint64_t record = 0; record < records; ++record) {
       double values[8] = {0, 0, 0, 0, 0, 0, 0, 0};
       polygon.clear();
+      polygonUVs.clear();
       for (size_t k = 0; k < element.properties.size(); ++k) {
         const Property& pr = element.properties[k];
         auto truncated = [&] {
@@ -243,9 +257,10 @@ std::string plyToGlb(const unsigned char* data, size_t size, std::vector<unsigne
         if (!body.read(pr.countType, value) || !isWholeNumber(value) || value < 0) return truncated();
         const uint64_t items = uint64_t(value);
         if (items > body.remaining()) return truncated();
-        const bool keep = isFace && int(k) == faceList;
+        const bool keep = isFace && int(k) == faceList, keepUVs = isFace && int(k) == faceTexcoords;
         for (uint64_t i = 0; i < items; ++i) {
           if (!body.read(pr.type, value)) return truncated();
+          if (keepUVs) polygonUVs.push_back(value);
           if (keep) {
             if (!isWholeNumber(value) || value < 0 || value >= 4294967295.0)
               return "face " + std::to_string(record) + " has a bad vertex index";
@@ -268,6 +283,14 @@ std::string plyToGlb(const unsigned char* data, size_t size, std::vector<unsigne
         }
         mesh.polygonSizes.push_back(uint32_t(polygon.size()));
         mesh.corners.insert(mesh.corners.end(), polygon.begin(), polygon.end());
+        if (faceTexcoords >= 0) {
+          bool usable = polygonUVs.size() == 2 * polygon.size();
+          for (const double t : polygonUVs) usable &= std::isfinite(t) && std::fabs(t) <= double(std::numeric_limits<float>::max());
+          if (!usable) cornerUVsBroken = true;
+          polygonUVs.resize(2 * polygon.size(), 0.0);
+          for (size_t c = 0; c < polygon.size(); ++c)
+            cornerUVs.emplace_back(float(polygonUVs[2 * c]), float(1.0 - polygonUVs[2 * c + 1]));
+        }
       }
     }
   }
@@ -287,6 +310,54 @@ std::string plyToGlb(const unsigned char* data, size_t size, std::vector<unsigne
       mesh.normals.push_back(unit);
     }
   }
+  // Per-corner UVs (where the vertices have none): each distinct (vertex, UV) a vertex, in the
+  // order of the vertex index, then the UV.
+  if (!cornerUVs.empty() && !haveUVs) {
+    if (cornerUVsBroken) {
+      notes.push_back("face texcoord lists that do not match their faces, or not numbers: read without UVs");
+    } else {
+      struct Key {
+        uint32_t vertex;
+        float u, v;
+        uint32_t corner;
+      };
+      std::vector<Key> keys(mesh.corners.size());
+      for (size_t c = 0; c < keys.size(); ++c) keys[c] = {mesh.corners[c], cornerUVs[c].x, cornerUVs[c].y, uint32_t(c)};
+      auto sameVertex = [](const Key& a, const Key& b) {
+        return a.vertex == b.vertex && std::memcmp(&a.u, &b.u, 4) == 0 && std::memcmp(&a.v, &b.v, 4) == 0;
+      };
+      std::sort(keys.begin(), keys.end(), [](const Key& a, const Key& b) {
+        uint32_t au, av, bu, bv;
+        std::memcpy(&au, &a.u, 4), std::memcpy(&av, &a.v, 4), std::memcpy(&bu, &b.u, 4), std::memcpy(&bv, &b.v, 4);
+        return std::tie(a.vertex, au, av, a.corner) < std::tie(b.vertex, bu, bv, b.corner);
+      });
+      PlainMesh split;
+      split.polygonSizes = mesh.polygonSizes;
+      split.corners.resize(mesh.corners.size());
+      for (size_t k = 0; k < keys.size(); ++k) {
+        if (k == 0 || !sameVertex(keys[k], keys[k - 1])) {
+          split.positions.push_back(mesh.positions[keys[k].vertex]);
+          if (!mesh.normals.empty()) split.normals.push_back(mesh.normals[keys[k].vertex]);
+          split.uvs.emplace_back(keys[k].u, keys[k].v);
+        }
+        split.corners[keys[k].corner] = uint32_t(split.positions.size() - 1);
+      }
+      mesh = std::move(split);
+    }
+  } else if (!cornerUVs.empty()) {
+    skippedProperties.push_back("face.texcoord");  // the vertices' own UVs are read
+  }
+  std::vector<PlainMaterial> materials;
+  if (!textureFile.empty()) {
+    const std::string why = readBeside ? readBeside(textureFile, nullptr) : "no folder to read it from";
+    if (why.empty()) {
+      materials.push_back(PlainMaterial{});
+      materials[0].baseColorUri = uriFromPath(textureFile);
+      mesh.polygonMaterials.assign(mesh.polygonSizes.size(), 0);
+    } else {
+      notes.push_back("texture '" + textureFile + "' (comment TextureFile) cannot be read (" + why + "): read without it");
+    }
+  }
   auto list = [](const std::vector<std::string>& names) {
     std::string s;
     for (size_t k = 0; k < names.size() && k < 6; ++k) s += (k ? ", " : "") + names[k];
@@ -297,7 +368,7 @@ std::string plyToGlb(const unsigned char* data, size_t size, std::vector<unsigne
   if (!skippedElements.empty()) notes.push_back("PLY elements not read: " + list(skippedElements));
   if (!skippedProperties.empty()) notes.push_back("PLY properties not read: " + list(skippedProperties));
   if (shortFaces) notes.push_back(std::to_string(shortFaces) + " faces with fewer than 3 corners skipped");
-  return plainMeshesToGlb({mesh}, {}, "gltf-uvpreserve PLY reader", glb);
+  return plainMeshesToGlb({mesh}, materials, "gltf-uvpreserve PLY reader", glb);
 }
 
 }  // namespace detail

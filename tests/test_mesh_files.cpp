@@ -630,3 +630,52 @@ TEST_CASE("obj, ply: real files of Debian's assimp-testmodels: Latin-1 names, a 
     CHECK(longLine.primitives[0].positions == box.primitives[0].positions);
   }
 }
+
+TEST_CASE("ply: a MeshLab textured PLY original (per-corner texcoord lists, comment TextureFile) converts as its glTF") {
+  const fs::path sceneGlb = fs::path(UVP_SOURCE_DIR) / "assets" / "sample_scene.glb";
+  const fs::path remeshGlb = fs::path(UVP_SOURCE_DIR) / "assets" / "sample_remesh.glb";
+  LoadedScene scene;
+  REQUIRE(uvp::loadScene(sceneGlb.string(), LoadOptions{}, scene).ok());
+  const auto& p = scene.primitives[0];
+  const fs::path dir = scratch("meshlab");
+  {
+    const uvp_test::Glb glb = uvp_test::parseGlb(uvp_test::readFileBytes(sceneGlb));
+    const nlohmann::json& view = glb.doc["bufferViews"][glb.doc["images"][0]["bufferView"].get<size_t>()];
+    std::ofstream(dir / "scan.png", std::ios::binary)
+        .write(reinterpret_cast<const char*>(glb.bin.data() + view.value("byteOffset", size_t(0))),
+               std::streamsize(view["byteLength"].get<size_t>()));
+    // Binary, the texcoords as doubles (1 - v back exactly); MeshLab writes floats.
+    std::string t = "ply\nformat binary_little_endian 1.0\ncomment VCGLIB generated\ncomment TextureFile scan.png\nelement vertex " +
+                    std::to_string(p.positions.size()) + "\nproperty float x\nproperty float y\nproperty float z\nelement face " +
+                    std::to_string(p.indices.size() / 3) +
+                    "\nproperty list uchar int vertex_indices\nproperty list uchar double texcoord\nend_header\n";
+    for (const glm::vec3& v : p.positions) t.append(reinterpret_cast<const char*>(&v), 12);
+    for (size_t f = 0; f < p.indices.size(); f += 3) {
+      t.push_back(3);
+      for (int c = 0; c < 3; ++c) t.append(reinterpret_cast<const char*>(&p.indices[f + c]), 4);
+      t.push_back(6);
+      for (int c = 0; c < 3; ++c) {
+        const double uv[2] = {p.uvs[p.indices[f + c]].x, 1.0 - double(p.uvs[p.indices[f + c]].y)};
+        t.append(reinterpret_cast<const char*>(uv), 16);
+      }
+    }
+    std::ofstream(dir / "scan.ply", std::ios::binary) << t;
+  }
+  uvp::ConvertOptions options;
+  options.transfer.threads = 1;
+  uvp::ConvertResult fromGltf, fromPly;
+  REQUIRE(uvp::convertScenes(sceneGlb.string(), remeshGlb.string(), options, fromGltf).ok());
+  const Status s = uvp::convertScenes((dir / "scan.ply").string(), remeshGlb.string(), options, fromPly);
+  REQUIRE_MESSAGE(s.ok(), s.message);
+  REQUIRE(fromPly.original.primitives.size() == 1);
+  CHECK(fromPly.original.primitives[0].positions.size() == p.positions.size());  // one vertex per glTF vertex
+  REQUIRE(fromPly.original.materials.size() == 1);
+  CHECK(fromPly.original.materials[0].baseColorWidth == fromGltf.original.materials[0].baseColorWidth);
+  REQUIRE(fromPly.primitives.size() == fromGltf.primitives.size());
+  for (size_t i = 0; i < fromPly.primitives.size(); ++i) {
+    CHECK(fromPly.primitives[i].indices == fromGltf.primitives[i].indices);
+    CHECK(fromPly.primitives[i].uvs == fromGltf.primitives[i].uvs);
+  }
+  CHECK(std::find(fromPly.report.filesRead.begin(), fromPly.report.filesRead.end(), (dir / "scan.png").string()) !=
+        fromPly.report.filesRead.end());
+}
