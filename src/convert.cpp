@@ -6,8 +6,10 @@
 #include "uvpreserve/convert.h"
 
 #include <algorithm>
+#include <cctype>
 #include <memory>
 #include <chrono>
+#include <filesystem>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -528,8 +530,22 @@ Status convertLoaded(const ConvertOptions& options, bool writing, ConvertResult&
                                   ? &original.materials[size_t(o.material)]
                                   : nullptr;
       const std::string materialName = m ? "'" + m->name + "'" : "";
-      if (!originalHasUVs)
-        return Status::error(ErrorKind::InvalidInput, original.path + ": " + o.label() + " has no TEXCOORD_0");
+      if (!originalHasUVs) {
+        // What the user can do about it: an OBJ or PLY original names its UVs otherwise, and a
+        // remesh that has UVs where the original has none is most likely the original itself.
+        std::string ext = std::filesystem::path(original.path).extension().string();
+        std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+        const char* asStored = ext == ".obj" ? " (no vt texture coordinates on its faces)"
+                               : ext == ".ply" ? " (no s t / u v vertex properties or face texcoord lists)"
+                                               : "";
+        bool remeshHasUVs = false;
+        for (const MeshPrimitive& r : remesh.primitives) remeshHasUVs = remeshHasUVs || hasTexCoord0(r);
+        return Status::error(ErrorKind::InvalidInput,
+                             original.path + ": " + o.label() + " has no TEXCOORD_0" + asStored +
+                                 (remeshHasUVs ? "; the remesh " + remesh.path +
+                                                     " has UVs: were SCENE and REMESH given the other way round?"
+                                               : ""));
+      }
       if (m && m->samplesTexCoord0)
         return Status::error(ErrorKind::InvalidInput, original.path + ": " + o.label() + " has no TEXCOORD_0, which its material " +
                                                           materialName + " samples a texture with");

@@ -679,3 +679,29 @@ TEST_CASE("ply: a MeshLab textured PLY original (per-corner texcoord lists, comm
   CHECK(std::find(fromPly.report.filesRead.begin(), fromPly.report.filesRead.end(), (dir / "scan.png").string()) !=
         fromPly.report.filesRead.end());
 }
+
+TEST_CASE("obj: an original without vt, or the two files given the other way round, is refused saying so") {
+  const fs::path dir = scratch("novt");
+  const fs::path sceneGlb = fs::path(UVP_SOURCE_DIR) / "assets" / "sample_scene.glb";
+  const fs::path remeshGlb = fs::path(UVP_SOURCE_DIR) / "assets" / "sample_remesh.glb";
+  LoadedScene remesh;
+  REQUIRE(uvp::loadScene(remeshGlb.string(), LoadOptions{}, remesh).ok());
+  {
+    std::ofstream obj(dir / "scene.obj");
+    obj.precision(9);
+    for (const glm::vec3& v : remesh.primitives[0].positions) obj << "v " << v.x << " " << v.y << " " << v.z << "\n";
+    const auto& idx = remesh.primitives[0].indices;
+    for (size_t t = 0; t < idx.size(); t += 3) obj << "f " << idx[t] + 1 << " " << idx[t + 1] + 1 << " " << idx[t + 2] + 1 << "\n";
+  }
+  uvp::ConvertResult result;
+  Status s = uvp::convertScenes((dir / "scene.obj").string(), remeshGlb.string(), {}, result);
+  CHECK(s.kind == ErrorKind::InvalidInput);
+  CHECK_MESSAGE(s.message == (dir / "scene.obj").string() + ": node 0 mesh 0 primitive 0 has no TEXCOORD_0 (no vt texture coordinates on its faces)",
+                s.message);
+  // The textured original given as the remesh, and a remesh without UVs as the original.
+  s = uvp::convertScenes((dir / "scene.obj").string(), sceneGlb.string(), {}, result);
+  CHECK(s.kind == ErrorKind::InvalidInput);
+  CHECK_MESSAGE(s.message.find("; the remesh " + sceneGlb.string() + " has UVs: were SCENE and REMESH given the other way round?") !=
+                    std::string::npos,
+                s.message);
+}
