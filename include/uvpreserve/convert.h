@@ -97,7 +97,7 @@ struct ConvertResult {
   ConvertReport report;
 };
 
-// convertScenes: loads `originalPath` and `remeshPath` (.glb or .gltf; external buffers and
+// convertScenes: loads `originalPath` and `remeshPath` (.glb, .gltf, .obj or .ply; external buffers and
 // images resolved against each file's folder under options.load; the original also with
 // LoadOptions::expandGpuInstances), pairs, transfers, optimizes and measures, without writing
 // anything.

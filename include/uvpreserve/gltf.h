@@ -99,13 +99,18 @@ struct LoadedScene {
 // loadScene: reads a .glb or .gltf file, its external buffers and images (resolved against its
 // folder; absolute URIs and URIs leaving it only with options.allowExternalUris), checks it and
 // flattens every triangle primitive instance into world space (strips and fans as triangles).
-// Returns: success with `out` filled (out.filesRead: the file, then buffers and images read);
-// on failure a Status naming the file and the reason.
+// A file named .obj (Wavefront OBJ, with its MTL libraries and textures) or .ply is read as the
+// glTF document it stands for (one node per OBJ object or per PLY file, polygons triangulated),
+// and the document the output is written from is that one.
+// Returns: success with `out` filled (out.filesRead: the file, then buffers, MTL libraries and
+// images read); on failure a Status naming the file and the reason (a file of another format,
+// an STL or FBX, is named as such).
 Status loadScene(const std::string& path, const LoadOptions& options, LoadedScene& out);
 
-// loadSceneFromMemory: the same from bytes in memory (a .glb, or .gltf JSON). baseDir resolves
-// external URIs ("" refuses them: InvalidInput); name stands for the file in messages and in
-// out.path. The bytes are only read during the call.
+// loadSceneFromMemory: the same from bytes in memory (a .glb, .gltf JSON, or OBJ or PLY text when
+// `name` ends in .obj or .ply). baseDir resolves external URIs ("" refuses them: InvalidInput;
+// an OBJ's MTL libraries are then left out with a warning); name stands for the file in messages
+// and in out.path. The bytes are only read during the call.
 Status loadSceneFromMemory(const unsigned char* data, size_t size, const std::string& baseDir,
                            const std::string& name, const LoadOptions& options, LoadedScene& out);
 
