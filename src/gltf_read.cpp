@@ -2054,6 +2054,18 @@ static glm::dvec3 farOrigin(const glm::dvec3& lo, const glm::dvec3& hi) {
   return std::isfinite(origin.x) && std::isfinite(origin.y) && std::isfinite(origin.z) ? origin : glm::dvec3(0.0);
 }
 
+// The whole file, at most `most` bytes of it. Returns "" or why not.
+static std::string readWholeFile(const std::string& path, uint64_t most, std::vector<unsigned char>& bytes) {
+  std::ifstream in(path, std::ios::binary | std::ios::ate);
+  if (!in) return std::string("cannot open: ") + std::strerror(errno);
+  const std::streamoff size = in.tellg();
+  if (size < 0 || uint64_t(size) > most) return "too large";
+  bytes.resize(size_t(size));
+  in.seekg(0);
+  if (size > 0 && !in.read(reinterpret_cast<char*>(bytes.data()), size)) return "read error";
+  return "";
+}
+
 static Status loadImpl(const unsigned char* data, size_t size, const std::string& baseDir,
                        const std::string& name, const std::string& inputFile,
                        const LoadOptions& options, LoadedScene& out) {
@@ -2073,12 +2085,7 @@ static Status loadImpl(const unsigned char* data, size_t size, const std::string
       std::error_code ec;
       if (!fs::is_regular_file(path, ec)) return "no such file";
       if (!bytes) return "";
-      const uintmax_t fileSize = fs::file_size(path, ec);
-      if (ec || fileSize > (uintmax_t(1) << 30)) return "cannot read it";
-      std::ifstream in(path, std::ios::binary);
-      bytes->resize(size_t(fileSize));
-      if (!in || (fileSize > 0 && !in.read(reinterpret_cast<char*>(bytes->data()), std::streamsize(fileSize))))
-        return "cannot read it";
+      if (!readWholeFile(path, uint64_t(1) << 30, *bytes).empty()) return "cannot read it";
       libraries.push_back(path);
       return "";
     };
@@ -2329,17 +2336,8 @@ Status loadScene(const std::string& path, const LoadOptions& options, LoadedScen
   if (!fs::is_regular_file(path, ec))
     return invalid(path, fs::exists(path, ec) ? "not a regular file" : "no such file");
   std::vector<unsigned char> bytes;
-  {
-    std::ifstream in(path, std::ios::binary | std::ios::ate);
-    if (!in) return invalid(path, std::string("cannot open: ") + std::strerror(errno));
-    const std::streamoff size = in.tellg();
-    if (size < 0 || uint64_t(size) > std::numeric_limits<uint32_t>::max())
-      return invalid(path, "file is larger than 4 GiB");
-    bytes.resize(size_t(size));
-    in.seekg(0);
-    if (size > 0 && !in.read(reinterpret_cast<char*>(bytes.data()), size))
-      return invalid(path, "read error");
-  }
+  if (std::string why = readWholeFile(path, std::numeric_limits<uint32_t>::max(), bytes); !why.empty())
+    return invalid(path, why == "too large" ? "file is larger than 4 GiB" : why);
   std::string baseDir = fs::path(path).parent_path().string();
   if (baseDir.empty()) baseDir = ".";
   return loadGuarded(bytes.data(), bytes.size(), baseDir, path, path, options, out);

@@ -306,11 +306,11 @@ std::string describeForeignFile(const unsigned char* data, size_t size) {
   while (at < s.size()) {
     size_t end = s.find('\n', at);
     if (end == std::string_view::npos) end = s.size();
-    std::string_view line = s.substr(at, end - at);
+    const std::string_view line = trimmed(s.substr(at, end - at));
     at = end + 1;
-    while (!line.empty() && std::isspace((unsigned char)line.front())) line.remove_prefix(1);
     if (line.empty() || line.front() == '#') continue;
-    const std::string_view keyword = line.substr(0, std::min(line.find_first_of(" \t\r"), line.size()));
+    size_t k = 0;
+    const std::string_view keyword = nextToken(line, k);
     if (keyword == "v" || keyword == "vn" || keyword == "vt" || keyword == "o" || keyword == "g" ||
         keyword == "mtllib" || keyword == "f" || keyword == "usemtl" || keyword == "s")
       return "a Wavefront OBJ file (name it .obj to read it as one)";

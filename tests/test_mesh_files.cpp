@@ -35,6 +35,28 @@ bool hasWarning(const LoadedScene& scene, const std::string& part) {
   return false;
 }
 
+const fs::path kSampleScene = fs::path(UVP_SOURCE_DIR) / "assets" / "sample_scene.glb";
+const fs::path kSampleRemesh = fs::path(UVP_SOURCE_DIR) / "assets" / "sample_remesh.glb";
+
+// The sample original's base colour image, as the file a scan's texture would be.
+void writeSampleTexture(const fs::path& file) {
+  const uvp_test::Glb glb = uvp_test::parseGlb(uvp_test::readFileBytes(kSampleScene));
+  const nlohmann::json& view = glb.doc["bufferViews"][glb.doc["images"][0]["bufferView"].get<size_t>()];
+  std::ofstream(file, std::ios::binary)
+      .write(reinterpret_cast<const char*>(glb.bin.data() + view.value("byteOffset", size_t(0))),
+             std::streamsize(view["byteLength"].get<size_t>()));
+}
+
+// The sample converted from its GLB original and from `original` (the same scene in another
+// format), one thread each.
+void convertSampleBothWays(const fs::path& original, uvp::ConvertResult& fromGltf, uvp::ConvertResult& fromFile) {
+  uvp::ConvertOptions options;
+  options.transfer.threads = 1;
+  REQUIRE(uvp::convertScenes(kSampleScene.string(), kSampleRemesh.string(), options, fromGltf).ok());
+  const Status s = uvp::convertScenes(original.string(), kSampleRemesh.string(), options, fromFile);
+  REQUIRE_MESSAGE(s.ok(), s.message);
+}
+
 fs::path scratch(const std::string& name) {
   const fs::path dir = fs::path(UVP_CLI).parent_path() / "test-tmp" / "obj" / name;
   fs::remove_all(dir);
@@ -512,11 +534,7 @@ TEST_CASE("obj: an original as OBJ + MTL + texture (a scan's export) converts as
   REQUIRE(p.uvs.size() == p.positions.size());
   const fs::path dir = scratch("scan");
   {
-    const uvp_test::Glb glb = uvp_test::parseGlb(uvp_test::readFileBytes(sceneGlb));
-    const nlohmann::json& view = glb.doc["bufferViews"][glb.doc["images"][0]["bufferView"].get<size_t>()];
-    const size_t offset = view.value("byteOffset", size_t(0)), length = view["byteLength"].get<size_t>();
-    std::ofstream(dir / "leather basecolor.png", std::ios::binary)
-        .write(reinterpret_cast<const char*>(glb.bin.data() + offset), std::streamsize(length));
+    writeSampleTexture(dir / "leather basecolor.png");
     std::ofstream(dir / "scan.mtl") << "# exported\nnewmtl leather\nKd 0.64 0.64 0.64\nNs 10\n"
                                        "map_Kd C:\\Users\\operator\\scans\\leather basecolor.png\nmap_Bump bump.png\n";
     std::ofstream obj(dir / "scan.obj");
@@ -529,12 +547,8 @@ TEST_CASE("obj: an original as OBJ + MTL + texture (a scan's export) converts as
       obj << "f " << p.indices[t] + 1 << "/" << p.indices[t] + 1 << " " << p.indices[t + 1] + 1 << "/" << p.indices[t + 1] + 1
           << " " << p.indices[t + 2] + 1 << "/" << p.indices[t + 2] + 1 << "\n";
   }
-  uvp::ConvertOptions options;
-  options.transfer.threads = 1;
   uvp::ConvertResult fromGltf, fromObj;
-  REQUIRE(uvp::convertScenes(sceneGlb.string(), remeshGlb.string(), options, fromGltf).ok());
-  const Status s = uvp::convertScenes((dir / "scan.obj").string(), remeshGlb.string(), options, fromObj);
-  REQUIRE_MESSAGE(s.ok(), s.message);
+  convertSampleBothWays(dir / "scan.obj", fromGltf, fromObj);
   // The material: the texture alone (Kd beside a photo texture is not a tint), not metallic.
   REQUIRE(fromObj.original.materials.size() == 1);
   CHECK(fromObj.original.materials[0].baseColorWidth == fromGltf.original.materials[0].baseColorWidth);
@@ -571,6 +585,8 @@ TEST_CASE("obj: an original as OBJ + MTL + texture (a scan's export) converts as
   // Without its texture, or without its library, it still converts: the material without the
   // texture, or no material, each with a warning naming what is missing.
   fs::remove(dir / "leather basecolor.png");
+  uvp::ConvertOptions options;
+  options.transfer.threads = 1;
   uvp::ConvertResult noTexture;
   REQUIRE(uvp::convertScenes((dir / "scan.obj").string(), remeshGlb.string(), options, noTexture).ok());
   CHECK(noTexture.original.materials.size() == 1);
@@ -639,11 +655,7 @@ TEST_CASE("ply: a MeshLab textured PLY original (per-corner texcoord lists, comm
   const auto& p = scene.primitives[0];
   const fs::path dir = scratch("meshlab");
   {
-    const uvp_test::Glb glb = uvp_test::parseGlb(uvp_test::readFileBytes(sceneGlb));
-    const nlohmann::json& view = glb.doc["bufferViews"][glb.doc["images"][0]["bufferView"].get<size_t>()];
-    std::ofstream(dir / "scan.png", std::ios::binary)
-        .write(reinterpret_cast<const char*>(glb.bin.data() + view.value("byteOffset", size_t(0))),
-               std::streamsize(view["byteLength"].get<size_t>()));
+    writeSampleTexture(dir / "scan.png");
     // Binary, the texcoords as doubles (1 - v back exactly); MeshLab writes floats.
     std::string t = "ply\nformat binary_little_endian 1.0\ncomment VCGLIB generated\ncomment TextureFile scan.png\nelement vertex " +
                     std::to_string(p.positions.size()) + "\nproperty float x\nproperty float y\nproperty float z\nelement face " +
@@ -661,12 +673,8 @@ TEST_CASE("ply: a MeshLab textured PLY original (per-corner texcoord lists, comm
     }
     std::ofstream(dir / "scan.ply", std::ios::binary) << t;
   }
-  uvp::ConvertOptions options;
-  options.transfer.threads = 1;
   uvp::ConvertResult fromGltf, fromPly;
-  REQUIRE(uvp::convertScenes(sceneGlb.string(), remeshGlb.string(), options, fromGltf).ok());
-  const Status s = uvp::convertScenes((dir / "scan.ply").string(), remeshGlb.string(), options, fromPly);
-  REQUIRE_MESSAGE(s.ok(), s.message);
+  convertSampleBothWays(dir / "scan.ply", fromGltf, fromPly);
   REQUIRE(fromPly.original.primitives.size() == 1);
   CHECK(fromPly.original.primitives[0].positions.size() == p.positions.size());  // one vertex per glTF vertex
   REQUIRE(fromPly.original.materials.size() == 1);
