@@ -19,6 +19,7 @@ find_package(meshoptimizer REQUIRED)
 find_package(nanoflann REQUIRED)
 find_package(glm REQUIRED)
 find_package(Threads REQUIRED)
+find_package(draco CONFIG REQUIRED)  # KHR_draco_mesh_compression inputs (Debian libdraco-dev)
 find_path(STB_INCLUDE_DIR stb/stb_image.h REQUIRED)
 find_library(STB_LIBRARY stb REQUIRED)
 # libstb as an imported target, so the exported static library names it relocatably (the package
@@ -45,7 +46,7 @@ target_include_directories(uvpreserve PUBLIC
   $<INSTALL_INTERFACE:include>)
 target_include_directories(uvpreserve PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src ${STB_INCLUDE_DIR})
 target_link_libraries(uvpreserve PUBLIC glm::glm PRIVATE TinyGLTF::TinyGLTF meshoptimizer::meshoptimizer
-  nanoflann::nanoflann gltf_uvpreserve::stb Threads::Threads)
+  nanoflann::nanoflann gltf_uvpreserve::stb Threads::Threads draco::draco)
 target_compile_options(uvpreserve PRIVATE -Wall -Wextra)
 target_compile_definitions(uvpreserve PRIVATE UVP_VERSION="${PROJECT_VERSION}")
 if(UVP_LOOP_TRACE)
@@ -58,6 +59,7 @@ if(UVP_FUZZ)
   target_link_options(fuzz_convert PRIVATE -fsanitize=fuzzer)
   target_compile_definitions(fuzz_convert PRIVATE UVP_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
   add_executable(fuzz_make_seeds fuzz/make_seeds.cpp)  # the generated part of the seed corpus
+  target_link_libraries(fuzz_make_seeds PRIVATE draco::draco)
 endif()
 
 add_executable(gltf-uvpreserve src/cli/main.cpp)
@@ -77,7 +79,8 @@ if(UVP_BUILD_TESTS)
   file(GLOB UVP_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tests/test_*.cpp)
   add_executable(uvpreserve_tests tests/doctest_main.cpp ${UVP_TEST_SOURCES})
   target_include_directories(uvpreserve_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src ${CMAKE_CURRENT_SOURCE_DIR}/tests ${UVP_SUPPORT_DIR} ${STB_INCLUDE_DIR})
-  target_link_libraries(uvpreserve_tests PRIVATE uvpreserve doctest::doctest TinyGLTF::TinyGLTF meshoptimizer::meshoptimizer ${STB_LIBRARY} Threads::Threads)
+  target_link_libraries(uvpreserve_tests PRIVATE uvpreserve doctest::doctest TinyGLTF::TinyGLTF meshoptimizer::meshoptimizer ${STB_LIBRARY} Threads::Threads
+    draco::draco)  # (its encoder makes the Draco test inputs)
   target_compile_definitions(uvpreserve_tests PRIVATE
     UVP_SHARED_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../shared"
     UVP_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"

@@ -1,13 +1,16 @@
 // Writes the small generated part of fuzz_convert's seed corpus into the folder given: tiny
 // .gltf (data URI) and .glb scenes with and without UVs, strips, sparse, quantized and node
-// graphs, and OBJ and PLY grids. Each file starts with fuzz_convert's control byte (see fuzz_convert.cpp).
+// graphs, OBJ and PLY grids, and Draco-compressed grids (libdraco's encoder). Each file starts with fuzz_convert's control byte (see fuzz_convert.cpp).
 #include <cstdint>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <string>
 #include <vector>
 
+#include <draco/compression/encode.h>
+#include <draco/mesh/mesh.h>
 #include <nlohmann/json.hpp>
 
 using nlohmann::json;
@@ -96,6 +99,61 @@ json grid(int n, bool uvs, int mode, std::vector<unsigned char>& bin) {
     // A 1x1 PNG-looking header is enough: images are passed through, never decoded.
     j["images"] = json::array({{{"uri", "data:image/png;base64," + base64({0x89, 'P', 'N', 'G', 13, 10, 26, 10})}}});
   }
+  return j;
+}
+
+// The same grid as one KHR_draco_mesh_compression primitive (Draco required, its accessors
+// without bufferViews), with UVs, by libdraco's sequential or edgebreaker coder, quantized or not.
+json dracoGrid(int n, int method, bool quantize, std::vector<unsigned char>& bin) {
+  draco::Mesh mesh;
+  const int points = (n + 1) * (n + 1);
+  mesh.set_num_points(uint32_t(points));
+  draco::GeometryAttribute position, uv;
+  position.Init(draco::GeometryAttribute::POSITION, nullptr, 3, draco::DT_FLOAT32, false, 12, 0);
+  uv.Init(draco::GeometryAttribute::TEX_COORD, nullptr, 2, draco::DT_FLOAT32, false, 8, 0);
+  const int p = mesh.AddAttribute(position, true, uint32_t(points)), t = mesh.AddAttribute(uv, true, uint32_t(points));
+  for (int y = 0, v = 0; y <= n; ++y)
+    for (int x = 0; x <= n; ++x, ++v) {
+      const float xyz[3] = {float(x) / n, float(y) / n, 0.1f * float(x * y) / (n * n)}, st[2] = {float(x) / n, float(y) / n};
+      mesh.attribute(p)->SetAttributeValue(draco::AttributeValueIndex(v), xyz);
+      mesh.attribute(t)->SetAttributeValue(draco::AttributeValueIndex(v), st);
+    }
+  size_t corners = 0;
+  for (int y = 0; y < n; ++y)
+    for (int x = 0; x < n; ++x) {
+      const uint32_t a = uint32_t(y * (n + 1) + x), b = a + 1, c = a + uint32_t(n) + 1, d = c + 1;
+      mesh.AddFace({draco::PointIndex(a), draco::PointIndex(b), draco::PointIndex(d)});
+      mesh.AddFace({draco::PointIndex(a), draco::PointIndex(d), draco::PointIndex(c)});
+      corners += 6;
+    }
+  draco::Encoder encoder;
+  encoder.SetEncodingMethod(method);
+  if (quantize) {
+    encoder.SetAttributeQuantization(draco::GeometryAttribute::POSITION, 11);
+    encoder.SetAttributeQuantization(draco::GeometryAttribute::TEX_COORD, 10);
+  }
+  draco::EncoderBuffer encoded;
+  if (!encoder.EncodeMeshToBuffer(mesh, &encoded).ok()) std::abort();
+  bin.insert(bin.end(), encoded.data(), encoded.data() + encoded.size());
+  while (bin.size() % 4) bin.push_back(0);
+  json j;
+  j["asset"] = {{"version", "2.0"}};
+  j["extensionsUsed"] = {"KHR_draco_mesh_compression"};
+  j["extensionsRequired"] = {"KHR_draco_mesh_compression"};
+  j["bufferViews"] = json::array({{{"buffer", 0}, {"byteOffset", 0}, {"byteLength", encoded.size()}}});
+  j["accessors"] = json::array({{{"componentType", 5126}, {"count", points}, {"type", "VEC3"}, {"min", {0, 0, 0}}, {"max", {1, 1, 0.1}}},
+                                {{"componentType", 5126}, {"count", points}, {"type", "VEC2"}},
+                                {{"componentType", 5123}, {"count", corners}, {"type", "SCALAR"}}});
+  j["meshes"] = json::array({{{"name", "grid"},
+                              {"primitives",
+                               json::array({{{"attributes", {{"POSITION", 0}, {"TEXCOORD_0", 1}}},
+                                             {"indices", 2},
+                                             {"extensions",
+                                              {{"KHR_draco_mesh_compression",
+                                                {{"bufferView", 0}, {"attributes", {{"POSITION", p}, {"TEXCOORD_0", t}}}}}}}}})}}});
+  j["nodes"] = json::array({{{"name", "grid"}, {"mesh", 0}}});
+  j["scenes"] = json::array({{{"nodes", {0}}}});
+  j["scene"] = 0;
   return j;
 }
 
@@ -220,6 +278,13 @@ int main(int argc, char** argv) {
     for (bool normals : {true, false})
       for (bool quads : {true, false}) write(dir + "/gen" + std::to_string(n++) + ".obj", (uvs ? 1 : 0) | 2, objGrid(3, uvs, normals, quads));
   for (bool ascii : {true, false}) write(dir + "/gen" + std::to_string(n++) + ".ply", 2, plyGrid(3, ascii));
+  for (int method : {draco::MESH_SEQUENTIAL_ENCODING, draco::MESH_EDGEBREAKER_ENCODING})
+    for (bool quantize : {false, true})
+      for (unsigned char role : {1, 0}) {
+        std::vector<unsigned char> bin;
+        const json j = dracoGrid(3, method, quantize, bin);
+        write(dir + "/gen" + std::to_string(n++) + ".draco.glb", role | 2, glb(j, bin));
+      }
   std::printf("%d seeds written to %s\n", n, dir.c_str());
   return 0;
 }

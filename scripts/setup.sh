@@ -5,7 +5,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 packages=(libtinygltf-dev nlohmann-json3-dev libmeshoptimizer-dev libnanoflann-dev libglm-dev
-          doctest-dev libstb-dev assimp-testmodels pkgconf nodejs npm)
+          doctest-dev libstb-dev libdraco-dev assimp-testmodels pkgconf nodejs npm)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
@@ -22,8 +22,10 @@ if [ ${#missing[@]} -gt 0 ]; then
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
 fi
 
-# The Khronos glTF-Validator (npm package, pinned by tools/package-lock.json).
-if [ -f tools/package-lock.json ] && [ ! -d tools/node_modules/gltf-validator ]; then
+# The Khronos glTF-Validator, gltfpack and gltf-transform with Google's Draco encoder (npm
+# packages, pinned by tools/package-lock.json; a checkout that had only some gets all).
+if [ -f tools/package-lock.json ] && { [ ! -d tools/node_modules/gltf-validator ] || [ ! -d tools/node_modules/gltfpack ] ||
+                                       [ ! -d tools/node_modules/@gltf-transform/core ] || [ ! -d tools/node_modules/draco3dgltf ]; }; then
   npm ci --prefix tools --no-audit --no-fund --loglevel=error
 fi
 

@@ -29,6 +29,7 @@
 
 #include "accessor.h"
 #include "document.h"
+#include "draco_read.h"
 #include "mesh_files.h"
 #include "pack.h"
 #include "release.h"
@@ -681,7 +682,8 @@ static bool supportedRequiredExtension(const std::string& name) {
   return name.rfind("KHR_materials_", 0) == 0 || name == "KHR_texture_transform" ||
          name == "KHR_mesh_quantization" || name == "KHR_texture_basisu" ||
          name == "EXT_texture_webp" || name == "KHR_lights_punctual" ||
-         name == "EXT_meshopt_compression" || name == "EXT_mesh_gpu_instancing";
+         name == "EXT_meshopt_compression" || name == "EXT_mesh_gpu_instancing" ||
+         name == "KHR_draco_mesh_compression";
 }
 
 // An EXT_meshopt_compression fallback buffer without data: its views are decoded from
@@ -761,6 +763,41 @@ static std::string decodeMeshoptViews(tinygltf::Model& model,
   return "";
 }
 
+// tinygltf 2.7 refuses a primitive whose indices accessor has no bufferView, which is how a
+// Draco-compressed primitive's indices come: such an accessor is pointed at the primitive's
+// compressed bufferView for tinygltf's sake (decodeDracoPrimitives then fills it). Returns "" or
+// why the file cannot be read; `changed` tells whether `root` was edited.
+static std::string stubDracoIndices(json& root, bool& changed) {
+  changed = false;
+  auto meshes = root.find("meshes");
+  auto accessors = root.find("accessors");
+  auto views = root.find("bufferViews");
+  if (meshes == root.end() || !meshes->is_array() || accessors == root.end() || !accessors->is_array())
+    return "";
+  const uint64_t viewCount = views != root.end() && views->is_array() ? views->size() : 0;
+  for (size_t m = 0; m < meshes->size(); ++m) {
+    json& mesh = (*meshes)[m];
+    if (!mesh.is_object() || !mesh.contains("primitives") || !mesh["primitives"].is_array()) continue;
+    for (size_t p = 0; p < mesh["primitives"].size(); ++p) {
+      json& prim = mesh["primitives"][p];
+      if (!prim.is_object() || !prim.contains("extensions") || !prim["extensions"].is_object()) continue;
+      auto ext = prim["extensions"].find("KHR_draco_mesh_compression");
+      uint64_t indices = 0, view = 0;
+      if (ext == prim["extensions"].end() || !prim.contains("indices") || !jsonUnsigned(prim["indices"], indices) ||
+          indices >= accessors->size() || !(*accessors)[indices].is_object() ||
+          (*accessors)[indices].contains("bufferView"))
+        continue;
+      if (!ext->is_object() || !ext->contains("bufferView") || !jsonUnsigned((*ext)["bufferView"], view) ||
+          view >= viewCount)
+        return "mesh " + std::to_string(m) + " primitive " + std::to_string(p) +
+               ": KHR_draco_mesh_compression: bufferView must name one of the file's bufferViews";
+      (*accessors)[indices]["bufferView"] = view;
+      changed = true;
+    }
+  }
+  return "";
+}
+
 namespace {
 struct PreCheck {
   FileAccess access;
@@ -786,14 +823,8 @@ static Status preCheck(const json& root, const Container& container, const std::
     for (const json& ext : *it) {
       if (!ext.is_string()) return invalid(file, "'extensionsRequired' contains a non-string");
       const std::string name = ext.get<std::string>();
-      // Draco is what web exports most often carry (Blender's and Sketchfab's compression
-      // option): the way out is a file without it.
       if (!supportedRequiredExtension(name))
-        return Status::error(ErrorKind::Unsupported,
-                             file + ": requires unsupported extension " + name +
-                                 (name == "KHR_draco_mesh_compression"
-                                      ? " (Draco-compressed meshes: export the file without Draco compression)"
-                                      : ""));
+        return Status::error(ErrorKind::Unsupported, file + ": requires unsupported extension " + name);
     }
   }
 
@@ -2122,15 +2153,18 @@ static Status loadImpl(const unsigned char* data, size_t size, const std::string
   }
   PreCheck pre;
   if (Status s = preCheck(root, container, baseDir, options, name, pre); !s) return s;
-  // EXT_meshopt_compression: tinygltf gets a copy whose data-less fallback buffers are stubs.
+  // EXT_meshopt_compression and KHR_draco_mesh_compression: tinygltf gets a copy whose data-less
+  // fallback buffers and bufferView-less Draco indices are stubs.
   const auto fallbacks = stubMeshoptFallbacks(root);
+  bool dracoStubbed = false;
+  if (std::string why = stubDracoIndices(root, dracoStubbed); !why.empty()) return invalid(name, why);
   std::string stubbedJson;
   std::vector<unsigned char> stubbedGlb;
   const unsigned char* glbData = data;
   uint32_t glbLength = container.glbLength;
   const char* jsonText = container.json;
   size_t jsonSize = container.jsonSize;
-  if (!fallbacks.empty()) {
+  if (!fallbacks.empty() || dracoStubbed) {
     stubbedJson = root.dump();
     jsonText = stubbedJson.data();
     jsonSize = stubbedJson.size();
@@ -2172,11 +2206,13 @@ static Status loadImpl(const unsigned char* data, size_t size, const std::string
                                        static_cast<unsigned int>(jsonSize), baseDir);
   if (!loaded) return invalid(name, err.empty() ? "tinygltf could not load the document" : err);
   tinygltf::Model& model = document->model;
+  stubbedJson = std::string();
+  stubbedGlb = std::vector<unsigned char>();
   if (!fallbacks.empty()) {
-    stubbedJson = std::string();
-    stubbedGlb = std::vector<unsigned char>();
     if (std::string why = decodeMeshoptViews(model, fallbacks); !why.empty()) return invalid(name, why);
   }
+  // KHR_draco_mesh_compression (after meshopt: a Draco bufferView could lie in a decoded one).
+  if (std::string why = detail::decodeDracoPrimitives(model); !why.empty()) return invalid(name, why);
 
   if (!inputFile.empty()) out.filesRead.push_back(inputFile);
   out.filesRead.insert(out.filesRead.end(), pre.access.read.begin(), pre.access.read.end());

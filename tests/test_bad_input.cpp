@@ -549,14 +549,15 @@ TEST_CASE("bad input: JSON mutants of the sample") {
   // Document level.
   add("no-asset", true, two, "asset", [](Glb& g) { g.doc.erase("asset"); });
   add("version-3", true, three, "version", [](Glb& g) { g.doc["asset"]["version"] = "3.0"; });
-  add("requires-draco", true, three, "KHR_draco_mesh_compression", [](Glb& g) {
-    g.doc["extensionsUsed"] = {"KHR_draco_mesh_compression"};
-    g.doc["extensionsRequired"] = {"KHR_draco_mesh_compression"};
-  });
-  add("requires-draco-remesh", false, three, "KHR_draco_mesh_compression", [](Glb& g) {
-    g.doc["extensionsUsed"] = {"KHR_draco_mesh_compression"};
-    g.doc["extensionsRequired"] = {"KHR_draco_mesh_compression"};
-  });
+  // Draco data that is not Draco (the primitive's own index bytes).
+  for (const bool asScene : {true, false})
+    add(asScene ? "draco-garbage" : "draco-garbage-remesh", asScene, two, "KHR_draco_mesh_compression", [](Glb& g) {
+      g.doc["extensionsUsed"] = {"KHR_draco_mesh_compression"};
+      g.doc["extensionsRequired"] = {"KHR_draco_mesh_compression"};
+      json& prim = g.doc["meshes"][0]["primitives"][0];
+      prim["extensions"]["KHR_draco_mesh_compression"] = {
+          {"bufferView", g.doc["accessors"][prim["indices"].get<size_t>()]["bufferView"]}, {"attributes", {{"POSITION", 0}}}};
+    });
   add("requires-unknown", true, three, "EXT_made_up", [](Glb& g) { g.doc["extensionsRequired"] = {"EXT_made_up"}; });
   add("extensions-required-not-array", true, two, "", [](Glb& g) { g.doc["extensionsRequired"] = 7; });
   add("root-array", true, two, "", [](Glb& g) { g.doc = json::array({1, 2}); });

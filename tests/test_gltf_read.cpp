@@ -1007,21 +1007,19 @@ TEST_CASE("gltf read: image data URIs of any media type pass through") {
 }
 
 TEST_CASE("gltf read: required extensions") {
-  for (const char* ext : {"KHR_draco_mesh_compression", "EXT_unknown"}) {
+  {
     Builder b = triangle();
-    b.doc["extensionsRequired"] = {ext};
+    b.doc["extensionsRequired"] = {"EXT_unknown"};
     LoadedScene scene;
     const Status s = loadText(b.gltf(), scene);
     CHECK(s.kind == ErrorKind::Unsupported);
-    CHECK(s.message == std::string("test.gltf: requires unsupported extension ") + ext +
-                           (std::string(ext) == "KHR_draco_mesh_compression"
-                                ? " (Draco-compressed meshes: export the file without Draco compression)"
-                                : ""));
+    CHECK(s.message == "test.gltf: requires unsupported extension EXT_unknown");
   }
   Builder b = triangle();
   b.doc["extensionsRequired"] = {"KHR_texture_transform", "KHR_mesh_quantization",
                                  "KHR_materials_unlit",   "KHR_lights_punctual",
-                                 "EXT_texture_webp",      "KHR_texture_basisu"};
+                                 "EXT_texture_webp",      "KHR_texture_basisu",
+                                 "KHR_draco_mesh_compression"};
   LoadedScene scene;
   CHECK(loadText(b.gltf(), scene).ok());
 }
@@ -1391,7 +1389,8 @@ TEST_CASE("gltf read: Debian's assimp glTF2 test models load or fail cleanly") {
   CHECK(loaded > 20);
   MESSAGE("assimp glTF2 models: " << loaded << " loaded, " << refused << " refused");
 
-  // Two with known answers: the KHR_texture_transform sample and a Draco-compressed file.
+  // One with a known answer: the KHR_texture_transform sample (the Draco-compressed
+  // 2CylinderEngine is test_draco.cpp's).
   const fs::path transform = root / "textureTransform" / "TextureTransformTest.gltf";
   if (fs::exists(transform)) {
     LoadedScene scene;
@@ -1399,15 +1398,5 @@ TEST_CASE("gltf read: Debian's assimp glTF2 test models load or fail cleanly") {
     bool any = false;
     for (const auto& m : scene.materials) any = any || m.hasTextureTransform;
     CHECK(any);
-  }
-  const fs::path draco = root / "draco" / "2CylinderEngine.gltf";
-  if (fs::exists(draco)) {
-    LoadedScene scene;
-    const Status s = uvp::loadScene(draco.string(), {}, scene);
-    CHECK(s.kind == ErrorKind::Unsupported);
-    CHECK(s.message ==
-          draco.string() +
-              ": requires unsupported extension KHR_draco_mesh_compression (Draco-compressed meshes: export the file "
-              "without Draco compression)");
   }
 }

@@ -99,6 +99,8 @@ struct LoadedScene {
 // loadScene: reads a .glb or .gltf file, its external buffers and images (resolved against its
 // folder; absolute URIs and URIs leaving it only with options.allowExternalUris), checks it and
 // flattens every triangle primitive instance into world space (strips and fans as triangles).
+// Compressed geometry is decoded first: EXT_meshopt_compression bufferViews and
+// KHR_draco_mesh_compression primitives (the Draco data fills the accessors it names).
 // A file named .obj (Wavefront OBJ, with its MTL libraries and textures) or .ply is read as the
 // glTF document it stands for (one node per OBJ object or per PLY file, polygons triangulated),
 // and the document the output is written from is that one.

@@ -41,9 +41,9 @@ const char* kHelp = R"(Usage: gltf-uvpreserve SCENE REMESH -o OUT [options]
 
 Transfers the texture coordinates (TEXCOORD_0) and materials of a textured glTF scene onto a
 remeshed copy of it that has no UVs, and writes the result. Inputs and output are .glb or
-.gltf (the output format follows the extension of OUT); an input may also be a Wavefront .obj
-(with its MTL colours and textures: a scan's OBJ + MTL + JPEG) or a .ply, as remeshers write
-(polygons triangulated).
+.gltf (the output format follows the extension of OUT), Draco- or meshopt-compressed inputs
+included; an input may also be a Wavefront .obj (with its MTL colours and textures: a scan's
+OBJ + MTL + JPEG) or a .ply, as remeshers write (polygons triangulated).
 
   SCENE                  the original textured scene
   REMESH                 the remeshed scene (its UVs, if any, are replaced)
