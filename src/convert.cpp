@@ -66,6 +66,7 @@ class PairedSurface {
       lent_ = &original.primitives[paired[0]];
       groupMaterial_.push_back(lent_->material);
       groupHasUVs_.push_back(hasTexCoord0(*lent_));
+      groupUVQuantum_.push_back(groupHasUVs_[0] ? lent_->uvQuantum : 0.0);
       groupVariants_.push_back(lent_->variants);
       surface_.positions = std::move(lent_->positions);
       surface_.indices = std::move(lent_->indices);
@@ -111,7 +112,9 @@ class PairedSurface {
       if (size_t(group) == groupMaterial_.size()) {
         groupMaterial_.push_back(o.material), groupHasUVs_.push_back(uvs), groupHasTangents_.push_back(tangents && uvs);
         groupVariants_.push_back(o.variants);
+        groupUVQuantum_.push_back(0.0);
       }
+      if (uvs) groupUVQuantum_[size_t(group)] = std::max(groupUVQuantum_[size_t(group)], double(o.uvQuantum));
       const bool withTangents = uvs && !o.tangents.empty();
       if (!withTangents) groupHasTangents_[size_t(group)] = false;
       if (tangents) {
@@ -152,6 +155,8 @@ class PairedSurface {
   const std::vector<bool>& groupHasUVs() const { return groupHasUVs_; }  // false: no TEXCOORD_0
   const std::vector<bool>& groupHasTangents() const { return groupHasTangents_; }  // all its originals have TANGENT
   const std::vector<std::vector<VariantMapping>>& groupVariants() const { return groupVariants_; }
+  // The coarsest grid its originals' TEXCOORD_0 were stored on (MeshPrimitive::uvQuantum).
+  const std::vector<double>& groupUVQuantum() const { return groupUVQuantum_; }
   bool colorAlpha() const { return colorAlpha_; }  // some paired COLOR_0 has alpha
 
  private:
@@ -160,6 +165,7 @@ class PairedSurface {
   std::vector<int> groupMaterial_;
   std::vector<bool> groupHasUVs_, groupHasTangents_;
   std::vector<std::vector<VariantMapping>> groupVariants_;  // KHR_materials_variants, per group
+  std::vector<double> groupUVQuantum_;
   bool colorAlpha_ = false;
 };
 
@@ -637,6 +643,7 @@ Status convertLoaded(const ConvertOptions& options, bool writing, ConvertResult&
       for (int m : groupMaterial)
         transfer.groupTextureSize.push_back(texelsPerUV(
             m >= 0 && size_t(m) < original.materials.size() ? textureSpaceOf(original.materials[size_t(m)]) : TextureSpace{}));
+      transfer.groupUVQuantum = paired.groupUVQuantum();
       TransferResult tr;
       Status transferred;
       {

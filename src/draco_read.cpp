@@ -8,6 +8,7 @@
 // accessor path, with its checks, reads Draco files as it reads every other.
 #include "draco_read.h"
 
+#include <draco/attributes/attribute_quantization_transform.h>
 #include <draco/compression/decode.h>
 #include <draco/mesh/mesh.h>
 
@@ -81,6 +82,28 @@ static bool appendValues(const draco::PointAttribute& att, uint32_t points, int 
   return true;
 }
 
+// A quantized float attribute the decoder left quantized (SetSkipAttributeTransform), dequantized
+// as Draco's own AttributeQuantizationTransform does (value = q * (range / (2^bits - 1)) + min, in
+// float), so the values are the decoder's; `step` is that spacing.
+static bool appendDequantized(const draco::PointAttribute& att, const draco::AttributeQuantizationTransform& q,
+                              uint32_t points, int components, std::vector<unsigned char>& bytes, float& step) {
+  const int bits = q.quantization_bits();
+  if (bits < 1 || bits > 30 || int(q.min_values().size()) < components) return false;
+  step = q.range() / float((uint32_t(1) << uint32_t(bits)) - 1);
+  int32_t value[4] = {};
+  const size_t before = bytes.size();
+  bytes.resize(before + size_t(points) * size_t(components) * sizeof(float));
+  unsigned char* out = bytes.data() + before;
+  for (uint32_t p = 0; p < points; ++p) {
+    if (!att.ConvertValue<int32_t>(att.mapped_index(draco::PointIndex(p)), int8_t(components), value)) return false;
+    for (int c = 0; c < components; ++c, out += sizeof(float)) {
+      const float v = float(value[c]) * step + q.min_value(c);
+      std::memcpy(out, &v, sizeof v);
+    }
+  }
+  return true;
+}
+
 static bool appendConverted(const draco::PointAttribute& att, uint32_t points, int components, int componentType,
                             std::vector<unsigned char>& bytes) {
   switch (componentType) {
@@ -104,7 +127,7 @@ struct Source {
 };
 }  // namespace
 
-std::string decodeDracoPrimitives(tinygltf::Model& model) {
+std::string decodeDracoPrimitives(tinygltf::Model& model, std::map<int, float>& uvQuantum) {
   bool any = false;
   for (const tinygltf::Mesh& mesh : model.meshes)
     for (const tinygltf::Primitive& prim : mesh.primitives) any = any || prim.extensions.count(kDraco) > 0;
@@ -173,6 +196,9 @@ std::string decodeDracoPrimitives(tinygltf::Model& model) {
       draco::DecoderBuffer input;
       input.Init(reinterpret_cast<const char*>(source.data() + view.byteOffset), view.byteLength);
       draco::Decoder decoder;
+      // Texture coordinates come back quantized, with the grid they were quantized on: the
+      // refinement does not chase differences finer than the original's own UVs can hold.
+      decoder.SetSkipAttributeTransform(draco::GeometryAttribute::TEX_COORD);
       auto result = decoder.DecodeMeshFromBuffer(&input);
       if (!result.ok())
         return where + ": the Draco data of bufferView " + std::to_string(viewIndex) +
@@ -202,13 +228,18 @@ std::string decodeDracoPrimitives(tinygltf::Model& model) {
         if (att->num_components() != components)
           return label + ": the Draco attribute has " + std::to_string(int(att->num_components())) +
                  " components, accessor " + std::to_string(accessor) + " " + std::to_string(components);
+        draco::AttributeQuantizationTransform quantization;
+        const bool quantized = att->GetAttributeTransformData() != nullptr && quantization.InitFromAttribute(*att);
         // A float attribute written into an integer accessor would be truncated, not normalized.
-        if (a.componentType != TINYGLTF_COMPONENT_TYPE_FLOAT && !isIntegerType(att->data_type()))
+        if (a.componentType != TINYGLTF_COMPONENT_TYPE_FLOAT && (quantized || !isIntegerType(att->data_type())))
           return label + ": the Draco attribute holds floating-point values, accessor " + std::to_string(accessor) +
                  " integers";
         const size_t start = bytes.size();
-        if (!appendConverted(*att, points, components, a.componentType, bytes))
+        float step = 0;
+        if (quantized ? !appendDequantized(*att, quantization, points, components, bytes, step)
+                      : !appendConverted(*att, points, components, a.componentType, bytes))
           return label + ": a value does not fit accessor " + std::to_string(accessor) + "'s component type";
+        if (quantized) uvQuantum[accessor] = step;
         attach(accessor, start);
         decoded[accessor] = from;
       }

@@ -1,5 +1,6 @@
 // KHR_draco_mesh_compression for the reader. Internal.
 #pragma once
+#include <map>
 #include <string>
 
 namespace tinygltf {
@@ -14,7 +15,9 @@ namespace detail {
 // the file had been written uncompressed, and the extension is removed from the primitive and
 // from the model's extension lists. Everything after this reads the model as usual. Returns ""
 // or the reason, naming the mesh and primitive.
-std::string decodeDracoPrimitives(tinygltf::Model& model);
+// uvQuantum: for each accessor filled from a quantized Draco texture-coordinate attribute, the
+// spacing of the grid its values lie on (Draco's range / (2^bits - 1)), in the accessor's units.
+std::string decodeDracoPrimitives(tinygltf::Model& model, std::map<int, float>& uvQuantum);
 
 }  // namespace detail
 }  // namespace uvp

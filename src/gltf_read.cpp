@@ -1550,6 +1550,7 @@ struct LocalPrimitive {
   bool usable = false;
   std::vector<glm::vec3> positions, normals;
   std::vector<glm::vec2> uvs;
+  float uvQuantum = 0;                          // MeshPrimitive::uvQuantum
   std::vector<std::vector<glm::vec2>> uvSets;  // TEXCOORD_1, ...
   std::vector<glm::vec4> colors;                // COLOR_0 as RGBA
   bool colorAlpha = false;
@@ -1580,9 +1581,25 @@ static std::vector<Vec> toVectors(const std::vector<float>& values) {
   return out;
 }
 
+// The spacing of the grid accessor `index`'s values lie on, in the units read: normalized
+// integers 1 / (2^bits - 1) (signed: 2^(bits-1) - 1), other integers 1, floats 0 unless they were
+// dequantized from Draco (dracoQuantum).
+static float accessorQuantum(const tinygltf::Model& m, int index, const std::map<int, float>& dracoQuantum) {
+  if (auto it = dracoQuantum.find(index); it != dracoQuantum.end()) return it->second;
+  const tinygltf::Accessor& a = m.accessors[size_t(index)];
+  if (!a.normalized) return a.componentType == TINYGLTF_COMPONENT_TYPE_FLOAT ? 0.0f : 1.0f;
+  switch (a.componentType) {
+    case TINYGLTF_COMPONENT_TYPE_BYTE: return 1.0f / 127.0f;
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: return 1.0f / 255.0f;
+    case TINYGLTF_COMPONENT_TYPE_SHORT: return 1.0f / 32767.0f;
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: return 1.0f / 65535.0f;
+    default: return 0.0f;
+  }
+}
+
 static Status decodePrimitive(const tinygltf::Model& m, int meshIndex, int primIndex,
-                              const std::string& file, LocalPrimitive& out,
-                              std::vector<std::string>& warnings) {
+                              const std::string& file, const std::map<int, float>& dracoQuantum,
+                              LocalPrimitive& out, std::vector<std::string>& warnings) {
   const tinygltf::Mesh& mesh = m.meshes[size_t(meshIndex)];
   const tinygltf::Primitive& prim = mesh.primitives[size_t(primIndex)];
   MeshPrimitive named;
@@ -1637,6 +1654,7 @@ static Status decodePrimitive(const tinygltf::Model& m, int meshIndex, int primI
     if (!allFinite(values, bad))
       return fail("TEXCOORD_0 of vertex " + std::to_string(bad / 2) + " is not finite");
     out.uvs = toVectors<glm::vec2>(values);
+    out.uvQuantum = accessorQuantum(m, uv->second, dracoQuantum);
   }
   // Further sets, TEXCOORD_1 on, as far as they run without a gap (glTF numbers them so).
   for (int set = 1; set < 64; ++set) {
@@ -1871,6 +1889,7 @@ static Status instantiate(const tinygltf::Model& m, const LocalPrimitive& local,
     out.windingFlipped = true;
   }
   out.uvs = local.uvs;
+  out.uvQuantum = local.uvQuantum;
   out.uvSets = local.uvSets;
   out.colors = local.colors;
   out.colorAlpha = local.colorAlpha;
@@ -2212,7 +2231,8 @@ static Status loadImpl(const unsigned char* data, size_t size, const std::string
     if (std::string why = decodeMeshoptViews(model, fallbacks); !why.empty()) return invalid(name, why);
   }
   // KHR_draco_mesh_compression (after meshopt: a Draco bufferView could lie in a decoded one).
-  if (std::string why = detail::decodeDracoPrimitives(model); !why.empty()) return invalid(name, why);
+  std::map<int, float> dracoQuantum;
+  if (std::string why = detail::decodeDracoPrimitives(model, dracoQuantum); !why.empty()) return invalid(name, why);
 
   if (!inputFile.empty()) out.filesRead.push_back(inputFile);
   out.filesRead.insert(out.filesRead.end(), pre.access.read.begin(), pre.access.read.end());
@@ -2235,7 +2255,7 @@ static Status loadImpl(const unsigned char* data, size_t size, const std::string
     if (locals.empty() && !mesh.primitives.empty()) {  // first instance of this mesh
       locals.resize(mesh.primitives.size());
       for (size_t p = 0; p < mesh.primitives.size(); ++p)
-        if (Status s = decodePrimitive(model, meshIndex, int(p), name, locals[p], out.warnings); !s)
+        if (Status s = decodePrimitive(model, meshIndex, int(p), name, dracoQuantum, locals[p], out.warnings); !s)
           return s;
     }
   }

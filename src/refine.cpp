@@ -251,9 +251,21 @@ void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferRes
   const SurfaceIndex& idx = ctx.index;
   const auto& regionOf = ctx.regions.ofTriangle;
   const bool withNormals = out.normals.size() == out.positions.size();
-  auto texels = [&](int g) {
+  // Texels per UV unit of group g, as the tolerance sees them. A quantized original's UVs lie
+  // off their true values by up to half a step of its grid on each axis, so a sample can differ
+  // from them by the tolerance plus that rounding without the remesh being any worse: the
+  // group's texels are scaled down so that every test below (split, partition, merge) allows
+  // it. (Floats: no rounding, the texels as they are.)
+  std::vector<glm::dvec2> groupTexels;
+  for (size_t g = 0; g < std::max<size_t>(1, ctx.options.groupTextureSize.size()); ++g) {
     const auto& sizes = ctx.options.groupTextureSize;
-    return (g >= 0 && size_t(g) < sizes.size()) ? sizes[size_t(g)] : glm::dvec2(1024.0);
+    const glm::dvec2 size = g < sizes.size() ? sizes[g] : glm::dvec2(1024.0);
+    const double quantum = g < ctx.options.groupUVQuantum.size() ? ctx.options.groupUVQuantum[g] : 0.0;
+    const double rounding = 0.5 * quantum * glm::length(size);
+    groupTexels.push_back(size * (toleranceTexels / (toleranceTexels + rounding)));
+  }
+  auto texels = [&](int g) {
+    return (g >= 0 && size_t(g) < groupTexels.size()) ? groupTexels[size_t(g)] : glm::dvec2(1024.0);
   };
   std::vector<uint32_t> groupOfRegion(ctx.regions.count, 0);
   for (size_t t = 0; t < regionOf.size(); ++t)

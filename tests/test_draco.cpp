@@ -4,6 +4,7 @@
 // comes from Debian's assimp-testmodels (the Khronos sample 2CylinderEngine).
 #include <doctest/doctest.h>
 
+#include <draco/compression/decode.h>
 #include <draco/compression/encode.h>
 #include <draco/mesh/mesh.h>
 
@@ -11,6 +12,8 @@
 #include <array>
 #include <cmath>
 #include <cstdlib>
+#include <cstring>
+#include <memory>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -177,6 +180,7 @@ TEST_CASE("draco: a mesh compressed without quantization reads back exactly (seq
     REQUIRE(p.normals.size() == m.positions.size());
     CHECK(trianglesOf(p.positions, p.uvs, p.indices) == expected);
     for (const glm::vec3& n : p.normals) CHECK(n == glm::vec3(0, 0, 1));
+    CHECK(p.uvQuantum == 0.0f);  // floats
     if (method == draco::MESH_SEQUENTIAL_ENCODING) {  // the sequential coder keeps the numbering
       CHECK(p.indices == m.indices);
       CHECK(p.positions == asVec3(m.positions));
@@ -256,6 +260,27 @@ TEST_CASE("draco: quantized attributes come back within their quantization step"
   }
   CHECK(matched == p.positions.size());
   CHECK(p.indices.size() == m.indices.size());
+  // The UVs' grid (Draco's range, the widest axis's 0.8, over 2^10 - 1 steps) is kept for the
+  // refinement, and the values are those Draco's own dequantization gives, bit for bit (the
+  // reader dequantizes texture coordinates itself to learn the grid).
+  CHECK(p.uvQuantum == doctest::Approx(0.8 / 1023).epsilon(1e-5));
+  const std::vector<unsigned char> bits = encodeDraco(m, draco::MESH_EDGEBREAKER_ENCODING, 11, 10);
+  draco::DecoderBuffer input;
+  input.Init(reinterpret_cast<const char*>(bits.data()), bits.size());
+  draco::Decoder decoder;
+  auto decoded = decoder.DecodeMeshFromBuffer(&input);
+  REQUIRE(decoded.ok());
+  const std::unique_ptr<draco::Mesh> mesh = std::move(decoded).value();
+  const draco::PointAttribute* uv = mesh->GetAttributeByUniqueId(2);
+  REQUIRE(uv != nullptr);
+  REQUIRE(mesh->num_points() == p.uvs.size());
+  size_t same = 0;
+  for (uint32_t v = 0; v < mesh->num_points(); ++v) {
+    float value[2];
+    REQUIRE(uv->ConvertValue<float>(uv->mapped_index(draco::PointIndex(v)), 2, value));
+    same += std::memcmp(value, &p.uvs[v], sizeof value) == 0;
+  }
+  CHECK(same == p.uvs.size());
 }
 
 TEST_CASE("draco: malformed compressed primitives are refused with the primitive and the reason") {

@@ -1047,6 +1047,7 @@ TEST_CASE("gltf read: KHR_mesh_quantization attributes") {
   CHECK(p.positions[2].y == doctest::Approx(1.0));
   CHECK(p.normals[2] == glm::vec3(0, 0, 1));
   CHECK(p.uvs[1] == glm::vec2(1, 0));
+  CHECK(p.uvQuantum == 1.0f / 255.0f);  // normalized 8-bit UVs: the grid they lie on
 }
 
 TEST_CASE("gltf read: malformed containers and JSON") {

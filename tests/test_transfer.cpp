@@ -832,3 +832,48 @@ TEST_CASE("regions: the junctions are the points where three or more charts meet
   const testsurf::Surface patch = testsurf::parametricPatch(8);
   CHECK(detail::computeRegions(SourceSurface{patch.positions, patch.uvs, patch.indices, {}}).junctions.empty());
 }
+
+TEST_CASE("refinement: an original whose UVs were quantized is not refined to reproduce their rounding") {
+  // A dense original (45,000 triangles) whose UVs lie on a 12-bit grid (Draco's and gltfpack's
+  // default: half a texel a step at 2048), under a 20 x 20 remesh. The rounding puts a kink at
+  // every original edge; held to a quarter texel of those UVs, the refinement splits the remesh
+  // down towards the original's faces. Given the grid (groupUVQuantum), it allows the rounding
+  // on top of the tolerance: the output stays near the remesh's size, and its UVs as close to
+  // the original's true (unrounded) ones as the tolerance and the rounding together allow.
+  const int n = 150;
+  SourceSurface s = patch(n);
+  const float step = 1.0f / 4095.0f;
+  for (glm::vec2& uv : s.uvs) uv = glm::round(uv / step) * step;
+  const TargetMesh t = remeshPatch(s, n, 20, 7);
+  size_t triangles[2] = {0, 0};
+  double worst[2] = {0, 0};
+  for (int k = 0; k < 2; ++k) {
+    CAPTURE(k);
+    TransferOptions o;
+    o.groupTextureSize = {glm::dvec2(2048.0)};
+    if (k == 1) o.groupUVQuantum = {double(step)};
+    TransferResult r;
+    REQUIRE(transferUVs(s, t, o, r).ok());
+    triangles[k] = r.indices.size() / 3;
+    // Against the true UV field (x, y) of the surface, at each output triangle's centre.
+    for (size_t i = 0; i < r.indices.size(); i += 3) {
+      glm::dvec3 p(0.0);
+      glm::dvec2 uv(0.0);
+      for (int c = 0; c < 3; ++c) {
+        p += glm::dvec3(r.positions[r.indices[i + size_t(c)]]) / 3.0;
+        uv += glm::dvec2(r.uvs[r.indices[i + size_t(c)]]) / 3.0;
+      }
+      worst[k] = std::max(worst[k], glm::length((uv - glm::dvec2(p.x, p.y)) * 2048.0));
+    }
+    MESSAGE(std::string(k == 0 ? "floats assumed: " : "12-bit grid given: ") << triangles[k]
+            << " triangles, worst centre " << worst[k] << " texels from the true UVs");
+  }
+  // Measured: 54,637 triangles, 0.79 texel at worst, against 2,051 and 0.69: chasing the rounding
+  // brings the output no closer to the true UVs.
+  CHECK(triangles[0] > 10 * triangles[1]);
+  CHECK(triangles[1] < 3 * t.indices.size() / 3);
+  // The tolerance plus the rounding (half a step on each axis: 0.35 texel), plus the chords'
+  // departure from the curved surface.
+  CHECK(worst[1] < 0.25 + 0.36 + 0.15);
+  CHECK(worst[1] <= worst[0]);
+}

@@ -30,6 +30,11 @@ struct MeshPrimitive {
   std::vector<glm::vec3> positions;  // world space
   std::vector<glm::vec3> normals;    // world space, unit length; empty when absent
   std::vector<glm::vec2> uvs;        // TEXCOORD_0 as stored (raw); empty when absent
+  // The spacing of the grid TEXCOORD_0 was stored on, in the units of `uvs`: a quantized file's
+  // (KHR_mesh_quantization integers: 1 / 65535 for normalized 16-bit ones; Draco's quantization:
+  // its range / (2^bits - 1)); 0 for floats. The refinement does not chase differences finer
+  // than one step of it (TransferOptions::groupUVQuantum).
+  float uvQuantum = 0;
   // TEXCOORD_1, TEXCOORD_2, ... as stored (uvSets[k] is TEXCOORD_(k + 1), one per position): the
   // sets a material may sample besides the first (lightmaps, ambient occlusion).
   std::vector<std::vector<glm::vec2>> uvSets;

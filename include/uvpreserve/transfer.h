@@ -60,6 +60,13 @@ struct TransferOptions {
   // Texture size (width, height) per source group, so the fit can weigh errors in texels.
   // Missing groups count as 1024 x 1024.
   std::vector<glm::dvec2> groupTextureSize;
+  // Per source group, the spacing of the grid its UVs were stored on (MeshPrimitive::uvQuantum;
+  // missing or 0: floats). Where one step of it is more texels than refineTexels, the
+  // refinement's tolerance is that step: a quantized original's UVs are only good to its grid,
+  // and splitting the remesh finer only reproduces its rounding (a 1,000,000-triangle original
+  // with 12-bit Draco UVs, 0.5 texel at 2048, took its 89,400-triangle remesh's output from 88,000
+  // vertices to 620,000 at a quarter texel).
+  std::vector<double> groupUVQuantum;
 };
 
 struct TransferStats {

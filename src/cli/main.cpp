@@ -60,7 +60,8 @@ Options:
                            UV of each vertex's closest point
   --refine T             with --seams cut: split triangles whose sampled error exceeds T
                            texels along the original's surface cells, a number >= 0
-                           (default: 0.25; 0 keeps the triangle count near the remesh's)
+                           (default: 0.25; 0 keeps the triangle count near the remesh's),
+                           plus the rounding of an original whose UVs were quantized
   --report FILE          write a JSON report (pairing, seam statistics, texel error per
                            output primitive, timings; schema in README.md), atomically
   --depfile FILE         write a Make dependency file, "OUT: SCENE REMESH ..." naming every
