@@ -46,7 +46,10 @@ target_include_directories(uvpreserve PUBLIC
   $<INSTALL_INTERFACE:include>)
 target_include_directories(uvpreserve PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src ${STB_INCLUDE_DIR})
 target_link_libraries(uvpreserve PUBLIC glm::glm PRIVATE TinyGLTF::TinyGLTF meshoptimizer::meshoptimizer
-  nanoflann::nanoflann gltf_uvpreserve::stb Threads::Threads draco::draco)
+  nanoflann::nanoflann gltf_uvpreserve::stb Threads::Threads
+  # libdraco statically (Debian ships both): only the decoder is linked in, and the shared library's
+  # relocations cost every run 0.85 MB of resident memory (sydney_dec35: 8.9 -> 9.8 MB; static: 9.3).
+  draco::draco_static)
 target_compile_options(uvpreserve PRIVATE -Wall -Wextra)
 target_compile_definitions(uvpreserve PRIVATE UVP_VERSION="${PROJECT_VERSION}")
 if(UVP_LOOP_TRACE)
@@ -59,7 +62,7 @@ if(UVP_FUZZ)
   target_link_options(fuzz_convert PRIVATE -fsanitize=fuzzer)
   target_compile_definitions(fuzz_convert PRIVATE UVP_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
   add_executable(fuzz_make_seeds fuzz/make_seeds.cpp)  # the generated part of the seed corpus
-  target_link_libraries(fuzz_make_seeds PRIVATE draco::draco)
+  target_link_libraries(fuzz_make_seeds PRIVATE draco::draco_static)
 endif()
 
 add_executable(gltf-uvpreserve src/cli/main.cpp)
@@ -80,7 +83,7 @@ if(UVP_BUILD_TESTS)
   add_executable(uvpreserve_tests tests/doctest_main.cpp ${UVP_TEST_SOURCES})
   target_include_directories(uvpreserve_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src ${CMAKE_CURRENT_SOURCE_DIR}/tests ${UVP_SUPPORT_DIR} ${STB_INCLUDE_DIR})
   target_link_libraries(uvpreserve_tests PRIVATE uvpreserve doctest::doctest TinyGLTF::TinyGLTF meshoptimizer::meshoptimizer ${STB_LIBRARY} Threads::Threads
-    draco::draco)  # (its encoder makes the Draco test inputs)
+    draco::draco_static)  # (its encoder makes the Draco test inputs)
   target_compile_definitions(uvpreserve_tests PRIVATE
     UVP_SHARED_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../shared"
     UVP_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
