@@ -1,6 +1,6 @@
 // The one glTF accessor reader (internal). Every vertex attribute and index buffer goes through
 // it, so strides, normalized integers, sparse substitution and bounds checks live in one place.
-// Implemented in gltf_read.cpp; only src/gltf_*.cpp and the tests include this.
+// Implemented in gltf_read.cpp; only src/gltf_*.cpp, src/draco_read.cpp and the tests include this.
 #pragma once
 #include <tiny_gltf.h>
 
@@ -28,6 +28,10 @@ namespace uvp {
 //
 // Returns false and sets `error` to a one-line reason naming the accessor ("accessor 3: ...",
 // no file name) on invalid input; `out` is then unspecified.
+// Bytes of one component of a glTF 2.0 accessor component type (BYTE .. FLOAT); 0 for any other
+// value (INT and DOUBLE are not accessor component types).
+size_t accessorComponentSize(int componentType);
+
 template <typename T>
 bool readAccessor(const tinygltf::Model& model, int accessor, int expectedType, std::vector<T>& out,
                   std::string& error);

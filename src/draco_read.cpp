@@ -21,6 +21,7 @@
 #include <utility>
 #include <vector>
 
+#include "accessor.h"
 #include "document.h"
 
 namespace uvp {
@@ -35,18 +36,6 @@ static int componentCount(int type) {
     case TINYGLTF_TYPE_VEC3: return 3;
     case TINYGLTF_TYPE_VEC4: return 4;
     default: return 0;  // matrices are not vertex attributes
-  }
-}
-
-static size_t componentBytes(int componentType) {
-  switch (componentType) {
-    case TINYGLTF_COMPONENT_TYPE_BYTE:
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: return 1;
-    case TINYGLTF_COMPONENT_TYPE_SHORT:
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: return 2;
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT:
-    case TINYGLTF_COMPONENT_TYPE_FLOAT: return 4;
-    default: return 0;
   }
 }
 
@@ -219,7 +208,7 @@ std::string decodeDracoPrimitives(tinygltf::Model& model, std::map<int, float>& 
         if (att == nullptr) return label + ": the Draco mesh has no attribute with id " + std::to_string(id);
         tinygltf::Accessor& a = model.accessors[size_t(accessor)];
         const int components = componentCount(a.type);
-        if (components == 0 || componentBytes(a.componentType) == 0)
+        if (components == 0 || accessorComponentSize(a.componentType) == 0)
           return label + ": accessor " + std::to_string(accessor) + " has a type or component type no attribute has";
         if (a.sparse.isSparse) return label + ": accessor " + std::to_string(accessor) + " is sparse";
         if (uint64_t(a.count) != points)
@@ -262,7 +251,7 @@ std::string decodeDracoPrimitives(tinygltf::Model& model, std::map<int, float>& 
           return where + ": indices accessor " + std::to_string(indices) + " is filled by two different Draco meshes";
       } else {
         tinygltf::Accessor& a = model.accessors[size_t(indices)];
-        const size_t size = a.type == TINYGLTF_TYPE_SCALAR ? componentBytes(a.componentType) : 0;
+        const size_t size = a.type == TINYGLTF_TYPE_SCALAR ? accessorComponentSize(a.componentType) : 0;
         if (size == 0 || a.componentType == TINYGLTF_COMPONENT_TYPE_FLOAT ||
             a.componentType == TINYGLTF_COMPONENT_TYPE_BYTE || a.componentType == TINYGLTF_COMPONENT_TYPE_SHORT)
           return where + ": indices accessor " + std::to_string(indices) + " is not an unsigned integer scalar";

@@ -103,7 +103,7 @@ struct ElementLayout {
 };
 }  // namespace
 
-static size_t componentSize(int componentType) {
+size_t accessorComponentSize(int componentType) {
   switch (componentType) {
     case TINYGLTF_COMPONENT_TYPE_BYTE:
     case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: return 1;
@@ -129,7 +129,7 @@ static const char* typeName(int type) {
 }
 
 static bool elementLayout(int type, int componentType, ElementLayout& layout) {
-  layout.componentSize = componentSize(componentType);
+  layout.componentSize = accessorComponentSize(componentType);
   if (layout.componentSize == 0) return false;
   switch (type) {
     case TINYGLTF_TYPE_SCALAR: layout.rows = 1; break;
@@ -325,7 +325,7 @@ bool readAccessor(const tinygltf::Model& model, int accessorIndex, int expectedT
     return fail("sparse indices componentType " + std::to_string(indexType) +
                 " is not an unsigned integer type");
   const uint64_t sparseCount = uint64_t(sparse.count);
-  const uint64_t indexSize = componentSize(indexType);
+  const uint64_t indexSize = accessorComponentSize(indexType);
 
   const unsigned char* indexData = nullptr;
   uint64_t indexViewLength = 0;

@@ -477,17 +477,5 @@ TEST_CASE("draco: the sample and a shared pair compressed by gltf-transform conv
     for (size_t k = 0; k < plainOut.primitives.size(); ++k)
       CHECK(drawn(plainOut.primitives[k]) == drawn(packedOut.primitives[k]));
   }
-  std::string cmd = "node " + uvp_test::shellQuote((tools / "validate.js").string());
-  for (const std::string& o : outputs) cmd += " " + uvp_test::shellQuote(o);
-  cmd += " > " + uvp_test::shellQuote((dir / "validator.txt").string()) + " 2>&1";
-  CHECK(std::system(cmd.c_str()) == 0);
-  std::ifstream report(dir / "validator.txt");
-  size_t clean = 0;
-  for (std::string line; std::getline(report, line);) {
-    INFO(line);
-    if (line.rfind("  ", 0) == 0) continue;
-    CHECK(line.find(": 0 errors, 0 warnings") != std::string::npos);
-    clean += line.find(": 0 errors, 0 warnings") != std::string::npos;
-  }
-  CHECK(clean == outputs.size());
+  uvp_test::checkOutputsValid(outputs, dir);
 }

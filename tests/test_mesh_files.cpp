@@ -458,21 +458,7 @@ TEST_CASE("obj, ply: a remesh written as OBJ or PLY converts exactly as the same
       CHECK_MESSAGE(depText.find(file.filename().string()) != std::string::npos, depText);
     }
   }
-  const fs::path validator = fs::path(UVP_SOURCE_DIR) / "tools" / "validate.js";
-  REQUIRE(fs::exists(validator));
-  std::string cmd = "node " + uvp_test::shellQuote(validator.string());
-  for (const std::string& o : outputs) cmd += " " + uvp_test::shellQuote(o);
-  cmd += " > " + uvp_test::shellQuote((dir / "validator.txt").string()) + " 2>&1";
-  CHECK(std::system(cmd.c_str()) == 0);
-  std::ifstream report(dir / "validator.txt");
-  size_t clean = 0;
-  for (std::string line; std::getline(report, line);) {
-    INFO(line);
-    if (line.rfind("  ", 0) == 0) continue;
-    CHECK(line.find(": 0 errors, 0 warnings") != std::string::npos);
-    clean += line.find(": 0 errors, 0 warnings") != std::string::npos;
-  }
-  CHECK(clean == outputs.size());
+  uvp_test::checkOutputsValid(outputs, dir);
 }
 
 TEST_CASE("obj: a quad remesh (as Instant Meshes and QuadriFlow write) converts with each quad as two triangles") {

@@ -1,7 +1,8 @@
-// Small helpers the test files share: a file's bytes, shell quoting for the CLI runs, and a GLB
-// taken apart into its JSON and BIN chunks and put together again.
+// Small helpers the test files share: a file's bytes, shell quoting for the CLI runs, a GLB
+// taken apart into its JSON and BIN chunks and put together again, and the validator's verdict.
 #pragma once
 #include <cstdint>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -9,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include <doctest/doctest.h>
 #include <nlohmann/json.hpp>
 
 namespace uvp_test {
@@ -70,6 +72,26 @@ inline std::vector<unsigned char> makeGlb(const nlohmann::json& doc, const std::
   if (!padded.empty()) chunk(0x004E4942u, padded.data(), padded.size());
   setU32(out, 8, uint32_t(out.size()));
   return out;
+}
+
+// Runs the Khronos validator (tools/validate.js) on `outputs`, its log in dir/validator.txt:
+// each file must come out with 0 errors and 0 warnings.
+inline void checkOutputsValid(const std::vector<std::string>& outputs, const std::filesystem::path& dir) {
+  const std::filesystem::path validator = std::filesystem::path(UVP_SOURCE_DIR) / "tools" / "validate.js";
+  REQUIRE(std::filesystem::exists(validator));
+  std::string cmd = "node " + shellQuote(validator.string());
+  for (const std::string& o : outputs) cmd += " " + shellQuote(o);
+  cmd += " > " + shellQuote((dir / "validator.txt").string()) + " 2>&1";
+  CHECK(std::system(cmd.c_str()) == 0);
+  std::ifstream report(dir / "validator.txt");
+  size_t clean = 0;
+  for (std::string line; std::getline(report, line);) {
+    INFO(line);
+    if (line.rfind("  ", 0) == 0) continue;  // an error message under its file
+    CHECK(line.find(": 0 errors, 0 warnings") != std::string::npos);
+    clean += line.find(": 0 errors, 0 warnings") != std::string::npos;
+  }
+  CHECK(clean == outputs.size());
 }
 
 }  // namespace uvp_test
