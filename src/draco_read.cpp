@@ -54,19 +54,22 @@ static bool memberIndex(const tinygltf::Value& object, const char* key, int& out
   return true;
 }
 
-// Each point's value converted to the accessor's component type, appended to `bytes` (packed).
-template <typename T>
-static bool appendValues(const draco::PointAttribute& att, uint32_t points, int components,
-                         std::vector<unsigned char>& bytes) {
-  T value[4] = {};
+// Each point's `components` values, read from the attribute as Raw and stored as Out by
+// store(raw, component), appended to `bytes` (packed). ConvertValue refuses values Raw cannot
+// hold (a float to an integer type out of range).
+template <typename Raw, typename Out, typename Store>
+static bool appendPoints(const draco::PointAttribute& att, uint32_t points, int components,
+                         std::vector<unsigned char>& bytes, const Store& store) {
+  Raw value[4] = {};
   const size_t before = bytes.size();
-  bytes.resize(before + size_t(points) * size_t(components) * sizeof(T));
+  bytes.resize(before + size_t(points) * size_t(components) * sizeof(Out));
   unsigned char* out = bytes.data() + before;
   for (uint32_t p = 0; p < points; ++p) {
-    // ConvertValue refuses values the type cannot hold (a float to an integer type out of range).
-    if (!att.ConvertValue<T>(att.mapped_index(draco::PointIndex(p)), int8_t(components), value)) return false;
-    std::memcpy(out, value, sizeof(T) * size_t(components));
-    out += sizeof(T) * size_t(components);
+    if (!att.ConvertValue<Raw>(att.mapped_index(draco::PointIndex(p)), int8_t(components), value)) return false;
+    for (int c = 0; c < components; ++c, out += sizeof(Out)) {
+      const Out v = store(value[c], c);
+      std::memcpy(out, &v, sizeof v);
+    }
   }
   return true;
 }
@@ -79,29 +82,22 @@ static bool appendDequantized(const draco::PointAttribute& att, const draco::Att
   const int bits = q.quantization_bits();
   if (bits < 1 || bits > 30 || int(q.min_values().size()) < components) return false;
   step = q.range() / float((uint32_t(1) << uint32_t(bits)) - 1);
-  int32_t value[4] = {};
-  const size_t before = bytes.size();
-  bytes.resize(before + size_t(points) * size_t(components) * sizeof(float));
-  unsigned char* out = bytes.data() + before;
-  for (uint32_t p = 0; p < points; ++p) {
-    if (!att.ConvertValue<int32_t>(att.mapped_index(draco::PointIndex(p)), int8_t(components), value)) return false;
-    for (int c = 0; c < components; ++c, out += sizeof(float)) {
-      const float v = float(value[c]) * step + q.min_value(c);
-      std::memcpy(out, &v, sizeof v);
-    }
-  }
-  return true;
+  const float spacing = step;
+  return appendPoints<int32_t, float>(att, points, components, bytes,
+                                      [&](int32_t v, int c) { return float(v) * spacing + q.min_value(c); });
 }
 
+// Each point's value converted to the accessor's component type.
 static bool appendConverted(const draco::PointAttribute& att, uint32_t points, int components, int componentType,
                             std::vector<unsigned char>& bytes) {
+  const auto same = [](auto v, int) { return v; };
   switch (componentType) {
-    case TINYGLTF_COMPONENT_TYPE_FLOAT: return appendValues<float>(att, points, components, bytes);
-    case TINYGLTF_COMPONENT_TYPE_BYTE: return appendValues<int8_t>(att, points, components, bytes);
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: return appendValues<uint8_t>(att, points, components, bytes);
-    case TINYGLTF_COMPONENT_TYPE_SHORT: return appendValues<int16_t>(att, points, components, bytes);
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: return appendValues<uint16_t>(att, points, components, bytes);
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT: return appendValues<uint32_t>(att, points, components, bytes);
+    case TINYGLTF_COMPONENT_TYPE_FLOAT: return appendPoints<float, float>(att, points, components, bytes, same);
+    case TINYGLTF_COMPONENT_TYPE_BYTE: return appendPoints<int8_t, int8_t>(att, points, components, bytes, same);
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: return appendPoints<uint8_t, uint8_t>(att, points, components, bytes, same);
+    case TINYGLTF_COMPONENT_TYPE_SHORT: return appendPoints<int16_t, int16_t>(att, points, components, bytes, same);
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: return appendPoints<uint16_t, uint16_t>(att, points, components, bytes, same);
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT: return appendPoints<uint32_t, uint32_t>(att, points, components, bytes, same);
     default: return false;
   }
 }

@@ -2227,9 +2227,8 @@ static Status loadImpl(const unsigned char* data, size_t size, const std::string
   tinygltf::Model& model = document->model;
   stubbedJson = std::string();
   stubbedGlb = std::vector<unsigned char>();
-  if (!fallbacks.empty()) {
+  if (!fallbacks.empty())
     if (std::string why = decodeMeshoptViews(model, fallbacks); !why.empty()) return invalid(name, why);
-  }
   // KHR_draco_mesh_compression (after meshopt: a Draco bufferView could lie in a decoded one).
   std::map<int, float> dracoQuantum;
   if (std::string why = detail::decodeDracoPrimitives(model, dracoQuantum); !why.empty()) return invalid(name, why);
