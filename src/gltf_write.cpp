@@ -35,6 +35,7 @@
 #endif
 
 #include "document.h"
+#include "draco_write.h"
 #include "optimize.h"
 #include "pack.h"
 #include "release.h"
@@ -79,6 +80,9 @@ struct BuiltScene {
     size_t byteOffset = 0, byteLength = 0;  // of the encoded bytes in buffer 0
   };
   std::vector<CompressedView> compressed;
+  // KHR_draco_mesh_compression (WriteOptions::draco) with quantization: the TEXCOORD_0 bits of
+  // each output primitive (by its index; 0: lossless).
+  std::map<size_t, int> dracoUvBits;
   WrittenGeometry written;  // what appendPrimitive stored
 };
 
@@ -87,6 +91,8 @@ struct GeometrySink {
   BuiltScene* built = nullptr;
   const WriteOptions* options = nullptr;
   const detail::PositionQuantization* positions = nullptr;  // this node's, when quantizing
+  bool draco = false;          // WriteOptions::draco: Draco meshes instead of plain accessors
+  bool dracoQuantize = false;  // ... quantized by Draco (the requested WriteOptions::quantize)
 };
 
 // A file to be written: its final path and its contents.
@@ -264,6 +270,128 @@ static void storedBounds(const StoredAttribute& a, size_t vertexCount, std::vect
       lo[k] = v == 0 ? double(value) : std::min(lo[k], double(value));
       hi[k] = v == 0 ? double(value) : std::max(hi[k], double(value));
     }
+}
+
+static void finishPrimitive(const OutputPrimitive& p, tinygltf::Primitive& out);
+
+// Names `accessor` in the primitive: a stored attribute, or "TARGETt:NAME" of morph target t.
+static void attachAccessor(const std::string& stored, int accessor, tinygltf::Primitive& out) {
+  if (stored.rfind("TARGET", 0) == 0) {
+    const size_t colon = stored.find(':');
+    const size_t t = size_t(std::stoul(stored.substr(6, colon - 6)));
+    if (out.targets.size() <= t) out.targets.resize(t + 1);
+    out.targets[t][stored.substr(colon + 1)] = accessor;
+  } else {
+    out.attributes[stored] = accessor;
+  }
+}
+
+// What output primitive `index` stored, for WrittenGeometry.
+static void recordWritten(WrittenGeometry& written, size_t index, size_t vertices, size_t triangles) {
+  written.vertices += vertices;
+  written.triangles += triangles;
+  if (written.primitiveVertices.size() <= index) {
+    written.primitiveVertices.resize(index + 1, 0);
+    written.primitiveTriangles.resize(index + 1, 0);
+  }
+  written.primitiveVertices[index] = vertices;
+  written.primitiveTriangles[index] = triangles;
+}
+
+// Draco's speed options for the writer's meshes: 0 is the smallest output, 10 the fastest to
+// encode and decode. 3 is the compression level 7 of Draco's own encoder and of gltf-pipeline.
+constexpr int kDracoEncodeSpeed = 3, kDracoDecodeSpeed = 3;
+
+// Step 3 of appendPrimitive under WriteOptions::draco: the stored attributes (floats, or the
+// integer types of joints) become one Draco mesh in one bufferView, which the extension names;
+// the accessors hold no data, only what the decoder will produce (count, type, POSITION bounds).
+// Morph targets are not in Draco's data: they stay plain accessors, in the vertex order that
+// sequential encoding keeps.
+static bool appendDracoPrimitive(const OutputPrimitive& p, size_t index, GeometrySink& sink,
+                                 std::vector<StoredAttribute>& attributes, const std::vector<uint32_t>& indices,
+                                 size_t vertexCount, tinygltf::Primitive& out, std::string& err) {
+  tinygltf::Model& model = sink.built->model;
+  const WriteOptions& options = *sink.options;
+  std::vector<detail::DracoAttributeInput> inputs;
+  bool morphTargets = false;
+  for (const StoredAttribute& a : attributes) {
+    if (a.name.rfind("TARGET", 0) == 0) {
+      morphTargets = true;
+      continue;
+    }
+    detail::DracoAttributeInput in;
+    in.name = a.name;
+    in.bytes = a.bytes.data();
+    in.stride = a.size;
+    in.components = int(a.components);
+    in.componentType = a.componentType;
+    in.normalized = a.normalized;
+    if (sink.dracoQuantize) {
+      // TEXCOORD_1 and up, tangents and weights stay lossless: no texture size to set their
+      // precision by, and weights must keep their sum.
+      if (a.name == "POSITION") in.quantizationBits = options.positionBits;
+      else if (a.name == "NORMAL") in.quantizationBits = detail::octahedralBitsFor(options.normalBits);
+      else if (a.name == "TEXCOORD_0") in.quantizationBits = sink.built->dracoUvBits[index];
+      else if (a.name.rfind("COLOR_", 0) == 0) in.quantizationBits = 10;  // finer than 8-bit colours
+    }
+    inputs.push_back(in);
+  }
+  detail::DracoPrimitive encoded;
+  if (std::string e = detail::encodeDracoPrimitive(inputs, indices, vertexCount, morphTargets, kDracoEncodeSpeed,
+                                                   kDracoDecodeSpeed, encoded);
+      !e.empty()) {
+    err = "output primitive " + std::to_string(index) + ": " + e;
+    return false;
+  }
+  tinygltf::Value::Object ids;
+  for (const StoredAttribute& a : attributes) {
+    const bool target = a.name.rfind("TARGET", 0) == 0;
+    int accessor = -1;
+    if (target) {  // in the vertex order the Draco data keeps (checked by the encoder)
+      accessor = appendGeometryAccessor(sink, a.bytes, vertexCount, a.size, a.componentType, a.type, a.normalized,
+                                        TINYGLTF_TARGET_ARRAY_BUFFER);
+    } else {
+      tinygltf::Accessor empty;  // no bufferView: the decoder fills it
+      empty.componentType = a.componentType;
+      empty.count = encoded.points;
+      empty.type = a.type;
+      empty.normalized = a.normalized;
+      model.accessors.push_back(std::move(empty));
+      accessor = int(model.accessors.size() - 1);
+      ids[a.name] = tinygltf::Value(encoded.ids.at(a.name));
+    }
+    const std::string name = target ? a.name.substr(a.name.find(':') + 1) : a.name;
+    if (name == "POSITION") {
+      std::vector<double> lo, hi;
+      if (target) {
+        storedBounds<float>(a, vertexCount, lo, hi);
+      } else {
+        lo.assign(encoded.positionMin, encoded.positionMin + 3);
+        hi.assign(encoded.positionMax, encoded.positionMax + 3);
+      }
+      model.accessors[size_t(accessor)].minValues = lo;
+      model.accessors[size_t(accessor)].maxValues = hi;
+    }
+    attachAccessor(a.name, accessor, out);
+  }
+  // 65535 is the primitive-restart value for 16-bit indices, so at most 65535 vertices (0..65534).
+  tinygltf::Accessor triangles;
+  triangles.componentType =
+      encoded.points <= 65535 ? TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT : TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT;
+  triangles.count = encoded.triangles * 3;
+  triangles.type = TINYGLTF_TYPE_SCALAR;
+  model.accessors.push_back(std::move(triangles));
+  out.indices = int(model.accessors.size() - 1);
+
+  tinygltf::Value::Object ext;
+  ext["bufferView"] =
+      tinygltf::Value(appendBufferView(model, sink.built->bin, encoded.bytes.data(), encoded.bytes.size(), 0));
+  ext["attributes"] = tinygltf::Value(std::move(ids));
+  out.extensions["KHR_draco_mesh_compression"] = tinygltf::Value(std::move(ext));
+
+  recordWritten(sink.built->written, index, encoded.points, encoded.triangles);
+  finishPrimitive(p, out);
+  return true;
 }
 
 // Moves one output primitive back into its node's local space and appends its accessors.
@@ -537,6 +665,7 @@ static bool appendPrimitive(const OutputPrimitive& p, size_t index, GeometrySink
 
   // 3. The accessors, in the order POSITION, NORMAL, TEXCOORD_0, TEXCOORD_1..., COLOR_0, TANGENT,
   // indices.
+  if (sink.draco) return appendDracoPrimitive(p, index, sink, attributes, indices, vertexCount, out, err);
   for (StoredAttribute& a : attributes) {
     // The bytes go in as they are: `a.size` bytes per vertex is the view's stride.
     const int accessor = appendGeometryAccessor(sink, a.bytes, vertexCount, a.size, a.componentType, a.type,
@@ -557,24 +686,10 @@ static bool appendPrimitive(const OutputPrimitive& p, size_t index, GeometrySink
       model.accessors[size_t(accessor)].minValues = lo;
       model.accessors[size_t(accessor)].maxValues = hi;
     }
-    if (target) {
-      const size_t t = size_t(std::stoul(a.name.substr(6, a.name.find(':') - 6)));
-      if (out.targets.size() <= t) out.targets.resize(t + 1);
-      out.targets[t][name] = accessor;
-    } else {
-      out.attributes[a.name] = accessor;
-    }
+    attachAccessor(a.name, accessor, out);
   }
 
-  WrittenGeometry& written = sink.built->written;
-  written.vertices += vertexCount;
-  written.triangles += indices.size() / 3;
-  if (written.primitiveVertices.size() <= index) {
-    written.primitiveVertices.resize(index + 1, 0);
-    written.primitiveTriangles.resize(index + 1, 0);
-  }
-  written.primitiveVertices[index] = vertexCount;
-  written.primitiveTriangles[index] = indices.size() / 3;
+  recordWritten(sink.built->written, index, vertexCount, indices.size() / 3);
   // 65535 is the primitive-restart value for 16-bit indices, so at most 65535 vertices (0..65534).
   if (vertexCount <= 65535) {
     std::vector<uint16_t> small(indices.begin(), indices.end());
@@ -588,6 +703,12 @@ static bool appendPrimitive(const OutputPrimitive& p, size_t index, GeometrySink
                                TINYGLTF_TYPE_SCALAR, false, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER,
                                &indices, vertexCount);
   }
+  finishPrimitive(p, out);
+  return true;
+}
+
+// The material of an appended primitive, and its KHR_materials_variants mappings.
+static void finishPrimitive(const OutputPrimitive& p, tinygltf::Primitive& out) {
   out.mode = TINYGLTF_MODE_TRIANGLES;
   out.material = p.material;
   if (!p.variants.empty()) {  // KHR_materials_variants (the original's root list is copied)
@@ -604,7 +725,6 @@ static bool appendPrimitive(const OutputPrimitive& p, size_t index, GeometrySink
     ext["mappings"] = tinygltf::Value(std::move(mappings));
     out.extensions["KHR_materials_variants"] = tinygltf::Value(std::move(ext));
   }
-  return true;
 }
 
 static bool startsWith(const Bytes& b, const char* magic, size_t offset = 0) {
@@ -933,9 +1053,50 @@ static const GpuInstances* readableGpuInstances(const LoadedScene& scene, int no
   return nullptr;
 }
 
+// Draco's TEXCOORD_0 bits for each output primitive (WriteOptions::draco with quantize), into
+// `out` by primitive index: WriteOptions::uvBits, or the fewest whose step is at most 1/8 texel of
+// the largest texture any of its materials samples. Draco quantizes a primitive over its own
+// range, one step for both axes: the largest extent. 0 (lossless) above Draco's 30 bits.
+static void chooseDracoUvBits(const tinygltf::Model& om, const std::vector<OutputPrimitive>& primitives,
+                              const WriteOptions& options, std::map<size_t, int>& out) {
+  std::map<int, glm::dvec2> imageSizes;
+  for (size_t i = 0; i < primitives.size(); ++i) {
+    const OutputPrimitive& p = primitives[i];
+    if (p.uvs.empty()) continue;
+    if (options.uvBits > 0) {
+      out[i] = options.uvBits;
+      continue;
+    }
+    glm::dvec2 lo(p.uvs[0]), hi(p.uvs[0]);
+    for (const glm::vec2& uv : p.uvs) lo = glm::min(lo, glm::dvec2(uv)), hi = glm::max(hi, glm::dvec2(uv));
+    const double extent = std::max(hi.x - lo.x, hi.y - lo.y);
+    std::vector<int> materials = {p.material};
+    for (const VariantMapping& mapping : p.variants) materials.push_back(mapping.material);
+    int bits = 0;
+    for (int material : materials) {
+      if (material < 0 || size_t(material) >= om.materials.size()) continue;
+      int textures = 0;
+      const glm::dvec2 texels = largestTexels(om, material, imageSizes, textures);
+      if (textures > 0 && texels.x > 0 && texels.y > 0)
+        bits = std::max(bits, detail::uvBitsFor(glm::dvec2(extent), texels));
+    }
+    if (bits == 0) bits = 12;  // no texture to go by (as for KHR_mesh_quantization)
+    out[i] = std::isfinite(extent) && bits <= 30 ? bits : 0;
+  }
+}
+
+// The storage the writer's per-attribute code sees: Draco takes float attributes (it quantizes
+// them itself) and excludes the other two encodings.
+static WriteOptions storageOptions(const WriteOptions& requested) {
+  WriteOptions options = requested;
+  if (options.draco) options.quantize = options.compress = false;
+  return options;
+}
+
 static bool buildScene(const LoadedScene& original, const LoadedScene& remesh,
-                       const std::vector<OutputPrimitive>& primitives, const WriteOptions& options,
+                       const std::vector<OutputPrimitive>& primitives, const WriteOptions& requested,
                        bool embedImages, BuiltScene& built, std::string& err) {
+  const WriteOptions options = storageOptions(requested);
   if (!original.document || !remesh.document) {
     err = std::string("no parsed document for the ") + (original.document ? "remesh" : "original");
     return false;
@@ -1014,6 +1175,9 @@ static bool buildScene(const LoadedScene& original, const LoadedScene& remesh,
   GeometrySink sink;
   sink.built = &built;
   sink.options = &options;
+  sink.draco = requested.draco;
+  sink.dracoQuantize = requested.draco && requested.quantize;
+  if (sink.dracoQuantize) chooseDracoUvBits(om, primitives, requested, built.dracoUvBits);
   // The skin of each node's mesh: (from the original, LoadedScene::skins index), skin -1 for none.
   auto skinOf = [&](const std::vector<size_t>& list, std::pair<bool, int>& key) {
     key = {false, -1};
@@ -1375,6 +1539,7 @@ static bool buildScene(const LoadedScene& original, const LoadedScene& remesh,
   // Without these a renderer would draw the quantized or compressed data wrongly.
   built.requiredCandidates.push_back("KHR_mesh_quantization");
   built.requiredCandidates.push_back("EXT_meshopt_compression");
+  built.requiredCandidates.push_back("KHR_draco_mesh_compression");  // written without a fallback
   for (const auto& [material, q] : built.uvQuantization)
     if (q.quantized) built.requiredCandidates.push_back("KHR_texture_transform");
   return true;

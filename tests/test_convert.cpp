@@ -479,7 +479,7 @@ std::vector<WorldPrim> loadWorldPrims(const fs::path& file) {
 struct CliRun {
   int exitCode = -1;
   std::string stderrText;
-  std::string setting;  // convertEachWayAndValidate's option: "", "-noq" or "-c"
+  std::string setting;  // convertEachWayAndValidate's option: "", "-noq", "-c" or "--draco"
 };
 
 // A fresh directory under the build directory (next to the CLI binary).
@@ -549,7 +549,7 @@ void convertEachWayAndValidate(const fs::path& dir,
                                const std::function<void(const CliRun&, const uvp::LoadedScene&)>& check,
                                const std::string& scene = "scene.glb") {
   std::string validate = "node " + uvp_test::shellQuote((fs::path(UVP_SOURCE_DIR) / "tools" / "validate.js").string());
-  for (const char* setting : {"", "-noq", "-c"}) {
+  for (const char* setting : {"", "-noq", "-c", "--draco"}) {
     CAPTURE(setting);
     const std::string name = std::string("out") + (*setting ? setting + 1 : "") + ".glb";
     CliRun run = convertInDir(dir, setting, scene, name);
@@ -560,7 +560,7 @@ void convertEachWayAndValidate(const fs::path& dir,
     REQUIRE(uvp::loadScene((dir / name).string(), {}, back).ok());
     check(run, back);
   }
-  checkValidatorClean(validate, dir, 3);
+  checkValidatorClean(validate, dir, 4);
 }
 
 std::vector<std::string> filesIn(const fs::path& dir) {
@@ -1931,14 +1931,20 @@ void checkLinearWeights(const std::vector<glm::vec3>& positions, const std::vect
 // Half the default 14-bit position grid's step over the unit plane, with float rounding.
 constexpr double kHalfStep = 0.5 / 16383 + 1e-6;
 
+// How far positions read back from a CLI output may be from the float ones: 0 for -noq; half
+// a step of the 14-bit grid quantized files use (KHR_mesh_quantization's over the mesh, Draco's
+// over the primitive: the same over the unit plane).
+double positionSlack(const CliRun& run) { return run.setting == "-noq" ? 0.0 : kHalfStep; }
+
 // A skinned output read back: the skin's rest placement (SkinInfo::worldFromBind) is the
 // file's bind-space identity, times the position grid's dequantization where the file is
-// quantized (it goes into the inverse bind matrices, as gltfpack puts it).
+// quantized (it goes into the inverse bind matrices, as gltfpack puts it; Draco's accessors are
+// floats, dequantized by the decoder).
 void checkRestPlacement(const CliRun& run, const uvp::LoadedScene& back) {
   REQUIRE(back.skins.size() == 1);
   const uvp::SkinInfo& skin = back.skins[0];
   CHECK(skin.restUniform);
-  const double scale = run.setting == "-noq" ? 1.0 : 1.0 / 16383;
+  const double scale = run.setting == "-noq" || run.setting == "--draco" ? 1.0 : 1.0 / 16383;
   for (int c = 0; c < 4; ++c)
     for (int r = 0; r < 4; ++r) {
       const double want = c == r ? (c == 3 ? 1.0 : scale) : 0.0;
@@ -1983,7 +1989,7 @@ TEST_CASE("convert: a skinned remesh stays skinned: its skin, and its weights ca
     REQUIRE(back.animations.size() == 1);
     for (const uvp::MeshPrimitive& p : back.primitives) {
       CHECK(p.skin == 0);
-      checkLinearWeights(p.positions, p.joints, p.weights, run.setting == "-noq" ? 0.0 : kHalfStep);
+      checkLinearWeights(p.positions, p.joints, p.weights, positionSlack(run));
     }
   });
   for (const char* name : {"out.glb", "outnoq.glb"}) {
@@ -2053,7 +2059,7 @@ TEST_CASE("convert: a static remesh of a skinned original gets the original's ri
     CHECK(back.animations[0].channels[0].node == 2);
     for (const uvp::MeshPrimitive& p : back.primitives) {
       CHECK(p.skin == 0);
-      checkLinearWeights(p.positions, p.joints, p.weights, run.setting == "-noq" ? 0.0 : kHalfStep);
+      checkLinearWeights(p.positions, p.joints, p.weights, positionSlack(run));
     }
   });
   tinygltf::Model file;
@@ -2076,7 +2082,7 @@ TEST_CASE("convert: a static remesh of a skinned original gets the original's ri
     CHECK(back.skins[0].joints == std::vector<int>{2, 3});
     for (const uvp::MeshPrimitive& p : back.primitives) {
       CHECK(p.node == 1);
-      checkLinearWeights(p.positions, p.joints, p.weights, run.setting == "-noq" ? 0.0 : kHalfStep);
+      checkLinearWeights(p.positions, p.joints, p.weights, positionSlack(run));
     }
   });
   tinygltf::Model moved;
@@ -2284,7 +2290,7 @@ TEST_CASE("convert: six influences per vertex (JOINTS_1 / WEIGHTS_1) come throug
     checkSixBones(p, 0.0);
   }
   convertEachWayAndValidate(dir, [&](const CliRun& run, const uvp::LoadedScene& back) {
-    for (const uvp::MeshPrimitive& p : back.primitives) checkSixBones(p, run.setting == "-noq" ? 0.0 : kHalfStep);
+    for (const uvp::MeshPrimitive& p : back.primitives) checkSixBones(p, positionSlack(run));
   });
   {
     // A third set (JOINTS_2 / WEIGHTS_2: a fifth of every vertex on bone 0, the two sets read
@@ -2343,7 +2349,7 @@ TEST_CASE("convert: six influences per vertex (JOINTS_1 / WEIGHTS_1) come throug
     checkSixBones(p, 0.0);
   }
   convertEachWayAndValidate(dir, [&](const CliRun& run, const uvp::LoadedScene& back) {
-    for (const uvp::MeshPrimitive& p : back.primitives) checkSixBones(p, run.setting == "-noq" ? 0.0 : kHalfStep);
+    for (const uvp::MeshPrimitive& p : back.primitives) checkSixBones(p, positionSlack(run));
   });
 }
 
@@ -2665,7 +2671,7 @@ TEST_CASE("convert: a skinned mesh is placed where its skin draws it at rest, no
   convertEachWayAndValidate(dir, [&](const CliRun& run, const uvp::LoadedScene& back) {
     checkRestPlacement(run, back);
     for (const uvp::MeshPrimitive& p : back.primitives)
-      checkLinearWeights(p.positions, p.joints, p.weights, run.setting == "-noq" ? 0.0 : kHalfStep);
+      checkLinearWeights(p.positions, p.joints, p.weights, positionSlack(run));
   });
 
   // Our quantized output with the dequantization also on the skinned node, as gltfpack writes
@@ -2741,10 +2747,12 @@ TEST_CASE("convert: a skinned mesh is placed where its skin draws it at rest, no
   CHECK(std::count(read.warnings.begin(), read.warnings.end(),
                    scene + ": skin 0: its joints at rest do not all undo their inverse bind matrices the same way (a posed "
                            "file); its meshes are placed by their node transforms") == 1);
-  convertEachWayAndValidate(dir, [&](const CliRun&, const uvp::LoadedScene& back) {
+  convertEachWayAndValidate(dir, [&](const CliRun& run, const uvp::LoadedScene& back) {
     REQUIRE(back.skins.size() == 1);
     CHECK(!back.skins[0].restUniform);
-    for (const uvp::MeshPrimitive& p : back.primitives) checkLinearWeights(p.positions, p.joints, p.weights);
+    // (Draco's quantization needs no matrix: its decoder restores float positions.)
+    for (const uvp::MeshPrimitive& p : back.primitives)
+      checkLinearWeights(p.positions, p.joints, p.weights, run.setting == "--draco" ? kHalfStep : 0.0);
   });
   tinygltf::Model posedOut;
   REQUIRE_MESSAGE(loadModel((dir / "out.glb").string(), posedOut, err), err);

@@ -3,6 +3,7 @@
 // by gltf-transform with Google's encoder (tools/draco.mjs, as web pipelines write them), and one
 // comes from Debian's assimp-testmodels (the Khronos sample 2CylinderEngine).
 #include <doctest/doctest.h>
+#include <sys/wait.h>
 
 #include <draco/compression/decode.h>
 #include <draco/compression/encode.h>
@@ -18,12 +19,14 @@
 #include <fstream>
 #include <functional>
 #include <iterator>
+#include <map>
 #include <string>
 #include <tuple>
 #include <vector>
 
 #include "uvpreserve/convert.h"
 #include "uvpreserve/gltf.h"
+#include "uvpreserve/quality.h"
 #include "test_util.h"
 
 namespace fs = std::filesystem;
@@ -478,4 +481,193 @@ TEST_CASE("draco: the sample and a shared pair compressed by gltf-transform conv
       CHECK(drawn(plainOut.primitives[k]) == drawn(packedOut.primitives[k]));
   }
   uvp_test::checkOutputsValid(outputs, dir);
+}
+
+// ---- Draco output (WriteOptions::draco, the CLI's --draco) ----
+
+namespace {
+
+// A triangle as its corners' (position, normal, uv), rotated to start at its smallest corner.
+using FullCorner = std::tuple<float, float, float, float, float, float, float, float>;
+std::vector<std::array<FullCorner, 3>> drawnTriangles(const uvp::MeshPrimitive& m) {
+  std::vector<std::array<FullCorner, 3>> out;
+  for (size_t t = 0; t + 2 < m.indices.size(); t += 3) {
+    std::array<FullCorner, 3> c;
+    for (int k = 0; k < 3; ++k) {
+      const uint32_t v = m.indices[t + size_t(k)];
+      c[size_t(k)] = {m.positions[v].x, m.positions[v].y, m.positions[v].z, m.normals[v].x,
+                      m.normals[v].y,   m.normals[v].z,   m.uvs[v].x,      m.uvs[v].y};
+    }
+    // Two corners at one position draw nothing (edgebreaker, whose connectivity is the
+    // positions', leaves such triangles out).
+    auto at = [&](int k) { return m.positions[m.indices[t + size_t(k)]]; };
+    if (at(0) == at(1) || at(1) == at(2) || at(0) == at(2)) continue;
+    std::rotate(c.begin(), std::min_element(c.begin(), c.end()), c.end());
+    out.push_back(c);
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE("draco output: lossless under -noq, quantized within Draco's steps (UVs at most 1/8 texel), decoded alike by Google's decoder, valid, deterministic") {
+  const fs::path tools = fs::path(UVP_SOURCE_DIR) / "tools";
+  REQUIRE_MESSAGE(fs::exists(tools / "node_modules" / "@gltf-transform" / "core" / "package.json"),
+                  "gltf-transform is not installed: run `npm ci --prefix tools`");
+  const fs::path dir = scratch("output");
+  std::vector<std::pair<std::string, fs::path>> pairs = {{"sample", fs::path(UVP_SOURCE_DIR) / "assets"}};
+  for (const char* name : {"mrfixit_qflow", "sydney_vox2500"}) {
+    const fs::path shared = fs::path(UVP_SHARED_DIR) / "cases" / name;
+    if (fs::exists(shared / "scene.glb")) pairs.push_back({name, shared});
+  }
+  std::vector<std::string> outputs;
+  for (const auto& [name, folder] : pairs) {
+    CAPTURE(name);
+    const bool sample = name == "sample";
+    const fs::path scene = folder / (sample ? "sample_scene.glb" : "scene.glb");
+    const fs::path remesh = folder / (sample ? "sample_remesh.glb" : "remesh.glb");
+    uvp::ConvertOptions options;
+    options.measureQuality = false;
+    uvp::ConvertResult r;
+    REQUIRE(uvp::convertScenes(scene.string(), remesh.string(), options, r).ok());
+    // Float (-noq), meshopt-compressed (-c), Draco lossless (--draco -noq), Draco quantized (--draco).
+    std::vector<unsigned char> glb[4];
+    LoadedScene back[4];
+    for (int k = 0; k < 4; ++k) {
+      uvp::WriteOptions w;
+      w.quantize = k == 1 || k == 3;
+      w.compress = k == 1;
+      w.draco = k >= 2;
+      REQUIRE(uvp::writeSceneGlbToMemory(r.original, r.remesh, r.primitives, w, glb[k]).ok());
+      const Status s = loadBytes(glb[k], back[k], name + ".glb");
+      REQUIRE_MESSAGE(s.ok(), s.message);
+      REQUIRE(back[k].primitives.size() == back[0].primitives.size());
+      if (k >= 2) {  // the same bytes again, and with 2 threads
+        for (int threads : {1, 2}) {
+          w.threads = threads;
+          std::vector<unsigned char> again;
+          REQUIRE(uvp::writeSceneGlbToMemory(r.original, r.remesh, r.primitives, w, again).ok());
+          CHECK(again == glb[k]);
+        }
+        const json doc = uvp_test::parseGlb(glb[k]).doc;
+        CHECK(doc["extensionsRequired"] == json::array({"KHR_draco_mesh_compression"}));
+        CHECK(doc.dump().find("KHR_mesh_quantization") == std::string::npos);
+      }
+    }
+    MESSAGE(name << ": bytes -noq " << glb[0].size() << ", -c " << glb[1].size() << ", --draco -noq " << glb[2].size()
+                 << ", --draco " << glb[3].size());
+    CHECK(glb[3].size() < glb[1].size());
+    CHECK(glb[2].size() < glb[0].size());
+
+    for (size_t i = 0; i < back[0].primitives.size(); ++i) {
+      CAPTURE(i);
+      const uvp::MeshPrimitive &plain = back[0].primitives[i], &lossless = back[2].primitives[i], &quantized = back[3].primitives[i];
+      REQUIRE(plain.normals.size() == plain.positions.size());
+      REQUIRE(lossless.normals.size() == lossless.positions.size());
+      CHECK(lossless.material == plain.material);
+      CHECK(quantized.material == plain.material);
+      // Lossless: exactly the triangles the float file draws, corner for corner.
+      CHECK(drawnTriangles(lossless) == drawnTriangles(plain));
+      CHECK(lossless.uvQuantum == 0.0f);
+      // Quantized: TEXCOORD_0's step is at most 1/8 texel of the material's texture, and every
+      // vertex lies within half a position step (14 bits over the primitive's extent) of a float
+      // vertex whose UV is within half a UV step.
+      REQUIRE(quantized.material >= 0);
+      const glm::dvec2 texels = uvp::texelsPerUV(uvp::textureSpaceOf(back[3].materials.at(size_t(quantized.material))));
+      REQUIRE(texels.x > 0);
+      CHECK(quantized.uvQuantum > 0.0f);
+      CHECK(double(quantized.uvQuantum) * std::max(texels.x, texels.y) <= 0.125 + 1e-9);
+      // In the node's space, where Draco quantized them.
+      REQUIRE(quantized.worldFromLocal == plain.worldFromLocal);
+      const glm::dmat4 localFromWorld = glm::inverse(plain.worldFromLocal);
+      auto local = [&](const std::vector<glm::vec3>& world) {
+        std::vector<glm::vec3> out;
+        for (const glm::vec3& p : world) out.push_back(glm::vec3(localFromWorld * glm::dvec4(glm::dvec3(p), 1.0)));
+        return out;
+      };
+      const std::vector<glm::vec3> plainLocal = local(plain.positions), quantizedLocal = local(quantized.positions);
+      glm::vec3 lo = plainLocal[0], hi = plainLocal[0];
+      for (const glm::vec3& p : plainLocal) lo = glm::min(lo, p), hi = glm::max(hi, p);
+      const glm::vec3 size = hi - lo;
+      const float extent = std::max({size.x, size.y, size.z});
+      const float tolerance = 0.5f * extent / 16383.0f * 1.001f + 1e-6f * extent;
+      const float uvTolerance = 0.5f * quantized.uvQuantum * 1.001f + 1e-6f;
+      std::multimap<std::tuple<int, int, int>, uint32_t> cells;
+      const float cell = 4 * tolerance;
+      auto key = [&](const glm::vec3& p, int dx, int dy, int dz) {
+        return std::make_tuple(int(std::floor((p.x - lo.x) / cell)) + dx, int(std::floor((p.y - lo.y) / cell)) + dy,
+                               int(std::floor((p.z - lo.z) / cell)) + dz);
+      };
+      for (uint32_t v = 0; v < plainLocal.size(); ++v) cells.emplace(key(plainLocal[v], 0, 0, 0), v);
+      size_t unmatched = 0;
+      for (size_t v = 0; v < quantizedLocal.size(); ++v) {
+        const glm::vec3& p = quantizedLocal[v];
+        bool found = false;
+        for (int dx = -1; dx <= 1 && !found; ++dx)
+          for (int dy = -1; dy <= 1 && !found; ++dy)
+            for (int dz = -1; dz <= 1 && !found; ++dz) {
+              auto range = cells.equal_range(key(p, dx, dy, dz));
+              for (auto it = range.first; it != range.second && !found; ++it) {
+                const glm::vec3 d = glm::abs(plainLocal[it->second] - p);
+                const glm::vec2 du = glm::abs(plain.uvs[it->second] - quantized.uvs[v]);
+                found = d.x <= tolerance && d.y <= tolerance && d.z <= tolerance && du.x <= uvTolerance &&
+                        du.y <= uvTolerance;
+              }
+            }
+        unmatched += found ? 0 : 1;
+      }
+      CHECK(unmatched == 0);
+      // Edgebreaker gives a vertex one copy per fan between attribute seams: a few more vertices.
+      MESSAGE(name << " primitive " << i << ": vertices -noq " << plain.positions.size() << ", --draco "
+                   << quantized.positions.size() << "; triangles " << plain.indices.size() / 3 << " / "
+                   << quantized.indices.size() / 3 << "; UV step " << quantized.uvQuantum * std::max(texels.x, texels.y)
+                   << " texel");
+      CHECK(quantized.indices.size() <= plain.indices.size());
+    }
+
+    // Google's decoder (draco3dgltf, through gltf-transform) reads the file to the same numbers,
+    // and what it decodes (written without Draco) passes the validator, which checks the
+    // accessors' counts and POSITION bounds against the data.
+    const fs::path draco = dir / (name + "_draco.glb"), decoded = dir / (name + "_decoded.glb");
+    {
+      std::ofstream f(draco, std::ios::binary);
+      f.write(reinterpret_cast<const char*>(glb[3].data()), std::streamsize(glb[3].size()));
+    }
+    const std::string cmd = "node " + uvp_test::shellQuote((tools / "draco.mjs").string()) + " " +
+                            uvp_test::shellQuote(draco.string()) + " " + uvp_test::shellQuote(decoded.string()) + " --decode";
+    REQUIRE(std::system(cmd.c_str()) == 0);
+    LoadedScene google;
+    REQUIRE(uvp::loadScene(decoded.string(), LoadOptions{}, google).ok());
+    REQUIRE(google.primitives.size() == back[3].primitives.size());
+    for (size_t i = 0; i < google.primitives.size(); ++i) {
+      const uvp::MeshPrimitive &a = google.primitives[i], &b = back[3].primitives[i];
+      CHECK(a.indices == b.indices);
+      CHECK(a.positions == b.positions);
+      CHECK(a.normals == b.normals);
+      CHECK(a.uvs == b.uvs);
+      CHECK(a.material == b.material);
+    }
+    outputs.push_back(draco.string());
+    outputs.push_back(decoded.string());
+  }
+  uvp_test::checkOutputsValid(outputs, dir);
+}
+
+TEST_CASE("draco output: the CLI's --draco excludes -c and takes no value") {
+  const fs::path dir = scratch("cli");
+  const fs::path assets = fs::path(UVP_SOURCE_DIR) / "assets";
+  for (const std::string args : {"--draco -c", "-c --draco", "--draco=1"}) {
+    CAPTURE(args);
+    const fs::path out = dir / "out.glb", log = dir / "stderr.txt";
+    const std::string cmd = uvp_test::shellQuote(UVP_CLI) + " " + uvp_test::shellQuote((assets / "sample_scene.glb").string()) +
+                            " " + uvp_test::shellQuote((assets / "sample_remesh.glb").string()) + " -o " +
+                            uvp_test::shellQuote(out.string()) + " " + args + " 2> " + uvp_test::shellQuote(log.string());
+    const int rc = std::system(cmd.c_str());
+    CHECK(WEXITSTATUS(rc) == 1);
+    CHECK(!fs::exists(out));
+    std::ifstream f(log);
+    const std::string text((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+    CHECK(text.find(args == "--draco=1" ? "--draco takes no value" : "-c and --draco are two compressions") != std::string::npos);
+  }
 }

@@ -172,6 +172,17 @@ struct WriteOptions {
   // is no larger than normalBits-bit x/y/z normals' (normalBits + 1 up to 8, + 2 above; x/y/z
   // at 15 and 16), read back as normalized 8-bit (up to 8 filter bits) or 16-bit integers.
   bool compress = false;
+  // KHR_draco_mesh_compression (the CLI's --draco), for viewers that decode Draco but not
+  // EXT_meshopt_compression (Android's Scene Viewer, several engines' importers): each
+  // primitive's attributes and triangles as one Draco mesh (edgebreaker, which renumbers its
+  // vertices and triangles), required, without a fallback. Its accessors are floats (joints stay
+  // integers) and KHR_mesh_quantization is not used: with quantize, Draco quantizes positions to
+  // positionBits over the primitive's bounds, normals octahedrally as precisely as normalBits
+  // x/y/z, TEXCOORD_0 to uvBits (0: the fewest for 1/8 texel of the largest texture over the
+  // primitive's UV range) and colours to 10 bits; TEXCOORD_1 and up, tangents and weights stay
+  // lossless; without quantize everything is lossless. Morph targets stay plain accessors (their
+  // primitives are encoded sequentially, which keeps the vertex order). Excludes compress.
+  bool draco = false;
   // Vertices whose stored attributes are byte-for-byte equal (after quantization) become one, and
   // triangles that collapse with them are dropped; the ConvertOptions::optimize switch (the CLI's
   // --no-optimize) turns this off with the rest of the optimization.

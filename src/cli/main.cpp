@@ -94,6 +94,10 @@ Options:
   -vn N                  normal bits, an integer from 1 to 16 (default: 8)
   -c                     compress vertex and index buffers (EXT_meshopt_compression;
                            normals through its octahedral filter, as precise as -vn)
+  --draco                compress geometry with Draco (KHR_draco_mesh_compression) instead,
+                           for viewers without EXT_meshopt_compression (Android Scene
+                           Viewer, some engine importers); Draco quantizes as -vp, -vt and
+                           -vn say (colours 10 bits), losslessly with -noq; float accessors
   -v, --verbose          also print the pairing, stage timings and seam statistics
   -q, --quiet            print nothing but errors (no warnings, no summary, no progress);
                            the texel error is then measured only for --report or --preview
@@ -202,6 +206,9 @@ std::string parseArgs(int argc, char** argv, Args& a) {
       a.options.write.quantize = false;
     } else if (name == "-c") {
       a.options.write.compress = true;
+    } else if (name == "--draco") {
+      if (!flag()) return name + " takes no value";
+      a.options.write.draco = true;
     } else if (name == "-vp" || name == "-vt" || name == "-vn") {
       long n = 0;
       if (!value(v)) return name + " needs a number of bits";
@@ -268,6 +275,8 @@ std::string parseArgs(int argc, char** argv, Args& a) {
   }
   if (a.help || a.version) return "";
   if (a.verbose && a.quiet) return "-v and -q cannot be combined";
+  if (a.options.write.compress && a.options.write.draco)
+    return "-c and --draco are two compressions of the same data: give one";
   if (positional.size() < 2) return "expected SCENE and REMESH";
   if (positional.size() > 2) return "unexpected argument '" + positional[2] + "'";
   a.scene = positional[0];
