@@ -29,6 +29,11 @@
 // vertices transformed (ACMR x triangles) of both default outputs and of ours with --overdraw 0.
 // Our writer drops the triangles quantization collapses; gltfpack keeps them (at zero area), so
 // its ACMR divides by more triangles for the same work.
+//
+// A fourth table is Draco (--draco, KHR_draco_mesh_compression), next to gltf-transform's
+// `draco` at its defaults (tools/draco.mjs: Google's encoder, edgebreaker at speed 5, positions
+// 14 bits, UVs 12, normals 10) run on the same unoptimized output: ours at our defaults (UVs to
+// 1/8 texel, normals 9-bit octahedral) and at -vt 12, with the vertex counts edgebreaker leaves.
 #include <sys/wait.h>
 
 #include <algorithm>
@@ -93,6 +98,15 @@ Efficiency measure(const std::string& path) {
   return e;
 }
 
+// Vertices over every primitive of a file as our loader reads it (0 when it does not load).
+size_t vertexCount(const std::string& path) {
+  uvp::LoadedScene scene;
+  if (!uvp::loadScene(path, {}, scene).ok()) return 0;
+  size_t n = 0;
+  for (const uvp::MeshPrimitive& p : scene.primitives) n += p.positions.size();
+  return n;
+}
+
 // The UV bits of a quantized output: the most any primitive uses (its largest stored code is
 // 2^bits - 1, the quantization maps the top of the UV range there); 0 when UVs are floats.
 int uvBitsOf(const std::string& path) {
@@ -115,6 +129,14 @@ std::string size(const fs::path& p) {
   std::error_code ec;
   const auto n = fs::file_size(p, ec);
   return ec ? "-" : std::to_string(n);
+}
+
+// a / b of two sizes as printed ("-": missing).
+std::string ratio(const std::string& a, const std::string& b) {
+  if (a == "-" || b == "-") return std::string("-");
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.4f", std::stod(a) / std::stod(b));
+  return std::string(buf);
 }
 
 std::string fmt(double v, bool ok) {
@@ -140,6 +162,7 @@ int main(int argc, char** argv) {
   }
   const fs::path cli = fs::path(argv[0]).parent_path() / "gltf-uvpreserve";
   const fs::path gltfpack = source / "tools" / "node_modules" / "gltfpack" / "cli.js";
+  const fs::path dracoTool = source / "tools" / "draco.mjs";
   if (!fs::exists(gltfpack)) {
     std::fprintf(stderr, "uvp-size-table: %s is missing: run `npm ci --prefix tools`\n", gltfpack.string().c_str());
     return 2;
@@ -162,6 +185,9 @@ int main(int argc, char** argv) {
     std::string theirsCc12;  // gltfpack -cc
     Efficiency after, theirs, off;  // the default outputs (ours, gltfpack's) and ours with --overdraw 0
     bool smaller12 = false, smallerB = false;
+    // Draco: ours (default, -vt 12), gltf-transform's on the unoptimized output; vertices read back.
+    std::string draco, draco12, theirsDraco;
+    size_t dracoVertices = 0, defaultVertices = 0;
   };
   std::vector<Matched> matched;
   size_t cNotLarger = 0, acmrNotWorse = 0, acmrMatched = 0, counted = 0, ccNotLarger = 0;
@@ -221,17 +247,20 @@ int main(int argc, char** argv) {
       acmrNotWorse += after.acmr <= theirs.acmr + 1e-9;
       acmrMatched += m.acmrOurs12.acmr <= m.acmrTheirs12.acmr + 1e-9 && m.acmrOursB.acmr <= m.acmrTheirsB.acmr + 1e-9;
     }
+    const fs::path d = ours("draco", "--draco"), d12 = ours("draco_vt12", "--draco -vt 12");
+    const fs::path gd = out / (name + "_gltf-transform_draco.glb");
+    fs::remove(gd);
+    run("node " + quote(dracoTool.string()) + " " + quote(raw.string()) + " " + quote(gd.string()));
+    m.draco = size(d);
+    m.draco12 = size(d12);
+    m.theirsDraco = size(gd);
+    m.dracoVertices = vertexCount(d.string());
+    m.defaultVertices = vertexCount(q.string());
     matched.push_back(m);
   }
   std::printf("\n| case | ours -c -vt 12 | gltfpack -c (12) | ours / gltfpack | ACMR ours / gltfpack (12) | our UV bits B | ours -c (B) | gltfpack -c -vt B | ours / gltfpack | ACMR ours / gltfpack (B) | ours -c -vt 12 --overdraw 0 | / gltfpack -c | its ACMR | gltfpack -cc (12) | ours -c -vt 12 / gltfpack -cc |\n");
   std::printf("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
   for (const Matched& m : matched) {
-    auto ratio = [](const std::string& a, const std::string& b) {
-      if (a == "-" || b == "-") return std::string("-");
-      char buf[32];
-      std::snprintf(buf, sizeof buf, "%.4f", std::stod(a) / std::stod(b));
-      return std::string(buf);
-    };
     const std::string acmr12 = fmt(m.acmrOurs12.acmr, m.acmrOurs12.ok) + " / " + fmt(m.acmrTheirs12.acmr, m.acmrTheirs12.ok);
     const std::string acmrB = fmt(m.acmrOursB.acmr, m.acmrOursB.ok) + " / " + fmt(m.acmrTheirsB.acmr, m.acmrTheirsB.ok);
     std::printf("| %s | %s | %s | %s | %s | %d | %s | %s | %s | %s | %s | %s | %s | %s | %s |\n", m.name.c_str(), m.ours12.c_str(),
@@ -263,6 +292,23 @@ int main(int argc, char** argv) {
   std::printf("\nvertices transformed (ACMR x triangles, 16-entry FIFO) no more than gltfpack's: %zu of %zu as we "
               "write by default, %zu of %zu with --overdraw 0 (beside the goal, which compares ACMR)\n",
               workNotMore, workCounted, workOffNotMore, workCounted);
+  std::printf("\n| case | ours --draco | ours --draco -vt 12 | gltf-transform draco (12) | ours / gltf-transform | ours -vt 12 / gltf-transform | ours -c | --draco / -c | vertices --draco / default |\n");
+  std::printf("|---|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+  size_t dracoNotLarger = 0, draco12NotLarger = 0, dracoCounted = 0;
+  for (const Matched& m : matched) {
+    if (m.draco != "-" && m.draco12 != "-" && m.theirsDraco != "-") {
+      ++dracoCounted;
+      dracoNotLarger += std::stod(m.draco) <= std::stod(m.theirsDraco);
+      draco12NotLarger += std::stod(m.draco12) <= std::stod(m.theirsDraco);
+    }
+    std::printf("| %s | %s | %s | %s | %s | %s | %s | %s | %zu / %zu |\n", m.name.c_str(), m.draco.c_str(), m.draco12.c_str(),
+                m.theirsDraco.c_str(), ratio(m.draco, m.theirsDraco).c_str(), ratio(m.draco12, m.theirsDraco).c_str(),
+                m.oursB.c_str(), ratio(m.draco, m.oursB).c_str(), m.dracoVertices, m.defaultVertices);
+  }
+  std::printf("\n--draco no larger than gltf-transform draco on our unoptimized output: %zu of %zu at our defaults, "
+              "%zu of %zu at -vt 12 (its UV bits)\n",
+              dracoNotLarger, dracoCounted, draco12NotLarger, dracoCounted);
+
   std::printf("\n-c no larger than gltfpack -c at matching UV bits (both ways): %zu of %zu; ACMR no worse than gltfpack: "
               "%zu of %zu at each one's defaults, %zu of %zu at matching UV bits (both ways); beyond the goal, "
               "-c -vt 12 no larger than gltfpack -cc: %zu of %zu\n",

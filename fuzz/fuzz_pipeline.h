@@ -130,8 +130,12 @@ inline std::string runFuzzPipeline(const uint8_t* data, size_t size) {
     }
     outputs.push_back(std::move(out));
   }
+  // The third method setting (the exact method again) writes Draco instead (quantized, as the
+  // CLI's --draco): its encoder and the decode of its own output get the fuzzed geometry too.
+  uvp::WriteOptions write;
+  write.draco = write.quantize = (control >> 2) % 3 == 2;
   std::vector<unsigned char> glb;
-  if (!uvp::writeSceneGlbToMemory(original, remesh, outputs, {}, glb)) return "";
+  if (!uvp::writeSceneGlbToMemory(original, remesh, outputs, write, glb)) return "";
   // What we write must read back.
   uvp::LoadedScene again;
   if (uvp::Status s = uvp::loadSceneFromMemory(glb.data(), glb.size(), "", "out.glb", {}, again); !s) {

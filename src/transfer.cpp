@@ -517,6 +517,11 @@ Status transfer(const SourceSurface& source, const SurfaceIndex* prebuilt, const
     result.group.resize(kept);
     if (triangleRegion.size() > kept) triangleRegion.resize(kept);
   }
+  if (seams == Seams::Cut && options.watertight) {
+    const detail::ConformStats closed = detail::closeCracks(result, triangleRegion);
+    result.stats.verticesAddedBySeams += closed.verticesAdded;
+    result.stats.trianglesAddedBySeams += closed.trianglesAdded;
+  }
   carryAttributes(source, index, matcher, triangleRegion, regions.ofTriangle, result, options.threads);
   result.stats.outputVertices = result.positions.size();
   result.stats.outputTriangles = result.indices.size() / 3;

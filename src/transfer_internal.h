@@ -408,5 +408,19 @@ void fitLeastSquares(const SeamContext& ctx, const std::vector<uint32_t>& triang
 void refineByOverlay(const SeamContext& ctx, double toleranceTexels, TransferResult& result,
                      std::vector<uint32_t>& triangleRegion, FitTargets* keepTargets = nullptr);
 
+// What closeCracks did.
+struct ConformStats {
+  size_t positionsSnapped = 0;  // open-edge ends moved onto another a few float steps away
+  size_t trianglesSplit = 0;    // triangles split at T-junctions on their open edges
+  size_t trianglesAdded = 0;    // the triangles those splits made, less the ones they replaced
+  size_t verticesAdded = 0;     // vertices those splits added (others reuse the one there)
+};
+
+// Makes the output watertight where the seam cut and the refinement left cracks (conform.cpp):
+// open-edge ends a few float steps apart become one position, and triangles are split at the
+// T-junctions on their open edges, keeping what they draw. triangleRegion (one per triangle, or
+// empty) follows the triangles.
+ConformStats closeCracks(TransferResult& result, std::vector<uint32_t>& triangleRegion);
+
 }  // namespace detail
 }  // namespace uvp

@@ -57,6 +57,15 @@ struct TransferOptions {
   // to another region of the original than the one its UVs come from moves onto that region
   // (src/region_vote.cpp). Off only to measure the stages apart (bench/perf.cpp).
   bool regionVote = true;
+  // With Seams::Cut: close the cracks the cut and the refinement leave in a surface that had
+  // none (src/conform.cpp): T-junctions, where one triangle's edge runs past a vertex its
+  // neighbour has (a rasterizer can show the background through them; booleans and 3D printing
+  // see holes), and copies of one point a few float steps apart. The triangles are split there,
+  // on their own interpolated UVs, so what is drawn does not change; the output has a few
+  // percent more triangles. Off by default: the cases README's texel measure takes 4 samples per
+  // triangle, so the extra triangles along seams weigh the seams' errors more (sydney_vox2500:
+  // 1,406 open edges -> 0, samples over 1 texel 1.49% -> 1.88%, with the same UVs drawn).
+  bool watertight = false;
   // Texture size (width, height) per source group, so the fit can weigh errors in texels.
   // Missing groups count as 1024 x 1024.
   std::vector<glm::dvec2> groupTextureSize;

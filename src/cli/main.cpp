@@ -62,6 +62,10 @@ Options:
                            texels along the original's surface cells, a number >= 0
                            (default: 0.25; 0 keeps the triangle count near the remesh's),
                            plus the rounding of an original whose UVs were quantized
+  --watertight           with --seams cut: split triangles at the T-junctions the cut and the
+                           refinement leave, so a closed remesh stays closed (no cracks for a
+                           rasterizer, booleans or 3D printing); the same UVs are drawn, with
+                           a few percent more triangles (default: off)
   --report FILE          write a JSON report (pairing, seam statistics, texel error per
                            output primitive, timings; schema in README.md), atomically
   --depfile FILE         write a Make dependency file, "OUT: SCENE REMESH ..." naming every
@@ -206,6 +210,9 @@ std::string parseArgs(int argc, char** argv, Args& a) {
       a.options.write.quantize = false;
     } else if (name == "-c") {
       a.options.write.compress = true;
+    } else if (name == "--watertight") {
+      if (!flag()) return name + " takes no value";
+      a.options.transfer.watertight = true;
     } else if (name == "--draco") {
       if (!flag()) return name + " takes no value";
       a.options.write.draco = true;
