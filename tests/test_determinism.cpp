@@ -42,5 +42,17 @@ TEST_CASE("determinism: identical output bytes for 1 and 2 threads and repeated 
       REQUIRE(!outputs.back().empty());
     }
     for (size_t i = 1; i < outputs.size(); ++i) CHECK(outputs[i] == outputs[0]);
+    // The Draco writer and the watertight pass too.
+    std::vector<std::string> packed;
+    for (const char* threads : {"1", "2"}) {
+      const fs::path out = dir / ("draco_" + std::string(threads) + ".glb");
+      std::string cmd = std::string("\"") + UVP_CLI + "\" \"" + scene + "\" \"" + remesh + "\" -o \"" + out.string() +
+                        "\" -q --draco --watertight --threads " + threads;
+      REQUIRE(std::system(cmd.c_str()) == 0);
+      packed.push_back(readAll(out));
+      REQUIRE(!packed.back().empty());
+    }
+    CHECK(packed[1] == packed[0]);
+    CHECK(packed[0] != outputs[0]);
   }
 }
