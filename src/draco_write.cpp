@@ -48,53 +48,57 @@ std::string encodeDracoPrimitive(const std::vector<DracoAttributeInput>& attribu
   if (indices.empty() || indices.size() % 3 != 0) return "Draco: the primitive has no triangle list";
   if (vertexCount == 0 || vertexCount > size_t(INT32_MAX)) return "Draco: vertex count out of range";
 
-  draco::Mesh mesh;
-  mesh.set_num_points(uint32_t(vertexCount));
-  mesh.SetNumFaces(indices.size() / 3);
-  for (size_t t = 0; t < indices.size() / 3; ++t) {
-    draco::Mesh::Face face;
-    for (int k = 0; k < 3; ++k) {
-      if (indices[3 * t + size_t(k)] >= vertexCount) return "Draco: index out of range";
-      face[k] = draco::PointIndex(indices[3 * t + size_t(k)]);
+  // The mesh and the encoder's structures go before the decode below makes another copy of the
+  // primitive. (The encoder's own structures are the writer's peak: 24 MB over -c's on a
+  // 245,000-triangle output.)
+  {
+    draco::Mesh mesh;
+    mesh.set_num_points(uint32_t(vertexCount));
+    mesh.SetNumFaces(indices.size() / 3);
+    for (size_t t = 0; t < indices.size() / 3; ++t) {
+      draco::Mesh::Face face;
+      for (int k = 0; k < 3; ++k) {
+        if (indices[3 * t + size_t(k)] >= vertexCount) return "Draco: index out of range";
+        face[k] = draco::PointIndex(indices[3 * t + size_t(k)]);
+      }
+      mesh.SetFace(draco::FaceIndex(uint32_t(t)), face);
     }
-    mesh.SetFace(draco::FaceIndex(uint32_t(t)), face);
+
+    std::vector<std::pair<int, int>> quantized;  // (attribute id, bits)
+    int positionId = -1;
+    for (const DracoAttributeInput& a : attributes) {
+      const draco::DataType type = dracoType(a.componentType);
+      if (type == draco::DT_INVALID || a.components < 1 || a.components > 4 || !a.bytes)
+        return "Draco: attribute " + a.name + " cannot be stored";
+      auto attribute = std::make_unique<draco::PointAttribute>();
+      attribute->Init(dracoKind(a.name), int8_t(a.components), type, a.normalized, vertexCount);
+      for (size_t v = 0; v < vertexCount; ++v)
+        attribute->SetAttributeValue(draco::AttributeValueIndex(uint32_t(v)), a.bytes + v * a.stride);
+      const int id = mesh.AddAttribute(std::move(attribute));
+      if (id < 0) return "Draco: attribute " + a.name + " was refused";
+      mesh.attribute(id)->set_unique_id(uint32_t(id));
+      out.ids[a.name] = id;
+      if (a.name == "POSITION") positionId = id;
+      if (a.quantizationBits > 0 && type == draco::DT_FLOAT32) quantized.push_back({id, a.quantizationBits});
+    }
+    if (positionId < 0) return "Draco: no POSITION attribute";
+    // Equal values become one entry of each attribute (points are left alone: the writer welded
+    // them already, and with keepOrder they must stay as they are). Edgebreaker's connectivity is
+    // that of the positions, so without this every UV seam would cut the mesh apart.
+    if (!mesh.DeduplicateAttributeValues()) return "Draco: the attribute values could not be deduplicated";
+
+    draco::ExpertEncoder encoder(mesh);
+    encoder.SetSpeedOptions(encodeSpeed, decodeSpeed);
+    encoder.SetEncodingMethod(keepOrder ? draco::MESH_SEQUENTIAL_ENCODING : draco::MESH_EDGEBREAKER_ENCODING);
+    for (const auto& [id, bits] : quantized) encoder.SetAttributeQuantization(id, bits);
+    draco::EncoderBuffer buffer;
+    if (const draco::Status s = encoder.EncodeToBuffer(&buffer); !s.ok())
+      return "Draco: encoding failed (" + s.error_msg_string() + ")";
+    out.bytes.assign(buffer.data(), buffer.data() + buffer.size());
   }
-
-  std::vector<std::pair<int, int>> quantized;  // (attribute id, bits)
-  int positionId = -1;
-  for (const DracoAttributeInput& a : attributes) {
-    const draco::DataType type = dracoType(a.componentType);
-    if (type == draco::DT_INVALID || a.components < 1 || a.components > 4 || !a.bytes)
-      return "Draco: attribute " + a.name + " cannot be stored";
-    auto attribute = std::make_unique<draco::PointAttribute>();
-    attribute->Init(dracoKind(a.name), int8_t(a.components), type, a.normalized, vertexCount);
-    for (size_t v = 0; v < vertexCount; ++v)
-      attribute->SetAttributeValue(draco::AttributeValueIndex(uint32_t(v)), a.bytes + v * a.stride);
-    const int id = mesh.AddAttribute(std::move(attribute));
-    if (id < 0) return "Draco: attribute " + a.name + " was refused";
-    mesh.attribute(id)->set_unique_id(uint32_t(id));
-    out.ids[a.name] = id;
-    if (a.name == "POSITION") positionId = id;
-    if (a.quantizationBits > 0 && type == draco::DT_FLOAT32) quantized.push_back({id, a.quantizationBits});
-  }
-  if (positionId < 0) return "Draco: no POSITION attribute";
-  // Equal values become one entry of each attribute (points are left alone: the writer welded
-  // them already, and with keepOrder they must stay as they are). Edgebreaker's connectivity is
-  // that of the positions, so without this every UV seam would cut the mesh apart.
-  if (!mesh.DeduplicateAttributeValues()) return "Draco: the attribute values could not be deduplicated";
-
-  draco::ExpertEncoder encoder(mesh);
-  encoder.SetSpeedOptions(encodeSpeed, decodeSpeed);
-  encoder.SetEncodingMethod(keepOrder ? draco::MESH_SEQUENTIAL_ENCODING : draco::MESH_EDGEBREAKER_ENCODING);
-  for (const auto& [id, bits] : quantized) encoder.SetAttributeQuantization(id, bits);
-  draco::EncoderBuffer buffer;
-  if (const draco::Status s = encoder.EncodeToBuffer(&buffer); !s.ok())
-    return "Draco: encoding failed (" + s.error_msg_string() + ")";
-  out.bytes.assign(buffer.data(), buffer.data() + buffer.size());
-
   // What every decoder will make of it.
   draco::DecoderBuffer input;
-  input.Init(buffer.data(), buffer.size());
+  input.Init(reinterpret_cast<const char*>(out.bytes.data()), out.bytes.size());
   draco::Decoder decoder;
   auto result = decoder.DecodeMeshFromBuffer(&input);
   if (!result.ok()) return "Draco: the encoded data does not decode (" + result.status().error_msg_string() + ")";
