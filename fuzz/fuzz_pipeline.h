@@ -88,6 +88,9 @@ inline std::string runFuzzPipeline(const uint8_t* data, size_t size) {
   options.seams = (control >> 4) % 3 == 0 ? uvp::Seams::Cut : (control >> 4) % 3 == 1 ? uvp::Seams::Split : uvp::Seams::Off;
   options.fit = (control & 0x40) ? uvp::Fit::Point : uvp::Fit::L2;
   options.refineTexels = (control & 0x80) ? 0.5 : 0.0;
+  // The third method setting (the exact method again) also closes the output's cracks, and
+  // writes it with Draco (below).
+  options.watertight = (control >> 2) % 3 == 2;
 
   std::vector<uvp::OutputPrimitive> outputs;
   for (const uvp::Pairing& pairing : pairings) {
@@ -130,8 +133,8 @@ inline std::string runFuzzPipeline(const uint8_t* data, size_t size) {
     }
     outputs.push_back(std::move(out));
   }
-  // The third method setting (the exact method again) writes Draco instead (quantized, as the
-  // CLI's --draco): its encoder and the decode of its own output get the fuzzed geometry too.
+  // The third method setting writes Draco (quantized, as the CLI's --draco): its encoder and the
+  // decode of its own output get the fuzzed geometry too.
   uvp::WriteOptions write;
   write.draco = write.quantize = (control >> 2) % 3 == 2;
   std::vector<unsigned char> glb;

@@ -19,11 +19,12 @@ fi
 mkdir -p build-fuzz/seeds build-fuzz/corpus build-fuzz/artifacts
 build-fuzz/fuzz_make_seeds build-fuzz/seeds >/dev/null
 # The samples, with the control byte (fuzz_convert.cpp): 0x03 = the fuzzed file is the scene
-# (.glb), 0x02 = it is the remesh (.glb); 0xC3/0x96 vary method, seams, fit and refinement.
-for c in 03 C3; do
+# (.glb), 0x02 = it is the remesh (.glb); 0xC3/0x96 vary method, seams, fit and refinement;
+# 0x0B/0x0A close the output's cracks (watertight) and write it with Draco.
+for c in 03 C3 0B; do
   { printf "\\x$c"; cat assets/sample_scene.glb; } > "build-fuzz/seeds/sample_scene_$c"
 done
-for c in 02 96; do
+for c in 02 96 0A; do
   { printf "\\x$c"; cat assets/sample_remesh.glb; } > "build-fuzz/seeds/sample_remesh_$c"
 done
 for f in tests/regressions/*; do
