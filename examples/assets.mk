@@ -5,6 +5,8 @@
 #   make -f examples/assets.mk -j8                      # build what is out of date
 #   make -f examples/assets.mk -j8 -k                   # keep going past a broken pair
 #   make -f examples/assets.mk UVPRESERVE=build/gltf-uvpreserve PAIRS=art/pairs OUT=dist
+#   make -f examples/assets.mk UVPFLAGS="-q --draco"             # for Draco-only AR viewers
+#   make -f examples/assets.mk UVPFLAGS="-q --watertight -noq"   # closed meshes for printing
 #
 # Each conversion writes out/NAME.d (--depfile): the output depends on every file the tool read,
 # including a .gltf's external buffers and images, so touching any of them rebuilds just that
