@@ -270,6 +270,9 @@ int main(int argc, char** argv) {
         const unsigned char role = uvs ? 1 : 0;
         write(dir + "/gen" + std::to_string(n++) + ".glb", role | 2, glb(j, bin));
         write(dir + "/gen" + std::to_string(n++) + ".gltf", role, gltf(j, bin));
+        // The same .glb under 0x9A: the exact method's third setting (watertight, Draco output),
+        // seams cut, refinement on.
+        write(dir + "/gen" + std::to_string(n++) + ".glb", role | 0x9A, glb(j, bin));
       }
     }
   }

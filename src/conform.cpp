@@ -99,8 +99,11 @@ struct Welded {
 struct OpenEnds {
   double cell = 1;
   std::unordered_map<std::array<int64_t, 3>, std::vector<uint32_t>, CellHash> grid;
+  // (The cell is at least 32 float steps of the largest coordinate, so p / cell stays within
+  // 2^18; the clamp only guards the conversion.)
   std::array<int64_t, 3> cellOf(const glm::dvec3& p) const {
-    return {int64_t(std::floor(p.x / cell)), int64_t(std::floor(p.y / cell)), int64_t(std::floor(p.z / cell))};
+    auto index = [&](double x) { return int64_t(std::clamp(std::floor(x / cell), -1e15, 1e15)); };
+    return {index(p.x), index(p.y), index(p.z)};
   }
   // visit(welded id) for every end in the 27 cells around cell c.
   template <typename Visit>
@@ -203,21 +206,30 @@ ConformStats closeCracks(TransferResult& r, std::vector<uint32_t>& triangleRegio
     if (!(len2 > 0)) return;
     const double len = std::sqrt(len2);
     const double tolerance = 1e-6 * len + snap;
-    // Cells along the edge, a step a cell: each query reads the 27 around its point.
-    const int steps = int(std::min(1e6, std::ceil(len / ends.cell))) + 1;
-    std::array<int64_t, 3> last = {INT64_MIN, INT64_MIN, INT64_MIN};
-    for (int k = 0; k <= steps; ++k) {
-      const std::array<int64_t, 3> cell = ends.cellOf(pa + ab * (double(k) / double(steps)));
-      if (cell == last) continue;
-      last = cell;
-      ends.forEachAround(cell, [&](uint32_t q) {
-        if (q == wa || q == wb || q == wc) return;
-        const glm::dvec3 p(r.positions[w.first[q]]);
-        const double s = glm::dot(p - pa, ab) / len2;
-        if (!(s * len > tolerance && (1 - s) * len > tolerance)) return;
-        if (glm::distance(p, pa + s * ab) > tolerance) return;
-        out.push_back({s, q});
-      });
+    auto consider = [&](uint32_t q) {
+      if (q == wa || q == wb || q == wc) return;
+      const glm::dvec3 p(r.positions[w.first[q]]);
+      const double s = glm::dot(p - pa, ab) / len2;
+      if (!(s * len > tolerance && (1 - s) * len > tolerance)) return;
+      if (glm::distance(p, pa + s * ab) > tolerance) return;
+      out.push_back({s, q});
+    };
+    // Cells along the edge, a step a cell: each query reads the 27 around its point. An edge
+    // thousands of cells long (a few long edges among many short open ones) reads every end
+    // instead, which bounds the work by the ends' count.
+    const double cells = std::ceil(len / ends.cell);
+    if (!(cells <= 4096)) {
+      for (const auto& [cell, members] : ends.grid)
+        for (uint32_t q : members) consider(q);
+    } else {
+      const int steps = int(cells) + 1;
+      std::array<int64_t, 3> last = {INT64_MIN, INT64_MIN, INT64_MIN};
+      for (int k = 0; k <= steps; ++k) {
+        const std::array<int64_t, 3> cell = ends.cellOf(pa + ab * (double(k) / double(steps)));
+        if (cell == last) continue;
+        last = cell;
+        ends.forEachAround(cell, consider);
+      }
     }
     std::sort(out.begin(), out.end(), [](const Point& x, const Point& y) { return x.s < y.s || (x.s == y.s && x.welded < y.welded); });
     out.erase(std::unique(out.begin(), out.end(), [](const Point& x, const Point& y) { return x.welded == y.welded; }),
