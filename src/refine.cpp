@@ -3,9 +3,10 @@
 // and no single linear interpolation of three corner UVs follows it. Triangles whose sampled
 // texel error exceeds the tolerance are split along the original's edges projected onto them
 // (a local overlay), so each piece maps through one original face's affine map and samples
-// the texture exactly. Neighbours receive the new edge points too, so no T-junction is left:
-// the mesh stays watertight and its shape does not change (every new vertex lies on the
-// remesh's own triangle).
+// the texture exactly. Unrefined neighbours receive the new edge points too; between refined
+// triangles' pieces some are missed, and the T-junctions left are what TransferOptions::watertight
+// closes afterwards (conform.cpp: 633 such edges on sydney_vox2500, every one a piece's). The
+// shape does not change (every new vertex lies on the remesh's own triangle).
 #include <algorithm>
 #include <array>
 #include <atomic>
