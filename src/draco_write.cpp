@@ -65,7 +65,6 @@ std::string encodeDracoPrimitive(const std::vector<DracoAttributeInput>& attribu
     }
 
     std::vector<std::pair<int, int>> quantized;  // (attribute id, bits)
-    int positionId = -1;
     for (const DracoAttributeInput& a : attributes) {
       const draco::DataType type = dracoType(a.componentType);
       if (type == draco::DT_INVALID || a.components < 1 || a.components > 4 || !a.bytes)
@@ -78,10 +77,9 @@ std::string encodeDracoPrimitive(const std::vector<DracoAttributeInput>& attribu
       if (id < 0) return "Draco: attribute " + a.name + " was refused";
       mesh.attribute(id)->set_unique_id(uint32_t(id));
       out.ids[a.name] = id;
-      if (a.name == "POSITION") positionId = id;
       if (a.quantizationBits > 0 && type == draco::DT_FLOAT32) quantized.push_back({id, a.quantizationBits});
     }
-    if (positionId < 0) return "Draco: no POSITION attribute";
+    if (!out.ids.count("POSITION")) return "Draco: no POSITION attribute";
     // Equal values become one entry of each attribute (points are left alone: the writer welded
     // them already, and with keepOrder they must stay as they are). Edgebreaker's connectivity is
     // that of the positions, so without this every UV seam would cut the mesh apart.

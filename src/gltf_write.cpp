@@ -91,8 +91,7 @@ struct GeometrySink {
   BuiltScene* built = nullptr;
   const WriteOptions* options = nullptr;
   const detail::PositionQuantization* positions = nullptr;  // this node's, when quantizing
-  bool draco = false;          // WriteOptions::draco: Draco meshes instead of plain accessors
-  bool dracoQuantize = false;  // ... quantized by Draco (the requested WriteOptions::quantize)
+  bool dracoQuantize = false;  // with WriteOptions::draco: the requested quantize, Draco's to do
 };
 
 // A file to be written: its final path and its contents.
@@ -274,6 +273,12 @@ static void storedBounds(const StoredAttribute& a, size_t vertexCount, std::vect
 
 static void finishPrimitive(const OutputPrimitive& p, tinygltf::Primitive& out);
 
+// The indices' component type for a primitive of `vertices` vertices: 16 bits where they fit
+// (65535 is the primitive-restart value, so at most 65535 vertices, 0..65534), else 32.
+static int indexComponentType(size_t vertices) {
+  return vertices <= 65535 ? TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT : TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT;
+}
+
 // Names `accessor` in the primitive: a stored attribute, or "TARGETt:NAME" of morph target t.
 static void attachAccessor(const std::string& stored, int accessor, tinygltf::Primitive& out) {
   if (stored.rfind("TARGET", 0) == 0) {
@@ -374,10 +379,8 @@ static bool appendDracoPrimitive(const OutputPrimitive& p, size_t index, Geometr
     }
     attachAccessor(a.name, accessor, out);
   }
-  // 65535 is the primitive-restart value for 16-bit indices, so at most 65535 vertices (0..65534).
   tinygltf::Accessor triangles;
-  triangles.componentType =
-      encoded.points <= 65535 ? TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT : TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT;
+  triangles.componentType = indexComponentType(encoded.points);
   triangles.count = encoded.triangles * 3;
   triangles.type = TINYGLTF_TYPE_SCALAR;
   model.accessors.push_back(std::move(triangles));
@@ -665,7 +668,7 @@ static bool appendPrimitive(const OutputPrimitive& p, size_t index, GeometrySink
 
   // 3. The accessors, in the order POSITION, NORMAL, TEXCOORD_0, TEXCOORD_1..., COLOR_0, TANGENT,
   // indices.
-  if (sink.draco) return appendDracoPrimitive(p, index, sink, attributes, indices, vertexCount, out, err);
+  if (options.draco) return appendDracoPrimitive(p, index, sink, attributes, indices, vertexCount, out, err);
   for (StoredAttribute& a : attributes) {
     // The bytes go in as they are: `a.size` bytes per vertex is the view's stride.
     const int accessor = appendGeometryAccessor(sink, a.bytes, vertexCount, a.size, a.componentType, a.type,
@@ -690,8 +693,7 @@ static bool appendPrimitive(const OutputPrimitive& p, size_t index, GeometrySink
   }
 
   recordWritten(sink.built->written, index, vertexCount, indices.size() / 3);
-  // 65535 is the primitive-restart value for 16-bit indices, so at most 65535 vertices (0..65534).
-  if (vertexCount <= 65535) {
+  if (indexComponentType(vertexCount) == TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT) {
     std::vector<uint16_t> small(indices.begin(), indices.end());
     out.indices =
         appendGeometryAccessor(sink, small, small.size(), 1, TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT,
@@ -1175,7 +1177,6 @@ static bool buildScene(const LoadedScene& original, const LoadedScene& remesh,
   GeometrySink sink;
   sink.built = &built;
   sink.options = &options;
-  sink.draco = requested.draco;
   sink.dracoQuantize = requested.draco && requested.quantize;
   if (sink.dracoQuantize) chooseDracoUvBits(om, primitives, requested, built.dracoUvBits);
   // The skin of each node's mesh: (from the original, LoadedScene::skins index), skin -1 for none.

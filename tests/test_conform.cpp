@@ -21,23 +21,26 @@ namespace ts = uvp::testsurf;
 
 namespace {
 
-// Edges with one triangle, in the connectivity of the exact positions (the output splits
-// vertices along UV seams; the surface is what the positions join). Triangles with two corners
-// at one position draw nothing and are not counted.
-size_t openEdges(const std::vector<glm::vec3>& positions, const std::vector<uint32_t>& indices) {
-  std::map<std::array<float, 3>, uint32_t> at;
-  std::vector<uint32_t> id(positions.size());
-  for (size_t v = 0; v < positions.size(); ++v)
-    id[v] = at.emplace(std::array<float, 3>{positions[v].x, positions[v].y, positions[v].z}, uint32_t(at.size())).first->second;
-  std::map<std::pair<uint32_t, uint32_t>, int> uses;
+// The ends of the edges with one triangle, in the connectivity of the exact positions (the
+// output splits vertices along UV seams; the surface is what the positions join), as positions,
+// two per edge. Triangles with two corners at one position draw nothing and are not counted.
+std::vector<glm::vec3> openEdgeEnds(const std::vector<glm::vec3>& positions, const std::vector<uint32_t>& indices) {
+  std::map<std::pair<std::array<float, 3>, std::array<float, 3>>, int> uses;
+  auto key = [&](uint32_t v) { return std::array<float, 3>{positions[v].x, positions[v].y, positions[v].z}; };
   for (size_t t = 0; t + 2 < indices.size(); t += 3) {
-    const uint32_t a = id[indices[t]], b = id[indices[t + 1]], c = id[indices[t + 2]];
+    const auto a = key(indices[t]), b = key(indices[t + 1]), c = key(indices[t + 2]);
     if (a == b || b == c || a == c) continue;
     for (auto [u, v] : {std::pair{a, b}, std::pair{b, c}, std::pair{c, a}}) ++uses[{std::min(u, v), std::max(u, v)}];
   }
-  size_t open = 0;
-  for (const auto& [edge, n] : uses) open += n == 1;
-  return open;
+  std::vector<glm::vec3> out;
+  for (const auto& [edge, n] : uses)
+    if (n == 1)
+      for (const auto& e : {edge.first, edge.second}) out.emplace_back(e[0], e[1], e[2]);
+  return out;
+}
+
+size_t openEdges(const std::vector<glm::vec3>& positions, const std::vector<uint32_t>& indices) {
+  return openEdgeEnds(positions, indices).size() / 2;
 }
 
 // Every triangle of `closed` lies in a triangle of `plain` and draws the UVs it draws there: at
@@ -77,22 +80,6 @@ double worstDrawnDifference(const std::vector<glm::vec3>& plainPositions, const 
     worst = std::max(worst, best);
   }
   return worst;
-}
-
-// The open edges' ends (see openEdges), as positions.
-std::vector<glm::vec3> openEdgeEnds(const std::vector<glm::vec3>& positions, const std::vector<uint32_t>& indices) {
-  std::map<std::pair<std::array<float, 3>, std::array<float, 3>>, int> uses;
-  auto key = [&](uint32_t v) { return std::array<float, 3>{positions[v].x, positions[v].y, positions[v].z}; };
-  for (size_t t = 0; t + 2 < indices.size(); t += 3) {
-    const auto a = key(indices[t]), b = key(indices[t + 1]), c = key(indices[t + 2]);
-    if (a == b || b == c || a == c) continue;
-    for (auto [u, v] : {std::pair{a, b}, std::pair{b, c}, std::pair{c, a}}) ++uses[{std::min(u, v), std::max(u, v)}];
-  }
-  std::vector<glm::vec3> out;
-  for (const auto& [edge, n] : uses)
-    if (n == 1)
-      for (const auto& e : {edge.first, edge.second}) out.emplace_back(e[0], e[1], e[2]);
-  return out;
 }
 
 }  // namespace
