@@ -59,6 +59,7 @@ endif()
 if(UVP_FUZZ)
   add_executable(fuzz_convert fuzz/fuzz_convert.cpp)
   target_link_libraries(fuzz_convert PRIVATE uvpreserve)
+  target_include_directories(fuzz_convert PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
   target_link_options(fuzz_convert PRIVATE -fsanitize=fuzzer)
   target_compile_definitions(fuzz_convert PRIVATE UVP_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
   add_executable(fuzz_make_seeds fuzz/make_seeds.cpp)  # the generated part of the seed corpus

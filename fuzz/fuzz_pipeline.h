@@ -5,6 +5,7 @@
 // file is the scene; bit 1: it is named .glb, or .ply / .obj when it lacks the GLB magic) and the transfer options (bits 2-7); the rest is
 // the file.
 #pragma once
+#include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
@@ -14,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "align.h"  // --align's placement search (src/, internal)
 #include "uvpreserve/gltf.h"
 #include "uvpreserve/pairing.h"
 #include "uvpreserve/transfer.h"
@@ -80,6 +82,20 @@ inline std::string runFuzzPipeline(const uint8_t* data, size_t size) {
 
   const uvp::LoadedScene& original = fuzzIsScene ? fuzzed : uvp_fuzz::fixedScene(true);
   const uvp::LoadedScene& remesh = fuzzIsScene ? uvp_fuzz::fixedScene(false) : fuzzed;
+
+  // The paper's method setting also searches a placement of the remesh on the original (--align):
+  // fuzzed geometry mostly lies off the fixed scene, so the search runs in full. What it applies
+  // must be a similarity that can be undone.
+  if (transfer && (control >> 2) % 3 == 1) {
+    const uvp::RemeshAlignment a = uvp::detail::findAlignment(original, remesh, 1);
+    if (a.applied) {
+      const double det = glm::determinant(glm::dmat3(a.originalFromRemesh));
+      if (!std::isfinite(det) || !(det > 0.0) || !std::isfinite(a.meanDistanceAfter) || !(a.scale > 0.0))
+        return "--align applied a transform that is no similarity (determinant " + std::to_string(det) + ")";
+      uvp::LoadedScene moved = remesh;
+      uvp::detail::applyAlignment(a.originalFromRemesh, moved);
+    }
+  }
 
   const std::vector<uvp::Pairing> pairings = uvp::pairPrimitives(original.primitives, remesh.primitives, {});
   uvp::TransferOptions options;

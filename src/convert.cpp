@@ -17,6 +17,7 @@
 #include <map>
 #include <string>
 
+#include "align.h"
 #include "optimize.h"
 #include "deformation.h"
 #include "transfer_internal.h"
@@ -396,20 +397,12 @@ std::string placementWarning(const std::string& about, const MeshPrimitive& reme
     return {};
   // The median edge of a spread sample of the triangles (at most 16,384 of them: no copy of a
   // large remesh's edges).
-  const size_t triangles = remesh.indices.size() / 3, stride = std::max<size_t>(1, triangles / 16384);
-  std::vector<double> edges;
-  edges.reserve(3 * (triangles / stride + 1));
-  for (size_t t = 0; t + 2 < remesh.indices.size(); t += 3 * stride)
-    for (int k = 0; k < 3; ++k)
-      edges.push_back(glm::length(glm::dvec3(remesh.positions[remesh.indices[t + size_t(k)]]) -
-                                  glm::dvec3(remesh.positions[remesh.indices[t + size_t((k + 1) % 3)]])));
-  std::nth_element(edges.begin(), edges.begin() + long(edges.size() / 2), edges.end());
-  const double medianEdge = edges[edges.size() / 2];
+  const double medianEdge = detail::medianEdgeLength({&remesh});
   glm::dvec3 lo, hi, rlo, rhi;
   if (!growBounds(surface.positions, lo, hi) || !growBounds(remesh.positions, rlo, rhi)) return {};
   const double diag = glm::length(hi - lo), mean = stats.meanDistance;
   const double unmatchedShare = double(stats.unmatchedCorners) / double(stats.targetVertices);
-  const bool off = mean >= 0.005 * diag && (mean >= 0.5 * medianEdge || mean >= 0.02 * diag);
+  const bool off = detail::liesOff(mean, medianEdge, diag);
   const std::string unmatched = std::to_string(stats.unmatchedCorners) + " of its " +
                                 std::to_string(stats.targetVertices) + " vertices (" +
                                 shortNumber(100.0 * unmatchedShare, 3) + "%) have no surface within --max-distance (" +
@@ -483,6 +476,30 @@ Status convertLoaded(const ConvertOptions& options, bool writing, ConvertResult&
   if (remesh.primitives.empty())
     return Status::error(ErrorKind::InvalidInput, remesh.path + ": has no triangle primitives");
   if (Status s = checkExplicitPairs(options, original, remesh); !s) return s;
+
+  // 1b. --align: a remesh lying off the original as given is laid on it (align.h) before anything
+  // reads its geometry; the writer puts the output back where it lay.
+  if (options.align) {
+    report.alignment = detail::findAlignment(original, remesh, options.transfer.threads);
+    report.alignment.requested = true;
+    const RemeshAlignment& a = report.alignment;
+    const std::string figures = "its vertices lie " + shortNumber(a.meanDistanceAfter, 3) +
+                                " from the original on average (" +
+                                shortNumber(a.medianEdge > 0 ? a.meanDistanceAfter / a.medianEdge : 0.0, 3) +
+                                " times its median edge), against " + shortNumber(a.meanDistanceBefore, 3) + " as given";
+    if (a.applied) {
+      detail::applyAlignment(a.originalFromRemesh, remesh);
+      if (a.equallyGoodPlacements > 1)
+        report.warnings.push_back(remesh.path + ": --align: " + std::to_string(a.equallyGoodPlacements) +
+                                  " placements turned by quarter turns lay it on the original about equally well (a "
+                                  "symmetric shape); the smallest turn was taken (" + a.description +
+                                  "): check the output's UVs, or place the remesh yourself");
+    } else if (a.searched) {
+      report.warnings.push_back(remesh.path + ": --align found no placement that lays it on " + original.path +
+                                " (the best, " + a.description + ": " + figures +
+                                "); converted where it lies");
+    }
+  }
 
   // 2. Pair.
   notify(options, "pair", kLoadEnd);

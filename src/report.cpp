@@ -87,6 +87,21 @@ std::string reportToJson(const ConvertReport& r, const ReportFiles& files) {
     prims.push_back(std::move(e));
   }
   j["primitives"] = std::move(prims);
+  if (r.alignment.requested) {
+    const RemeshAlignment& a = r.alignment;
+    Json m = Json::array();  // column-major, as a glTF node's matrix
+    for (int c = 0; c < 4; ++c)
+      for (int k = 0; k < 4; ++k) m.push_back(a.originalFromRemesh[c][k]);
+    j["alignment"] = {{"searched", a.searched},
+                      {"applied", a.applied},
+                      {"matrix", std::move(m)},
+                      {"scale", a.scale},
+                      {"description", a.description},
+                      {"mean_distance_before", a.meanDistanceBefore},
+                      {"mean_distance_after", a.meanDistanceAfter},
+                      {"median_edge", a.medianEdge},
+                      {"equally_good_placements", a.equallyGoodPlacements}};
+  }
   j["warnings"] = r.warnings;
   j["files_read"] = r.filesRead;
   const StageTimes& t = r.times;

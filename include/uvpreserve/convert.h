@@ -43,6 +43,13 @@ struct ConvertOptions {
   // none); true (--normals compute) always computes them.
   bool computeNormals = false;
   bool measureQuality = true;  // texel error of the result (quality.h), in the report
+  // --align: when the remesh lies off the original as given (another up axis, unit or placement:
+  // its vertices on average half an edge and 0.5% of the original's diagonal or more from the
+  // surface), search the similarity transform that lays it on the original (the 24 quarter-turn
+  // rotations at the original's scale and centre, refined by ICP), transfer there, and write the
+  // output where the remesh lay (the transform goes into its placement, not its vertices). A remesh
+  // lying on the original is left exactly as it is. ConvertReport::alignment says what was done.
+  bool align = false;
   // Optional progress callback; empty by default. Called on the calling thread only, between
   // stages and between remeshed primitives, never concurrently. `stage` is the stage about to
   // run or running ("load", "pair", "transfer", "optimize", "quality", "write"), then "done";
@@ -71,6 +78,28 @@ struct PrimitiveReport {
   TexelErrorStats quality;             // over all of them, when measured
 };
 
+// What ConvertOptions::align did. Distances are in the original's units, over a spread sample of
+// the remesh's vertices (at most 2,048), each to its closest point on the original.
+struct RemeshAlignment {
+  bool requested = false; // ConvertOptions::align was set
+  bool searched = false;  // the remesh lay off the original as given, so a placement was searched
+  bool applied = false;   // one was found that lays it on the original, and the transfer ran there
+  // The transform applied (identity unless applied): world space (less origin) of the remesh to
+  // the original's, x -> scale * rotation * x + translation.
+  glm::dmat4 originalFromRemesh{1.0};
+  double scale = 1.0;
+  glm::dmat3 rotation{1.0};
+  glm::dvec3 translation{0.0};
+  double meanDistanceBefore = 0.0;  // as given
+  double meanDistanceAfter = 0.0;   // at the placement found (also when not applied)
+  double medianEdge = 0.0;          // the remesh's, at the placement found
+  // Distinct rotations that lay the remesh on the original about as well as the one taken (a
+  // shape symmetric under quarter turns): more than 1 makes the choice a guess (the one nearest
+  // to the remesh's own orientation is taken), and the report warns.
+  int equallyGoodPlacements = 0;
+  std::string description;  // "turned 90 degrees about x, scaled by 0.001, moved by (1, 2, 3)"
+};
+
 struct StageTimes {  // seconds
   double load = 0, pair = 0, transfer = 0, optimize = 0, quality = 0, write = 0, total = 0;
 };
@@ -83,6 +112,7 @@ struct ConvertReport {
   size_t outputPrimitives = 0;
   bool qualityMeasured = false;
   TexelErrorStats quality;             // over the whole output, when measured
+  RemeshAlignment alignment;           // ConvertOptions::align
   StageTimes times;
 };
 

@@ -66,6 +66,10 @@ Options:
                            refinement leave, so a closed remesh stays closed (no cracks for a
                            rasterizer, booleans or 3D printing); the same UVs are drawn, with
                            a few percent more triangles (default: off)
+  --align                when the remesh lies off the original (another up axis, unit or
+                           placement), lay it on the original first: quarter turns, scale and
+                           move, refined by ICP; the output stays where the remesh lies
+                           (default: off; a remesh lying on the original is left as it is)
   --report FILE          write a JSON report (pairing, seam statistics, texel error per
                            output primitive, timings; schema in README.md), atomically
   --depfile FILE         write a Make dependency file, "OUT: SCENE REMESH ..." naming every
@@ -213,6 +217,9 @@ std::string parseArgs(int argc, char** argv, Args& a) {
     } else if (name == "--watertight") {
       if (!flag()) return name + " takes no value";
       a.options.transfer.watertight = true;
+    } else if (name == "--align") {
+      if (!flag()) return name + " takes no value";
+      a.options.align = true;
     } else if (name == "--draco") {
       if (!flag()) return name + " takes no value";
       a.options.write.draco = true;
@@ -542,6 +549,10 @@ int run(int argc, char** argv) {
   if (!a.quiet)
     for (const auto& w : report.warnings) std::fprintf(stderr, "%s: warning: %s\n", kProgram, w.c_str());
   if (a.quiet) return 0;
+  if (report.alignment.applied)
+    std::fprintf(stderr, "%s: %s: --align: laid on the original (%s): its vertices lie %.3g from it on average, %.3g as given\n",
+                 kProgram, a.remesh.c_str(), report.alignment.description.c_str(), report.alignment.meanDistanceAfter,
+                 report.alignment.meanDistanceBefore);
 
   if (a.verbose) printVerbose(a, report);
   std::string prims = report.primitives.size() == report.outputPrimitives

@@ -1,0 +1,44 @@
+// --align: laying a misplaced remesh onto its original before the transfer (align.cpp).
+#pragma once
+#include <vector>
+
+#include <glm/glm.hpp>
+
+#include "uvpreserve/convert.h"
+
+namespace uvp {
+namespace detail {
+
+// Whether a remesh whose vertices lie `meanDistance` from the original on average lies off it:
+// 0.5% of the original's diagonal or more, and half the remesh's median edge (in the original's
+// units) or more, or 2% of the diagonal (a coarse remesh's long edges). The placement warning's
+// test (convert.cpp) and --align's: a remesh lies within a fraction of its edge of its original
+// (on the shared pairs at most 0.14 of the median edge and 0.35% of the diagonal on average).
+bool liesOff(double meanDistance, double medianEdge, double diagonal);
+
+// The median edge length of a spread sample of a scene's triangles (at most 16,384 of them).
+double medianEdgeLength(const std::vector<const MeshPrimitive*>& primitives);
+
+// The similarity transform (uniform scale, rotation, translation) taking `from` onto `to` in the
+// least-squares sense, with a weight per pair (Horn's closed form with quaternions: the rotation
+// is the top eigenvector of a 4 x 4 symmetric matrix, found by Jacobi sweeps). False when the
+// weighted points do not span a plane (no rotation is determined) or a weight sum is zero.
+// fixedScale: `scale` is given, and only the rotation and translation are fitted.
+bool fitSimilarity(const std::vector<glm::dvec3>& from, const std::vector<glm::dvec3>& to,
+                   const std::vector<double>& weights, double& scale, glm::dmat3& rotation, glm::dvec3& translation,
+                   bool fixedScale = false);
+
+// Searches the placement that lays `remesh` on `original` when it lies off it as given: the 24
+// rotations by quarter turns (axes swapped and flipped: another up axis), each at the scale and
+// centre of the original's bounding box, the best few refined by similarity ICP (closest points
+// on the original, the farthest pairs trimmed). Returns what was found; `applied` only when the
+// result lies on the original by liesOff's test. Deterministic, and the same for any thread count.
+RemeshAlignment findAlignment(const LoadedScene& original, const LoadedScene& remesh, int threads);
+
+// Moves every primitive of `remesh` by `originalFromRemesh` (a similarity: positions, normals,
+// tangents, morph displacements), and composes it into the primitives' and skins' placements, so
+// the writer puts the output back where the remesh lay.
+void applyAlignment(const glm::dmat4& originalFromRemesh, LoadedScene& remesh);
+
+}  // namespace detail
+}  // namespace uvp

@@ -1,0 +1,275 @@
+// --align (ConvertOptions::align, src/align.cpp): a remesh exported with another up axis, unit or
+// placement is laid on its original before the transfer, and written where it lay.
+#include <doctest/doctest.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+
+#include <glm/gtc/matrix_transform.hpp>
+
+#include "align.h"
+#include "test_util.h"
+#include "uvpreserve/convert.h"
+#include "uvpreserve/surface_index.h"
+
+using namespace uvp;
+namespace fs = std::filesystem;
+
+namespace {
+
+fs::path alignDir(const std::string& name) {
+  const fs::path dir = fs::path(UVP_CLI).parent_path() / "test-tmp" / "align" / name;
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir;
+}
+
+// A copy of `remesh` whose scene hangs under one more root node with `matrix`: its world
+// positions are matrix times the given ones.
+void writeMoved(const fs::path& remesh, const glm::dmat4& matrix, const fs::path& out) {
+  uvp_test::Glb g = uvp_test::parseGlb(uvp_test::readFileBytes(remesh));
+  nlohmann::json& doc = g.doc;
+  const size_t sceneIndex = doc.contains("scene") ? doc["scene"].get<size_t>() : 0;
+  nlohmann::json& scene = doc["scenes"][sceneIndex];
+  nlohmann::json node;
+  node["name"] = "moved_root";
+  node["children"] = scene["nodes"];
+  std::vector<double> m;
+  for (int c = 0; c < 4; ++c)
+    for (int r = 0; r < 4; ++r) m.push_back(matrix[c][r]);
+  node["matrix"] = m;
+  doc["nodes"].push_back(node);
+  scene["nodes"] = nlohmann::json::array({doc["nodes"].size() - 1});
+  const std::vector<unsigned char> bytes = uvp_test::makeGlb(doc, g.bin);
+  std::ofstream(out, std::ios::binary).write(reinterpret_cast<const char*>(bytes.data()), long(bytes.size()));
+}
+
+glm::dmat4 turn(double degrees, const glm::dvec3& axis) {
+  return glm::rotate(glm::dmat4(1.0), glm::radians(degrees), axis);
+}
+
+// A similarity: scale, rotation about an axis, translation (x -> t + s R x).
+glm::dmat4 move(const glm::dvec3& t, double degrees, const glm::dvec3& axis, double scale) {
+  return glm::translate(glm::dmat4(1.0), t) * turn(degrees, axis) * glm::scale(glm::dmat4(1.0), glm::dvec3(scale));
+}
+
+int runCli(const std::string& args, const fs::path& dir) {
+  const std::string cmd = uvp_test::shellQuote(UVP_CLI) + " " + args + " > " + uvp_test::shellQuote((dir / "cli.txt").string()) +
+                          " 2>&1";
+  const int status = std::system(cmd.c_str());
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+std::string readText(const fs::path& p) {
+  std::ifstream in(p);
+  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+}
+
+}  // namespace
+
+TEST_CASE("align: fitSimilarity recovers a known similarity, leaves out pairs of weight 0, refuses points on a line") {
+  // Points spread in a box by a fixed congruential sequence, moved by a known similarity.
+  uint32_t state = 12345u;
+  auto next = [&state] {
+    state = state * 1664525u + 1013904223u;
+    return double(state >> 8) / double(1u << 24) * 2.0 - 1.0;
+  };
+  const double scale = 2.5;
+  const glm::dmat3 rotation = glm::dmat3(turn(63.0, glm::normalize(glm::dvec3(0.3, 0.8, 0.5))));
+  const glm::dvec3 translation(1.0, -2.0, 3.0);
+  std::vector<glm::dvec3> from, to;
+  for (int i = 0; i < 200; ++i) {
+    from.emplace_back(next(), 2.0 * next(), 0.5 * next());
+    to.push_back(scale * (rotation * from.back()) + translation);
+  }
+  std::vector<double> weights(from.size(), 1.0);
+  // Outliers, given weight 0, change nothing.
+  for (int i = 0; i < 20; ++i) {
+    from.emplace_back(next(), next(), next());
+    to.emplace_back(100.0 * next(), 100.0 * next(), 100.0 * next());
+    weights.push_back(0.0);
+  }
+  double s = 0.0;
+  glm::dmat3 r(0.0);
+  glm::dvec3 t(0.0);
+  REQUIRE(detail::fitSimilarity(from, to, weights, s, r, t));
+  CHECK(std::abs(s - scale) < 1e-12);
+  for (int c = 0; c < 3; ++c) CHECK(glm::length(r[c] - rotation[c]) < 1e-12);
+  CHECK(glm::length(t - translation) < 1e-11);
+  // The scale held: the rotation and translation for it.
+  double held = scale;
+  REQUIRE(detail::fitSimilarity(from, to, weights, held, r, t, true));
+  CHECK(held == scale);
+  for (int c = 0; c < 3; ++c) CHECK(glm::length(r[c] - rotation[c]) < 1e-12);
+  // Points on one line leave the turn about it free: no fit.
+  std::vector<glm::dvec3> line, image;
+  for (int i = 0; i < 10; ++i) {
+    line.emplace_back(double(i), 2.0 * double(i), 0.0);
+    image.push_back(rotation * line.back());
+  }
+  CHECK_FALSE(detail::fitSimilarity(line, image, std::vector<double>(10, 1.0), s, r, t));
+  // All weights 0: no fit.
+  CHECK_FALSE(detail::fitSimilarity(from, to, std::vector<double>(from.size(), 0.0), s, r, t));
+}
+
+TEST_CASE("align: liesOff is the placement warning's test") {
+  // Diagonal 100, median edge 2: off from 0.5 (0.5%) when that is half an edge (1) or 2% (2).
+  CHECK_FALSE(detail::liesOff(0.4, 2.0, 100.0));  // under 0.5% of the diagonal
+  CHECK_FALSE(detail::liesOff(0.9, 2.0, 100.0));  // under half an edge
+  CHECK(detail::liesOff(1.0, 2.0, 100.0));
+  CHECK(detail::liesOff(2.0, 10.0, 100.0));       // 2% of the diagonal, whatever the edge
+  CHECK_FALSE(detail::liesOff(1.9, 10.0, 100.0));
+}
+
+TEST_CASE("align: misplaced remeshes of shared pairs are laid on their originals, turns and units exact, UVs as good") {
+  // Each remesh hung under a root node that moves it three ways: a quarter turn with a unit factor
+  // (centimetres against metres) and a move; 30 degrees with inches against metres; 45 degrees
+  // alone. The placement found must undo it (quarter turns and unit factors exactly, every remesh
+  // vertex within 0.25% of the original's diagonal of where the move's inverse puts it (0.12%
+  // at most measured over all 15 pairs), its vertices as near the original as the unmoved
+  // remesh's), and the output's texel error be the unmoved remesh's within 0.25 points of the
+  // share over 1 texel. Without --align each is refused or warned about.
+  struct Move {
+    const char* name;
+    glm::dmat4 matrix;
+    bool quarterTurn;
+    double scale;  // of the placement: 1 / the move's
+  };
+  const Move moves[] = {{"quarter", move({0.05, 0.1, -0.02}, 90.0, {0, 1, 0}, 0.01), true, 100.0},
+                        {"inches", move({1.0, 2.0, 3.0}, 30.0, {0, 1, 0}, 0.0254), false, 1.0 / 0.0254},
+                        {"turned", move({0.3, 0.0, 0.0}, 45.0, {0, 0, 1}, 1.0), false, 1.0}};
+  for (const std::string name : {"sydney_vox2500", "mrfixit_qflow", "jeep_vox10000"}) {
+    CAPTURE(name);
+    const fs::path shared = fs::path(UVP_SHARED_DIR) / "cases" / name, dir = alignDir(name);
+    const std::string scene = (shared / "scene.glb").string();
+    ConvertOptions plainOptions;
+    ConvertResult plain;
+    REQUIRE(convertScenes(scene, (shared / "remesh.glb").string(), plainOptions, plain).ok());
+    glm::dvec3 lo(1e300), hi(-1e300);
+    for (const MeshPrimitive& p : plain.original.primitives)
+      for (const glm::vec3& v : p.positions) lo = glm::min(lo, glm::dvec3(v)), hi = glm::max(hi, glm::dvec3(v));
+    const double diagonal = glm::length(hi - lo);
+    // The unmoved remesh's mean distance to the original, as the search measures it.
+    const double onOriginal = detail::findAlignment(plain.original, plain.remesh, 0).meanDistanceBefore;
+    for (const Move& m : moves) {
+      const std::string moveName = m.name;
+      CAPTURE(moveName);
+      const fs::path moved = dir / (std::string(m.name) + ".glb");
+      writeMoved(shared / "remesh.glb", m.matrix, moved);
+      ConvertOptions options;
+      options.align = true;
+      ConvertResult result;
+      REQUIRE(convertScenes(scene, moved.string(), options, result).ok());
+      const RemeshAlignment& a = result.report.alignment;
+      CHECK(a.requested);
+      CHECK(a.searched);
+      REQUIRE(a.applied);
+      CHECK(a.equallyGoodPlacements == 1);
+      const glm::dmat4 expected = glm::inverse(m.matrix);
+      const glm::dmat3 expectedRotation = glm::dmat3(expected) / m.scale;
+      if (m.quarterTurn) {
+        for (int c = 0; c < 3; ++c)
+          for (int k = 0; k < 3; ++k) CHECK(a.rotation[c][k] == std::round(expectedRotation[c][k]));
+      } else {
+        const glm::dmat3 rel = glm::transpose(expectedRotation) * a.rotation;
+        CHECK(std::acos(std::min(1.0, (rel[0][0] + rel[1][1] + rel[2][2] - 1.0) / 2.0)) < glm::radians(0.5));
+      }
+      CHECK(std::abs(a.scale / m.scale - 1.0) < 1e-12);  // the unit factor exactly
+      // Where the placement puts the remesh's vertices against where the move's inverse does (the
+      // translation alone says little: a remesh far from its own origin trades a small turn for a
+      // large translation).
+      LoadedScene movedScene;
+      REQUIRE(loadScene(moved.string(), LoadOptions{}, movedScene).ok());
+      double displaced = 0.0;
+      for (const MeshPrimitive& p : movedScene.primitives)
+        for (const glm::vec3& v : p.positions) {
+          const glm::dvec4 x(glm::dvec3(v), 1.0);
+          displaced = std::max(displaced, glm::length(glm::dvec3(a.originalFromRemesh * x) - glm::dvec3(expected * x)));
+        }
+      CHECK(displaced < 2.5e-3 * diagonal);
+      CHECK(a.meanDistanceAfter < 1.05 * onOriginal);
+      CHECK(result.report.qualityMeasured);
+      CHECK(std::abs(result.report.quality.shareOver1 - plain.report.quality.shareOver1) < 0.0025);
+      // No placement warning is left: it lies on the original.
+      for (const std::string& w : result.report.warnings) CHECK(w.find("lies off") == std::string::npos);
+      // Without --align: refused (nothing within --max-distance) or warned (lies off).
+      ConvertResult unaligned;
+      const Status s = convertScenes(scene, moved.string(), ConvertOptions{}, unaligned);
+      bool warned = false;
+      for (const std::string& w : unaligned.report.warnings) warned = warned || w.find("lies off the original surface") != std::string::npos;
+      const bool refused = !s.ok() && s.message.find("no remesh triangle lies within --max-distance") != std::string::npos;
+      CHECK((refused || warned));
+    }
+  }
+}
+
+TEST_CASE("align: the output is written where the remesh lies, valid, the same at 1 and 2 threads") {
+  const fs::path shared = fs::path(UVP_SHARED_DIR) / "cases" / "sydney_vox2500", dir = alignDir("cli");
+  const fs::path moved = dir / "remesh_inches.glb";
+  writeMoved(shared / "remesh.glb", move({1.0, 2.0, 3.0}, 30.0, {0, 1, 0}, 0.0254), moved);
+  const std::string inputs = uvp_test::shellQuote((shared / "scene.glb").string()) + " " + uvp_test::shellQuote(moved.string());
+  const fs::path out1 = dir / "out1.glb", out2 = dir / "out2.glb", report = dir / "report.json";
+  REQUIRE(runCli(inputs + " -o " + uvp_test::shellQuote(out1.string()) + " --align --threads 1 --report " +
+                     uvp_test::shellQuote(report.string()), dir) == 0);
+  const std::string said = readText(dir / "cli.txt");
+  CHECK(said.find("remesh_inches.glb: --align: laid on the original (turned 29.") != std::string::npos);
+  CHECK(said.find(" degrees about -y, scaled by 39.37 and moved by (") != std::string::npos);
+  REQUIRE(runCli(inputs + " -o " + uvp_test::shellQuote(out2.string()) + " --align --threads 2 -q", dir) == 0);
+  CHECK(readText(dir / "cli.txt").empty());
+  CHECK(uvp_test::readFileBytes(out1) == uvp_test::readFileBytes(out2));
+  // The report says what was done.
+  const nlohmann::json j = nlohmann::json::parse(readText(report));
+  REQUIRE(j.contains("alignment"));
+  CHECK(j["alignment"]["applied"] == true);
+  CHECK(j["alignment"]["matrix"].size() == 16);
+  CHECK(std::abs(j["alignment"]["scale"].get<double>() - 1.0 / 0.0254) < 1e-9);
+  // Every output vertex lies on the moved remesh (where a renderer draws it), not on the original.
+  LoadedScene remesh, output;
+  REQUIRE(loadScene(moved.string(), LoadOptions{}, remesh).ok());
+  REQUIRE(loadScene(out1.string(), LoadOptions{}, output).ok());
+  REQUIRE(remesh.primitives.size() == 1);
+  const SurfaceIndex surface(remesh.primitives[0].positions, remesh.primitives[0].indices);
+  const double size = glm::length(surface.boundsMax() - surface.boundsMin());
+  double farthest = 0.0;
+  size_t vertices = 0;
+  for (const MeshPrimitive& p : output.primitives)
+    for (const glm::vec3& v : p.positions) {
+      farthest = std::max(farthest, std::sqrt(surface.closest(glm::dvec3(v)).distanceSquared));
+      ++vertices;
+    }
+  CHECK(vertices > 10000);
+  CHECK(farthest < 1e-3 * size);  // 14-bit positions: a step is 1/16383 of the extent
+  uvp_test::checkOutputsValid({out1.string()}, dir);
+}
+
+TEST_CASE("align: a remesh lying on its original is left as it is, and another model's is not forced onto it") {
+  const fs::path cases = fs::path(UVP_SHARED_DIR) / "cases", dir = alignDir("left");
+  const std::string scene = uvp_test::shellQuote((cases / "sydney_vox2500" / "scene.glb").string()),
+                    remesh = uvp_test::shellQuote((cases / "sydney_vox2500" / "remesh.glb").string());
+  REQUIRE(runCli(scene + " " + remesh + " -o " + uvp_test::shellQuote((dir / "a.glb").string()) + " -q", dir) == 0);
+  REQUIRE(runCli(scene + " " + remesh + " -o " + uvp_test::shellQuote((dir / "b.glb").string()) + " --align -q", dir) == 0);
+  CHECK(uvp_test::readFileBytes(dir / "a.glb") == uvp_test::readFileBytes(dir / "b.glb"));
+  ConvertOptions options;
+  options.align = true;
+  ConvertResult result;
+  REQUIRE(convertScenes((cases / "sydney_vox2500" / "scene.glb").string(), (cases / "sydney_vox2500" / "remesh.glb").string(),
+                        options, result).ok());
+  CHECK(result.report.alignment.requested);
+  CHECK_FALSE(result.report.alignment.searched);
+  CHECK_FALSE(result.report.alignment.applied);
+  CHECK(result.report.alignment.originalFromRemesh == glm::dmat4(1.0));
+  // Sydney's remesh is no placement of the jeep: the best found still lies off; a warning, and
+  // it is converted where it lies.
+  REQUIRE(runCli(uvp_test::shellQuote((cases / "jeep_dec35" / "scene.glb").string()) + " " + remesh + " -o " +
+                     uvp_test::shellQuote((dir / "c.glb").string()) + " --align", dir) == 0);
+  const std::string said = readText(dir / "cli.txt");
+  CHECK(said.find("--align found no placement that lays it on") != std::string::npos);
+  CHECK(said.find("converted where it lies") != std::string::npos);
+  CHECK(said.find("laid on the original") == std::string::npos);
+  // --align takes no value.
+  CHECK(runCli(scene + " " + remesh + " -o " + uvp_test::shellQuote((dir / "d.glb").string()) + " --align=1", dir) == 1);
+  CHECK(readText(dir / "cli.txt").find("--align takes no value") != std::string::npos);
+  CHECK_FALSE(fs::exists(dir / "d.glb"));
+}
