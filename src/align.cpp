@@ -416,6 +416,7 @@ RemeshAlignment findAlignment(const LoadedScene& original, const LoadedScene& re
   // their centroids), centroid on centroid: the 24 rotations by quarter turns (axis j to +-axis
   // perm[j], determinant +1; identity first), then the four that put the remesh's principal
   // axes on the original's (any turn, where the axes are distinct).
+  result.description = "none: a surface without area, or no distance that is a number";
   if (!(o.radius() > 0.0) || !(r.radius() > 0.0)) return result;
   const double momentScale = o.radius() / r.radius();
   std::vector<Placement> starts;

@@ -495,8 +495,9 @@ Status convertLoaded(const ConvertOptions& options, bool writing, ConvertResult&
                                   "symmetric shape); the smallest turn was taken (" + a.description +
                                   "): check the output's UVs, or place the remesh yourself");
     } else if (a.searched) {
-      report.warnings.push_back(remesh.path + ": --align found no placement that lays it on " + original.path +
-                                " (the best, " + a.description + ": " + figures +
+      const bool none = a.description.rfind("none", 0) == 0;  // nothing to compare
+      report.warnings.push_back(remesh.path + ": --align found no placement that lays it on " + original.path + " (" +
+                                (none ? a.description : "the best, " + a.description + ": " + figures) +
                                 "); converted where it lies");
     }
   }
@@ -741,6 +742,9 @@ Status convertLoaded(const ConvertOptions& options, bool writing, ConvertResult&
                          remesh.path + ": no remesh triangle lies within --max-distance of the original " +
                              original.path +
                              " (no triangles in common space: " + commonSpaceHint(original, remesh) +
+                             (report.alignment.searched && !report.alignment.applied
+                                  ? "; --align found no placement that lays it on the original"
+                                  : "") +
                              "; raise --max-distance if this is intended)");
 
   // 4. Optimize.

@@ -268,6 +268,15 @@ TEST_CASE("align: a remesh lying on its original is left as it is, and another m
   CHECK(said.find("--align found no placement that lays it on") != std::string::npos);
   CHECK(said.find("converted where it lies") != std::string::npos);
   CHECK(said.find("laid on the original") == std::string::npos);
+  // A lone triangle far away: nothing lays it on the sample, and the refusal says --align tried.
+  {
+    std::ofstream(dir / "far.obj") << "v 100 100 100\nv 101 100 100\nv 100 101 100\nf 1 2 3\n";
+  }
+  REQUIRE(runCli(uvp_test::shellQuote((fs::path(UVP_SOURCE_DIR) / "assets" / "sample_scene.glb").string()) + " " +
+                     uvp_test::shellQuote((dir / "far.obj").string()) + " -o " + uvp_test::shellQuote((dir / "e.glb").string()) +
+                     " --align", dir) == 2);
+  CHECK(readText(dir / "cli.txt").find("; --align found no placement that lays it on the original;") != std::string::npos);
+  CHECK_FALSE(fs::exists(dir / "e.glb"));
   // --align takes no value.
   CHECK(runCli(scene + " " + remesh + " -o " + uvp_test::shellQuote((dir / "d.glb").string()) + " --align=1", dir) == 1);
   CHECK(readText(dir / "cli.txt").find("--align takes no value") != std::string::npos);
