@@ -273,6 +273,9 @@ int main(int argc, char** argv) {
         // The same .glb under 0x9A: the exact method's third setting (watertight, Draco output),
         // seams cut, refinement on.
         write(dir + "/gen" + std::to_string(n++) + ".glb", role | 0x9A, glb(j, bin));
+        // And under 0x06: the paper's method, whose setting also searches a placement of the
+        // remesh on the scene (--align): a grid lies off the sample, so the search runs in full.
+        write(dir + "/gen" + std::to_string(n++) + ".glb", role | 0x06, glb(j, bin));
       }
     }
   }

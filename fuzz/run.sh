@@ -20,7 +20,8 @@ mkdir -p build-fuzz/seeds build-fuzz/corpus build-fuzz/artifacts
 build-fuzz/fuzz_make_seeds build-fuzz/seeds >/dev/null
 # The samples, with the control byte (fuzz_convert.cpp): 0x03 = the fuzzed file is the scene
 # (.glb), 0x02 = it is the remesh (.glb); 0xC3/0x96 vary method, seams, fit and refinement;
-# 0x0B/0x0A close the output's cracks (watertight) and write it with Draco.
+# 0x0B/0x0A close the output's cracks (watertight) and write it with Draco; fuzz_make_seeds adds
+# grids under 0x06/0x07, the paper setting, which also searches an --align placement.
 for c in 03 C3 0B; do
   { printf "\\x$c"; cat assets/sample_scene.glb; } > "build-fuzz/seeds/sample_scene_$c"
 done

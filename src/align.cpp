@@ -1,20 +1,21 @@
 // --align (align.h). A remesh exported in other units, with another up axis or moved converts,
 // with no error, into UVs that mean nothing; the placement warning says so. This lays such a
 // remesh on its original: the placement is a similarity (unit factors, quarter turns between up
-// axes and moves are all similarities), found in two steps because ICP alone only finds the
-// nearest local fit:
-//   1. the 24 rotations by quarter turns, each scaled and centred on the original's bounding box
-//      (a bounding box's diagonal does not change under them), scored by the mean distance of a
-//      few hundred remesh vertices to the original;
-//   2. the best few refined by ICP with scale: each sampled vertex paired with its closest point
-//      on the original, pairs beyond three times the median distance left out (geometry the
-//      original lacks: a hole the remesher closed), and the similarity fitted in closed form.
+// axes and moves are all similarities), found in steps because ICP alone only finds the nearest
+// local fit:
+//   1. starting placements at the scale of the two surfaces' second moments, centroid on
+//      centroid: the 24 quarter turns and the 4 that put principal axes on principal axes, each
+//      scored by the mean distance of a few hundred remesh vertices to the original;
+//   2. the best six turned and moved by ICP (each sampled vertex paired with its closest point
+//      on the original, pairs beyond three times the median distance left out: geometry the
+//      original lacks, a hole the remesher closed; the fit in closed form);
+//   3. the best one's scale fitted as well;
+//   4. snapped to the exact quarter turn and unit factor it lands near, when that fits as well.
 // The transform found is applied to the remesh as loaded and composed into its placements, so the
 // transfer runs on the original and the writer puts the output back where the remesh lay.
 #include "align.h"
 
 #include <algorithm>
-#include <array>
 #include <cmath>
 #include <cstdio>
 
@@ -503,7 +504,8 @@ RemeshAlignment findAlignment(const LoadedScene& original, const LoadedScene& re
     snapped.translation = free.scale * (free.rotation * centre) + free.translation - snapped.scale * (snapped.rotation * centre);
     snapped = refine(index, samples, snapped, threads,
                      turned && unit ? Fit::Translation : turned ? Fit::ScaleAndTranslation : Fit::Rigid);
-    if (snapped.meanDistance <= 1.05 * free.meanDistance) chosen = &snapped;
+    const bool scaleKept = std::abs(std::log(snapped.scale / momentScale)) <= std::log(1.1);  // (as in 3.)
+    if (scaleKept && snapped.meanDistance <= 1.05 * free.meanDistance) chosen = &snapped;
   }
   result.scale = chosen->scale;
   result.rotation = chosen->rotation;
