@@ -32,6 +32,12 @@ bool liesOff(double meanDistance, double medianEdge, double diagonal) {
   return meanDistance >= 0.005 * diagonal && (meanDistance >= 0.5 * medianEdge || meanDistance >= 0.02 * diagonal);
 }
 
+std::string shortNumber(double v, int digits) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.*g", digits, std::abs(v) < 1e-12 ? 0.0 : v);
+  return text;
+}
+
 double medianEdgeLength(const std::vector<const MeshPrimitive*>& primitives) {
   size_t triangles = 0;
   for (const MeshPrimitive* p : primitives) triangles += p->indices.size() / 3;
@@ -159,29 +165,11 @@ Placement refine(const SurfaceIndex& original, const std::vector<glm::dvec3>& sa
     if (!improved || (round >= 4 && best.meanDistance > giveUpAbove)) break;
     trimmedWeights(distance, weights);
     Placement next = p;
-    if (fit == Fit::Translation || fit == Fit::ScaleAndTranslation) {
-      // The rotation held: the least-squares scale and translation in closed form (Horn's, at R).
-      glm::dvec3 cf(0.0), ct(0.0);
-      double count = 0.0;
-      for (size_t i = 0; i < samples.size(); ++i)
-        if (weights[i] != 0.0) cf += samples[i], ct += to[i], count += 1.0;
-      if (count == 0.0) break;
-      cf /= count, ct /= count;
-      if (fit == Fit::ScaleAndTranslation) {
-        double along = 0.0, spread = 0.0;
-        for (size_t i = 0; i < samples.size(); ++i)
-          if (weights[i] != 0.0) {
-            along += glm::dot(to[i] - ct, p.rotation * (samples[i] - cf));
-            spread += glm::dot(samples[i] - cf, samples[i] - cf);
-          }
-        if (!(spread > 0.0) || !(along > 0.0)) break;
-        next.scale = along / spread;
-      }
-      next.translation = ct - next.scale * (p.rotation * cf);
-    } else if (!fitSimilarity(samples, to, weights, next.scale, next.rotation, next.translation, fit == Fit::Rigid) ||
-               !(next.scale > 0.0)) {
+    const bool holdScale = fit == Fit::Rigid || fit == Fit::Translation;
+    const bool holdRotation = fit == Fit::Translation || fit == Fit::ScaleAndTranslation;
+    if (!fitSimilarity(samples, to, weights, next.scale, next.rotation, next.translation, holdScale, holdRotation) ||
+        !(next.scale > 0.0))
       break;
-    }
     p = next;
   }
   return best;
@@ -220,12 +208,6 @@ bool nearestUnitFactor(double s, double share, double& snapped) {
   return true;
 }
 
-std::string number(double v) {
-  char text[32];
-  std::snprintf(text, sizeof text, "%.4g", std::abs(v) < 1e-12 ? 0.0 : v);
-  return text;
-}
-
 // "turned 90 degrees about x, scaled by 0.001, moved by (1, 2, 3)", the parts that are not
 // identity; `diagonal` sets what counts as no move.
 std::string describe(double scale, const glm::dmat3& r, const glm::dvec3& t, double diagonal) {
@@ -246,14 +228,14 @@ std::string describe(double scale, const glm::dmat3& r, const glm::dvec3& t, dou
       axis = best;
     }
     axis = glm::normalize(axis);
-    std::string about = "(" + number(axis.x) + ", " + number(axis.y) + ", " + number(axis.z) + ")";
+    std::string about = "(" + shortNumber(axis.x) + ", " + shortNumber(axis.y) + ", " + shortNumber(axis.z) + ")";
     for (int k = 0; k < 3; ++k)
       if (std::abs(std::abs(axis[k]) - 1.0) < 1e-4) about = std::string(axis[k] < 0 ? "-" : "") + "xyz"[k];
-    parts.push_back("turned " + number(angle) + " degrees about " + about);
+    parts.push_back("turned " + shortNumber(angle) + " degrees about " + about);
   }
-  if (std::abs(scale - 1.0) > 1e-4) parts.push_back("scaled by " + number(scale));
+  if (std::abs(scale - 1.0) > 1e-4) parts.push_back("scaled by " + shortNumber(scale));
   if (glm::length(t) > 1e-6 * diagonal)
-    parts.push_back("moved by (" + number(t.x) + ", " + number(t.y) + ", " + number(t.z) + ")");
+    parts.push_back("moved by (" + shortNumber(t.x) + ", " + shortNumber(t.y) + ", " + shortNumber(t.z) + ")");
   std::string text;
   for (size_t i = 0; i < parts.size(); ++i) text += (i == 0 ? "" : i + 1 == parts.size() ? " and " : ", ") + parts[i];
   return text.empty() ? "left as it was" : text;
@@ -261,36 +243,12 @@ std::string describe(double scale, const glm::dmat3& r, const glm::dvec3& t, dou
 
 bool finite(const glm::dvec3& v) { return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z); }
 
-}  // namespace
-
-bool fitSimilarity(const std::vector<glm::dvec3>& from, const std::vector<glm::dvec3>& to,
-                   const std::vector<double>& weights, double& scale, glm::dmat3& rotation, glm::dvec3& translation,
-                   bool fixedScale) {
-  const size_t n = std::min({from.size(), to.size(), weights.size()});
-  double total = 0.0;
-  glm::dvec3 cf(0.0), ct(0.0);
-  for (size_t i = 0; i < n; ++i) {
-    total += weights[i];
-    cf += weights[i] * from[i];
-    ct += weights[i] * to[i];
-  }
-  if (!(total > 0.0)) return false;
-  cf /= total;
-  ct /= total;
-  // S[a][b] = sum w (from - cf)_a (to - ct)_b, and the spread of `from`.
-  double S[3][3] = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}}, spread = 0.0;
-  for (size_t i = 0; i < n; ++i) {
-    if (weights[i] == 0.0) continue;
-    const glm::dvec3 a = from[i] - cf, b = to[i] - ct;
-    for (int r = 0; r < 3; ++r)
-      for (int c = 0; c < 3; ++c) S[r][c] += weights[i] * a[r] * b[c];
-    spread += weights[i] * glm::dot(a, a);
-  }
-  if (!(spread > 0.0)) return false;
+// Horn (1987): the rotation R maximizing sum w (to - ct) . R (from - cf), from S[a][b] = sum w
+// (from - cf)_a (to - ct)_b; NaN when it is not determined.
+glm::dmat3 hornRotation(const double (&S)[3][3]) {
   const double sxx = S[0][0], sxy = S[0][1], sxz = S[0][2], syx = S[1][0], syy = S[1][1], syz = S[1][2], szx = S[2][0],
                szy = S[2][1], szz = S[2][2];
-  // Horn (1987): the unit quaternion maximizing sum w (to - ct) . R (from - cf) is the
-  // eigenvector of the largest eigenvalue of N.
+  // The unit quaternion of R is the eigenvector of the largest eigenvalue of N.
   double N[4][4] = {{sxx + syy + szz, syz - szy, szx - sxz, sxy - syx},
                     {syz - szy, sxx - syy - szz, sxy + syx, szx + sxz},
                     {szx - sxz, sxy + syx, -sxx + syy - szz, syz + szy},
@@ -306,13 +264,49 @@ bool fitSimilarity(const std::vector<glm::dvec3>& from, const std::vector<glm::d
   for (int k = 0; k < 4; ++k)
     if (k != top) second = std::max(second, N[k][k]);
   const double magnitude = std::abs(N[0][0]) + std::abs(N[1][1]) + std::abs(N[2][2]) + std::abs(N[3][3]);
-  if (!(N[top][top] - second > 1e-12 * magnitude)) return false;
+  if (!(N[top][top] - second > 1e-12 * magnitude)) return glm::dmat3(std::numeric_limits<double>::quiet_NaN());
   const glm::dquat q = glm::normalize(glm::dquat(V[0][top], V[1][top], V[2][top], V[3][top]));
-  rotation = glm::mat3_cast(q);
+  return glm::mat3_cast(q);
+}
+
+}  // namespace
+
+bool fitSimilarity(const std::vector<glm::dvec3>& from, const std::vector<glm::dvec3>& to,
+                   const std::vector<double>& weights, double& scale, glm::dmat3& rotation, glm::dvec3& translation,
+                   bool fixedScale, bool fixedRotation) {
+  const size_t n = std::min({from.size(), to.size(), weights.size()});
+  double total = 0.0;
+  glm::dvec3 cf(0.0), ct(0.0);
+  for (size_t i = 0; i < n; ++i) {
+    total += weights[i];
+    cf += weights[i] * from[i];
+    ct += weights[i] * to[i];
+  }
+  if (!(total > 0.0)) return false;
+  cf /= total;
+  ct /= total;
+  // S[a][b] = sum w (from - cf)_a (to - ct)_b (the rotation's), and the spread of `from`.
+  double S[3][3] = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}}, spread = 0.0;
+  for (size_t i = 0; i < n; ++i) {
+    if (weights[i] == 0.0) continue;
+    const glm::dvec3 a = from[i] - cf, b = to[i] - ct;
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) S[r][c] += weights[i] * a[r] * b[c];
+    spread += weights[i] * glm::dot(a, a);
+  }
+  if (!fixedRotation) {
+    if (!(spread > 0.0)) return false;
+    const glm::dmat3 fitted = hornRotation(S);
+    if (std::isnan(fitted[0][0])) return false;
+    rotation = fitted;
+  }
   double along = 0.0;
   for (size_t i = 0; i < n; ++i)
     if (weights[i] != 0.0) along += weights[i] * glm::dot(to[i] - ct, rotation * (from[i] - cf));
-  if (!fixedScale) scale = along / spread;
+  if (!fixedScale) {
+    if (!(spread > 0.0) || !(along > 0.0)) return false;
+    scale = along / spread;
+  }
   translation = ct - scale * (rotation * cf);
   return std::isfinite(scale) && finite(translation);
 }

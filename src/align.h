@@ -1,5 +1,6 @@
 // --align: laying a misplaced remesh onto its original before the transfer (align.cpp).
 #pragma once
+#include <string>
 #include <vector>
 
 #include <glm/glm.hpp>
@@ -16,6 +17,10 @@ namespace detail {
 // (on the shared pairs at most 0.14 of the median edge and 0.35% of the diagonal on average).
 bool liesOff(double meanDistance, double medianEdge, double diagonal);
 
+// A figure for a message: `digits` significant digits, 0 for magnitudes below 1e-12 (rounding
+// noise). The placement warning's and --align's.
+std::string shortNumber(double v, int digits = 4);
+
 // The median edge length of a spread sample of a scene's triangles (at most 16,384 of them).
 double medianEdgeLength(const std::vector<const MeshPrimitive*>& primitives);
 
@@ -23,10 +28,11 @@ double medianEdgeLength(const std::vector<const MeshPrimitive*>& primitives);
 // least-squares sense, with a weight per pair (Horn's closed form with quaternions: the rotation
 // is the top eigenvector of a 4 x 4 symmetric matrix, found by Jacobi sweeps). False when the
 // weighted points do not span a plane (no rotation is determined) or a weight sum is zero.
-// fixedScale: `scale` is given, and only the rotation and translation are fitted.
+// fixedScale / fixedRotation: `scale` / `rotation` is given and held, the rest fitted (the
+// least-squares scale then needs a positive spread and projection, else false).
 bool fitSimilarity(const std::vector<glm::dvec3>& from, const std::vector<glm::dvec3>& to,
                    const std::vector<double>& weights, double& scale, glm::dmat3& rotation, glm::dvec3& translation,
-                   bool fixedScale = false);
+                   bool fixedScale = false, bool fixedRotation = false);
 
 // Searches the placement that lays `remesh` on `original` when it lies off it as given: the 24
 // rotations by quarter turns (axes swapped and flipped: another up axis), each at the scale and

@@ -316,11 +316,7 @@ bool sceneBounds(const LoadedScene& scene, glm::dvec3& lo, glm::dvec3& hi) {
   return any;
 }
 
-std::string shortNumber(double v, int digits = 4) {
-  char text[32];
-  std::snprintf(text, sizeof text, "%.*g", digits, std::abs(v) < 1e-12 ? 0.0 : v);
-  return text;
-}
+using detail::shortNumber;
 
 // Why two things that should coincide (a remesh and its original) do not, from their bounding
 // boxes: the remesh at a unit factor of the original's size (exported in other units), with two
