@@ -8,7 +8,9 @@
 //      scored by the mean distance of a few hundred remesh vertices to the original;
 //   2. the best six turned and moved by ICP (each sampled vertex paired with its closest point
 //      on the original, pairs beyond three times the median distance left out: geometry the
-//      original lacks, a hole the remesher closed; the fit in closed form);
+//      original lacks, a hole the remesher closed; the fit in closed form); then the same
+//      starts mirrored (an exporter negating an axis, or swapping two: a left shoe made a right
+//      one), the best three of them refined too, a mirror taken only when no turn comes near it;
 //   3. the best one's scale fitted as well;
 //   4. snapped to the exact quarter turn and unit factor it lands near, when that fits as well.
 // The transform found is applied to the remesh as loaded and composed into its placements, so the
@@ -108,7 +110,7 @@ glm::dmat4 similarity(double scale, const glm::dmat3& rotation, const glm::dvec3
 struct Placement {
   int order = 0;  // its starting rotation's place in the enumeration (identity first)
   double scale = 1.0;
-  glm::dmat3 rotation{1.0};
+  glm::dmat3 rotation{1.0};  // orthogonal: a rotation, or a mirror (determinant -1)
   glm::dvec3 translation{0.0};
   double meanDistance = 0.0;
 };
@@ -149,6 +151,11 @@ void trimmedWeights(const std::vector<double>& distance, std::vector<double>& we
 // translation alone.
 enum class Fit { Similarity, Rigid, ScaleAndTranslation, Translation };
 
+// The mirror ICP keeps fixed in a mirrored placement (x negated): its rotation is then a turn
+// after it, which Horn's closed form fits.
+const glm::dmat3 kMirrorX(glm::dvec3(-1.0, 0.0, 0.0), glm::dvec3(0.0, 1.0, 0.0), glm::dvec3(0.0, 0.0, 1.0));
+bool mirrors(const glm::dmat3& m) { return glm::determinant(m) < 0.0; }
+
 // ICP from p: until the mean distance stops falling (by a millionth), at most 60 rounds, or from
 // the fifth round on while it stays above `giveUpAbove` (a start another one already beat by far);
 // the placement of the least mean distance measured.
@@ -156,6 +163,11 @@ Placement refine(const SurfaceIndex& original, const std::vector<glm::dvec3>& sa
                  double giveUpAbove = std::numeric_limits<double>::infinity()) {
   std::vector<glm::dvec3> to;
   std::vector<double> distance, weights;
+  // A mirrored placement's turn is fitted to the mirrored samples (rotation = turn * kMirrorX).
+  const bool mirrored = mirrors(p.rotation);
+  std::vector<glm::dvec3> from;
+  if (mirrored)
+    for (const glm::dvec3& x : samples) from.push_back(kMirrorX * x);
   Placement best;
   best.meanDistance = std::numeric_limits<double>::infinity();
   for (int round = 0; round < 60; ++round) {
@@ -167,22 +179,26 @@ Placement refine(const SurfaceIndex& original, const std::vector<glm::dvec3>& sa
     Placement next = p;
     const bool holdScale = fit == Fit::Rigid || fit == Fit::Translation;
     const bool holdRotation = fit == Fit::Translation || fit == Fit::ScaleAndTranslation;
-    if (!fitSimilarity(samples, to, weights, next.scale, next.rotation, next.translation, holdScale, holdRotation) ||
+    glm::dmat3 turn = mirrored ? p.rotation * kMirrorX : p.rotation;
+    if (!fitSimilarity(mirrored ? from : samples, to, weights, next.scale, turn, next.translation, holdScale,
+                       holdRotation) ||
         !(next.scale > 0.0))
       break;
+    next.rotation = mirrored ? turn * kMirrorX : turn;
     p = next;
   }
   return best;
 }
 
-// The quarter-turn rotation nearest to r (entries rounded), when r is within `degrees` of it.
+// The quarter-turn rotation nearest to r (entries rounded), when r is within `degrees` of it; of
+// a mirror, the mirrored quarter turn (axes swapped or negated, determinant -1).
 bool nearestQuarterTurn(const glm::dmat3& r, double degrees, glm::dmat3& snapped) {
   glm::dmat3 q(0.0);
   for (int c = 0; c < 3; ++c)
     for (int k = 0; k < 3; ++k) q[c][k] = std::round(r[c][k]);
   for (int c = 0; c < 3; ++c)
     if (std::abs(glm::dot(q[c], q[c]) - 1.0) > 0.0) return false;
-  if (std::abs(glm::determinant(q) - 1.0) > 1e-12) return false;
+  if (std::abs(glm::determinant(q) - (mirrors(r) ? -1.0 : 1.0)) > 1e-12) return false;
   const glm::dmat3 rel = glm::transpose(q) * r;
   const double cosine = std::clamp((rel[0][0] + rel[1][1] + rel[2][2] - 1.0) / 2.0, -1.0, 1.0);
   if (std::acos(cosine) * 180.0 / 3.14159265358979323846 > degrees) return false;
@@ -209,9 +225,38 @@ bool nearestUnitFactor(double s, double share, double& snapped) {
 }
 
 // "turned 90 degrees about x, scaled by 0.001, moved by (1, 2, 3)", the parts that are not
-// identity; `diagonal` sets what counts as no move.
-std::string describe(double scale, const glm::dmat3& r, const glm::dvec3& t, double diagonal) {
+// identity; `diagonal` sets what counts as no move. A mirror is told as one axis negated, then a
+// turn: the axis that leaves the smallest turn (x, y, z on a tie).
+std::string describe(double scale, glm::dmat3 r, const glm::dvec3& t, double diagonal) {
   std::vector<std::string> parts;
+  // Two axes swapped (a Z-up file read as Y-up without the sign change): told as such.
+  int swapped = -1;
+  for (int k = 0; k < 3 && mirrors(r); ++k) {
+    glm::dmat3 swap(1.0);
+    const int i = (k + 1) % 3, j = (k + 2) % 3;
+    swap[i][i] = swap[j][j] = 0.0, swap[i][j] = swap[j][i] = 1.0;
+    double off = 0.0;
+    for (int c = 0; c < 3; ++c) off += glm::dot(r[c] - swap[c], r[c] - swap[c]);
+    if (off < 1e-18) swapped = k;
+  }
+  if (swapped >= 0) {
+    const int i = (swapped + 1) % 3, j = (swapped + 2) % 3;
+    parts.push_back(std::string(1, "xyz"[std::min(i, j)]) + " and " + "xyz"[std::max(i, j)] + " swapped");
+    r = glm::dmat3(1.0);
+  } else if (mirrors(r)) {
+    int axis = 0;
+    double widest = -4.0;
+    for (int k = 0; k < 3; ++k) {
+      glm::dmat3 negated(1.0);
+      negated[k][k] = -1.0;
+      const glm::dmat3 turn = r * negated;
+      if (turn[0][0] + turn[1][1] + turn[2][2] > widest + 1e-9) widest = turn[0][0] + turn[1][1] + turn[2][2], axis = k;
+    }
+    glm::dmat3 negated(1.0);
+    negated[axis][axis] = -1.0;
+    r = r * negated;
+    parts.push_back(std::string("mirrored (") + "xyz"[axis] + " negated)");
+  }
   const double cosine = std::clamp((r[0][0] + r[1][1] + r[2][2] - 1.0) / 2.0, -1.0, 1.0);
   const double angle = std::acos(cosine) * 180.0 / 3.14159265358979323846;
   if (angle > 0.01) {
@@ -237,7 +282,13 @@ std::string describe(double scale, const glm::dmat3& r, const glm::dvec3& t, dou
   if (glm::length(t) > 1e-6 * diagonal)
     parts.push_back("moved by (" + shortNumber(t.x) + ", " + shortNumber(t.y) + ", " + shortNumber(t.z) + ")");
   std::string text;
-  for (size_t i = 0; i < parts.size(); ++i) text += (i == 0 ? "" : i + 1 == parts.size() ? " and " : ", ") + parts[i];
+  const bool mirrorFirst = !parts.empty() && (parts[0].rfind("mirrored", 0) == 0 || swapped >= 0);
+  for (size_t i = 0; i < parts.size(); ++i)
+    text += (i == 0                    ? ""
+             : i == 1 && mirrorFirst   ? ", then "  // "mirrored (x negated), then turned ... and moved ..."
+             : i + 1 == parts.size()   ? " and "
+                                       : ", ") +
+            parts[i];
   return text.empty() ? "left as it was" : text;
 }
 
@@ -414,58 +465,80 @@ RemeshAlignment findAlignment(const LoadedScene& original, const LoadedScene& re
   result.description = "none: a surface without area, or no distance that is a number";
   if (!(o.radius() > 0.0) || !(r.radius() > 0.0)) return result;
   const double momentScale = o.radius() / r.radius();
-  std::vector<Placement> starts;
+  // (The mirrored ones, each of these after a mirror, are a second list, searched after it.)
+  std::vector<Placement> starts, mirroredStarts;
   auto start = [&](const glm::dmat3& rotation) {
+    std::vector<Placement>& list = mirrors(rotation) ? mirroredStarts : starts;
     Placement p;
-    p.order = int(starts.size());
+    p.order = int(list.size());
     p.rotation = rotation;
     p.scale = momentScale;
     p.translation = o.centroid - p.scale * (rotation * r.centroid);
-    starts.push_back(p);
+    list.push_back(p);
   };
   const int permutations[6][3] = {{0, 1, 2}, {0, 2, 1}, {1, 0, 2}, {1, 2, 0}, {2, 0, 1}, {2, 1, 0}};
   for (const auto& perm : permutations)
     for (int signs = 0; signs < 8; ++signs) {
       glm::dmat3 turn(0.0);
       for (int j = 0; j < 3; ++j) turn[j][perm[j]] = (signs >> j) & 1 ? -1.0 : 1.0;
-      if (glm::determinant(turn) > 0) start(turn);
+      start(turn);
     }
   const glm::dmat3 originalAxes = o.axes(), remeshAxes = r.axes();
-  for (int signs = 0; signs < 4; ++signs) {
+  for (int signs = 0; signs < 8; ++signs) {  // (the four turns, then the four mirrors)
     glm::dmat3 flip(1.0);
     flip[0][0] = signs & 1 ? -1.0 : 1.0;
     flip[1][1] = signs & 2 ? -1.0 : 1.0;
-    flip[2][2] = flip[0][0] * flip[1][1];
+    flip[2][2] = flip[0][0] * flip[1][1] * (signs & 4 ? -1.0 : 1.0);
     start(originalAxes * flip * glm::transpose(remeshAxes));
   }
   std::vector<glm::dvec3> coarse;
   for (size_t i = 0; i < samples.size(); i += 8) coarse.push_back(samples[i]);
-  for (Placement& p : starts) p.meanDistance = correspondences(index, coarse, p, threads, closest, distance);
-  std::stable_sort(starts.begin(), starts.end(),
-                   [](const Placement& a, const Placement& b) { return a.meanDistance < b.meanDistance; });
+  for (std::vector<Placement>* list : {&starts, &mirroredStarts}) {
+    for (Placement& p : *list) p.meanDistance = correspondences(index, coarse, p, threads, closest, distance);
+    std::stable_sort(list->begin(), list->end(),
+                     [](const Placement& a, const Placement& b) { return a.meanDistance < b.meanDistance; });
+  }
   // 2. The best six turned and moved by ICP at that scale (ICP fitting the scale as well, on
-  // one-way pairs, can shrink the remesh onto a patch of the original: every distance small).
+  // one-way pairs, can shrink the remesh onto a patch of the original: every distance small),
+  // then the best three mirrored ones.
   std::vector<Placement> refined;
   double best = std::numeric_limits<double>::infinity();
-  for (size_t k = 0; k < std::min<size_t>(6, starts.size()); ++k) {
+  const size_t turns = std::min<size_t>(6, starts.size()), mirrorings = std::min<size_t>(3, mirroredStarts.size());
+  for (size_t k = 0; k < turns + mirrorings; ++k) {
     // (One still 4 times farther than the best so far after a few rounds is no contender: ICP's
     // mean falls slowly, but it does not fall that far.)
-    refined.push_back(refine(index, samples, starts[k], threads, Fit::Rigid, 4.0 * best));
+    const Placement& from = k < turns ? starts[k] : mirroredStarts[k - turns];
+    refined.push_back(refine(index, samples, from, threads, Fit::Rigid, 4.0 * best));
     best = std::min(best, refined.back().meanDistance);
   }
   if (!std::isfinite(best)) return result;
+  // A mirror is taken only when it lays the remesh on the original clearly closer, by a tenth,
+  // than any turn: a shape symmetric under one (a car's or a face's halves) lies on its original
+  // turned about as well as mirrored whichever it is, and then the turn gives the output the
+  // original's own look (its lettering reading as on the original) at the cost of the halves'
+  // differences; a remesh not mirrored never fitted a mirror closer on the shared pairs (turned
+  // three ways, the best mirror at 1.000-54 times the best turn's distance; mirrored three
+  // ways, 0.02-0.11 of it on the asymmetric ones, 0.61-1.00 on the symmetric ones).
+  double bestTurn = std::numeric_limits<double>::infinity(), bestMirror = bestTurn;
+  for (const Placement& p : refined) (mirrors(p.rotation) ? bestMirror : bestTurn) = std::min(mirrors(p.rotation) ? bestMirror : bestTurn, p.meanDistance);
+  const bool mirror = bestMirror < 0.9 * bestTurn;
   // About as good: within 1.5 times the best (a wrong quarter turn of an asymmetric shape stays
-  // several times farther). Among those, the smallest turn (largest trace), then the first.
-  const double band = 1.5 * best + 1e-9 * diagonal;
+  // several times farther). Among those, the smallest turn (largest trace; of a mirror, of the
+  // turn after negating x), then the first.
+  const double band = 1.5 * (mirror ? bestMirror : bestTurn) + 1e-9 * diagonal;
   const Placement* chosen = nullptr;
-  auto trace = [](const glm::dmat3& m) { return m[0][0] + m[1][1] + m[2][2]; };
-  for (const Placement& p : refined)
-    if (p.meanDistance <= band && (!chosen || trace(p.rotation) > trace(chosen->rotation) + 1e-9 ||
-                                   (std::abs(trace(p.rotation) - trace(chosen->rotation)) <= 1e-9 && p.order < chosen->order)))
-      chosen = &p;
+  auto turnTrace = [](const glm::dmat3& m) {
+    const glm::dmat3 turn = mirrors(m) ? m * kMirrorX : m;
+    return turn[0][0] + turn[1][1] + turn[2][2];
+  };
+  for (const Placement& p : refined) {
+    if (p.meanDistance > band || mirrors(p.rotation) != mirror) continue;
+    const double tp = turnTrace(p.rotation), tc = chosen ? turnTrace(chosen->rotation) : 0.0;
+    if (!chosen || tp > tc + 1e-9 || (std::abs(tp - tc) <= 1e-9 && p.order < chosen->order)) chosen = &p;
+  }
   std::vector<glm::dmat3> distinct;
   for (const Placement& p : refined) {
-    if (p.meanDistance > band) continue;
+    if (p.meanDistance > band || mirrors(p.rotation) != mirror) continue;
     bool known = false;
     for (const glm::dmat3& m : distinct) {
       double d = 0.0;
@@ -503,6 +576,7 @@ RemeshAlignment findAlignment(const LoadedScene& original, const LoadedScene& re
   }
   result.scale = chosen->scale;
   result.rotation = chosen->rotation;
+  result.mirrored = mirrors(chosen->rotation);
   result.translation = chosen->translation;
   result.meanDistanceAfter = chosen->meanDistance;
   result.medianEdge = chosen->scale * medianEdge;
@@ -514,22 +588,35 @@ RemeshAlignment findAlignment(const LoadedScene& original, const LoadedScene& re
 
 void applyAlignment(const glm::dmat4& originalFromRemesh, LoadedScene& remesh) {
   const glm::dmat3 linear(originalFromRemesh);
-  // A similarity: normals and tangents turn with its rotation (the linear part over its scale).
-  const double scale = std::cbrt(glm::determinant(linear));
-  const glm::dmat3 rotation = linear / scale;
+  // A similarity, scale times an orthogonal matrix: normals and tangents turn with the latter
+  // (the linear part over its scale; also of a mirror, whose determinant is negative).
+  const double det = glm::determinant(linear), scale = std::cbrt(std::abs(det));
+  const glm::dmat3 orthogonal = linear / scale;
+  const bool mirrored = det < 0.0;
   auto direction = [&](const glm::vec3& v) {
-    const glm::dvec3 d = rotation * glm::dvec3(v);
+    const glm::dvec3 d = orthogonal * glm::dvec3(v);
     const double len = glm::length(d);
     return len > 0.0 && std::isfinite(len) ? glm::vec3(d / len) : v;
   };
   for (MeshPrimitive& p : remesh.primitives) {
     for (glm::vec3& v : p.positions) v = glm::vec3(originalFromRemesh * glm::dvec4(glm::dvec3(v), 1.0));
     for (glm::vec3& n : p.normals) n = direction(n);
-    for (glm::vec4& t : p.tangents) t = glm::vec4(direction(glm::vec3(t)), t.w);
+    // (a mirror flips the handedness of the tangent frame: w keeps the bitangent's direction, as
+    // the reader does under a mirroring node)
+    for (glm::vec4& t : p.tangents) t = glm::vec4(direction(glm::vec3(t)), mirrored ? -t.w : t.w);
     for (auto& target : p.morphPositions)
       for (glm::vec3& d : target) d = glm::vec3(linear * glm::dvec3(d));
+    // Normal displacements take the inverse transpose, orthogonal / scale, as the reader's do (the
+    // writer takes them back through the transpose of the placement's linear part).
     for (auto& target : p.morphNormals)
-      for (glm::vec3& d : target) d = glm::vec3(rotation * glm::dvec3(d));
+      for (glm::vec3& d : target) d = glm::vec3(orthogonal * glm::dvec3(d) / scale);
+    // The reader keeps triangles counter-clockwise in world space (a mirroring node's swapped);
+    // a mirror turns them, so they are swapped (back) too, and the writer, seeing the placement
+    // mirror, swaps them back into the file's order.
+    if (mirrored) {
+      for (size_t t = 0; t + 2 < p.indices.size(); t += 3) std::swap(p.indices[t + 1], p.indices[t + 2]);
+      p.windingFlipped = !p.windingFlipped;
+    }
     p.worldFromLocal = originalFromRemesh * p.worldFromLocal;
   }
   for (SkinInfo& skin : remesh.skins) skin.worldFromBind = originalFromRemesh * skin.worldFromBind;

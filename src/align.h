@@ -35,15 +35,18 @@ bool fitSimilarity(const std::vector<glm::dvec3>& from, const std::vector<glm::d
                    bool fixedScale = false, bool fixedRotation = false);
 
 // Searches the placement that lays `remesh` on `original` when it lies off it as given: the 24
-// rotations by quarter turns (axes swapped and flipped: another up axis), each at the scale and
-// centre of the original's bounding box, the best few refined by similarity ICP (closest points
-// on the original, the farthest pairs trimmed). Returns what was found; `applied` only when the
-// result lies on the original by liesOff's test. Deterministic, and the same for any thread count.
+// rotations by quarter turns (axes swapped and flipped: another up axis) and 4 onto the principal
+// axes, and the same after a mirror, each at the scale and centroid of the surfaces' second
+// moments, the best few refined by ICP (closest points on the original, the farthest pairs
+// trimmed), a mirror taken only when it fits a tenth closer than any turn (align.cpp). Returns
+// what was found; `applied` only when the result lies on the original by liesOff's test.
+// Deterministic, and the same for any thread count.
 RemeshAlignment findAlignment(const LoadedScene& original, const LoadedScene& remesh, int threads);
 
-// Moves every primitive of `remesh` by `originalFromRemesh` (a similarity: positions, normals,
-// tangents, morph displacements), and composes it into the primitives' and skins' placements, so
-// the writer puts the output back where the remesh lay.
+// Moves every primitive of `remesh` by `originalFromRemesh` (a similarity, perhaps mirrored:
+// positions, normals, tangents, morph displacements; a mirror's triangles rewound to stay
+// counter-clockwise), and composes it into the primitives' and skins' placements, so the writer
+// puts the output back where the remesh lay, in the file's winding.
 void applyAlignment(const glm::dmat4& originalFromRemesh, LoadedScene& remesh);
 
 }  // namespace detail

@@ -487,7 +487,8 @@ Status convertLoaded(const ConvertOptions& options, bool writing, ConvertResult&
       detail::applyAlignment(a.originalFromRemesh, remesh);
       if (a.equallyGoodPlacements > 1)
         report.warnings.push_back(remesh.path + ": --align: " + std::to_string(a.equallyGoodPlacements) +
-                                  " placements turned by quarter turns lay it on the original about equally well (a "
+                                  (a.mirrored ? " mirrored placements" : " placements") +
+                                  " turned by quarter turns lay it on the original about equally well (a "
                                   "symmetric shape); the smallest turn was taken (" + a.description +
                                   "): check the output's UVs, or place the remesh yourself");
     } else if (a.searched) {

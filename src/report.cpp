@@ -96,6 +96,7 @@ std::string reportToJson(const ConvertReport& r, const ReportFiles& files) {
                       {"applied", a.applied},
                       {"matrix", std::move(m)},
                       {"scale", a.scale},
+                      {"mirrored", a.mirrored},
                       {"description", a.description},
                       {"mean_distance_before", a.meanDistanceBefore},
                       {"mean_distance_after", a.meanDistanceAfter},

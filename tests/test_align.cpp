@@ -282,3 +282,202 @@ TEST_CASE("align: a remesh lying on its original is left as it is, and another m
   CHECK(readText(dir / "cli.txt").find("--align takes no value") != std::string::npos);
   CHECK_FALSE(fs::exists(dir / "d.glb"));
 }
+
+namespace {
+
+glm::dmat4 negated(int axis) {
+  glm::dmat4 m(1.0);
+  m[axis][axis] = -1.0;
+  return m;
+}
+
+glm::dmat4 swapYZ() {
+  glm::dmat4 m(0.0);
+  m[0][0] = m[1][2] = m[2][1] = m[3][3] = 1.0;
+  return m;
+}
+
+// The signed volume a scene's triangles enclose, in world space (positive for a closed surface
+// wound counter-clockwise seen from outside, as a renderer's front faces are).
+double signedVolume(const LoadedScene& scene) {
+  double volume = 0.0;
+  for (const MeshPrimitive& p : scene.primitives)
+    for (size_t t = 0; t + 2 < p.indices.size(); t += 3)
+      volume += glm::dot(glm::dvec3(p.positions[p.indices[t]]),
+                         glm::cross(glm::dvec3(p.positions[p.indices[t + 1]]), glm::dvec3(p.positions[p.indices[t + 2]]))) /
+                6.0;
+  return volume;
+}
+
+}  // namespace
+
+TEST_CASE("align: mirrored remeshes are laid on their originals mirrored, a symmetric shape turned") {
+  // An exporter that negates an axis or swaps two mirrors the remesh (a left shoe made a right
+  // one). Sydney (a posed figure) and mrfixit's decimation (a head whose remesh fits mirrored by
+  // a quarter closer than turned: 0.73 of the distance) are mirrored three ways: x negated with
+  // a 20-degree turn and a move; y and z swapped at 1/100 and moved (a Z-up file read as Y-up
+  // without the sign change); z negated, 30 degrees and inches. The placement must be the
+  // mirror, the swap exactly, the other turns within 0.5 degrees, every vertex within 0.25% of
+  // the diagonal, the share over 1 texel within 0.25 points of the unmoved remesh's (0.16 at
+  // most measured on all 15 pairs' asymmetric ones).
+  struct Move {
+    const char* name;
+    glm::dmat4 matrix;
+    bool quarterTurn;
+    double scale;  // of the placement: 1 / the move's
+    const char* said;
+  };
+  const Move moves[] = {
+      {"mirrored", move({0.1, 0.05, 0.02}, 20.0, {0, 0, 1}, 1.0) * negated(0), false, 1.0, "mirrored (x negated), then turned "},
+      {"swapped", move({0.05, 0.1, -0.02}, 0.0, {0, 1, 0}, 0.01) * swapYZ(), true, 100.0, "y and z swapped, then scaled by 100"},
+      {"inches", move({1.0, 2.0, 3.0}, 30.0, {0, 1, 0}, 0.0254) * negated(2), false, 1.0 / 0.0254,
+       "mirrored (z negated), then turned "}};
+  for (const std::string name : {"sydney_vox2500", "mrfixit_dec35"}) {
+    CAPTURE(name);
+    const fs::path shared = fs::path(UVP_SHARED_DIR) / "cases" / name, dir = alignDir("mirror_" + name);
+    const std::string scene = (shared / "scene.glb").string();
+    ConvertResult plain;
+    REQUIRE(convertScenes(scene, (shared / "remesh.glb").string(), ConvertOptions{}, plain).ok());
+    glm::dvec3 lo(1e300), hi(-1e300);
+    for (const MeshPrimitive& p : plain.original.primitives)
+      for (const glm::vec3& v : p.positions) lo = glm::min(lo, glm::dvec3(v)), hi = glm::max(hi, glm::dvec3(v));
+    const double diagonal = glm::length(hi - lo);
+    for (const Move& m : moves) {
+      const std::string moveName = m.name;
+      CAPTURE(moveName);
+      const fs::path moved = dir / (moveName + ".glb");
+      writeMoved(shared / "remesh.glb", m.matrix, moved);
+      ConvertOptions options;
+      options.align = true;
+      ConvertResult result;
+      REQUIRE(convertScenes(scene, moved.string(), options, result).ok());
+      const RemeshAlignment& a = result.report.alignment;
+      CHECK(a.searched);
+      REQUIRE(a.applied);
+      CHECK(a.mirrored);
+      CHECK(glm::determinant(a.rotation) < 0.0);
+      CHECK(a.equallyGoodPlacements == 1);
+      CAPTURE(a.description);
+      CHECK(a.description.find(m.said) == 0);
+      const glm::dmat4 expected = glm::inverse(m.matrix);
+      const glm::dmat3 expectedRotation = glm::dmat3(expected) / m.scale;
+      if (m.quarterTurn) {
+        for (int c = 0; c < 3; ++c)
+          for (int k = 0; k < 3; ++k) CHECK(a.rotation[c][k] == std::round(expectedRotation[c][k]));
+      } else {
+        const glm::dmat3 rel = glm::transpose(expectedRotation) * a.rotation;  // (a turn: both mirror)
+        CHECK(std::acos(std::min(1.0, (rel[0][0] + rel[1][1] + rel[2][2] - 1.0) / 2.0)) < glm::radians(0.5));
+      }
+      CHECK(std::abs(a.scale / m.scale - 1.0) < 1e-12);
+      LoadedScene movedScene;
+      REQUIRE(loadScene(moved.string(), LoadOptions{}, movedScene).ok());
+      double displaced = 0.0;
+      for (const MeshPrimitive& p : movedScene.primitives)
+        for (const glm::vec3& v : p.positions) {
+          const glm::dvec4 x(glm::dvec3(v), 1.0);
+          displaced = std::max(displaced, glm::length(glm::dvec3(a.originalFromRemesh * x) - glm::dvec3(expected * x)));
+        }
+      CHECK(displaced < 2.5e-3 * diagonal);
+      CHECK(std::abs(result.report.quality.shareOver1 - plain.report.quality.shareOver1) < 0.0025);
+    }
+  }
+  // The jeep is symmetric under a mirror: its remesh with y and z swapped lies on the original
+  // turned as well (by a half turn about the diagonal of y and z, x negated as the mirror leaves
+  // it), and the turn is taken, the output drawn with the original's own look; the UVs as good.
+  const fs::path jeep = fs::path(UVP_SHARED_DIR) / "cases" / "jeep_vox10000", dir = alignDir("mirror_jeep");
+  ConvertResult plain, result;
+  REQUIRE(convertScenes((jeep / "scene.glb").string(), (jeep / "remesh.glb").string(), ConvertOptions{}, plain).ok());
+  writeMoved(jeep / "remesh.glb", move({0.05, 0.1, -0.02}, 0.0, {0, 1, 0}, 0.01) * swapYZ(), dir / "swapped.glb");
+  ConvertOptions options;
+  options.align = true;
+  REQUIRE(convertScenes((jeep / "scene.glb").string(), (dir / "swapped.glb").string(), options, result).ok());
+  REQUIRE(result.report.alignment.applied);
+  CHECK_FALSE(result.report.alignment.mirrored);
+  CHECK(glm::determinant(result.report.alignment.rotation) > 0.0);
+  CHECK(std::abs(result.report.alignment.scale - 100.0) < 1e-12);
+  CHECK(std::abs(result.report.quality.shareOver1 - plain.report.quality.shareOver1) < 0.0025);
+}
+
+TEST_CASE("align: a mirrored remesh's output is written where it lies, wound as it was, valid") {
+  const fs::path shared = fs::path(UVP_SHARED_DIR) / "cases" / "sydney_vox2500", dir = alignDir("mirror_cli");
+  const fs::path moved = dir / "remesh_mirrored.glb";
+  writeMoved(shared / "remesh.glb", move({0.1, 0.05, 0.02}, 20.0, {0, 0, 1}, 1.0) * negated(0), moved);
+  const std::string inputs = uvp_test::shellQuote((shared / "scene.glb").string()) + " " + uvp_test::shellQuote(moved.string());
+  const fs::path out1 = dir / "out1.glb", out2 = dir / "out2.glb", report = dir / "report.json";
+  REQUIRE(runCli(inputs + " -o " + uvp_test::shellQuote(out1.string()) + " --align --threads 1 --report " +
+                     uvp_test::shellQuote(report.string()), dir) == 0);
+  CHECK(readText(dir / "cli.txt").find("remesh_mirrored.glb: --align: laid on the original (mirrored (x negated), then turned ") !=
+        std::string::npos);
+  REQUIRE(runCli(inputs + " -o " + uvp_test::shellQuote(out2.string()) + " --align --threads 2 -q", dir) == 0);
+  CHECK(uvp_test::readFileBytes(out1) == uvp_test::readFileBytes(out2));
+  const nlohmann::json j = nlohmann::json::parse(readText(report));
+  CHECK(j["alignment"]["mirrored"] == true);
+  CHECK(j["warnings"].empty());
+  LoadedScene remesh, output;
+  REQUIRE(loadScene(moved.string(), LoadOptions{}, remesh).ok());
+  REQUIRE(loadScene(out1.string(), LoadOptions{}, output).ok());
+  REQUIRE(remesh.primitives.size() == 1);
+  const SurfaceIndex surface(remesh.primitives[0].positions, remesh.primitives[0].indices);
+  const double size = glm::length(surface.boundsMax() - surface.boundsMin());
+  double farthest = 0.0;
+  for (const MeshPrimitive& p : output.primitives)
+    for (const glm::vec3& v : p.positions) farthest = std::max(farthest, std::sqrt(surface.closest(glm::dvec3(v)).distanceSquared));
+  CHECK(farthest < 1e-3 * size);
+  // Drawn with the remesh's front faces: the volume the output's triangles enclose, as a
+  // renderer winds them, has the remesh's sign and size (the seam cut adds only slivers).
+  const double before = signedVolume(remesh), after = signedVolume(output);
+  CAPTURE(before);
+  CAPTURE(after);
+  CHECK(std::abs(after / before - 1.0) < 0.01);
+  uvp_test::checkOutputsValid({out1.string()}, dir);
+}
+
+TEST_CASE("align: applyAlignment moves every attribute by a mirrored similarity as the reader would") {
+  // One triangle with a normal, a tangent and a morph target, moved by x -> 2 * M x + t, M a
+  // mirror (x negated) then a quarter turn about z.
+  LoadedScene scene;
+  MeshPrimitive p;
+  p.positions = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
+  p.normals = {{0, 0, 1}, {0, 0, 1}, {0, 0, 1}};
+  p.tangents = {{1, 0, 0, 1}, {1, 0, 0, 1}, {1, 0, 0, -1}};
+  p.morphPositions = {{{0, 0, 1}, {0, 0, 0}, {1, 0, 0}}};
+  p.morphNormals = {{{0.5, 0, 0}, {0, 0, 0}, {0, 0.25, 0}}};
+  p.indices = {0, 1, 2};
+  p.worldFromLocal = glm::translate(glm::dmat4(1.0), glm::dvec3(5, 0, 0));
+  scene.primitives.push_back(p);
+  const glm::dmat3 mirror = glm::dmat3(turn(90.0, {0, 0, 1})) * glm::dmat3(negated(0));
+  glm::dmat4 similarity(2.0 * mirror);
+  similarity[3] = glm::dvec4(1, 2, 3, 1);
+  detail::applyAlignment(similarity, scene);
+  const MeshPrimitive& q = scene.primitives[0];
+  for (size_t i = 0; i < 3; ++i) {
+    CHECK(glm::length(glm::dvec3(q.positions[i]) - glm::dvec3(similarity * glm::dvec4(glm::dvec3(p.positions[i]), 1.0))) < 1e-6);
+    // Directions turn with the mirror (a mirror is its own inverse transpose), unit length.
+    CHECK(glm::length(glm::dvec3(q.normals[i]) - mirror * glm::dvec3(p.normals[i])) < 1e-6);
+    CHECK(glm::length(glm::dvec3(q.tangents[i]) - mirror * glm::dvec3(p.tangents[i])) < 1e-6);
+    CHECK(q.tangents[i].w == -p.tangents[i].w);  // handedness flipped, as under a mirroring node
+    CHECK(glm::length(glm::dvec3(q.morphPositions[0][i]) - 2.0 * mirror * glm::dvec3(p.morphPositions[0][i])) < 1e-6);
+    // Normal displacements through the inverse transpose (mirror / 2): the writer's transpose
+    // of the placement's linear part takes them back to the file's.
+    CHECK(glm::length(glm::dvec3(q.morphNormals[0][i]) - mirror * glm::dvec3(p.morphNormals[0][i]) / 2.0) < 1e-6);
+    CHECK(glm::length(glm::transpose(glm::dmat3(similarity)) * glm::dvec3(q.morphNormals[0][i]) -
+                      glm::dvec3(p.morphNormals[0][i])) < 1e-6);
+  }
+  // Counter-clockwise in world space still: two corners swapped, and the placement mirrors.
+  CHECK(q.indices == std::vector<uint32_t>{0, 2, 1});
+  CHECK(q.windingFlipped);
+  CHECK(glm::determinant(glm::dmat3(q.worldFromLocal)) < 0.0);
+  const glm::dvec3 a(q.positions[q.indices[0]]), b(q.positions[q.indices[1]]), c(q.positions[q.indices[2]]);
+  CHECK(glm::dot(glm::cross(b - a, c - a), glm::dvec3(q.normals[0])) > 0.0);
+  for (int col = 0; col < 4; ++col)
+    CHECK(glm::length(q.worldFromLocal[col] - (similarity * p.worldFromLocal)[col]) < 1e-12);
+  // A similarity without a mirror leaves the winding; normal displacements still over the scale.
+  LoadedScene plain;
+  plain.primitives.push_back(p);
+  glm::dmat4 scaled(3.0);
+  scaled[3][3] = 1.0;
+  detail::applyAlignment(scaled, plain);
+  CHECK(plain.primitives[0].indices == p.indices);
+  CHECK(plain.primitives[0].tangents[0].w == 1.0f);
+  CHECK(glm::length(glm::dvec3(plain.primitives[0].morphNormals[0][0]) - glm::dvec3(0.5 / 3.0, 0, 0)) < 1e-6);
+}

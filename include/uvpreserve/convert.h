@@ -88,8 +88,11 @@ struct RemeshAlignment {
   // the original's, x -> scale * rotation * x + translation.
   glm::dmat4 originalFromRemesh{1.0};
   double scale = 1.0;
-  glm::dmat3 rotation{1.0};
+  glm::dmat3 rotation{1.0};  // orthogonal: a mirror (determinant -1) when `mirrored`
   glm::dvec3 translation{0.0};
+  // The remesh was laid on the original mirrored (an exporter negating an axis or swapping two:
+  // a left shoe made a right one), taken only when no turn lays it on the original about as well.
+  bool mirrored = false;
   double meanDistanceBefore = 0.0;  // as given
   double meanDistanceAfter = 0.0;   // at the placement found (also when not applied)
   double medianEdge = 0.0;          // the remesh's, at the placement found

@@ -66,9 +66,10 @@ Options:
                            refinement leave, so a closed remesh stays closed (no cracks for a
                            rasterizer, booleans or 3D printing); the same UVs are drawn, with
                            a few percent more triangles (default: off)
-  --align                when the remesh lies off the original (another up axis, unit or
-                           placement), lay it on the original first: quarter turns, scale and
-                           move, refined by ICP; the output stays where the remesh lies
+  --align                when the remesh lies off the original (another up axis, unit,
+                           mirror or placement), lay it on the original first: quarter turns,
+                           mirrors, scale and move, refined by ICP; the output stays where the
+                           remesh lies
                            (default: off; a remesh lying on the original is left as it is)
   --report FILE          write a JSON report (pairing, seam statistics, texel error per
                            output primitive, timings; schema in README.md), atomically
