@@ -85,12 +85,19 @@ inline std::string runFuzzPipeline(const uint8_t* data, size_t size) {
 
   // The paper's method setting also searches a placement of the remesh on the original (--align):
   // fuzzed geometry mostly lies off the fixed scene, so the search runs in full. What it applies
-  // must be a similarity that can be undone.
+  // must be a similarity that can be undone: scale times an orthogonal matrix, mirroring exactly
+  // when it says so.
   if (transfer && (control >> 2) % 3 == 1) {
     const uvp::RemeshAlignment a = uvp::detail::findAlignment(original, remesh, 1);
     if (a.applied) {
-      const double det = glm::determinant(glm::dmat3(a.originalFromRemesh));
-      if (!std::isfinite(det) || !(det > 0.0) || !std::isfinite(a.meanDistanceAfter) || !(a.scale > 0.0))
+      const glm::dmat3 linear(a.originalFromRemesh);
+      const double det = glm::determinant(linear);
+      const glm::dmat3 gram = glm::transpose(linear) * linear;
+      double off = 0.0;
+      for (int c = 0; c < 3; ++c)
+        for (int k = 0; k < 3; ++k) off = std::max(off, std::abs(gram[c][k] - (c == k ? a.scale * a.scale : 0.0)));
+      if (!std::isfinite(det) || det == 0.0 || (det < 0.0) != a.mirrored || !std::isfinite(a.meanDistanceAfter) ||
+          !(a.scale > 0.0) || !(off <= 1e-9 * a.scale * a.scale))
         return "--align applied a transform that is no similarity (determinant " + std::to_string(det) + ")";
       uvp::LoadedScene moved = remesh;
       uvp::detail::applyAlignment(a.originalFromRemesh, moved);

@@ -6,6 +6,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
+#include <iterator>
 #include <string>
 #include <vector>
 
@@ -277,6 +278,28 @@ int main(int argc, char** argv) {
         // remesh on the scene (--align): a grid lies off the sample, so the search runs in full.
         write(dir + "/gen" + std::to_string(n++) + ".glb", role | 0x06, glb(j, bin));
       }
+    }
+  }
+  // The bundled sample's remesh mirrored (x negated), turned and moved under a new root node,
+  // under 0x06: the placement search's mirrored starts lay it back (run from the source tree, as
+  // fuzz/run.sh does; skipped elsewhere).
+  if (std::ifstream in{"assets/sample_remesh.glb", std::ios::binary}) {
+    const std::vector<unsigned char> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    auto u32 = [&bytes](size_t at) {
+      return at + 4 <= bytes.size() ? uint32_t(bytes[at]) | uint32_t(bytes[at + 1]) << 8 | uint32_t(bytes[at + 2]) << 16 |
+                                          uint32_t(bytes[at + 3]) << 24
+                                    : 0u;
+    };
+    const size_t jsonLength = u32(12), binAt = 20 + jsonLength + 8;
+    if (bytes.size() >= binAt && binAt + u32(20 + jsonLength) <= bytes.size()) {
+      json j = json::parse(bytes.begin() + 20, bytes.begin() + 20 + long(jsonLength));
+      const std::vector<unsigned char> bin(bytes.begin() + long(binAt), bytes.begin() + long(binAt + u32(20 + jsonLength)));
+      // x -> R_y(90 degrees) * (-x, y, z) + (0.3, 0.1, -0.2), column-major
+      j["nodes"].push_back({{"name", "mirrored_root"},
+                            {"matrix", {0, 0, 1, 0, 0, 1, 0, 0, 1, 0, 0, 0, 0.3, 0.1, -0.2, 1}},
+                            {"children", j["scenes"][j.value("scene", 0)]["nodes"]}});
+      j["scenes"][j.value("scene", 0)]["nodes"] = json::array({j["nodes"].size() - 1});
+      write(dir + "/gen" + std::to_string(n++) + "_mirrored.glb", 0x06, glb(j, bin));
     }
   }
   // OBJ: named .glb without the GLB magic is read as OBJ (fuzz_pipeline.h).
