@@ -572,7 +572,9 @@ RemeshAlignment findAlignment(const LoadedScene& original, const LoadedScene& re
     snapped = refine(index, samples, snapped, threads,
                      turned && unit ? Fit::Translation : turned ? Fit::ScaleAndTranslation : Fit::Rigid);
     const bool scaleKept = std::abs(std::log(snapped.scale / momentScale)) <= std::log(1.1);  // (as in 3.)
-    if (scaleKept && snapped.meanDistance <= 1.05 * free.meanDistance) chosen = &snapped;
+    // (A remesh that is its original, moved, fits both to the floats' rounding, a millionth of
+    // the size, where 5% of the free fit's distance is noise.)
+    if (scaleKept && snapped.meanDistance <= std::max(1.05 * free.meanDistance, 1e-6 * diagonal)) chosen = &snapped;
   }
   result.scale = chosen->scale;
   result.rotation = chosen->rotation;

@@ -5,7 +5,8 @@
 // they are kept, and the points the seam cut and the refinement add on its edges and inside its
 // triangles). From the original: the output lies near it, as it does for the UVs. Either way a
 // vertex takes the blend of the source triangle's corners at its closest point, weighted by the
-// barycentrics: the weights per joint summed over the three corners, the eight largest kept (ties
+// barycentrics (on the remesh, a tie between triangles at a hard edge to the one whose normal
+// agrees with the vertex's): the weights per joint summed over the three corners, the eight largest kept (ties
 // to the lower joint; JOINTS_1 / WEIGHTS_1 hold the last four, written only where some vertex
 // has more than four) and scaled to sum to 1. A vertex at a source vertex keeps that vertex's
 // influences exactly, in their order. Unused slots (weight 0) name joint 0. Morph target
@@ -45,13 +46,45 @@ struct Eight {
 
 // Per output primitive from `first` on, each vertex's closest point on the triangles.
 using Hits = std::vector<std::vector<SurfaceHit>>;
+// With `normals` (one per source vertex; empty for none), a vertex with a normal of its own that
+// lies as near to several triangles (at a source vertex or on an edge, where a hard edge's faces
+// each have their own copy of the corner: a cube's, whose morph targets move each face's normals
+// their own way) takes the one whose normal there agrees with its own best; the lowest index when
+// they agree alike (a smooth surface: the plain closest point's).
 Hits closestHits(const std::vector<glm::vec3>& positions, const std::vector<uint32_t>& indices,
-                 const std::vector<OutputPrimitive>& outputs, size_t first) {
+                 const std::vector<OutputPrimitive>& outputs, size_t first, const std::vector<glm::vec3>& normals = {}) {
   const SurfaceIndex index(positions, indices);
+  const bool withNormals = !normals.empty() && normals.size() == positions.size();
+  // Ties: within a millionth of the size (the seam cut's and refinement's points on an edge are
+  // interpolated in floats).
+  const double tie = 1e-6 * glm::length(index.boundsMax() - index.boundsMin());
   Hits hits;
   for (size_t o = first; o < outputs.size(); ++o) {
     hits.emplace_back();
-    for (const glm::vec3& v : outputs[o].positions) hits.back().push_back(index.closest(glm::dvec3(v)));
+    const OutputPrimitive& p = outputs[o];
+    const bool ownNormals = withNormals && p.normals.size() == p.positions.size();
+    for (size_t v = 0; v < p.positions.size(); ++v) {
+      const glm::dvec3 x(p.positions[v]);
+      SurfaceHit best = index.closest(x);
+      if (ownNormals && best.valid()) {
+        const glm::dvec3 own(p.normals[v]);
+        auto agreement = [&](const SurfaceHit& h) {
+          const uint32_t* c = &indices[3 * size_t(h.triangle)];
+          const glm::dvec3 n = glm::dvec3(normals[c[0]]) * h.barycentric.x + glm::dvec3(normals[c[1]]) * h.barycentric.y +
+                               glm::dvec3(normals[c[2]]) * h.barycentric.z;
+          const double len = glm::length(n);
+          return len > 0.0 ? glm::dot(n, own) / len : -2.0;
+        };
+        double bestAgreement = agreement(best);
+        index.forEachWithin(x, std::sqrt(best.distanceSquared) + tie, [&](const SurfaceHit& h) {
+          const double a = agreement(h);
+          if (a > bestAgreement + 1e-9 || (a >= bestAgreement - 1e-9 && h.triangle < best.triangle &&
+                                           std::abs(a - bestAgreement) <= 1e-9))
+            best = h, bestAgreement = a;
+        });
+      }
+      hits.back().push_back(best);
+    }
   }
   return hits;
 }
@@ -186,7 +219,7 @@ void carryDeformation(const MeshPrimitive& remesh, const LoadedScene& original, 
   // The remesh's own skinning and morph targets share one closest-point pass over it.
   const bool ownMorphs = morphed(remesh), ownSkin = skinned(remesh);
   if (ownSkin || ownMorphs) {
-    const Hits hits = closestHits(remesh.positions, remesh.indices, outputs, first);
+    const Hits hits = closestHits(remesh.positions, remesh.indices, outputs, first, remesh.normals);
     if (ownMorphs) carryMorphs({remesh.indices, remesh.morphPositions, remesh.morphNormals}, hits, -1, outputs, first);
     if (ownSkin)
       carryInfluences({remesh.indices, remesh.joints, remesh.weights, remesh.joints1, remesh.weights1}, hits, remesh.skin,

@@ -232,9 +232,36 @@ TEST_CASE("real models: assimp's morph-target cube and skinned mesh, as remeshes
       CHECK(back.skins.size() == deforming.skins.size());
       REQUIRE(back.primitives.size() == deforming.primitives.size());
       for (size_t k = 0; k < back.primitives.size(); ++k) {
-        CHECK(back.primitives[k].uvs.size() == back.primitives[k].positions.size());
-        CHECK(back.primitives[k].morphPositions.size() == deforming.primitives[k].morphPositions.size());
-        CHECK(back.primitives[k].joints.empty() == deforming.primitives[k].joints.empty());
+        const MeshPrimitive &o = back.primitives[k], &r = deforming.primitives[k];
+        CHECK(o.uvs.size() == o.positions.size());
+        CHECK(o.morphPositions.size() == r.morphPositions.size());
+        CHECK(o.joints.empty() == r.joints.empty());
+        // Each output vertex at a remesh vertex (its position and its face's normal: the cube's
+        // corners have a copy per face, whose normal displacements differ) has its
+        // displacements; the corners once took a neighbouring face's, which lost all of
+        // AnimatedMorphCube's second target's normal displacements.
+        if (o.morphNormals.size() != r.morphNormals.size() || r.normals.empty() || o.normals.empty()) continue;
+        glm::vec3 lo(1e30f), hi(-1e30f);
+        for (const glm::vec3& v : r.positions) lo = glm::min(lo, v), hi = glm::max(hi, v);
+        const float size = glm::length(hi - lo);
+        size_t matched = 0, moving = 0;
+        for (size_t v = 0; v < o.positions.size(); ++v)
+          for (size_t w = 0; w < r.positions.size(); ++w) {
+            if (glm::length(o.positions[v] - r.positions[w]) > 1e-3f * size || glm::dot(o.normals[v], r.normals[w]) < 0.99f) continue;
+            ++matched;
+            for (size_t t = 0; t < r.morphNormals.size(); ++t) {
+              // (as stored in the files: the reader's world-space normal displacements carry the
+              // node's scale, which quantization's dequantization changes)
+              const glm::dvec3 stored = glm::transpose(glm::dmat3(o.worldFromLocal)) * glm::dvec3(o.morphNormals[t][v]),
+                               given = glm::transpose(glm::dmat3(r.worldFromLocal)) * glm::dvec3(r.morphNormals[t][w]);
+              CHECK(glm::length(stored - given) < 1e-4);
+              CHECK(glm::length(o.morphPositions[t][v] - r.morphPositions[t][w]) < 1e-3f * size);
+              moving += glm::length(given) > 0.1;
+            }
+            break;
+          }
+        CHECK(matched == o.positions.size());
+        if (stem == "AnimatedMorphCube") CHECK(moving == 4);
       }
       validate += " " + uvp_test::shellQuote(output.string());
       ++outputs;
