@@ -67,6 +67,60 @@ std::string readText(const fs::path& p) {
   return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
 }
 
+// A move of a shared remesh: its matrix, whether its turn is a quarter turn (or a mirrored one),
+// the scale the placement must find (1 / the move's), and how --align must start saying it.
+struct Move {
+  const char* name;
+  glm::dmat4 matrix;
+  bool quarterTurn;
+  double scale;
+  const char* said = "";
+};
+
+double diagonalOf(const LoadedScene& scene) {
+  glm::dvec3 lo(1e300), hi(-1e300);
+  for (const MeshPrimitive& p : scene.primitives)
+    for (const glm::vec3& v : p.positions) lo = glm::min(lo, glm::dvec3(v)), hi = glm::max(hi, glm::dvec3(v));
+  return glm::length(hi - lo);
+}
+
+// A shared pair's remesh moved by m (written to `moved`), converted with --align.
+ConvertResult convertMovedAligned(const fs::path& shared, const Move& m, const fs::path& moved) {
+  writeMoved(shared / "remesh.glb", m.matrix, moved);
+  ConvertOptions options;
+  options.align = true;
+  ConvertResult result;
+  const Status s = convertScenes((shared / "scene.glb").string(), moved.string(), options, result);
+  REQUIRE_MESSAGE(s.ok(), s.message);
+  return result;
+}
+
+// The placement found undoes the move: a quarter turn (mirrored or not) entry for entry, another
+// turn within 0.5 degrees, the unit factor exactly, and every vertex of the moved remesh within
+// 0.25% of the original's diagonal of where the move's inverse puts it (the translation alone
+// says little: a remesh far from its own origin trades a small turn for a large translation).
+void checkUndoes(const RemeshAlignment& a, const Move& m, const fs::path& moved, double diagonal) {
+  const glm::dmat4 expected = glm::inverse(m.matrix);
+  const glm::dmat3 expectedRotation = glm::dmat3(expected) / m.scale;
+  if (m.quarterTurn) {
+    for (int c = 0; c < 3; ++c)
+      for (int k = 0; k < 3; ++k) CHECK(a.rotation[c][k] == std::round(expectedRotation[c][k]));
+  } else {
+    const glm::dmat3 rel = glm::transpose(expectedRotation) * a.rotation;  // (a turn, also when both mirror)
+    CHECK(std::acos(std::min(1.0, (rel[0][0] + rel[1][1] + rel[2][2] - 1.0) / 2.0)) < glm::radians(0.5));
+  }
+  CHECK(std::abs(a.scale / m.scale - 1.0) < 1e-12);  // the unit factor exactly
+  LoadedScene movedScene;
+  REQUIRE(loadScene(moved.string(), LoadOptions{}, movedScene).ok());
+  double displaced = 0.0;
+  for (const MeshPrimitive& p : movedScene.primitives)
+    for (const glm::vec3& v : p.positions) {
+      const glm::dvec4 x(glm::dvec3(v), 1.0);
+      displaced = std::max(displaced, glm::length(glm::dvec3(a.originalFromRemesh * x) - glm::dvec3(expected * x)));
+    }
+  CHECK(displaced < 2.5e-3 * diagonal);
+}
+
 }  // namespace
 
 TEST_CASE("align: fitSimilarity recovers a known similarity, leaves out pairs of weight 0, refuses points on a line") {
@@ -131,12 +185,6 @@ TEST_CASE("align: misplaced remeshes of shared pairs are laid on their originals
   // at most measured over all 15 pairs), its vertices as near the original as the unmoved
   // remesh's), and the output's texel error be the unmoved remesh's within 0.25 points of the
   // share over 1 texel. Without --align each is refused or warned about.
-  struct Move {
-    const char* name;
-    glm::dmat4 matrix;
-    bool quarterTurn;
-    double scale;  // of the placement: 1 / the move's
-  };
   const Move moves[] = {{"quarter", move({0.05, 0.1, -0.02}, 90.0, {0, 1, 0}, 0.01), true, 100.0},
                         {"inches", move({1.0, 2.0, 3.0}, 30.0, {0, 1, 0}, 0.0254), false, 1.0 / 0.0254},
                         {"turned", move({0.3, 0.0, 0.0}, 45.0, {0, 0, 1}, 1.0), false, 1.0}};
@@ -147,48 +195,20 @@ TEST_CASE("align: misplaced remeshes of shared pairs are laid on their originals
     ConvertOptions plainOptions;
     ConvertResult plain;
     REQUIRE(convertScenes(scene, (shared / "remesh.glb").string(), plainOptions, plain).ok());
-    glm::dvec3 lo(1e300), hi(-1e300);
-    for (const MeshPrimitive& p : plain.original.primitives)
-      for (const glm::vec3& v : p.positions) lo = glm::min(lo, glm::dvec3(v)), hi = glm::max(hi, glm::dvec3(v));
-    const double diagonal = glm::length(hi - lo);
+    const double diagonal = diagonalOf(plain.original);
     // The unmoved remesh's mean distance to the original, as the search measures it.
     const double onOriginal = detail::findAlignment(plain.original, plain.remesh, 0).meanDistanceBefore;
     for (const Move& m : moves) {
       const std::string moveName = m.name;
       CAPTURE(moveName);
-      const fs::path moved = dir / (std::string(m.name) + ".glb");
-      writeMoved(shared / "remesh.glb", m.matrix, moved);
-      ConvertOptions options;
-      options.align = true;
-      ConvertResult result;
-      REQUIRE(convertScenes(scene, moved.string(), options, result).ok());
+      const fs::path moved = dir / (moveName + ".glb");
+      const ConvertResult result = convertMovedAligned(shared, m, moved);
       const RemeshAlignment& a = result.report.alignment;
       CHECK(a.requested);
       CHECK(a.searched);
       REQUIRE(a.applied);
       CHECK(a.equallyGoodPlacements == 1);
-      const glm::dmat4 expected = glm::inverse(m.matrix);
-      const glm::dmat3 expectedRotation = glm::dmat3(expected) / m.scale;
-      if (m.quarterTurn) {
-        for (int c = 0; c < 3; ++c)
-          for (int k = 0; k < 3; ++k) CHECK(a.rotation[c][k] == std::round(expectedRotation[c][k]));
-      } else {
-        const glm::dmat3 rel = glm::transpose(expectedRotation) * a.rotation;
-        CHECK(std::acos(std::min(1.0, (rel[0][0] + rel[1][1] + rel[2][2] - 1.0) / 2.0)) < glm::radians(0.5));
-      }
-      CHECK(std::abs(a.scale / m.scale - 1.0) < 1e-12);  // the unit factor exactly
-      // Where the placement puts the remesh's vertices against where the move's inverse does (the
-      // translation alone says little: a remesh far from its own origin trades a small turn for a
-      // large translation).
-      LoadedScene movedScene;
-      REQUIRE(loadScene(moved.string(), LoadOptions{}, movedScene).ok());
-      double displaced = 0.0;
-      for (const MeshPrimitive& p : movedScene.primitives)
-        for (const glm::vec3& v : p.positions) {
-          const glm::dvec4 x(glm::dvec3(v), 1.0);
-          displaced = std::max(displaced, glm::length(glm::dvec3(a.originalFromRemesh * x) - glm::dvec3(expected * x)));
-        }
-      CHECK(displaced < 2.5e-3 * diagonal);
+      checkUndoes(a, m, moved, diagonal);
       CHECK(a.meanDistanceAfter < 1.05 * onOriginal);
       CHECK(result.report.qualityMeasured);
       CHECK(std::abs(result.report.quality.shareOver1 - plain.report.quality.shareOver1) < 0.0025);
@@ -320,13 +340,6 @@ TEST_CASE("align: mirrored remeshes are laid on their originals mirrored, a symm
   // mirror, the swap exactly, the other turns within 0.5 degrees, every vertex within 0.25% of
   // the diagonal, the share over 1 texel within 0.25 points of the unmoved remesh's (0.16 at
   // most measured on all 15 pairs' asymmetric ones).
-  struct Move {
-    const char* name;
-    glm::dmat4 matrix;
-    bool quarterTurn;
-    double scale;  // of the placement: 1 / the move's
-    const char* said;
-  };
   const Move moves[] = {
       {"mirrored", move({0.1, 0.05, 0.02}, 20.0, {0, 0, 1}, 1.0) * negated(0), false, 1.0, "mirrored (x negated), then turned "},
       {"swapped", move({0.05, 0.1, -0.02}, 0.0, {0, 1, 0}, 0.01) * swapYZ(), true, 100.0, "y and z swapped, then scaled by 100"},
@@ -338,19 +351,12 @@ TEST_CASE("align: mirrored remeshes are laid on their originals mirrored, a symm
     const std::string scene = (shared / "scene.glb").string();
     ConvertResult plain;
     REQUIRE(convertScenes(scene, (shared / "remesh.glb").string(), ConvertOptions{}, plain).ok());
-    glm::dvec3 lo(1e300), hi(-1e300);
-    for (const MeshPrimitive& p : plain.original.primitives)
-      for (const glm::vec3& v : p.positions) lo = glm::min(lo, glm::dvec3(v)), hi = glm::max(hi, glm::dvec3(v));
-    const double diagonal = glm::length(hi - lo);
+    const double diagonal = diagonalOf(plain.original);
     for (const Move& m : moves) {
       const std::string moveName = m.name;
       CAPTURE(moveName);
       const fs::path moved = dir / (moveName + ".glb");
-      writeMoved(shared / "remesh.glb", m.matrix, moved);
-      ConvertOptions options;
-      options.align = true;
-      ConvertResult result;
-      REQUIRE(convertScenes(scene, moved.string(), options, result).ok());
+      const ConvertResult result = convertMovedAligned(shared, m, moved);
       const RemeshAlignment& a = result.report.alignment;
       CHECK(a.searched);
       REQUIRE(a.applied);
@@ -359,25 +365,7 @@ TEST_CASE("align: mirrored remeshes are laid on their originals mirrored, a symm
       CHECK(a.equallyGoodPlacements == 1);
       CAPTURE(a.description);
       CHECK(a.description.find(m.said) == 0);
-      const glm::dmat4 expected = glm::inverse(m.matrix);
-      const glm::dmat3 expectedRotation = glm::dmat3(expected) / m.scale;
-      if (m.quarterTurn) {
-        for (int c = 0; c < 3; ++c)
-          for (int k = 0; k < 3; ++k) CHECK(a.rotation[c][k] == std::round(expectedRotation[c][k]));
-      } else {
-        const glm::dmat3 rel = glm::transpose(expectedRotation) * a.rotation;  // (a turn: both mirror)
-        CHECK(std::acos(std::min(1.0, (rel[0][0] + rel[1][1] + rel[2][2] - 1.0) / 2.0)) < glm::radians(0.5));
-      }
-      CHECK(std::abs(a.scale / m.scale - 1.0) < 1e-12);
-      LoadedScene movedScene;
-      REQUIRE(loadScene(moved.string(), LoadOptions{}, movedScene).ok());
-      double displaced = 0.0;
-      for (const MeshPrimitive& p : movedScene.primitives)
-        for (const glm::vec3& v : p.positions) {
-          const glm::dvec4 x(glm::dvec3(v), 1.0);
-          displaced = std::max(displaced, glm::length(glm::dvec3(a.originalFromRemesh * x) - glm::dvec3(expected * x)));
-        }
-      CHECK(displaced < 2.5e-3 * diagonal);
+      checkUndoes(a, m, moved, diagonal);
       CHECK(std::abs(result.report.quality.shareOver1 - plain.report.quality.shareOver1) < 0.0025);
     }
   }
@@ -480,117 +468,4 @@ TEST_CASE("align: applyAlignment moves every attribute by a mirrored similarity 
   CHECK(plain.primitives[0].indices == p.indices);
   CHECK(plain.primitives[0].tangents[0].w == 1.0f);
   CHECK(glm::length(glm::dvec3(plain.primitives[0].morphNormals[0][0]) - glm::dvec3(0.5 / 3.0, 0, 0)) < 1e-6);
-}
-
-TEST_CASE("align: a rigged remesh and one with morph targets, mirrored and at 1/100, keep their skin and displacements") {
-  // Assimp's AnimatedMorphCube (two targets with POSITION, NORMAL and TANGENT displacements)
-  // and simple_skin (two joints) as remeshes of textured copies of themselves, hung under a root
-  // node that mirrors them (x negated), turns them 30 degrees about y and scales them by 1/100:
-  // laid on the originals, written where they lay, every output vertex at a remesh vertex (same
-  // position and normal) has that vertex's displacements, in the file as drawn (a placement
-  // with a scale once multiplied the normal displacements by it; and the cube's corners once
-  // took a neighbouring face's, which lost all of its second target's normal displacements),
-  // and the skinned output lies on the moved remesh at rest.
-  const fs::path root = "/usr/share/assimp/models/glTF2";
-  const fs::path cube = root / "glTF-Sample-Models" / "AnimatedMorphCube-glTF" / "AnimatedMorphCube.gltf",
-                 skin = root / "simple_skin" / "simple_skin.gltf";
-  if (!fs::exists(cube) || !fs::exists(skin)) {
-    MESSAGE("skipped: assimp-testmodels is absent (scripts/setup.sh installs it)");
-    return;
-  }
-  const fs::path dir = alignDir("deforming");
-  const glm::dmat4 matrix = move({0.2, 0.1, -0.3}, 30.0, {0, 1, 0}, 0.01) * negated(0);
-  for (const fs::path& file : {cube, skin}) {
-    CAPTURE(file.string());
-    const std::string stem = file.stem().string();
-    // The original: the model itself with planar UVs.
-    LoadedScene model;
-    REQUIRE(loadScene(file.string(), {}, model).ok());
-    std::vector<OutputPrimitive> textured;
-    for (const MeshPrimitive& p : model.primitives) {
-      OutputPrimitive o;
-      o.remeshNode = p.node, o.remeshMesh = p.mesh, o.remeshPrimitive = p.primitive, o.worldFromLocal = p.worldFromLocal;
-      o.positions = p.positions;
-      o.indices = p.indices;
-      glm::vec3 lo(1e30f), hi(-1e30f);
-      for (const glm::vec3& v : p.positions) lo = glm::min(lo, v), hi = glm::max(hi, v);
-      for (const glm::vec3& v : p.positions)
-        o.uvs.push_back(glm::vec2((v.x - lo.x) / std::max(1e-6f, hi.x - lo.x), (v.y - lo.y) / std::max(1e-6f, hi.y - lo.y)));
-      textured.push_back(std::move(o));
-    }
-    const fs::path original = dir / (stem + ".original.glb");
-    REQUIRE(writeScene(original.string(), model, model, textured, WriteOptions{}).ok());
-    // The remesh: the file itself under the moving root node (its buffer copied beside it).
-    std::ifstream in(file);
-    nlohmann::json doc = nlohmann::json::parse(in);
-    for (const nlohmann::json& buffer : doc["buffers"]) {
-      const std::string uri = buffer.value("uri", "");
-      if (!uri.empty() && uri.rfind("data:", 0) != 0) fs::copy_file(file.parent_path() / uri, dir / uri, fs::copy_options::overwrite_existing);
-    }
-    // (A skinned mesh's node stays a root, as glTF asks, its joints (simple_skin's are its
-    // children, under an identity transform) moved under the new node, which moves the mesh.)
-    nlohmann::json& sceneNodes = doc["scenes"][doc.value("scene", 0)]["nodes"];
-    nlohmann::json node = {{"name", "moved_root"}, {"children", nlohmann::json::array()}}, roots = nlohmann::json::array();
-    for (const nlohmann::json& n : sceneNodes) {
-      nlohmann::json& rootNode = doc["nodes"][n.get<size_t>()];
-      if (!rootNode.contains("skin")) {
-        node["children"].push_back(n);
-        continue;
-      }
-      REQUIRE_FALSE((rootNode.contains("matrix") || rootNode.contains("translation") || rootNode.contains("rotation") ||
-                     rootNode.contains("scale")));
-      roots.push_back(n);
-      for (const nlohmann::json& child : rootNode.value("children", nlohmann::json::array())) node["children"].push_back(child);
-      rootNode.erase("children");
-    }
-    for (int c = 0; c < 4; ++c)
-      for (int r = 0; r < 4; ++r) node["matrix"].push_back(matrix[c][r]);
-    doc["nodes"].push_back(node);
-    roots.push_back(doc["nodes"].size() - 1);
-    sceneNodes = roots;
-    const fs::path moved = dir / (stem + ".moved.gltf");
-    std::ofstream(moved) << doc.dump();
-
-    const fs::path output = dir / (stem + ".out.glb");
-    ConvertOptions options;
-    options.align = true;
-    ConvertReport report;
-    const Status s = convertFiles(original.string(), moved.string(), output.string(), options, report);
-    REQUIRE_MESSAGE(s.ok(), s.message);
-    REQUIRE(report.alignment.applied);
-    CHECK(std::abs(report.alignment.scale - 100.0) < 1e-9);
-    LoadedScene remesh, back;
-    REQUIRE(loadScene(moved.string(), {}, remesh).ok());
-    REQUIRE(loadScene(output.string(), {}, back).ok());
-    CHECK(back.skins.size() == remesh.skins.size());
-    CHECK(back.animations.size() == remesh.animations.size());
-    REQUIRE(back.primitives.size() == remesh.primitives.size());
-    for (size_t k = 0; k < back.primitives.size(); ++k) {
-      const MeshPrimitive &r = remesh.primitives[k], &o = back.primitives[k];
-      CHECK(o.joints.empty() == r.joints.empty());
-      REQUIRE(o.morphPositions.size() == r.morphPositions.size());
-      REQUIRE(o.morphNormals.size() == r.morphNormals.size());
-      const SurfaceIndex surface(r.positions, r.indices);
-      const double size = glm::length(surface.boundsMax() - surface.boundsMin());
-      size_t atVertices = 0;
-      for (size_t v = 0; v < o.positions.size(); ++v) {
-        CHECK(std::sqrt(surface.closest(glm::dvec3(o.positions[v])).distanceSquared) < 1e-3 * size);
-        for (size_t w = 0; w < r.positions.size(); ++w) {
-          if (glm::length(glm::dvec3(o.positions[v] - r.positions[w])) > 1e-4 * size ||
-              (!o.normals.empty() && !r.normals.empty() && glm::dot(o.normals[v], r.normals[w]) < 0.99f))
-            continue;
-          ++atVertices;
-          for (size_t t = 0; t < r.morphPositions.size(); ++t) {
-            CHECK(glm::length(glm::dvec3(o.morphPositions[t][v] - r.morphPositions[t][w])) < 1e-3 * size);
-            // Normal displacements (differences of unit normals, stored as floats): the vertex's
-            // own, also at the cube's hard edges, where each face's copy of a corner has its own.
-            if (!r.morphNormals.empty()) CHECK(glm::length(glm::dvec3(o.morphNormals[t][v] - r.morphNormals[t][w])) < 1e-3);
-          }
-          break;
-        }
-      }
-      CHECK(atVertices > 0);
-    }
-    uvp_test::checkOutputsValid({output.string()}, dir);
-  }
 }

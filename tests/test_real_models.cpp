@@ -15,6 +15,8 @@
 #include <string>
 #include <vector>
 
+#include <glm/gtc/matrix_transform.hpp>
+
 #include "test_surfaces.h"
 #include "test_util.h"
 #include "uvpreserve/convert.h"
@@ -34,6 +36,23 @@ OutputPrimitive shellOf(const MeshPrimitive& p) {
   o.remeshPrimitive = p.primitive;
   o.worldFromLocal = p.worldFromLocal;
   return o;
+}
+
+// A textured original made of a model: its primitives in their places, with planar UVs (x and y
+// over each one's bounds).
+std::vector<OutputPrimitive> planarTextured(const LoadedScene& scene) {
+  std::vector<OutputPrimitive> copy;
+  for (const MeshPrimitive& p : scene.primitives) {
+    OutputPrimitive o = shellOf(p);
+    o.positions = p.positions;
+    o.indices = p.indices;
+    glm::vec3 lo(1e30f), hi(-1e30f);
+    for (const glm::vec3& v : p.positions) lo = glm::min(lo, v), hi = glm::max(hi, v);
+    for (const glm::vec3& v : p.positions)
+      o.uvs.push_back(glm::vec2((v.x - lo.x) / std::max(1e-6f, hi.x - lo.x), (v.y - lo.y) / std::max(1e-6f, hi.y - lo.y)));
+    copy.push_back(std::move(o));
+  }
+  return copy;
 }
 
 // Each primitive of `original` decimated to half its triangles (meshopt_simplify, 2% error
@@ -192,20 +211,9 @@ TEST_CASE("real models: assimp's morph-target cube and skinned mesh, as remeshes
     CAPTURE(file.string());
     LoadedScene deforming;
     REQUIRE(loadScene(file.string(), {}, deforming).ok());
-    std::vector<OutputPrimitive> copy;
-    for (const MeshPrimitive& p : deforming.primitives) {
-      OutputPrimitive o = shellOf(p);
-      o.positions = p.positions;
-      o.indices = p.indices;
-      glm::vec3 lo(1e30f), hi(-1e30f);
-      for (const glm::vec3& v : p.positions) lo = glm::min(lo, v), hi = glm::max(hi, v);
-      for (const glm::vec3& v : p.positions)
-        o.uvs.push_back(glm::vec2((v.x - lo.x) / std::max(1e-6f, hi.x - lo.x), (v.y - lo.y) / std::max(1e-6f, hi.y - lo.y)));
-      copy.push_back(std::move(o));
-    }
     const std::string stem = file.stem().string();
     const fs::path original = dir / (stem + ".original.glb");
-    REQUIRE(writeScene(original.string(), deforming, deforming, copy, WriteOptions{}).ok());
+    REQUIRE(writeScene(original.string(), deforming, deforming, planarTextured(deforming), WriteOptions{}).ok());
     for (int variant = 0; variant < 3; ++variant) {
       CAPTURE(variant);
       ConvertOptions options;
@@ -421,5 +429,110 @@ TEST_CASE("real models: assimp's BoxTexcoords (its metallic-roughness map on TEX
     CAPTURE(out);
     REQUIRE(counts.count(out) == 1);
     CHECK(counts.at(out) == std::make_pair(0, 0));
+  }
+}
+
+TEST_CASE("real models: --align: a rigged remesh and one with morph targets, mirrored and at 1/100, keep their skin and displacements") {
+  // Assimp's AnimatedMorphCube (two targets with POSITION, NORMAL and TANGENT displacements)
+  // and simple_skin (two joints) as remeshes of textured copies of themselves, hung under a root
+  // node that mirrors them (x negated), turns them 30 degrees about y and scales them by 1/100:
+  // laid on the originals, written where they lay, every output vertex at a remesh vertex (same
+  // position and normal) has that vertex's displacements, in the file as drawn (a placement
+  // with a scale once multiplied the normal displacements by it; and the cube's corners once
+  // took a neighbouring face's, which lost all of its second target's normal displacements),
+  // and the skinned output lies on the moved remesh at rest.
+  const fs::path root = "/usr/share/assimp/models/glTF2";
+  const fs::path cube = root / "glTF-Sample-Models" / "AnimatedMorphCube-glTF" / "AnimatedMorphCube.gltf",
+                 skin = root / "simple_skin" / "simple_skin.gltf";
+  if (!fs::exists(cube) || !fs::exists(skin)) {
+    MESSAGE("skipped: assimp-testmodels is absent (scripts/setup.sh installs it)");
+    return;
+  }
+  const fs::path dir = fs::path(UVP_CLI).parent_path() / "test-tmp" / "real-deforming-aligned";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const glm::dmat4 matrix = glm::translate(glm::dmat4(1.0), glm::dvec3(0.2, 0.1, -0.3)) *
+                            glm::rotate(glm::dmat4(1.0), glm::radians(30.0), glm::dvec3(0, 1, 0)) *
+                            glm::scale(glm::dmat4(1.0), glm::dvec3(-0.01, 0.01, 0.01));
+  for (const fs::path& file : {cube, skin}) {
+    CAPTURE(file.string());
+    const std::string stem = file.stem().string();
+    // The original: the model itself with planar UVs.
+    LoadedScene model;
+    REQUIRE(loadScene(file.string(), {}, model).ok());
+    const fs::path original = dir / (stem + ".original.glb");
+    REQUIRE(writeScene(original.string(), model, model, planarTextured(model), WriteOptions{}).ok());
+    // The remesh: the file itself under the moving root node (its buffer copied beside it).
+    std::ifstream in(file);
+    nlohmann::json doc = nlohmann::json::parse(in);
+    for (const nlohmann::json& buffer : doc["buffers"]) {
+      const std::string uri = buffer.value("uri", "");
+      if (!uri.empty() && uri.rfind("data:", 0) != 0) fs::copy_file(file.parent_path() / uri, dir / uri, fs::copy_options::overwrite_existing);
+    }
+    // (A skinned mesh's node stays a root, as glTF asks, its joints (simple_skin's are its
+    // children, under an identity transform) moved under the new node, which moves the mesh.)
+    nlohmann::json& sceneNodes = doc["scenes"][doc.value("scene", 0)]["nodes"];
+    nlohmann::json node = {{"name", "moved_root"}, {"children", nlohmann::json::array()}}, roots = nlohmann::json::array();
+    for (const nlohmann::json& n : sceneNodes) {
+      nlohmann::json& rootNode = doc["nodes"][n.get<size_t>()];
+      if (!rootNode.contains("skin")) {
+        node["children"].push_back(n);
+        continue;
+      }
+      REQUIRE_FALSE((rootNode.contains("matrix") || rootNode.contains("translation") || rootNode.contains("rotation") ||
+                     rootNode.contains("scale")));
+      roots.push_back(n);
+      for (const nlohmann::json& child : rootNode.value("children", nlohmann::json::array())) node["children"].push_back(child);
+      rootNode.erase("children");
+    }
+    for (int c = 0; c < 4; ++c)
+      for (int r = 0; r < 4; ++r) node["matrix"].push_back(matrix[c][r]);
+    doc["nodes"].push_back(node);
+    roots.push_back(doc["nodes"].size() - 1);
+    sceneNodes = roots;
+    const fs::path moved = dir / (stem + ".moved.gltf");
+    std::ofstream(moved) << doc.dump();
+
+    const fs::path output = dir / (stem + ".out.glb");
+    ConvertOptions options;
+    options.align = true;
+    ConvertReport report;
+    const Status s = convertFiles(original.string(), moved.string(), output.string(), options, report);
+    REQUIRE_MESSAGE(s.ok(), s.message);
+    REQUIRE(report.alignment.applied);
+    CHECK(std::abs(report.alignment.scale - 100.0) < 1e-9);
+    LoadedScene remesh, back;
+    REQUIRE(loadScene(moved.string(), {}, remesh).ok());
+    REQUIRE(loadScene(output.string(), {}, back).ok());
+    CHECK(back.skins.size() == remesh.skins.size());
+    CHECK(back.animations.size() == remesh.animations.size());
+    REQUIRE(back.primitives.size() == remesh.primitives.size());
+    for (size_t k = 0; k < back.primitives.size(); ++k) {
+      const MeshPrimitive &r = remesh.primitives[k], &o = back.primitives[k];
+      CHECK(o.joints.empty() == r.joints.empty());
+      REQUIRE(o.morphPositions.size() == r.morphPositions.size());
+      REQUIRE(o.morphNormals.size() == r.morphNormals.size());
+      const SurfaceIndex surface(r.positions, r.indices);
+      const double size = glm::length(surface.boundsMax() - surface.boundsMin());
+      size_t atVertices = 0;
+      for (size_t v = 0; v < o.positions.size(); ++v) {
+        CHECK(std::sqrt(surface.closest(glm::dvec3(o.positions[v])).distanceSquared) < 1e-3 * size);
+        for (size_t w = 0; w < r.positions.size(); ++w) {
+          if (glm::length(glm::dvec3(o.positions[v] - r.positions[w])) > 1e-4 * size ||
+              (!o.normals.empty() && !r.normals.empty() && glm::dot(o.normals[v], r.normals[w]) < 0.99f))
+            continue;
+          ++atVertices;
+          for (size_t t = 0; t < r.morphPositions.size(); ++t) {
+            CHECK(glm::length(glm::dvec3(o.morphPositions[t][v] - r.morphPositions[t][w])) < 1e-3 * size);
+            // Normal displacements (differences of unit normals, stored as floats): the vertex's
+            // own, also at the cube's hard edges, where each face's copy of a corner has its own.
+            if (!r.morphNormals.empty()) CHECK(glm::length(glm::dvec3(o.morphNormals[t][v] - r.morphNormals[t][w])) < 1e-3);
+          }
+          break;
+        }
+      }
+      CHECK(atVertices > 0);
+    }
+    uvp_test::checkOutputsValid({output.string()}, dir);
   }
 }
