@@ -455,7 +455,12 @@ RemeshAlignment findAlignment(const LoadedScene& original, const LoadedScene& re
   std::vector<double> distance;
   result.meanDistanceBefore = result.meanDistanceAfter = correspondences(index, samples, Placement{}, threads, closest, distance);
   result.medianEdge = medianEdge;
-  if (!liesOff(result.meanDistanceBefore, medianEdge, diagonal)) return result;  // it lies on the original
+  // It lies on the original, by the placement warning's test; a coarse remesh (edges a few
+  // percent of the size) moved by less than half its edge passes that test, but lies 0.5% of the
+  // diagonal or more from it on average (the shared pairs' remeshes, in place, at most 0.35%):
+  // searched too, and placed only where that lays it at half the distance or less.
+  result.liesOffAsGiven = liesOff(result.meanDistanceBefore, medianEdge, diagonal);
+  if (!result.liesOffAsGiven && !(result.meanDistanceBefore >= 0.005 * diagonal)) return result;
   result.searched = true;
 
   // 1. Starting placements at the scale of the surfaces' moments (the ratio of their radii about
@@ -583,7 +588,8 @@ RemeshAlignment findAlignment(const LoadedScene& original, const LoadedScene& re
   result.meanDistanceAfter = chosen->meanDistance;
   result.medianEdge = chosen->scale * medianEdge;
   result.description = describe(chosen->scale, chosen->rotation, chosen->translation, diagonal);
-  result.applied = !liesOff(result.meanDistanceAfter, result.medianEdge, diagonal);
+  result.applied = !liesOff(result.meanDistanceAfter, result.medianEdge, diagonal) &&
+                   (result.liesOffAsGiven || result.meanDistanceAfter <= 0.5 * result.meanDistanceBefore);
   if (result.applied) result.originalFromRemesh = similarity(chosen->scale, chosen->rotation, chosen->translation);
   return result;
 }

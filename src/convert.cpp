@@ -491,7 +491,7 @@ Status convertLoaded(const ConvertOptions& options, bool writing, ConvertResult&
                                   " turned by quarter turns lay it on the original about equally well (a "
                                   "symmetric shape); the smallest turn was taken (" + a.description +
                                   "): check the output's UVs, or place the remesh yourself");
-    } else if (a.searched) {
+    } else if (a.searched && a.liesOffAsGiven) {  // (one that lay on it stays as it was)
       const bool none = a.description.rfind("none", 0) == 0;  // nothing to compare
       report.warnings.push_back(remesh.path + ": --align found no placement that lays it on " + original.path + " (" +
                                 (none ? a.description : "the best, " + a.description + ": " + figures) +
@@ -739,7 +739,7 @@ Status convertLoaded(const ConvertOptions& options, bool writing, ConvertResult&
                          remesh.path + ": no remesh triangle lies within --max-distance of the original " +
                              original.path +
                              " (no triangles in common space: " + commonSpaceHint(original, remesh) +
-                             (report.alignment.searched && !report.alignment.applied
+                             (report.alignment.searched && report.alignment.liesOffAsGiven && !report.alignment.applied
                                   ? "; --align found no placement that lays it on the original"
                                   : "") +
                              "; raise --max-distance if this is intended)");

@@ -92,7 +92,8 @@ std::string reportToJson(const ConvertReport& r, const ReportFiles& files) {
     Json m = Json::array();  // column-major, as a glTF node's matrix
     for (int c = 0; c < 4; ++c)
       for (int k = 0; k < 4; ++k) m.push_back(a.originalFromRemesh[c][k]);
-    j["alignment"] = {{"searched", a.searched},
+    j["alignment"] = {{"lies_off_as_given", a.liesOffAsGiven},
+                      {"searched", a.searched},
                       {"applied", a.applied},
                       {"matrix", std::move(m)},
                       {"scale", a.scale},

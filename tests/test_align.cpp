@@ -264,6 +264,69 @@ TEST_CASE("align: the output is written where the remesh lies, valid, the same a
   uvp_test::checkOutputsValid({out1.string()}, dir);
 }
 
+TEST_CASE("align: a coarse remesh moved by less than half its edge is placed too, a rough one in place left as it is") {
+  // jeep_qflow's remesh (median edge 3.8% of the diagonal) turned 5 degrees and moved by 1.7% of
+  // the diagonal passes the placement warning's test (its vertices lie less than half an edge
+  // from the original on average), but lies 1% of the diagonal from it: converted as it lies,
+  // 5.2% of its samples are over 1 texel against 2.25% in place, without a warning; --align
+  // places it.
+  const fs::path cases = fs::path(UVP_SHARED_DIR) / "cases", dir = alignDir("coarse");
+  const fs::path shared = cases / "jeep_qflow";
+  ConvertResult plain;
+  REQUIRE(convertScenes((shared / "scene.glb").string(), (shared / "remesh.glb").string(), ConvertOptions{}, plain).ok());
+  const Move m{"small", move({0.3, 0.2, 0.1}, 5.0, {0, 1, 0}, 1.0), false, 1.0};
+  const ConvertResult result = convertMovedAligned(shared, m, dir / "small.glb");
+  const RemeshAlignment& a = result.report.alignment;
+  CHECK_FALSE(a.liesOffAsGiven);
+  CHECK(a.searched);
+  REQUIRE(a.applied);
+  CHECK(a.meanDistanceAfter <= 0.5 * a.meanDistanceBefore);
+  checkUndoes(a, m, dir / "small.glb", diagonalOf(plain.original));
+  CHECK(std::abs(result.report.quality.shareOver1 - plain.report.quality.shareOver1) < 0.0025);
+  ConvertResult unaligned;
+  REQUIRE(convertScenes((shared / "scene.glb").string(), (dir / "small.glb").string(), ConvertOptions{}, unaligned).ok());
+  for (const std::string& w : unaligned.report.warnings) CHECK(w.find("lies off") == std::string::npos);
+  CHECK(unaligned.report.quality.shareOver1 > plain.report.quality.shareOver1 + 0.01);  // what --align saves
+
+  // A rough remesh in place: jeep_dec35's with every vertex pushed 1.6% of the diagonal off in a
+  // direction of its own. It lies over 0.5% of the diagonal from the original on average (the
+  // pushes along the surface do not count), so the search runs,
+  // but no placement halves the distance: left exactly as it is, without a warning.
+  LoadedScene remesh;
+  REQUIRE(loadScene((cases / "jeep_dec35" / "remesh.glb").string(), LoadOptions{}, remesh).ok());
+  const double diagonal = diagonalOf(remesh);
+  {
+    std::ofstream obj(dir / "rough.obj");
+    uint32_t state = 7u, base = 1;
+    auto next = [&state] {
+      state = state * 1664525u + 1013904223u;
+      return double(state >> 8) / double(1u << 24) * 2.0 - 1.0;
+    };
+    for (const MeshPrimitive& p : remesh.primitives) {
+      for (const glm::vec3& v : p.positions) {
+        const glm::dvec3 off = glm::normalize(glm::dvec3(next(), next(), next()) + glm::dvec3(1e-9));
+        const glm::dvec3 x = glm::dvec3(v) + 0.016 * diagonal * off;
+        obj << "v " << x.x << " " << x.y << " " << x.z << "\n";
+      }
+      for (size_t t = 0; t + 2 < p.indices.size(); t += 3)
+        obj << "f " << base + p.indices[t] << " " << base + p.indices[t + 1] << " " << base + p.indices[t + 2] << "\n";
+      base += uint32_t(p.positions.size());
+    }
+  }
+  const std::string inputs = uvp_test::shellQuote((cases / "jeep_dec35" / "scene.glb").string()) + " " +
+                             uvp_test::shellQuote((dir / "rough.obj").string());
+  REQUIRE(runCli(inputs + " -o " + uvp_test::shellQuote((dir / "plain.glb").string()) + " -q", dir) == 0);
+  REQUIRE(runCli(inputs + " -o " + uvp_test::shellQuote((dir / "aligned.glb").string()) + " --align --report " +
+                     uvp_test::shellQuote((dir / "report.json").string()), dir) == 0);
+  CHECK(uvp_test::readFileBytes(dir / "plain.glb") == uvp_test::readFileBytes(dir / "aligned.glb"));
+  CHECK(readText(dir / "cli.txt").find("--align") == std::string::npos);
+  const nlohmann::json j = nlohmann::json::parse(readText(dir / "report.json"));
+  CHECK(j["alignment"]["lies_off_as_given"] == false);
+  CHECK(j["alignment"]["searched"] == true);
+  CHECK(j["alignment"]["applied"] == false);
+  CHECK(j["alignment"]["mean_distance_before"].get<double>() > 0.005 * diagonal);
+}
+
 TEST_CASE("align: a remesh lying on its original is left as it is, and another model's is not forced onto it") {
   const fs::path cases = fs::path(UVP_SHARED_DIR) / "cases", dir = alignDir("left");
   const std::string scene = uvp_test::shellQuote((cases / "sydney_vox2500" / "scene.glb").string()),

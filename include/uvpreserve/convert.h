@@ -82,7 +82,12 @@ struct PrimitiveReport {
 // the remesh's vertices (at most 2,048), each to its closest point on the original.
 struct RemeshAlignment {
   bool requested = false; // ConvertOptions::align was set
-  bool searched = false;  // the remesh lay off the original as given, so a placement was searched
+  // The remesh lay off the original as given (the placement warning's test, convert.cpp)...
+  bool liesOffAsGiven = false;
+  // ...or 0.5% of the original's diagonal or more from it on average (a coarse remesh moved by
+  // less than half its edge passes that test), so a placement was searched; one of the second
+  // kind is applied only where it lays the remesh at half the distance or less.
+  bool searched = false;
   bool applied = false;   // one was found that lays it on the original, and the transfer ran there
   // The transform applied (identity unless applied): world space (less origin) of the remesh to
   // the original's, x -> scale * rotation * x + translation.
