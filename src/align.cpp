@@ -525,7 +525,10 @@ RemeshAlignment findAlignment(const LoadedScene& original, const LoadedScene& re
   // three ways, the best mirror at 1.000-54 times the best turn's distance; mirrored three
   // ways, 0.02-0.11 of it on the asymmetric ones, 0.61-1.00 on the symmetric ones).
   double bestTurn = std::numeric_limits<double>::infinity(), bestMirror = bestTurn;
-  for (const Placement& p : refined) (mirrors(p.rotation) ? bestMirror : bestTurn) = std::min(mirrors(p.rotation) ? bestMirror : bestTurn, p.meanDistance);
+  for (const Placement& p : refined) {
+    double& bestOfItsKind = mirrors(p.rotation) ? bestMirror : bestTurn;
+    bestOfItsKind = std::min(bestOfItsKind, p.meanDistance);
+  }
   const bool mirror = bestMirror < 0.9 * bestTurn;
   // About as good: within 1.5 times the best (a wrong quarter turn of an asymmetric shape stays
   // several times farther). Among those, the smallest turn (largest trace; of a mirror, of the

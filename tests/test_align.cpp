@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 
@@ -531,4 +532,121 @@ TEST_CASE("align: applyAlignment moves every attribute by a mirrored similarity 
   CHECK(plain.primitives[0].indices == p.indices);
   CHECK(plain.primitives[0].tangents[0].w == 1.0f);
   CHECK(glm::length(glm::dvec3(plain.primitives[0].morphNormals[0][0]) - glm::dvec3(0.5 / 3.0, 0, 0)) < 1e-6);
+}
+
+TEST_CASE("align: an asymmetric rigged remesh with a morph target, mirrored, keeps its skin and displacements, valid") {
+  // sydney_vox2500's remesh (no turn fits its mirror image) given a one-joint skin and a morph
+  // target whose displacements vary from vertex to vertex, its joint hung under a root node
+  // that negates x, turns 20 degrees about z and moves it (the skinned mesh's node stays a
+  // root, as glTF asks). Laid on the original mirrored, written quantized and as floats: valid,
+  // the skin kept, every output vertex on the moved remesh at rest, and each output vertex at a
+  // remesh vertex with that vertex's displacements as stored in the file.
+  const fs::path shared = fs::path(UVP_SHARED_DIR) / "cases" / "sydney_vox2500", dir = alignDir("mirror_deforming");
+  uvp_test::Glb g = uvp_test::parseGlb(uvp_test::readFileBytes(shared / "remesh.glb"));
+  nlohmann::json& doc = g.doc;
+  const nlohmann::json& positionAccessor = doc["accessors"][doc["meshes"][0]["primitives"][0]["attributes"]["POSITION"].get<size_t>()];
+  const nlohmann::json& positionView = doc["bufferViews"][positionAccessor["bufferView"].get<size_t>()];
+  REQUIRE_FALSE(positionView.contains("byteStride"));
+  const size_t n = positionAccessor["count"].get<size_t>();
+  std::vector<glm::vec3> positions(n);
+  std::memcpy(positions.data(), g.bin.data() + positionView.value("byteOffset", size_t(0)) + positionAccessor.value("byteOffset", size_t(0)),
+              n * sizeof(glm::vec3));
+  // Appends `values` to the BIN chunk as one bufferView and accessor; returns the accessor.
+  auto append = [&](const void* values, size_t bytes, int componentType, const char* type, size_t count) {
+    while (g.bin.size() % 4) g.bin.push_back(0);
+    const size_t at = g.bin.size();
+    g.bin.insert(g.bin.end(), static_cast<const unsigned char*>(values), static_cast<const unsigned char*>(values) + bytes);
+    doc["bufferViews"].push_back({{"buffer", 0}, {"byteOffset", at}, {"byteLength", bytes}});
+    doc["accessors"].push_back(
+        {{"bufferView", doc["bufferViews"].size() - 1}, {"componentType", componentType}, {"type", type}, {"count", count}});
+    return doc["accessors"].size() - 1;
+  };
+  std::vector<uint8_t> joints(4 * n, 0);
+  std::vector<glm::vec4> weights(n, glm::vec4(1, 0, 0, 0));
+  std::vector<glm::vec3> moves(n), turns(n);
+  glm::vec3 lo(1e30f), hi(-1e30f);
+  for (size_t v = 0; v < n; ++v) {
+    const glm::vec3& p = positions[v];
+    moves[v] = 0.02f * glm::vec3(p.y, -p.x, 0.5f * p.z);
+    turns[v] = 0.1f * glm::vec3(std::sin(p.x), std::cos(p.y), std::sin(p.z));
+    lo = glm::min(lo, moves[v]), hi = glm::max(hi, moves[v]);
+  }
+  const float identity[16] = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
+  nlohmann::json& primitive = doc["meshes"][0]["primitives"][0];
+  primitive["attributes"]["JOINTS_0"] = append(joints.data(), joints.size(), 5121, "VEC4", n);
+  primitive["attributes"]["WEIGHTS_0"] = append(weights.data(), n * sizeof(glm::vec4), 5126, "VEC4", n);
+  const size_t moveAccessor = append(moves.data(), n * sizeof(glm::vec3), 5126, "VEC3", n);
+  doc["accessors"][moveAccessor]["min"] = {lo.x, lo.y, lo.z};
+  doc["accessors"][moveAccessor]["max"] = {hi.x, hi.y, hi.z};
+  primitive["targets"] = nlohmann::json::array({{{"POSITION", moveAccessor},
+                                                  {"NORMAL", append(turns.data(), n * sizeof(glm::vec3), 5126, "VEC3", n)}}});
+  doc["meshes"][0]["weights"] = {0.5};
+  doc["skins"] = nlohmann::json::array({{{"inverseBindMatrices", append(identity, sizeof identity, 5126, "MAT4", 1)},
+                                         {"joints", {doc["nodes"].size()}}}});
+  doc["nodes"][0]["skin"] = 0;
+  doc["nodes"].push_back({{"name", "joint"}});
+  const glm::dmat4 matrix = move({0.1, 0.05, 0.02}, 20.0, {0, 0, 1}, 1.0) * negated(0);
+  nlohmann::json root = {{"name", "moved_root"}, {"children", {doc["nodes"].size() - 1}}};
+  for (int c = 0; c < 4; ++c)
+    for (int r = 0; r < 4; ++r) root["matrix"].push_back(matrix[c][r]);
+  doc["nodes"].push_back(root);
+  doc["scenes"][0]["nodes"] = {0, doc["nodes"].size() - 1};
+  doc["buffers"][0]["byteLength"] = g.bin.size();
+  const fs::path moved = dir / "rigged_mirrored.glb";
+  {
+    const std::vector<unsigned char> bytes = uvp_test::makeGlb(doc, g.bin);
+    std::ofstream(moved, std::ios::binary).write(reinterpret_cast<const char*>(bytes.data()), long(bytes.size()));
+  }
+  uvp_test::checkOutputsValid({moved.string()}, dir);  // (the input itself is valid glTF)
+
+  LoadedScene remesh;
+  REQUIRE(loadScene(moved.string(), LoadOptions{}, remesh).ok());
+  REQUIRE(remesh.primitives.size() == 1);
+  const MeshPrimitive& r = remesh.primitives[0];
+  const SurfaceIndex surface(r.positions, r.indices);
+  const double size = glm::length(surface.boundsMax() - surface.boundsMin());
+  std::vector<std::string> outputs;
+  for (const std::string flags : {"", " -noq"}) {
+    CAPTURE(flags);
+    const fs::path out = dir / (std::string("out") + (flags.empty() ? "" : "_noq") + ".glb");
+    REQUIRE(runCli(uvp_test::shellQuote((shared / "scene.glb").string()) + " " + uvp_test::shellQuote(moved.string()) + " -o " +
+                       uvp_test::shellQuote(out.string()) + " --align --report " + uvp_test::shellQuote((dir / "report.json").string()) +
+                       flags,
+                   dir) == 0);
+    const nlohmann::json j = nlohmann::json::parse(readText(dir / "report.json"));
+    CHECK(j["alignment"]["applied"] == true);
+    CHECK(j["alignment"]["mirrored"] == true);
+    CHECK(std::abs(j["quality"]["share_over_1"].get<double>() - 0.0149) < 0.0025);  // (in place: 1.49%)
+    LoadedScene back;
+    REQUIRE(loadScene(out.string(), LoadOptions{}, back).ok());
+    CHECK(back.skins.size() == 1);
+    REQUIRE(back.primitives.size() == 1);
+    const MeshPrimitive& o = back.primitives[0];
+    CHECK(o.joints.size() == o.positions.size());
+    REQUIRE(o.morphPositions.size() == 1);
+    REQUIRE(o.morphNormals.size() == 1);
+    size_t atVertices = 0;
+    double farthest = 0.0;
+    for (size_t v = 0; v < o.positions.size(); ++v) {
+      farthest = std::max(farthest, std::sqrt(surface.closest(glm::dvec3(o.positions[v])).distanceSquared));
+      const SurfaceHit h = surface.closest(glm::dvec3(o.positions[v]));
+      for (int k = 0; k < 3; ++k) {
+        const uint32_t w = r.indices[3 * size_t(h.triangle) + size_t(k)];
+        // (at it, or a quantization step away, or a point the seam cut added near it: the
+        // displacements vary by at most 0.03 (positions) and 0.1 (normals) per unit)
+        const double apart = glm::length(glm::dvec3(o.positions[v] - r.positions[w]));
+        if (apart > 1e-4 * size) continue;
+        ++atVertices;
+        CHECK(glm::length(glm::dvec3(o.morphPositions[0][v] - r.morphPositions[0][w])) <= 1e-6 * size + 0.05 * apart);
+        const glm::dvec3 stored = glm::transpose(glm::dmat3(o.worldFromLocal)) * glm::dvec3(o.morphNormals[0][v]),
+                         given = glm::transpose(glm::dmat3(r.worldFromLocal)) * glm::dvec3(r.morphNormals[0][w]);
+        CHECK(glm::length(stored - given) <= 1e-6 + 0.2 * apart);
+        break;
+      }
+    }
+    CHECK(farthest < 1e-3 * size);
+    CHECK(atVertices > n / 2);
+    outputs.push_back(out.string());
+  }
+  uvp_test::checkOutputsValid(outputs, dir);
 }
