@@ -53,7 +53,9 @@ struct MeshPrimitive {
   int skin = -1;
   // Morph targets: per target, the POSITION displacement of each vertex (world space: through the
   // node's linear transform), and the NORMAL displacement when every target has one (empty
-  // otherwise). Empty when the primitive has no targets.
+  // otherwise; through the inverse transpose of that transform, as normals are, but not made unit
+  // length: a node's scale s divides them by s, so compare two files' through the transposes of
+  // their transforms, which give back the values stored). Empty when the primitive has no targets.
   std::vector<std::vector<glm::vec3>> morphPositions, morphNormals;
   std::vector<uint32_t> indices;     // 3 per triangle, counter-clockwise in world space
   int material = -1;                 // material index in the source document, -1 for none
