@@ -245,16 +245,16 @@ std::string describe(double scale, glm::dmat3 r, const glm::dvec3& t, double dia
     r = glm::dmat3(1.0);
   } else if (mirrors(r)) {
     int axis = 0;
+    glm::dmat3 widestTurn(0.0);
     double widest = -4.0;
     for (int k = 0; k < 3; ++k) {
       glm::dmat3 negated(1.0);
       negated[k][k] = -1.0;
       const glm::dmat3 turn = r * negated;
-      if (turn[0][0] + turn[1][1] + turn[2][2] > widest + 1e-9) widest = turn[0][0] + turn[1][1] + turn[2][2], axis = k;
+      const double trace = turn[0][0] + turn[1][1] + turn[2][2];
+      if (trace > widest + 1e-9) widest = trace, axis = k, widestTurn = turn;
     }
-    glm::dmat3 negated(1.0);
-    negated[axis][axis] = -1.0;
-    r = r * negated;
+    r = widestTurn;
     parts.push_back(std::string("mirrored (") + "xyz"[axis] + " negated)");
   }
   const double cosine = std::clamp((r[0][0] + r[1][1] + r[2][2] - 1.0) / 2.0, -1.0, 1.0);

@@ -78,8 +78,7 @@ Hits closestHits(const std::vector<glm::vec3>& positions, const std::vector<uint
         double bestAgreement = agreement(best);
         index.forEachWithin(x, std::sqrt(best.distanceSquared) + tie, [&](const SurfaceHit& h) {
           const double a = agreement(h);
-          if (a > bestAgreement + 1e-9 || (a >= bestAgreement - 1e-9 && h.triangle < best.triangle &&
-                                           std::abs(a - bestAgreement) <= 1e-9))
+          if (a > bestAgreement + 1e-9 || (std::abs(a - bestAgreement) <= 1e-9 && h.triangle < best.triangle))
             best = h, bestAgreement = a;
         });
       }
